@@ -1,0 +1,44 @@
+"""Encode + decode time of the contract's PointCloud2 converters (issue 2 benchmark).
+
+    source scripts/env.sh && python bench/bench_contract.py
+"""
+
+import statistics
+import time
+
+import numpy as np
+from std_msgs.msg import Header
+
+from roboturb_msgs_py import cloud_to_grid, cloud_to_plan, empty_plan, grid_to_cloud, plan_to_cloud
+
+
+def timed(fn, repeats: int = 15) -> tuple[float, float]:
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples) * 1e3, min(samples) * 1e3
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    header = Header(frame_id='roboturb_base')
+    grid = rng.normal(size=(1000, 1000, 3)).astype(np.float32)
+    grid[rng.random((1000, 1000)) < 0.01] = np.nan
+    plan = empty_plan(100_000)
+    for name in ('x', 'y', 'z', 'nx', 'ny', 'nz', 'tx', 'ty', 'tz'):
+        plan[name] = rng.normal(size=plan.size)
+    plan['t'] = np.cumsum(rng.uniform(0.01, 0.1, plan.size))
+    cases = {
+        'grid 1000x1000 encode+decode': lambda: cloud_to_grid(grid_to_cloud(grid, header)),
+        'plan 100000 points encode+decode': lambda: cloud_to_plan(plan_to_cloud(plan, header)),
+    }
+    print(f'{"case":36s} {"median ms":>10s} {"min ms":>8s}')
+    for label, fn in cases.items():
+        med, best = timed(fn)
+        print(f'{label:36s} {med:10.1f} {best:8.1f}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The README's test command: set up (idempotent), then every test: `colcon test` for the four
+# packages, `colcon test-result --verbose`, and pytest on the cross-package tests in test/.
+# Exits non-zero on any failure; ends with one line "total: N passed, N failed, N skipped".
+set -uo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+bash scripts/setup.sh || exit 1
+source scripts/env.sh
+
+status=0
+echo "== colcon test =="
+rm -rf build/*/test_results build/*/pytest.xml log/latest_test
+colcon test --base-paths src --event-handlers console_direct+ summary+ \
+  --return-code-on-test-failure || status=1
+echo "== colcon test-result --verbose =="
+colcon test-result --test-result-base build --verbose || status=1
+echo "== pytest test/ (cross-package, separate processes over DDS) =="
+mkdir -p build/test_results
+python -m pytest test -p no:cacheprovider --junit-xml=build/test_results/workspace.xml "$@" \
+  || status=1
+python scripts/test_totals.py build || status=1
+exit $status

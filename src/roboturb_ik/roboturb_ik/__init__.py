@@ -1,0 +1,1 @@
+"""Inverse kinematics of the Roboturb by the Davies method with virtual chains."""

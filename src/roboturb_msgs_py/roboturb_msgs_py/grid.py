@@ -1,0 +1,68 @@
+"""Organized measured grid (rows, cols, 3) <-> sensor_msgs/PointCloud2 (`/roboturb/surface/grid`).
+
+height = rows, width = cols, row-major as the thesis's matrices c_x, c_y, c_z (seed 001, §2.1);
+fields x, y, z FLOAT32 in metres; a missing point is NaN in all three fields, and then
+``is_dense`` is false.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Header
+
+from .errors import ContractError
+from .pointcloud import create_cloud, is_packed_xyz32, read_points, require_fields
+
+GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
+                       'offsets': [0, 4, 8], 'itemsize': 12})
+_FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
+
+
+def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
+    """Encode a grid of shape (rows, cols, 3), metres, NaN for missing points.
+
+    A point with any non-finite coordinate is sent as NaN in all three fields.
+    """
+    grid = np.asarray(grid)
+    if grid.ndim != 3 or grid.shape[2] != 3:
+        raise ContractError(f'grid must have shape (rows, cols, 3), got {grid.shape}')
+    xyz = np.ascontiguousarray(grid, dtype='<f4')
+    missing = _missing(xyz)
+    if missing is not None:
+        xyz = xyz.copy() if xyz is grid else xyz
+        xyz[missing] = np.nan
+    # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
+    points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
+    return create_cloud(header, points, is_dense=missing is None)
+
+
+def _missing(xyz: np.ndarray) -> np.ndarray | None:
+    """Mask (rows, cols) of points with any non-finite coordinate, or None if every one is finite."""
+    if np.isfinite(xyz).all():
+        return None
+    # A sum is non-finite exactly when a term is (inf - inf gives NaN).
+    with np.errstate(invalid='ignore', over='ignore'):
+        return ~np.isfinite(xyz[..., 0].astype(np.float64) + xyz[..., 1] + xyz[..., 2])
+
+
+def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float64) -> np.ndarray:
+    """Decode an organized cloud into a grid of shape (rows, cols, 3) (raises ContractError).
+
+    A point with a NaN (or any non-finite) coordinate comes back NaN in all three coordinates.
+    """
+    require_fields(cloud, [(n, _FLOAT_TYPES) for n in 'xyz'])
+    if cloud.height < 2 or cloud.width < 2:
+        raise ContractError(
+            f'unorganized cloud (height {cloud.height}, width {cloud.width}): a grid needs '
+            'height = rows >= 2 and width = cols >= 2')
+    if is_packed_xyz32(cloud):
+        grid = np.frombuffer(cloud.data, dtype=np.float32).reshape(
+            cloud.height, cloud.width, 3).astype(dtype)
+    else:
+        points = read_points(cloud)
+        grid = np.stack([points['x'], points['y'], points['z']], axis=-1).astype(dtype)
+    missing = _missing(grid)
+    if missing is not None:
+        grid[missing] = np.nan
+    return grid

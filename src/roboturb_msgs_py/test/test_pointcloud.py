@@ -1,0 +1,147 @@
+"""Round trips and foreign layouts of the PointCloud2 converters (issue 2 acceptance)."""
+
+import array
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra import numpy as hnp
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Header
+
+from roboturb_msgs_py import ContractError, cloud_to_grid, cloud_to_plan, grid_to_cloud
+from roboturb_msgs_py.plan import PLAN_DTYPE, empty_plan, plan_to_cloud
+from roboturb_msgs_py.pointcloud import read_points
+
+HEADER = Header(frame_id='roboturb_base')
+finite_f32 = st.floats(width=32, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(hnp.arrays(np.float32, hnp.array_shapes(min_dims=2, max_dims=2, min_side=2, max_side=30),
+                  elements=finite_f32),
+       st.data())
+def test_grid_round_trip_is_bit_exact_with_nan_holes(zgrid, data):
+    rows, cols = zgrid.shape
+    grid = np.stack([zgrid, zgrid[::-1], -zgrid], axis=-1).astype(np.float32)
+    holes = data.draw(hnp.arrays(bool, (rows, cols)))
+    grid[holes] = np.nan
+    cloud = grid_to_cloud(grid, HEADER)
+    assert (cloud.height, cloud.width) == (rows, cols)
+    assert cloud.is_dense == (not holes.any())
+    back = cloud_to_grid(cloud, dtype=np.float32)
+    assert back.tobytes() == grid.tobytes()
+    assert np.array_equal(np.isnan(back).any(axis=2), holes)
+    assert np.array_equal(back[~holes], grid[~holes])
+
+
+def test_partial_nan_point_becomes_all_nan():
+    grid = np.zeros((3, 4, 3))
+    grid[1, 2, 0] = np.nan
+    back = cloud_to_grid(grid_to_cloud(grid, HEADER))
+    assert np.isnan(back[1, 2]).all() and np.isfinite(np.delete(back.reshape(-1, 3), 6, 0)).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 200), st.data())
+def test_plan_round_trip_is_bit_exact(n, data):
+    plan = empty_plan(n)
+    for name in ('x', 'y', 'z', 'nx', 'ny', 'nz', 'tx', 'ty', 'tz'):
+        plan[name] = data.draw(hnp.arrays(np.float32, n, elements=finite_f32))
+    plan['layer'] = data.draw(hnp.arrays(np.uint16, n))
+    plan['bead'] = data.draw(hnp.arrays(np.uint16, n))
+    plan['kind'] = data.draw(hnp.arrays(np.uint8, n, elements=st.integers(0, 3)))
+    plan['t'] = data.draw(hnp.arrays(np.float64, n, elements=st.floats(allow_nan=False,
+                                                                         allow_infinity=False)))
+    cloud = plan_to_cloud(plan, HEADER)
+    assert [f.name for f in cloud.fields] == list(PLAN_DTYPE.names)
+    back = cloud_to_plan(cloud)
+    assert back.dtype == PLAN_DTYPE
+    for name in PLAN_DTYPE.names:
+        assert back[name].tobytes() == plan[name].tobytes(), name
+
+
+def _foreign_cloud(values: np.ndarray, big_endian: bool, pad_fields: int, pad_rows: int
+                   ) -> PointCloud2:
+    """A grid cloud laid out by hand as another tool might: padding, big-endian, row padding."""
+    rows, cols, _ = values.shape
+    order = '>' if big_endian else '<'
+    offsets = [0, 4 + pad_fields, 8 + 2 * pad_fields]
+    point_step = offsets[-1] + 4 + pad_fields
+    row_step = cols * point_step + pad_rows
+    raw = np.full((rows, row_step), 0xAB, dtype=np.uint8)  # garbage in every padding byte
+    for k, off in enumerate(offsets):
+        b = values[..., k].astype(order + 'f4').view(np.uint8).reshape(rows, cols, 4)
+        for c in range(cols):
+            raw[:, c * point_step + off:c * point_step + off + 4] = b[:, c]
+    fields = [PointField(name=n, offset=o, datatype=PointField.FLOAT32, count=1)
+              for n, o in zip('xyz', offsets)]
+    return PointCloud2(header=HEADER, height=rows, width=cols, fields=fields,
+                       is_bigendian=big_endian, point_step=point_step, row_step=row_step,
+                       data=array.array('B', raw.tobytes()), is_dense=True)
+
+
+@pytest.mark.parametrize('big_endian', [False, True])
+@pytest.mark.parametrize('pad_fields,pad_rows', [(0, 0), (4, 0), (3, 7), (0, 16)])
+def test_foreign_layouts_decode_correctly(big_endian, pad_fields, pad_rows):
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=(5, 7, 3)).astype(np.float32)
+    back = cloud_to_grid(_foreign_cloud(values, big_endian, pad_fields, pad_rows), np.float32)
+    assert np.array_equal(back, values)
+
+
+def test_float64_and_extra_fields_are_accepted():
+    dtype = np.dtype([('intensity', '>f4'), ('x', '>f8'), ('y', '>f8'), ('z', '>f8'),
+                      ('ring', '>u2')])
+    pts = np.zeros((3, 4), dtype=dtype)
+    pts['x'] = np.arange(12).reshape(3, 4) * 0.1
+    fields = [PointField(name='intensity', offset=0, datatype=PointField.FLOAT32, count=1),
+              PointField(name='x', offset=4, datatype=PointField.FLOAT64, count=1),
+              PointField(name='y', offset=12, datatype=PointField.FLOAT64, count=1),
+              PointField(name='z', offset=20, datatype=PointField.FLOAT64, count=1),
+              PointField(name='ring', offset=28, datatype=PointField.UINT16, count=1)]
+    cloud = PointCloud2(height=3, width=4, fields=fields, is_bigendian=True, point_step=30,
+                        row_step=120, data=array.array('B', pts.tobytes()), is_dense=True)
+    grid = cloud_to_grid(cloud)
+    assert np.array_equal(grid[..., 0], pts['x'].astype(float))
+    assert read_points(cloud)['ring'].dtype == np.dtype('=u2')
+    cloud.fields[4].datatype = 42
+    with pytest.raises(ContractError, match="field 4 'ring': unknown datatype 42"):
+        read_points(cloud)
+
+
+def _grid_cloud() -> PointCloud2:
+    return grid_to_cloud(np.zeros((4, 5, 3)), HEADER)
+
+
+@pytest.mark.parametrize('mutate,match', [
+    (lambda c: setattr(c, 'fields', c.fields[:2]), "missing field 'z'"),
+    (lambda c: setattr(c.fields[1], 'datatype', PointField.INT32), "field 'y': wrong datatype INT32"),
+    (lambda c: setattr(c, 'data', c.data[:-1]), 'data length 239 does not match'),
+    (lambda c: setattr(c, 'row_step', 10), 'row_step 10 is smaller'),
+    (lambda c: setattr(c.fields[2], 'offset', 10), "field 2 'z': bytes 10..14 do not fit"),
+    (lambda c: setattr(c.fields[2], 'datatype', 42), "field 'z': wrong datatype 42"),
+    (lambda c: (setattr(c, 'height', 1), setattr(c, 'width', 20)), 'unorganized cloud'),
+])
+def test_malformed_grid_clouds_raise_contract_error(mutate, match):
+    cloud = _grid_cloud()
+    mutate(cloud)
+    with pytest.raises(ContractError, match=match):
+        cloud_to_grid(cloud)
+
+
+def test_malformed_plans_raise_contract_error():
+    plan = empty_plan(4)
+    plan['t'][2] = np.inf
+    with pytest.raises(ContractError, match="'t' is not finite at point 2"):
+        plan_to_cloud(plan, HEADER)
+    cloud = plan_to_cloud(empty_plan(4), HEADER)
+    cloud.fields = [f for f in cloud.fields if f.name != 'kind']
+    with pytest.raises(ContractError, match="missing field 'kind'"):
+        cloud_to_plan(cloud)
+    cloud = plan_to_cloud(empty_plan(4), HEADER)
+    next(f for f in cloud.fields if f.name == 'layer').datatype = PointField.FLOAT32
+    with pytest.raises(ContractError, match="field 'layer': wrong datatype FLOAT32"):
+        cloud_to_plan(cloud)
+    with pytest.raises(ContractError, match='shape'):
+        grid_to_cloud(np.zeros((4, 3)), HEADER)

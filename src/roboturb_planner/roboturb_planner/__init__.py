@@ -1,0 +1,1 @@
+"""Weld path planning for the Roboturb."""

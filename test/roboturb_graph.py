@@ -1,0 +1,133 @@
+"""Start ROS 2 nodes as separate OS processes in an isolated ROS_DOMAIN_ID, and tear them down.
+
+Used by the cross-process tests: each test leases a domain id no other test (or demo) on this
+machine holds, via an exclusive lock file, so parallel runs never cross-talk.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+# Domain ids 0..101 keep Fast DDS's default port mapping valid; 0 is left to interactive use.
+DOMAIN_RANGE = range(30, 100)
+LOCK_DIR = Path(tempfile.gettempdir()) / 'roboturb_domains'
+
+
+class DomainLease:
+    """Hold an exclusive lock on one ROS_DOMAIN_ID while the context is open."""
+
+    def __init__(self) -> None:
+        self.domain_id: Optional[int] = None
+        self._fd: Optional[int] = None
+
+    def __enter__(self) -> 'DomainLease':
+        LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        start = os.getpid() % len(DOMAIN_RANGE)
+        for k in range(len(DOMAIN_RANGE)):
+            candidate = DOMAIN_RANGE[(start + k) % len(DOMAIN_RANGE)]
+            fd = os.open(LOCK_DIR / f'{candidate}.lock', os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                continue
+            self.domain_id, self._fd = candidate, fd
+            return self
+        raise RuntimeError(f'no free ROS_DOMAIN_ID in {DOMAIN_RANGE}')
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def ros_env(domain_id: int, extra: Optional[dict] = None) -> dict:
+    """The current environment with an isolated domain and discovery kept on this host."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    env.update(extra or {})
+    return env
+
+
+def find_executable(package: str, executable: str) -> str:
+    """Path of an installed ROS executable, `<prefix>/lib/<package>/<executable>`, as ros2 run finds it."""
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        candidate = Path(prefix) / 'lib' / package / executable
+        if prefix and candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    raise FileNotFoundError(f'{package}/{executable} not found on AMENT_PREFIX_PATH '
+                            '(source scripts/env.sh after scripts/setup.sh)')
+
+
+class NodeProcess:
+    """One node (or tool script) in its own process, output captured to a log file."""
+
+    def __init__(self, name: str, argv: Sequence[str], env: dict, log_dir: Path) -> None:
+        self.name = name
+        self.log_path = Path(log_dir) / f'{name}.log'
+        self._log = open(self.log_path, 'wb')
+        self.proc = subprocess.Popen(list(argv), env=env, stdout=self._log,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
+
+    @classmethod
+    def ros_run(cls, package: str, executable: str, env: dict, log_dir: Path,
+                args: Sequence[str] = (), name: Optional[str] = None) -> 'NodeProcess':
+        """Start an installed executable as `ros2 run package executable args` would."""
+        return cls(name or executable, [find_executable(package, executable), *args], env,
+                   log_dir)
+
+    @classmethod
+    def script(cls, path: Path, env: dict, log_dir: Path, args: Sequence[str] = (),
+               name: Optional[str] = None) -> 'NodeProcess':
+        """Start a Python script with this interpreter."""
+        return cls(name or Path(path).stem, [sys.executable, str(path), *args], env, log_dir)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def wait(self, timeout: float) -> int:
+        """Wait for exit; raise TimeoutError (with the log) if still running after timeout s."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise TimeoutError(f'{self.name} still running after {timeout} s:\n{self.output()}')
+
+    def stop(self, timeout: float = 5.0) -> Optional[int]:
+        """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        self._log.close()
+        return self.proc.poll()
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors='replace')
+
+
+def wait_for(predicate, timeout: float, interval: float = 0.05, what: str = 'condition') -> None:
+    """Poll predicate() until true; raise TimeoutError naming ``what``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(interval)
+    raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
