@@ -22,6 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],
     package_data={package_name: ['data/*']},
     install_requires=['setuptools'],

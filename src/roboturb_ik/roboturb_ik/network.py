@@ -7,7 +7,9 @@ in the parent (``origin``, at joint value 0), the axis in the joint frame, the t
 A spanning tree from the root body gives every body a pose; each joint outside the tree (a *cut*)
 closes one independent circuit. Each circuit carries a 3P3R (spatial) or PPR (planar) error chain
 at its cut (§6.2, eq. 6.6): the closure error ``E = T_cut^-1 T_tree`` (eq. 6.13) is the pose of
-the cut body reached through the tree seen from the same body reached through the cut joint.
+the cut joint's frame reached through the tree (the child body's pose carried by the constant
+offset fixed at q0) seen from the same frame reached through the cut joint. For a virtual chain
+ending on a tool frame, p_e is then the tool position error.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from .screws import (HELICAL, JOINT_TYPES, PRISMATIC, inv_h, pose_error_vector,
+from .screws import (HELICAL, JOINT_TYPES, PRISMATIC, cross, inv_h, pose_error_vector,
                      rodrigues_batch, screws_3p3r, transform_screws, unit)
 
 # Rows of a spatial screw (omega; v) kept for a planar network in the xy plane: (omega_z, vx, vy).
@@ -62,7 +64,7 @@ class Evaluation:
     T_body: (nb, 4, 4) body poses in the root frame (tree); Xi: (n, 6) current joint screws in the
     root frame; N: (lambda*C, n) constraint matrix (eq. 4.10); qe: (C, lambda) closure error
     vectors (eq. 6.15); Ne: (lambda*C, lambda*C) block-diagonal error-chain screws; T_cut: (C, 4, 4)
-    the cut bodies' poses reached through the cut joints.
+    the cut joints' frames (where the error chains sit).
     """
 
     T_body: np.ndarray
@@ -117,11 +119,11 @@ class KinematicNetwork:
         self.pitch = np.array([j.pitch if j.kind == HELICAL else 0.0 for j in self.joints])
         self.virtual = np.array([j.virtual for j in self.joints])
         self._zeros3 = np.zeros((n, 3))
-        self.cut_offset = np.repeat(np.eye(4)[None], len(self.cuts), axis=0)
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (n,):
             raise ValueError(f'q0 must have {n} values (one per joint), got {q0.shape}')
-        self.cut_offset = self._cut_offsets(q0)
+        # T_child_cutframe: the cut joint's frame on its child body, fixed by the closed q0.
+        self.cut_offset_inv = self._cut_offsets_inv(q0)
         self.q0 = q0
 
     # --- graph -------------------------------------------------------------------------------
@@ -195,18 +197,12 @@ class KinematicNetwork:
             T[bi[j.child]] = T[bi[j.parent]] @ L[i]
         return T
 
-    def _cut_poses(self, T: np.ndarray, L: np.ndarray) -> np.ndarray:
-        bi = self.body_index
-        out = np.empty((len(self.cuts), 4, 4))
-        for c, i in enumerate(self.cuts):
-            out[c] = T[bi[self.joints[i].parent]] @ L[i] @ self.cut_offset[c]
-        return out
 
-    def _cut_offsets(self, q0: np.ndarray) -> np.ndarray:
+    def _cut_offsets_inv(self, q0: np.ndarray) -> np.ndarray:
         L = self.local_transforms(q0)
         T = self.body_poses(q0, L)
         bi = self.body_index
-        return np.array([inv_h(T[bi[self.joints[i].parent]] @ L[i]) @ T[bi[self.joints[i].child]]
+        return np.array([inv_h(T[bi[self.joints[i].child]]) @ T[bi[self.joints[i].parent]] @ L[i]
                          for i in self.cuts]).reshape(len(self.cuts), 4, 4)
 
     def evaluate(self, q: np.ndarray) -> Evaluation:
@@ -225,14 +221,14 @@ class KinematicNetwork:
         w = np.einsum('nij,nj->ni', R, self.axes)
         Xi = np.empty((len(self.joints), 6))
         Xi[:, :3] = np.where(self.is_p[:, None], 0.0, w)
-        Xi[:, 3:] = np.where(self.is_p[:, None], w, np.cross(p, w) + self.pitch[:, None] * w)
+        Xi[:, 3:] = np.where(self.is_p[:, None], w, cross(p, w) + self.pitch[:, None] * w)
         C = len(self.cuts)
         N6 = (self.sigma[:, None, :] * Xi.T[None, :, :])
-        T_cut = self._cut_poses(T, L)
+        T_cut = Tj[self.cuts]
         qe = np.empty((C, 6))
         Ne6 = np.empty((C, 6, 6))
         for c in range(C):
-            E = inv_h(T_cut[c]) @ T[bi[self.joints[self.cuts[c]].child]]
+            E = inv_h(T_cut[c]) @ T[bi[self.joints[self.cuts[c]].child]] @ self.cut_offset_inv[c]
             qe[c] = pose_error_vector(E)
             Ne6[c] = transform_screws(T_cut[c], screws_3p3r(qe[c]))
         if self.lam == 3:
@@ -262,14 +258,19 @@ class KinematicNetwork:
 
 
 class Partition:
-    """Primary/secondary split of a network's joints (seed 001, eq. 4.11-4.13)."""
+    """Primary/secondary split of a network's joints (seed 001, eq. 4.11-4.13).
 
-    def __init__(self, net: KinematicNetwork, primary: Sequence[str]) -> None:
+    ``square`` (default) requires as many secondary joints as constraint rows, as the integration
+    needs; a redundant split (square=False) still gives the Jacobian of eq. 4.18.
+    """
+
+    def __init__(self, net: KinematicNetwork, primary: Sequence[str],
+                 square: bool = True) -> None:
         self.net = net
         self.p = net.columns(primary)
         self.s = np.array([i for i in range(len(net.joints)) if i not in set(self.p)], dtype=int)
         rows = net.lam * len(net.cuts)
-        if len(self.s) != rows:
+        if square and len(self.s) != rows:
             raise ValueError(
                 f'N_s must be square: {len(self.s)} secondary joints for {rows} constraint rows '
                 f'({len(net.cuts)} circuits of order {net.lam}); primary = {list(primary)}')

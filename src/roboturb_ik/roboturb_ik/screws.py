@@ -23,6 +23,15 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (np.cross is slow on small arrays)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def unit(v: Sequence[float], what: str = 'axis') -> np.ndarray:
     """v normalized; raises ValueError naming ``what`` when v is (near) zero or not finite."""
     v = np.asarray(v, dtype=float)
@@ -38,7 +47,7 @@ def joint_screw(kind: str, s: np.ndarray, s0: np.ndarray, pitch: float = 0.0) ->
     if kind == PRISMATIC:
         return np.concatenate([np.zeros(3), s])
     h = pitch if kind == HELICAL else 0.0
-    return np.concatenate([s, np.cross(s0, s) + h * s])
+    return np.concatenate([s, cross(np.asarray(s0, float), s) + h * s])
 
 
 def rodrigues(s: np.ndarray, s0: np.ndarray, theta: float, t: float = 0.0) -> np.ndarray:
@@ -93,7 +102,7 @@ def transform_screws(T: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Apply Ad(T) to screws stacked as columns X (6, m); cheaper than forming Ad."""
     R, p = T[:3, :3], T[:3, 3]
     w = R @ X[:3]
-    v = R @ X[3:] + np.cross(p, w, axis=0)
+    v = R @ X[3:] + cross(p, w.T).T
     return np.vstack([w, v])
 
 
@@ -152,7 +161,7 @@ def screws_3p3r(qe: Sequence[float]) -> np.ndarray:
     X = np.zeros((6, 6))
     W = np.column_stack([wx, wy, wz])
     X[:3, :3] = W
-    X[3:, :3] = np.cross(p, W, axis=0)
+    X[3:, :3] = cross(p, W.T).T
     X[3:, 3:] = np.eye(3)
     return X
 

@@ -1,0 +1,75 @@
+"""From a weld plan (the /roboturb/plan fields) to joint trajectories per layer, and their files.
+
+No ROS imports: the IK node and the end-to-end job call these functions.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .joint_files import write_csv, write_dat
+from .roboturb import IKError, IKResult, RoboturbIK, pose_from_axes
+
+
+@dataclass
+class LayerSolution:
+    layer: int
+    rows: np.ndarray        # indices of the layer's points in the plan
+    result: IKResult
+    seconds: float
+
+
+def plan_poses(plan: np.ndarray) -> np.ndarray:
+    """Torch-tip poses (N, 4, 4) of plan points: z = (nx, ny, nz), x = (tx, ty, tz)."""
+    p = np.stack([plan['x'], plan['y'], plan['z']], axis=1).astype(float)
+    n = np.stack([plan['nx'], plan['ny'], plan['nz']], axis=1).astype(float)
+    t = np.stack([plan['tx'], plan['ty'], plan['tz']], axis=1).astype(float)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    t = t - np.sum(t * n, axis=1)[:, None] * n
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    T = np.zeros((len(p), 4, 4))
+    T[:, :3, 0], T[:, :3, 2], T[:, :3, 3] = t, n, p
+    T[:, :3, 1] = np.cross(n, t)
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
+                 q_init: np.ndarray) -> list[LayerSolution]:
+    """Solve each named layer from q_init; raises IKError naming layer, point, reason.
+
+    The first and last point of each layer get zero velocity and acceleration: the torch
+    starts and stops there.
+    """
+    out = []
+    for layer in layers:
+        rows = np.flatnonzero(plan['layer'] == layer)
+        if rows.size < 2:
+            raise IKError(f'the plan has {rows.size} points in this layer', layer=layer)
+        t0 = time.perf_counter()
+        r = ik.solve(plan_poses(plan[rows]), plan['t'][rows].astype(float), q_init, layer=layer)
+        for a in (r.qd, r.qdd):
+            a[0] = 0.0
+            a[-1] = 0.0
+        out.append(LayerSolution(layer, rows, r, time.perf_counter() - t0))
+    return out
+
+
+def write_layer_files(folder: Path, sol: LayerSolution, stem: Optional[str] = None,
+                      counts_per_unit: Optional[Sequence[float]] = None) -> list[Path]:
+    """The Roboturb .dat triple (SI, and encoder counts when given) and a CSV with a header."""
+    stem = stem or f'layer_{sol.layer}'
+    r = sol.result
+    paths = write_dat(folder, stem, r.q, r.qd, r.qdd)
+    if counts_per_unit is not None:
+        paths += write_dat(folder, stem + '_counts', r.q, r.qd, r.qdd, counts_per_unit)
+    csv = Path(folder) / f'{stem}.csv'
+    write_csv(csv, {'t': r.t, 'q': r.q, 'qd': r.qd, 'qdd': r.qdd, 'closure_pos': r.closure_pos,
+                    'closure_rot': r.closure_rot, 'cond': r.cond, 'mode': r.mode,
+                    'elbow_distance': r.elbow_distance, 'iterations': r.iterations})
+    return paths + [csv]

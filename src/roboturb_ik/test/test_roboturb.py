@@ -1,0 +1,211 @@
+"""The Roboturb solver (seed 001, §4.4, §6.3.2, §7.1, §7.3) against independent references."""
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from roboturb_ik.baselines import ClassicIK
+from roboturb_ik.models import load_model
+from roboturb_ik.network import Partition
+from roboturb_ik.roboturb import (MODE_COLLISION, MODE_FREE, CollisionPlane, IKError, RoboturbIK,
+                                  SolverSettings, _close_3p3r, _State, plane_for_bead)
+from roboturb_ik import roboturb_kernel
+from roboturb_ik.studies import serpentine_poses
+from roboturb_ik.urdf import urdf_from_model
+
+URDF = Path(__file__).resolve().parents[1] / 'urdf' / 'roboturb.urdf'
+IK = RoboturbIK()
+Q0 = np.array(IK.model.data['initial'])
+
+
+def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
+    """Independent FK: parse the URDF with ElementTree, chain origins and axis motions (scipy)."""
+    root = ET.parse(path).getroot()
+    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
+    chain, link = [], 'torch_tip'
+    while link in joints:
+        chain.append(joints[link])
+        link = joints[link].find('parent').get('link')
+    T = np.eye(4)
+    for j in reversed(chain):
+        o = j.find('origin')
+        A = np.eye(4)
+        A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]).as_matrix()
+        A[:3, 3] = [float(v) for v in o.get('xyz').split()]
+        M = np.eye(4)
+        if j.get('type') != 'fixed':
+            k = int(j.get('name').split('_')[1]) - 1
+            axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
+            if j.get('type') == 'prismatic':
+                M[:3, 3] = axis * q[k]
+            else:
+                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
+        T = T @ A @ M
+    return T
+
+
+POSES, TIMES, BEAD = serpentine_poses(IK.tool_pose(Q0))
+FREE = IK.solve(POSES, TIMES, Q0)
+
+
+def test_generated_urdf_is_the_shipped_one_and_matches_the_model_fk():
+    assert URDF.read_text() == urdf_from_model(load_model('roboturb'))
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.uniform(-1.2, 1.2, 7)
+        np.testing.assert_allclose(urdf_fk(URDF, q), IK.tool_pose(q), atol=1e-12)
+
+
+def test_compiled_network_equals_the_generic_network():
+    rng = np.random.default_rng(5)
+    for kind in (MODE_FREE, MODE_COLLISION):
+        for _ in range(5):
+            q7 = Q0 + rng.normal(scale=0.3, size=7)
+            st = _State(IK.tool_pose(Q0))
+            IK.plane = CollisionPlane([0.2, 0, 0], [-1, 0, 0])
+            IK._set_mode(st, kind, q7, None)
+            st.q[7:13] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+            net, part = IK.reference_network(st.q.copy(), kind, st.T_tb, st.T_cb)
+            q = st.q + rng.normal(scale=1e-3, size=19)     # open the circuits a little
+            ev = net.evaluate(q)
+            N, qe, Ne = np.empty((12, 19)), np.empty(12), np.empty((12, 12))
+            B = np.empty((8, 4, 4))
+            roboturb_kernel.evaluate(q, *IK._kargs, IK.model.T_tool, st.T_tb, st.T_cb, st.end2,
+                                     st.T_c2, N, qe, Ne, B)
+            np.testing.assert_allclose(N, ev.N, atol=1e-13)
+            np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
+            np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
+            assert list(part.p) == list(st.prim) and list(part.s) == list(st.sec)
+    IK.plane = None
+
+
+def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        q7 = Q0 + rng.normal(scale=0.4, size=7)
+        st = _State(IK.tool_pose(q7))
+        IK._set_mode(st, MODE_FREE, q7, None)
+        st.q[7:13] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+        net, _ = IK.reference_network(st.q.copy(), MODE_FREE, st.T_tb, st.T_cb)
+        net.cuts = net.cuts[:1]                     # the trajectory circuit alone: J (6 x 7)
+        net.sigma = net.sigma[:1]
+        net.cut_offset_inv = net.cut_offset_inv[:1]
+        J = Partition(net, [f'traj_{j}' for j in ('px', 'py', 'pz', 'rx', 'ry', 'rz')],
+                      square=False).jacobian(net.evaluate(st.q).N)[:, :7]
+        fd = np.empty((6, 7))
+        for k in range(7):
+            d = np.zeros(7)
+            d[k] = 1e-6
+            fd[:, k] = (_close_3p3r(st.T_tb, IK.tool_pose(q7 + d))
+                        - _close_3p3r(st.T_tb, IK.tool_pose(q7 - d))) / 2e-6
+        np.testing.assert_allclose(J, fd, atol=1e-7)
+
+
+def test_free_mode_follows_the_path_closes_both_circuits_and_rail_follows_eq_7_1():
+    r = FREE
+    assert r.max_closure <= 1e-9
+    assert (r.mode == MODE_FREE).all() and not r.switches
+    pos_err = rot_err = 0.0
+    for i in range(0, len(POSES), 3):
+        T = urdf_fk(URDF, r.q[i])
+        pos_err = max(pos_err, np.linalg.norm(T[:3, 3] - POSES[i][:3, 3]))
+        rot_err = max(rot_err, Rotation.from_matrix(T[:3, :3].T @ POSES[i][:3, :3]).magnitude())
+    assert pos_err <= 1e-6 and rot_err <= 1e-6
+    # eq. 7.1: the rail moves by the projection of the tool displacement on the long direction.
+    d = IK.settings.long_direction
+    tool = np.array([IK.tool_pose(q)[:3, 3] for q in r.q])
+    np.testing.assert_allclose(np.diff(r.q[:, 0]), np.diff(tool, axis=0) @ d, atol=1e-9)
+    assert np.all(np.isfinite(r.qd)) and np.all(np.isfinite(r.qdd))
+    assert r.cond.max() < 1e4
+
+
+def _collision_run(normal, first_bead=7):
+    elbow = np.array([IK.elbow_point(q) for q in FREE.q])
+    distmin = IK.settings.distmin
+    plane = plane_for_bead(elbow, BEAD, first_bead, normal, distmin)
+    ik = RoboturbIK(plane=plane)
+    # Start where the free solution starts: the plane is placed for the path, not for Q0.
+    return ik, ik.solve(POSES, TIMES, FREE.q[0]), plane
+
+
+def test_collision_plane_keeps_the_elbow_at_distmin_from_the_7th_bead():
+    ik, r, plane = _collision_run([-1.0, 0.0, 0.0])
+    distmin = ik.settings.distmin
+    assert r.max_closure <= 1e-9
+    assert r.elbow_distance.min() >= distmin - 1e-6
+    first = r.switches[0]
+    assert first[1] == 'collision' and BEAD[first[0]] == 7
+    assert (r.mode[BEAD < 7] == MODE_FREE).all() and (r.mode == MODE_COLLISION).any()
+    # In collision the elbow sits on Distmin; the tool still follows the path.
+    on = r.mode == MODE_COLLISION
+    np.testing.assert_allclose(r.elbow_distance[on], distmin, atol=1e-9)
+    for i in np.flatnonzero(on)[::25]:
+        np.testing.assert_allclose(ik.tool_pose(r.q[i])[:3, 3], POSES[i][:3, 3], atol=1e-9)
+    # The free solution would have crossed Distmin there.
+    free_d = np.array([plane.distance(IK.elbow_point(q)) for q in FREE.q])
+    assert free_d[on].min() < distmin
+
+
+def test_with_a_vertical_plane_joint_2_moves_as_without_it():
+    ik, r, _ = _collision_run([-1.0, 0.0, 0.0])
+    dev = np.abs(r.q[:, 1] - FREE.q[:, 1]).max()
+    others = np.abs(r.q - FREE.q).max(axis=0)
+    # Joint 2 (the shoulder about the rail) does not move at all: the deviation found here is
+    # 6e-13 rad (rounding), against tens of mrad on the joints that carry the avoidance. With
+    # this geometry the tool height fixes joint 2 alone; the elbow's distance to a plane whose
+    # normal is horizontal is adjusted by the rail and joints 3, 4.
+    assert dev < 1e-9
+    assert others[[0, 2, 3]].min() > 1e-2
+
+
+def test_closed_path_three_laps_returns_the_same_joints_where_pinv_drifts():
+    s = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    T0 = IK.tool_pose(Q0)
+    lap = []
+    for a in s:
+        T = T0.copy()
+        T[:3, 3] += [0.05 * math.cos(a) - 0.05, 0.08 * math.sin(a), 0.02 * math.sin(2 * a)]
+        T[:3, :3] = T0[:3, :3] @ Rotation.from_euler('xy', [0.15 * math.sin(a),
+                                                          0.1 * math.cos(a)]).as_matrix()
+        lap.append(T)
+    poses = np.array(lap * 3)
+    t = np.arange(len(poses)) * 0.05
+    r = IK.solve(poses, t, Q0)
+    drift = np.abs(r.q[400:] - r.q[:200]).max()
+    assert drift < 1e-9
+    base = ClassicIK(IK, 'pinv', ka=0.0).solve(poses, r.q[0])
+    pinv_drift = np.abs(base.q[400:] - base.q[:200]).max()
+    assert base.max_pose_error < 1e-9
+    assert pinv_drift > 1e3 * max(drift, 1e-12)
+
+
+@pytest.mark.parametrize('case', ['unreachable', 'cap', 'times', 'limits', 'nan'])
+def test_failures_name_the_point_and_the_reason(case):
+    poses, t = POSES[:50].copy(), TIMES[:50].copy()
+    ik = RoboturbIK()
+    if case == 'unreachable':
+        poses[30, 0, 3] = 2.0
+        with pytest.raises(IKError, match=r'layer 3, point 30: unreachable pose'):
+            ik.solve(poses, t, Q0, layer=3)
+    elif case == 'cap':
+        ik = RoboturbIK(settings=SolverSettings())
+        ik.settings.closure.max_iter = 1
+        ik.settings.closure.tol = 1e-15
+        with pytest.raises(IKError, match=r'point 0: iteration cap reached.*approaching'):
+            ik.solve(poses, t, Q0)
+    elif case == 'times':
+        t[20] = t[19]
+        with pytest.raises(IKError, match=r'point 20: times not strictly increasing'):
+            ik.solve(poses, t, Q0)
+    elif case == 'limits':
+        ik.model.limits['joint_1'].upper = 0.05
+        with pytest.raises(IKError, match=r'joint_1 = .* outside its limits'):
+            ik.solve(poses, t, Q0)
+    else:
+        poses[7, 1, 1] = np.nan
+        with pytest.raises(IKError, match=r'point 7: target pose is not finite'):
+            ik.solve(poses, t, Q0)
