@@ -1,0 +1,259 @@
+"""Surface-surface intersection of two Bézier networks by recursive subdivision (seed 001, §2.2).
+
+Pairs of patches whose control-point boxes overlap may intersect (convex hull property,
+Fig. 2.3); both are split by de Casteljau into four and the overlapping sub-pairs kept, until
+the largest box diagonal is below eps. The centres of the last boxes are the intersection points;
+they are then ordered into closed polylines, also expressed in the (u, v) of the first surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .bezier import BezierNetwork
+from .subdivision_kernel import subdivide_pairs
+
+_CHILD_OFFSETS = np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 0.5], [0.5, 0.5]])
+
+
+@dataclass
+class Loop:
+    """One closed intersection polyline: points (N, 3), parameters on surface A and B (N, 2)."""
+
+    xyz: np.ndarray
+    uv: np.ndarray
+    uv_b: np.ndarray
+    poly_uv: np.ndarray = None   # a decimated (u, v) polygon for inside tests (chord < eps/10)
+
+    @property
+    def closed_gap(self) -> float:
+        return float(np.linalg.norm(self.xyz[0] - self.xyz[-1]))
+
+    @property
+    def max_gap(self) -> float:
+        d = np.linalg.norm(np.diff(np.vstack([self.xyz, self.xyz[:1]]), axis=0), axis=1)
+        return float(d.max())
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(np.diff(np.vstack([self.xyz, self.xyz[:1]]), axis=0),
+                                    axis=1).sum())
+
+
+@dataclass
+class Intersection:
+    """Raw intersection points (box centres) with their (u, v) on A and B, and the loops."""
+
+    xyz: np.ndarray
+    uv_a: np.ndarray
+    uv_b: np.ndarray
+    loops: list[Loop] = field(default_factory=list)
+    levels: int = 0
+    pairs_examined: int = 0
+
+
+def _boxes(nets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Control-point boxes (K, 3) of nets (K, 4, 4, 3) (a loop over the 16 points is faster
+    than a reduction over two inner axes)."""
+    flat = nets.reshape(len(nets), 16, 3)
+    lo, hi = flat[:, 0].copy(), flat[:, 0].copy()
+    for k in range(1, 16):
+        np.minimum(lo, flat[:, k], out=lo)
+        np.maximum(hi, flat[:, k], out=hi)
+    return lo, hi
+
+
+def _overlap(lo_a, hi_a, lo_b, hi_b) -> np.ndarray:
+    # Strict on the extent of the boxes (boxes that only touch along a face are not paired: the
+    # neighbours sharing that face carry the same points), but a flat box (zero thickness,
+    # a planar patch) still meets a box that passes through its plane.
+    strict = (lo_a < hi_b) & (lo_b < hi_a)
+    flat = ((hi_a - lo_a) == 0) | ((hi_b - lo_b) == 0)
+    touch = (lo_a <= hi_b) & (lo_b <= hi_a)
+    return np.all(np.where(flat, touch, strict), axis=-1)
+
+
+def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of patches (flat indices) whose control-point boxes overlap: candidates from a
+    k-d tree of box centres (within the sum of the largest half-diagonals), then the box test."""
+    la, ha = (x.reshape(-1, 3) for x in A.patch_boxes())
+    lb, hb = (x.reshape(-1, 3) for x in B.patch_boxes())
+    if not len(la) or not len(lb):
+        return np.zeros(0, int), np.zeros(0, int)
+    ra = 0.5 * np.linalg.norm(ha - la, axis=1).max()
+    rb = 0.5 * np.linalg.norm(hb - lb, axis=1).max()
+    tb = cKDTree(0.5 * (lb + hb))
+    cand = tb.query_ball_point(0.5 * (la + ha), ra + rb)
+    ia = np.repeat(np.arange(len(la)), [len(c) for c in cand])
+    ib = np.fromiter((j for c in cand for j in c), dtype=int, count=len(ia))
+    ok = _overlap(la[ia], ha[ia], lb[ib], hb[ib])
+    return ia[ok], ib[ok]
+
+
+def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 24,
+              max_points: int = 4_000_000, refine: bool = True) -> Intersection:
+    """Intersection points of A and B to within eps (largest final box diagonal < eps).
+
+    The box centres are then (``refine``) moved onto the intersection curve by a few
+    minimum-norm Gauss-Newton steps on A(u1, v1) = B(u2, v2): where the surfaces meet at a
+    shallow angle the boxes below eps form a band across the curve, and the refined points lie
+    on it (much closer than eps) so they can be ordered into a thin polyline.
+    """
+    if not (np.isfinite(eps) and eps > 0):
+        raise ValueError(f'eps must be positive, got {eps}')
+    ia, ib = _initial_pairs(A, B)
+    na, nb = A.cols - 1, B.cols - 1
+    idx_a = np.arange((A.rows - 1) * na)
+    idx_b = np.arange((B.rows - 1) * nb)
+    uv_a = np.column_stack([idx_a % na, idx_a // na]).astype(float)
+    uv_b = np.column_stack([idx_b % nb, idx_b // nb]).astype(float)
+    xyz, ua, ub, n, examined = subdivide_pairs(
+        np.ascontiguousarray(A.nets.reshape(-1, 4, 4, 3)), uv_a,
+        np.ascontiguousarray(B.nets.reshape(-1, 4, 4, 3)), uv_b, ia.astype(np.int64),
+        ib.astype(np.int64), float(eps), int(max_points), int(max_levels))
+    if n < 0:
+        raise RuntimeError(f'intersection: more than {max_points} points (eps {eps:g} too '
+                           'small for these surfaces?)')
+    xyz, ua, ub = xyz[:n].copy(), ua[:n].copy(), ub[:n].copy()
+    raw = Intersection(xyz, ua, ub, levels=max_levels, pairs_examined=int(examined))
+    if refine and n:
+        # one point per eps-sized cell is enough to follow the curve
+        _, keep = np.unique(_cell_keys(xyz, eps), return_index=True)
+        xyz, ua, ub = refine_points(A, B, ua[keep], ub[keep], xyz[keep], eps)
+    raw.loops = order_loops(xyz, ua, ub, eps)
+    return raw
+
+
+def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.ndarray,
+                  xyz: np.ndarray, eps: float, steps: int = 3):
+    """Gauss-Newton onto A(ua) = B(ub) with the minimum-norm step (the 3 x 4 system
+    [A_u A_v -B_u -B_v] d = B - A); points that move more than a patch are dropped."""
+    ua0, ub0 = ua.copy(), ub.copy()
+    for _ in range(steps):
+        da = A.evaluate(ua[:, 0], ua[:, 1])
+        db = B.evaluate(ub[:, 0], ub[:, 1])
+        r = db.S - da.S
+        J = np.stack([da.Su, da.Sv, -db.Su, -db.Sv], axis=2)            # (N, 3, 4)
+        JJt = J @ J.transpose(0, 2, 1) + 1e-18 * np.eye(3)
+        step = (J.transpose(0, 2, 1) @ np.linalg.solve(JJt, r[:, :, None]))[:, :, 0]
+        ua = ua + step[:, :2]
+        ub = ub + step[:, 2:]
+    pa = A.points(ua[:, 0], ua[:, 1])
+    pb = B.points(ub[:, 0], ub[:, 1])
+    umax_a, vmax_a = A.domain()
+    ok = (np.linalg.norm(pa - pb, axis=1) < 0.01 * eps) \
+        & (np.abs(ua - ua0).max(axis=1) < 1.0) & (np.abs(ub - ub0).max(axis=1) < 1.0) \
+        & (ua[:, 0] >= 0) & (ua[:, 0] <= umax_a) & (ua[:, 1] >= 0) & (ua[:, 1] <= vmax_a)
+    return 0.5 * (pa + pb)[ok], ua[ok], ub[ok]
+
+
+def order_loops(xyz: np.ndarray, uv_a: np.ndarray, uv_b: np.ndarray, eps: float,
+                min_points: int = 8) -> list[Loop]:
+    """Order intersection points into closed polylines.
+
+    Points are thinned to one per eps-sized cell and split into connected components (points
+    closer than 3 eps). Each component is ordered by its angle about its centroid in the (u, v)
+    plane of surface A (a star-shaped loop, as a crater's level contours are); a component that
+    this does not order into a closed polyline with steps <= 3 eps is walked instead from
+    neighbour to nearest neighbour ahead. Components with fewer than ``min_points`` points, or
+    that neither method closes, are dropped.
+    """
+    if len(xyz) == 0:
+        return []
+    _, inverse = np.unique(_cell_keys(xyz, eps), return_inverse=True)
+    inverse = inverse.reshape(-1)
+    cnt = np.bincount(inverse).astype(float)[:, None]
+    P = np.column_stack([np.bincount(inverse, w) for w in xyz.T]) / cnt
+    UA = np.column_stack([np.bincount(inverse, w) for w in uv_a.T]) / cnt
+    UB = np.column_stack([np.bincount(inverse, w) for w in uv_b.T]) / cnt
+    r = 3.0 * eps
+    tree = cKDTree(P)
+    pairs = tree.query_pairs(r, output_type='ndarray')
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P),) * 2)
+    ncomp, label = connected_components(graph, directed=False)
+    loops = []
+    for c in range(ncomp):
+        idx = np.flatnonzero(label == c)
+        if idx.size < min_points:
+            continue
+        order = _angular_order(UA[idx])
+        if order is None or not _closed(P[idx[order]], r):
+            order = _walk(P[idx], r)
+            if order is None:
+                continue
+        k = idx[order]
+        loops.append(Loop(P[k], UA[k], UB[k], _decimate(P[k], UA[k], eps / 10)))
+    loops.sort(key=lambda lp: -lp.length)
+    return loops
+
+
+def _cell_keys(xyz: np.ndarray, size: float) -> np.ndarray:
+    """One int64 key per size-cube cell (for fast 1-D unique)."""
+    c = np.floor(xyz / size).astype(np.int64)
+    c -= c.min(axis=0)
+    span = c.max(axis=0) + 1
+    return (c[:, 0] * span[1] + c[:, 1]) * span[2] + c[:, 2]
+
+
+def _decimate(P: np.ndarray, uv: np.ndarray, tol: float) -> np.ndarray:
+    """Every k-th point of a closed polyline, k as large as keeps each dropped point within tol
+    of the chord (checked), for fast point-in-polygon tests."""
+    n = len(P)
+    for k in (32, 16, 8, 4, 2):
+        if n < 4 * k:
+            continue
+        idx = np.arange(0, n, k)
+        a, b = P[idx], P[np.roll(idx, -1)]
+        worst = 0.0
+        for off in range(1, k):
+            q = P[(idx + off) % n]
+            ab = b - a
+            t = np.clip(np.sum((q - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1),
+                                                                 1e-30), 0, 1)
+            worst = max(worst, float(np.linalg.norm(a + t[:, None] * ab - q, axis=1).max()))
+        if worst <= tol:
+            return uv[idx]
+    return uv
+
+
+def _closed(P: np.ndarray, r: float) -> bool:
+    steps = np.linalg.norm(np.diff(np.vstack([P, P[:1]]), axis=0), axis=1)
+    return bool(steps.max() <= r)
+
+
+def _angular_order(uv: np.ndarray):
+    d = uv - uv.mean(axis=0)
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    return np.argsort(ang, kind='stable')
+
+
+def _walk(P: np.ndarray, r: float):
+    """Nearest-neighbour-ahead chain through all points; None if it does not close."""
+    tree = cKDTree(P)
+    nb = tree.query_ball_point(P, r)
+    used = np.zeros(len(P), dtype=bool)
+    cur = int(np.argmin(P[:, 0]))
+    chain, used[cur], direction = [cur], True, None
+    while True:
+        cand = np.array([k for k in nb[cur] if not used[k]], dtype=int)
+        if cand.size == 0:
+            break
+        d = P[cand] - P[cur]
+        dist = np.linalg.norm(d, axis=1)
+        if direction is not None:
+            ahead = d @ direction > -0.25 * dist
+            if ahead.any():
+                cand, d, dist = cand[ahead], d[ahead], dist[ahead]
+        k = int(np.argmin(dist))
+        step = d[k] / max(dist[k], 1e-300)
+        cur = int(cand[k])
+        used[cur] = True
+        chain.append(cur)
+        direction = step
+    order = np.array(chain)
+    return order if _closed(P[order], r) and len(order) >= 0.5 * len(P) else None

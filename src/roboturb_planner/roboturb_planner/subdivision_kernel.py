@@ -1,0 +1,192 @@
+"""Recursive de Casteljau subdivision of Bézier patch pairs, compiled (numba).
+
+The same method as seed 001, §2.2 describes and intersection.py applies level by level: a pair
+of bicubic patches whose control-point boxes overlap is split (each patch whose box diagonal is
+still >= eps into four) until both diagonals are below eps; the box centres are the points. Here
+each initial pair is refined depth-first with an explicit stack, without temporaries.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _box(net, lo, hi):
+    for k in range(3):
+        lo[k] = net[0, 0, k]
+        hi[k] = net[0, 0, k]
+    for a in range(4):
+        for b in range(4):
+            for k in range(3):
+                v = net[a, b, k]
+                if v < lo[k]:
+                    lo[k] = v
+                if v > hi[k]:
+                    hi[k] = v
+
+
+@njit(cache=True)
+def _overlap(lo_a, hi_a, lo_b, hi_b):
+    for k in range(3):
+        flat = (hi_a[k] - lo_a[k]) == 0.0 or (hi_b[k] - lo_b[k]) == 0.0
+        if flat:
+            if lo_a[k] > hi_b[k] or lo_b[k] > hi_a[k]:
+                return False
+        elif lo_a[k] >= hi_b[k] or lo_b[k] >= hi_a[k]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _split_u(net, lo_out, hi_out):
+    for b in range(4):
+        for k in range(3):
+            p0, p1, p2, p3 = net[0, b, k], net[1, b, k], net[2, b, k], net[3, b, k]
+            a1 = 0.5 * (p0 + p1)
+            bb = 0.5 * (p1 + p2)
+            c2 = 0.5 * (p2 + p3)
+            d = 0.5 * (a1 + bb)
+            e = 0.5 * (bb + c2)
+            f = 0.5 * (d + e)
+            lo_out[0, b, k], lo_out[1, b, k], lo_out[2, b, k], lo_out[3, b, k] = p0, a1, d, f
+            hi_out[0, b, k], hi_out[1, b, k], hi_out[2, b, k], hi_out[3, b, k] = f, e, c2, p3
+
+
+@njit(cache=True)
+def _split_v(net, lo_out, hi_out):
+    for a in range(4):
+        for k in range(3):
+            p0, p1, p2, p3 = net[a, 0, k], net[a, 1, k], net[a, 2, k], net[a, 3, k]
+            a1 = 0.5 * (p0 + p1)
+            bb = 0.5 * (p1 + p2)
+            c2 = 0.5 * (p2 + p3)
+            d = 0.5 * (a1 + bb)
+            e = 0.5 * (bb + c2)
+            f = 0.5 * (d + e)
+            lo_out[a, 0, k], lo_out[a, 1, k], lo_out[a, 2, k], lo_out[a, 3, k] = p0, a1, d, f
+            hi_out[a, 0, k], hi_out[a, 1, k], hi_out[a, 2, k], hi_out[a, 3, k] = f, e, c2, p3
+
+
+@njit(cache=True)
+def _quarters(net, out, ul, uh):
+    """out[0..3] = (u lo, v lo), (u hi, v lo), (u lo, v hi), (u hi, v hi); ul, uh: buffers."""
+    _split_u(net, ul, uh)
+    _split_v(ul, out[0], out[2])
+    _split_v(uh, out[1], out[3])
+
+
+@njit(cache=True)
+def _diag(lo, hi):
+    return math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
+
+
+@njit(cache=True)
+def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth):
+    """Refine the initial pairs (ia[k], ib[k]) of unit patches; returns (xyz, uv_a, uv_b, n,
+    examined) with n the number of points (-1 if more than max_out).
+
+    Stack entries carry both nets, their boxes and (u, v, size); children are tested for
+    overlap before they are pushed."""
+    out_x = np.empty((max_out, 3))
+    out_ua = np.empty((max_out, 2))
+    out_ub = np.empty((max_out, 2))
+    n = 0
+    examined = 0
+    cap = 4 * (2 * max_depth + 4)
+    sa = np.empty((cap, 4, 4, 3))
+    sb = np.empty((cap, 4, 4, 3))
+    box_a = np.empty((cap, 2, 3))
+    box_b = np.empty((cap, 2, 3))
+    sua = np.empty((cap, 3))      # u, v, size
+    sub = np.empty((cap, 3))
+    q = np.empty((4, 4, 4, 3))
+    ul = np.empty((4, 4, 3))
+    uh = np.empty((4, 4, 3))
+    other = np.empty((4, 4, 3))
+    olo = np.empty(3)
+    ohi = np.empty(3)
+    ouv = np.empty(3)
+    lo = np.empty(3)
+    hi = np.empty(3)
+    offs = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
+    min_size = 0.5 ** max_depth
+    for p in range(ia.shape[0]):
+        sa[0] = nets_a[ia[p]]
+        sb[0] = nets_b[ib[p]]
+        _box(sa[0], box_a[0, 0], box_a[0, 1])
+        _box(sb[0], box_b[0, 0], box_b[0, 1])
+        examined += 1
+        if not _overlap(box_a[0, 0], box_a[0, 1], box_b[0, 0], box_b[0, 1]):
+            continue
+        sua[0, 0], sua[0, 1], sua[0, 2] = uv_a[ia[p], 0], uv_a[ia[p], 1], 1.0
+        sub[0, 0], sub[0, 1], sub[0, 2] = uv_b[ib[p], 0], uv_b[ib[p], 1], 1.0
+        top = 1
+        while top > 0:
+            top -= 1
+            da = _diag(box_a[top, 0], box_a[top, 1])
+            db = _diag(box_b[top, 0], box_b[top, 1])
+            if (da < eps and db < eps) or min(sua[top, 2], sub[top, 2]) < min_size:
+                if n >= max_out:
+                    return out_x, out_ua, out_ub, -1, examined
+                for k in range(3):
+                    out_x[n, k] = 0.25 * (box_a[top, 0, k] + box_a[top, 1, k]
+                                          + box_b[top, 0, k] + box_b[top, 1, k])
+                out_ua[n, 0] = sua[top, 0] + 0.5 * sua[top, 2]
+                out_ua[n, 1] = sua[top, 1] + 0.5 * sua[top, 2]
+                out_ub[n, 0] = sub[top, 0] + 0.5 * sub[top, 2]
+                out_ub[n, 1] = sub[top, 1] + 0.5 * sub[top, 2]
+                n += 1
+                continue
+            split_a = da >= eps and (da >= db or db < eps)
+            base = top
+            if split_a:
+                _quarters(sa[base], q, ul, uh)
+                u0, v0, z0 = sua[base, 0], sua[base, 1], sua[base, 2]
+                other[:] = sb[base]
+                olo[:] = box_b[base, 0]
+                ohi[:] = box_b[base, 1]
+                ouv[:] = sub[base]
+                for i in range(4):
+                    _box(q[i], lo, hi)
+                    examined += 1
+                    if not _overlap(lo, hi, olo, ohi):
+                        continue
+                    sa[top] = q[i]
+                    box_a[top, 0] = lo
+                    box_a[top, 1] = hi
+                    sua[top, 0] = u0 + offs[i][0] * z0
+                    sua[top, 1] = v0 + offs[i][1] * z0
+                    sua[top, 2] = 0.5 * z0
+                    sb[top] = other
+                    box_b[top, 0] = olo
+                    box_b[top, 1] = ohi
+                    sub[top] = ouv
+                    top += 1
+            else:
+                _quarters(sb[base], q, ul, uh)
+                u0, v0, z0 = sub[base, 0], sub[base, 1], sub[base, 2]
+                other[:] = sa[base]
+                olo[:] = box_a[base, 0]
+                ohi[:] = box_a[base, 1]
+                ouv[:] = sua[base]
+                for i in range(4):
+                    _box(q[i], lo, hi)
+                    examined += 1
+                    if not _overlap(olo, ohi, lo, hi):
+                        continue
+                    sb[top] = q[i]
+                    box_b[top, 0] = lo
+                    box_b[top, 1] = hi
+                    sub[top, 0] = u0 + offs[i][0] * z0
+                    sub[top, 1] = v0 + offs[i][1] * z0
+                    sub[top, 2] = 0.5 * z0
+                    sa[top] = other
+                    box_a[top, 0] = olo
+                    box_a[top, 1] = ohi
+                    sua[top] = ouv
+                    top += 1
+    return out_x, out_ua, out_ub, n, examined

@@ -1,0 +1,168 @@
+"""Parallel paths, intersection, loops, layers and bad input (seed 001, §2.2-2.5, Algorithm 1)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from roboturb_planner.bezier import BezierNetwork
+from roboturb_planner.geometry import lateral_step
+from roboturb_planner.grid_check import PlanError
+from roboturb_planner.intersection import intersect
+from roboturb_planner.layers import inside
+from roboturb_planner.paths import (PathSettings, find_self_crossing, iso_path, parallel_paths,
+                                    resample)
+from roboturb_planner.planner import WeldParameters, plan_weld
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _plane(n=31, m=31, h=0.005):
+    x, y = np.arange(n) * h, np.arange(m) * h
+    X, Y = np.meshgrid(x, y)
+    return np.stack([X, Y, 0 * X], axis=-1)
+
+
+def _spacings(S, paths):
+    out = []
+    for a, b in zip(paths[:-1], paths[1:]):
+        A, B = S.points(*a.T), S.points(*resample(S, b, 0.0002).T)
+        d, _ = cKDTree(B).query(A[10:-10])
+        out.append(d)
+    return np.concatenate(out)
+
+
+def test_parallel_paths_on_a_plane_are_dc_over_2_apart():
+    S = BezierNetwork.from_grid(_plane())
+    ref = iso_path(S, 'u', 0.0, 0.001)
+    paths, _ = parallel_paths(S, ref, PathSettings(0.003, 0.012), UP, -1.0)
+    if len(paths) < 5:
+        paths, _ = parallel_paths(S, ref, PathSettings(0.003, 0.012), UP, 1.0)
+    assert len(paths) >= 40
+    np.testing.assert_allclose(_spacings(S, paths[:20]), 0.003, rtol=0.01)
+
+
+@pytest.mark.parametrize('outward,case', [((0, 0, 1.0), 'away'), ((0, 0, -1.0), 'towards')])
+def test_spacing_on_cylinders_follows_eq_2_5(outward, case):
+    R, w, dc2 = 0.5, 0.012, 0.003
+    n = 41
+    x = np.linspace(-0.1, 0.1, n)
+    th = np.linspace(-0.2, 0.2, n) / R
+    X, T = np.meshgrid(x, th)
+    S = BezierNetwork.from_grid(np.stack([X, R * np.sin(T), R * np.cos(T)], axis=-1))
+    ref = iso_path(S, 'u', 0.0, 0.001)
+    o = np.array(outward)
+    paths, _ = parallel_paths(S, ref, PathSettings(dc2, w), o, 1.0)
+    if len(paths) < 5:
+        paths, _ = parallel_paths(S, ref, PathSettings(dc2, w), o, -1.0)
+    # R* = 1/k with k = II/I for the normal towards the torch: the outside of the cylinder
+    # bends away (R* = -R), the inside towards it (R* = +R).
+    Rstar = -R if case == 'away' else R
+    expected = float(lateral_step(dc2, w, np.array([Rstar]))[0])
+    assert abs(expected - dc2) > 0.02 * dc2           # the curvature effect is measurable
+    np.testing.assert_allclose(_spacings(S, paths[:20]), expected, rtol=0.01)
+
+
+def test_plane_paraboloid_intersection_is_the_circle():
+    x = np.linspace(-0.1, 0.1, 41)
+    X, Y = np.meshgrid(x, x)
+    plane = BezierNetwork.from_grid(np.stack([X, Y, 0 * X], -1))
+    par = BezierNetwork.from_grid(np.stack([X, Y, (X ** 2 + Y ** 2) / 0.4 - 0.01], -1))
+    eps = 1e-4
+    I = intersect(par, plane, eps)
+    r0 = math.sqrt(0.01 * 0.4)
+    assert abs(r0 - 0.0632) < 1e-4
+    assert len(I.loops) == 1
+    lp = I.loops[0]
+    dist = np.hypot(np.hypot(lp.xyz[:, 0], lp.xyz[:, 1]) - r0, lp.xyz[:, 2])
+    assert dist.max() <= eps
+    raw = np.hypot(np.hypot(I.xyz[:, 0], I.xyz[:, 1]) - r0, I.xyz[:, 2])   # box centres
+    assert raw.max() <= eps
+    assert lp.max_gap <= 3 * eps and lp.closed_gap <= 3 * eps
+    assert abs(lp.length - 2 * math.pi * r0) < 0.01 * r0
+
+
+def _v_reference(S):
+    u = np.linspace(0, 30, 400)
+    v = 0.4 * np.abs(u - 15) + 2.0           # a sharp V opening towards +v
+    return resample(S, np.column_stack([u, v]), 0.001)
+
+
+def test_loops_are_removed_and_would_otherwise_cross():
+    S = BezierNetwork.from_grid(_plane())
+    ref = _v_reference(S)
+    kw = dict(dc_path=0.003, w=0.0, max_paths=8, smooth_window=0.0)
+    without, _ = parallel_paths(S, ref, PathSettings(remove_loops=False, **kw), UP, 1.0)
+    if np.median(without[1][:, 1] - 2.0) < np.median(ref[:, 1] - 2.0):
+        side = -1.0
+    else:
+        side = 1.0
+    without, _ = parallel_paths(S, ref, PathSettings(remove_loops=False, **kw), UP, side)
+    assert any(find_self_crossing(p) is not None for p in without[1:])
+    with_h, cut = parallel_paths(S, ref, PathSettings(remove_loops=True, **kw), UP, side)
+    assert cut > 0
+    assert all(find_self_crossing(p) is None for p in with_h)
+
+
+def _crater_grid(D, sigma=0.02, n=41, h=0.005):
+    x = (np.arange(n) - n // 2) * h
+    X, Y = np.meshgrid(x, x)
+    Z = -D * np.exp(-0.5 * (X ** 2 + Y ** 2) / sigma ** 2)
+    return np.stack([X, Y, Z], -1)
+
+
+def test_layers_fill_a_crater_of_known_depth():
+    D, cd, dc = 0.010, 0.003, 0.006
+    r = plan_weld(_crater_grid(D), WeldParameters(cd=cd, dc=dc, erosion_threshold=2e-4))
+    assert len(r.layers) == math.ceil(D / cd) == 4      # layer k exists while (k-1) cd < D
+    for outer, inner in zip(r.layers[:-1], r.layers[1:]):   # nested boundaries
+        pts = np.vstack([lp.uv for lp in inner.loops])
+        assert inside(outer.loops, pts).all()
+    S = r.eroded
+    l1 = np.vstack([S.points(*b.uv.T) for b in r.layers[0].beads])
+    l2 = [S.points(*b.uv.T) for b in r.layers[1].beads]
+    tree = cKDTree(l1)
+    d = np.concatenate([tree.query(b[5:-5])[0] for b in l2])   # away from the bead ends
+    assert np.all(np.abs(d - dc / 2) <= 0.1 * dc)
+
+
+def test_flat_surface_gives_zero_layers_and_a_warning():
+    r = plan_weld(_plane())
+    assert len(r.layers) == 0 and len(r.plan) == 0
+    assert any('no erosion' in w for w in r.warnings)
+
+
+def test_isolated_holes_are_filled_with_a_warning():
+    G = _crater_grid(0.008)
+    G[10, 12] = np.nan
+    G[20, 21:23] = np.nan
+    r = plan_weld(G)
+    assert any('filled 3 missing points' in w for w in r.warnings)
+    assert np.isfinite(r.grid).all() and len(r.layers) >= 1
+
+
+@pytest.mark.parametrize('mutate,match', [
+    (lambda G: G.__setitem__((0, 5), np.nan), 'NaN on the grid border at rows 0, columns 5'),
+    (lambda G: G.__setitem__((slice(10, 14), slice(10, 14)), np.nan),
+     'hole of 16 missing points .* at rows 10-13, columns 10-13'),
+    (lambda G: G.__setitem__((slice(1, 40), slice(1, 40, 3)), np.nan), r'missing points \('),
+])
+def test_bad_holes_are_rejected_naming_rows_and_columns(mutate, match):
+    G = _crater_grid(0.008)
+    mutate(G)
+    with pytest.raises(PlanError, match=match):
+        plan_weld(G)
+
+
+def test_small_folded_and_bad_parameters_are_rejected():
+    with pytest.raises(PlanError, match='3 x 5 points; at least 4 x 4'):
+        plan_weld(_plane(5, 3))
+    G = _plane()
+    G[12, :, 1], G[13, :, 1] = G[13, :, 1].copy(), G[12, :, 1].copy()   # rows 12, 13 cross
+    with pytest.raises(PlanError, match='folded grid: 30 cells between rows 12-13'):
+        plan_weld(G)
+    with pytest.raises(PlanError, match='dc must be a positive finite number, got -0.006'):
+        plan_weld(_plane(), WeldParameters(dc=-0.006))
+    with pytest.raises(PlanError, match='eps must be a positive finite number, got nan'):
+        plan_weld(_plane(), WeldParameters(eps=float('nan')))
