@@ -24,7 +24,7 @@ def main() -> None:
     ik = RoboturbIK()
     q0 = np.array(ik.model.data['initial'])
     # 15 beads of 0.3 m at 2 mm: 2250 points, about the thesis's 2295-point first layer.
-    poses, t, bead = serpentine_poses(ik.tool_pose(q0), beads=15, dx=0.006)
+    poses, t, bead = serpentine_poses(ik.tool_pose(q0), beads=15, dx=0.004)
     ik.solve(poses[:5], t[:5], q0)                       # load the compiled kernel
     best = None
     for _ in range(5):

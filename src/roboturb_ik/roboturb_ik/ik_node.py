@@ -60,7 +60,7 @@ PARAMS = [
     ParamSpec('long_direction', [0.0, 1.0, 0.0],
               "the region's long direction: the rail follows the tool along it (eq. 7.1)",
               -1.0, 1.0, 3, _nonzero3),
-    ParamSpec('initial_configuration', [0.0, 0.0, -0.5, 1.0, 0.0, 0.0, -0.5],
+    ParamSpec('initial_configuration', [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385],
               'joint values each layer starts from (m, rad)', -10.0, 10.0, 7),
 ]
 

@@ -144,8 +144,9 @@ class RoboturbIK:
         self.elbow_body = self.bi[m.elbow_body]
         self.carriage_body = self.bi[m.joints[0].child]
         lengths = m.data.get('lengths', {})
-        self.reach = sum(float(lengths.get(k, 0.0)) for k in ('a1', 'a2')) + float(
-            np.linalg.norm(m.T_tool[:3, 3]))
+        self.reach = float(np.hypot(sum(float(lengths.get(k, 0.0)) for k in ('a1', 'a2')),
+                                    float(lengths.get('d4', 0.0)))
+                           + np.linalg.norm(m.T_tool[:3, 3]))
         self.shoulder = m.joints[1].origin[:3, 3]
         self._kargs = self._kernel_args()
 

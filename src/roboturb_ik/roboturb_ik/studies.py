@@ -50,10 +50,11 @@ def fourbar_sweep(model: Model, gains, iterations) -> list[dict]:
 
 
 def serpentine_poses(T0: np.ndarray, beads: int = 10, length: float = 0.3, step: float = 0.002,
-                     x0: float = 0.40, dx: float = 0.01, speed: float = 0.025
+                     x0: float = 0.27, dx: float = 0.006, speed: float = 0.025,
+                     tilt: float = 0.1
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A synthetic layer: ``beads`` passes along y (the rail) of ``length`` m, ``dx`` apart in x,
-    alternating direction, a 20 mm wave in z and a +-0.2 rad torch tilt about y; orientation and
+    alternating direction, a 20 mm wave in z and a +-``tilt`` rad torch tilt about y; orientation and
     height from T0. Returns poses (N, 4, 4), times at ``speed`` m/s and the bead number (1..)."""
     poses, t, bead = [], [], []
     time = 0.0
@@ -63,7 +64,7 @@ def serpentine_poses(T0: np.ndarray, beads: int = 10, length: float = 0.3, step:
             T = T0.copy()
             T[0, 3], T[1, 3] = x0 + dx * b, 0.05 + y
             T[2, 3] += 0.02 * math.sin(6 * y)
-            a = 0.2 * math.sin(4 * y)
+            a = tilt * math.sin(4 * y)
             Ry = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0],
                            [-math.sin(a), 0, math.cos(a)]])
             T[:3, :3] = T0[:3, :3] @ Ry

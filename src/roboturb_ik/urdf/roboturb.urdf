@@ -40,7 +40,7 @@
   <joint name="joint_5" type="revolute">
     <parent link="forearm"/>
     <child link="wrist_1"/>
-    <origin xyz="0.3 0 0" rpy="0 0 0"/>
+    <origin xyz="0.3 0 -0.089" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-3" upper="3" velocity="2.5" effort="20"/>
   </joint>
@@ -62,6 +62,6 @@
   <joint name="torch_tip_joint" type="fixed">
     <parent link="wrist_3"/>
     <child link="torch_tip"/>
-    <origin xyz="0.089 0 -0.3" rpy="3.14159265359 0 1.57079632679"/>
+    <origin xyz="0 0 -0.3" rpy="3.14159265359 0 1.57079632679"/>
   </joint>
 </robot>

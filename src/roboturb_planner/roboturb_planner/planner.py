@@ -140,7 +140,11 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
     timing = p.timing()
     parts = []
     if boundary.loops:
-        parts.append(contour_samples(S_e, boundary.loops, outward, timing))
+        lp = boundary.loops[0].uv
+        dd = S_e.evaluate(lp[:, 0], lp[:, 1])
+        t_ref = (dd.Su if direction == 'u' else dd.Sv).mean(axis=0)
+        parts.append(contour_samples(S_e, boundary.loops, outward, timing,
+                                     t_ref / np.linalg.norm(t_ref)))
     for layer in layers:
         if layer.beads:
             parts.append(layer_samples(S_e, layer, z, outward, timing))

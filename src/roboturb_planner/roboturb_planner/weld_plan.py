@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from .bezier import BezierNetwork
 from .layers import Layer
@@ -43,11 +44,22 @@ class _Segment:
     speed: float
     t_dir: np.ndarray | None = None     # welding direction per sample (kept on returns)
     frames: tuple | None = None         # (points, torch axes, directions) before the offset
+    fixed_t: np.ndarray | None = None   # keep this direction (projected on the tangent plane)
+
+
+ORIENTATION_WINDOW = 0.005   # m: the torch follows the surface normal at the bead's scale
 
 
 def _frames(S: BezierNetwork, uv: np.ndarray, outward: np.ndarray):
     d = S.evaluate(uv[:, 0], uv[:, 1])
     n_out = oriented_normals(d, outward)
+    if len(uv) > 3:
+        # pits of a few millimetres would swing the torch from sample to sample: average the
+        # normal along the path over ORIENTATION_WINDOW (one sigma)
+        step = np.linalg.norm(np.diff(d.S, axis=0), axis=1).mean()
+        if step > 0:
+            n_out = gaussian_filter1d(n_out, ORIENTATION_WINDOW / step, axis=0, mode='nearest')
+            n_out /= np.linalg.norm(n_out, axis=1)[:, None]
     tan = path_tangent(uv)
     t = d.Su * tan[:, :1] + d.Sv * tan[:, 1:]
     t -= np.sum(t * n_out, axis=1)[:, None] * n_out
@@ -76,8 +88,11 @@ def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np
             P, n_in, t_dir = (a[::-1].copy() for a in segs[k - 1].frames)
         else:
             P, n_in, t_dir = _frames(S, seg.uv, outward)
+        if seg.fixed_t is not None:
+            t_dir = seg.fixed_t - (n_in @ seg.fixed_t)[:, None] * n_in
+            t_dir /= np.linalg.norm(t_dir, axis=1)[:, None]
         seg.frames = (P, n_in, t_dir)
-        if seg.kind == KIND_RETURN:
+        if seg.kind == KIND_RETURN or seg.fixed_t is not None:
             pass
         elif seg.kind == KIND_TRANSIT and k > 0:
             t0 = segs[k - 1].t_dir[-1]
@@ -129,15 +144,19 @@ def _transit(S: BezierNetwork, a: np.ndarray, b: np.ndarray, step: float) -> np.
     return (1 - w) * a + w * b
 
 
-def contour_samples(S: BezierNetwork, loops, outward: np.ndarray, timing: TimingSettings
-                    ) -> np.ndarray:
-    """Layer 0: each boundary loop traversed once at the contour speed, transits between."""
+def contour_samples(S: BezierNetwork, loops, outward: np.ndarray, timing: TimingSettings,
+                    t_ref: np.ndarray) -> np.ndarray:
+    """Layer 0: each boundary loop traversed once at the contour speed, transits between.
+
+    Along a closed contour the tangent turns a full circle; the torch (round) is not turned
+    with it: the direction kept is ``t_ref`` (the region's long direction) on the tangent plane.
+    """
     segs = []
     for i, lp in enumerate(loops):
         uv = np.vstack([lp.uv, lp.uv[:1]])
         uv = chord_samples(S, uv, timing.delta, timing.max_step, outward)
         if i > 0:
             segs.append(_Segment(_transit(S, segs[-1].uv[-1], uv[0], timing.transit_step),
-                                 KIND_TRANSIT, 0, timing.transit_speed))
-        segs.append(_Segment(uv, KIND_CONTOUR, 0, timing.contour_speed))
+                                 KIND_TRANSIT, 0, timing.transit_speed, fixed_t=t_ref))
+        segs.append(_Segment(uv, KIND_CONTOUR, 0, timing.contour_speed, fixed_t=t_ref))
     return _assemble(S, segs, 0, np.zeros(3), outward, timing)

@@ -48,7 +48,7 @@ class BladeSpec:
     noise: float = 5e-5             # m, laser noise (one sigma, along z)
     dropout: float = 0.0            # fraction of interior points lost (NaN)
     seed: int = 7
-    position: tuple = (0.45, 0.20, -0.22)       # blade frame origin in roboturb_base, m
+    position: tuple = (0.30, 0.25, -0.28)       # blade frame origin in roboturb_base, m
     rpy: tuple = (0.0, 0.0, float(np.pi / 2))   # blade frame orientation (x along the rail)
 
     def validate(self) -> None:

@@ -6,11 +6,12 @@
 #   joint_2  shoulder on the carriage: revolute about y (the rail direction), so with the arm
 #            stretched forward it moves the tool mainly vertically (§7.4);
 #   joint_3  body 3 (length a1 = 150 mm along x): revolute about z;
-#   joint_4  elbow at the end of body 3: revolute about z; body 4 has length a2 = 300 mm;
+#   joint_4  elbow at the end of body 3: revolute about z; body 4 (the forearm) reaches
+#            a2 = 300 mm forward and drops d4 = 89 mm along the elbow axis to the wrist;
 #   joint_5..7 spherical wrist at the end of body 4, axes x, y, z meeting at the wrist centre;
-#   torch_tip: swan-neck torch, d4 = 89 mm forward and a3 = 300 mm down from the wrist centre,
-#            its z axis the torch axis (pointing down, into the surface at q = 0), its x axis
-#            the welding direction (along the rail at q = 0).
+#   torch_tip: a straight torch of length a3 = 300 mm on the wrist's last axis, so the torch
+#            axis passes through the wrist centre; its z axis the torch axis (pointing down,
+#            into the surface at q = 0), its x axis the welding direction (along the rail).
 # The elbow (the point watched for collision, §4.4, Fig. 4.17) is joint_4's centre on body 3.
 # Limits are estimates for the prototype (the seed gives none).
 name: roboturb
@@ -26,16 +27,16 @@ joints:
      limits: {lower: -2.60, upper: 2.60, velocity: 1.5, effort: 80.0}}
   - {name: joint_4, type: R, parent: arm, child: forearm, xyz: [0.150, 0, 0], axis: [0, 0, 1],
      limits: {lower: -2.60, upper: 2.60, velocity: 1.5, effort: 60.0}}
-  - {name: joint_5, type: R, parent: forearm, child: wrist_1, xyz: [0.300, 0, 0], axis: [1, 0, 0],
+  - {name: joint_5, type: R, parent: forearm, child: wrist_1, xyz: [0.300, 0, -0.089], axis: [1, 0, 0],
      limits: {lower: -3.00, upper: 3.00, velocity: 2.5, effort: 20.0}}
   - {name: joint_6, type: R, parent: wrist_1, child: wrist_2, xyz: [0, 0, 0], axis: [0, 1, 0],
      limits: {lower: -1.90, upper: 1.90, velocity: 2.5, effort: 20.0}}
   - {name: joint_7, type: R, parent: wrist_2, child: wrist_3, xyz: [0, 0, 0], axis: [0, 0, 1],
      limits: {lower: -3.00, upper: 3.00, velocity: 2.5, effort: 15.0}}
-tool: {name: torch_tip, parent: wrist_3, xyz: [0.089, 0, -0.300], rpy: [pi, 0, pi/2]}
+tool: {name: torch_tip, parent: wrist_3, xyz: [0, 0, -0.300], rpy: [pi, 0, pi/2]}
 elbow: {body: arm, xyz: [0.150, 0, 0]}
 # A configuration away from singularities (elbow bent, wrist centred), torch pointing down.
-initial: [0.0, 0.0, -0.5, 1.0, 0.0, 0.0, -0.5]
+initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
 # Encoder counts per unit (count/m for joint_1, count/rad for the others) for the .dat scaling
 # of §7 ("scaled to the range of each joint's encoder") and the driver's quantization.
 encoder_counts_per_unit: [200000.0, 162974.66, 162974.66, 162974.66, 81487.33, 81487.33, 81487.33]
