@@ -1,0 +1,384 @@
+"""The simulated joint driver: the PXI controller's stand-in (seed 000, chapter 3).
+
+A trajectory (times, positions, optionally velocities and accelerations) is interpolated as
+joint_trajectory_controller does (quintic with positions, velocities and accelerations, cubic
+with positions and velocities, linear with positions), from the current state to the first
+point; the arm follows it under linearizing control u = D*(q)(qdd_r + Kd de + Kp e) + h* + c*
+(eq. 3.16-3.20; the controller's model * may differ from the plant) or a plain PD with gravity
+compensation; the plant integrates qdd = D^-1 (u - h - c) by RK4 at the control rate. Encoders
+quantize the measured positions. Position, velocity and effort limits and a path tolerance stop
+the arm (it holds its position) with a fault.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+from numba import njit
+
+from .dynamics import ArmModel, forward_dynamics, mass_matrix, rnea, rk4_step
+
+IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
+# status codes of the compiled loop
+RUNNING, DONE, F_POSITION, F_VELOCITY, F_EFFORT, F_TRACKING = 0, 1, 2, 3, 4, 5
+FAULT_TEXT = {F_POSITION: 'position limit', F_VELOCITY: 'velocity limit',
+              F_EFFORT: 'effort limit', F_TRACKING: 'path tolerance (tracking error)'}
+LINEARIZING, PD = 0, 1
+
+
+class TrajectoryRejected(ValueError):
+    """A trajectory the driver refuses; the message gives the reason."""
+
+
+@dataclass
+class Limits:
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def segment_coefficients(t0: float, q0, v0, a0, t1: float, q1, v1, a1, order: int
+                         ) -> np.ndarray:
+    """Polynomial coefficients (6, n), ascending powers of (t - t0), of one segment: quintic
+    (order 5) matching q, v, a at both ends, cubic (3) matching q, v, linear (1)."""
+    T = t1 - t0
+    q0, v0, a0, q1, v1, a1 = (np.asarray(x, float) for x in (q0, v0, a0, q1, v1, a1))
+    c = np.zeros((6, q0.size))
+    if order == 1:
+        c[0], c[1] = q0, (q1 - q0) / T
+    elif order == 3:
+        c[0], c[1] = q0, v0
+        c[2] = (3 * (q1 - q0) - (2 * v0 + v1) * T) / T ** 2
+        c[3] = (2 * (q0 - q1) + (v0 + v1) * T) / T ** 3
+    else:
+        c[0], c[1], c[2] = q0, v0, a0 / 2
+        h = q1 - q0
+        c[3] = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
+        c[4] = (-30 * h + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
+        c[5] = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T ** 2) / (2 * T ** 5)
+    return c
+
+
+@dataclass
+class Plan:
+    """An accepted trajectory as polynomial segments: start times (S + 1,), coefficients
+    (S, 6, n); times in simulated seconds."""
+
+    times: np.ndarray
+    coeffs: np.ndarray
+    final: np.ndarray
+
+    @property
+    def end(self) -> float:
+        return float(self.times[-1])
+
+
+def build_plan(t_start: float, q_now, qd_now, qdd_now, t: np.ndarray, q: np.ndarray,
+               qd: Optional[np.ndarray], qdd: Optional[np.ndarray]) -> Plan:
+    """Segments from the current state (at t_start) through every point (absolute times t)."""
+    n = q.shape[1]
+    order = 5 if (qd is not None and qdd is not None) else (3 if qd is not None else 1)
+    V = qd if qd is not None else np.zeros_like(q)
+    A = qdd if qdd is not None else np.zeros_like(q)
+    times = [t_start]
+    coeffs = []
+    prev = (t_start, np.asarray(q_now, float), np.asarray(qd_now, float),
+            np.asarray(qdd_now, float))
+    for i in range(len(t)):
+        if t[i] <= prev[0] + 1e-12:
+            continue          # a point at or before the current time: already passed
+        coeffs.append(segment_coefficients(prev[0], prev[1], prev[2], prev[3], t[i], q[i], V[i],
+                                           A[i], order))
+        times.append(t[i])
+        prev = (t[i], q[i], V[i], A[i])
+    if not coeffs:
+        coeffs.append(segment_coefficients(t_start, q_now, np.zeros(n), np.zeros(n),
+                                           t_start + 1e-3, q[-1], np.zeros(n), np.zeros(n), 5))
+        times.append(t_start + 1e-3)
+    return Plan(np.array(times), np.array(coeffs), np.asarray(q[-1], float))
+
+
+@njit(cache=True)
+def _reference(times, coeffs, final, t, q, qd, qdd):
+    n = q.shape[0]
+    S = coeffs.shape[0]
+    if t >= times[S]:
+        for j in range(n):
+            q[j] = final[j]
+            qd[j] = 0.0
+            qdd[j] = 0.0
+        return True
+    k = np.searchsorted(times, t, side='right') - 1
+    if k < 0:
+        k = 0
+    x = t - times[k]
+    for j in range(n):
+        c = coeffs[k, :, j]
+        q[j] = c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (c[4] + x * c[5]))))
+        qd[j] = c[1] + x * (2 * c[2] + x * (3 * c[3] + x * (4 * c[4] + x * 5 * c[5])))
+        qdd[j] = 2 * c[2] + x * (6 * c[3] + x * (12 * c[4] + x * 20 * c[5]))
+    return False
+
+
+@njit(cache=True)
+def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr, vr, ar, qm):
+    """Control torque at time t for state (q, qd) (measured through the encoders)."""
+    n = q.shape[0]
+    done = _reference(times, coeffs, final, t, qr, vr, ar)
+    v = np.empty(n)
+    for j in range(n):
+        qm[j] = math.floor(q[j] * counts[j] + 0.5) / counts[j] if counts[j] > 0 else q[j]
+        v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
+    if mode == LINEARIZING:
+        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
+                 qm, qd, v)
+    else:
+        zero = np.zeros(n)
+        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
+                 qm, zero, zero)                      # gravity compensation
+        for j in range(n):
+            u[j] += M0[j] * (kp[j] * (qr[j] - qm[j]) + kd[j] * (vr[j] - qd[j]))
+    return u, done
+
+
+@njit(cache=True)
+def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd, M0,
+              lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous):
+    """Advance ``steps`` control steps from simulated time t (state q, qd changed in place).
+
+    The digital controller (continuous = False) holds its torque over each step (zero-order
+    hold) while RK4 integrates the plant; continuous = True evaluates the control law in every
+    RK4 stage (an ideal continuous-time controller, for validation against the analytic error
+    dynamics). Returns (status, steps done, time); out_u: last torques; out_err: max |e|."""
+    n = q.shape[0]
+    qr = np.empty(n)
+    vr = np.empty(n)
+    ar = np.empty(n)
+    qm = np.empty(n)
+    reached = False
+    P = plant
+    for s in range(steps):
+        u, done = _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
+                           qr, vr, ar, qm)
+        for j in range(n):
+            e = qr[j] - qm[j]
+            if abs(e) > out_err[j]:
+                out_err[j] = abs(e)
+            if abs(e) > tol[j]:
+                return F_TRACKING, s, t
+            out_u[j] = u[j]
+            if abs(u[j]) > emax[j]:
+                return F_EFFORT, s, t
+        if continuous:
+            k1q = qd.copy()
+            k1v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
+            q2, v2 = q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v
+            u2, _ = _control(t + 0.5 * dt, q2, v2, times, coeffs, final, ctrl, mode, kp, kd,
+                             M0, counts, qr, vr, ar, qm)
+            k2v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
+            q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * k2v
+            u3, _ = _control(t + 0.5 * dt, q3, v3, times, coeffs, final, ctrl, mode, kp, kd,
+                             M0, counts, qr, vr, ar, qm)
+            k3v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
+            q4, v4 = q + dt * v3, qd + dt * k3v
+            u4, _ = _control(t + dt, q4, v4, times, coeffs, final, ctrl, mode, kp, kd, M0,
+                             counts, qr, vr, ar, qm)
+            k4v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
+            qn = q + dt / 6.0 * (k1q + 2 * v2 + 2 * v3 + v4)
+            vn = qd + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        else:
+            qn, vn = rk4_step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u, dt)
+        for j in range(n):
+            q[j] = qn[j]
+            qd[j] = vn[j]
+        t += dt
+        for j in range(n):
+            if q[j] < lower[j] or q[j] > upper[j]:
+                return F_POSITION, s + 1, t
+            if abs(qd[j]) > vmax[j]:
+                return F_VELOCITY, s + 1, t
+        if done:
+            reached = True
+    return (DONE if reached else RUNNING), steps, t
+
+
+@dataclass
+class DriverSettings:
+    """Control and safety settings of the driver."""
+
+    control_rate: float = 1000.0           # Hz, simulated
+    controller: str = 'linearizing'        # or 'pd'
+    kp: float = 400.0                      # 1/s^2 (error dynamics e'' + kd e' + kp e = 0)
+    kd: float = 40.0                       # 1/s
+    path_tolerance: float = 0.05           # m or rad, per joint
+    encoders: bool = True
+    controller_mass_error: float = 0.0     # the controller's masses = plant's x (1 + this)
+    continuous: bool = False               # control law in every RK4 stage (validation only)
+
+
+class JointDriver:
+    """The driver's state machine around the compiled control loop (simulated time)."""
+
+    def __init__(self, plant: ArmModel, limits: Limits, counts: Optional[np.ndarray] = None,
+                 settings: Optional[DriverSettings] = None,
+                 q0: Optional[Sequence[float]] = None) -> None:
+        self.plant = plant
+        self.settings = settings or DriverSettings()
+        self.limits = limits
+        n = plant.n
+        self.counts = np.zeros(n) if counts is None else np.asarray(counts, float)
+        self.q = np.zeros(n) if q0 is None else np.asarray(q0, float).copy()
+        self.qd = np.zeros(n)
+        self.u = np.zeros(n)
+        self.t = 0.0
+        self.state = IDLE
+        self.last_error = ''
+        self.plan: Optional[Plan] = None
+        self.held: Optional[Plan] = None
+        self.hold_since = 0.0
+        self.max_err = np.zeros(n)
+        self.sq_err = 0.0
+        self.err_samples = 0
+        self.configure(self.settings)
+        self._hold_here()
+        self.state = IDLE
+
+    def configure(self, settings: DriverSettings) -> None:
+        self.settings = settings
+        ctrl = self.plant.scaled(np.full(self.plant.n, 1.0 + settings.controller_mass_error))
+        self._plant = self.plant.arrays()
+        self._ctrl = ctrl.arrays()
+        self._M0 = np.diag(mass_matrix(ctrl, self.q)).copy()
+
+    @property
+    def names(self) -> list[str]:
+        return self.plant.names
+
+    def measured(self) -> np.ndarray:
+        """Encoder positions (quantized when counts are set)."""
+        c = self.counts
+        return np.where(c > 0, np.floor(self.q * c + 0.5) / np.where(c > 0, c, 1), self.q)
+
+    # --- trajectories ------------------------------------------------------------------------
+    def validate(self, names: Sequence[str], t: np.ndarray, q: np.ndarray,
+                 qd: Optional[np.ndarray], start: float) -> None:
+        """Raise TrajectoryRejected with the reason (the motion in progress is unchanged)."""
+        if list(names) != list(self.names):
+            raise TrajectoryRejected(f'joint names {list(names)} are not {self.names}')
+        if len(t) == 0:
+            raise TrajectoryRejected('trajectory has no points')
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))
+                and (qd is None or np.all(np.isfinite(qd)))):
+            raise TrajectoryRejected('trajectory has non-finite values')
+        if np.any(np.diff(t) <= 0):
+            k = int(np.argmax(np.diff(t) <= 0)) + 1
+            raise TrajectoryRejected(f'time_from_start not strictly increasing at point {k}')
+        if qd is not None and np.any(np.abs(qd[-1]) > 1e-9):
+            raise TrajectoryRejected('the last point has a non-zero velocity')
+        if start + t[-1] <= self.t:
+            raise TrajectoryRejected(f'the trajectory ended at {start + t[-1]:.3f} s, '
+                                     f'before now ({self.t:.3f} s)')
+        L = self.limits
+        for k, name in enumerate(self.names):
+            lo, hi = q[:, k].min(), q[:, k].max()
+            if lo < L.lower[k] or hi > L.upper[k]:
+                raise TrajectoryRejected(f'{name} leaves its position limits '
+                                         f'[{L.lower[k]}, {L.upper[k]}] (range {lo:.4f} .. '
+                                         f'{hi:.4f})')
+            if qd is not None and np.abs(qd[:, k]).max() > L.velocity[k]:
+                raise TrajectoryRejected(f'{name} velocity {np.abs(qd[:, k]).max():.4f} above '
+                                         f'its limit {L.velocity[k]}')
+
+    def accept(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None) -> None:
+        """Replace the current motion (joint_trajectory_controller semantics); ``start`` is the
+        absolute simulated time of time_from_start = 0 (None: now)."""
+        start = self.t if start is None else start
+        t = np.asarray(t, float)
+        q = np.asarray(q, float)
+        qd = None if qd is None else np.asarray(qd, float)
+        qdd = None if qdd is None else np.asarray(qdd, float)
+        self.validate(names, t, q, qd, start)
+        ref_q, ref_v, ref_a = self.reference()
+        self.plan = build_plan(self.t, ref_q, ref_v, ref_a, start + t, q, qd, qdd)
+        self.state = EXECUTING
+        self.last_error = ''
+        self.max_err[:] = 0.0
+        self.sq_err, self.err_samples = 0.0, 0
+
+    def reference(self):
+        qr, vr, ar = (np.zeros(self.plant.n) for _ in range(3))
+        if self.plan is None:
+            return self.q.copy(), np.zeros(self.plant.n), np.zeros(self.plant.n)
+        _reference(self.plan.times, self.plan.coeffs, self.plan.final, self.t, qr, vr, ar)
+        return qr, vr, ar
+
+    def _hold_here(self) -> None:
+        n = self.plant.n
+        q = self.measured()
+        self.plan = Plan(np.array([self.t, self.t + 1e-6]), np.zeros((1, 6, n)), q.copy())
+        self.plan.coeffs[0, 0] = q
+
+    def stop(self) -> str:
+        if self.state == EXECUTING:
+            self.held = self.plan
+            self.hold_since = self.t
+        self._hold_here()
+        if self.state != FAULT:
+            self.state = HOLDING
+        return 'holding position'
+
+    def start(self) -> str:
+        if self.state == FAULT:
+            raise TrajectoryRejected(f'in fault ({self.last_error}); send a new trajectory')
+        if self.state != HOLDING or self.held is None:
+            raise TrajectoryRejected(f'nothing to resume (state {self.state})')
+        # resume: the held plan shifted by the time spent holding, from the current state
+        shift = self.t - self.hold_since
+        held = self.held
+        self.held = None
+        times = held.times + shift
+        plan = Plan(times, held.coeffs.copy(), held.final)
+        self.plan = plan
+        self.state = EXECUTING
+        return f'resumed, {plan.end - self.t:.3f} s left'
+
+    # --- simulation --------------------------------------------------------------------------
+    def advance(self, duration: float) -> None:
+        """Run the control loop for ``duration`` simulated seconds."""
+        s = self.settings
+        dt = 1.0 / s.control_rate
+        steps = int(round(duration / dt))
+        if steps <= 0:
+            return
+        L = self.limits
+        n = self.plant.n
+        kp, kd = np.full(n, s.kp), np.full(n, s.kd)
+        tol = np.full(n, s.path_tolerance) if self.state == EXECUTING else np.full(n, np.inf)
+        counts = self.counts if s.encoders else np.zeros(n)
+        err = self.max_err.copy()
+        status, done, self.t = run_steps(
+            steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
+            self.plan.final, self._plant, self._ctrl, LINEARIZING if s.controller ==
+            'linearizing' else PD, kp, kd, self._M0, L.lower, L.upper, L.velocity, L.effort,
+            tol, counts, self.u, err, s.continuous)
+        if self.state == EXECUTING:
+            self.max_err = err
+            qr, _, _ = self.reference()
+            e = qr - self.measured()
+            self.sq_err += float(e @ e)
+            self.err_samples += 1
+        if status in FAULT_TEXT:
+            self.last_error = (f'{FAULT_TEXT[status]} at t = {self.t:.3f} s; holding '
+                               f'(q = {np.round(self.q, 4).tolist()})')
+            self.state = FAULT
+            self._hold_here()
+        elif status == DONE and self.state == EXECUTING:
+            self.state = IDLE
+
+    @property
+    def rms_error(self) -> float:
+        return math.sqrt(self.sq_err / max(self.err_samples, 1) / self.plant.n)

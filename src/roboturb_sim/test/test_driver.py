@@ -1,0 +1,180 @@
+"""Linearizing control (seed 000, eq. 3.16-3.20) and the driver's safety (issue 5)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from roboturb_ik.models import load_model
+from roboturb_sim.driver import (EXECUTING, FAULT, HOLDING, IDLE, DriverSettings, JointDriver,
+                                 Limits, Plan, TrajectoryRejected)
+from roboturb_sim.dynamics import janus_model, roboturb_model
+
+KP, KD = 0.063165, 0.402124          # the seed's gains (ts = 25 s, xi = 0.8)
+
+
+def _janus_step(ref_deg, settings, model=None, duration=50.0):
+    m = janus_model()
+    L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 10.0), np.full(2, 1e3))
+    d = JointDriver(m, L, settings=settings)
+    if model is not None:
+        d._ctrl = model.arrays()
+    qr = np.radians(ref_deg)
+    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
+    d.plan.coeffs[0, 0] = qr
+    d.state = EXECUTING
+    w = math.sqrt(KP)
+    z = KD / (2 * w)
+    wd = w * math.sqrt(1 - z * z)
+    dev, e25 = 0.0, None
+    for _ in range(int(duration / 0.01)):
+        d.advance(0.01)
+        t = d.t
+        ea = qr * math.exp(-z * w * t) * (math.cos(wd * t) + z / math.sqrt(1 - z * z)
+                                          * math.sin(wd * t))
+        dev = max(dev, float(np.abs(qr - d.q - ea).max()))
+        if e25 is None and t >= 25.0 - 1e-9:
+            e25 = np.abs(qr - d.q) / np.abs(qr).max()
+    return dev, e25
+
+
+@pytest.mark.parametrize('ref', [(10, 10), (90, 0)])
+def test_exact_model_gives_the_designed_error_dynamics(ref):
+    s = DriverSettings(kp=KP, kd=KD, path_tolerance=10, encoders=False, continuous=True)
+    dev, e25 = _janus_step(ref, s)
+    assert dev < 1e-6                       # e'' + Kd e' + Kp e = 0, analytic
+    assert e25.max() < 0.02                 # settled (2 %) by ts = 25 s, as the seed reports
+
+
+def _janus_run(kw, kp, kd, steps=300):
+    m = janus_model()
+    L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 100.0), np.full(2, 1e4))
+    d = JointDriver(m, L, settings=DriverSettings(kp=kp, kd=kd, path_tolerance=100,
+                                                  encoders=False, continuous=True, **kw))
+    qr = np.radians([90, 0])
+    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
+    d.plan.coeffs[0, 0] = qr
+    d.state = EXECUTING
+    out = []
+    for _ in range(steps):
+        d.advance(0.01)
+        out.append(d.q.copy())
+    return np.array(out)
+
+
+def test_mass_errors_degrade_the_response_and_the_plain_pd_is_worse():
+    """Deviation from the designed response (90 deg step of joint 1).
+
+    With the seed's soft gains (ts = 25 s) the loop stiffness D* Kp is about 0.01 N m/rad, so
+    a 20 % error in the model's gravity torque (about 1.6 N m) cannot be held: the arm falls
+    (several rad off), while the plain PD with exact gravity compensation stays within 1 rad.
+    With stiff gains (Kp = 400, Kd = 40) the same +-20 % errors stay under 0.06 rad and the
+    plain PD is more than ten times further off."""
+    soft = {k: _janus_step((90, 0), DriverSettings(kp=KP, kd=KD, path_tolerance=100,
+                                                   encoders=False, continuous=True, **kw))[0]
+            for k, kw in [('+20', {'controller_mass_error': 0.2}),
+                          ('-20', {'controller_mass_error': -0.2}), ('pd', {'controller': 'pd'})]}
+    assert min(soft['+20'], soft['-20']) > 1.0
+    assert 0.05 < soft['pd'] < 1.0
+    exact = _janus_run({}, 400.0, 40.0)
+    dev = {k: np.abs(_janus_run(kw, 400.0, 40.0) - exact).max()
+           for k, kw in [('+20', {'controller_mass_error': 0.2}),
+                         ('-20', {'controller_mass_error': -0.2}), ('pd', {'controller': 'pd'})]}
+    assert max(dev['+20'], dev['-20']) < 0.07
+    assert dev['pd'] > 10 * max(dev['+20'], dev['-20'])
+
+
+KIN = load_model('roboturb')
+LIM = Limits(*(np.array([getattr(KIN.limits[j.name], a) for j in KIN.joints])
+               for a in ('lower', 'upper', 'velocity', 'effort')))
+COUNTS = np.array(KIN.data['encoder_counts_per_unit'], float)
+Q0 = np.array(KIN.data['initial'])
+
+
+def _roboturb_driver(**kw):
+    limits = Limits(LIM.lower.copy(), LIM.upper.copy(), LIM.velocity.copy(), LIM.effort.copy())
+    return JointDriver(roboturb_model(), limits, COUNTS, DriverSettings(**kw), Q0)
+
+
+def _smooth(duration=4.0, n=81, amp=0.15):
+    t = np.linspace(0.5, duration, n)
+    s = (t - t[0]) / (t[-1] - t[0])
+    blend = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5          # zero velocity at both ends
+    dblend = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / (t[-1] - t[0])
+    dd = (60 * s - 180 * s ** 2 + 120 * s ** 3) / (t[-1] - t[0]) ** 2
+    offs = amp * np.array([0.5, 0.3, -1, 1, 0.8, -0.6, 1])
+    return t, Q0 + blend[:, None] * offs, dblend[:, None] * offs, dd[:, None] * offs
+
+
+def test_roboturb_tracks_a_smooth_trajectory_with_encoders():
+    d = _roboturb_driver()
+    t, q, qd, qdd = _smooth()
+    d.accept(KIN.joint_names, t, q, qd, qdd)
+    for _ in range(500):
+        d.advance(0.01)
+    assert d.state == IDLE, d.last_error
+    # stated bound: 2e-4 (m or rad) with quantized encoders and the digital (ZOH) controller
+    assert d.max_err.max() < 2e-4
+    assert np.abs(d.q - q[-1]).max() < 1e-4
+
+
+@pytest.mark.parametrize('mutate,match', [
+    (lambda a: a.update(names=list(reversed(KIN.joint_names))), 'joint names'),
+    (lambda a: a.update(t=a['t'][:0], q=a['q'][:0], qd=None, qdd=None), 'no points'),
+    (lambda a: a['t'].__setitem__(5, a['t'][4]), 'not strictly increasing at point 5'),
+    (lambda a: a['qd'].__setitem__(-1, 0.1), 'non-zero velocity'),
+    (lambda a: a['q'].__setitem__((3, 0), np.nan), 'non-finite'),
+    (lambda a: a['q'].__setitem__((10, 3), 9.0), 'joint_4 leaves its position limits'),
+    (lambda a: a.update(start=-100.0), 'ended'),
+])
+def test_invalid_trajectories_are_rejected_and_the_motion_continues(mutate, match):
+    ref = _roboturb_driver()
+    d = _roboturb_driver()
+    t, q, qd, qdd = _smooth()
+    for drv in (ref, d):
+        drv.accept(KIN.joint_names, t, q, qd, qdd)
+        drv.advance(1.0)
+    t2, q2, qd2, qdd2 = _smooth(amp=-0.1)
+    args = dict(names=list(KIN.joint_names), t=t2.copy(), q=q2.copy(), qd=qd2.copy(),
+                qdd=qdd2.copy(), start=None)
+    mutate(args)
+    with pytest.raises(TrajectoryRejected, match=match):
+        d.accept(args['names'], args['t'], args['q'], args['qd'], args['qdd'], args['start'])
+    ref.advance(1.0)
+    d.advance(1.0)
+    assert d.state == EXECUTING
+    np.testing.assert_array_equal(d.q, ref.q)
+
+
+def test_a_limit_crossing_holds_the_arm_and_faults():
+    d = _roboturb_driver()
+    d.limits.upper[0] = Q0[0] + 0.02            # the rail may move only 2 cm
+    t, q, qd, qdd = _smooth()
+    d.limits.upper[0] = 10.0
+    d.accept(KIN.joint_names, t, q, qd, qdd)
+    d.limits.upper[0] = Q0[0] + 0.02
+    for _ in range(400):
+        d.advance(0.01)
+    assert d.state == FAULT and 'position limit' in d.last_error
+    held = d.q.copy()
+    for _ in range(100):
+        d.advance(0.01)
+    assert np.abs(d.q - held).max() < 5e-3 and np.abs(d.qd).max() < 1e-2
+
+
+def test_stop_holds_and_start_resumes():
+    d = _roboturb_driver()
+    t, q, qd, qdd = _smooth()
+    d.accept(KIN.joint_names, t, q, qd, qdd)
+    d.advance(1.5)
+    d.stop()
+    assert d.state == HOLDING
+    d.advance(1.0)
+    at_stop = d.q.copy()
+    d.advance(1.0)
+    assert np.abs(d.q - at_stop).max() < 1e-3
+    d.start()
+    assert d.state == EXECUTING
+    for _ in range(600):
+        d.advance(0.01)
+    assert d.state == IDLE and np.abs(d.q - q[-1]).max() < 1e-4

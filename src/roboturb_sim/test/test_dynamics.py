@@ -1,0 +1,53 @@
+"""Lagrange-Euler vs Newton-Euler, the 2-link closed form and energy (seed 000, chapter 2)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from roboturb_sim.dynamics import (energy, inverse_dynamics, janus_model, lagrange_euler,
+                                   mass_matrix, roboturb_model, simulate_free)
+
+RNG = np.random.default_rng(42)
+
+
+@pytest.mark.parametrize('model', [janus_model(), roboturb_model()], ids=['janus', 'roboturb'])
+def test_lagrange_euler_equals_newton_euler(model):
+    for _ in range(5):
+        q, qd, qdd = (RNG.normal(size=model.n) for _ in range(3))
+        D, h, c = lagrange_euler(model, q, qd)
+        tau = inverse_dynamics(model, q, qd, qdd)
+        assert np.abs(D @ qdd + h + c - tau).max() <= 1e-9 * np.abs(tau).max()
+        np.testing.assert_allclose(mass_matrix(model, q), D, atol=1e-12)
+
+
+def test_two_link_closed_form_of_section_2_2_5():
+    m = janus_model()
+    m1, m2, l1, l2, h1, h2, g = 3.0, 1.0, 0.3, 0.125, 0.07, 0.05, 9.81
+    for _ in range(5):
+        q, qd = RNG.normal(size=2), RNG.normal(size=2)
+        D, h, c = lagrange_euler(m, q, qd)
+        C1, C2, S2, C12 = math.cos(q[0]), math.cos(q[1]), math.sin(q[1]), math.cos(q.sum())
+        d22 = m2 * l2 ** 2 / 3 + m2 * h2 ** 2 / 12
+        D_cf = [[m1 * l1 ** 2 / 3 + m1 * h1 ** 2 / 12 + d22 + m2 * l1 ** 2 + m2 * l1 * l2 * C2,
+                 d22 + m2 * l1 * l2 * C2 / 2], [d22 + m2 * l1 * l2 * C2 / 2, d22]]
+        h_cf = [-m2 * l1 * l2 * S2 * qd[0] * qd[1] - m2 * l1 * l2 * S2 / 2 * qd[1] ** 2,
+                m2 * l1 * l2 * S2 / 2 * qd[0] ** 2]
+        c_cf = [m1 * g * l1 * C1 / 2 + m2 * g * l2 * C12 / 2 + m2 * g * l1 * C1,
+                m2 * g * l2 * C12 / 2]
+        np.testing.assert_allclose(D, D_cf, atol=1e-12)
+        np.testing.assert_allclose(h, h_cf, atol=1e-12)
+        np.testing.assert_allclose(c, c_cf, atol=1e-12)
+
+
+def test_janus_double_pendulum_conserves_energy():
+    """RK4 at the driver's 1 kHz: energy within 1e-6 of the largest kinetic energy over 50 s
+    (at the seed's T = 0.01 s RK4 drifts by about 2 %: the driver integrates at 1 kHz)."""
+    m = janus_model()
+    t, Q, QD = simulate_free(m, [0.0, 0.0], [0.0, 0.0], 50.0, 0.001)
+    idx = range(0, len(t), 250)
+    E = np.array([energy(m, Q[k], QD[k]) for k in idx])
+    KE = max(0.5 * QD[k] @ mass_matrix(m, Q[k]) @ QD[k] for k in idx)
+    assert KE > 1.0                                   # it really swings
+    assert np.abs(E - E[0]).max() <= 1e-6 * KE
+    assert Q[:, 0].min() < -1.0                       # it falls through the bottom
