@@ -1,13 +1,10 @@
 """Fixtures for the cross-process tests: an isolated domain and a process group torn down after."""
 
-import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from roboturb_graph import DomainLease, NodeProcess, ros_env  # noqa: E402
+from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env
 
 
 @pytest.fixture

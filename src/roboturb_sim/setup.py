@@ -11,6 +11,7 @@ here = os.path.dirname(os.path.abspath(__file__))
 EXECUTABLES = [
     ('surface_measurement_node', 'surface_measurement_node'),
     ('joint_driver_node', 'joint_driver_node'),
+    ('main_job', 'main_job'),
 ]
 console_scripts = [f'{exe} = {package_name}.{module}:main' for exe, module in EXECUTABLES
                    if os.path.exists(os.path.join(here, package_name, module + '.py'))]

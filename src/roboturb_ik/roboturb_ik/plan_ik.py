@@ -43,8 +43,8 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
                  q_init: np.ndarray) -> list[LayerSolution]:
     """Solve each named layer from q_init; raises IKError naming layer, point, reason.
 
-    The first and last point of each layer get zero velocity and acceleration: the torch
-    starts and stops there.
+    The torch stands still at the first and last point and at every dwell (turn-around, arc
+    on/off): those points get zero velocity and acceleration.
     """
     out = []
     for layer in layers:
@@ -52,10 +52,14 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
         if rows.size < 2:
             raise IKError(f'the plan has {rows.size} points in this layer', layer=layer)
         t0 = time.perf_counter()
-        r = ik.solve(plan_poses(plan[rows]), plan['t'][rows].astype(float), q_init, layer=layer)
-        for a in (r.qd, r.qdd):
-            a[0] = 0.0
-            a[-1] = 0.0
+        poses = plan_poses(plan[rows])
+        r = ik.solve(poses, plan['t'][rows].astype(float), q_init, layer=layer)
+        # the torch stands still at the layer's ends and during each dwell (two samples at the
+        # same place): zero velocity and acceleration there, velocities elsewhere by differences
+        still = np.flatnonzero(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1) < 1e-9)
+        stop = np.unique(np.concatenate([[0, len(rows) - 1], still, still + 1]))
+        r.qd[stop] = 0.0
+        r.qdd[stop] = 0.0
         out.append(LayerSolution(layer, rows, r, time.perf_counter() - t0))
     return out
 

@@ -21,42 +21,42 @@
     <child link="shoulder"/>
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.4" upper="1.4" velocity="1.5" effort="120"/>
+    <limit lower="-1.4" upper="1.4" velocity="4" effort="120"/>
   </joint>
   <joint name="joint_3" type="revolute">
     <parent link="shoulder"/>
     <child link="arm"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" velocity="1.5" effort="80"/>
+    <limit lower="-2.6" upper="2.6" velocity="4" effort="80"/>
   </joint>
   <joint name="joint_4" type="revolute">
     <parent link="arm"/>
     <child link="forearm"/>
     <origin xyz="0.15 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.6" upper="2.6" velocity="1.5" effort="60"/>
+    <limit lower="-2.6" upper="2.6" velocity="4" effort="60"/>
   </joint>
   <joint name="joint_5" type="revolute">
     <parent link="forearm"/>
     <child link="wrist_1"/>
     <origin xyz="0.3 0 -0.089" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-3" upper="3" velocity="2.5" effort="20"/>
+    <limit lower="-3" upper="3" velocity="4" effort="20"/>
   </joint>
   <joint name="joint_6" type="revolute">
     <parent link="wrist_1"/>
     <child link="wrist_2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.9" upper="1.9" velocity="2.5" effort="20"/>
+    <limit lower="-1.9" upper="1.9" velocity="4" effort="20"/>
   </joint>
   <joint name="joint_7" type="revolute">
     <parent link="wrist_2"/>
     <child link="wrist_3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" velocity="2.5" effort="15"/>
+    <limit lower="-3" upper="3" velocity="4" effort="15"/>
   </joint>
   <link name="torch_tip"/>
   <joint name="torch_tip_joint" type="fixed">

@@ -53,7 +53,8 @@ class ParamSpec:
 
     def validate(self, value: Any) -> Optional[str]:
         """The reason the value is rejected, or None."""
-        values = value if isinstance(value, (list, tuple)) else [value]
+        is_seq = hasattr(value, '__len__') and not isinstance(value, (str, bytes))
+        values = list(value) if is_seq else [value]
         if self.length is not None and isinstance(self.default, list) and \
                 len(values) != self.length:
             return f'{self.name} needs {self.length} values, got {len(values)}'

@@ -93,9 +93,16 @@ def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],
             lo[~ins] = mid[~ins]
     beads = []
     for k, seg, head, tail in runs:
+        # the end on the boundary replaces a path point that is closer than half a step
         if head >= 0:
+            if len(seg) > 2 and np.linalg.norm(seg[0] - hi[head]) < \
+                    0.5 * np.linalg.norm(seg[1] - seg[0]):
+                seg = seg[1:]
             seg = np.vstack([hi[head], seg])
         if tail >= 0:
+            if len(seg) > 2 and np.linalg.norm(seg[-1] - hi[tail]) < \
+                    0.5 * np.linalg.norm(seg[-1] - seg[-2]):
+                seg = seg[:-1]
             seg = np.vstack([seg, hi[tail]])
         if np.linalg.norm(np.diff(seg, axis=0), axis=1).sum() >= min_length_uv:
             beads.append(Bead(k, seg))

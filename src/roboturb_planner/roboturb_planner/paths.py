@@ -222,4 +222,10 @@ def chord_samples(S: BezierNetwork, uv: np.ndarray, delta: float, max_step: floa
         ts.append(min(ts[-1] + step, float(last)))
     t = np.array(ts)
     idx = np.arange(len(uv))
-    return np.column_stack([np.interp(t, idx, uv[:, 0]), np.interp(t, idx, uv[:, 1])])
+    out = np.column_stack([np.interp(t, idx, uv[:, 0]), np.interp(t, idx, uv[:, 1])])
+    if len(t) > 2:
+        P = S.points(out[-3:, 0], out[-3:, 1])
+        if np.linalg.norm(P[2] - P[1]) < 0.3 * np.linalg.norm(P[1] - P[0]):
+            # no sliver of a step at the end: the last interior sample moves back, halfway
+            out = np.vstack([out[:-2], 0.5 * (out[-3] + out[-1]), out[-1:]])
+    return out

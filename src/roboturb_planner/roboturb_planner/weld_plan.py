@@ -47,7 +47,7 @@ class _Segment:
     fixed_t: np.ndarray | None = None   # keep this direction (projected on the tangent plane)
 
 
-ORIENTATION_WINDOW = 0.005   # m: the torch follows the surface normal at the bead's scale
+ORIENTATION_WINDOW = 0.015   # m: the torch follows the surface normal at the bead's scale
 
 
 def _frames(S: BezierNetwork, uv: np.ndarray, outward: np.ndarray):
@@ -62,6 +62,13 @@ def _frames(S: BezierNetwork, uv: np.ndarray, outward: np.ndarray):
             n_out /= np.linalg.norm(n_out, axis=1)[:, None]
     tan = path_tangent(uv)
     t = d.Su * tan[:, :1] + d.Sv * tan[:, 1:]
+    norm = np.linalg.norm(t, axis=1)
+    ok = norm > 0
+    t[ok] /= norm[ok, None]
+    if len(uv) > 3:
+        step = np.linalg.norm(np.diff(d.S, axis=0), axis=1).mean()
+        if step > 0:    # the welding direction at the bead's scale too
+            t = gaussian_filter1d(t, ORIENTATION_WINDOW / step, axis=0, mode='nearest')
     t -= np.sum(t * n_out, axis=1)[:, None] * n_out
     norm = np.linalg.norm(t, axis=1)
     ok = norm > 1e-15

@@ -22,17 +22,17 @@ joints:
   - {name: joint_1, type: P, parent: roboturb_base, child: carriage, xyz: [0, 0, 0], axis: [0, 1, 0],
      limits: {lower: -0.40, upper: 1.20, velocity: 0.25, effort: 400.0}}
   - {name: joint_2, type: R, parent: carriage, child: shoulder, xyz: [0, 0, 0.100], axis: [0, 1, 0],
-     limits: {lower: -1.40, upper: 1.40, velocity: 1.5, effort: 120.0}}
+     limits: {lower: -1.40, upper: 1.40, velocity: 4.0, effort: 120.0}}
   - {name: joint_3, type: R, parent: shoulder, child: arm, xyz: [0, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -2.60, upper: 2.60, velocity: 1.5, effort: 80.0}}
+     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, effort: 80.0}}
   - {name: joint_4, type: R, parent: arm, child: forearm, xyz: [0.150, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -2.60, upper: 2.60, velocity: 1.5, effort: 60.0}}
+     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, effort: 60.0}}
   - {name: joint_5, type: R, parent: forearm, child: wrist_1, xyz: [0.300, 0, -0.089], axis: [1, 0, 0],
-     limits: {lower: -3.00, upper: 3.00, velocity: 2.5, effort: 20.0}}
+     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, effort: 20.0}}
   - {name: joint_6, type: R, parent: wrist_1, child: wrist_2, xyz: [0, 0, 0], axis: [0, 1, 0],
-     limits: {lower: -1.90, upper: 1.90, velocity: 2.5, effort: 20.0}}
+     limits: {lower: -1.90, upper: 1.90, velocity: 4.0, effort: 20.0}}
   - {name: joint_7, type: R, parent: wrist_2, child: wrist_3, xyz: [0, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -3.00, upper: 3.00, velocity: 2.5, effort: 15.0}}
+     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, effort: 15.0}}
 tool: {name: torch_tip, parent: wrist_3, xyz: [0, 0, -0.300], rpy: [pi, 0, pi/2]}
 elbow: {body: arm, xyz: [0.150, 0, 0]}
 # A configuration away from singularities (elbow bent, wrist centred), torch pointing down.

@@ -1,7 +1,8 @@
 """Start ROS 2 nodes as separate OS processes in an isolated ROS_DOMAIN_ID, and tear them down.
 
-Used by the cross-process tests: each test leases a domain id no other test (or demo) on this
-machine holds, via an exclusive lock file, so parallel runs never cross-talk.
+Used by the graph launcher (the role of `ros2 launch`, which the wheels lack) and by the
+cross-process tests: each run leases a domain id no other run on this machine holds, via an
+exclusive lock file, so parallel runs and a running demo never cross-talk. No ROS imports.
 """
 
 from __future__ import annotations
@@ -70,21 +71,35 @@ def find_executable(package: str, executable: str) -> str:
 
 
 class NodeProcess:
-    """One node (or tool script) in its own process, output captured to a log file."""
+    """One node (or tool script) in its own process, output captured to a log file (and, with
+    ``echo``, copied to this process's stdout with a ``[name]`` prefix)."""
 
-    def __init__(self, name: str, argv: Sequence[str], env: dict, log_dir: Path) -> None:
+    def __init__(self, name: str, argv: Sequence[str], env: dict, log_dir: Path,
+                 echo: bool = False) -> None:
         self.name = name
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
-        self.proc = subprocess.Popen(list(argv), env=env, stdout=self._log,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(list(argv), env=env, stdout=subprocess.PIPE if echo
+                                     else self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        if echo:
+            import threading
+            threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in iter(self.proc.stdout.readline, b''):
+            self._log.write(line)
+            self._log.flush()
+            sys.stdout.write(f'[{self.name}] {line.decode(errors="replace")}')
+            sys.stdout.flush()
 
     @classmethod
     def ros_run(cls, package: str, executable: str, env: dict, log_dir: Path,
-                args: Sequence[str] = (), name: Optional[str] = None) -> 'NodeProcess':
+                args: Sequence[str] = (), name: Optional[str] = None,
+                echo: bool = False) -> 'NodeProcess':
         """Start an installed executable as `ros2 run package executable args` would."""
         return cls(name or executable, [find_executable(package, executable), *args], env,
-                   log_dir)
+                   log_dir, echo)
 
     @classmethod
     def script(cls, path: Path, env: dict, log_dir: Path, args: Sequence[str] = (),
@@ -115,7 +130,10 @@ class NodeProcess:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 continue
-        self._log.close()
+        try:
+            self._log.close()
+        except ValueError:
+            pass
         return self.proc.poll()
 
     def output(self) -> str:

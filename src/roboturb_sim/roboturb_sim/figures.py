@@ -1,0 +1,108 @@
+"""The main job's figures (matplotlib, no display): surfaces and boundary, layers and nested
+boundaries (Figs. 2.17-2.23), layer-1 joint trajectories with and without collision control
+(Figs. 7.8-7.19), planned versus executed tool path, elbow distance to the plane."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _save(fig, path: Path) -> None:
+    tmp = path.with_name('.' + path.name)
+    fig.savefig(tmp, dpi=110, format='png')
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane) -> None:
+    from roboturb_planner.planner import plan_weld  # noqa: F401  (surfaces from the CSV plan)
+    layers = int(plan['layer'].max())
+    weld = plan['kind'] == 0
+    # 1. the eroded surface (plan points of every layer) with the boundary (contour)
+    fig = plt.figure(figsize=(8, 6))
+    ax = fig.add_subplot(111, projection='3d')
+    c = plan[plan['layer'] == 0]
+    ax.plot(c['x'], c['y'], c['z'], 'k-', lw=2, label='erosion boundary (contour, layer 0)')
+    for k in range(1, layers + 1):
+        r = plan[(plan['layer'] == k) & weld]
+        ax.scatter(r['x'], r['y'], r['z'], s=1, label=f'layer {k} weld samples')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    ax.set_zlabel('z (m)')
+    ax.set_title('Eroded region: boundary and the layers filling it')
+    ax.legend(fontsize=7, loc='upper left')
+    _save(fig, out / 'surfaces_boundary.png')
+    # 2. paths of each layer (top view) and the nested boundaries
+    n = max(layers, 1)
+    cols = min(3, n)
+    rows_ = int(np.ceil(n / cols))
+    fig, axs = plt.subplots(rows_, cols, figsize=(4.5 * cols, 3.6 * rows_), squeeze=False)
+    for k in range(1, n + 1):
+        ax = axs[(k - 1) // cols][(k - 1) % cols]
+        ax.plot(c['x'], c['y'], 'k-', lw=1)
+        r = plan[plan['layer'] == k]
+        for b in np.unique(r['bead']):
+            seg = r[(r['bead'] == b) & (r['kind'] == 0)]
+            ax.plot(seg['x'], seg['y'], '-', lw=1)
+        ax.set_title(f'layer {k}: {len(np.unique(r["bead"]))} beads')
+        ax.set_aspect('equal')
+        ax.set_xlabel('x (m)')
+        ax.set_ylabel('y (m)')
+    for k in range(n, rows_ * cols):
+        axs[k // cols][k % cols].axis('off')
+    fig.tight_layout()
+    _save(fig, out / 'layers_paths.png')
+    # 3. layer-1 joint positions, velocities, accelerations with and without collision control
+    fig, axs = plt.subplots(3, 7, figsize=(20, 8), sharex=True)
+    for j in range(7):
+        for row, key in enumerate(('q', 'qd', 'qdd')):
+            ax = axs[row][j]
+            ax.plot(free['t'], free[f'{key}_{j + 1}'], lw=0.8, label='without collision control')
+            ax.plot(coll['t'], coll[f'{key}_{j + 1}'], lw=0.8, label='with collision control')
+            if row == 0:
+                ax.set_title(f'joint {j + 1}')
+            if j == 0:
+                ax.set_ylabel({'q': 'position', 'qd': 'velocity', 'qdd': 'acceleration'}[key])
+            if row == 2:
+                ax.set_xlabel('t (s)')
+    axs[0][0].legend(fontsize=7)
+    fig.suptitle('Layer 1 joint trajectories (joint_1 in m, m/s, m/s^2; others rad)')
+    fig.tight_layout()
+    _save(fig, out / 'layer1_joints.png')
+    # 4. planned vs executed tool path
+    r = plan[plan['layer'] == 1]
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot(r['x'], r['y'], '-', lw=2, color='0.7', label='planned (layer 1)')
+    if len(tool_exec):
+        ax.plot(tool_exec[:, 0], tool_exec[:, 1], '-', lw=0.8, color='C3',
+                label='executed (joint driver, forward kinematics)')
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    ax.set_title('Torch tip: planned and executed')
+    ax.legend()
+    _save(fig, out / 'tool_path.png')
+    # 5. elbow distance to the plane
+    from roboturb_ik.roboturb import RoboturbIK
+    ik = RoboturbIK()
+    d_free = np.array([plane.distance(ik.elbow_point(q)) for q in
+                       np.column_stack([free[f'q_{k}'] for k in range(1, 8)])])
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(free['t'], d_free, lw=1, label='without collision control')
+    ax.plot(coll['t'], coll['elbow_distance'], lw=1, label='with collision control')
+    ax.axhline(0.03, color='k', ls='--', lw=0.8, label='Distmin')
+    ax.set_xlabel('t (s)')
+    ax.set_ylabel('elbow to plane (m)')
+    ax.set_title('Elbow distance to the collision plane, layer 1')
+    ax.legend()
+    _save(fig, out / 'elbow_distance.png')
+    from roboturb_ik.joint_files import write_csv
+    write_csv(out / 'elbow_distance.csv', {'t': free['t'], 'free': d_free,
+                                           'collision': coll['elbow_distance']})
