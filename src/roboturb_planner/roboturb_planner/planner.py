@@ -38,7 +38,7 @@ class WeldParameters:
     erosion_threshold: float = 5e-4  # m: deeper than this below the reference is erosion
     lead_in: float = 2.0            # s before a layer's first sample
     dwell: float = 0.5              # s at each segment change
-    max_step: float = 0.01          # m, longest step along a straight path
+    max_step: float = 0.004         # m, longest step along a path (IK and driver sampling)
     dense_step: float = 0.001       # m, spacing of the dense path polylines
     outward: tuple = (0.0, 0.0, 1.0)  # the side the torch and the scanner are on
     max_hole_fraction: float = 0.05
