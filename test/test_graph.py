@@ -1,0 +1,157 @@
+"""The node graph as separate processes over Fast DDS, each test in its own ROS_DOMAIN_ID."""
+
+import array
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, PointCloud2, PointField
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from roboturb_msgs_py import JOINT_NAMES, cloud_to_plan, trajectory_to_arrays
+from roboturb_msgs_py.names import (TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_JOINT_TRAJECTORY,
+                                    TOPIC_PLAN, TOPIC_PLAN_MARKERS, TOPIC_SURFACE_GRID)
+from roboturb_msgs_py.processes import find_executable
+from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
+
+
+class Probe:
+    """An rclpy node in the test process, in the test's domain, recording topics."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = Node('probe', context=self.ctx)
+        self.got = {'plan': [], 'markers': [], 'traj': [], 'diag': [], 'js': []}
+        n = self.node
+        n.create_subscription(PointCloud2, TOPIC_PLAN, self.got['plan'].append, latched_qos())
+        n.create_subscription(MarkerArray, TOPIC_PLAN_MARKERS, self.got['markers'].append,
+                              latched_qos())
+        n.create_subscription(JointTrajectory, TOPIC_JOINT_TRAJECTORY, self.got['traj'].append,
+                              latched_qos())
+        n.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self.got['diag'].append,
+                              diagnostics_qos())
+        n.create_subscription(JointState, TOPIC_JOINT_STATES,
+                              lambda m: self.got['js'].append(time.monotonic()),
+                              joint_states_qos())
+        self.exec = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
+        self.exec.add_node(n)
+
+    def spin_until(self, cond, timeout, what, procs=()):
+        deadline = time.monotonic() + timeout
+        while not cond():
+            for p in procs:
+                assert p.alive(), f'{p.name} died:\n{p.output()}'
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            self.exec.spin_once(timeout_sec=0.05)
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.exec.spin_once(timeout_sec=0.02)
+
+    def diag_text(self, name):
+        return [s.message for a in self.got['diag'] for s in a.status if s.name.lstrip('/') == name]
+
+    def close(self):
+        self.exec.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def probe(graph):
+    p = Probe(graph.domain_id)
+    yield p
+    p.close()
+
+
+def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
+    sm = graph.ros_run('roboturb_sim', 'surface_measurement_node')
+    pl = graph.ros_run('roboturb_planner', 'planner_node')
+    ik = graph.ros_run('roboturb_ik', 'ik_node',
+                       ['--ros-args', '-p', f'output_dir:={tmp_path / "ik"}'])
+    procs = [sm, pl, ik]
+    probe.spin_until(lambda: probe.got['plan'] and probe.got['markers'], 240,
+                     'the plan and its markers', procs)
+    plan = cloud_to_plan(probe.got['plan'][-1])
+    assert plan['layer'].max() >= 4 and (plan['layer'] == 0).sum() > 50
+    ns = {m.ns for m in probe.got['markers'][-1].markers if m.ns}
+    assert 'contour' in ns and 'layer_1' in ns
+    probe.spin_until(lambda: probe.got['traj'], 240, 'the joint trajectory', procs)
+    traj = trajectory_to_arrays(probe.got['traj'][-1], JOINT_NAMES)   # checks increasing times
+    assert traj.names == JOINT_NAMES and len(traj.t) == int((plan['layer'] == 1).sum())
+    np.testing.assert_allclose(traj.t, plan['t'][plan['layer'] == 1], atol=1e-9)
+    assert np.isfinite(traj.positions).all() and np.isfinite(traj.velocities).all()
+    assert (tmp_path / 'ik' / 'layer_1_positions.dat').exists()
+    # kill the IK node while the graph runs and start it again: it recovers the latched plan
+    ik.stop()
+    probe.got['traj'].clear()
+    ik2 = graph.ros_run('roboturb_ik', 'ik_node',
+                        ['--ros-args', '-p', f'output_dir:={tmp_path / "ik2"}'], name='ik_again')
+    probe.spin_until(lambda: probe.got['traj'], 240, 'the trajectory after restart',
+                     [sm, pl, ik2])
+    assert len(probe.got['traj'][-1].points) == len(traj.t)
+    # a malformed grid published into the running graph: reported, the planner keeps running
+    bad = PointCloud2(height=1, width=10, point_step=12, row_step=120, is_dense=True,
+                      fields=[PointField(name=n, offset=4 * k, datatype=PointField.FLOAT32,
+                                         count=1) for k, n in enumerate('xyz')])
+    bad.data = array.array('B', bytes(120))
+    pub = probe.node.create_publisher(PointCloud2, TOPIC_SURFACE_GRID, latched_qos())
+    probe.got['diag'].clear()
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 30, 'the planner subscription')
+    pub.publish(bad)
+    probe.spin_until(lambda: any('unorganized cloud' in m for m in probe.diag_text('planner')),
+                     60, 'the planner to report the malformed grid', [pl])
+    probe.spin_for(1.0)
+    assert pl.alive()
+
+
+def test_joint_states_at_100_hz(graph, probe):
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
+    probe.spin_until(lambda: len(probe.got['js']) > 20, 60, '/joint_states', [drv])
+    probe.got['js'].clear()
+    probe.spin_for(10.0)
+    rate = (len(probe.got['js']) - 1) / (probe.got['js'][-1] - probe.got['js'][0])
+    assert abs(rate - 100.0) <= 5.0, rate
+
+
+def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_path):
+    out = tmp_path / 'out'
+    exe = find_executable('roboturb_sim', 'main_job')
+    r = subprocess.run([exe, '--out', str(out), '--time-scale', '10', '--domain',
+                        str(ros_domain)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    s = json.loads((out / 'summary.json').read_text())
+    assert s['max_closure_error'] <= 1e-9
+    assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
+    assert s['max_tool_tracking_error_m'] <= 1e-3
+    assert 5 <= s['collision_starts_at_bead'] <= 9
+    for name in ('plan.csv', 'executed.csv', 'elbow_distance.csv', 'summary.json',
+                 'ik_free/layer_1_positions.dat', 'ik_free/layer_1_velocities.dat',
+                 'ik_free/layer_1_accelerations.dat', 'ik_collision/layer_1.csv',
+                 'ik_free/layer_0.csv'):
+        assert (out / name).is_file(), name
+    from PIL import Image
+    for png in ('surfaces_boundary.png', 'layers_paths.png', 'layer1_joints.png',
+                'tool_path.png', 'elbow_distance.png'):
+        im = Image.open(out / png)
+        assert im.size[0] > 300 and im.size[1] > 200
+        assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
+    # the data behind the plots is the data in the CSVs
+    from roboturb_ik.joint_files import read_csv
+    plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)
+    assert s['points_per_layer']['layer_1'] == int((plan['layer'] == 1).sum())
+    coll = read_csv(out / 'ik_collision' / 'layer_1.csv')
+    dat = np.loadtxt(out / 'ik_collision' / 'layer_1_positions.dat')
+    np.testing.assert_allclose(dat, np.column_stack([coll[f'q_{k}'] for k in range(1, 8)]),
+                               atol=1e-9)
+    ed = read_csv(out / 'elbow_distance.csv')
+    np.testing.assert_allclose(ed['collision'], coll['elbow_distance'], atol=1e-12)
