@@ -1,0 +1,40 @@
+"""Driver benchmark: median microseconds per control step (reference interpolation,
+linearizing control, RK4 of the 7-joint Roboturb dynamics), for the 1 kHz loop.
+
+    source scripts/env.sh && python bench/bench_sim.py
+"""
+
+import time
+
+import numpy as np
+
+from roboturb_ik.models import load_model
+from roboturb_sim.driver import DriverSettings, JointDriver, Limits
+from roboturb_sim.dynamics import roboturb_model
+
+
+def main() -> None:
+    kin = load_model('roboturb')
+    L = Limits(*(np.array([getattr(kin.limits[j.name], a) for j in kin.joints])
+                 for a in ('lower', 'upper', 'velocity', 'effort')))
+    q0 = np.array(kin.data['initial'])
+    d = JointDriver(roboturb_model(), L, np.array(kin.data['encoder_counts_per_unit']),
+                    DriverSettings(), q0)
+    t = np.linspace(0.5, 20.0, 400)
+    s = (t - t[0]) / (t[-1] - t[0])
+    b = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    db = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / (t[-1] - t[0])
+    off = 0.2 * np.array([0.5, 0.3, -1, 1, 0.8, -0.6, 1])
+    d.accept(kin.joint_names, t, q0 + b[:, None] * off, db[:, None] * off, None)
+    d.advance(0.1)
+    per = []
+    for _ in range(15):
+        t0 = time.perf_counter()
+        d.advance(1.0)                    # 1000 control steps
+        per.append((time.perf_counter() - t0) / 1000 * 1e6)
+    print(f'control step (7 joints, RK4, linearizing): median {np.median(per):.1f} us, '
+          f'min {min(per):.1f} us; 1 kHz real time uses {np.median(per) / 10:.1f} % of a core')
+
+
+if __name__ == '__main__':
+    main()
