@@ -3,7 +3,6 @@
 import array
 import json
 import subprocess
-import sys
 import time
 
 import numpy as np

@@ -14,9 +14,7 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Header
@@ -28,7 +26,8 @@ from roboturb_msgs_py import (JOINT_NAMES, ContractError, JointTrajectoryArrays,
 from roboturb_msgs_py.joint_state import joint_state_arrays
 from roboturb_msgs_py.names import (FRAME_BASE, NODE_IK, SERVICE_SOLVE, TOPIC_JOINT_STATES,
                                     TOPIC_JOINT_TRAJECTORY, TOPIC_PLAN, TOPIC_TOOL_POSE)
-from roboturb_msgs_py.node_tools import DiagnosticsReporter, ParamSpec, declare_parameters
+from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
+                                         run_node)
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 
 from .closure import ClosureSettings
@@ -176,17 +175,7 @@ def _pose(T: np.ndarray) -> Pose:
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = IKNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(IKNode, args)
 
 
 if __name__ == '__main__':

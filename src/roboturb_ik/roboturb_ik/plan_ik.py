@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .joint_files import write_csv, write_dat
-from .roboturb import IKError, IKResult, RoboturbIK, pose_from_axes
+from .roboturb import IKError, IKResult, RoboturbIK
 
 
 @dataclass

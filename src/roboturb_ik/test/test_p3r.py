@@ -9,7 +9,6 @@ from roboturb_ik.chains import ppr, rpr
 from roboturb_ik.closure import closure_norm
 from roboturb_ik.models import load_model
 from roboturb_ik.network import KinematicNetwork, Partition, extended_jacobian
-from roboturb_ik.screws import inv_h
 
 MODEL = load_model('p3r')
 L2, L3, L4 = (MODEL.data['lengths'][k] for k in ('L2', 'L3', 'L4'))

@@ -127,3 +127,20 @@ class DiagnosticsReporter:
     def publish(self) -> None:
         status = diagnostic_status(self.name, self.level, self.message, self.values)
         self.pub.publish(diagnostic_array(self.node.get_clock().now().to_msg(), [status]))
+
+
+def run_node(node_class, args=None) -> None:
+    """The demo_nodes_py main: init, spin until Ctrl-C or external shutdown, clean up."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -12,10 +12,8 @@ from dataclasses import fields
 from typing import Optional
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import ColorRGBA, Header
@@ -25,7 +23,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from roboturb_msgs_py import ContractError, cloud_to_grid, plan_to_cloud
 from roboturb_msgs_py.names import (FRAME_BASE, NODE_PLANNER, SERVICE_PLAN, TOPIC_PLAN,
                                     TOPIC_PLAN_MARKERS, TOPIC_SURFACE_GRID)
-from roboturb_msgs_py.node_tools import DiagnosticsReporter, ParamSpec, declare_parameters
+from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
+                                         run_node)
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
@@ -172,17 +171,7 @@ def markers(plan: np.ndarray, header: Header) -> MarkerArray:
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlannerNode, args)
 
 
 if __name__ == '__main__':

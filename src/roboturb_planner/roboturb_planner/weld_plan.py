@@ -89,6 +89,7 @@ def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np
     """
     parts = []
     time = timing.lead_in
+    prev_end = None
     for k, seg in enumerate(segs):
         if seg.kind == KIND_RETURN and k > 0 and segs[k - 1].frames is not None:
             # the return retraces its weld exactly, with the weld's directions
@@ -115,7 +116,7 @@ def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np
         a['nx'], a['ny'], a['nz'] = n_in.T
         a['tx'], a['ty'], a['tz'] = t_dir.T
         a['layer'], a['bead'], a['kind'] = layer, seg.bead, seg.kind
-        if k > 0:
+        if prev_end is not None:
             gap = np.linalg.norm(P[0] - prev_end)
             time += timing.dwell if gap < 1e-9 else gap / seg.speed
         steps = np.linalg.norm(np.diff(P, axis=0), axis=1) / seg.speed

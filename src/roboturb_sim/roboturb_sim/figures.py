@@ -22,7 +22,6 @@ def _save(fig, path: Path) -> None:
 
 
 def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane) -> None:
-    from roboturb_planner.planner import plan_weld  # noqa: F401  (surfaces from the CSV plan)
     layers = int(plan['layer'].max())
     weld = plan['kind'] == 0
     # 1. the eroded surface (plan points of every layer) with the boundary (contour)

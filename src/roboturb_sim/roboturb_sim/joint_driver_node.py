@@ -14,8 +14,6 @@ import time
 from typing import Optional
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -26,7 +24,8 @@ from roboturb_msgs_py.diagnostics import ERROR, OK, WARN
 from roboturb_msgs_py.joint_state import make_joint_state
 from roboturb_msgs_py.names import (NODE_JOINT_DRIVER, SERVICE_START, SERVICE_STOP,
                                     TOPIC_JOINT_STATES, TOPIC_JOINT_TRAJECTORY)
-from roboturb_msgs_py.node_tools import DiagnosticsReporter, ParamSpec, declare_parameters
+from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
+                                         run_node)
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 from roboturb_msgs_py.trajectory import duration_to_seconds
 
@@ -158,17 +157,7 @@ class JointDriverNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = JointDriverNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(JointDriverNode, args)
 
 
 if __name__ == '__main__':

@@ -133,7 +133,7 @@ def run(out: Path, time_scale: float, domain: Optional[int], first_bead: int = 7
         stage_times['ik_free_s'] = time.monotonic() - t1
         # the collision plane: normal along -x, placed so the elbow would reach it at bead 7
         from roboturb_ik.joint_files import read_csv
-        from roboturb_ik.roboturb import RoboturbIK, plane_for_bead
+        from roboturb_ik.roboturb import RoboturbIK
         free = read_csv(work / 'ik_free' / 'layer_1.csv')
         q_free = np.column_stack([free[f'q_{k}'] for k in range(1, 8)])
         ik = RoboturbIK()

@@ -9,11 +9,8 @@ the embedded default blade with its cavitation crater (blade.py), or a grid repl
 from __future__ import annotations
 
 from dataclasses import fields
-from typing import Optional
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
@@ -22,7 +19,8 @@ from std_srvs.srv import Trigger
 from roboturb_msgs_py import grid_to_cloud
 from roboturb_msgs_py.names import (FRAME_BASE, NODE_SURFACE_MEASUREMENT, SERVICE_MEASURE,
                                     TOPIC_SURFACE_GRID)
-from roboturb_msgs_py.node_tools import DiagnosticsReporter, ParamSpec, declare_parameters
+from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
+                                         run_node)
 from roboturb_msgs_py.qos import latched_qos
 
 from .blade import BladeSpec, blade_grid, load_grid
@@ -113,17 +111,7 @@ class SurfaceMeasurementNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node: Optional[SurfaceMeasurementNode] = None
-    try:
-        node = SurfaceMeasurementNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(SurfaceMeasurementNode, args)
 
 
 if __name__ == '__main__':
