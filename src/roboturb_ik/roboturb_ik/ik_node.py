@@ -31,6 +31,7 @@ from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 
 from .closure import ClosureSettings
+from .models import load_model
 from .plan_ik import solve_layers, write_layer_files
 from .roboturb import CollisionPlane, IKError, RoboturbIK, SolverSettings
 
@@ -59,7 +60,7 @@ PARAMS = [
     ParamSpec('long_direction', [0.0, 1.0, 0.0],
               "the region's long direction: the rail follows the tool along it (eq. 7.1)",
               -1.0, 1.0, 3, _nonzero3),
-    ParamSpec('initial_configuration', [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385],
+    ParamSpec('initial_configuration', [float(v) for v in load_model('roboturb').data['initial']],
               'joint values each layer starts from (m, rad)', -10.0, 10.0, 7),
 ]
 

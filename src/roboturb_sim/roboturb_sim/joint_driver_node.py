@@ -29,6 +29,8 @@ from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 from roboturb_msgs_py.trajectory import duration_to_seconds
 
+from roboturb_ik.models import load_model
+
 from .driver import FAULT, DriverSettings, JointDriver, Limits, TrajectoryRejected
 from .dynamics import roboturb_model
 
@@ -50,7 +52,7 @@ PARAMS = [
     ParamSpec('encoders', True, 'quantize measured positions to the encoder counts'),
     ParamSpec('controller_mass_error', 0.0,
               "relative error of the controller model's masses", -0.9, 10.0),
-    ParamSpec('initial_positions', [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385],
+    ParamSpec('initial_positions', [float(v) for v in load_model('roboturb').data['initial']],
               'joint positions at start-up (m, rad)', -10.0, 10.0, 7),
 ]
 
@@ -60,7 +62,6 @@ class JointDriverNode(Node):
         super().__init__(NODE_JOINT_DRIVER)
         self.params = declare_parameters(self, PARAMS)
         self.diag = DiagnosticsReporter(self)
-        from roboturb_ik.models import load_model
         kin = load_model('roboturb')
         lim = [kin.limits[n] for n in JOINT_NAMES]
         limits = Limits(np.array([x.lower for x in lim]), np.array([x.upper for x in lim]),
