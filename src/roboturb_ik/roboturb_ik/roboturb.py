@@ -9,7 +9,10 @@ Two circuits, each closed by a 3P3R virtual chain and watched by a 3P3R error ch
   primary, so the rail follows the projection of the tool velocity on the region's long direction;
   when the elbow comes closer than Distmin to the collision plane (Fig. 7.7), circuit 2 becomes a
   3P3R collision chain from the plane's closest point to the elbow, with p_z (the distance) primary
-  and held at Distmin (eq. 4.22).
+  and held at Distmin (eq. 4.22). In collision mode the free solution is tried again at each
+  point (Fig. 7.7), except while the last trial left the elbow so far inside Distmin that, at
+  the rate it was changing, it cannot be out yet (at most 4 points are skipped): the exit from
+  collision mode may come up to 4 points late, never early.
 
 Joint values are integrated with Euler's update and closure-error control (eq. 6.16), iterated
 until every circuit is closed (Algorithm 2).
@@ -239,7 +242,8 @@ class RoboturbIK:
             st.end2, st.T_c2, c.ke_dt, c.tol, c.max_iter, st.Ns, st.B)
 
     def _elbow_distance(self, B: np.ndarray) -> float:
-        return self.plane.distance((B[self.elbow_body] @ self.model.T_elbow)[:3, 3])
+        Tb = B[self.elbow_body]
+        return self.plane.distance(Tb[:3, :3] @ self.model.T_elbow[:3, 3] + Tb[:3, 3])
 
     def solve(self, targets: np.ndarray, t: np.ndarray, q_init: Sequence[float],
               layer: Optional[int] = None) -> IKResult:
@@ -339,30 +343,61 @@ class RoboturbIK:
                 raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                               f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
             return it, pos, rot
-        saved = st.save()
-        if st.kind != MODE_FREE:
-            self._set_mode(st, MODE_FREE, st.q[:7].copy(), st.B.copy())
-        status, it, pos, rot = self._integrate(st, np.concatenate([dtraj, [s.long_direction @ dp]]))
-        if status == roboturb_kernel.OK and (
-                self.plane is None or self._elbow_distance(st.B) >= s.distmin):
-            if saved[0] != MODE_FREE:
+        # Fig. 7.7: the free solution first (on scratch buffers), kept if the elbow stays at
+        # Distmin or more from the plane; otherwise circuit 2 becomes the collision chain.
+        dq_free = np.concatenate([dtraj, [s.long_direction @ dp]])
+        if st.kind == MODE_COLLISION and st.skip_free > 0:
+            # the last free trial left the elbow so far inside Distmin that, at the rate it
+            # was changing, it cannot be out again yet: go on with the collision chain
+            st.skip_free -= 1
+            status = -1
+        else:
+            status, it, pos, rot = self._try_free(st, dq_free)
+        d_free = self._elbow_distance(st.trial_B) if status == roboturb_kernel.OK else None
+        if d_free is not None and d_free >= s.distmin:
+            st.last_d_free = None
+            if st.kind != MODE_FREE:
                 switches.append((i, 'free'))
-            st.trace.append(it)
+                st.kind = MODE_FREE
+                st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
+                st.prim, st.sec = self._PRIM[MODE_FREE], self._SEC[MODE_FREE]
+            st.q, st.trial_q = st.trial_q, st.q
+            st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
+            st.B, st.trial_B = st.trial_B, st.B
             return it, pos, rot
-        if self.plane is None or status != roboturb_kernel.OK:
+        if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-        # The elbow would come closer than Distmin: circuit 2 becomes the collision chain.
-        st.restore(saved)
+        if d_free is not None and st.kind == MODE_COLLISION:
+            if st.last_d_free is not None:
+                rate = abs(d_free - st.last_d_free)
+                st.skip_free = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
+            st.last_d_free = d_free
         if st.kind == MODE_FREE:
             self._set_mode(st, MODE_COLLISION, st.q[:7].copy(), st.B.copy())
             switches.append((i, 'collision'))
+            st.skip_free, st.last_d_free = 0, None
         status, it, pos, rot = self._integrate(
             st, np.concatenate([dtraj, [s.distmin - st.q[15]]]))
         if status != roboturb_kernel.OK:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, collision mode)', i, layer)
         return it, pos, rot
+
+    def _try_free(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
+        """One free-mode step from the current state into st.trial_* (the state is kept)."""
+        q = st.trial_q
+        q[:] = st.q
+        if st.kind != MODE_FREE:
+            # the carriage chain closes on the carriage (a translation along the rail)
+            Tc = st.B[self.carriage_body]
+            q[13:16] = Tc[:3, 3]
+            q[16:19] = rxyz_angles(Tc[:3, :3])
+        c = self.settings.closure
+        return roboturb_kernel.integrate(
+            q, dq_p, self._PRIM[MODE_FREE], self._SEC[MODE_FREE], *self._kargs,
+            self.model.T_tool, st.T_tb, self._EYE4, self.carriage_body, self._EYE4, c.ke_dt,
+            c.tol, c.max_iter, st.trial_Ns, st.trial_B)
 
     def _approach_steps(self, T0: np.ndarray, T1: np.ndarray) -> int:
         dp = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
@@ -440,17 +475,12 @@ class _State:
         self.kind = MODE_FREE
         self.Ns = np.zeros((12, 12))
         self.B = np.zeros((8, 4, 4))
-        self.trace: list[int] = []
-
-    def save(self):
-        return (self.kind, self.q.copy(), self.T_cb, self.end2, self.T_c2, self.prim, self.sec,
-                self.Ns.copy(), self.B.copy())
-
-    def restore(self, saved) -> None:
-        (self.kind, q, self.T_cb, self.end2, self.T_c2, self.prim, self.sec, Ns, B) = saved
-        self.q[:] = q
-        self.Ns[:] = Ns
-        self.B[:] = B
+        # scratch buffers of the free-mode trial (Fig. 7.7), swapped in when it is kept
+        self.trial_q = np.zeros(19)
+        self.trial_Ns = np.zeros((12, 12))
+        self.trial_B = np.zeros((8, 4, 4))
+        self.skip_free = 0                       # collision points before the next free trial
+        self.last_d_free: Optional[float] = None
 
 
 def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,
