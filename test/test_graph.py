@@ -98,6 +98,36 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     probe.spin_until(lambda: probe.got['traj'], 240, 'the trajectory after restart',
                      [sm, pl, ik2])
     assert len(probe.got['traj'][-1].points) == len(traj.t)
+    # a failing solve (N_s "singular" under a tiny threshold): an error naming layer and
+    # point on /diagnostics, nothing (partial) published, the node stays up
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import Trigger
+    setp = probe.node.create_client(SetParameters, '/ik/set_parameters')
+    probe.spin_until(setp.service_is_ready, 30, '/ik/set_parameters')
+    fut = setp.call_async(SetParameters.Request(parameters=[Parameter(
+        name='cond_max', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                              double_value=10.0))]))
+    probe.spin_until(fut.done, 30, 'set cond_max')
+    assert fut.result().results[0].successful
+    fut = setp.call_async(SetParameters.Request(parameters=[Parameter(
+        name='distmin', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                             double_value=-1.0))]))
+    probe.spin_until(fut.done, 30, 'a bad distmin')
+    assert not fut.result().results[0].successful
+    assert 'distmin out of range' in fut.result().results[0].reason
+    probe.got['traj'].clear()
+    probe.got['diag'].clear()
+    solve = probe.node.create_client(Trigger, '/ik/solve')
+    probe.spin_until(solve.service_is_ready, 30, '/ik/solve')
+    fut = solve.call_async(Trigger.Request())
+    probe.spin_until(fut.done, 120, 'the failing solve', [ik2])
+    assert not fut.result().success and 'N_s singular' in fut.result().message
+    assert 'layer 0, point' in fut.result().message
+    probe.spin_until(lambda: any('nothing published' in m for m in probe.diag_text('ik')), 30,
+                     'the IK error on /diagnostics', [ik2])
+    probe.spin_for(1.0)
+    assert not probe.got['traj'] and ik2.alive()
     # a malformed grid published into the running graph: reported, the planner keeps running
     bad = PointCloud2(height=1, width=10, point_step=12, row_step=120, is_dense=True,
                       fields=[PointField(name=n, offset=4 * k, datatype=PointField.FLOAT32,
@@ -110,6 +140,27 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     probe.spin_until(lambda: any('unorganized cloud' in m for m in probe.diag_text('planner')),
                      60, 'the planner to report the malformed grid', [pl])
     probe.spin_for(1.0)
+    assert pl.alive()
+    # each bad grid, one after the other: a clear error (or warning) and the planner survives
+    from std_msgs.msg import Header
+    from roboturb_msgs_py import grid_to_cloud
+    from roboturb_sim.blade import blade_grid
+    good = blade_grid()
+    flat = good.copy()
+    flat[..., 2] = flat[..., 2].mean()
+    border = good.copy()
+    border[0, 7] = np.nan
+    folded = good.copy()
+    folded[12, :, :2], folded[13, :, :2] = good[13, :, :2], good[12, :, :2]
+    cases = [(border, 'NaN on the grid border at rows 0, columns 7'),
+             (good[:3, :3], '3 x 3 points; at least 4 x 4'),
+             (folded, 'folded grid'),
+             (flat, 'no erosion found')]
+    for grid, text in cases:
+        probe.got['diag'].clear()
+        pub.publish(grid_to_cloud(grid, Header(frame_id='roboturb_base')))
+        probe.spin_until(lambda: any(text in m for m in probe.diag_text('planner')), 60,
+                         f'the planner to report: {text}', [pl])
     assert pl.alive()
 
 

@@ -183,7 +183,7 @@ def test_closed_path_three_laps_returns_the_same_joints_where_pinv_drifts():
     assert pinv_drift > 1e3 * max(drift, 1e-12)
 
 
-@pytest.mark.parametrize('case', ['unreachable', 'cap', 'times', 'limits', 'nan'])
+@pytest.mark.parametrize('case', ['unreachable', 'cap', 'times', 'limits', 'nan', 'singular'])
 def test_failures_name_the_point_and_the_reason(case):
     poses, t = POSES[:50].copy(), TIMES[:50].copy()
     ik = RoboturbIK()
@@ -205,7 +205,12 @@ def test_failures_name_the_point_and_the_reason(case):
         ik.model.limits['joint_1'].upper = 0.05
         with pytest.raises(IKError, match=r'joint_1 = .* outside its limits'):
             ik.solve(poses, t, Q0)
-    else:
+    elif case == 'nan':
         poses[7, 1, 1] = np.nan
         with pytest.raises(IKError, match=r'point 7: target pose is not finite'):
             ik.solve(poses, t, Q0)
+    else:
+        # a condition-number threshold below this path's (about 20) marks N_s singular
+        ik = RoboturbIK(settings=SolverSettings(cond_max=5.0))
+        with pytest.raises(IKError, match=r'layer 1, point 0: N_s singular: condition number'):
+            ik.solve(poses, t, Q0, layer=1)
