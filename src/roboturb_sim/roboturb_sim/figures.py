@@ -38,23 +38,40 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
     ax.set_title('Eroded region: boundary and the layers filling it')
     ax.legend(fontsize=7, loc='upper left')
     _save(fig, out / 'surfaces_boundary.png')
-    # 2. paths of each layer (top view) and the nested boundaries
+    # 2. paths of each layer (top view) and the nested boundaries (Figs. 2.17-2.23): a layer's
+    # boundary drawn through its beads' ends (from the plan itself), the last panel all nested
     n = max(layers, 1)
-    cols = min(3, n)
-    rows_ = int(np.ceil(n / cols))
-    fig, axs = plt.subplots(rows_, cols, figsize=(4.5 * cols, 3.6 * rows_), squeeze=False)
+    cols = min(4, n + 1)
+    rows_ = int(np.ceil((n + 1) / cols))
+    fig, axs = plt.subplots(rows_, cols, figsize=(4.2 * cols, 3.6 * rows_), squeeze=False)
+    outlines = {}
     for k in range(1, n + 1):
         ax = axs[(k - 1) // cols][(k - 1) % cols]
         ax.plot(c['x'], c['y'], 'k-', lw=1)
         r = plan[plan['layer'] == k]
+        starts, ends = [], []
         for b in np.unique(r['bead']):
             seg = r[(r['bead'] == b) & (r['kind'] == 0)]
             ax.plot(seg['x'], seg['y'], '-', lw=1)
+            if len(seg):
+                starts.append((seg['x'][0], seg['y'][0]))
+                ends.append((seg['x'][-1], seg['y'][-1]))
+        if starts:
+            ring = np.array(starts + ends[::-1] + starts[:1])
+            outlines[k] = ring
+            ax.plot(ring[:, 0], ring[:, 1], 'k:', lw=0.8)
         ax.set_title(f'layer {k}: {len(np.unique(r["bead"]))} beads')
         ax.set_aspect('equal')
         ax.set_xlabel('x (m)')
         ax.set_ylabel('y (m)')
-    for k in range(n, rows_ * cols):
+    ax = axs[n // cols][n % cols]
+    ax.plot(c['x'], c['y'], 'k-', lw=1.5, label='erosion boundary')
+    for k, ring in outlines.items():
+        ax.plot(ring[:, 0], ring[:, 1], '-', lw=1, label=f'layer {k}')
+    ax.set_title('nested layer boundaries')
+    ax.set_aspect('equal')
+    ax.legend(fontsize=6, loc='upper left', bbox_to_anchor=(1.02, 1.0))
+    for k in range(n + 1, rows_ * cols):
         axs[k // cols][k % cols].axis('off')
     fig.tight_layout()
     _save(fig, out / 'layers_paths.png')
