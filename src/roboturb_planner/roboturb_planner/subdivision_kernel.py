@@ -80,6 +80,36 @@ def _quarters(net, out, ul, uh):
 
 
 @njit(cache=True)
+def _push_quarters(top, s_split, box_split, uv_split, s_other, box_other, uv_other, q, ul, uh,
+                   other, olo, ohi, ouv, lo, hi):
+    """Replace stack entry ``top`` by the children of its ``split`` patch that still overlap
+    the ``other`` patch (kept as it is). Returns (new top, children examined)."""
+    _quarters(s_split[top], q, ul, uh)
+    u0, v0, z0 = uv_split[top, 0], uv_split[top, 1], uv_split[top, 2]
+    other[:] = s_other[top]
+    olo[:] = box_other[top, 0]
+    ohi[:] = box_other[top, 1]
+    ouv[:] = uv_other[top]
+    offs = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
+    for i in range(4):
+        _box(q[i], lo, hi)
+        if not _overlap(lo, hi, olo, ohi):
+            continue
+        s_split[top] = q[i]
+        box_split[top, 0] = lo
+        box_split[top, 1] = hi
+        uv_split[top, 0] = u0 + offs[i][0] * z0
+        uv_split[top, 1] = v0 + offs[i][1] * z0
+        uv_split[top, 2] = 0.5 * z0
+        s_other[top] = other
+        box_other[top, 0] = olo
+        box_other[top, 1] = ohi
+        uv_other[top] = ouv
+        top += 1
+    return top, 4
+
+
+@njit(cache=True)
 def _diag(lo, hi):
     return math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
 
@@ -112,7 +142,6 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
     ouv = np.empty(3)
     lo = np.empty(3)
     hi = np.empty(3)
-    offs = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
     min_size = 0.5 ** max_depth
     for p in range(ia.shape[0]):
         sa[0] = nets_a[ia[p]]
@@ -141,52 +170,12 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
                 out_ub[n, 1] = sub[top, 1] + 0.5 * sub[top, 2]
                 n += 1
                 continue
-            split_a = da >= eps and (da >= db or db < eps)
-            base = top
-            if split_a:
-                _quarters(sa[base], q, ul, uh)
-                u0, v0, z0 = sua[base, 0], sua[base, 1], sua[base, 2]
-                other[:] = sb[base]
-                olo[:] = box_b[base, 0]
-                ohi[:] = box_b[base, 1]
-                ouv[:] = sub[base]
-                for i in range(4):
-                    _box(q[i], lo, hi)
-                    examined += 1
-                    if not _overlap(lo, hi, olo, ohi):
-                        continue
-                    sa[top] = q[i]
-                    box_a[top, 0] = lo
-                    box_a[top, 1] = hi
-                    sua[top, 0] = u0 + offs[i][0] * z0
-                    sua[top, 1] = v0 + offs[i][1] * z0
-                    sua[top, 2] = 0.5 * z0
-                    sb[top] = other
-                    box_b[top, 0] = olo
-                    box_b[top, 1] = ohi
-                    sub[top] = ouv
-                    top += 1
+            # split the larger box of the pair (the one still above eps)
+            if da >= eps and (da >= db or db < eps):
+                top, k = _push_quarters(top, sa, box_a, sua, sb, box_b, sub, q, ul, uh, other,
+                                        olo, ohi, ouv, lo, hi)
             else:
-                _quarters(sb[base], q, ul, uh)
-                u0, v0, z0 = sub[base, 0], sub[base, 1], sub[base, 2]
-                other[:] = sa[base]
-                olo[:] = box_a[base, 0]
-                ohi[:] = box_a[base, 1]
-                ouv[:] = sua[base]
-                for i in range(4):
-                    _box(q[i], lo, hi)
-                    examined += 1
-                    if not _overlap(olo, ohi, lo, hi):
-                        continue
-                    sb[top] = q[i]
-                    box_b[top, 0] = lo
-                    box_b[top, 1] = hi
-                    sub[top, 0] = u0 + offs[i][0] * z0
-                    sub[top, 1] = v0 + offs[i][1] * z0
-                    sub[top, 2] = 0.5 * z0
-                    sa[top] = other
-                    box_a[top, 0] = olo
-                    box_a[top, 1] = ohi
-                    sua[top] = ouv
-                    top += 1
+                top, k = _push_quarters(top, sb, box_b, sub, sa, box_a, sua, q, ul, uh, other,
+                                        olo, ohi, ouv, lo, hi)
+            examined += k
     return out_x, out_ua, out_ub, n, examined
