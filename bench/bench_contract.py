@@ -1,6 +1,6 @@
 """Encode + decode time of the contract's PointCloud2 converters (issue 2 benchmark).
 
-    source scripts/env.sh && python bench/bench_contract.py
+source scripts/env.sh && python bench/bench_contract.py
 """
 
 import statistics

@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from roboturb_ik.baselines import ClassicIK
-from roboturb_ik.models import load_model
+from roboturb_ik.models import load_study_model
 from roboturb_ik.roboturb import MODE_COLLISION, MODE_FREE, RoboturbIK, plane_for_bead
 from roboturb_ik.studies import fourbar_sweep, serpentine_poses
 
@@ -56,7 +56,7 @@ def main() -> None:
     print('\nFour-bar (fourbar_general), max closure error over the path, Fig. 6.4:')
     gains, its = [10, 50, 100, 150, 190, 210], [1, 2, 3, 4]
     table = {(r['K'], r['iterations']): r['max_closure']
-             for r in fourbar_sweep(load_model('fourbar_general'), gains, its)}
+             for r in fourbar_sweep(load_study_model('fourbar_general'), gains, its)}
     print('   K  ' + ''.join(f'{f"{i} it":>12s}' for i in its))
     for K in gains:
         print(f'{K:4d}  ' + ''.join(f'{table[(K, i)]:12.3e}' for i in its))

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from roboturb_ik.models import load_model
+from roboturb_description.model import load_model
 from roboturb_sim.driver import DriverSettings, JointDriver, Limits
 from roboturb_sim.dynamics import roboturb_model
 

@@ -12,7 +12,8 @@ def main(root: str) -> int:
             tree = ET.parse(path)
         except ET.ParseError:
             continue
-        suites = [tree.getroot()] if tree.getroot().tag == 'testsuite' else tree.getroot().iter('testsuite')
+        root = tree.getroot()
+        suites = [root] if root.tag == 'testsuite' else root.iter('testsuite')
         for s in suites:
             tests += int(s.get('tests', 0))
             failed += int(s.get('failures', 0)) + int(s.get('errors', 0))

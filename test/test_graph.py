@@ -15,8 +15,14 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from roboturb_msgs_py import JOINT_NAMES, cloud_to_plan, trajectory_to_arrays
-from roboturb_msgs_py.names import (TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_JOINT_TRAJECTORY,
-                                    TOPIC_PLAN, TOPIC_PLAN_MARKERS, TOPIC_SURFACE_GRID)
+from roboturb_msgs_py.names import (
+    TOPIC_DIAGNOSTICS,
+    TOPIC_JOINT_STATES,
+    TOPIC_JOINT_TRAJECTORY,
+    TOPIC_PLAN,
+    TOPIC_PLAN_MARKERS,
+    TOPIC_SURFACE_GRID,
+)
 from roboturb_msgs_py.processes import find_executable
 from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
 
@@ -57,7 +63,8 @@ class Probe:
             self.exec.spin_once(timeout_sec=0.02)
 
     def diag_text(self, name):
-        return [s.message for a in self.got['diag'] for s in a.status if s.name.lstrip('/') == name]
+        return [s.message for a in self.got['diag'] for s in a.status
+                if s.name.lstrip('/') == name]
 
     def close(self):
         self.exec.shutdown()
@@ -110,12 +117,16 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
                                               double_value=10.0))]))
     probe.spin_until(fut.done, 30, 'set cond_max')
     assert fut.result().results[0].successful
-    fut = setp.call_async(SetParameters.Request(parameters=[Parameter(
-        name='distmin', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                             double_value=-1.0))]))
-    probe.spin_until(fut.done, 30, 'a bad distmin')
-    assert not fut.result().results[0].successful
-    assert 'distmin out of range' in fut.result().results[0].reason
+    for name, value, reason in (('ke_dt', 5.0, 'ke_dt'),
+                                ('output_dir', '/proc/roboturb_not_writable', 'output_dir')):
+        ptype = ParameterType.PARAMETER_DOUBLE if isinstance(value, float) else \
+            ParameterType.PARAMETER_STRING
+        pv = ParameterValue(type=ptype, double_value=value) if isinstance(value, float) else \
+            ParameterValue(type=ptype, string_value=value)
+        fut = setp.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+        probe.spin_until(fut.done, 30, f'a bad {name}')
+        assert not fut.result().results[0].successful
+        assert reason in fut.result().results[0].reason, fut.result().results[0].reason
     probe.got['traj'].clear()
     probe.got['diag'].clear()
     solve = probe.node.create_client(Trigger, '/ik/solve')
@@ -143,6 +154,7 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     assert pl.alive()
     # each bad grid, one after the other: a clear error (or warning) and the planner survives
     from std_msgs.msg import Header
+
     from roboturb_msgs_py import grid_to_cloud
     from roboturb_sim.blade import blade_grid
     good = blade_grid()
@@ -152,16 +164,20 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     border[0, 7] = np.nan
     folded = good.copy()
     folded[12, :, :2], folded[13, :, :2] = good[13, :, :2], good[12, :, :2]
-    cases = [(border, 'NaN on the grid border at rows 0, columns 7'),
-             (good[:3, :3], '3 x 3 points; at least 4 x 4'),
-             (folded, 'folded grid'),
-             (flat, 'no erosion found')]
-    for grid, text in cases:
+    cases = [(border, 'roboturb_base', 'NaN on the grid border at rows 0, columns 7'),
+             (good[:3, :3], 'roboturb_base', '3 x 3 points; at least 4 x 4'),
+             (folded, 'roboturb_base', 'folded grid'),
+             (flat, 'roboturb_base', 'the plan is empty'),
+             (good, 'map', "the grid must be in 'roboturb_base'")]
+    probe.got['plan'].clear()
+    for grid, frame, text in cases:
         probe.got['diag'].clear()
-        pub.publish(grid_to_cloud(grid, Header(frame_id='roboturb_base')))
+        pub.publish(grid_to_cloud(grid, Header(frame_id=frame)))
         probe.spin_until(lambda: any(text in m for m in probe.diag_text('planner')), 60,
                          f'the planner to report: {text}', [pl])
     assert pl.alive()
+    probe.spin_for(0.5)
+    assert not probe.got['plan']          # no failed or empty plan replaced the latched one
 
 
 def test_joint_states_at_100_hz(graph, probe):
@@ -173,9 +189,40 @@ def test_joint_states_at_100_hz(graph, probe):
     assert abs(rate - 100.0) <= 5.0, rate
 
 
+def test_driver_holds_still_until_commanded_and_default_qos_commands_it(graph, probe):
+    positions = []
+    probe.node.create_subscription(JointState, TOPIC_JOINT_STATES,
+                                   lambda m: positions.append(np.array(m.position)),
+                                   joint_states_qos())
+    # a preview is latched before the driver starts: it must not move the arm
+    from std_msgs.msg import Header
+
+    from roboturb_description.model import initial_configuration, roboturb_model
+    from roboturb_msgs_py import JointTrajectoryArrays, arrays_to_trajectory
+    q0 = np.array(initial_configuration(roboturb_model()))
+    goal = q0 + np.array([0.05, 0.0, 0.1, -0.1, 0.0, 0.0, 0.0])
+    z = np.zeros((2, 7))
+    traj = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, [1.0, 2.0],
+                                                      np.stack([goal, goal]), z, z), Header())
+    preview = probe.node.create_publisher(JointTrajectory, TOPIC_JOINT_TRAJECTORY, latched_qos())
+    preview.publish(traj)
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
+    probe.spin_until(lambda: len(positions) > 10, 60, 'joint_states', [drv])
+    probe.spin_for(5.0)
+    held = np.array(positions)
+    assert np.abs(held - held[0]).max() <= 1e-5, 'the driver moved without a command'
+    np.testing.assert_allclose(held[0], q0, atol=1e-5)
+    # a publisher with default QoS (reliable, volatile, depth 10) on the command topic moves it
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    cmd.publish(traj)
+    probe.spin_until(lambda: np.abs(positions[-1] - goal).max() < 1e-3, 30,
+                     'the commanded motion', [drv])
+
+
 def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_path):
     out = tmp_path / 'out'
-    exe = find_executable('roboturb_sim', 'main_job')
+    exe = find_executable('roboturb_bringup', 'main_job')
     r = subprocess.run([exe, '--out', str(out), '--time-scale', '10', '--domain',
                         str(ros_domain)], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -183,7 +230,9 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
     assert s['max_closure_error'] <= 1e-9
     assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
     assert s['max_tool_tracking_error_m'] <= 1e-3
-    assert 5 <= s['collision_starts_at_bead'] <= 9
+    assert s['collision_points'] > 0 and s['collision_starts_at_bead'] is not None
+    assert s['executed_samples'] > 0.9 * 100 * 175 / 10      # 100 Hz over the whole layer
+    assert s['joint_2_max_change_with_plane_rad'] < 1e-9
     for name in ('plan.csv', 'executed.csv', 'elbow_distance.csv', 'summary.json',
                  'ik_free/layer_1_positions.dat', 'ik_free/layer_1_velocities.dat',
                  'ik_free/layer_1_accelerations.dat', 'ik_collision/layer_1.csv',

@@ -1,28 +1,17 @@
-import os
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = 'roboturb_ik'
-here = os.path.dirname(os.path.abspath(__file__))
-
-# Executables (ros2 run roboturb_ik <name>) -> module with main(); each is installed to
-# lib/roboturb_ik/ as soon as its module exists.
-EXECUTABLES = [
-    ('ik_node', 'ik_node'),
-]
-console_scripts = [f'{exe} = {package_name}.{module}:main' for exe, module in EXECUTABLES
-                   if os.path.exists(os.path.join(here, package_name, module + '.py'))]
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
-        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     package_data={package_name: ['data/*']},
     install_requires=['setuptools'],
@@ -32,5 +21,7 @@ setup(
     description='Inverse kinematics of the Roboturb by the Davies method with virtual chains.',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={'console_scripts': console_scripts},
+    entry_points={'console_scripts': [
+        'ik_node = roboturb_ik.ik_node:main',
+    ]},
 )

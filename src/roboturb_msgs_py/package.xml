@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>roboturb_msgs_py</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>The Roboturb message contract in Python: topic, service and frame names, QoS profiles, and vectorized numpy &lt;-&gt; message converters (organized grid and weld plan PointCloud2, JointTrajectory, JointState, DiagnosticArray).</description>
   <maintainer email="roboturb-dev@labsolda.ufsc.br">Roboturb developers</maintainer>
   <license>Apache-2.0</license>
@@ -13,6 +13,8 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -1,15 +1,28 @@
 # ik node: Davies method with virtual chains (seed 001, chapters 4-7).
+# Generated from the settings dataclass (one declaration per parameter): python -m roboturb_bringup.config_files
 ik:
   ros__parameters:
+    # plan layers to solve (0 = contour) [0 .. 1000]
     layers: [0, 1]
+    # layer published on roboturb/joint_trajectory (one of layers) [0 .. 1000]
     publish_layer: 1
+    # folder for the .dat and CSV files ("" = none)
     output_dir: out/ik
+    # also write .dat files scaled to encoder counts
     encoder_scaling: true
-    collision_enabled: false
-    collision_plane_point: [0.2, 0.0, 0.0]
-    collision_plane_normal: [-1.0, 0.0, 0.0]
-    distmin: 0.03
+    # scene file with the obstacle planes, monitored points and Distmin ("" = no obstacles, free mode only)
+    scene_file: ""
+    # closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16) [0.001 .. 1.999]
     ke_dt: 1.0
+    # closure tolerance eps_f (Algorithm 2), m and rad [1e-15 .. 0.001]
     closure_tolerance: 1.0e-10
+    # iteration cap of Algorithm 2 per point [1 .. 1000]
     max_iterations: 10
+    # largest accepted condition number of N_s [10 .. 1e+15]
+    cond_max: 10000000.0
+    # the region's long direction: the rail follows the tool along it (eq. 7.1) [-1 .. 1]
     long_direction: [0.0, 1.0, 0.0]
+    # joint values each layer starts from (m, rad) [-10 .. 10]
+    initial_configuration: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
+    # send each new solution to the driver (default: only on ~/execute)
+    auto_execute: false

@@ -1,161 +1,249 @@
 """ik node: weld plan -> Roboturb joint trajectories (Davies method with virtual chains).
 
-Subscribes /roboturb/plan (latched) and /joint_states; solves the layers named by ``layers``
-(the contour and layer 1 by default); publishes the layer ``publish_layer`` on
-/roboturb/joint_trajectory (latched), writes the Roboturb .dat files and CSVs to ``output_dir``,
-publishes /roboturb/tool_pose by forward kinematics of /joint_states; ``~/solve`` re-solves.
-Nothing partial is ever published: a layer that fails is reported on /diagnostics.
+Subscribes ``roboturb/plan`` (latched) and ``joint_states``; solves the layers named by
+``layers`` (the contour and layer 1 by default) on a worker thread, with the obstacles of
+``scene_file``; publishes the layer ``publish_layer`` on ``roboturb/joint_trajectory``
+(latched: a preview, not a command), writes the Roboturb .dat files and CSVs to
+``output_dir``, publishes ``roboturb/tool_pose`` by forward kinematics of ``joint_states``.
+``~/solve`` re-solves; ``~/execute`` sends the last solved trajectory to the driver's
+``joint_driver/joint_trajectory`` (``auto_execute`` sends each new solution). Nothing partial
+is ever published: a plan or a layer that fails is reported on /diagnostics and the last good
+trajectory stays latched.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Pose, PoseStamped
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from roboturb_msgs_py import (JOINT_NAMES, ContractError, JointTrajectoryArrays,
-                              arrays_to_trajectory, cloud_to_plan)
+from roboturb_description.model import encoder_counts, initial_configuration, roboturb_model
+from roboturb_description.scene import SceneError, load_scene
+from roboturb_msgs_py import (
+    JOINT_NAMES,
+    ContractError,
+    JointTrajectoryArrays,
+    arrays_to_trajectory,
+    cloud_to_plan,
+)
+from roboturb_msgs_py.files import check_writable_dir
 from roboturb_msgs_py.joint_state import joint_state_arrays
-from roboturb_msgs_py.names import (FRAME_BASE, NODE_IK, SERVICE_SOLVE, TOPIC_JOINT_STATES,
-                                    TOPIC_JOINT_TRAJECTORY, TOPIC_PLAN, TOPIC_TOOL_POSE)
-from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
-                                         run_node)
-from roboturb_msgs_py.qos import joint_states_qos, latched_qos
+from roboturb_msgs_py.names import (
+    FRAME_BASE,
+    NODE_IK,
+    SERVICE_EXECUTE,
+    SERVICE_SOLVE,
+    TOPIC_DRIVER_COMMAND,
+    TOPIC_JOINT_STATES,
+    TOPIC_JOINT_TRAJECTORY,
+    TOPIC_PLAN,
+    TOPIC_TOOL_POSE,
+)
+from roboturb_msgs_py.node_tools import (
+    DiagnosticsReporter,
+    NodeParameters,
+    Worker,
+    guarded,
+    run_node,
+)
+from roboturb_msgs_py.params import param
+from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 
 from .closure import ClosureSettings
-from .models import load_model
-from .plan_ik import solve_layers, write_layer_files
-from .roboturb import CollisionPlane, IKError, RoboturbIK, SolverSettings
+from .plan_ik import LayerSolution, solve_layers, write_layer_files
+from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings
+
+_DEFAULTS = SolverSettings()
+SOLVE_SERVICE_TIMEOUT = 600.0   # s
 
 
 def _nonzero3(v) -> Optional[str]:
     return None if np.linalg.norm(v) > 1e-9 else 'vector must be non-zero'
 
 
-PARAMS = [
-    ParamSpec('layers', [0, 1], 'plan layers to solve (0 = contour)', 0, 1000),
-    ParamSpec('publish_layer', 1, 'layer published on /roboturb/joint_trajectory', 0, 1000),
-    ParamSpec('output_dir', 'out/ik', 'folder for the .dat and CSV files ("" = none)'),
-    ParamSpec('encoder_scaling', True, 'also write .dat files scaled to encoder counts'),
-    ParamSpec('collision_enabled', False, 'use the collision plane (Fig. 7.7)'),
-    ParamSpec('collision_plane_point', [0.2, 0.0, 0.0], 'a point of the collision plane, m',
-              -10.0, 10.0, 3),
-    ParamSpec('collision_plane_normal', [-1.0, 0.0, 0.0],
-              'unit normal of the plane, towards the free side', -1.0, 1.0, 3, _nonzero3),
-    ParamSpec('distmin', 0.03, 'elbow-plane distance that activates collision control, m',
-              1e-4, 1.0),
-    ParamSpec('ke_dt', 1.0, 'closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16)', 1e-3, 1.999),
-    ParamSpec('closure_tolerance', 1e-10, 'closure tolerance eps_f (Algorithm 2), m and rad',
-              1e-15, 1e-3),
-    ParamSpec('max_iterations', 10, 'iteration cap of Algorithm 2 per point', 1, 1000),
-    ParamSpec('cond_max', 1e7, 'largest accepted condition number of N_s', 10.0, 1e15),
-    ParamSpec('long_direction', [0.0, 1.0, 0.0],
-              "the region's long direction: the rail follows the tool along it (eq. 7.1)",
-              -1.0, 1.0, 3, _nonzero3),
-    ParamSpec('initial_configuration', [float(v) for v in load_model('roboturb').data['initial']],
-              'joint values each layer starts from (m, rad)', -10.0, 10.0, 7),
-]
+def _check_output_dir(v: str) -> Optional[str]:
+    return check_writable_dir(v, 'output_dir')
+
+
+def _check_scene(v: str) -> Optional[str]:
+    if not v:
+        return None
+    try:
+        RoboturbIK(scene=load_scene(v))
+    except (SceneError, ValueError) as e:
+        return str(e)
+    return None
+
+
+@dataclass
+class IKSettings:
+    """The ik node's parameters (solver defaults from SolverSettings)."""
+
+    layers: list = param([0, 1], 'plan layers to solve (0 = contour)', 0, 1000)
+    publish_layer: int = param(1, 'layer published on roboturb/joint_trajectory (one of layers)',
+                               0, 1000)
+    output_dir: str = param('out/ik', 'folder for the .dat and CSV files ("" = none)',
+                            check=_check_output_dir)
+    encoder_scaling: bool = param(True, 'also write .dat files scaled to encoder counts')
+    scene_file: str = param('', 'scene file with the obstacle planes, monitored points and '
+                            'Distmin ("" = no obstacles, free mode only)', check=_check_scene)
+    ke_dt: float = param(_DEFAULTS.closure.ke_dt,
+                         'closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16)', 1e-3, 1.999)
+    closure_tolerance: float = param(_DEFAULTS.closure.tol,
+                                     'closure tolerance eps_f (Algorithm 2), m and rad',
+                                     1e-15, 1e-3)
+    max_iterations: int = param(_DEFAULTS.closure.max_iter,
+                                'iteration cap of Algorithm 2 per point', 1, 1000)
+    cond_max: float = param(_DEFAULTS.cond_max, 'largest accepted condition number of N_s',
+                            10.0, 1e15)
+    long_direction: tuple = param(tuple(float(v) for v in _DEFAULTS.long_direction),
+                                  "the region's long direction: the rail follows the tool "
+                                  'along it (eq. 7.1)', -1.0, 1.0, 3, _nonzero3)
+    initial_configuration: tuple = param(tuple(initial_configuration(roboturb_model())),
+                                         'joint values each layer starts from (m, rad)',
+                                         -10.0, 10.0, 7)
+    auto_execute: bool = param(False, 'send each new solution to the driver (default: only '
+                               'on ~/execute)')
+
+    def solver(self) -> RoboturbIK:
+        settings = SolverSettings(
+            closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
+            long_direction=np.array(self.long_direction), cond_max=self.cond_max)
+        scene = load_scene(self.scene_file) if self.scene_file else None
+        return RoboturbIK(settings=settings, scene=scene)
+
+
+def _check_all(s: IKSettings) -> Optional[str]:
+    if s.publish_layer not in s.layers:
+        return f'publish_layer {s.publish_layer} is not among layers {list(s.layers)}'
+    return None
 
 
 class IKNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_IK)
-        self.params = declare_parameters(self, PARAMS)
         self.diag = DiagnosticsReporter(self)
+        self.params = NodeParameters(self, IKSettings, _check_all)
         self.traj_pub = self.create_publisher(JointTrajectory, TOPIC_JOINT_TRAJECTORY,
                                               latched_qos())
+        self.command_pub = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND,
+                                                 command_qos())
         self.pose_pub = self.create_publisher(PoseStamped, TOPIC_TOOL_POSE, 10)
         self.create_subscription(PointCloud2, TOPIC_PLAN, self.on_plan, latched_qos())
         self.create_subscription(JointState, TOPIC_JOINT_STATES, self.on_joint_states,
                                  joint_states_qos())
-        self.create_service(Trigger, SERVICE_SOLVE, self.on_solve)
-        self.add_post_set_parameters_callback(self.on_params_set)
+        services = ReentrantCallbackGroup()
+        self.create_service(Trigger, SERVICE_SOLVE, self.on_solve, callback_group=services)
+        self.create_service(Trigger, SERVICE_EXECUTE, self.on_execute, callback_group=services)
+        self.worker = Worker(self.on_solved)
         self.plan: Optional[np.ndarray] = None
+        self.solution: Optional[JointTrajectory] = None
+        self.solved = 0
         self.fk = RoboturbIK()
         self.create_timer(1.0, self.diag.publish)
-        self.diag.ok('waiting for a plan')
+        self.diag.ok('waiting for a plan', state='waiting')
 
-    def on_params_set(self, params) -> None:
-        for p in params:
-            self.params[p.name] = p.value
-
-    def _solver(self) -> RoboturbIK:
-        p = self.params
-        settings = SolverSettings(
-            closure=ClosureSettings(p['ke_dt'], p['closure_tolerance'], p['max_iterations']),
-            distmin=p['distmin'], long_direction=np.array(p['long_direction']),
-            cond_max=p['cond_max'])
-        plane = (CollisionPlane(p['collision_plane_point'], p['collision_plane_normal'])
-                 if p['collision_enabled'] else None)
-        return RoboturbIK(settings=settings, plane=plane)
-
+    # --- solving -----------------------------------------------------------------------------
     def on_plan(self, msg: PointCloud2) -> None:
+        guarded(self.diag, 'plan')(self._take_plan)(msg)
+
+    def _take_plan(self, msg: PointCloud2) -> None:
         try:
-            self.plan = cloud_to_plan(msg)
+            plan = cloud_to_plan(msg)
         except ContractError as e:
-            self.diag.error(f'/roboturb/plan rejected: {e}')
+            self.diag.error(f'{TOPIC_PLAN} rejected, the last trajectory stays latched: {e}',
+                            state='idle' if self.solved else 'waiting')
             return
-        self.solve()
+        self.plan = plan
+        self.start_solve()
+
+    def start_solve(self) -> int:
+        plan, settings = self.plan, self.params.settings()
+        self.diag.ok(f'solving layers {list(settings.layers)}', state='solving')
+        return self.worker.submit(lambda request: self._solve(plan, settings))
+
+    def _solve(self, plan: np.ndarray, settings: IKSettings):
+        t0 = time.perf_counter()
+        sols = solve_layers(settings.solver(), plan, [int(v) for v in settings.layers],
+                            np.array(settings.initial_configuration, dtype=float))
+        chosen = [s for s in sols if s.layer == settings.publish_layer]
+        if not chosen:
+            raise IKError(f'layer {settings.publish_layer} is not in the plan')
+        if settings.output_dir:
+            counts = encoder_counts(self.fk.model) if settings.encoder_scaling else None
+            for s in sols:
+                write_layer_files(Path(settings.output_dir), s, counts_per_unit=counts)
+        r = chosen[0].result
+        traj = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, r.t, r.q, r.qd, r.qdd),
+                                    Header(frame_id=FRAME_BASE))
+        return sols, traj, settings, time.perf_counter() - t0
+
+    def on_solved(self, request: int, out, error: Optional[BaseException]) -> None:
+        if error is not None:
+            reason = str(error) if isinstance(error, (IKError, ContractError, OSError)) else \
+                f'{type(error).__name__}: {error}'
+            self.diag.error(f'IK failed, nothing published: {reason}',
+                            state='idle' if self.solved else 'waiting')
+            return
+        sols, traj, settings, seconds = out
+        self.traj_pub.publish(traj)
+        self.solution = traj
+        self.solved += 1
+        figures = _figures(sols)
+        figures.update({'solve_s': seconds, 'solutions': self.solved,
+                        'published_layer': settings.publish_layer,
+                        'published_points': len(traj.points)})
+        message = f'published layer {settings.publish_layer} ({len(traj.points)} points)'
+        self.diag.ok(message, figures, state='solved')
+        self.get_logger().info(message)
+        if settings.auto_execute:
+            self.execute()
 
     def on_solve(self, request, response):
         if self.plan is None:
             response.success, response.message = False, 'no plan received yet'
             return response
-        ok, message = self.solve()
-        response.success, response.message = ok, message
+        done = self.worker.wait(self.start_solve(), SOLVE_SERVICE_TIMEOUT)
+        if done is None:
+            response.success, response.message = False, 'superseded by a newer request'
+        elif done[1] is not None:
+            response.success, response.message = False, str(done[1])
+        else:
+            response.success = True
+            response.message = f'solved, {len(done[0][1].points)} points published'
         return response
 
-    def solve(self) -> tuple[bool, str]:
-        p = self.params
-        layers = [int(v) for v in p['layers']]
-        self.diag.ok(f'solving layers {layers}')
-        t0 = time.perf_counter()
-        try:
-            sols = solve_layers(self._solver(), self.plan, layers,
-                                np.array(p['initial_configuration'], dtype=float))
-        except IKError as e:
-            self.diag.error(f'IK failed, nothing published: {e}')
-            return False, str(e)
-        figures = {'solve_s': time.perf_counter() - t0}
-        counts = self.fk.model.data.get('encoder_counts_per_unit') if p['encoder_scaling'] \
-            else None
-        for s in sols:
-            r = s.result
-            figures.update({f'layer_{s.layer}_points': len(r.t),
-                            f'layer_{s.layer}_max_closure': r.max_closure,
-                            f'layer_{s.layer}_max_cond': float(r.cond.max()),
-                            f'layer_{s.layer}_collision_points': int((r.mode == 1).sum()),
-                            f'layer_{s.layer}_switches': len(r.switches),
-                            f'layer_{s.layer}_min_elbow_distance':
-                                float(np.nanmin(r.elbow_distance)) if np.isfinite(
-                                    r.elbow_distance).any() else float('nan')})
-            if p['output_dir']:
-                write_layer_files(Path(p['output_dir']), s, counts_per_unit=counts)
-        chosen = [s for s in sols if s.layer == p['publish_layer']]
-        if chosen:
-            r = chosen[0].result
-            traj = JointTrajectoryArrays(JOINT_NAMES, r.t, r.q, r.qd, r.qdd)
-            self.traj_pub.publish(arrays_to_trajectory(traj, Header(frame_id=FRAME_BASE)))
-            message = f'published layer {p["publish_layer"]} ({len(r.t)} points)'
-        else:
-            message = f'layer {p["publish_layer"]} not among the solved layers {layers}'
-        self.diag.ok(message, figures)
+    # --- execution on command ------------------------------------------------------------------
+    def execute(self) -> tuple[bool, str]:
+        if self.solution is None:
+            return False, 'nothing solved yet'
+        msg = self.solution
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0     # start on receipt
+        self.command_pub.publish(msg)
+        message = f'sent {len(msg.points)} points to {TOPIC_DRIVER_COMMAND}'
+        self.diag.ok(message, state='executing sent')
         self.get_logger().info(message)
         return True, message
+
+    def on_execute(self, request, response):
+        response.success, response.message = self.execute()
+        return response
 
     def on_joint_states(self, msg: JointState) -> None:
         try:
             q, _, _ = joint_state_arrays(msg, JOINT_NAMES)
         except ContractError as e:
-            self.diag.warn(f'/joint_states ignored: {e}')
+            self.diag.warn(f'{TOPIC_JOINT_STATES} ignored: {e}')
             return
         if not np.all(np.isfinite(q)):
             return
@@ -163,6 +251,21 @@ class IKNode(Node):
         pose = PoseStamped(header=Header(stamp=msg.header.stamp, frame_id=FRAME_BASE),
                            pose=_pose(T))
         self.pose_pub.publish(pose)
+
+
+def _figures(sols: list[LayerSolution]) -> dict:
+    figures = {}
+    for s in sols:
+        r = s.result
+        d = r.elbow_distance
+        figures.update({f'layer_{s.layer}_points': len(r.t),
+                        f'layer_{s.layer}_max_closure': r.max_closure,
+                        f'layer_{s.layer}_max_cond': float(r.cond.max()),
+                        f'layer_{s.layer}_collision_points': int((r.mode == MODE_COLLISION).sum()),
+                        f'layer_{s.layer}_switches': len(r.switches),
+                        f'layer_{s.layer}_min_elbow_distance':
+                            float(np.nanmin(d)) if np.isfinite(d).any() else float('nan')})
+    return figures
 
 
 def _pose(T: np.ndarray) -> Pose:
@@ -176,7 +279,7 @@ def _pose(T: np.ndarray) -> Pose:
 
 
 def main(args=None) -> None:
-    run_node(IKNode, args)
+    run_node(IKNode, args, threads=3)
 
 
 if __name__ == '__main__':

@@ -14,7 +14,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .atomic import write_text_atomic
+from roboturb_msgs_py.files import write_text_atomic
 
 DAT_KINDS = ('positions', 'velocities', 'accelerations')
 

@@ -14,41 +14,26 @@ ending on a tool frame, p_e is then the tool position error.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from .screws import (HELICAL, JOINT_TYPES, PRISMATIC, cross, inv_h, pose_error_vector,
-                     rodrigues_batch, screws_3p3r, transform_screws, unit)
+from roboturb_description.model import Joint
+
+from .screws import (
+    HELICAL,
+    PRISMATIC,
+    cross,
+    inv_h,
+    pose_error_vector,
+    rodrigues_batch,
+    screws_3p3r,
+    transform_screws,
+)
 
 # Rows of a spatial screw (omega; v) kept for a planar network in the xy plane: (omega_z, vx, vy).
 PLANAR_ROWS = np.array([2, 3, 4])
-
-
-@dataclass
-class Joint:
-    """One joint of a network. ``origin``: T_parent_joint (4, 4) at q = 0; ``axis`` in the joint frame."""
-
-    name: str
-    kind: str
-    parent: str
-    child: str
-    origin: np.ndarray = field(default_factory=lambda: np.eye(4))
-    axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
-    pitch: float = 0.0
-    virtual: bool = False
-
-    def __post_init__(self) -> None:
-        if self.kind not in JOINT_TYPES:
-            raise ValueError(f"joint '{self.name}': type must be one of {JOINT_TYPES}, "
-                             f"got '{self.kind}'")
-        self.origin = np.asarray(self.origin, dtype=float)
-        if self.origin.shape != (4, 4):
-            raise ValueError(f"joint '{self.name}': origin must be (4, 4)")
-        self.axis = unit(self.axis, f"joint '{self.name}' axis")
-        if self.parent == self.child:
-            raise ValueError(f"joint '{self.name}': parent and child are both '{self.parent}'")
 
 
 def translation(p: Sequence[float]) -> np.ndarray:
@@ -63,7 +48,8 @@ class Evaluation:
 
     T_body: (nb, 4, 4) body poses in the root frame (tree); Xi: (n, 6) current joint screws in the
     root frame; N: (lambda*C, n) constraint matrix (eq. 4.10); qe: (C, lambda) closure error
-    vectors (eq. 6.15); Ne: (lambda*C, lambda*C) block-diagonal error-chain screws; T_cut: (C, 4, 4)
+    vectors (eq. 6.15); Ne: (lambda*C, lambda*C) block-diagonal error-chain screws;
+    T_cut: (C, 4, 4)
     the cut joints' frames (where the error chains sit).
     """
 
@@ -75,7 +61,7 @@ class Evaluation:
     T_cut: np.ndarray
 
     def closure_errors(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per circuit: position error (m, norm of p_e) and orientation error (rad, norm of r_e)."""
+        """Per circuit: position error (m, norm of p_e), orientation error (rad, norm of r_e)."""
         qe = self.qe
         if qe.shape[1] == 3:
             return np.linalg.norm(qe[:, 1:], axis=1), np.abs(qe[:, 0])

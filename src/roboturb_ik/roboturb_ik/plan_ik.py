@@ -12,6 +12,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from roboturb_description.transforms import pose_from_axes
+
 from .joint_files import write_csv, write_dat
 from .roboturb import IKError, IKResult, RoboturbIK
 
@@ -26,17 +28,9 @@ class LayerSolution:
 
 def plan_poses(plan: np.ndarray) -> np.ndarray:
     """Torch-tip poses (N, 4, 4) of plan points: z = (nx, ny, nz), x = (tx, ty, tz)."""
-    p = np.stack([plan['x'], plan['y'], plan['z']], axis=1).astype(float)
-    n = np.stack([plan['nx'], plan['ny'], plan['nz']], axis=1).astype(float)
-    t = np.stack([plan['tx'], plan['ty'], plan['tz']], axis=1).astype(float)
-    n /= np.linalg.norm(n, axis=1)[:, None]
-    t = t - np.sum(t * n, axis=1)[:, None] * n
-    t /= np.linalg.norm(t, axis=1)[:, None]
-    T = np.zeros((len(p), 4, 4))
-    T[:, :3, 0], T[:, :3, 2], T[:, :3, 3] = t, n, p
-    T[:, :3, 1] = np.cross(n, t)
-    T[:, 3, 3] = 1.0
-    return T
+    def col(*names):
+        return np.stack([plan[n] for n in names], axis=1).astype(float)
+    return pose_from_axes(col('x', 'y', 'z'), col('nx', 'ny', 'nz'), col('tx', 'ty', 'tz'))
 
 
 def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],

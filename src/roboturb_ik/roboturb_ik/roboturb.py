@@ -1,5 +1,6 @@
-"""The Roboturb inverse kinematics by the Davies method with virtual chains (seed 001, §4.4, §6.3.2,
-§7.1, §7.3, Fig. 7.7).
+"""The Roboturb inverse kinematics by the Davies method with virtual chains.
+
+Seed 001, §4.4, §6.3.2, §7.1, §7.3, Fig. 7.7.
 
 Two circuits, each closed by a 3P3R virtual chain and watched by a 3P3R error chain (eq. 6.19):
 
@@ -27,16 +28,31 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from roboturb_description.model import Model, roboturb_model
+from roboturb_description.scene import Plane, Scene
+from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batch
+
 from . import roboturb_kernel
 from .chains import p3r3
 from .closure import ClosureSettings
-from .models import Model, load_model
 from .network import KinematicNetwork, Partition
-from .screws import inv_h, rxyz_angles
 
 MODE_FREE, MODE_COLLISION = 0, 1
 MODE_NAMES = {MODE_FREE: 'free', MODE_COLLISION: 'collision'}
 CHAIN_JOINTS = ('px', 'py', 'pz', 'rx', 'ry', 'rz')
+
+# Layout of the solver state q (19,): the robot's joints 1-7, the trajectory 3P3R chain
+# (px, py, pz, rx, ry, rz) and circuit 2's 3P3R chain (carriage or collision, same order).
+N_ROBOT = 7
+N_STATE = 19
+Q_ROBOT = slice(0, 7)
+Q_TRAJ = slice(7, 13)
+Q_CHAIN = slice(13, 19)
+Q_CHAIN_POS = slice(13, 16)
+Q_CHAIN_ROT = slice(16, 19)
+I_TRAJ_RY = 11              # the trajectory chain's ry (its representation singularity)
+I_CARRIAGE_PY = 14          # circuit 2, free mode: the carriage chain's p_y (eq. 7.1)
+I_COLLISION_PZ = 15         # circuit 2, collision mode: the distance p_z (eq. 4.22)
 
 
 class IKError(RuntimeError):
@@ -52,24 +68,9 @@ class IKError(RuntimeError):
         super().__init__(f"{', '.join(where) + ': ' if where else ''}{reason}")
 
 
-@dataclass
-class CollisionPlane:
-    """A plane the elbow must keep Distmin away from: a point on it and its unit normal, which
-    points to the free side (where the robot is)."""
-
-    point: np.ndarray
-    normal: np.ndarray
-
-    def __post_init__(self) -> None:
-        self.point = np.asarray(self.point, dtype=float).reshape(3)
-        n = np.asarray(self.normal, dtype=float).reshape(3)
-        norm = float(np.linalg.norm(n))
-        if not np.all(np.isfinite(self.point)) or not np.isfinite(norm) or norm < 1e-9:
-            raise ValueError('collision plane needs a finite point and a non-zero finite normal')
-        self.normal = n / norm
-
-    def distance(self, p: np.ndarray) -> float:
-        return float(self.normal @ (p - self.point))
+def collision_plane(point, normal, name: str = 'plane') -> Plane:
+    """An obstacle plane (a point on it, its normal towards the free side) for the solver."""
+    return Plane(name, point, normal)
 
 
 @dataclass
@@ -98,7 +99,8 @@ class SolverSettings:
 class IKResult:
     """A solved path: per point (N) joint positions, velocities and accelerations (N, 7), times,
     closure errors (m and rad, worst circuit), condition number of N_s, mode, elbow distance,
-    iterations; plus the mode switches and the warnings."""
+    iterations; plus the mode switches and the warnings.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -119,32 +121,28 @@ class IKResult:
         return float(max(self.closure_pos.max(initial=0.0), self.closure_rot.max(initial=0.0)))
 
 
-def pose_from_axes(p: np.ndarray, z_axis: np.ndarray, x_axis: np.ndarray) -> np.ndarray:
-    """Torch-tip pose: origin p, z along the torch axis, x along the welding direction (made
-    orthogonal to z)."""
-    z = z_axis / np.linalg.norm(z_axis)
-    x = x_axis - (x_axis @ z) * z
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, p
-    return T
-
-
 class RoboturbIK:
     """Inverse kinematics of the Roboturb along a sequence of torch-tip poses."""
 
     def __init__(self, model: Optional[Model] = None, settings: Optional[SolverSettings] = None,
-                 plane: Optional[CollisionPlane] = None) -> None:
-        self.model = model or load_model('roboturb')
-        if len(self.model.joints) != 7:
+                 plane: Optional[Plane] = None, scene: Optional[Scene] = None) -> None:
+        """Solver for ``model`` (default the Roboturb) with obstacles from ``scene`` (its first
+        plane and monitored point; Distmin from the scene) or one ``plane`` watched at the
+        model's elbow; neither: free mode only.
+        """
+        self.model = model or roboturb_model()
+        if len(self.model.joints) != N_ROBOT:
             raise ValueError('the Roboturb model must have 7 joints')
         self.settings = settings or SolverSettings()
-        self.plane = plane
         m = self.model
-        self.robot = KinematicNetwork(m.joints, m.root, np.zeros(7))
+        self.robot = KinematicNetwork(m.joints, m.root, np.zeros(N_ROBOT))
         self.bi = self.robot.body_index
         self.tool_body = self.bi[m.tool_parent]
         self.elbow_body = self.bi[m.elbow_body]
+        self.T_elbow = m.T_elbow
+        self.plane = plane
+        if scene is not None:
+            self._use_scene(scene)
         self.carriage_body = self.bi[m.joints[0].child]
         lengths = m.data.get('lengths', {})
         self.reach = float(np.hypot(sum(float(lengths.get(k, 0.0)) for k in ('a1', 'a2')),
@@ -153,13 +151,29 @@ class RoboturbIK:
         self.shoulder = m.joints[1].origin[:3, 3]
         self._kargs = self._kernel_args()
 
+    def _use_scene(self, scene: Scene) -> None:
+        if len(scene.planes) > 1 or len(scene.monitored) > 1:
+            raise ValueError(f'{scene.source}: this solver watches one point against one plane; '
+                             f'the scene has {len(scene.planes)} planes and '
+                             f'{len(scene.monitored)} monitored points')
+        self.settings.distmin = scene.distmin
+        self.plane = scene.planes[0] if scene.planes else None
+        if scene.monitored:
+            point = scene.monitored[0]
+            if point.link not in self.bi:
+                raise ValueError(f'{scene.source}: monitored point {point.name!r} is on link '
+                                 f'{point.link!r}, which the model does not have')
+            self.elbow_body = self.bi[point.link]
+            self.T_elbow = np.eye(4)
+            self.T_elbow[:3, 3] = point.xyz
+
     # --- kinematics of the real robot --------------------------------------------------------
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
         """T_base_torch_tip (4, 4) by forward kinematics."""
         return self.robot.body_poses(np.asarray(q7, float))[self.tool_body] @ self.model.T_tool
 
     def elbow_point(self, q7: np.ndarray) -> np.ndarray:
-        T = self.robot.body_poses(np.asarray(q7, float))[self.elbow_body] @ self.model.T_elbow
+        T = self.robot.body_poses(np.asarray(q7, float))[self.elbow_body] @ self.T_elbow
         return T[:3, 3]
 
     def reference_network(self, q19: np.ndarray, kind: int, T_tb: np.ndarray,
@@ -182,7 +196,8 @@ class RoboturbIK:
     @staticmethod
     def _plane_frame(c: np.ndarray, n: np.ndarray, R_elbow: np.ndarray) -> np.ndarray:
         """Collision chain base at c, z = n, x in the plane chosen so that the elbow frame's XYZ
-        angles in it keep |cos ry| largest (far from the representation singularity)."""
+        angles in it keep |cos ry| largest (far from the representation singularity).
+        """
         best, T_best = -1.0, None
         for k in range(3):
             for sgn in (1.0, -1.0):
@@ -208,9 +223,10 @@ class RoboturbIK:
                 np.ascontiguousarray(self.robot.axes), kinds,
                 np.array([j.pitch for j in m.joints], dtype=float))
 
-    _PRIM = {MODE_FREE: np.array([7, 8, 9, 10, 11, 12, 14], dtype=np.int64),
-             MODE_COLLISION: np.array([7, 8, 9, 10, 11, 12, 15], dtype=np.int64)}
-    _SEC = {k: np.array([i for i in range(19) if i not in set(v)], dtype=np.int64)
+    # primary joints: the trajectory chain's six and circuit 2's carriage p_y or distance p_z
+    _PRIM = {kind: np.array([*range(Q_TRAJ.start, Q_TRAJ.stop), extra], dtype=np.int64)
+             for kind, extra in ((MODE_FREE, I_CARRIAGE_PY), (MODE_COLLISION, I_COLLISION_PZ))}
+    _SEC = {k: np.array([i for i in range(N_STATE) if i not in set(v)], dtype=np.int64)
             for k, v in _PRIM.items()}
     _EYE4 = np.eye(4)
 
@@ -222,17 +238,17 @@ class RoboturbIK:
         if kind == MODE_FREE:
             st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
             T_end = B[self.carriage_body]
-            st.q[13:16] = T_end[:3, 3]
-            st.q[16:19] = rxyz_angles(T_end[:3, :3])
+            st.q[Q_CHAIN_POS] = T_end[:3, 3]
+            st.q[Q_CHAIN_ROT] = rxyz_angles(T_end[:3, :3])
         else:
-            T_end = B[self.elbow_body] @ self.model.T_elbow
+            T_end = B[self.elbow_body] @ self.T_elbow
             n = self.plane.normal
             c = T_end[:3, 3] - self.plane.distance(T_end[:3, 3]) * n
             st.T_cb, st.end2, st.T_c2 = self._plane_frame(c, n, T_end[:3, :3]), \
-                self.elbow_body, self.model.T_elbow
-            st.q[13:19] = _close_3p3r(st.T_cb, T_end)
+                self.elbow_body, self.T_elbow
+            st.q[Q_CHAIN] = _close_3p3r(st.T_cb, T_end)
         st.kind = kind
-        st.q[:7] = q7
+        st.q[Q_ROBOT] = q7
         st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
 
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
@@ -243,7 +259,7 @@ class RoboturbIK:
 
     def _elbow_distance(self, B: np.ndarray) -> float:
         Tb = B[self.elbow_body]
-        return self.plane.distance(Tb[:3, :3] @ self.model.T_elbow[:3, 3] + Tb[:3, 3])
+        return self.plane.distance(Tb[:3, :3] @ self.T_elbow[:3, 3] + Tb[:3, 3])
 
     def solve(self, targets: np.ndarray, t: np.ndarray, q_init: Sequence[float],
               layer: Optional[int] = None) -> IKResult:
@@ -271,13 +287,13 @@ class RoboturbIK:
             raise IKError(f'initial configuration must be 7 finite values, got {q7.tolist()}',
                           layer=layer)
         st = _State(targets[0])
-        st.q[7:13] = _close_3p3r(st.T_tb, self.tool_pose(q7))
+        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, self.tool_pose(q7))
         self._set_mode(st, MODE_FREE, q7, None)
         warnings: list[str] = []
         switches: list[tuple[int, str]] = []
         goals = _close_3p3r_batch(st.T_tb, targets)
         steps = self._approach_steps(self.tool_pose(q7), targets[0])
-        start = st.q[7:13].copy()
+        start = st.q[Q_TRAJ].copy()
         delta0 = _wrap_delta(goals[0] - start)
         for k in range(1, steps + 1):
             self._advance(st, start + delta0 * k / steps, None, layer, switches)
@@ -299,7 +315,7 @@ class RoboturbIK:
                 t0 = clock()
                 rec_it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
                 rec_ns[i] = clock() - t0
-            rec_q[i] = st.q[:7]
+            rec_q[i] = st.q[Q_ROBOT]
             rec_cp[i], rec_cr[i] = pos, rot
             rec_mode[i] = st.kind
             if self.plane is not None:
@@ -323,7 +339,8 @@ class RoboturbIK:
                  ) -> tuple[int, float, float]:
         """Move the trajectory chain to ``goal`` (its 6 joint values) following Fig. 7.7.
 
-        ``i`` is None while approaching the first pose (errors then name point 0)."""
+        ``i`` is None while approaching the first pose (errors then name point 0).
+        """
         try:
             return self._advance_mode(st, goal, i, layer, switches)
         except IKError as e:
@@ -334,7 +351,7 @@ class RoboturbIK:
     def _advance_mode(self, st: '_State', goal: np.ndarray, i, layer, switches
                       ) -> tuple[int, float, float]:
         s = self.settings
-        dtraj = _wrap_delta(goal - st.q[7:13])
+        dtraj = _wrap_delta(goal - st.q[Q_TRAJ])
         dp = st.T_tb[:3, :3] @ dtraj[:3]            # tool displacement in the base frame
         if self.plane is None:
             status, it, pos, rot = self._integrate(
@@ -378,7 +395,7 @@ class RoboturbIK:
             switches.append((i, 'collision'))
             st.skip_free, st.last_d_free = 0, None
         status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [s.distmin - st.q[15]]]))
+            st, np.concatenate([dtraj, [s.distmin - st.q[I_COLLISION_PZ]]]))
         if status != roboturb_kernel.OK:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, collision mode)', i, layer)
@@ -391,8 +408,8 @@ class RoboturbIK:
         if st.kind != MODE_FREE:
             # the carriage chain closes on the carriage (a translation along the rail)
             Tc = st.B[self.carriage_body]
-            q[13:16] = Tc[:3, 3]
-            q[16:19] = rxyz_angles(Tc[:3, :3])
+            q[Q_CHAIN_POS] = Tc[:3, 3]
+            q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
         c = self.settings.closure
         return roboturb_kernel.integrate(
             q, dq_p, self._PRIM[MODE_FREE], self._SEC[MODE_FREE], *self._kargs,
@@ -435,7 +452,7 @@ class RoboturbIK:
                               f'[{lim.lower}, {lim.upper}]', i, layer)
 
     def _check_representation(self, st: '_State', warnings: list[str]) -> None:
-        c = math.cos(st.q[11])
+        c = math.cos(st.q[I_TRAJ_RY])
         if c < self.settings.singularity_cos:
             warnings.append(f'trajectory 3P3R chain near its representation singularity '
                             f'(cos ry = {c:.3f})')
@@ -456,27 +473,21 @@ def _close_3p3r(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
 def _close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
     """Vectorized :func:`_close_3p3r` for (N, 4, 4) end frames -> (N, 6)."""
     T = inv_h(T_base)[None] @ T_end
-    R = T[:, :3, :3]
-    out = np.empty((len(T), 6))
-    out[:, :3] = T[:, :3, 3]
-    out[:, 4] = np.arcsin(np.clip(R[:, 0, 2], -1.0, 1.0))
-    out[:, 3] = np.arctan2(-R[:, 1, 2], R[:, 2, 2])
-    out[:, 5] = np.arctan2(-R[:, 0, 1], R[:, 0, 0])
-    return out
+    return np.column_stack([T[:, :3, 3], rxyz_angles_batch(T[:, :3, :3])])
 
 
 class _State:
-    """The solver's state: joint values [robot 7, trajectory chain 6, circuit-2 chain 6]."""
+    """The solver's state: joint values q (N_STATE,) laid out as Q_ROBOT, Q_TRAJ, Q_CHAIN."""
 
     def __init__(self, T_nominal: np.ndarray) -> None:
-        self.q = np.zeros(19)
+        self.q = np.zeros(N_STATE)
         self.T_tb = np.eye(4)
         self.T_tb[:3, :3] = T_nominal[:3, :3]    # angles near 0: far from ry = +-pi/2
         self.kind = MODE_FREE
         self.Ns = np.zeros((12, 12))
         self.B = np.zeros((8, 4, 4))
         # scratch buffers of the free-mode trial (Fig. 7.7), swapped in when it is kept
-        self.trial_q = np.zeros(19)
+        self.trial_q = np.zeros(N_STATE)
         self.trial_Ns = np.zeros((12, 12))
         self.trial_B = np.zeros((8, 4, 4))
         self.skip_free = 0                       # collision points before the next free trial
@@ -484,11 +495,12 @@ class _State:
 
 
 def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,
-                   distmin: float) -> CollisionPlane:
+                   distmin: float) -> Plane:
     """A collision plane with the given normal placed so that a free-mode solution's elbow
     points (N, 3), on beads numbered ``bead`` (N,), keep more than Distmin from it on every bead
     before ``first_bead`` and come closer than Distmin on ``first_bead`` (the seed's §7.3 set-up,
-    collision control from the 7th bead)."""
+    collision control from the 7th bead).
+    """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
     h = elbow @ n
@@ -502,4 +514,4 @@ def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal:
         raise ValueError(f'the elbow does not come closer along {n.tolist()} on bead '
                          f'{first_bead} than before it')
     threshold = 0.5 * (h_before + h_at)
-    return CollisionPlane(point=(threshold - distmin) * n, normal=n)
+    return Plane('plane', (threshold - distmin) * n, n)

@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from roboturb_description.kernels import axis_rotation, rxyz_angles_into, rxyz_matrix_into
+
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
@@ -32,7 +34,7 @@ def _mul44(A, B, out):
 
 @njit(cache=True)
 def _inv_mul44(A, B, out):
-    """out = A^-1 B for homogeneous A."""
+    """Out = A^-1 B for homogeneous A."""
     for i in range(3):
         for j in range(4):
             s = 0.0
@@ -55,18 +57,7 @@ def _joint_local(Ro, o, ax, kind, pitch, q, out):
         E[1, 3] = ax[1] * q
         E[2, 3] = ax[2] * q
     else:
-        c, s = math.cos(q), math.sin(q)
-        v = 1.0 - c
-        x, y, z = ax[0], ax[1], ax[2]
-        E[0, 0] = c + x * x * v
-        E[0, 1] = x * y * v - z * s
-        E[0, 2] = x * z * v + y * s
-        E[1, 0] = y * x * v + z * s
-        E[1, 1] = c + y * y * v
-        E[1, 2] = y * z * v - x * s
-        E[2, 0] = z * x * v - y * s
-        E[2, 1] = z * y * v + x * s
-        E[2, 2] = c + z * z * v
+        axis_rotation(ax, q, E)
         if kind == 2:
             E[0, 3] = ax[0] * pitch * q
             E[1, 3] = ax[1] * pitch * q
@@ -80,19 +71,8 @@ def _joint_local(Ro, o, ax, kind, pitch, q, out):
 @njit(cache=True)
 def _chain_frame(T_base, v, out):
     """End frame of a 3P3R chain: T_base Trans(v[0:3]) Rx(v[3]) Ry(v[4]) Rz(v[5])."""
-    cx, sx = math.cos(v[3]), math.sin(v[3])
-    cy, sy = math.cos(v[4]), math.sin(v[4])
-    cz, sz = math.cos(v[5]), math.sin(v[5])
     L = np.eye(4)
-    L[0, 0] = cy * cz
-    L[0, 1] = -cy * sz
-    L[0, 2] = sy
-    L[1, 0] = cz * sx * sy + cx * sz
-    L[1, 1] = cx * cz - sx * sy * sz
-    L[1, 2] = -cy * sx
-    L[2, 0] = -cx * cz * sy + sx * sz
-    L[2, 1] = cz * sx + cx * sy * sz
-    L[2, 2] = cx * cy
+    rxyz_matrix_into(v[3], v[4], v[5], L)
     L[0, 3] = v[0]
     L[1, 3] = v[1]
     L[2, 3] = v[2]
@@ -140,10 +120,7 @@ def _screws_3p3r(T, rx, ry, p, out, col, sign, row0, prism_first):
 
 @njit(cache=True)
 def _error_vector(E, qe, off):
-    ry = math.asin(max(-1.0, min(1.0, E[0, 2])))
-    qe[off + 0] = math.atan2(-E[1, 2], E[2, 2])
-    qe[off + 1] = ry
-    qe[off + 2] = math.atan2(-E[0, 1], E[0, 0])
+    rxyz_angles_into(E, qe, off)
     qe[off + 3] = E[0, 3]
     qe[off + 4] = E[1, 3]
     qe[off + 5] = E[2, 3]

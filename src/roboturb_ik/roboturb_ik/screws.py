@@ -5,6 +5,7 @@ Functional layer on plain ndarrays. A normalized screw (twist axis) is a 6-vecto
 a prismatic joint is ``(0; s)``. Its magnitude is the joint rate (eq. 4.2), so ``xi * qdot`` is
 the twist ``(omega; v_O)`` with ``v_O`` the velocity of the body point passing through the
 reference origin. Homogeneous matrices are (4, 4); ``T_a_b`` is the pose of frame b in frame a.
+The rotation primitives (Rodrigues, XYZ angles, inverse) live in roboturb_description.transforms.
 """
 
 from __future__ import annotations
@@ -14,13 +15,23 @@ from typing import Sequence
 
 import numpy as np
 
-REVOLUTE, PRISMATIC, HELICAL = 'R', 'P', 'H'
-JOINT_TYPES = (REVOLUTE, PRISMATIC, HELICAL)
+from roboturb_description.model import HELICAL, JOINT_TYPES, PRISMATIC, REVOLUTE, unit
+from roboturb_description.transforms import (
+    inv_h,
+    rodrigues,
+    rodrigues_batch,
+    rot_x,
+    rot_y,
+    rot_z,
+    rxyz_angles,
+    rxyz_matrix,
+    skew,
+)
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """(3, 3) cross-product matrix of v (3,)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+__all__ = ['HELICAL', 'JOINT_TYPES', 'PRISMATIC', 'REVOLUTE', 'adjoint', 'cross',
+           'fk_successive', 'inv_h', 'joint_screw', 'pose_error_vector', 'rodrigues',
+           'rodrigues_batch', 'rot_x', 'rot_y', 'rot_z', 'rxyz_angles', 'rxyz_matrix',
+           'screws_3p3r', 'skew', 'transform_screws', 'unit']
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -32,15 +43,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def unit(v: Sequence[float], what: str = 'axis') -> np.ndarray:
-    """v normalized; raises ValueError naming ``what`` when v is (near) zero or not finite."""
-    v = np.asarray(v, dtype=float)
-    n = float(np.linalg.norm(v))
-    if not np.isfinite(n) or n < 1e-12:
-        raise ValueError(f'{what} must be a finite non-zero 3-vector, got {v.tolist()}')
-    return v / n
-
-
 def joint_screw(kind: str, s: np.ndarray, s0: np.ndarray, pitch: float = 0.0) -> np.ndarray:
     """Normalized screw (6,) of an R, P or H joint with unit axis s through point s0 (eq. 4.3)."""
     s = np.asarray(s, dtype=float)
@@ -50,46 +52,8 @@ def joint_screw(kind: str, s: np.ndarray, s0: np.ndarray, pitch: float = 0.0) ->
     return np.concatenate([s, cross(np.asarray(s0, float), s) + h * s])
 
 
-def rodrigues(s: np.ndarray, s0: np.ndarray, theta: float, t: float = 0.0) -> np.ndarray:
-    """Rodrigues' homogeneous matrix (4, 4) of a screw displacement (seed 001, eq. A.1-A.4).
-
-    Rotation ``theta`` (rad) about the unit axis ``s`` through ``s0``, then translation ``t`` (m)
-    along it. Revolute: t = 0; prismatic: theta = 0; helical: t = pitch * theta.
-    """
-    c, sn = math.cos(theta), math.sin(theta)
-    K = skew(s)
-    R = np.eye(3) + sn * K + (1.0 - c) * (K @ K)
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = (np.eye(3) - R) @ s0 + t * np.asarray(s)
-    return T
-
-
-def rodrigues_batch(S: np.ndarray, S0: np.ndarray, theta: np.ndarray, t: np.ndarray
-                    ) -> np.ndarray:
-    """Vectorized :func:`rodrigues`: S, S0 (n, 3), theta, t (n,) -> (n, 4, 4)."""
-    n = S.shape[0]
-    c, sn = np.cos(theta), np.sin(theta)
-    x, y, z = S[:, 0], S[:, 1], S[:, 2]
-    v = 1.0 - c
-    T = np.zeros((n, 4, 4))
-    T[:, 0, 0] = c + x * x * v
-    T[:, 0, 1] = x * y * v - z * sn
-    T[:, 0, 2] = x * z * v + y * sn
-    T[:, 1, 0] = y * x * v + z * sn
-    T[:, 1, 1] = c + y * y * v
-    T[:, 1, 2] = y * z * v - x * sn
-    T[:, 2, 0] = z * x * v - y * sn
-    T[:, 2, 1] = z * y * v + x * sn
-    T[:, 2, 2] = c + z * z * v
-    R = T[:, :3, :3]
-    T[:, :3, 3] = S0 - np.einsum('nij,nj->ni', R, S0) + t[:, None] * S
-    T[:, 3, 3] = 1.0
-    return T
-
-
 def adjoint(T: np.ndarray) -> np.ndarray:
-    """(6, 6) screw coordinate transform for (omega; v) ordering (eq. 4.6): xi_a = Ad(T_a_b) xi_b."""
+    """(6, 6) screw transform, (omega; v) ordering (eq. 4.6): xi_a = Ad(T_a_b) xi_b."""
     R, p = T[:3, :3], T[:3, 3]
     A = np.zeros((6, 6))
     A[:3, :3] = R
@@ -104,46 +68,6 @@ def transform_screws(T: np.ndarray, X: np.ndarray) -> np.ndarray:
     w = R @ X[:3]
     v = R @ X[3:] + cross(p, w.T).T
     return np.vstack([w, v])
-
-
-def inv_h(T: np.ndarray) -> np.ndarray:
-    """Inverse of a homogeneous matrix (4, 4)."""
-    R, p = T[:3, :3], T[:3, 3]
-    out = np.eye(4)
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ p
-    return out
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
-def rxyz_matrix(rx: float, ry: float, rz: float) -> np.ndarray:
-    """R = Rx(rx) Ry(ry) Rz(rz) (seed 001, eq. 6.14-6.15)."""
-    return rot_x(rx) @ rot_y(ry) @ rot_z(rz)
-
-
-def rxyz_angles(R: np.ndarray) -> tuple[float, float, float]:
-    """Angles (rx, ry, rz) with R = Rx Ry Rz, read off eq. 6.15; |ry| < pi/2 branch.
-
-    The representation is singular at ry = +-pi/2 (cos ry = 0), where rx and rz share an axis.
-    """
-    ry = math.asin(max(-1.0, min(1.0, R[0, 2])))
-    rx = math.atan2(-R[1, 2], R[2, 2])
-    rz = math.atan2(-R[0, 1], R[0, 0])
-    return rx, ry, rz
 
 
 def screws_3p3r(qe: Sequence[float]) -> np.ndarray:

@@ -54,8 +54,9 @@ def serpentine_poses(T0: np.ndarray, beads: int = 10, length: float = 0.3, step:
                      tilt: float = 0.1
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A synthetic layer: ``beads`` passes along y (the rail) of ``length`` m, ``dx`` apart in x,
-    alternating direction, a 20 mm wave in z and a +-``tilt`` rad torch tilt about y; orientation and
-    height from T0. Returns poses (N, 4, 4), times at ``speed`` m/s and the bead number (1..)."""
+    alternating direction, a 20 mm wave in z and a +-``tilt`` rad torch tilt about y; orientation
+    and height from T0. Returns poses (N, 4, 4), times at ``speed`` m/s and the bead number (1..).
+    """
     poses, t, bead = [], [], []
     time = 0.0
     ys = np.arange(0.0, length, step)

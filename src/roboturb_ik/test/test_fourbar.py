@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from roboturb_ik.closure import ClosureSettings, closure_norm, euler_step, integrate_step
-from roboturb_ik.models import load_model, model_q0
+from roboturb_ik.models import load_study_model, model_q0
 from roboturb_ik.network import KinematicNetwork, Partition
 from roboturb_ik.studies import fourbar_primary_path, fourbar_sweep
 
-SEED = load_model('fourbar')            # the seed's parallelogram
-GENERAL = load_model('fourbar_general')  # coupler 0.8 m: a general four-bar
+SEED = load_study_model('fourbar')            # the seed's parallelogram
+GENERAL = load_study_model('fourbar_general')  # coupler 0.8 m: a general four-bar
 
 
 def analytic(qa: float, branch_ref: np.ndarray, model=GENERAL) -> np.ndarray:

@@ -7,10 +7,10 @@ import pytest
 
 from roboturb_ik.chains import ppr, rpr
 from roboturb_ik.closure import closure_norm
-from roboturb_ik.models import load_model
+from roboturb_ik.models import load_study_model
 from roboturb_ik.network import KinematicNetwork, Partition, extended_jacobian
 
-MODEL = load_model('p3r')
+MODEL = load_study_model('p3r')
 L2, L3, L4 = (MODEL.data['lengths'][k] for k in ('L2', 'L3', 'L4'))
 PA, QA = MODEL.joints[0].axis[:2]
 
@@ -74,7 +74,7 @@ def test_davies_jacobian_equals_finite_differences_and_eq_4_19(qr):
     np.testing.assert_array_equal(net.sigma[0], [1, 1, 1, 1, -1, -1, -1])       # eq. 4.14
     ev = net.evaluate(q)
     assert closure_norm(ev) < 1e-12
-    J = Partition(net, ['t_rz', 't_px', 't_py'], square=False).jacobian(ev.N)                # eq. 4.18
+    J = Partition(net, ['t_rz', 't_px', 't_py'], square=False).jacobian(ev.N)   # eq. 4.18
     fd = fd_jacobian(lambda x: planar_pose(tool_pose(net, np.concatenate([x, q[4:]]))), qr, 4)
     np.testing.assert_allclose(J, fd, atol=1e-7)
     np.testing.assert_allclose(J, eq_4_19(qr), atol=1e-12)

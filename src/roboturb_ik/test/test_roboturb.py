@@ -1,6 +1,8 @@
 """The Roboturb solver (seed 001, §4.4, §6.3.2, §7.1, §7.3) against independent references."""
 
+import functools
 import math
+import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -8,18 +10,36 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from roboturb_ik.baselines import ClassicIK
-from roboturb_ik.models import load_model
-from roboturb_ik.network import Partition
-from roboturb_ik.roboturb import (MODE_COLLISION, MODE_FREE, CollisionPlane, IKError, RoboturbIK,
-                                  SolverSettings, _close_3p3r, _State, plane_for_bead)
+from roboturb_description.model import initial_configuration
+from roboturb_description.urdf import urdf_from_model
 from roboturb_ik import roboturb_kernel
+from roboturb_ik.baselines import ClassicIK
+from roboturb_ik.network import Partition
+from roboturb_ik.roboturb import (
+    MODE_COLLISION,
+    MODE_FREE,
+    N_STATE,
+    Q_TRAJ,
+    IKError,
+    RoboturbIK,
+    SolverSettings,
+    _close_3p3r,
+    _State,
+    collision_plane,
+    plane_for_bead,
+)
 from roboturb_ik.studies import serpentine_poses
-from roboturb_ik.urdf import urdf_from_model
 
-URDF = Path(__file__).resolve().parents[1] / 'urdf' / 'roboturb.urdf'
 IK = RoboturbIK()
-Q0 = np.array(IK.model.data['initial'])
+Q0 = np.array(initial_configuration(IK.model))
+
+
+@functools.lru_cache(maxsize=1)
+def urdf_path() -> Path:
+    """The URDF generated from the model data, written once to a temporary file."""
+    path = Path(tempfile.mkdtemp()) / 'roboturb.urdf'
+    path.write_text(urdf_from_model(IK.model))
+    return path
 
 
 def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
@@ -34,7 +54,8 @@ def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
     for j in reversed(chain):
         o = j.find('origin')
         A = np.eye(4)
-        A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]).as_matrix()
+        rpy = [float(v) for v in o.get('rpy').split()]
+        A[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()
         A[:3, 3] = [float(v) for v in o.get('xyz').split()]
         M = np.eye(4)
         if j.get('type') != 'fixed':
@@ -49,15 +70,19 @@ def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
 
 
 POSES, TIMES, BEAD = serpentine_poses(IK.tool_pose(Q0))
-FREE = IK.solve(POSES, TIMES, Q0)
 
 
-def test_generated_urdf_is_the_shipped_one_and_matches_the_model_fk():
-    assert URDF.read_text() == urdf_from_model(load_model('roboturb'))
+@pytest.fixture(scope='module')
+def free():
+    """The serpentine path solved in free mode (shared by the tests of this module)."""
+    return IK.solve(POSES, TIMES, Q0)
+
+
+def test_solver_fk_equals_the_urdf_fk():
     rng = np.random.default_rng(3)
     for _ in range(50):
         q = rng.uniform(-1.2, 1.2, 7)
-        np.testing.assert_allclose(urdf_fk(URDF, q), IK.tool_pose(q), atol=1e-12)
+        np.testing.assert_allclose(urdf_fk(urdf_path(), q), IK.tool_pose(q), atol=1e-12)
 
 
 def test_compiled_network_equals_the_generic_network():
@@ -66,13 +91,13 @@ def test_compiled_network_equals_the_generic_network():
         for _ in range(5):
             q7 = Q0 + rng.normal(scale=0.3, size=7)
             st = _State(IK.tool_pose(Q0))
-            IK.plane = CollisionPlane([0.2, 0, 0], [-1, 0, 0])
+            IK.plane = collision_plane([0.2, 0, 0], [-1, 0, 0])
             IK._set_mode(st, kind, q7, None)
-            st.q[7:13] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+            st.q[Q_TRAJ] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
             net, part = IK.reference_network(st.q.copy(), kind, st.T_tb, st.T_cb)
-            q = st.q + rng.normal(scale=1e-3, size=19)     # open the circuits a little
+            q = st.q + rng.normal(scale=1e-3, size=N_STATE)     # open the circuits a little
             ev = net.evaluate(q)
-            N, qe, Ne = np.empty((12, 19)), np.empty(12), np.empty((12, 12))
+            N, qe, Ne = np.empty((12, N_STATE)), np.empty(12), np.empty((12, 12))
             B = np.empty((8, 4, 4))
             roboturb_kernel.evaluate(q, *IK._kargs, IK.model.T_tool, st.T_tb, st.T_cb, st.end2,
                                      st.T_c2, N, qe, Ne, B)
@@ -89,7 +114,7 @@ def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
         q7 = Q0 + rng.normal(scale=0.4, size=7)
         st = _State(IK.tool_pose(q7))
         IK._set_mode(st, MODE_FREE, q7, None)
-        st.q[7:13] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
         net, _ = IK.reference_network(st.q.copy(), MODE_FREE, st.T_tb, st.T_cb)
         net.cuts = net.cuts[:1]                     # the trajectory circuit alone: J (6 x 7)
         net.sigma = net.sigma[:1]
@@ -105,13 +130,13 @@ def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
         np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
-def test_free_mode_follows_the_path_closes_both_circuits_and_rail_follows_eq_7_1():
-    r = FREE
+def test_free_mode_follows_the_path_closes_both_circuits_and_rail_follows_eq_7_1(free):
+    r = free
     assert r.max_closure <= 1e-9
     assert (r.mode == MODE_FREE).all() and not r.switches
     pos_err = rot_err = 0.0
     for i in range(0, len(POSES), 3):
-        T = urdf_fk(URDF, r.q[i])
+        T = urdf_fk(urdf_path(), r.q[i])
         pos_err = max(pos_err, np.linalg.norm(T[:3, 3] - POSES[i][:3, 3]))
         rot_err = max(rot_err, Rotation.from_matrix(T[:3, :3].T @ POSES[i][:3, :3]).magnitude())
     assert pos_err <= 1e-6 and rot_err <= 1e-6
@@ -123,17 +148,17 @@ def test_free_mode_follows_the_path_closes_both_circuits_and_rail_follows_eq_7_1
     assert r.cond.max() < 1e4
 
 
-def _collision_run(normal, first_bead=7):
-    elbow = np.array([IK.elbow_point(q) for q in FREE.q])
+def _collision_run(free, normal, first_bead=7):
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
     distmin = IK.settings.distmin
     plane = plane_for_bead(elbow, BEAD, first_bead, normal, distmin)
     ik = RoboturbIK(plane=plane)
     # Start where the free solution starts: the plane is placed for the path, not for Q0.
-    return ik, ik.solve(POSES, TIMES, FREE.q[0]), plane
+    return ik, ik.solve(POSES, TIMES, free.q[0]), plane
 
 
-def test_collision_plane_keeps_the_elbow_at_distmin_from_the_7th_bead():
-    ik, r, plane = _collision_run([-1.0, 0.0, 0.0])
+def test_collision_plane_keeps_the_elbow_at_distmin_from_the_7th_bead(free):
+    ik, r, plane = _collision_run(free, [-1.0, 0.0, 0.0])
     distmin = ik.settings.distmin
     assert r.max_closure <= 1e-9
     assert r.elbow_distance.min() >= distmin - 1e-6
@@ -146,14 +171,14 @@ def test_collision_plane_keeps_the_elbow_at_distmin_from_the_7th_bead():
     for i in np.flatnonzero(on)[::25]:
         np.testing.assert_allclose(ik.tool_pose(r.q[i])[:3, 3], POSES[i][:3, 3], atol=1e-9)
     # The free solution would have crossed Distmin there.
-    free_d = np.array([plane.distance(IK.elbow_point(q)) for q in FREE.q])
+    free_d = np.array([plane.distance(IK.elbow_point(q)) for q in free.q])
     assert free_d[on].min() < distmin
 
 
-def test_with_a_vertical_plane_joint_2_moves_as_without_it():
-    ik, r, _ = _collision_run([-1.0, 0.0, 0.0])
-    dev = np.abs(r.q[:, 1] - FREE.q[:, 1]).max()
-    others = np.abs(r.q - FREE.q).max(axis=0)
+def test_with_a_vertical_plane_joint_2_moves_as_without_it(free):
+    ik, r, _ = _collision_run(free, [-1.0, 0.0, 0.0])
+    dev = np.abs(r.q[:, 1] - free.q[:, 1]).max()
+    others = np.abs(r.q - free.q).max(axis=0)
     # Joint 2 (the shoulder about the rail) does not move at all: the deviation found here is
     # 6e-13 rad (rounding), against tens of mrad on the joints that carry the avoidance. With
     # this geometry the tool height fixes joint 2 alone; the elbow's distance to a plane whose

@@ -1,13 +1,27 @@
-"""Screws, Rodrigues displacements and forward kinematics by successive screws (seed 001, App. A)."""
+"""Screws, Rodrigues displacements, forward kinematics by successive screws (seed 001, App. A)."""
 
 import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
-from roboturb_ik.screws import (adjoint, fk_successive, joint_screw, pose_error_vector,
-                                rodrigues, rodrigues_batch, rot_x, rot_y, rot_z, rxyz_angles,
-                                rxyz_matrix, screws_3p3r, skew, transform_screws)
+from roboturb_ik.screws import (
+    adjoint,
+    fk_successive,
+    joint_screw,
+    pose_error_vector,
+    rodrigues,
+    rodrigues_batch,
+    rot_x,
+    rot_y,
+    rot_z,
+    rxyz_angles,
+    rxyz_matrix,
+    screws_3p3r,
+    skew,
+    transform_screws,
+)
 
 
 def _dh_like(theta, L):
@@ -132,13 +146,9 @@ def test_rxyz_round_trip_and_eq_6_15():
         a = rng.uniform(-1.4, 1.4, 3)
         R = rxyz_matrix(*a)
         np.testing.assert_allclose(rxyz_angles(R), a, atol=1e-12)
-        cx, sx, cy, sy, cz, sz = (math.cos(a[0]), math.sin(a[0]), math.cos(a[1]),
-                                  math.sin(a[1]), math.cos(a[2]), math.sin(a[2]))
-        eq615 = [[cy * cz, -cy * sz, sy], [cz * sx * sy + cx * sz, cx * cz - sx * sy * sz,
-                                           -cy * sx],
-                 [-cx * cz * sy + sx * sz, cz * sx + cx * sy * sz, cx * cy]]
-        np.testing.assert_allclose(R, eq615, atol=1e-14)
-    np.testing.assert_allclose(rot_x(0.3) @ rot_y(0.2) @ rot_z(0.1), rxyz_matrix(0.3, 0.2, 0.1))
+        # eq. 6.15 against an independent construction: scipy's intrinsic x-y-z rotation
+        np.testing.assert_allclose(R, Rotation.from_euler('XYZ', a).as_matrix(), atol=1e-14)
+        np.testing.assert_allclose(R, rot_x(a[0]) @ rot_y(a[1]) @ rot_z(a[2]), atol=1e-14)
 
 
 def test_3p3r_screws_are_the_derivative_of_its_displacement():

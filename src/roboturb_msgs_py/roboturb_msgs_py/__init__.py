@@ -1,18 +1,33 @@
 """The Roboturb message contract (ARCHITECTURE.md) in code.
 
 Names, QoS profiles and vectorized numpy <-> message converters; importable with or without a
-running ROS graph. Every malformed input raises :class:`ContractError`.
+running ROS graph. Every malformed input raises :class:`ContractError`. The ROS-free part
+(:mod:`.names`, :mod:`.layout`, :mod:`.params`, :mod:`.files`, :mod:`.errors`) imports no
+message types; the converters below are imported lazily, on first use.
 """
 
-from .errors import ContractError
-from .grid import cloud_to_grid, grid_to_cloud
-from .names import JOINT_NAMES
-from .plan import PLAN_DTYPE, cloud_to_plan, empty_plan, plan_to_cloud
-from .pointcloud import create_cloud, read_points
-from .trajectory import JointTrajectoryArrays, arrays_to_trajectory, trajectory_to_arrays
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    'ContractError', 'JOINT_NAMES', 'PLAN_DTYPE', 'JointTrajectoryArrays',
-    'arrays_to_trajectory', 'cloud_to_grid', 'cloud_to_plan', 'create_cloud', 'empty_plan',
-    'grid_to_cloud', 'plan_to_cloud', 'read_points', 'trajectory_to_arrays',
-]
+from .errors import ContractError
+from .layout import PLAN_DTYPE, empty_plan
+from .names import JOINT_NAMES
+
+_LAZY = {
+    'cloud_to_grid': '.grid', 'grid_to_cloud': '.grid',
+    'cloud_to_plan': '.plan', 'plan_to_cloud': '.plan',
+    'create_cloud': '.pointcloud', 'read_points': '.pointcloud',
+    'JointTrajectoryArrays': '.trajectory', 'arrays_to_trajectory': '.trajectory',
+    'trajectory_to_arrays': '.trajectory',
+}
+
+__all__ = ['ContractError', 'JOINT_NAMES', 'PLAN_DTYPE', 'empty_plan', *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(import_module(module, __name__), name)
+    globals()[name] = value
+    return value

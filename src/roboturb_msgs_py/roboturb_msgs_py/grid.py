@@ -12,6 +12,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from .errors import ContractError
+from .layout import MAX_GRID_POINTS
 from .pointcloud import create_cloud, is_packed_xyz32, read_points, require_fields
 
 GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
@@ -38,7 +39,7 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
 
 
 def _missing(xyz: np.ndarray) -> np.ndarray | None:
-    """Mask (rows, cols) of points with any non-finite coordinate, or None if every one is finite."""
+    """Mask (rows, cols) of points with a non-finite coordinate, or None if all are finite."""
     if np.isfinite(xyz).all():
         return None
     # A sum is non-finite exactly when a term is (inf - inf gives NaN).
@@ -56,6 +57,10 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float64) -> np.ndarray:
         raise ContractError(
             f'unorganized cloud (height {cloud.height}, width {cloud.width}): a grid needs '
             'height = rows >= 2 and width = cols >= 2')
+    if cloud.height * cloud.width > MAX_GRID_POINTS:
+        raise ContractError(f'grid of {cloud.height} x {cloud.width} = '
+                            f'{cloud.height * cloud.width} points is above the limit of '
+                            f'{MAX_GRID_POINTS} points')
     if is_packed_xyz32(cloud):
         grid = np.frombuffer(cloud.data, dtype=np.float32).reshape(
             cloud.height, cloud.width, 3).astype(dtype)

@@ -1,4 +1,8 @@
-"""Names of every topic, service, frame and joint of the Roboturb node graph (ARCHITECTURE.md)."""
+"""Names of every topic, service, frame and joint of the Roboturb node graph (ARCHITECTURE.md).
+
+Topic names are relative, so ``-r __ns:=/cell_2`` moves a whole graph; in the default namespace
+they resolve to the absolute names of the contract. No ROS imports.
+"""
 
 from typing import Final
 
@@ -15,29 +19,25 @@ NODE_PLANNER: Final = 'planner'
 NODE_IK: Final = 'ik'
 NODE_JOINT_DRIVER: Final = 'joint_driver'
 
-# Topics.
-TOPIC_SURFACE_GRID: Final = '/roboturb/surface/grid'
-TOPIC_PLAN: Final = '/roboturb/plan'
-TOPIC_PLAN_MARKERS: Final = '/roboturb/plan/markers'
-TOPIC_JOINT_TRAJECTORY: Final = '/roboturb/joint_trajectory'
-TOPIC_TOOL_POSE: Final = '/roboturb/tool_pose'
-TOPIC_JOINT_STATES: Final = '/joint_states'
-TOPIC_DIAGNOSTICS: Final = '/diagnostics'
+# Topics (relative).
+TOPIC_SURFACE_GRID: Final = 'roboturb/surface/grid'
+TOPIC_SCENE_MARKERS: Final = 'roboturb/scene/markers'
+TOPIC_PLAN: Final = 'roboturb/plan'
+TOPIC_PLAN_MARKERS: Final = 'roboturb/plan/markers'
+TOPIC_JOINT_TRAJECTORY: Final = 'roboturb/joint_trajectory'     # the IK's latched preview
+TOPIC_DRIVER_COMMAND: Final = 'joint_driver/joint_trajectory'    # the driver's ~/joint_trajectory
+TOPIC_TOOL_POSE: Final = 'roboturb/tool_pose'
+TOPIC_WRENCH: Final = 'roboturb/wrench'
+TOPIC_JOINT_STATES: Final = 'joint_states'
+TOPIC_ROBOT_DESCRIPTION: Final = 'robot_description'
+TOPIC_DIAGNOSTICS: Final = 'diagnostics'
 
 # Services (std_srvs/Trigger), private to their node.
 SERVICE_MEASURE: Final = '~/measure'
 SERVICE_PLAN: Final = '~/plan'
 SERVICE_SOLVE: Final = '~/solve'
+SERVICE_EXECUTE: Final = '~/execute'
 SERVICE_START: Final = '~/start'
 SERVICE_STOP: Final = '~/stop'
-
-# Plan point kinds (field `kind` of /roboturb/plan).
-KIND_WELD: Final = 0
-KIND_RETURN: Final = 1
-KIND_TRANSIT: Final = 2
-KIND_CONTOUR: Final = 3
-KIND_NAMES: Final = {KIND_WELD: 'weld', KIND_RETURN: 'return', KIND_TRANSIT: 'transit',
-                     KIND_CONTOUR: 'contour'}
-
-# Layer 0 of a plan is the contour of the eroded region.
-LAYER_CONTOUR: Final = 0
+# The driver's own command topic, as it names it.
+DRIVER_COMMAND_PRIVATE: Final = '~/joint_trajectory'

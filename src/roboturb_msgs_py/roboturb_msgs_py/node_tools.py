@@ -1,143 +1,274 @@
-"""Helpers every Roboturb node uses: declared, validated parameters and a /diagnostics reporter.
+"""Helpers every Roboturb node uses: declared, validated parameters, a /diagnostics reporter,
+and the demo_nodes_py main.
 
-Parameters are declared from :class:`ParamSpec` entries with a ParameterDescriptor (description,
-ranges) and validated in ``add_on_set_parameters_callback``: a bad value is rejected with its
-reason and the node keeps its previous value.
+Parameters come from one settings dataclass (:mod:`roboturb_msgs_py.params`): each is declared
+with a ParameterDescriptor (description, range), validated in ``add_on_set_parameters_callback``
+(a bad value is rejected with its reason and the node keeps its previous value), and mirrored
+into :attr:`NodeParameters.values` once accepted.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from typing import Any, Callable, Optional, Sequence
+import threading
+import traceback
+from typing import Any, Callable, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.node import Node
 
 from .diagnostics import ERROR, OK, WARN, diagnostic_array, diagnostic_status
 from .names import TOPIC_DIAGNOSTICS
+from .params import ParamSpec, settings_from, specs_of
 from .qos import diagnostics_qos
 
-Validator = Callable[[Any], Optional[str]]
 
-
-@dataclass
-class ParamSpec:
-    """One parameter: default (its type fixes the ROS type), description, optional range
-    (inclusive, numbers and every element of number arrays), length of an array, validator."""
-
-    name: str
-    default: Any
-    description: str
-    low: Optional[float] = None
-    high: Optional[float] = None
-    length: Optional[int] = None
-    check: Optional[Validator] = None
-    read_only: bool = False
-
-    def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(name=self.name, description=self.description,
-                                read_only=self.read_only)
-        if self.low is not None and self.high is not None and not isinstance(self.default, list):
-            if isinstance(self.default, bool):
-                pass
-            elif isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
-                                                step=0)]
-            elif isinstance(self.default, float):
-                d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
-                                                             to_value=float(self.high), step=0.0)]
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The ROS ParameterDescriptor of one parameter (description, range, read-only)."""
+    d = ParameterDescriptor(name=spec.name, description=spec.description,
+                            read_only=spec.read_only)
+    default = spec.default
+    if spec.low is None or spec.high is None or isinstance(default, (list, tuple, bool)):
         return d
-
-    def validate(self, value: Any) -> Optional[str]:
-        """The reason the value is rejected, or None."""
-        is_seq = hasattr(value, '__len__') and not isinstance(value, (str, bytes))
-        values = list(value) if is_seq else [value]
-        if self.length is not None and isinstance(self.default, list) and \
-                len(values) != self.length:
-            return f'{self.name} needs {self.length} values, got {len(values)}'
-        for v in values:
-            if isinstance(v, float) and not math.isfinite(v):
-                return f'{self.name} must be finite, got {v}'
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
-                if self.low is not None and v < self.low:
-                    return f'{self.name} = {v} is below its minimum {self.low}'
-                if self.high is not None and v > self.high:
-                    return f'{self.name} = {v} is above its maximum {self.high}'
-        if self.check is not None:
-            return self.check(value)
-        return None
+    if isinstance(default, int):
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                        step=0)]
+    elif isinstance(default, float):
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                     to_value=float(spec.high), step=0.0)]
+    return d
 
 
-def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
-    """Declare and validate every parameter (overrides from the command line or YAML included);
-    install the set-parameters validator; return {name: value}. Raises ValueError on a bad
-    start-up value."""
-    by_name = {s.name: s for s in specs}
-    values = {}
-    for s in specs:
-        p = node.declare_parameter(s.name, s.default, s.descriptor())
-        reason = s.validate(p.value)
+class NodeParameters:
+    """A node's parameters declared from a settings dataclass and kept in step with it.
+
+    ``check_all(settings)`` (optional) validates the combination (e.g. delta < dc) and returns a
+    reason or None; ``on_change(names)`` is called after accepted changes.
+    """
+
+    def __init__(self, node: Node, cls: type,
+                 check_all: Optional[Callable[[Any], Optional[str]]] = None,
+                 on_change: Optional[Callable[[list[str]], None]] = None) -> None:
+        self.cls = cls
+        self.specs = {s.name: s for s in specs_of(cls)}
+        self.check_all = check_all
+        self.on_change = on_change
+        self.values: dict[str, Any] = {}
+        for s in self.specs.values():
+            p = node.declare_parameter(s.name, s.ros_default(), descriptor(s))
+            reason = s.validate(p.value)
+            if reason:
+                raise ValueError(f'parameter {reason}')
+            self.values[s.name] = p.value
+        reason = self._combined(self.values)
         if reason:
-            raise ValueError(f'parameter {reason}')
-        values[s.name] = p.value
+            raise ValueError(f'parameters: {reason}')
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._post_set)
 
-    def on_set(params) -> SetParametersResult:
+    def _combined(self, values: dict[str, Any]) -> Optional[str]:
+        if self.check_all is None:
+            return None
+        try:
+            return self.check_all(settings_from(self.cls, values))
+        except (TypeError, ValueError) as e:
+            return str(e)
+
+    def _on_set(self, params) -> SetParametersResult:
+        candidate = dict(self.values)
         for p in params:
-            spec = by_name.get(p.name)
+            spec = self.specs.get(p.name)
             if spec is None:
                 continue
             reason = spec.validate(p.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+            candidate[p.name] = p.value
+        reason = self._combined(candidate)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(on_set)
-    return values
+    def _post_set(self, params) -> None:
+        changed = [p.name for p in params if p.name in self.specs]
+        for p in params:
+            if p.name in self.specs:
+                self.values[p.name] = p.value
+        if changed and self.on_change is not None:
+            self.on_change(changed)
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    def settings(self) -> Any:
+        """The current values as an instance of the settings dataclass."""
+        return settings_from(self.cls, self.values)
 
 
 class DiagnosticsReporter:
-    """Publishes this node's status on /diagnostics: a level, a message and key figures."""
+    """Publishes this node's status on /diagnostics: a level, a message and key figures.
+
+    The key ``state`` names the node's state, ``progress`` (percent) the progress of long
+    work, and ``last_error`` the last error in plain words until the next one.
+    """
 
     def __init__(self, node: Node, name: Optional[str] = None) -> None:
         self.node = node
         self.name = name or node.get_fully_qualified_name()
         self.pub = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
         self.level, self.message, self.values = OK, 'starting', {}
+        self.state = 'starting'
+        self.last_error = 'none'
+        self.progress = 0.0
 
-    def report(self, level: bytes, message: str, values: Optional[dict] = None) -> None:
+    def report(self, level: bytes, message: str, values: Optional[dict] = None,
+               state: Optional[str] = None) -> None:
         self.level, self.message = level, message
+        if state is not None:
+            self.state = state
         if values is not None:
             self.values = dict(values)
         self.publish()
 
-    def ok(self, message: str, values: Optional[dict] = None) -> None:
-        self.report(OK, message, values)
+    def ok(self, message: str, values: Optional[dict] = None,
+           state: Optional[str] = None) -> None:
+        self.report(OK, message, values, state)
 
-    def warn(self, message: str, values: Optional[dict] = None) -> None:
+    def warn(self, message: str, values: Optional[dict] = None,
+             state: Optional[str] = None) -> None:
         self.node.get_logger().warning(message)
-        self.report(WARN, message, values)
+        self.report(WARN, message, values, state)
 
-    def error(self, message: str, values: Optional[dict] = None) -> None:
+    def error(self, message: str, values: Optional[dict] = None,
+              state: Optional[str] = None) -> None:
+        """Report an error; it stays in ``last_error`` until the next one."""
         self.node.get_logger().error(message)
-        self.report(ERROR, message, values)
+        self.last_error = message
+        self.report(ERROR, message, values, state)
+
+    def set_progress(self, percent: float) -> None:
+        self.progress = float(percent)
+        self.publish()
 
     def publish(self) -> None:
-        status = diagnostic_status(self.name, self.level, self.message, self.values)
-        self.pub.publish(diagnostic_array(self.node.get_clock().now().to_msg(), [status]))
+        values = {'state': self.state, 'progress': self.progress, **self.values,
+                  'last_error': self.last_error}
+        status = diagnostic_status(self.name, self.level, self.message, values)
+        try:
+            self.pub.publish(diagnostic_array(self.node.get_clock().now().to_msg(), [status]))
+        except Exception:  # noqa: BLE001 - the context may be shutting down
+            pass
 
 
-def run_node(node_class, args=None) -> None:
-    """The demo_nodes_py main: init, spin until Ctrl-C or external shutdown, clean up."""
+def guarded(diag: DiagnosticsReporter, what: str):
+    """Decorator for callbacks: an exception is reported (ERROR, with its reason) and not
+    raised, so the node stays up.
+    """
+    def wrap(fn):
+        def inner(*args, **kwargs):
+            try:
+                return fn(*args, **kwargs)
+            except Exception as e:  # noqa: BLE001 - no exception escapes a callback
+                diag.node.get_logger().debug(traceback.format_exc())
+                diag.error(f'{what} failed: {type(e).__name__}: {e}')
+                return None
+        return inner
+    return wrap
+
+
+class Worker:
+    """Long work off the executor's thread: one job at a time, a new request supersedes the
+    waiting one, and a finished job whose request was superseded is discarded.
+
+    ``submit(fn)`` returns a request number; ``fn(request)`` runs on the worker thread and its
+    result (or exception) goes to ``on_done(request, result, error)``, still on the worker
+    thread, only while no newer request exists. ``wait(request, timeout)`` blocks a caller
+    (a service in a reentrant callback group) until that request is done or superseded.
+    """
+
+    def __init__(self, on_done: Callable[[int, Any, Optional[BaseException]], None]) -> None:
+        self._on_done = on_done
+        self._cv = threading.Condition()
+        self._pending: Optional[tuple[int, Callable[[int], Any]]] = None
+        self._latest = 0
+        self._finished: dict[int, tuple[Any, Optional[BaseException]]] = {}
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    @property
+    def latest(self) -> int:
+        return self._latest
+
+    def is_current(self, request: int) -> bool:
+        """True while no newer request has been submitted."""
+        return request == self._latest
+
+    def submit(self, fn: Callable[[int], Any]) -> int:
+        with self._cv:
+            self._latest += 1
+            self._pending = (self._latest, fn)
+            self._cv.notify_all()
+            return self._latest
+
+    def wait(self, request: int, timeout: float) -> Optional[tuple[Any, Optional[BaseException]]]:
+        """(result, error) of the request, or None if it was superseded or timed out."""
+        with self._cv:
+            self._cv.wait_for(lambda: request in self._finished or request < self._latest
+                              or self._stop, timeout)
+            return self._finished.pop(request, None)
+
+    def shutdown(self) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                self._cv.wait_for(lambda: self._pending is not None or self._stop)
+                if self._stop:
+                    return
+                request, fn = self._pending
+                self._pending = None
+            result, error = None, None
+            try:
+                result = fn(request)
+            except Exception as e:  # noqa: BLE001 - reported through on_done
+                error = e
+            if self.is_current(request):
+                try:
+                    self._on_done(request, result, error)
+                except Exception:  # noqa: BLE001 - the reporter must not kill the worker
+                    traceback.print_exc()
+            with self._cv:
+                self._finished = {k: v for k, v in self._finished.items() if k >= request - 4}
+                self._finished[request] = (result, error)
+                self._cv.notify_all()
+
+
+def run_node(node_class, args=None, threads: int = 1) -> None:
+    """The demo_nodes_py main: init, spin until Ctrl-C, SIGTERM or external shutdown, clean up.
+
+    rclpy's default signal handlers turn SIGINT and SIGTERM into a shutdown of the context, so
+    both end here with exit code 0. ``threads`` > 1 spins a multi-threaded executor.
+    """
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     rclpy.init(args=args)
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        if threads > 1:
+            # services that wait for worker results run beside the parameter services
+            rclpy.spin(node, MultiThreadedExecutor(num_threads=threads))
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,9 +1,9 @@
 """Weld plan (structured numpy array) <-> sensor_msgs/PointCloud2 (`/roboturb/plan`).
 
 One point per trajectory sample, height 1, in execution order, layer by layer. Fields, types and
-meanings as ARCHITECTURE.md: torch tip x, y, z; unit torch axis nx, ny, nz (into the surface);
-unit welding direction tx, ty, tz; layer (0 = contour); bead; kind (0 weld, 1 return, 2 transit,
-3 contour); t, seconds from the start of the point's layer.
+meanings as ARCHITECTURE.md, layout in :mod:`roboturb_msgs_py.layout`: torch tip x, y, z; unit
+torch axis nx, ny, nz (into the surface); unit welding direction tx, ty, tz; layer (0 = contour);
+bead; kind (0 weld, 1 return, 2 transit, 3 contour); t, seconds from the start of its layer.
 """
 
 from __future__ import annotations
@@ -13,41 +13,14 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from .errors import ContractError
+from .layout import PLAN_DTYPE, validate_plan
+from .layout import PLAN_FIELDS as LAYOUT_FIELDS
 from .pointcloud import create_cloud, read_points, require_fields
 
-PLAN_FIELDS: tuple[tuple[str, str, int], ...] = (
-    ('x', '<f4', PointField.FLOAT32), ('y', '<f4', PointField.FLOAT32),
-    ('z', '<f4', PointField.FLOAT32),
-    ('nx', '<f4', PointField.FLOAT32), ('ny', '<f4', PointField.FLOAT32),
-    ('nz', '<f4', PointField.FLOAT32),
-    ('tx', '<f4', PointField.FLOAT32), ('ty', '<f4', PointField.FLOAT32),
-    ('tz', '<f4', PointField.FLOAT32),
-    ('layer', '<u2', PointField.UINT16), ('bead', '<u2', PointField.UINT16),
-    ('kind', 'u1', PointField.UINT8), ('t', '<f8', PointField.FLOAT64),
-)
-# x..tz at 0..35, layer 36, bead 38, kind 40, t 8-byte aligned at 48.
-PLAN_DTYPE = np.dtype({
-    'names': [f[0] for f in PLAN_FIELDS], 'formats': [f[1] for f in PLAN_FIELDS],
-    'offsets': [0, 4, 8, 12, 16, 20, 24, 28, 32, 36, 38, 40, 48], 'itemsize': 56})
-MAX_KIND = 3
-
-
-def empty_plan(n: int) -> np.ndarray:
-    """A zeroed plan array of n points (dtype PLAN_DTYPE)."""
-    return np.zeros(n, dtype=PLAN_DTYPE)
-
-
-def validate_plan(plan: np.ndarray) -> None:
-    """Raise ContractError naming the first bad point: non-finite values, unknown kind."""
-    if plan.dtype.names is None or set(plan.dtype.names) != set(PLAN_DTYPE.names):
-        raise ContractError(f'plan must have the fields {PLAN_DTYPE.names}')
-    for name in ('x', 'y', 'z', 'nx', 'ny', 'nz', 'tx', 'ty', 'tz', 't'):
-        bad = np.flatnonzero(~np.isfinite(plan[name]))
-        if bad.size:
-            raise ContractError(f"plan field '{name}' is not finite at point {bad[0]}")
-    bad = np.flatnonzero(plan['kind'] > MAX_KIND)
-    if bad.size:
-        raise ContractError(f"plan field 'kind' = {plan['kind'][bad[0]]} unknown at point {bad[0]}")
+_POINTFIELD_TYPES = {'<f4': PointField.FLOAT32, '<u2': PointField.UINT16,
+                     'u1': PointField.UINT8, '<f8': PointField.FLOAT64}
+# (name, numpy format, PointField datatype) of every plan field.
+PLAN_FIELDS = tuple((name, fmt, _POINTFIELD_TYPES[fmt]) for name, fmt, _ in LAYOUT_FIELDS)
 
 
 def plan_to_cloud(plan: np.ndarray, header: Header) -> PointCloud2:

@@ -67,7 +67,7 @@ def cloud_dtype(fields: Sequence[PointField], point_step: int, is_bigendian: boo
 
 
 def read_points(cloud: PointCloud2) -> np.ndarray:
-    """Decode every field of a cloud into a native-endian structured array of shape (height, width).
+    """Decode every field of a cloud into a native-endian structured array (height, width).
 
     Raises ContractError when the data length does not match ``height * row_step`` or a row does
     not hold ``width * point_step`` bytes.
@@ -159,7 +159,7 @@ def is_packed_xyz32(cloud: PointCloud2) -> bool:
 
 
 def require_fields(cloud: PointCloud2, spec: Iterable[tuple[str, Sequence[int]]]) -> None:
-    """Raise ContractError unless each (name, allowed datatypes) field is present with one of them."""
+    """Raise ContractError unless each (name, allowed datatypes) field is present with one."""
     by_name = {f.name: f for f in cloud.fields}
     for name, allowed in spec:
         if name not in by_name:

@@ -61,7 +61,7 @@ def ros_env(domain_id: int, extra: Optional[dict] = None) -> dict:
 
 
 def find_executable(package: str, executable: str) -> str:
-    """Path of an installed ROS executable, `<prefix>/lib/<package>/<executable>`, as ros2 run finds it."""
+    """Path of an installed executable, `<prefix>/lib/<package>/<executable>` (as ros2 run)."""
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         candidate = Path(prefix) / 'lib' / package / executable
         if prefix and candidate.is_file() and os.access(candidate, os.X_OK):
@@ -72,7 +72,8 @@ def find_executable(package: str, executable: str) -> str:
 
 class NodeProcess:
     """One node (or tool script) in its own process, output captured to a log file (and, with
-    ``echo``, copied to this process's stdout with a ``[name]`` prefix)."""
+    ``echo``, copied to this process's stdout with a ``[name]`` prefix).
+    """
 
     def __init__(self, name: str, argv: Sequence[str], env: dict, log_dir: Path,
                  echo: bool = False) -> None:

@@ -22,3 +22,13 @@ def diagnostics_qos() -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+def command_qos() -> QoSProfile:
+    """Reliable, volatile, keep last 10: a command topic (the driver's ~/joint_trajectory), as
+    joint_trajectory_controller subscribes; `ros2 topic pub` with default QoS reaches it and a
+    (re)started subscriber never receives an old command.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)

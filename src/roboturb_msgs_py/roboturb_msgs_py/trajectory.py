@@ -11,6 +11,9 @@ from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .errors import ContractError
+from .layout import MAX_TRAJECTORY_POINTS
+
+MAX_SECONDS = 2.0 ** 31 - 1.0   # builtin_interfaces/Duration.sec is int32
 
 
 @dataclass
@@ -67,6 +70,10 @@ def arrays_to_trajectory(traj: JointTrajectoryArrays, header: Header) -> JointTr
     """Encode arrays as a JointTrajectory; every point carries what the arrays carry."""
     if np.any(traj.t < 0):
         raise ContractError(f'time_from_start negative at point {int(np.argmax(traj.t < 0))}')
+    if np.any(traj.t >= MAX_SECONDS):
+        k = int(np.argmax(traj.t >= MAX_SECONDS))
+        raise ContractError(f'time_from_start {traj.t[k]:.6g} s at point {k} does not fit a '
+                            f'Duration (int32 seconds)')
     pos = traj.positions.tolist()
     vel = traj.velocities.tolist() if traj.velocities is not None else None
     acc = traj.accelerations.tolist() if traj.accelerations is not None else None
@@ -104,6 +111,9 @@ def trajectory_to_arrays(msg: JointTrajectory,
         names = list(expected_names)
     if not msg.points:
         raise ContractError('trajectory has no points')
+    if len(msg.points) > MAX_TRAJECTORY_POINTS:
+        raise ContractError(f'trajectory of {len(msg.points)} points is above the limit of '
+                            f'{MAX_TRAJECTORY_POINTS} points')
     j = len(names)
     n = len(msg.points)
     t = np.empty(n)

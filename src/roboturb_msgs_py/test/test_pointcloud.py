@@ -4,13 +4,15 @@ import array
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from roboturb_msgs_py import ContractError, cloud_to_grid, cloud_to_plan, grid_to_cloud
-from roboturb_msgs_py.plan import PLAN_DTYPE, empty_plan, plan_to_cloud
+from roboturb_msgs_py.layout import PLAN_DTYPE, empty_plan
+from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.pointcloud import read_points
 
 HEADER = Header(frame_id='roboturb_base')
@@ -51,14 +53,34 @@ def test_plan_round_trip_is_bit_exact(n, data):
     plan['layer'] = data.draw(hnp.arrays(np.uint16, n))
     plan['bead'] = data.draw(hnp.arrays(np.uint16, n))
     plan['kind'] = data.draw(hnp.arrays(np.uint8, n, elements=st.integers(0, 3)))
-    plan['t'] = data.draw(hnp.arrays(np.float64, n, elements=st.floats(allow_nan=False,
-                                                                         allow_infinity=False)))
+    # the contract's t: >= 0 and strictly increasing within a layer (here: throughout)
+    steps = data.draw(hnp.arrays(np.float64, n, elements=st.floats(1e-3, 1e3)))
+    plan['t'] = np.cumsum(steps)
     cloud = plan_to_cloud(plan, HEADER)
     assert [f.name for f in cloud.fields] == list(PLAN_DTYPE.names)
     back = cloud_to_plan(cloud)
     assert back.dtype == PLAN_DTYPE
     for name in PLAN_DTYPE.names:
         assert back[name].tobytes() == plan[name].tobytes(), name
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('t', -1.0, r"field 't' = -1.0 is negative at point 3"),
+    ('t', 0.25, r"field 't' not strictly increasing at point 3 \(layer 1"),
+    ('x', np.nan, r"field 'x' is not finite at point 3"),
+    ('kind', 9, r"field 'kind' = 9 unknown at point 3"),
+])
+def test_plan_rules_are_checked_with_the_point(field, value, message):
+    plan = empty_plan(6)
+    plan['layer'] = 1
+    plan['t'] = np.arange(6) * 0.5
+    plan[field][3] = value
+    with pytest.raises(ContractError, match=message):
+        plan_to_cloud(plan, HEADER)
+    plan = empty_plan(4)
+    plan['layer'] = [0, 0, 1, 1]
+    plan['t'] = [0.0, 1.0, 0.0, 1.0]          # t restarts at each layer
+    plan_to_cloud(plan, HEADER)
 
 
 def _foreign_cloud(values: np.ndarray, big_endian: bool, pad_fields: int, pad_rows: int
@@ -116,7 +138,8 @@ def _grid_cloud() -> PointCloud2:
 
 @pytest.mark.parametrize('mutate,match', [
     (lambda c: setattr(c, 'fields', c.fields[:2]), "missing field 'z'"),
-    (lambda c: setattr(c.fields[1], 'datatype', PointField.INT32), "field 'y': wrong datatype INT32"),
+    (lambda c: setattr(c.fields[1], 'datatype', PointField.INT32),
+     "field 'y': wrong datatype INT32"),
     (lambda c: setattr(c, 'data', c.data[:-1]), 'data length 239 does not match'),
     (lambda c: setattr(c, 'row_step', 10), 'row_step 10 is smaller'),
     (lambda c: setattr(c.fields[2], 'offset', 10), "field 2 'z': bytes 10..14 do not fit"),
@@ -130,16 +153,22 @@ def test_malformed_grid_clouds_raise_contract_error(mutate, match):
         cloud_to_grid(cloud)
 
 
+def _valid_plan(n: int) -> np.ndarray:
+    plan = empty_plan(n)
+    plan['t'] = np.arange(n, dtype=float)
+    return plan
+
+
 def test_malformed_plans_raise_contract_error():
-    plan = empty_plan(4)
+    plan = _valid_plan(4)
     plan['t'][2] = np.inf
     with pytest.raises(ContractError, match="'t' is not finite at point 2"):
         plan_to_cloud(plan, HEADER)
-    cloud = plan_to_cloud(empty_plan(4), HEADER)
+    cloud = plan_to_cloud(_valid_plan(4), HEADER)
     cloud.fields = [f for f in cloud.fields if f.name != 'kind']
     with pytest.raises(ContractError, match="missing field 'kind'"):
         cloud_to_plan(cloud)
-    cloud = plan_to_cloud(empty_plan(4), HEADER)
+    cloud = plan_to_cloud(_valid_plan(4), HEADER)
     next(f for f in cloud.fields if f.name == 'layer').datatype = PointField.FLOAT32
     with pytest.raises(ContractError, match="field 'layer': wrong datatype FLOAT32"):
         cloud_to_plan(cloud)

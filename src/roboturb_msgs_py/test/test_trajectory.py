@@ -2,11 +2,17 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from std_msgs.msg import Header
 
-from roboturb_msgs_py import (JOINT_NAMES, ContractError, JointTrajectoryArrays,
-                              arrays_to_trajectory, trajectory_to_arrays)
+from roboturb_msgs_py import (
+    JOINT_NAMES,
+    ContractError,
+    JointTrajectoryArrays,
+    arrays_to_trajectory,
+    trajectory_to_arrays,
+)
 from roboturb_msgs_py.diagnostics import ERROR, diagnostic_array, diagnostic_status, status_values
 from roboturb_msgs_py.joint_state import joint_state_arrays, make_joint_state
 from roboturb_msgs_py.trajectory import duration_to_seconds, seconds_to_duration

@@ -35,7 +35,8 @@ def spline_slopes(values: np.ndarray, axis: int) -> np.ndarray:
     """First derivatives at the nodes of the C2 cubic spline through ``values`` along ``axis``
     (unit parameter spacing), for every other index at once. End conditions: parabolic run-out
     (the second derivative is constant on the end intervals), so quadratics are reproduced
-    exactly."""
+    exactly.
+    """
     v = np.moveaxis(values, axis, 0)
     n = v.shape[0]
     if n == 2:
@@ -73,7 +74,8 @@ class SurfaceDerivatives:
 
 class BezierNetwork:
     """A network of bicubic Bézier patches. ``nets`` has shape (rows-1, cols-1, 4, 4, 3):
-    nets[i, j, a, b] is control point b_ab of patch (i, j), a along u, b along v."""
+    nets[i, j, a, b] is control point b_ab of patch (i, j), a along u, b along v.
+    """
 
     def __init__(self, nets: np.ndarray) -> None:
         self.nets = nets
@@ -144,14 +146,16 @@ class BezierNetwork:
 
     def patch_boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned boxes (lo, hi), each (rows-1, cols-1, 3), of the control nets: by the
-        convex hull property each patch lies inside its box (Fig. 2.3)."""
+        convex hull property each patch lies inside its box (Fig. 2.3).
+        """
         return self.nets.min(axis=(2, 3)), self.nets.max(axis=(2, 3))
 
 
 def subdivide(nets: np.ndarray) -> np.ndarray:
     """De Casteljau split of bicubic control nets (K, 4, 4, 3) at s = t = 1/2 into four
     sub-nets (K, 4, 4, 4, 3), ordered (u low, v low), (u high, v low), (u low, v high),
-    (u high, v high)."""
+    (u high, v high).
+    """
     def split(c: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
         c = np.moveaxis(c, axis, 1)
         p0, p1, p2, p3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]

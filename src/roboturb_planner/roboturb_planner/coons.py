@@ -1,5 +1,6 @@
 """The reference surface: a bilinearly blended Coons patch from boundary curves (seed 001, §2.2),
-written as a Bézier network so that the intersection works on two Bézier surfaces."""
+written as a Bézier network so that the intersection works on two Bézier surfaces.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from .bezier import BezierNetwork
 
 def coons_grid(P: np.ndarray) -> np.ndarray:
     """Coons patch through the four border curves of the grid P (rows, cols, 3), evaluated at
-    every node: C = ruled(u) + ruled(v) - bilinear(corners)."""
+    every node: C = ruled(u) + ruled(v) - bilinear(corners).
+    """
     m, n = P.shape[:2]
     s = np.linspace(0.0, 1.0, n)[None, :, None]        # along u (columns)
     t = np.linspace(0.0, 1.0, m)[:, None, None]        # along v (rows)
@@ -25,5 +27,6 @@ def coons_grid(P: np.ndarray) -> np.ndarray:
 
 def reference_surface(P: np.ndarray) -> BezierNetwork:
     """Bézier network of the Coons patch from the border of the measured grid (the original
-    blade, estimated from the points outside the erosion)."""
+    blade, estimated from the points outside the erosion).
+    """
     return BezierNetwork.from_grid(coons_grid(P))

@@ -19,15 +19,17 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def fundamental_forms(d: SurfaceDerivatives, normal: np.ndarray
                       ) -> tuple[np.ndarray, ...]:
     """(E, F, G, L, M, N): I = E du^2 + 2F du dv + G dv^2 (eq. 2.2), II = L du^2 + 2M du dv +
-    N dv^2 (eq. 2.3) with ``normal`` the unit normal used for II's sign."""
+    N dv^2 (eq. 2.3) with ``normal`` the unit normal used for II's sign.
+    """
     return (dot(d.Su, d.Su), dot(d.Su, d.Sv), dot(d.Sv, d.Sv),
             dot(normal, d.Suu), dot(normal, d.Suv), dot(normal, d.Svv))
 
 
 def normal_curvature(d: SurfaceDerivatives, normal: np.ndarray, du: np.ndarray,
                      dv: np.ndarray) -> np.ndarray:
-    """k = II / I in the direction (du, dv) (eq. 2.2-2.3); positive when the surface bends
-    towards ``normal``."""
+    """K = II / I in the direction (du, dv) (eq. 2.2-2.3); positive when the surface bends
+    towards ``normal``.
+    """
     E, F, G, L, M, N = fundamental_forms(d, normal)
     I = E * du ** 2 + 2 * F * du * dv + G * dv ** 2
     II = L * du ** 2 + 2 * M * du * dv + N * dv ** 2
@@ -37,14 +39,16 @@ def normal_curvature(d: SurfaceDerivatives, normal: np.ndarray, du: np.ndarray,
 def chord_step(speed: np.ndarray, rho: np.ndarray, delta: float) -> np.ndarray:
     """Parameter step dt = 2 / |r'| sqrt(delta (rho - delta)) (eq. 2.1): the chord between
     consecutive points deviates from the curve by delta. ``speed`` = |r'(t)|, rho the radius of
-    curvature (inf on a straight line: the caller caps the step)."""
+    curvature (inf on a straight line: the caller caps the step).
+    """
     rho = np.maximum(np.abs(rho), 2 * delta)
     return 2.0 / speed * np.sqrt(delta * (rho - delta))
 
 
 def lateral_step(dc: float, w: float, R: np.ndarray) -> np.ndarray:
-    """g from eq. 2.5: dc on a flat region (R* -> inf), (|R|+w)/|R| dc where convex (R* > 0),
-    |R|/(|R|+w) dc where concave (R* < 0)."""
+    """G from eq. 2.5: dc on a flat region (R* -> inf), (|R|+w)/|R| dc where convex (R* > 0),
+    |R|/(|R|+w) dc where concave (R* < 0).
+    """
     R = np.asarray(R, dtype=float)
     aR = np.abs(R)
     g = np.full(R.shape, float(dc))
@@ -59,7 +63,8 @@ def parallel_offset(d: SurfaceDerivatives, ut: np.ndarray, vt: np.ndarray, g: np
                     side: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(du, dv) of the parallel point at surface distance g, perpendicular to the path direction
     (u', v') (eq. 2.7-2.9). ``side`` +1 or -1 chooses the side (the seed prints one of the two
-    signs; the solution of eq. 2.7 is (du, dv) = +-g (F u' + G v', -(E u' + F v')) / ...)."""
+    signs; the solution of eq. 2.7 is (du, dv) = +-g (F u' + G v', -(E u' + F v')) / ...).
+    """
     E, F, G = dot(d.Su, d.Su), dot(d.Su, d.Sv), dot(d.Sv, d.Sv)
     den = np.sqrt(E * G - F ** 2) * np.sqrt(E * ut ** 2 + 2 * F * ut * vt + G * vt ** 2)
     return side * g * (F * ut + G * vt) / den, -side * g * (E * ut + F * vt) / den

@@ -59,7 +59,8 @@ class Intersection:
 
 def _boxes(nets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Control-point boxes (K, 3) of nets (K, 4, 4, 3) (a loop over the 16 points is faster
-    than a reduction over two inner axes)."""
+    than a reduction over two inner axes).
+    """
     flat = nets.reshape(len(nets), 16, 3)
     lo, hi = flat[:, 0].copy(), flat[:, 0].copy()
     for k in range(1, 16):
@@ -80,7 +81,8 @@ def _overlap(lo_a, hi_a, lo_b, hi_b) -> np.ndarray:
 
 def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of patches (flat indices) whose control-point boxes overlap: candidates from a
-    k-d tree of box centres (within the sum of the largest half-diagonals), then the box test."""
+    k-d tree of box centres (within the sum of the largest half-diagonals), then the box test.
+    """
     la, ha = (x.reshape(-1, 3) for x in A.patch_boxes())
     lb, hb = (x.reshape(-1, 3) for x in B.patch_boxes())
     if not len(la) or not len(lb):
@@ -132,7 +134,8 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
 def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.ndarray,
                   xyz: np.ndarray, eps: float, steps: int = 3):
     """Gauss-Newton onto A(ua) = B(ub) with the minimum-norm step (the 3 x 4 system
-    [A_u A_v -B_u -B_v] d = B - A); points that move more than a patch are dropped."""
+    [A_u A_v -B_u -B_v] d = B - A); points that move more than a patch are dropped.
+    """
     ua0, ub0 = ua.copy(), ub.copy()
     for _ in range(steps):
         da = A.evaluate(ua[:, 0], ua[:, 1])
@@ -202,7 +205,8 @@ def _cell_keys(xyz: np.ndarray, size: float) -> np.ndarray:
 
 def _decimate(P: np.ndarray, uv: np.ndarray, tol: float) -> np.ndarray:
     """Every k-th point of a closed polyline, k as large as keeps each dropped point within tol
-    of the chord (checked), for fast point-in-polygon tests."""
+    of the chord (checked), for fast point-in-polygon tests.
+    """
     n = len(P)
     for k in (32, 16, 8, 4, 2):
         if n < 4 * k:

@@ -61,7 +61,8 @@ def layer_boundary(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarra
 def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],
                min_length_uv: float, bisect_steps: int = 20) -> list[Bead]:
     """Split each selected path into beads: the runs of its points inside the boundary, the
-    ends moved onto the boundary by bisection along the path (all ends at once)."""
+    ends moved onto the boundary by bisection along the path (all ends at once).
+    """
     runs = []
     outside_pts, inside_pts = [], []
     for k in indices:

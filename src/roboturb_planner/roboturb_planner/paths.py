@@ -21,7 +21,8 @@ from .geometry import chord_step, lateral_step, normal_curvature, parallel_offse
 @dataclass
 class PathSettings:
     """dc_path: nominal spacing between neighbouring paths (dc/2 for interleaved layers), m;
-    w: torch distance, m; dense_step: spacing of the dense polylines, m."""
+    w: torch distance, m; dense_step: spacing of the dense polylines, m.
+    """
 
     dc_path: float
     w: float
@@ -70,7 +71,8 @@ def _segments_cross(p1, p2, q1, q2) -> np.ndarray:
 
 def find_self_crossing(uv: np.ndarray) -> tuple[int, int] | None:
     """First (j, i): segment i (uv[i-1] -> uv[i]) crossing an earlier segment j (uv[j] ->
-    uv[j+1], j < i - 2) in the (u, v) plane; None if the polyline does not cross itself."""
+    uv[j+1], j < i - 2) in the (u, v) plane; None if the polyline does not cross itself.
+    """
     n = len(uv)
     if n < 4:
         return None
@@ -91,7 +93,8 @@ def find_self_crossing(uv: np.ndarray) -> tuple[int, int] | None:
 
 def remove_loops(uv: np.ndarray) -> tuple[np.ndarray, int]:
     """Cut every loop (§2.5): when segment (i-1, i) crosses an earlier segment (j, j+1), the
-    points j+1 .. i-1 are removed. Returns the polyline and the number of loops cut."""
+    points j+1 .. i-1 are removed. Returns the polyline and the number of loops cut.
+    """
     cut = 0
     while True:
         hit = find_self_crossing(uv)
@@ -147,7 +150,8 @@ def offset_path(S: BezierNetwork, uv: np.ndarray, settings: PathSettings, outwar
 def parallel_paths(S: BezierNetwork, reference: np.ndarray, settings: PathSettings,
                    outward: np.ndarray, side: float) -> tuple[list[np.ndarray], int]:
     """The reference and its successive parallel paths across the surface, each clipped to the
-    parameter domain; stops when a path leaves the domain. Returns (paths, loops cut)."""
+    parameter domain; stops when a path leaves the domain. Returns (paths, loops cut).
+    """
     umax, vmax = S.domain()
     paths = [reference]
     loops = 0
@@ -189,7 +193,8 @@ def chord_samples(S: BezierNetwork, uv: np.ndarray, delta: float, max_step: floa
                   outward: np.ndarray) -> np.ndarray:
     """Sample a dense polyline with the chord rule (eq. 2.1): indices (fractional, as (u, v)
     points) so that the curve deviates from each chord by at most delta. The radius of
-    curvature is the smaller of the normal-section one (eq. 2.3) and the space curve's."""
+    curvature is the smaller of the normal-section one (eq. 2.3) and the space curve's.
+    """
     if len(uv) < 3:
         return uv
     d = S.evaluate(uv[:, 0], uv[:, 1])

@@ -1,5 +1,6 @@
 """The weld planner: measured grid -> surfaces -> erosion boundary -> paths -> layers -> plan
-(seed 001, chapter 2, Algorithm 1, §7.2), with quality figures. No ROS imports."""
+(seed 001, chapter 2, Algorithm 1, §7.2), with quality figures. No ROS imports.
+"""
 
 from __future__ import annotations
 
@@ -11,60 +12,67 @@ from typing import Any, Optional
 import numpy as np
 from scipy.spatial import cKDTree
 
+from roboturb_msgs_py.files import write_text_atomic
+from roboturb_msgs_py.layout import KIND_WELD, PLAN_DTYPE
+from roboturb_msgs_py.params import param, specs_of, validate_values
+
 from .bezier import BezierNetwork
 from .coons import reference_surface
 from .grid_check import PlanError, check_and_fill
 from .intersection import Intersection
 from .layers import Layer, inside, layer_boundary, plan_layers
 from .paths import PathSettings, iso_path, oriented_normals, parallel_paths
-from .weld_plan import (KIND_WELD, PLAN_DTYPE, TimingSettings, contour_samples, layer_samples)
+from .weld_plan import TimingSettings, contour_samples, layer_samples
+
+
+def _check_direction(v: Any) -> Optional[str]:
+    return None if v in ('auto', 'u', 'v') else f"must be 'auto', 'u' or 'v', got {v!r}"
+
+
+def _check_outward(v: Any) -> Optional[str]:
+    return None if np.linalg.norm(np.asarray(v, float)) > 1e-9 else 'must be a non-zero vector'
 
 
 @dataclass
 class WeldParameters:
     """Every parameter of the planner, with defaults (seed 001, §2.4.2 and §7.2)."""
 
-    dc: float = 0.006               # m, distance between beads of a layer
-    cd: float = 0.003               # m, layer height
-    w: float = 0.003                # m, electrode tip to surface (eq. 2.5): the bead height
-    delta: float = 1e-4             # m, chord tolerance (eq. 2.1)
-    eps: float = 1e-4               # m, intersection tolerance (largest box diagonal)
-    weld_speed: float = 0.025       # m/s
-    return_speed: float = 0.05      # m/s
-    transit_speed: float = 0.05     # m/s
-    contour_speed: float = 0.02     # m/s
-    max_layers: int = 20
-    path_direction: str = 'auto'    # 'auto' (the region's long direction), 'u' or 'v'
-    erosion_threshold: float = 5e-4  # m: deeper than this below the reference is erosion
-    lead_in: float = 2.0            # s before a layer's first sample
-    dwell: float = 0.5              # s at each segment change
-    max_step: float = 0.004         # m, longest step along a path (IK and driver sampling)
-    dense_step: float = 0.001       # m, spacing of the dense path polylines
-    outward: tuple = (0.0, 0.0, 1.0)  # the side the torch and the scanner are on
-    max_hole_fraction: float = 0.05
-    max_hole_points: int = 9
+    dc: float = param(0.006, 'distance between beads of a layer, m', 1e-4, 0.1)
+    cd: float = param(0.003, 'layer height (bead height), m', 1e-4, 0.05)
+    w: float = param(0.003, 'electrode tip to surface distance of eq. 2.5, m', 1e-5, 0.1)
+    delta: float = param(1e-4, 'chord tolerance of eq. 2.1, m', 1e-7, 0.01)
+    eps: float = param(1e-4, 'intersection tolerance: largest final box diagonal, m', 1e-7, 0.01)
+    weld_speed: float = param(0.025, 'weld speed, m/s', 1e-4, 1.0)
+    return_speed: float = param(0.05, 'return speed (pilot arc only), m/s', 1e-4, 1.0)
+    transit_speed: float = param(0.05, 'transit speed between beads, m/s', 1e-4, 1.0)
+    contour_speed: float = param(0.02, 'speed along the contour (layer 0), m/s', 1e-4, 1.0)
+    max_layers: int = param(20, 'largest number of layers', 1, 1000)
+    path_direction: str = param('auto', "'auto' (the region's long direction), 'u' or 'v'",
+                                check=_check_direction)
+    erosion_threshold: float = param(5e-4, 'depth below the reference that counts as erosion, m',
+                                     0.0, 0.05)
+    lead_in: float = param(2.0, 'time before the first sample of each layer, s', 0.0, 60.0)
+    dwell: float = param(0.5, 'time at each change of segment, s', 0.0, 60.0)
+    max_step: float = param(0.004, 'longest step along a path (IK and driver sampling), m',
+                            1e-4, 0.1)
+    dense_step: float = param(0.001, 'spacing of the dense path polylines, m', 1e-5, 0.01)
+    outward: tuple = param((0.0, 0.0, 1.0), 'the side of the surface the torch and scanner are '
+                           'on (3-vector)', -1.0, 1.0, 3, _check_outward)
+    max_hole_fraction: float = param(0.05, 'largest fraction of missing points that is filled',
+                                     0.0, 0.5)
+    max_hole_points: int = param(9, 'largest hole (points) that is filled', 0, 10000)
 
     def validate(self) -> None:
-        positive = ['dc', 'cd', 'w', 'delta', 'eps', 'weld_speed', 'return_speed',
-                    'transit_speed', 'contour_speed', 'max_step', 'dense_step']
-        for name in positive:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise PlanError(f'parameter {name} must be a positive finite number, got {v}')
-        for name in ('erosion_threshold', 'lead_in', 'dwell'):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise PlanError(f'parameter {name} must be >= 0 and finite, got {v}')
-        if not (1 <= int(self.max_layers) <= 1000):
-            raise PlanError(f'parameter max_layers must be in 1..1000, got {self.max_layers}')
-        if self.path_direction not in ('auto', 'u', 'v'):
-            raise PlanError(f"parameter path_direction must be 'auto', 'u' or 'v', got "
-                            f'{self.path_direction!r}')
+        """Raise PlanError naming the first bad parameter (ranges, then combinations)."""
+        reason = validate_values(specs_of(WeldParameters),
+                                 {f.name: getattr(self, f.name) for f in fields(self)})
+        if reason:
+            raise PlanError(f'parameter {reason}')
         if self.delta >= self.dc:
             raise PlanError(f'parameter delta ({self.delta}) must be smaller than dc ({self.dc})')
-        o = np.asarray(self.outward, dtype=float)
-        if o.shape != (3,) or not np.all(np.isfinite(o)) or np.linalg.norm(o) == 0:
-            raise PlanError(f'parameter outward must be a non-zero 3-vector, got {self.outward}')
+        if self.delta >= self.max_step:
+            raise PlanError(f'parameter delta ({self.delta}) must be smaller than max_step '
+                            f'({self.max_step})')
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> 'WeldParameters':
@@ -190,7 +198,8 @@ def _side_into_domain(S, ref, direction, outward, p) -> float:
 
 def _quality(r: PlanResult, p: WeldParameters, step_uv: float) -> None:
     """Quality figures (issue: fit RMS, boundary closure and deviation, per layer beads, length,
-    coverage, gaps, cavity and deposited volumes)."""
+    coverage, gaps, cavity and deposited volumes).
+    """
     f = r.figures
     b = r.boundary
     f['boundary_loops'] = len(b.loops)
@@ -277,16 +286,9 @@ def _densify(P: np.ndarray, step: float) -> np.ndarray:
 def write_plan_csv(path: Path, plan: np.ndarray) -> None:
     """The plan as CSV (header: the /roboturb/plan field names), written atomically."""
     import io
-    import os
-    import tempfile
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     buf.write(','.join(PLAN_DTYPE.names) + '\n')
     fmt = ['%.9g'] * 9 + ['%d', '%d', '%d', '%.6f']
     np.savetxt(buf, np.column_stack([plan[n].astype(float) for n in PLAN_DTYPE.names]),
                delimiter=',', fmt=fmt)
-    fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', dir=path.parent)
-    with os.fdopen(fd, 'w') as fh:
-        fh.write(buf.getvalue())
-    os.replace(tmp, path)
+    write_text_atomic(path, buf.getvalue())

@@ -1,19 +1,23 @@
 """planner node: measured grid -> weld plan (seed 001, chapter 2, Algorithm 1, §7.2).
 
-Subscribes /roboturb/surface/grid (latched); plans; publishes /roboturb/plan (latched) and
-/roboturb/plan/markers (latched); ``~/plan`` re-plans; weld parameters are ROS parameters
-(config/planner.yaml); the plan can also be written as CSV (``csv_path``). Bad grids and bad
-parameters are reported on /diagnostics; the node keeps running.
+Subscribes ``roboturb/surface/grid`` (latched); plans on a worker thread (a newer grid or
+request supersedes the one being planned; parameters and services answer meanwhile); publishes
+``roboturb/plan`` and ``roboturb/plan/markers`` (latched); ``~/plan`` re-plans; weld parameters
+are ROS parameters (config/planner.yaml); the plan can also be written as CSV (``csv_path``).
+A grid that is refused (frame, size, values) or a plan that fails or comes out empty is
+reported on /diagnostics; the last good plan stays latched and the node keeps running.
 """
 
 from __future__ import annotations
 
-from dataclasses import fields
+import time
+from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import ColorRGBA, Header
@@ -21,130 +25,154 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from roboturb_msgs_py import ContractError, cloud_to_grid, plan_to_cloud
-from roboturb_msgs_py.names import (FRAME_BASE, NODE_PLANNER, SERVICE_PLAN, TOPIC_PLAN,
-                                    TOPIC_PLAN_MARKERS, TOPIC_SURFACE_GRID)
-from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
-                                         run_node)
+from roboturb_msgs_py.files import check_writable_dir
+from roboturb_msgs_py.layout import KIND_CONTOUR, KIND_WELD
+from roboturb_msgs_py.names import (
+    FRAME_BASE,
+    NODE_PLANNER,
+    SERVICE_PLAN,
+    TOPIC_PLAN,
+    TOPIC_PLAN_MARKERS,
+    TOPIC_SURFACE_GRID,
+)
+from roboturb_msgs_py.node_tools import (
+    DiagnosticsReporter,
+    NodeParameters,
+    Worker,
+    guarded,
+    run_node,
+)
+from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
 from .planner import WeldParameters, plan_weld, write_plan_csv
-from .weld_plan import KIND_CONTOUR, KIND_WELD
-
-_DESCRIPTIONS = {
-    'dc': ('distance between beads of a layer, m', 1e-4, 0.1),
-    'cd': ('layer height (bead height), m', 1e-4, 0.05),
-    'w': ('electrode tip to surface distance of eq. 2.5, m', 0.0, 0.1),
-    'delta': ('chord tolerance of eq. 2.1, m', 1e-7, 0.01),
-    'eps': ('intersection tolerance: largest final box diagonal, m', 1e-7, 0.01),
-    'weld_speed': ('weld speed, m/s', 1e-4, 1.0),
-    'return_speed': ('return speed (pilot arc only), m/s', 1e-4, 1.0),
-    'transit_speed': ('transit speed between beads, m/s', 1e-4, 1.0),
-    'contour_speed': ('speed along the contour (layer 0), m/s', 1e-4, 1.0),
-    'max_layers': ('largest number of layers', 1, 1000),
-    'path_direction': ("'auto' (the region's long direction), 'u' or 'v'", None, None),
-    'erosion_threshold': ('depth below the reference that counts as erosion, m', 0.0, 0.05),
-    'lead_in': ('time before the first sample of each layer, s', 0.0, 60.0),
-    'dwell': ('time at each change of segment, s', 0.0, 60.0),
-    'max_step': ('longest step along a straight path, m', 1e-4, 0.1),
-    'dense_step': ('spacing of the dense path polylines, m', 1e-5, 0.01),
-    'outward': ('the side of the surface the torch and scanner are on (3-vector)', -1.0, 1.0),
-    'max_hole_fraction': ('largest fraction of missing points that is filled', 0.0, 0.5),
-    'max_hole_points': ('largest hole (points) that is filled', 0, 10000),
-}
 
 
-def _check_direction(v) -> Optional[str]:
-    return None if v in ('auto', 'u', 'v') else f"path_direction must be 'auto', 'u' or 'v', got {v!r}"
+def _check_csv_path(v: str) -> Optional[str]:
+    if not v:
+        return None
+    from pathlib import Path
+    return check_writable_dir(Path(v).parent, 'csv_path folder')
 
 
-def _nonzero(v) -> Optional[str]:
-    return None if np.linalg.norm(v) > 1e-9 else 'outward must be a non-zero vector'
+@dataclass
+class PlannerSettings(WeldParameters):
+    """The planner node's parameters: the weld parameters and where to write the CSV."""
+
+    csv_path: str = param('', 'write the plan as CSV here ("" = no file)', check=_check_csv_path)
+
+    def weld(self) -> WeldParameters:
+        return WeldParameters(**{f.name: getattr(self, f.name) for f in fields(WeldParameters)})
 
 
-def _specs() -> list[ParamSpec]:
-    defaults = WeldParameters()
-    out = []
-    for f in fields(WeldParameters):
-        desc, lo, hi = _DESCRIPTIONS[f.name]
-        value = getattr(defaults, f.name)
-        if isinstance(value, tuple):
-            value = [float(x) for x in value]
-        check = _check_direction if f.name == 'path_direction' else (
-            _nonzero if f.name == 'outward' else None)
-        out.append(ParamSpec(f.name, value, desc, lo, hi, 3 if f.name == 'outward' else None,
-                             check))
-    out.append(ParamSpec('csv_path', '', 'write the plan as CSV here ("" = no file)'))
-    return out
+def _check_all(s: PlannerSettings) -> Optional[str]:
+    try:
+        s.weld().validate()
+    except PlanError as e:
+        return str(e)
+    return None
 
 
 LAYER_COLORS = [(1.0, 0.6, 0.0), (0.9, 0.1, 0.1), (0.1, 0.6, 0.9), (0.2, 0.8, 0.2),
                 (0.8, 0.2, 0.8), (0.9, 0.9, 0.1), (0.1, 0.9, 0.8)]
+PLAN_SERVICE_TIMEOUT = 600.0   # s
 
 
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_PLANNER)
-        self.params = declare_parameters(self, _specs())
         self.diag = DiagnosticsReporter(self)
+        self.params = NodeParameters(self, PlannerSettings, _check_all)
         self.plan_pub = self.create_publisher(PointCloud2, TOPIC_PLAN, latched_qos())
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
         self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos())
-        self.create_service(Trigger, SERVICE_PLAN, self.on_plan)
-        self.add_post_set_parameters_callback(self.on_params_set)
+        self.create_service(Trigger, SERVICE_PLAN, self.on_plan,
+                            callback_group=ReentrantCallbackGroup())
+        self.worker = Worker(self.on_planned)
         self.grid: Optional[np.ndarray] = None
+        self.published = 0
         self.create_timer(1.0, self.diag.publish)
-        self.diag.ok('waiting for a grid')
-
-    def on_params_set(self, params) -> None:
-        for p in params:
-            self.params[p.name] = p.value
-
-    def weld_parameters(self) -> WeldParameters:
-        values = {f.name: self.params[f.name] for f in fields(WeldParameters)}
-        values['outward'] = tuple(values['outward'])
-        return WeldParameters.from_dict(values)
+        self.diag.ok('waiting for a grid', state='waiting')
 
     def on_grid(self, msg: PointCloud2) -> None:
+        guarded(self.diag, 'grid')(self._take_grid)(msg)
+
+    def _take_grid(self, msg: PointCloud2) -> None:
         try:
-            self.grid = cloud_to_grid(msg)
+            if msg.header.frame_id != FRAME_BASE:
+                raise ContractError(f"header.frame_id is '{msg.header.frame_id}', the grid must "
+                                    f"be in '{FRAME_BASE}'")
+            grid = cloud_to_grid(msg)
         except ContractError as e:
-            self.diag.error(f'/roboturb/surface/grid rejected: {e}')
+            self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: {e}',
+                            state='idle' if self.published else 'waiting')
             return
-        self.plan()
+        self.grid = grid
+        self.start_plan()
 
-    def on_plan(self, request, response):
-        if self.grid is None:
-            response.success, response.message = False, 'no grid received yet'
-            return response
-        response.success, response.message = self.plan()
-        return response
+    def start_plan(self) -> int:
+        grid, settings = self.grid, self.params.settings()
+        self.diag.ok(f'planning a {grid.shape[0]} x {grid.shape[1]} grid', state='planning')
+        self.diag.set_progress(0.0)
+        return self.worker.submit(lambda request: self._plan(request, grid, settings))
 
-    def plan(self) -> tuple[bool, str]:
-        try:
-            result = plan_weld(self.grid, self.weld_parameters())
-        except PlanError as e:
-            self.diag.error(f'plan failed: {e}')
-            return False, str(e)
+    def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
+        t0 = time.perf_counter()
+        result = plan_weld(grid, settings.weld())
+        if len(result.plan) == 0 or not result.layers:
+            raise PlanError('the plan is empty: ' + ('; '.join(result.warnings) or
+                                                     'no eroded region deeper than '
+                                                     f'{settings.erosion_threshold} m'))
+        return result, settings, time.perf_counter() - t0
+
+    def on_planned(self, request: int, out, error: Optional[BaseException]) -> None:
+        if error is not None:
+            reason = str(error) if isinstance(error, PlanError) else \
+                f'{type(error).__name__}: {error}'
+            self.diag.error(f'plan failed, the last plan stays latched: {reason}',
+                            state='idle' if self.published else 'waiting')
+            return
+        result, settings, seconds = out
         stamp = self.get_clock().now().to_msg()
         header = Header(frame_id=FRAME_BASE, stamp=stamp)
-        self.plan_pub.publish(plan_to_cloud(result.plan, header))
-        self.marker_pub.publish(markers(result.plan, header))
-        if self.params['csv_path']:
-            write_plan_csv(self.params['csv_path'], result.plan)
+        cloud = plan_to_cloud(result.plan, header)
+        marks = markers(result.plan, header)
+        if settings.csv_path:
+            write_plan_csv(settings.csv_path, result.plan)
+        self.plan_pub.publish(cloud)
+        self.marker_pub.publish(marks)
+        self.published += 1
         figures = dict(result.figures)
         for lf in result.layer_figures:
             for k, v in lf.items():
                 if k != 'layer':
                     figures[f'layer_{lf["layer"]}_{k}'] = v
+        figures['plans_published'] = self.published
         message = (f'{len(result.plan)} points, {len(result.layers)} layers, '
                    f'{figures.get("boundary_loops", 0)} boundary loop(s)')
+        self.diag.progress = 100.0
         if result.warnings:
-            self.diag.warn(f'{message}; ' + '; '.join(result.warnings), figures)
+            self.diag.warn(f'{message}; ' + '; '.join(result.warnings), figures, state='idle')
         else:
-            self.diag.ok(message, figures)
-        self.get_logger().info(f'planned: {message} in {result.figures["total_s"]:.2f} s')
-        return True, message
+            self.diag.ok(message, figures, state='idle')
+        self.get_logger().info(f'planned: {message} in {seconds:.2f} s')
+
+    def on_plan(self, request, response):
+        if self.grid is None:
+            response.success, response.message = False, 'no grid received yet'
+            return response
+        req = self.start_plan()
+        done = self.worker.wait(req, PLAN_SERVICE_TIMEOUT)
+        if done is None:
+            response.success, response.message = False, 'superseded by a newer request'
+        elif done[1] is not None:
+            response.success, response.message = False, str(done[1])
+        else:
+            result = done[0][0]
+            response.success = True
+            response.message = f'{len(result.plan)} points, {len(result.layers)} layers'
+        return response
 
 
 def markers(plan: np.ndarray, header: Header) -> MarkerArray:
@@ -171,7 +199,7 @@ def markers(plan: np.ndarray, header: Header) -> MarkerArray:
 
 
 def main(args=None) -> None:
-    run_node(PlannerNode, args)
+    run_node(PlannerNode, args, threads=2)
 
 
 if __name__ == '__main__':

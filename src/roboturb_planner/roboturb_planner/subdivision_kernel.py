@@ -83,7 +83,8 @@ def _quarters(net, out, ul, uh):
 def _push_quarters(top, s_split, box_split, uv_split, s_other, box_other, uv_other, q, ul, uh,
                    other, olo, ohi, ouv, lo, hi):
     """Replace stack entry ``top`` by the children of its ``split`` patch that still overlap
-    the ``other`` patch (kept as it is). Returns (new top, children examined)."""
+    the ``other`` patch (kept as it is). Returns (new top, children examined).
+    """
     _quarters(s_split[top], q, ul, uh)
     u0, v0, z0 = uv_split[top, 0], uv_split[top, 1], uv_split[top, 2]
     other[:] = s_other[top]
@@ -120,7 +121,8 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
     examined) with n the number of points (-1 if more than max_out).
 
     Stack entries carry both nets, their boxes and (u, v, size); children are tested for
-    overlap before they are pushed."""
+    overlap before they are pushed.
+    """
     out_x = np.empty((max_out, 3))
     out_ua = np.empty((max_out, 2))
     out_ub = np.empty((max_out, 2))

@@ -2,8 +2,8 @@
 return along the same bead with the pilot arc only (§2.4.2), a transit to the next bead; the
 contour of the eroded region as layer 0 at the contour speed (§7.2.1).
 
-Fields and meanings are those of /roboturb/plan (ARCHITECTURE.md); this module imports no ROS,
-so the dtype is declared here with the same names and types.
+Fields and meanings are those of /roboturb/plan (ARCHITECTURE.md), declared once in the
+contract's ROS-free layout module.
 """
 
 from __future__ import annotations
@@ -13,14 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from roboturb_msgs_py.layout import KIND_CONTOUR, KIND_RETURN, KIND_TRANSIT, KIND_WELD, PLAN_DTYPE
+
 from .bezier import BezierNetwork
 from .layers import Layer
 from .paths import chord_samples, oriented_normals, path_tangent
-
-KIND_WELD, KIND_RETURN, KIND_TRANSIT, KIND_CONTOUR = 0, 1, 2, 3
-PLAN_DTYPE = np.dtype([('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('nx', '<f4'), ('ny', '<f4'),
-                       ('nz', '<f4'), ('tx', '<f4'), ('ty', '<f4'), ('tz', '<f4'),
-                       ('layer', '<u2'), ('bead', '<u2'), ('kind', 'u1'), ('t', '<f8')])
 
 
 @dataclass

@@ -11,8 +11,13 @@ from roboturb_planner.geometry import lateral_step
 from roboturb_planner.grid_check import PlanError
 from roboturb_planner.intersection import intersect
 from roboturb_planner.layers import inside
-from roboturb_planner.paths import (PathSettings, find_self_crossing, iso_path, parallel_paths,
-                                    resample)
+from roboturb_planner.paths import (
+    PathSettings,
+    find_self_crossing,
+    iso_path,
+    parallel_paths,
+    resample,
+)
 from roboturb_planner.planner import WeldParameters, plan_weld
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -34,13 +39,13 @@ def _spacings(S, paths):
 
 
 def test_parallel_paths_on_a_plane_are_dc_over_2_apart():
+    # the reference across the middle of a 150 x 150 mm plane: 75 mm of room on each side
     S = BezierNetwork.from_grid(_plane())
-    ref = iso_path(S, 'u', 0.0, 0.001)
-    paths, _ = parallel_paths(S, ref, PathSettings(0.003, 0.012), UP, -1.0)
-    if len(paths) < 5:
-        paths, _ = parallel_paths(S, ref, PathSettings(0.003, 0.012), UP, 1.0)
-    assert len(paths) >= 40
-    np.testing.assert_allclose(_spacings(S, paths[:20]), 0.003, rtol=0.01)
+    ref = iso_path(S, 'u', 15.0, 0.001)
+    for side in (1.0, -1.0):
+        paths, _ = parallel_paths(S, ref, PathSettings(0.003, 0.012), UP, side)
+        assert len(paths) >= 20           # 75 mm / 3 mm = 25 steps before the edge
+        np.testing.assert_allclose(_spacings(S, paths[:20]), 0.003, rtol=0.01)
 
 
 @pytest.mark.parametrize('outward,case', [((0, 0, 1.0), 'away'), ((0, 0, -1.0), 'towards')])
@@ -51,11 +56,10 @@ def test_spacing_on_cylinders_follows_eq_2_5(outward, case):
     th = np.linspace(-0.2, 0.2, n) / R
     X, T = np.meshgrid(x, th)
     S = BezierNetwork.from_grid(np.stack([X, R * np.sin(T), R * np.cos(T)], axis=-1))
-    ref = iso_path(S, 'u', 0.0, 0.001)
+    ref = iso_path(S, 'u', (n - 1) / 2, 0.001)      # across the middle: room on both sides
     o = np.array(outward)
     paths, _ = parallel_paths(S, ref, PathSettings(dc2, w), o, 1.0)
-    if len(paths) < 5:
-        paths, _ = parallel_paths(S, ref, PathSettings(dc2, w), o, -1.0)
+    assert len(paths) >= 20
     # R* = 1/k with k = II/I for the normal towards the torch: the outside of the cylinder
     # bends away (R* = -R), the inside towards it (R* = +R).
     Rstar = -R if case == 'away' else R
@@ -72,7 +76,6 @@ def test_plane_paraboloid_intersection_is_the_circle():
     eps = 1e-4
     I = intersect(par, plane, eps)
     r0 = math.sqrt(0.01 * 0.4)
-    assert abs(r0 - 0.0632) < 1e-4
     assert len(I.loops) == 1
     lp = I.loops[0]
     dist = np.hypot(np.hypot(lp.xyz[:, 0], lp.xyz[:, 1]) - r0, lp.xyz[:, 2])
@@ -162,7 +165,7 @@ def test_small_folded_and_bad_parameters_are_rejected():
     G[12, :, 1], G[13, :, 1] = G[13, :, 1].copy(), G[12, :, 1].copy()   # rows 12, 13 cross
     with pytest.raises(PlanError, match='folded grid: 30 cells between rows 12-13'):
         plan_weld(G)
-    with pytest.raises(PlanError, match='dc must be a positive finite number, got -0.006'):
+    with pytest.raises(PlanError, match='dc = -0.006 is below its minimum'):
         plan_weld(_plane(), WeldParameters(dc=-0.006))
-    with pytest.raises(PlanError, match='eps must be a positive finite number, got nan'):
+    with pytest.raises(PlanError, match='eps must be finite, got nan'):
         plan_weld(_plane(), WeldParameters(eps=float('nan')))

@@ -17,45 +17,57 @@ from typing import Optional
 
 import numpy as np
 
-
-def rpy_matrix(rpy) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+from roboturb_description.transforms import rpy_matrix
+from roboturb_msgs_py.layout import MAX_GRID_POINTS
+from roboturb_msgs_py.params import param
 
 
 @dataclass
 class BladeSpec:
-    """Geometry of the default blade region and crater (SI units)."""
+    """Geometry of the default blade region and crater (SI units); each field but the lobes is
+    a parameter of the surface_measurement node.
+    """
 
-    length: float = 0.30            # m, along the blade frame x (the long direction)
-    width: float = 0.15             # m, along y
-    spacing: float = 0.005          # m, grid spacing of the scan
-    r_long: float = 1.5             # m, radius of curvature along x (> 0: bends towards +z)
-    r_across: float = -0.6          # m, along y (< 0: bends away from +z)
-    crater_depth: float = 0.016     # m, maximum depth
+    length: float = param(0.30, 'region length along the blade frame x (long direction), m',
+                          0.01, 5.0)
+    width: float = param(0.15, 'region width along y, m', 0.01, 5.0)
+    spacing: float = param(0.005, 'grid spacing of the scan, m', 1e-4, 0.1)
+    r_long: float = param(1.5, 'radius of curvature along x (> 0 bends towards +z), m',
+                          -100.0, 100.0)
+    r_across: float = param(-0.6, 'radius of curvature along y, m', -100.0, 100.0)
+    crater_depth: float = param(0.016, 'maximum depth of the crater, m', 0.0, 0.2)
     crater_lobes: list = field(default_factory=lambda: [
         # x, y, sigma_x, sigma_y, weight   (m)
         (0.000, 0.000, 0.034, 0.018, 1.00),
         (0.042, 0.008, 0.024, 0.014, 0.62),
         (-0.045, -0.010, 0.022, 0.015, 0.55),
         (0.010, -0.022, 0.018, 0.010, 0.35)])
-    pits: int = 40                  # small-scale pitting inside the crater
-    pit_depth: float = 0.0008       # m, largest pit depth
-    pit_sigma: float = 0.0025       # m
-    noise: float = 5e-5             # m, laser noise (one sigma, along z)
-    dropout: float = 0.0            # fraction of interior points lost (NaN)
-    seed: int = 7
-    position: tuple = (0.30, 0.25, -0.28)       # blade frame origin in roboturb_base, m
-    rpy: tuple = (0.0, 0.0, float(np.pi / 2))   # blade frame orientation (x along the rail)
+    pits: int = param(40, 'number of small pits in the crater', 0, 10000)
+    pit_depth: float = param(0.0008, 'largest pit depth, m', 0.0, 0.01)
+    pit_sigma: float = param(0.0025, 'pit radius (one sigma), m', 1e-4, 0.05)
+    noise: float = param(5e-5, 'laser noise, one sigma along z, m', 0.0, 0.01)
+    dropout: float = param(0.0, 'fraction of interior points lost (NaN)', 0.0, 0.49)
+    seed: int = param(7, 'random seed of the scan', 0, 2 ** 31 - 1)
+    position: tuple = param((0.30, 0.25, -0.28), 'blade frame origin in roboturb_base, m',
+                            -10.0, 10.0, 3)
+    rpy: tuple = param((0.0, 0.0, float(np.pi / 2)),
+                       'blade frame roll, pitch, yaw in roboturb_base (x along the rail), rad',
+                       -7.0, 7.0, 3)
+
+    def grid_shape(self) -> tuple[int, int]:
+        """(rows, cols) of the scan."""
+        return (int(round(self.width / self.spacing)) + 1,
+                int(round(self.length / self.spacing)) + 1)
 
     def validate(self) -> None:
         for name in ('length', 'width', 'spacing'):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f'{name} must be positive, got {v}')
+        rows, cols = self.grid_shape()
+        if rows * cols > MAX_GRID_POINTS:
+            raise ValueError(f'spacing {self.spacing} m asks for {rows} x {cols} = '
+                             f'{rows * cols} points, above the limit of {MAX_GRID_POINTS}')
         if self.spacing * 4 > min(self.length, self.width):
             raise ValueError(f'spacing {self.spacing} m gives fewer than 4 points across '
                              f'{min(self.length, self.width)} m')
@@ -88,8 +100,7 @@ def blade_grid(spec: Optional[BladeSpec] = None, noiseless: bool = False) -> np.
     s = spec or BladeSpec()
     s.validate()
     rng = np.random.default_rng(s.seed)
-    nx = int(round(s.length / s.spacing)) + 1
-    ny = int(round(s.width / s.spacing)) + 1
+    ny, nx = s.grid_shape()
     x = np.linspace(-s.length / 2, s.length / 2, nx)
     y = np.linspace(-s.width / 2, s.width / 2, ny)
     X, Y = np.meshgrid(x, y)                      # rows along y, columns along x
@@ -117,6 +128,30 @@ def blade_grid(spec: Optional[BladeSpec] = None, noiseless: bool = False) -> np.
     return P
 
 
+def _check_size(path: Path, rows: int, cols: int) -> None:
+    if rows < 2 or cols < 2:
+        raise ValueError(f'{path}: a grid needs at least 2 x 2 points, got {rows} x {cols}')
+    if rows * cols > MAX_GRID_POINTS:
+        raise ValueError(f'{path}: {rows} x {cols} points, above the limit of '
+                         f'{MAX_GRID_POINTS}')
+
+
+def check_grid_file(path: str) -> Optional[str]:
+    """The reason ``path`` cannot be replayed as a grid (checked on set), or None."""
+    if not path:
+        return None
+    p = Path(path)
+    if p.suffix not in ('.npy', '.csv'):
+        return f'grid_file {path!r}: supported formats are .npy and .csv'
+    if not p.is_file():
+        return f'grid_file {path!r} does not exist'
+    try:
+        load_grid(p)
+    except (ValueError, OSError) as e:
+        return str(e)
+    return None
+
+
 def load_grid(path: Path) -> np.ndarray:
     """A measured grid from .npy (rows, cols, 3) or CSV with header row,col,x,y,z (metres)."""
     path = Path(path)
@@ -124,6 +159,7 @@ def load_grid(path: Path) -> np.ndarray:
         P = np.load(path)
         if P.ndim != 3 or P.shape[2] != 3:
             raise ValueError(f'{path}: expected an array of shape (rows, cols, 3), got {P.shape}')
+        _check_size(path, P.shape[0], P.shape[1])
         return P.astype(float)
     with open(path, newline='') as f:
         reader = csv.reader(f)
@@ -147,6 +183,7 @@ def load_grid(path: Path) -> np.ndarray:
     r, c = a[:, 0].astype(int), a[:, 1].astype(int)
     if r.min() < 0 or c.min() < 0:
         raise ValueError(f'{path}: negative row or column index')
+    _check_size(path, r.max() + 1, c.max() + 1)
     P = np.full((r.max() + 1, c.max() + 1, 3), np.nan)
     P[r, c] = a[:, 2:]
     return P

@@ -19,7 +19,19 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
-from .dynamics import ArmModel, forward_dynamics, mass_matrix, rnea, rk4_step
+from roboturb_description import encoders
+from roboturb_description.kernels import quantize
+from roboturb_msgs_py.params import param
+
+from .dynamics import (
+    ArmModel,
+    forward_dynamics,
+    mass_matrix,
+    rk4_combine,
+    rk4_stage,
+    rk4_step,
+    rnea,
+)
 
 IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
 # status codes of the compiled loop
@@ -41,13 +53,15 @@ class Limits:
     effort: np.ndarray
 
 
-def segment_coefficients(t0: float, q0, v0, a0, t1: float, q1, v1, a1, order: int
-                         ) -> np.ndarray:
-    """Polynomial coefficients (6, n), ascending powers of (t - t0), of one segment: quintic
-    (order 5) matching q, v, a at both ends, cubic (3) matching q, v, linear (1)."""
-    T = t1 - t0
+def segment_coefficients(t0, q0, v0, a0, t1, q1, v1, a1, order: int) -> np.ndarray:
+    """Polynomial coefficients (6, ...), ascending powers of (t - t0), of segments: quintic
+    (order 5) matching q, v, a at both ends, cubic (3) matching q, v, linear (1).
+
+    q0 ... a1 are (n,) for one segment or (S, n) for S segments (t0, t1 then (S, 1)).
+    """
+    T = np.asarray(t1, float) - np.asarray(t0, float)
     q0, v0, a0, q1, v1, a1 = (np.asarray(x, float) for x in (q0, v0, a0, q1, v1, a1))
-    c = np.zeros((6, q0.size))
+    c = np.zeros((6,) + np.broadcast_shapes(q0.shape, np.shape(T)))
     if order == 1:
         c[0], c[1] = q0, (q1 - q0) / T
     elif order == 3:
@@ -66,7 +80,8 @@ def segment_coefficients(t0: float, q0, v0, a0, t1: float, q1, v1, a1, order: in
 @dataclass
 class Plan:
     """An accepted trajectory as polynomial segments: start times (S + 1,), coefficients
-    (S, 6, n); times in simulated seconds."""
+    (S, 6, n); times in simulated seconds.
+    """
 
     times: np.ndarray
     coeffs: np.ndarray
@@ -79,27 +94,25 @@ class Plan:
 
 def build_plan(t_start: float, q_now, qd_now, qdd_now, t: np.ndarray, q: np.ndarray,
                qd: Optional[np.ndarray], qdd: Optional[np.ndarray]) -> Plan:
-    """Segments from the current state (at t_start) through every point (absolute times t)."""
+    """Segments from the current state (at t_start) through every point (absolute times t);
+    points at or before t_start are already passed. Vectorized over the segments.
+    """
     n = q.shape[1]
     order = 5 if (qd is not None and qdd is not None) else (3 if qd is not None else 1)
     V = qd if qd is not None else np.zeros_like(q)
     A = qdd if qdd is not None else np.zeros_like(q)
-    times = [t_start]
-    coeffs = []
-    prev = (t_start, np.asarray(q_now, float), np.asarray(qd_now, float),
-            np.asarray(qdd_now, float))
-    for i in range(len(t)):
-        if t[i] <= prev[0] + 1e-12:
-            continue          # a point at or before the current time: already passed
-        coeffs.append(segment_coefficients(prev[0], prev[1], prev[2], prev[3], t[i], q[i], V[i],
-                                           A[i], order))
-        times.append(t[i])
-        prev = (t[i], q[i], V[i], A[i])
-    if not coeffs:
-        coeffs.append(segment_coefficients(t_start, q_now, np.zeros(n), np.zeros(n),
-                                           t_start + 1e-3, q[-1], np.zeros(n), np.zeros(n), 5))
-        times.append(t_start + 1e-3)
-    return Plan(np.array(times), np.array(coeffs), np.asarray(q[-1], float))
+    keep = np.flatnonzero(t > t_start + 1e-12)
+    if keep.size == 0:
+        c = segment_coefficients(t_start, q_now, np.zeros(n), np.zeros(n), t_start + 1e-3,
+                                 q[-1], np.zeros(n), np.zeros(n), 5)
+        return Plan(np.array([t_start, t_start + 1e-3]), c[None], np.asarray(q[-1], float))
+    T = np.concatenate([[t_start], t[keep]])
+    Q = np.vstack([np.asarray(q_now, float)[None], q[keep]])
+    Vs = np.vstack([np.asarray(qd_now, float)[None], V[keep]])
+    As = np.vstack([np.asarray(qdd_now, float)[None], A[keep]])
+    coeffs = segment_coefficients(T[:-1, None], Q[:-1], Vs[:-1], As[:-1], T[1:, None], Q[1:],
+                                  Vs[1:], As[1:], order)
+    return Plan(T, np.ascontiguousarray(np.moveaxis(coeffs, 0, 1)), np.asarray(q[-1], float))
 
 
 @njit(cache=True)
@@ -131,7 +144,7 @@ def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr,
     done = _reference(times, coeffs, final, t, qr, vr, ar)
     v = np.empty(n)
     for j in range(n):
-        qm[j] = math.floor(q[j] * counts[j] + 0.5) / counts[j] if counts[j] > 0 else q[j]
+        qm[j] = quantize(q[j], counts[j])
         v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
     if mode == LINEARIZING:
         u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
@@ -146,6 +159,28 @@ def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr,
 
 
 @njit(cache=True)
+def _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, P, ctrl, mode, kp, kd, M0, counts,
+                    qr, vr, ar, qm):
+    """One RK4 step with the control law evaluated in every stage (an ideal continuous-time
+    controller); u is the torque at the step's start.
+    """
+    a1 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
+    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
+    u2, _ = _control(t + 0.5 * dt, q2, v2, times, coeffs, final, ctrl, mode, kp, kd, M0,
+                     counts, qr, vr, ar, qm)
+    a2 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
+    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
+    u3, _ = _control(t + 0.5 * dt, q3, v3, times, coeffs, final, ctrl, mode, kp, kd, M0,
+                     counts, qr, vr, ar, qm)
+    a3 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
+    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
+    u4, _ = _control(t + dt, q4, v4, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
+                     qr, vr, ar, qm)
+    a4 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
+    return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+
+
+@njit(cache=True)
 def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd, M0,
               lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous):
     """Advance ``steps`` control steps from simulated time t (state q, qd changed in place).
@@ -153,7 +188,8 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
     The digital controller (continuous = False) holds its torque over each step (zero-order
     hold) while RK4 integrates the plant; continuous = True evaluates the control law in every
     RK4 stage (an ideal continuous-time controller, for validation against the analytic error
-    dynamics). Returns (status, steps done, time); out_u: last torques; out_err: max |e|."""
+    dynamics). Returns (status, steps done, time); out_u: last torques; out_err: max |e|.
+    """
     n = q.shape[0]
     qr = np.empty(n)
     vr = np.empty(n)
@@ -174,22 +210,8 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
             if abs(u[j]) > emax[j]:
                 return F_EFFORT, s, t
         if continuous:
-            k1q = qd.copy()
-            k1v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
-            q2, v2 = q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v
-            u2, _ = _control(t + 0.5 * dt, q2, v2, times, coeffs, final, ctrl, mode, kp, kd,
-                             M0, counts, qr, vr, ar, qm)
-            k2v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
-            q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * k2v
-            u3, _ = _control(t + 0.5 * dt, q3, v3, times, coeffs, final, ctrl, mode, kp, kd,
-                             M0, counts, qr, vr, ar, qm)
-            k3v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
-            q4, v4 = q + dt * v3, qd + dt * k3v
-            u4, _ = _control(t + dt, q4, v4, times, coeffs, final, ctrl, mode, kp, kd, M0,
-                             counts, qr, vr, ar, qm)
-            k4v = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
-            qn = q + dt / 6.0 * (k1q + 2 * v2 + 2 * v3 + v4)
-            vn = qd + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            qn, vn = _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, plant, ctrl, mode,
+                                     kp, kd, M0, counts, qr, vr, ar, qm)
         else:
             qn, vn = rk4_step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u, dt)
         for j in range(n):
@@ -206,17 +228,27 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
     return (DONE if reached else RUNNING), steps, t
 
 
+def _check_controller(v) -> Optional[str]:
+    return None if v in ('linearizing', 'pd') else "must be 'linearizing' or 'pd'"
+
+
 @dataclass
 class DriverSettings:
-    """Control and safety settings of the driver."""
+    """Control and safety settings of the driver (parameters of the joint_driver node)."""
 
-    control_rate: float = 1000.0           # Hz, simulated
-    controller: str = 'linearizing'        # or 'pd'
-    kp: float = 400.0                      # 1/s^2 (error dynamics e'' + kd e' + kp e = 0)
-    kd: float = 40.0                       # 1/s
-    path_tolerance: float = 0.05           # m or rad, per joint
-    encoders: bool = True
-    controller_mass_error: float = 0.0     # the controller's masses = plant's x (1 + this)
+    control_rate: float = param(1000.0, 'control and integration rate, Hz (simulated time)',
+                                10.0, 20000.0)
+    controller: str = param('linearizing', "'linearizing' (eq. 3.17) or 'pd' (PD with gravity "
+                            'compensation)', check=_check_controller)
+    kp: float = param(400.0, 'position gain of the error dynamics e" + kd e\' + kp e = 0, 1/s^2',
+                      0.0, 1e6)
+    kd: float = param(40.0, 'velocity gain of the error dynamics, 1/s', 0.0, 1e4)
+    path_tolerance: float = param(0.05, 'tracking error that aborts, m or rad per joint',
+                                  1e-6, 10.0)
+    encoders: bool = param(True, 'quantize measured positions to the encoder counts')
+    controller_mass_error: float = param(0.0, "relative error of the controller model's masses "
+                                         "(the controller's masses = plant's x (1 + this))",
+                                         -0.9, 10.0)
     continuous: bool = False               # control law in every RK4 stage (validation only)
 
 
@@ -260,8 +292,7 @@ class JointDriver:
 
     def measured(self) -> np.ndarray:
         """Encoder positions (quantized when counts are set)."""
-        c = self.counts
-        return np.where(c > 0, np.floor(self.q * c + 0.5) / np.where(c > 0, c, 1), self.q)
+        return encoders.quantize(self.q, self.counts)
 
     # --- trajectories ------------------------------------------------------------------------
     def validate(self, names: Sequence[str], t: np.ndarray, q: np.ndarray,
@@ -295,7 +326,8 @@ class JointDriver:
 
     def accept(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None) -> None:
         """Replace the current motion (joint_trajectory_controller semantics); ``start`` is the
-        absolute simulated time of time_from_start = 0 (None: now)."""
+        absolute simulated time of time_from_start = 0 (None: now).
+        """
         start = self.t if start is None else start
         t = np.asarray(t, float)
         q = np.asarray(q, float)
@@ -334,7 +366,10 @@ class JointDriver:
     def start(self) -> str:
         if self.state == FAULT:
             raise TrajectoryRejected(f'in fault ({self.last_error}); send a new trajectory')
-        if self.state != HOLDING or self.held is None:
+        if self.state == HOLDING and self.held is None:
+            self.state = IDLE          # stopped while idle: nothing to resume, keep holding
+            return 'nothing to resume; idle, holding position'
+        if self.state != HOLDING:
             raise TrajectoryRejected(f'nothing to resume (state {self.state})')
         # resume: the held plan shifted by the time spent holding, from the current state
         shift = self.t - self.hold_since

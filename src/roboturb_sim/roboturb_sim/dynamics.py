@@ -19,7 +19,10 @@ from typing import Optional
 import numpy as np
 from numba import njit
 
-G0 = 9.81   # m/s^2 (the seed does not state its value)
+from roboturb_description.inertia import G0, box_inertia, load_inertias
+from roboturb_description.kernels import axis_rotation
+from roboturb_description.model import roboturb_model as roboturb_kinematics
+from roboturb_description.transforms import axis_angle_matrix, skew
 
 
 @dataclass
@@ -58,16 +61,11 @@ class ArmModel:
                 np.ascontiguousarray(self.inertia), np.ascontiguousarray(self.gravity))
 
 
-def box_inertia(m: float, L: float, H: float, W: float) -> np.ndarray:
-    """Inertia (3, 3) at the centre of a box, L along x, H along y, W along z."""
-    return np.diag([m * (H ** 2 + W ** 2) / 12, m * (L ** 2 + W ** 2) / 12,
-                    m * (L ** 2 + H ** 2) / 12])
-
-
 def janus_model(g: float = G0) -> ArmModel:
     """The 2-link JANUS arm of seed 000, Table 5.1: a1 = 0.3 m, m1 = 3 kg, box 0.3 x 0.07 x
     0.07 m; a2 = 0.125 m, m2 = 1 kg, box 0.125 x 0.05 x 0.05 m; joints about z, the arm in the
-    vertical xy plane with gravity along -y (so q = 0 is horizontal)."""
+    vertical xy plane with gravity along -y (so q = 0 is horizontal).
+    """
     L = np.array([0.3, 0.125])
     H = np.array([0.07, 0.05])
     W = np.array([0.07, 0.05])
@@ -82,44 +80,27 @@ def janus_model(g: float = G0) -> ArmModel:
 
 
 def roboturb_model(path: Optional[Path] = None) -> ArmModel:
-    """The Roboturb: geometry from roboturb_ik's model (one source of truth), masses and
-    inertias from roboturb_sim/data/roboturb_dynamics.yaml (estimates)."""
-    import yaml
-    from roboturb_ik.models import load_model
-    kin = load_model('roboturb')
-    if path is None:
-        from importlib import resources
-        path = Path(str(resources.files('roboturb_sim') / 'data' / 'roboturb_dynamics.yaml'))
-    with open(path) as f:
-        data = yaml.safe_load(f)
-    links = data['links']
-    names = [j.name for j in kin.joints]
-    mass, com, inertia = [], [], []
-    for j in kin.joints:
-        if j.child not in links:
-            raise ValueError(f'{path}: no inertial data for link {j.child!r}')
-        d = links[j.child]
-        mass.append(float(d['mass']))
-        com.append([float(v) for v in d['com']])
-        if 'box' in d:
-            inertia.append(box_inertia(float(d['mass']), *[float(v) for v in d['box']]))
-        else:
-            inertia.append(np.diag([float(v) for v in d['inertia_diag']]))
-    g = float(data.get('gravity', G0))
-    return ArmModel(names=names, origin_R=np.array([j.origin[:3, :3] for j in kin.joints]),
+    """The Roboturb: geometry from roboturb_description's kinematic model, masses and inertias
+    from its ``roboturb_dynamics.yaml`` (estimates), or from ``path``.
+    """
+    kin = roboturb_kinematics()
+    links, g = load_inertias(path)
+    missing = [j.child for j in kin.joints if j.child not in links]
+    if missing:
+        raise ValueError(f'no inertial data for links {missing}')
+    inert = [links[j.child] for j in kin.joints]
+    return ArmModel(names=[j.name for j in kin.joints],
+                    origin_R=np.array([j.origin[:3, :3] for j in kin.joints]),
                     origin_p=np.array([j.origin[:3, 3] for j in kin.joints]),
                     axis=np.array([j.axis for j in kin.joints]),
                     prismatic=np.array([j.kind == 'P' for j in kin.joints]),
-                    mass=np.array(mass), com=np.array(com), inertia=np.array(inertia),
+                    mass=np.array([x.mass for x in inert]), com=np.array([x.com for x in inert]),
+                    inertia=np.array([x.inertia for x in inert]),
                     gravity=np.array([0.0, 0.0, -g]))
 
 
 # ---------------------------------------------------------------------------------------------
 # Lagrange-Euler (the reference)
-
-def _skew(v):
-    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
 
 def _joint_T(model: ArmModel, k: int, q: float) -> np.ndarray:
     T = np.eye(4)
@@ -129,8 +110,7 @@ def _joint_T(model: ArmModel, k: int, q: float) -> np.ndarray:
     if model.prismatic[k]:
         E[:3, 3] = a * q
     else:
-        K = _skew(a)
-        E[:3, :3] = np.eye(3) + np.sin(q) * K + (1 - np.cos(q)) * K @ K
+        E[:3, :3] = axis_angle_matrix(a, q)
     return T @ E
 
 
@@ -141,7 +121,7 @@ def _Q(model: ArmModel, k: int) -> np.ndarray:
     if model.prismatic[k]:
         Q[:3, 3] = a
     else:
-        Q[:3, :3] = _skew(a)
+        Q[:3, :3] = skew(a)
     return Q
 
 
@@ -259,17 +239,7 @@ def _kinematics(oR, op, ax, prism, q, R, p):
             for i in range(3):
                 p[k, i] += Ro[i, 0] * tmp[0] + Ro[i, 1] * tmp[1] + Ro[i, 2] * tmp[2]
         else:
-            c, s = np.cos(q[k]), np.sin(q[k])
-            v = 1.0 - c
-            E[0, 0] = c + a[0] * a[0] * v
-            E[0, 1] = a[0] * a[1] * v - a[2] * s
-            E[0, 2] = a[0] * a[2] * v + a[1] * s
-            E[1, 0] = a[1] * a[0] * v + a[2] * s
-            E[1, 1] = c + a[1] * a[1] * v
-            E[1, 2] = a[1] * a[2] * v - a[0] * s
-            E[2, 0] = a[2] * a[0] * v - a[1] * s
-            E[2, 1] = a[2] * a[1] * v + a[0] * s
-            E[2, 2] = c + a[2] * a[2] * v
+            axis_rotation(a, q[k], E)
             for i in range(3):
                 for j in range(3):
                     R[k, i, j] = Ro[i, 0] * E[0, j] + Ro[i, 1] * E[1, j] + Ro[i, 2] * E[2, j]
@@ -399,28 +369,35 @@ def mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd):
 
 @njit(cache=True)
 def forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau):
-    """qdd = D^-1 (tau - h - c) (seed 000, eq. 3.13), by solving D qdd = tau - bias."""
+    """Qdd = D^-1 (tau - h - c) (seed 000, eq. 3.13), by solving D qdd = tau - bias."""
     D, bias = mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd)
     return np.linalg.solve(D, tau - bias)
+
+
+@njit(cache=True, inline='always')
+def rk4_stage(q, qd, v, a, h):
+    """State at an RK4 stage: (q + h v, qd + h a) from the previous stage's rates v, a."""
+    return q + h * v, qd + h * a
+
+
+@njit(cache=True, inline='always')
+def rk4_combine(q, qd, dt, v1, v2, v3, v4, a1, a2, a3, a4):
+    """The classical RK4 update from the four stages' velocities v and accelerations a."""
+    return (q + dt / 6.0 * (v1 + 2 * v2 + 2 * v3 + v4),
+            qd + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
 
 
 @njit(cache=True)
 def rk4_step(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau, dt):
     """One classical Runge-Kutta 4 step of the arm under a torque held over the step."""
-    k1v = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau)
-    k1q = qd
-    k2v = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q + 0.5 * dt * k1q,
-                           qd + 0.5 * dt * k1v, tau)
-    k2q = qd + 0.5 * dt * k1v
-    k3v = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q + 0.5 * dt * k2q,
-                           qd + 0.5 * dt * k2v, tau)
-    k3q = qd + 0.5 * dt * k2v
-    k4v = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q + dt * k3q,
-                           qd + dt * k3v, tau)
-    k4q = qd + dt * k3v
-    q_new = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-    qd_new = qd + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-    return q_new, qd_new
+    a1 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau)
+    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
+    a2 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q2, v2, tau)
+    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
+    a3 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q3, v3, tau)
+    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
+    a4 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q4, v4, tau)
+    return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
 
 
 def inverse_dynamics(model: ArmModel, q, qd, qdd) -> np.ndarray:

@@ -1,113 +1,135 @@
 """surface_measurement node: stands in for the 3D laser scanner.
 
-Publishes the measured blade as an organized PointCloud2 on /roboturb/surface/grid (latched):
+Publishes the measured blade as an organized PointCloud2 on ``roboturb/surface/grid`` (latched):
 the embedded default blade with its cavitation crater (blade.py), or a grid replayed from a file
-(``grid_file``: .npy (rows, cols, 3) or CSV row,col,x,y,z). Republishes when a parameter changes;
-``~/measure`` scans again (the noise of scan k uses seed + k, so runs are reproducible).
+(``grid_file``: .npy (rows, cols, 3) or CSV row,col,x,y,z, checked on set). Republishes when a
+parameter changes; ``~/measure`` scans again (the noise of scan k uses seed + k, so runs are
+reproducible). Shows the scene (the walls of ``scene_file``) on ``roboturb/scene/markers``.
 """
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
+from roboturb_description.scene import SceneError, load_scene
 from roboturb_msgs_py import grid_to_cloud
-from roboturb_msgs_py.names import (FRAME_BASE, NODE_SURFACE_MEASUREMENT, SERVICE_MEASURE,
-                                    TOPIC_SURFACE_GRID)
-from roboturb_msgs_py.node_tools import (DiagnosticsReporter, ParamSpec, declare_parameters,
-                                         run_node)
+from roboturb_msgs_py.names import (
+    FRAME_BASE,
+    NODE_SURFACE_MEASUREMENT,
+    SERVICE_MEASURE,
+    TOPIC_SCENE_MARKERS,
+    TOPIC_SURFACE_GRID,
+)
+from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
+from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import latched_qos
+from roboturb_msgs_py.scene_markers import scene_markers
 
-from .blade import BladeSpec, blade_grid, load_grid
-
-_DOC = {
-    'length': ('region length along the blade frame x (long direction), m', 0.01, 5.0),
-    'width': ('region width along y, m', 0.01, 5.0),
-    'spacing': ('grid spacing of the scan, m', 1e-4, 0.1),
-    'r_long': ('radius of curvature along x (> 0 bends towards +z), m', -100.0, 100.0),
-    'r_across': ('radius of curvature along y, m', -100.0, 100.0),
-    'crater_depth': ('maximum depth of the crater, m', 0.0, 0.2),
-    'pits': ('number of small pits in the crater', 0, 10000),
-    'pit_depth': ('largest pit depth, m', 0.0, 0.01),
-    'pit_sigma': ('pit radius (one sigma), m', 1e-4, 0.05),
-    'noise': ('laser noise, one sigma along z, m', 0.0, 0.01),
-    'dropout': ('fraction of interior points lost (NaN)', 0.0, 0.49),
-    'seed': ('random seed of the scan', 0, 2 ** 31 - 1),
-    'position': ('blade frame origin in roboturb_base, m', -10.0, 10.0),
-    'rpy': ('blade frame roll, pitch, yaw in roboturb_base, rad', -7.0, 7.0),
-}
+from .blade import BladeSpec, blade_grid, check_grid_file, load_grid
 
 
-def _specs() -> list[ParamSpec]:
-    d = BladeSpec()
-    out = []
-    for f in fields(BladeSpec):
-        if f.name == 'crater_lobes':
-            continue
-        desc, lo, hi = _DOC[f.name]
-        v = getattr(d, f.name)
-        if isinstance(v, tuple):
-            v = [float(x) for x in v]
-        out.append(ParamSpec(f.name, v, desc, lo, hi, 3 if isinstance(v, list) else None))
-    out.append(ParamSpec('grid_file', '', 'replay this grid file instead of the default blade'))
-    out.append(ParamSpec('frame_id', FRAME_BASE, 'frame of the published grid'))
-    return out
+def _check_scene(path: str) -> Optional[str]:
+    try:
+        load_scene(path or None)
+    except SceneError as e:
+        return str(e)
+    return None
+
+
+@dataclass
+class SurfaceMeasurementSettings(BladeSpec):
+    """The scanner's parameters: the default blade's, a grid file to replay, the frame, the
+    scene shown in RViz.
+    """
+
+    grid_file: str = param('', 'replay this grid file (.npy or .csv) instead of the default '
+                           'blade ("" = the default blade)', check=check_grid_file)
+    frame_id: str = param(FRAME_BASE, 'frame of the published grid (the contract requires '
+                          f'{FRAME_BASE})')
+    scene_file: str = param('', 'scene shown on roboturb/scene/markers ("" = the installed '
+                            'default scene)', check=_check_scene)
+
+    def blade(self, scan: int) -> BladeSpec:
+        """The blade of scan number ``scan`` (its noise seeded with seed + scan)."""
+        values = {k: getattr(self, k) for k in BladeSpec.__dataclass_fields__}
+        values['seed'] = int(self.seed) + scan
+        return BladeSpec(**values)
+
+
+def _check_all(s: SurfaceMeasurementSettings) -> Optional[str]:
+    if s.grid_file:
+        return None
+    try:
+        s.blade(0).validate()
+    except ValueError as e:
+        return str(e)
+    return None
 
 
 class SurfaceMeasurementNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_SURFACE_MEASUREMENT)
-        self.params = declare_parameters(self, _specs())
         self.diag = DiagnosticsReporter(self)
+        self.params = NodeParameters(self, SurfaceMeasurementSettings, _check_all,
+                                     on_change=self.on_params_changed)
         self.pub = self.create_publisher(PointCloud2, TOPIC_SURFACE_GRID, latched_qos())
+        self.scene_pub = self.create_publisher(MarkerArray, TOPIC_SCENE_MARKERS, latched_qos())
         self.create_service(Trigger, SERVICE_MEASURE, self.on_measure)
-        self.add_post_set_parameters_callback(self.on_params_set)
         self.scan = 0
         self.create_timer(1.0, self.diag.publish)
+        self.publish_scene()
         self.measure()
 
-    def spec(self) -> BladeSpec:
-        values = {f.name: self.params[f.name] for f in fields(BladeSpec)
-                  if f.name != 'crater_lobes'}
-        values['position'] = tuple(values['position'])
-        values['rpy'] = tuple(values['rpy'])
-        values['seed'] = int(values['seed']) + self.scan
-        return BladeSpec(**values)
-
     def measure(self) -> tuple[bool, str]:
+        s = self.params.settings()
         try:
-            if self.params['grid_file']:
-                grid = load_grid(self.params['grid_file'])
-                source = self.params['grid_file']
+            if s.grid_file:
+                grid, source = load_grid(s.grid_file), s.grid_file
             else:
-                grid = blade_grid(self.spec())
-                source = 'default blade'
+                grid, source = blade_grid(s.blade(self.scan)), 'default blade'
         except (ValueError, OSError) as e:
-            self.diag.error(f'no scan: {e}')
+            self.diag.error(f'no scan, the last grid stays latched: {e}', state='idle')
             return False, str(e)
-        header = Header(frame_id=self.params['frame_id'], stamp=self.get_clock().now().to_msg())
+        header = Header(frame_id=s.frame_id, stamp=self.get_clock().now().to_msg())
         self.pub.publish(grid_to_cloud(grid, header))
         missing = int((~np.isfinite(grid).all(axis=2)).sum())
         message = f'published {grid.shape[0]} x {grid.shape[1]} grid ({source}, scan {self.scan})'
         self.diag.ok(message, {'rows': grid.shape[0], 'cols': grid.shape[1],
-                               'missing_points': missing})
+                               'missing_points': missing, 'scan': self.scan}, state='idle')
         self.get_logger().info(message)
         return True, message
+
+    def publish_scene(self) -> None:
+        try:
+            scene = load_scene(self.params['scene_file'] or None)
+        except SceneError as e:
+            self.diag.error(f'scene not shown: {e}')
+            return
+        header = Header(frame_id=FRAME_BASE, stamp=self.get_clock().now().to_msg())
+        self.scene_pub.publish(scene_markers(scene, header))
 
     def on_measure(self, request, response):
         self.scan += 1
         response.success, response.message = self.measure()
         return response
 
-    def on_params_set(self, params) -> None:
-        for p in params:
-            self.params[p.name] = p.value
-        self.measure()
+    def on_params_changed(self, names: list[str]) -> None:
+        # runs inside the parameter service: report, never raise
+        guarded(self.diag, 'rescan')(self._apply)(names)
+
+    def _apply(self, names: list[str]) -> None:
+        if 'scene_file' in names:
+            self.publish_scene()
+        if set(names) - {'scene_file'}:
+            self.measure()
 
 
 def main(args=None) -> None:

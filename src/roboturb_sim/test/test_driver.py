@@ -5,10 +5,20 @@ import math
 import numpy as np
 import pytest
 
-from roboturb_ik.models import load_model
-from roboturb_sim.driver import (EXECUTING, FAULT, HOLDING, IDLE, DriverSettings, JointDriver,
-                                 Limits, Plan, TrajectoryRejected)
-from roboturb_sim.dynamics import janus_model, roboturb_model
+from roboturb_description.model import encoder_counts, initial_configuration
+from roboturb_description.model import roboturb_model as kinematics
+from roboturb_sim.driver import (
+    EXECUTING,
+    FAULT,
+    HOLDING,
+    IDLE,
+    DriverSettings,
+    JointDriver,
+    Limits,
+    Plan,
+    TrajectoryRejected,
+)
+from roboturb_sim.dynamics import inverse_dynamics, janus_model, mass_matrix, roboturb_model
 
 KP, KD = 0.063165, 0.402124          # the seed's gains (ts = 25 s, xi = 0.8)
 
@@ -46,49 +56,47 @@ def test_exact_model_gives_the_designed_error_dynamics(ref):
     assert e25.max() < 0.02                 # settled (2 %) by ts = 25 s, as the seed reports
 
 
-def _janus_run(kw, kp, kd, steps=300):
+@pytest.mark.parametrize('eps', [0.2, -0.2])
+def test_mass_error_gives_the_analytic_steady_state_error(eps):
+    """Controller masses (1 + eps) x the plant's: at rest, c(q) = (1 + eps)(D(q) Kp e + c(q)),
+    so e = -eps / ((1 + eps) Kp) D(q)^-1 c(q) at q = qr - e (solved by fixed point)."""
+    kp, kd = 400.0, 40.0
+    m = janus_model()
+    qr = np.radians([60.0, -30.0])
+    e = np.zeros(2)
+    for _ in range(50):
+        q = qr - e
+        c = inverse_dynamics(m, q, np.zeros(2), np.zeros(2))
+        e = -eps / ((1 + eps) * kp) * np.linalg.solve(mass_matrix(m, q), c)
+    q = _janus_hold(qr, DriverSettings(kp=kp, kd=kd, path_tolerance=100, encoders=False,
+                                       continuous=True, controller_mass_error=eps), 3.0)
+    assert np.abs(e).max() > 1e-3                    # the error is there and measurable
+    np.testing.assert_allclose(qr - q, e, atol=1e-7)
+
+
+def test_pd_with_exact_gravity_compensation_settles_on_the_reference():
+    qr = np.radians([60.0, -30.0])
+    q = _janus_hold(qr, DriverSettings(controller='pd', kp=400.0, kd=40.0, path_tolerance=100,
+                                       encoders=False, continuous=True), 5.0)
+    np.testing.assert_allclose(q, qr, atol=1e-7)
+
+
+def _janus_hold(qr, settings, duration):
     m = janus_model()
     L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 100.0), np.full(2, 1e4))
-    d = JointDriver(m, L, settings=DriverSettings(kp=kp, kd=kd, path_tolerance=100,
-                                                  encoders=False, continuous=True, **kw))
-    qr = np.radians([90, 0])
+    d = JointDriver(m, L, settings=settings, q0=qr + np.radians([5.0, -5.0]))
     d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
     d.plan.coeffs[0, 0] = qr
     d.state = EXECUTING
-    out = []
-    for _ in range(steps):
-        d.advance(0.01)
-        out.append(d.q.copy())
-    return np.array(out)
+    d.advance(duration)
+    return d.q.copy()
 
 
-def test_mass_errors_degrade_the_response_and_the_plain_pd_is_worse():
-    """Deviation from the designed response (90 deg step of joint 1).
-
-    With the seed's soft gains (ts = 25 s) the loop stiffness D* Kp is about 0.01 N m/rad, so
-    a 20 % error in the model's gravity torque (about 1.6 N m) cannot be held: the arm falls
-    (several rad off), while the plain PD with exact gravity compensation stays within 1 rad.
-    With stiff gains (Kp = 400, Kd = 40) the same +-20 % errors stay under 0.06 rad and the
-    plain PD is more than ten times further off."""
-    soft = {k: _janus_step((90, 0), DriverSettings(kp=KP, kd=KD, path_tolerance=100,
-                                                   encoders=False, continuous=True, **kw))[0]
-            for k, kw in [('+20', {'controller_mass_error': 0.2}),
-                          ('-20', {'controller_mass_error': -0.2}), ('pd', {'controller': 'pd'})]}
-    assert min(soft['+20'], soft['-20']) > 1.0
-    assert 0.05 < soft['pd'] < 1.0
-    exact = _janus_run({}, 400.0, 40.0)
-    dev = {k: np.abs(_janus_run(kw, 400.0, 40.0) - exact).max()
-           for k, kw in [('+20', {'controller_mass_error': 0.2}),
-                         ('-20', {'controller_mass_error': -0.2}), ('pd', {'controller': 'pd'})]}
-    assert max(dev['+20'], dev['-20']) < 0.07
-    assert dev['pd'] > 10 * max(dev['+20'], dev['-20'])
-
-
-KIN = load_model('roboturb')
+KIN = kinematics()
 LIM = Limits(*(np.array([getattr(KIN.limits[j.name], a) for j in KIN.joints])
                for a in ('lower', 'upper', 'velocity', 'effort')))
-COUNTS = np.array(KIN.data['encoder_counts_per_unit'], float)
-Q0 = np.array(KIN.data['initial'])
+COUNTS = encoder_counts(KIN)
+Q0 = np.array(initial_configuration(KIN))
 
 
 def _roboturb_driver(**kw):

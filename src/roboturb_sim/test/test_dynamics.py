@@ -5,8 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from roboturb_sim.dynamics import (energy, inverse_dynamics, janus_model, lagrange_euler,
-                                   mass_matrix, roboturb_model, simulate_free)
+from roboturb_sim.dynamics import (
+    energy,
+    inverse_dynamics,
+    janus_model,
+    lagrange_euler,
+    mass_matrix,
+    roboturb_model,
+    simulate_free,
+)
 
 RNG = np.random.default_rng(42)
 

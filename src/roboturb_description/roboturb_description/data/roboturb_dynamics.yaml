@@ -1,5 +1,5 @@
 # Inertial parameters of the Roboturb links: ESTIMATES (the seeds give none), from the link
-# sizes of roboturb_ik's model (a1 = 150 mm, a2 = 300 mm, torch 300 mm) and aluminium/steel
+# sizes of the kinematic model (roboturb.yaml) (a1 = 150 mm, a2 = 300 mm, torch 300 mm) and aluminium/steel
 # masses typical of a 7-joint welding manipulator of this size. com: centre of mass in the link
 # frame (the frame of the joint that moves the link; parallel to the base at q = 0), m;
 # box: L x H x W of a uniform box at the com (inertia), m; or inertia_diag, kg m^2.

@@ -1,10 +1,10 @@
 """The main job's figures (matplotlib, no display): surfaces and boundary, layers and nested
 boundaries (Figs. 2.17-2.23), layer-1 joint trajectories with and without collision control
-(Figs. 7.8-7.19), planned versus executed tool path, elbow distance to the plane."""
+(Figs. 7.8-7.19), planned versus executed tool path, elbow distance to the plane.
+"""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -13,21 +13,24 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from roboturb_ik.joint_files import write_csv  # noqa: E402
+from roboturb_msgs_py.files import atomic_path  # noqa: E402
+from roboturb_msgs_py.layout import KIND_WELD  # noqa: E402
+
 
 def _save(fig, path: Path) -> None:
-    tmp = path.with_name('.' + path.name)
-    fig.savefig(tmp, dpi=110, format='png')
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format='png')
     plt.close(fig)
-    os.replace(tmp, path)
 
 
-def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane) -> None:
+def _surfaces(out: Path, plan) -> None:
+    """The eroded surface (plan points of every layer) with the boundary (contour)."""
     layers = int(plan['layer'].max())
-    weld = plan['kind'] == 0
-    # 1. the eroded surface (plan points of every layer) with the boundary (contour)
+    c = plan[plan['layer'] == 0]
+    weld = plan['kind'] == KIND_WELD
     fig = plt.figure(figsize=(8, 6))
     ax = fig.add_subplot(111, projection='3d')
-    c = plan[plan['layer'] == 0]
     ax.plot(c['x'], c['y'], c['z'], 'k-', lw=2, label='erosion boundary (contour, layer 0)')
     for k in range(1, layers + 1):
         r = plan[(plan['layer'] == k) & weld]
@@ -38,8 +41,14 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
     ax.set_title('Eroded region: boundary and the layers filling it')
     ax.legend(fontsize=7, loc='upper left')
     _save(fig, out / 'surfaces_boundary.png')
-    # 2. paths of each layer (top view) and the nested boundaries (Figs. 2.17-2.23): a layer's
-    # boundary drawn through its beads' ends (from the plan itself), the last panel all nested
+
+
+def _layers(out: Path, plan) -> None:
+    """Paths of each layer (top view) and the nested boundaries (Figs. 2.17-2.23): a layer's
+    boundary drawn through its beads' ends (from the plan itself), the last panel all nested.
+    """
+    layers = int(plan['layer'].max())
+    c = plan[plan['layer'] == 0]
     n = max(layers, 1)
     cols = min(4, n + 1)
     rows_ = int(np.ceil((n + 1) / cols))
@@ -51,7 +60,7 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
         r = plan[plan['layer'] == k]
         starts, ends = [], []
         for b in np.unique(r['bead']):
-            seg = r[(r['bead'] == b) & (r['kind'] == 0)]
+            seg = r[(r['bead'] == b) & (r['kind'] == KIND_WELD)]
             ax.plot(seg['x'], seg['y'], '-', lw=1)
             if len(seg):
                 starts.append((seg['x'][0], seg['y'][0]))
@@ -75,7 +84,10 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
         axs[k // cols][k % cols].axis('off')
     fig.tight_layout()
     _save(fig, out / 'layers_paths.png')
-    # 3. layer-1 joint positions, velocities, accelerations with and without collision control
+
+
+def _joints(out: Path, free: dict, coll: dict) -> None:
+    """Layer-1 joint positions, velocities, accelerations with and without collision control."""
     fig, axs = plt.subplots(3, 7, figsize=(20, 8), sharex=True)
     for j in range(7):
         for row, key in enumerate(('q', 'qd', 'qdd')):
@@ -92,7 +104,10 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
     fig.suptitle('Layer 1 joint trajectories (joint_1 in m, m/s, m/s^2; others rad)')
     fig.tight_layout()
     _save(fig, out / 'layer1_joints.png')
-    # 4. planned vs executed tool path
+
+
+def _tool_path(out: Path, plan, tool_exec) -> None:
+    """Planned vs executed tool path."""
     r = plan[plan['layer'] == 1]
     fig, ax = plt.subplots(figsize=(7, 6))
     ax.plot(r['x'], r['y'], '-', lw=2, color='0.7', label='planned (layer 1)')
@@ -105,20 +120,31 @@ def write_all(out: Path, plan, free: dict, coll: dict, t_exec, tool_exec, plane)
     ax.set_title('Torch tip: planned and executed')
     ax.legend()
     _save(fig, out / 'tool_path.png')
-    # 5. elbow distance to the plane
-    from roboturb_ik.roboturb import RoboturbIK
-    ik = RoboturbIK()
-    d_free = np.array([plane.distance(ik.elbow_point(q)) for q in
+
+
+def _elbow_distance(out: Path, free: dict, coll: dict, plane, distmin: float,
+                    elbow_point) -> None:
+    """Elbow distance to the plane."""
+    d_free = np.array([plane.distance(elbow_point(q)) for q in
                        np.column_stack([free[f'q_{k}'] for k in range(1, 8)])])
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(free['t'], d_free, lw=1, label='without collision control')
     ax.plot(coll['t'], coll['elbow_distance'], lw=1, label='with collision control')
-    ax.axhline(0.03, color='k', ls='--', lw=0.8, label='Distmin')
+    ax.axhline(distmin, color='k', ls='--', lw=0.8, label='Distmin')
     ax.set_xlabel('t (s)')
     ax.set_ylabel('elbow to plane (m)')
     ax.set_title('Elbow distance to the collision plane, layer 1')
     ax.legend()
     _save(fig, out / 'elbow_distance.png')
-    from roboturb_ik.joint_files import write_csv
     write_csv(out / 'elbow_distance.csv', {'t': free['t'], 'free': d_free,
                                            'collision': coll['elbow_distance']})
+
+
+def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, plane, distmin: float,
+              elbow_point) -> None:
+    """Every figure of the report; ``elbow_point(q)`` gives the monitored point by FK."""
+    _surfaces(out, plan)
+    _layers(out, plan)
+    _joints(out, free, coll)
+    _tool_path(out, plan, tool_exec)
+    _elbow_distance(out, free, coll, plane, distmin, elbow_point)

@@ -13,28 +13,29 @@
 #            axis passes through the wrist centre; its z axis the torch axis (pointing down,
 #            into the surface at q = 0), its x axis the welding direction (along the rail).
 # The elbow (the point watched for collision, §4.4, Fig. 4.17) is joint_4's centre on body 3.
-# Limits are estimates for the prototype (the seed gives none).
+# Limits are estimates for the prototype (the seed gives none); acceleration limits (m/s^2,
+# rad/s^2) bound what the IK publishes (ARCHITECTURE.md, /roboturb/joint_trajectory).
 name: roboturb
 lam: 6
 root: roboturb_base
 lengths: {a1: 0.150, a2: 0.300, a3: 0.300, d4: 0.089, shoulder_height: 0.100}
 joints:
   - {name: joint_1, type: P, parent: roboturb_base, child: carriage, xyz: [0, 0, 0], axis: [0, 1, 0],
-     limits: {lower: -0.40, upper: 1.20, velocity: 0.25, effort: 400.0}}
+     limits: {lower: -0.40, upper: 1.20, velocity: 0.25, acceleration: 2.0, effort: 400.0}}
   - {name: joint_2, type: R, parent: carriage, child: shoulder, xyz: [0, 0, 0.100], axis: [0, 1, 0],
-     limits: {lower: -1.40, upper: 1.40, velocity: 4.0, effort: 120.0}}
+     limits: {lower: -1.40, upper: 1.40, velocity: 4.0, acceleration: 20.0, effort: 120.0}}
   - {name: joint_3, type: R, parent: shoulder, child: arm, xyz: [0, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, effort: 80.0}}
+     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, acceleration: 20.0, effort: 80.0}}
   - {name: joint_4, type: R, parent: arm, child: forearm, xyz: [0.150, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, effort: 60.0}}
+     limits: {lower: -2.60, upper: 2.60, velocity: 4.0, acceleration: 20.0, effort: 60.0}}
   - {name: joint_5, type: R, parent: forearm, child: wrist_1, xyz: [0.300, 0, -0.089], axis: [1, 0, 0],
-     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, effort: 20.0}}
+     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, acceleration: 40.0, effort: 20.0}}
   - {name: joint_6, type: R, parent: wrist_1, child: wrist_2, xyz: [0, 0, 0], axis: [0, 1, 0],
-     limits: {lower: -1.90, upper: 1.90, velocity: 4.0, effort: 20.0}}
+     limits: {lower: -1.90, upper: 1.90, velocity: 4.0, acceleration: 40.0, effort: 20.0}}
   - {name: joint_7, type: R, parent: wrist_2, child: wrist_3, xyz: [0, 0, 0], axis: [0, 0, 1],
-     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, effort: 15.0}}
+     limits: {lower: -3.00, upper: 3.00, velocity: 4.0, acceleration: 40.0, effort: 15.0}}
 tool: {name: torch_tip, parent: wrist_3, xyz: [0, 0, -0.300], rpy: [pi, 0, pi/2]}
-elbow: {body: arm, xyz: [0.150, 0, 0]}
+elbow: {body: arm, xyz: [0.150, 0, 0]}   # the default monitored point (config/scene.yaml)
 # A configuration away from singularities (elbow bent, wrist centred), torch pointing down.
 initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
 # Encoder counts per unit (count/m for joint_1, count/rad for the others) for the .dat scaling

@@ -1,0 +1,39 @@
+"""Start the Roboturb graph on a system ROS 2 Jazzy.
+
+    ros2 launch roboturb_bringup roboturb.launch.py [namespace:=/cell_2] [time_scale:=5.0]
+
+
+The same four nodes as the main job, each with its installed parameter file. The arm does not
+move until told to: call `ros2 service call /ik/execute std_srvs/srv/Trigger` after a solve.
+Arguments: `namespace` (default none) moves the whole graph, `time_scale` the driver's speed.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+# (package, executable, node name, parameter file): as roboturb_bringup.launcher.NODES
+GRAPH = (
+    ('roboturb_sim', 'surface_measurement_node', 'surface_measurement',
+     'surface_measurement.yaml'),
+    ('roboturb_planner', 'planner_node', 'planner', 'planner.yaml'),
+    ('roboturb_ik', 'ik_node', 'ik', 'ik.yaml'),
+    ('roboturb_sim', 'joint_driver_node', 'joint_driver', 'joint_driver.yaml'),
+)
+
+
+def generate_launch_description() -> LaunchDescription:
+    namespace = LaunchConfiguration('namespace')
+    actions = [DeclareLaunchArgument('namespace', default_value=''),
+               DeclareLaunchArgument('time_scale', default_value='1.0')]
+    for package, executable, name, config in GRAPH:
+        params = [os.path.join(get_package_share_directory(package), 'config', config)]
+        if name == 'joint_driver':
+            params.append({'time_scale': LaunchConfiguration('time_scale')})
+        actions.append(Node(package=package, executable=executable, name=name,
+                            namespace=namespace, parameters=params, output='screen'))
+    return LaunchDescription(actions)

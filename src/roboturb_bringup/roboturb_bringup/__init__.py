@@ -1,0 +1,1 @@
+"""The Roboturb cell as a whole: the main job and its report, the launcher, the studies."""

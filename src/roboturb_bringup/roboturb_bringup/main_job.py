@@ -1,0 +1,241 @@
+"""The main job: the whole node graph reproduces the thesis's experiments (seed 001, §7).
+
+Launches the four nodes as separate processes over DDS (the role of `ros2 launch`; the wheels
+lack it) with their parameter files, in an isolated ROS_DOMAIN_ID unless one is given, and runs
+named stages: measurement and plan (contour and all layers) -> IK of the contour and layer 1
+without obstacles -> IK in the scene of the default scene file (its wall and monitored point)
+-> the driver moves the arm to the layer's start, then, on the job's explicit command
+(``/ik/execute``), executes the layer (``--time-scale`` faster than real time) while a recorder
+collects joint states. Writes the report (CSV, .dat, PNG figures, summary.json) to the output
+folder, replaced atomically at the end. Exits non-zero when a node dies or the report is not
+consistent (a non-finite figure, missing samples).
+
+    ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from roboturb_msgs_py.files import replace_dir_atomic
+
+from .launcher import Launcher, NodeDied, share_file
+
+
+class JobFailed(RuntimeError):
+    """A stage of the job failed; the message says which and why."""
+
+
+def progress(pct: float, stage: str) -> None:
+    print(f'[main_job] {pct:5.1f} %  {stage}', flush=True)
+
+
+@dataclass
+class Job:
+    """What the stages share: the work folder, the launcher, the recorder, results."""
+
+    work: Path
+    time_scale: float
+    launcher: Launcher
+    recorder: object
+    spin_once: Callable[[float], None]
+    scene_file: str = ''
+    plan: Optional[np.ndarray] = None
+    stage_s: dict = field(default_factory=dict)
+    exec_start: float = 0.0
+    exec_end: float = 0.0
+
+    def step(self) -> None:
+        """Spin the recorder once; fail when a node died."""
+        try:
+            self.launcher.check_alive()
+        except NodeDied as e:
+            raise JobFailed(str(e)) from None
+        self.spin_once(0.05)
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                raise JobFailed(f'timed out after {timeout} s waiting for {what}')
+            self.step()
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.spin_once(0.05)
+
+
+def stage_plan(job: Job) -> None:
+    """Start the scanner, planner and IK; wait for the plan."""
+    from roboturb_msgs_py import cloud_to_plan
+    from roboturb_planner.planner import write_plan_csv
+    L = job.launcher
+    progress(0, f'launching surface_measurement, planner, ik (ROS_DOMAIN_ID={L.domain_id})')
+    L.start('surface_measurement')
+    L.start('planner')
+    L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:='])
+    progress(5, 'measuring and planning')
+    job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
+    job.plan = cloud_to_plan(job.recorder.plan)
+    write_plan_csv(job.work / 'plan.csv', job.plan)
+    progress(30, f'plan received: {len(job.plan)} points, {int(job.plan["layer"].max())} '
+                 'layers; IK without obstacles')
+
+
+def stage_ik_free(job: Job) -> None:
+    """Wait for the IK's first solution (no obstacles)."""
+    rec = job.recorder
+
+    def solved() -> bool:
+        if rec.value('ik', 'state') == 'waiting' and rec.value('ik', 'last_error') != 'none':
+            raise JobFailed(f'IK failed: {rec.value("ik", "last_error")}')
+        return rec.number('ik', 'solutions', 0) >= 1
+    job.spin_until(solved, 300, 'the IK of the contour and layer 1')
+
+
+def stage_ik_scene(job: Job) -> None:
+    """Solve again with the obstacles of the scene file."""
+    rec = job.recorder
+    progress(40, f'IK in the scene {job.scene_file}')
+    bad = rec.set_parameters('ik', {'scene_file': job.scene_file,
+                                    'output_dir': str(job.work / 'ik_collision')},
+                             job.spin_until)
+    if bad:
+        raise JobFailed(f'ik rejected the parameters: {bad}')
+    ok, message = rec.trigger('/ik/solve', job.spin_until, 300)
+    if not ok:
+        raise JobFailed(f'IK in the scene failed: {message}')
+
+
+def _move_to_start(job: Job, q_start: np.ndarray) -> None:
+    """Bring the arm to the layer's first point (a command of its own), and wait until idle."""
+    from std_msgs.msg import Header
+
+    from roboturb_description.model import limit_arrays, roboturb_model
+    from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
+    rec = job.recorder
+    job.spin_until(lambda: rec.last_q is not None, 60, 'joint_states of the driver')
+    vmax = limit_arrays(roboturb_model())['velocity']
+    duration = max(2.0, 2.5 * float(np.max(np.abs(q_start - rec.last_q) / vmax)))
+    z = np.zeros((1, 7))
+    msg = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, [duration], q_start[None], z,
+                                                     z), Header())
+    rec.command.publish(msg)
+    job.spin_until(lambda: rec.value('joint_driver', 'state') == 'executing', 30,
+                   'the driver to accept the move to the start')
+    job.spin_until(lambda: rec.value('joint_driver', 'state') != 'executing',
+                   duration / job.time_scale + 60, 'the move to the start')
+    if rec.value('joint_driver', 'state') != 'idle':
+        raise JobFailed(f'move to the start: {rec.value("joint_driver", "_message")}')
+
+
+def stage_execute(job: Job) -> None:
+    """Start the driver, move to the start, command execution, record until it is done."""
+    from roboturb_ik.joint_files import read_csv
+    rec = job.recorder
+    coll = read_csv(job.work / 'ik_collision' / 'layer_1.csv')
+    duration = float(coll['t'][-1])
+    job.launcher.start('joint_driver', [f'time_scale:={job.time_scale}'])
+    _move_to_start(job, np.array([coll[f'q_{k}'][0] for k in range(1, 8)]))
+    progress(55, f'executing layer 1 ({duration:.0f} s of motion at time scale '
+                 f'{job.time_scale:g})')
+    rec.joint_states.clear()
+    rec.recording = True
+    job.exec_start = time.monotonic()
+    sim_start = rec.number('joint_driver', 'sim_time_s', 0.0)
+    ok, message = rec.trigger('/ik/execute', job.spin_until, 30)
+    if not ok:
+        raise JobFailed(f'/ik/execute: {message}')
+    job.spin_until(lambda: rec.value('joint_driver', 'state') == 'executing', 30,
+                   'the driver to start executing')
+    last, wall_limit = -1.0, 3.0 * duration / job.time_scale + 120.0
+    while rec.value('joint_driver', 'state') == 'executing':
+        job.step()
+        done = rec.number('joint_driver', 'sim_time_s', sim_start) - sim_start
+        pct = 55 + 40 * min(done / duration, 1.0)
+        if pct - last >= 5:
+            progress(pct, f'executing layer 1: {min(done, duration):.0f} / {duration:.0f} s '
+                          f'(real-time factor {rec.value("joint_driver", "real_time_factor")})')
+            last = pct
+        if time.monotonic() - job.exec_start > wall_limit:
+            raise JobFailed(f'the driver did not finish the trajectory in {wall_limit:.0f} s')
+    job.spin_for(0.5)
+    rec.recording = False
+    job.exec_end = time.monotonic()
+    if rec.value('joint_driver', 'state') != 'idle':
+        raise JobFailed(f'the driver faulted: {rec.value("joint_driver", "_message")}')
+
+
+STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
+          ('ik_collision_s', stage_ik_scene), ('execute_s', stage_execute))
+
+
+def run(out: Path, time_scale: float, domain: Optional[int],
+        scene_file: Optional[str] = None) -> dict:
+    """Run every stage and write the report to ``out`` (replaced atomically); the summary."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from .recorder import Recorder
+    from .report import write_report
+    parent = out.parent if out.parent.exists() else None
+    work = Path(tempfile.mkdtemp(prefix='.main_job.', dir=parent))
+    t0 = time.monotonic()
+    with Launcher(work / 'logs', domain) as launcher:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=launcher.domain_id)
+        rec = Recorder(context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(rec)
+        try:
+            job = Job(work, time_scale, launcher, rec,
+                      lambda s: ex.spin_once(timeout_sec=s),
+                      scene_file or share_file('roboturb_description', 'config/scene.yaml'))
+            for name, stage in STAGES:
+                ts = time.monotonic()
+                stage(job)
+                job.stage_s[name] = time.monotonic() - ts
+            progress(96, 'writing the report')
+            summary = write_report(job)
+            summary['stage_wall_s']['total_s'] = time.monotonic() - t0
+            (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+        finally:
+            ex.shutdown()
+            rec.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+    replace_dir_atomic(work, out)
+    progress(100, f'done: {out}')
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--out', default='out', help='output folder (replaced atomically)')
+    ap.add_argument('--time-scale', type=float, default=10.0,
+                    help='simulated seconds per wall second for the execution')
+    ap.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: a free one)')
+    ap.add_argument('--scene', default=None, help='scene file (default: the installed one)')
+    a = ap.parse_args(argv)
+    try:
+        run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene)
+    except JobFailed as e:
+        print(f'[main_job] FAILED: {e}', file=sys.stderr, flush=True)
+        return 1
+    except KeyboardInterrupt:
+        print('[main_job] interrupted', file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""The main job's recorder node: the plan, every node's diagnostics (state read from key values,
+never from message text), joint states and tool poses, plus the clients the job calls.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Optional
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, PointCloud2
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from roboturb_msgs_py import JOINT_NAMES
+from roboturb_msgs_py.diagnostics import status_values
+from roboturb_msgs_py.joint_state import joint_state_arrays
+from roboturb_msgs_py.names import (
+    TOPIC_DIAGNOSTICS,
+    TOPIC_DRIVER_COMMAND,
+    TOPIC_JOINT_STATES,
+    TOPIC_PLAN,
+    TOPIC_TOOL_POSE,
+)
+from roboturb_msgs_py.qos import command_qos, diagnostics_qos, joint_states_qos, latched_qos
+
+
+def _parameter(name: str, value: Any) -> Parameter:
+    if isinstance(value, bool):
+        v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    elif isinstance(value, str):
+        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    elif isinstance(value, float):
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    else:
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                           double_array_value=[float(x) for x in value])
+    return Parameter(name=name, value=v)
+
+
+class Recorder(Node):
+    """Records what the job needs and calls the graph's services."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('main_job_recorder', **kwargs)
+        self.last_q: Optional[np.ndarray] = None
+        self.plan: Optional[PointCloud2] = None
+        self.diag: dict[str, dict[str, str]] = {}
+        self.joint_states: list[tuple[float, np.ndarray]] = []
+        self.recording = False
+        self.poses: list[tuple[float, list[float]]] = []
+        self.create_subscription(PointCloud2, TOPIC_PLAN, self._on_plan, latched_qos())
+        self.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diag,
+                                 diagnostics_qos())
+        self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_js, joint_states_qos())
+        self.create_subscription(PoseStamped, TOPIC_TOOL_POSE, self._on_pose, 50)
+        self.command = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND, command_qos())
+        self.seen_joint_states = 0
+
+    def _on_plan(self, msg: PointCloud2) -> None:
+        self.plan = msg
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            values = status_values(s)
+            values['_level'] = str(int.from_bytes(s.level, 'little') if isinstance(s.level, bytes)
+                                   else s.level)
+            values['_message'] = s.message
+            self.diag[s.name.lstrip('/')] = values
+
+    def _on_js(self, msg: JointState) -> None:
+        self.seen_joint_states += 1
+        self.last_q = joint_state_arrays(msg, JOINT_NAMES)[0]
+        if self.recording:
+            self.joint_states.append((time.monotonic(), self.last_q))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        self.poses.append((time.monotonic(), [p.x, p.y, p.z]))
+
+    def value(self, node: str, key: str, default: str = '') -> str:
+        """A key value of a node's last diagnostics status."""
+        return self.diag.get(node, {}).get(key, default)
+
+    def number(self, node: str, key: str, default: float = float('nan')) -> float:
+        try:
+            return float(self.value(node, key))
+        except ValueError:
+            return default
+
+    # --- calls, each completed by spinning this node ------------------------------------------
+    def set_parameters(self, node: str, values: dict, spin: Callable) -> list[str]:
+        """Set parameters of a node; the reasons of any refusals."""
+        cli = self.create_client(SetParameters, f'/{node}/set_parameters')
+        spin(cli.service_is_ready, 30, f'/{node}/set_parameters')
+        fut = cli.call_async(SetParameters.Request(
+            parameters=[_parameter(k, v) for k, v in values.items()]))
+        spin(fut.done, 30, f'setting the {node} parameters')
+        return [r.reason for r in fut.result().results if not r.successful]
+
+    def trigger(self, service: str, spin: Callable, timeout: float) -> tuple[bool, str]:
+        cli = self.create_client(Trigger, service)
+        spin(cli.service_is_ready, 30, service)
+        fut = cli.call_async(Trigger.Request())
+        spin(fut.done, timeout, service)
+        return fut.result().success, fut.result().message

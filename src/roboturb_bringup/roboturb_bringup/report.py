@@ -1,0 +1,102 @@
+"""The main job's report: files, figures and the summary, computed from the whole recorded
+execution; an inconsistent report (a non-finite figure, missing samples) fails the job.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from roboturb_description.scene import load_scene
+from roboturb_ik.joint_files import read_csv, write_csv
+from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK
+from roboturb_msgs_py.layout import LAYER_CONTOUR
+
+from . import figures
+
+THESIS_POINTS = {'contour': 92, 'layer_1': 2295}   # seed 001, §7.2.1-7.2.2
+
+
+def planned_polyline(plan: np.ndarray, layer: int, per_segment: int = 20) -> np.ndarray:
+    """The layer's torch-tip path, densified (per_segment points between samples), (M, 3)."""
+    rows = plan[plan['layer'] == layer]
+    P = np.stack([rows['x'], rows['y'], rows['z']], axis=1).astype(float)
+    f = np.linspace(0, 1, per_segment, endpoint=False)[None, :, None]
+    dense = (P[:-1, None] + f * (P[1:] - P[:-1])[:, None]).reshape(-1, 3)
+    return np.vstack([dense, P[-1:]])
+
+
+def _check(summary: dict) -> None:
+    from .main_job import JobFailed
+    bad = [k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        raise JobFailed(f'the report has non-finite figures: {bad}')
+    if summary['executed_samples'] < 10:
+        raise JobFailed(f'only {summary["executed_samples"]} executed samples were recorded')
+
+
+def write_report(job) -> dict:
+    """Write executed.csv, the figures and return the summary (checked for consistency)."""
+    work, plan, rec = job.work, job.plan, job.recorder
+    free = read_csv(work / 'ik_free' / 'layer_1.csv')
+    coll = read_csv(work / 'ik_collision' / 'layer_1.csv')
+    contour = read_csv(work / 'ik_free' / f'layer_{LAYER_CONTOUR}.csv')
+    scene = load_scene(job.scene_file)
+    ik = RoboturbIK(scene=scene)
+    js = rec.joint_states
+    t_js = np.array([(t - job.exec_start) * job.time_scale for t, _ in js])
+    q_js = np.array([q for _, q in js]).reshape(-1, 7)
+    tool = np.array([ik.tool_pose(q)[:3, 3] for q in q_js]).reshape(-1, 3)
+    write_csv(work / 'executed.csv', {'t': t_js, 'q': q_js, 'tool': tool})
+    dev = cKDTree(planned_polyline(plan, 1)).query(tool)[0] if len(tool) else np.array([np.inf])
+    mode = coll['mode']
+    rows = plan[plan['layer'] == 1]
+    switch = np.flatnonzero(np.diff(mode) > 0) + 1
+    figures.write_all(work, plan, free, coll, tool, ik.plane, ik.settings.distmin,
+                      ik.elbow_point)
+    layers = int(plan['layer'].max())
+    summary = {
+        'points_per_layer': {f'layer_{k}': int((plan['layer'] == k).sum())
+                             for k in range(layers + 1)},
+        'points_note': ('the thesis had 92 points for the contour and 2295 for layer 1 with '
+                        'its own sampling; here the chord rule (delta = 0.1 mm, steps at most '
+                        '4 mm) samples welds, returns (pilot arc), transits and dwells'),
+        'thesis_points': THESIS_POINTS,
+        'layers': layers,
+        'ik_points': {'contour': int(len(contour['t'])), 'layer_1': int(len(coll['t']))},
+        'max_closure_error': max(float(np.max(c[k])) for c in (free, coll, contour)
+                                 for k in ('closure_pos', 'closure_rot')),
+        'min_elbow_distance_m': float(np.nanmin(coll['elbow_distance'])),
+        'distmin_m': ik.settings.distmin,
+        'scene_file': job.scene_file,
+        'collision_plane': {'point': ik.plane.point.tolist(), 'normal': ik.plane.normal.tolist()},
+        'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
+        'collision_points': int((mode == MODE_COLLISION).sum()),
+        'max_tool_tracking_error_m': float(dev.max()),
+        'executed_samples': int(len(tool)),
+        'driver_tracking_error_max': rec.number('joint_driver', 'tracking_error_max'),
+        'driver_real_time_factor': rec.number('joint_driver', 'real_time_factor'),
+        'joint_2_max_change_with_plane_rad': float(np.abs(coll['q_2'] - free['q_2']).max()),
+        'planner': {k: v for k, v in sorted(rec.diag.get('planner', {}).items())
+                    if not k.startswith('_')},
+        'stage_wall_s': dict(job.stage_s),
+    }
+    _check(summary)
+    print_table(summary)
+    return summary
+
+
+def print_table(s: dict) -> None:
+    rows = [('layers', s['layers']),
+            *[(f'points {k}', v) for k, v in s['points_per_layer'].items()],
+            ('max closure error', f'{s["max_closure_error"]:.2e}'),
+            ('min elbow distance (m)', f'{s["min_elbow_distance_m"]:.6f}'),
+            ('collision control from bead', s['collision_starts_at_bead']),
+            ('max tool tracking error (m)', f'{s["max_tool_tracking_error_m"]:.2e}'),
+            ('executed samples', s['executed_samples']),
+            ('joint 2 change with plane (rad)', f'{s["joint_2_max_change_with_plane_rad"]:.2e}'),
+            *[(f'wall {k}', f'{v:.1f}') for k, v in s['stage_wall_s'].items()]]
+    w = max(len(r[0]) for r in rows)
+    print('\n'.join(f'  {k:<{w}}  {v}' for k, v in rows), flush=True)

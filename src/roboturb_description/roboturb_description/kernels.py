@@ -1,0 +1,59 @@
+"""Compiled (numba) twins of :mod:`roboturb_description.transforms` and of the encoder model,
+for the kernels of the IK and the driver: one home for each formula. No ROS imports.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline='always')
+def axis_rotation(a, q, E):
+    """Write Rodrigues' rotation by q rad about the unit axis a (3,) into E[:3, :3] (eq. A.2)."""
+    c, s = math.cos(q), math.sin(q)
+    v = 1.0 - c
+    x, y, z = a[0], a[1], a[2]
+    E[0, 0] = c + x * x * v
+    E[0, 1] = x * y * v - z * s
+    E[0, 2] = x * z * v + y * s
+    E[1, 0] = y * x * v + z * s
+    E[1, 1] = c + y * y * v
+    E[1, 2] = y * z * v - x * s
+    E[2, 0] = z * x * v - y * s
+    E[2, 1] = z * y * v + x * s
+    E[2, 2] = c + z * z * v
+
+
+@njit(cache=True, inline='always')
+def rxyz_angles_into(R, out, off):
+    """Write (rx, ry, rz) of R = Rx Ry Rz (eq. 6.15) into out[off:off + 3]."""
+    out[off + 0] = math.atan2(-R[1, 2], R[2, 2])
+    out[off + 1] = math.asin(max(-1.0, min(1.0, R[0, 2])))
+    out[off + 2] = math.atan2(-R[0, 1], R[0, 0])
+
+
+@njit(cache=True, inline='always')
+def quantize(x, counts):
+    """An encoder's reading of x: the nearest count (counts per unit > 0), or x (counts <= 0)."""
+    if counts > 0:
+        return math.floor(x * counts + 0.5) / counts
+    return x
+
+
+@njit(cache=True, inline='always')
+def rxyz_matrix_into(rx, ry, rz, L):
+    """Write R = Rx(rx) Ry(ry) Rz(rz) (eq. 6.14-6.15) into L[:3, :3]."""
+    cx, sx = math.cos(rx), math.sin(rx)
+    cy, sy = math.cos(ry), math.sin(ry)
+    cz, sz = math.cos(rz), math.sin(rz)
+    L[0, 0] = cy * cz
+    L[0, 1] = -cy * sz
+    L[0, 2] = sy
+    L[1, 0] = cz * sx * sy + cx * sz
+    L[1, 1] = cx * cz - sx * sy * sz
+    L[1, 2] = -cy * sx
+    L[2, 0] = -cx * cz * sy + sx * sz
+    L[2, 1] = cz * sx + cx * sy * sz
+    L[2, 2] = cx * cy

@@ -1,0 +1,26 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'roboturb_description'
+
+setup(
+    name=package_name,
+    version='0.2.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
+    ],
+    package_data={package_name: ['data/*.yaml']},
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Roboturb developers',
+    maintainer_email='roboturb-dev@labsolda.ufsc.br',
+    description='The Roboturb and its cell as data; URDF generated from it.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={'console_scripts': []},
+)

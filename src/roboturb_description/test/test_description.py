@@ -1,0 +1,170 @@
+"""The Roboturb as data: URDF generated from the model, transforms against scipy, the scene."""
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from roboturb_description import encoders, kernels, transforms
+from roboturb_description.model import (
+    encoder_counts,
+    initial_configuration,
+    limit_arrays,
+    roboturb_model,
+)
+from roboturb_description.scene import SceneError, load_scene, scene_from_dict
+from roboturb_description.urdf import urdf_from_model
+
+PKG = Path(__file__).resolve().parents[1]
+URDF = PKG / 'urdf' / 'roboturb.urdf'
+
+
+def urdf_fk(path: Path, q: np.ndarray, tip: str = 'torch_tip') -> np.ndarray:
+    """Independent FK: the URDF parsed with ElementTree, rotations by scipy."""
+    root = ET.parse(path).getroot()
+    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
+    chain, link = [], tip
+    while link in joints:
+        chain.append(joints[link])
+        link = joints[link].find('parent').get('link')
+    T = np.eye(4)
+    for j in reversed(chain):
+        o = j.find('origin')
+        A = np.eye(4)
+        rpy = [float(v) for v in o.get('rpy').split()]
+        A[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()
+        A[:3, 3] = [float(v) for v in o.get('xyz').split()]
+        M = np.eye(4)
+        if j.get('type') != 'fixed':
+            k = int(j.get('name').split('_')[1]) - 1
+            axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
+            if j.get('type') == 'prismatic':
+                M[:3, 3] = axis * q[k]
+            else:
+                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
+        T = T @ A @ M
+    return T
+
+
+def data_fk(q: np.ndarray) -> np.ndarray:
+    """FK from the model data with this package's primitives (frame, Rodrigues)."""
+    m = roboturb_model()
+    T = np.eye(4)
+    for j, qj in zip(m.joints, q):
+        if j.kind == 'P':
+            M = transforms.rodrigues(j.axis, np.zeros(3), 0.0, qj)
+        else:
+            M = transforms.rodrigues(j.axis, np.zeros(3), qj)
+        T = T @ j.origin @ M
+    return T @ m.T_tool
+
+
+def test_shipped_urdf_is_generated_from_the_data():
+    assert URDF.read_text() == urdf_from_model(roboturb_model())
+
+
+def test_urdf_fk_equals_the_data_fk():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.uniform(-1.2, 1.2, 7)
+        np.testing.assert_allclose(urdf_fk(URDF, q), data_fk(q), atol=1e-12)
+
+
+def test_limits_encoders_and_initial_posture_are_complete():
+    m = roboturb_model()
+    lim = limit_arrays(m)
+    assert np.all(lim['lower'] < lim['upper'])
+    assert np.all(np.isfinite(lim['acceleration'])) and np.all(lim['acceleration'] > 0)
+    q0 = np.array(initial_configuration(m))
+    assert np.all((q0 > lim['lower']) & (q0 < lim['upper']))
+    assert encoder_counts(m).shape == (7,) and np.all(encoder_counts(m) > 0)
+
+
+def test_rotations_against_scipy():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        a = rng.uniform(-1.4, 1.4, 3)
+        # thesis XYZ angles: R = Rx Ry Rz, intrinsic x-y-z
+        np.testing.assert_allclose(transforms.rxyz_matrix(*a),
+                                   Rotation.from_euler('XYZ', a).as_matrix(), atol=1e-14)
+        np.testing.assert_allclose(transforms.rxyz_angles(transforms.rxyz_matrix(*a)), a,
+                                   atol=1e-12)
+        # URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll), extrinsic x-y-z
+        np.testing.assert_allclose(transforms.rpy_matrix(a),
+                                   Rotation.from_euler('xyz', a).as_matrix(), atol=1e-14)
+        np.testing.assert_allclose(transforms.rpy_angles(transforms.rpy_matrix(a)), a, atol=1e-12)
+        s = rng.normal(size=3)
+        s /= np.linalg.norm(s)
+        th = rng.uniform(-3, 3)
+        np.testing.assert_allclose(transforms.axis_angle_matrix(s, th),
+                                   Rotation.from_rotvec(s * th).as_matrix(), atol=1e-14)
+        E = np.zeros((3, 3))
+        kernels.axis_rotation(s, th, E)
+        np.testing.assert_allclose(E, Rotation.from_rotvec(s * th).as_matrix(), atol=1e-14)
+        out = np.zeros(3)
+        kernels.rxyz_angles_into(transforms.rxyz_matrix(*a), out, 0)
+        np.testing.assert_allclose(out, a, atol=1e-12)
+        L = np.zeros((3, 3))
+        kernels.rxyz_matrix_into(*a, L)
+        np.testing.assert_allclose(L, Rotation.from_euler('XYZ', a).as_matrix(), atol=1e-14)
+
+
+def test_rodrigues_moves_points_about_the_screw_axis():
+    # a point on the axis stays, a point off it turns on a circle and slides by t along s
+    s, s0 = np.array([0.0, 0.0, 1.0]), np.array([1.0, 2.0, 0.0])
+    T = transforms.rodrigues(s, s0, math.pi / 2, 0.3)
+    np.testing.assert_allclose(T @ [1, 2, 5, 1], [1, 2, 5.3, 1], atol=1e-15)
+    np.testing.assert_allclose(T @ [2, 2, 0, 1], [1, 3, 0.3, 1], atol=1e-15)
+    S = np.array([s, [1.0, 0, 0]])
+    B = transforms.rodrigues_batch(S, np.array([s0, s0]), np.array([0.7, -0.2]),
+                                   np.array([0.1, 0.0]))
+    np.testing.assert_allclose(B[0], transforms.rodrigues(s, s0, 0.7, 0.1), atol=1e-15)
+    np.testing.assert_allclose(B[1], transforms.rodrigues(S[1], s0, -0.2), atol=1e-15)
+    np.testing.assert_allclose(transforms.inv_h(T) @ T, np.eye(4), atol=1e-15)
+
+
+def test_pose_from_axes_is_a_right_handed_frame_on_the_torch_axis():
+    T = transforms.pose_from_axes(np.array([1.0, 2, 3]), np.array([0, 0, -2.0]),
+                                  np.array([1.0, 1, 0.5]))
+    np.testing.assert_allclose(T[:3, 2], [0, 0, -1])
+    np.testing.assert_allclose(T[:3, 0], np.array([1, 1, 0]) / math.sqrt(2))
+    assert np.linalg.det(T[:3, :3]) == pytest.approx(1.0)
+
+
+def test_quantization_rounds_to_the_nearest_count():
+    c = np.array([1000.0, 0.0])
+    q = np.array([[0.0004, 0.123], [0.0006, -7.0], [-0.0015, 1.0]])
+    np.testing.assert_array_equal(encoders.quantize(q, c)[:, 0], [0.0, 0.001, -0.001])
+    np.testing.assert_array_equal(encoders.quantize(q, c)[:, 1], q[:, 1])
+    assert kernels.quantize(0.0006, 1000.0) == 0.001 and kernels.quantize(0.3, 0.0) == 0.3
+
+
+def test_default_scene_loads():
+    scene = load_scene(PKG / 'config' / 'scene.yaml')
+    assert scene.distmin == pytest.approx(0.03)
+    assert len(scene.planes) >= 1 and len(scene.monitored) >= 1
+    links = {j.child for j in roboturb_model().joints}
+    assert all(p.link in links for p in scene.monitored)
+    for p in scene.planes:
+        assert np.linalg.norm(p.normal) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize('data, message', [
+    ({'distmin': -1}, 'distmin must be positive'),
+    ({'planes': [{'point': [0, 0, 0], 'normal': [0, 0, 0]}]}, r'plane .*normal must be'),
+    ({'planes': [{'point': [0, 0], 'normal': [0, 0, 1]}]}, r'planes\[0\]\.point'),
+    ({'monitored': [{'xyz': [0, 0, 0]}]}, r"monitored\[0\]: missing key 'link'"),
+    ({'planes': 3}, 'planes must be a list'),
+    ('text', 'expected a mapping'),
+])
+def test_bad_scenes_are_refused_with_the_field(data, message):
+    with pytest.raises(SceneError, match=message):
+        scene_from_dict(data, 'test.yaml')
+
+
+def test_missing_scene_file_is_named(tmp_path):
+    with pytest.raises(SceneError, match='cannot be read'):
+        load_scene(tmp_path / 'nope.yaml')
