@@ -6,4 +6,4 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 bash scripts/setup.sh
 source scripts/env.sh
-exec "$ROOT/install/roboturb_sim/lib/roboturb_sim/main_job" --out "${1:-out}" "${@:2}"
+exec "$ROOT/install/roboturb_bringup/lib/roboturb_bringup/main_job" --out "${1:-out}" "${@:2}"

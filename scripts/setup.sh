@@ -53,6 +53,12 @@ else
     colcon build --base-paths src > log/setup-build.txt 2>&1 \
       || { tail -n 40 log/setup-build.txt >&2; echo "[setup] colcon build failed; see log/latest_build" >&2; exit 1; }
   )
+  # compile and cache every numba kernel now, so that no node compiles at run time
+  (
+    set +u
+    source scripts/env.sh
+    python -m roboturb_bringup.warmup
+  ) || { echo "[setup] kernel warm-up failed" >&2; exit 1; }
   mkdir -p build && echo "$src_hash" > build/.roboturb-src-hash
   echo "[setup] built: $(cd src && ls -d */ | tr -d / | tr '\n' ' ')"
 fi

@@ -11,6 +11,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2, PointField
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
@@ -141,6 +142,7 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     assert not probe.got['traj'] and ik2.alive()
     # a malformed grid published into the running graph: reported, the planner keeps running
     bad = PointCloud2(height=1, width=10, point_step=12, row_step=120, is_dense=True,
+                      header=Header(frame_id='roboturb_base'),
                       fields=[PointField(name=n, offset=4 * k, datatype=PointField.FLOAT32,
                                          count=1) for k, n in enumerate('xyz')])
     bad.data = array.array('B', bytes(120))
@@ -153,7 +155,6 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     probe.spin_for(1.0)
     assert pl.alive()
     # each bad grid, one after the other: a clear error (or warning) and the planner survives
-    from std_msgs.msg import Header
 
     from roboturb_msgs_py import grid_to_cloud
     from roboturb_sim.blade import blade_grid
@@ -195,7 +196,6 @@ def test_driver_holds_still_until_commanded_and_default_qos_commands_it(graph, p
                                    lambda m: positions.append(np.array(m.position)),
                                    joint_states_qos())
     # a preview is latched before the driver starts: it must not move the arm
-    from std_msgs.msg import Header
 
     from roboturb_description.model import initial_configuration, roboturb_model
     from roboturb_msgs_py import JointTrajectoryArrays, arrays_to_trajectory

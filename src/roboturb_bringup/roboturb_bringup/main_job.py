@@ -83,7 +83,7 @@ def stage_plan(job: Job) -> None:
     progress(0, f'launching surface_measurement, planner, ik (ROS_DOMAIN_ID={L.domain_id})')
     L.start('surface_measurement')
     L.start('planner')
-    L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:='])
+    L.start('ik', [f'output_dir:={job.work / "ik_free"}'])      # no scene: free mode
     progress(5, 'measuring and planning')
     job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
     job.plan = cloud_to_plan(job.recorder.plan)

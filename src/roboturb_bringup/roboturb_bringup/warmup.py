@@ -1,0 +1,60 @@
+"""Compile (and cache) every numba kernel once, so that no node compiles at run time.
+
+Run by scripts/setup.sh after each build (the caches live beside the installed modules):
+
+    python -m roboturb_bringup.warmup
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+
+def warm_driver() -> None:
+    from roboturb_description.model import (encoder_counts, initial_configuration,
+                                            limit_arrays, roboturb_model)
+    from roboturb_sim.driver import DriverSettings, JointDriver, Limits
+    from roboturb_sim.dynamics import roboturb_model as dynamics
+    kin = roboturb_model()
+    lim = limit_arrays(kin)
+    q0 = np.array(initial_configuration(kin))
+    for continuous in (False, True):
+        d = JointDriver(dynamics(), Limits(lim['lower'], lim['upper'], lim['velocity'],
+                                           lim['effort']), encoder_counts(kin),
+                        DriverSettings(continuous=continuous), q0)
+        d.accept(kin.joint_names, [0.1, 0.2], np.stack([q0, q0]), np.zeros((2, 7)),
+                 np.zeros((2, 7)))
+        d.advance(0.05)
+
+
+def warm_ik() -> None:
+    from roboturb_description.model import initial_configuration
+    from roboturb_ik.roboturb import RoboturbIK, collision_plane
+    from roboturb_ik.studies import serpentine_poses
+    ik = RoboturbIK(plane=collision_plane([0.0, -1.0, 0.0], [0.0, 1.0, 0.0]))
+    q0 = np.array(initial_configuration(ik.model))
+    poses, t, _ = serpentine_poses(ik.tool_pose(q0), beads=1, length=0.02)
+    ik.solve(poses, t, q0)
+
+
+def warm_planner() -> None:
+    from roboturb_planner.planner import WeldParameters, plan_weld
+    x = (np.arange(25) - 12) * 0.005
+    X, Y = np.meshgrid(x, x)
+    Z = -0.004 * np.exp(-0.5 * (X ** 2 + Y ** 2) / 0.015 ** 2)
+    plan_weld(np.stack([X, Y, Z], -1), WeldParameters(erosion_threshold=2e-4))
+
+
+def main() -> int:
+    for name, fn in (('driver', warm_driver), ('ik', warm_ik), ('planner', warm_planner)):
+        t0 = time.perf_counter()
+        fn()
+        print(f'[warmup] {name} kernels ready in {time.perf_counter() - t0:.1f} s', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
