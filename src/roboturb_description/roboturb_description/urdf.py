@@ -1,6 +1,6 @@
 """URDF of a kinematic model, generated from the same data the solver uses (ARCHITECTURE.md).
 
-python -m roboturb_description.urdf [OUT.urdf]     # the Roboturb, to stdout by default
+Usage: python -m roboturb_description.urdf [OUT.urdf]     # the Roboturb, to stdout by default
 """
 
 from __future__ import annotations
@@ -78,3 +78,38 @@ def installed_urdf_path():
     """Path of the installed URDF (``share/roboturb_description/urdf/roboturb.urdf``)."""
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory('roboturb_description')) / 'urdf' / 'roboturb.urdf'
+
+
+def urdf_forward_kinematics(urdf_text: str, q: np.ndarray, tip: str = 'torch_tip'
+                            ) -> np.ndarray:
+    """Pose (4, 4) of link ``tip`` at joint values q (joint_k = q[k - 1]) read from URDF text.
+
+    A reference independent of the model code: ElementTree parses the joints, scipy builds the
+    rotations (origin rpy, then the joint's motion about or along its axis).
+    """
+    import xml.etree.ElementTree as ET
+
+    from scipy.spatial.transform import Rotation
+    root = ET.fromstring(urdf_text)
+    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
+    chain, link = [], tip
+    while link in joints:
+        chain.append(joints[link])
+        link = joints[link].find('parent').get('link')
+    T = np.eye(4)
+    for j in reversed(chain):
+        o = j.find('origin')
+        A = np.eye(4)
+        A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]
+                                        ).as_matrix()
+        A[:3, 3] = [float(v) for v in o.get('xyz').split()]
+        M = np.eye(4)
+        if j.get('type') != 'fixed':
+            k = int(j.get('name').split('_')[1]) - 1
+            axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
+            if j.get('type') == 'prismatic':
+                M[:3, 3] = axis * q[k]
+            else:
+                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
+        T = T @ A @ M
+    return T

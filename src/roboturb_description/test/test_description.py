@@ -1,7 +1,6 @@
 """The Roboturb as data: URDF generated from the model, transforms against scipy, the scene."""
 
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -16,37 +15,14 @@ from roboturb_description.model import (
     roboturb_model,
 )
 from roboturb_description.scene import SceneError, load_scene, scene_from_dict
-from roboturb_description.urdf import urdf_from_model
+from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 
 PKG = Path(__file__).resolve().parents[1]
 URDF = PKG / 'urdf' / 'roboturb.urdf'
 
 
-def urdf_fk(path: Path, q: np.ndarray, tip: str = 'torch_tip') -> np.ndarray:
-    """Independent FK: the URDF parsed with ElementTree, rotations by scipy."""
-    root = ET.parse(path).getroot()
-    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
-    chain, link = [], tip
-    while link in joints:
-        chain.append(joints[link])
-        link = joints[link].find('parent').get('link')
-    T = np.eye(4)
-    for j in reversed(chain):
-        o = j.find('origin')
-        A = np.eye(4)
-        rpy = [float(v) for v in o.get('rpy').split()]
-        A[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()
-        A[:3, 3] = [float(v) for v in o.get('xyz').split()]
-        M = np.eye(4)
-        if j.get('type') != 'fixed':
-            k = int(j.get('name').split('_')[1]) - 1
-            axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
-            if j.get('type') == 'prismatic':
-                M[:3, 3] = axis * q[k]
-            else:
-                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
-        T = T @ A @ M
-    return T
+def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
+    return urdf_forward_kinematics(path.read_text(), q)
 
 
 def data_fk(q: np.ndarray) -> np.ndarray:

@@ -3,7 +3,6 @@
 import functools
 import math
 import tempfile
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from roboturb_description.model import initial_configuration
-from roboturb_description.urdf import urdf_from_model
+from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik import roboturb_kernel
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.network import Partition
@@ -43,30 +42,8 @@ def urdf_path() -> Path:
 
 
 def urdf_fk(path: Path, q: np.ndarray) -> np.ndarray:
-    """Independent FK: parse the URDF with ElementTree, chain origins and axis motions (scipy)."""
-    root = ET.parse(path).getroot()
-    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
-    chain, link = [], 'torch_tip'
-    while link in joints:
-        chain.append(joints[link])
-        link = joints[link].find('parent').get('link')
-    T = np.eye(4)
-    for j in reversed(chain):
-        o = j.find('origin')
-        A = np.eye(4)
-        rpy = [float(v) for v in o.get('rpy').split()]
-        A[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()
-        A[:3, 3] = [float(v) for v in o.get('xyz').split()]
-        M = np.eye(4)
-        if j.get('type') != 'fixed':
-            k = int(j.get('name').split('_')[1]) - 1
-            axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
-            if j.get('type') == 'prismatic':
-                M[:3, 3] = axis * q[k]
-            else:
-                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
-        T = T @ A @ M
-    return T
+    """Independent FK: the URDF parsed with ElementTree, rotations by scipy."""
+    return urdf_forward_kinematics(path.read_text(), q)
 
 
 POSES, TIMES, BEAD = serpentine_poses(IK.tool_pose(Q0))
