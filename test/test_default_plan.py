@@ -6,8 +6,8 @@ from scipy.spatial import cKDTree
 
 from roboturb_planner.layers import inside
 from roboturb_planner.planner import WeldParameters, plan_weld
-from roboturb_planner.weld_plan import KIND_RETURN, KIND_WELD
-from roboturb_sim.blade import blade_grid
+from roboturb_msgs_py.layout import KIND_RETURN, KIND_WELD
+from roboturb_sim.blade import BladeSpec, blade_grid
 
 
 @pytest.fixture(scope='module')
@@ -61,4 +61,14 @@ def test_default_plan_figures(result):
     assert f['boundary_closure_gap_m'] <= 3 * WeldParameters().eps
     assert f['boundary_max_step_m'] <= 3 * WeldParameters().eps
     assert max(f['boundary_dev_eroded_m'], f['boundary_dev_reference_m']) <= 1e-6
-    assert 0.5 < f['deposited_volume_m3'] / f['cavity_volume_m3'] < 3.0
+    # the cavity against the generator's exact crater (noiseless, 1 mm sampling): within 6 %
+    # (the planner sees a 5 mm grid with 0.05 mm noise through C2 Bezier patches)
+    import dataclasses
+    spec = BladeSpec(spacing=0.001)
+    eroded = blade_grid(spec, noiseless=True)
+    sound = blade_grid(dataclasses.replace(spec, crater_depth=0.0, pit_depth=0.0), noiseless=True)
+    depth = np.linalg.norm(eroded - sound, axis=2)
+    truth = float((depth * (depth > WeldParameters().erosion_threshold)).sum()) * 1e-6
+    assert abs(f['cavity_volume_m3'] - truth) <= 0.06 * truth
+    # ceil(16 / 3) = 6 layers of 3 mm over-fill a 16 mm crater: more is deposited than removed
+    assert f['deposited_volume_m3'] >= f['cavity_volume_m3']

@@ -125,6 +125,8 @@ def _move_to_start(job: Job, q_start: np.ndarray) -> None:
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
     rec = job.recorder
     job.spin_until(lambda: rec.last_q is not None, 60, 'joint_states of the driver')
+    job.spin_until(lambda: rec.command.get_subscription_count() > 0, 30,
+                   'the driver to subscribe to its command topic')
     vmax = limit_arrays(roboturb_model())['velocity']
     duration = max(2.0, 2.5 * float(np.max(np.abs(q_start - rec.last_q) / vmax)))
     z = np.zeros((1, 7))

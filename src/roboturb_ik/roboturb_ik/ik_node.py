@@ -65,6 +65,7 @@ from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings
 
 _DEFAULTS = SolverSettings()
 SOLVE_SERVICE_TIMEOUT = 600.0   # s
+EXECUTE_MATCH_TIMEOUT = 10.0    # s to wait for the driver's subscription
 
 
 def _nonzero3(v) -> Optional[str]:
@@ -149,6 +150,7 @@ class IKNode(Node):
         self.plan: Optional[np.ndarray] = None
         self.solution: Optional[JointTrajectory] = None
         self.solved = 0
+        self.last_qd: Optional[np.ndarray] = None
         self.fk = RoboturbIK()
         self.create_timer(1.0, self.diag.publish)
         self.diag.ok('waiting for a plan', state='waiting')
@@ -204,10 +206,20 @@ class IKNode(Node):
                         'published_layer': settings.publish_layer,
                         'published_points': len(traj.points)})
         message = f'published layer {settings.publish_layer} ({len(traj.points)} points)'
-        self.diag.ok(message, figures, state='solved')
+        slowed = [f'layer {s.layer}: {s.stretched} segments slowed, +{s.delay:.2f} s'
+                  for s in sols if s.stretched]
+        if slowed:
+            self.diag.warn(f'{message}; to respect the joint limits ' + '; '.join(slowed),
+                           figures, state='solved')
+        else:
+            self.diag.ok(message, figures, state='solved')
         self.get_logger().info(message)
         if settings.auto_execute:
-            self.execute()
+            if self.arm_moving():
+                self.diag.warn('new solution while the arm moves: not sent (auto_execute); '
+                               'call ~/execute when it is idle', state='solved')
+            else:
+                self.execute()
 
     def on_solve(self, request, response):
         if self.plan is None:
@@ -227,6 +239,15 @@ class IKNode(Node):
     def execute(self) -> tuple[bool, str]:
         if self.solution is None:
             return False, 'nothing solved yet'
+        # a volatile command reaches only a matched subscriber: wait for the driver's
+        deadline = time.monotonic() + EXECUTE_MATCH_TIMEOUT
+        while self.command_pub.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                message = (f'no driver subscribed to {TOPIC_DRIVER_COMMAND} within '
+                           f'{EXECUTE_MATCH_TIMEOUT:g} s: nothing sent')
+                self.diag.error(message)
+                return False, message
+            time.sleep(0.05)
         msg = self.solution
         msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0     # start on receipt
         self.command_pub.publish(msg)
@@ -239,14 +260,19 @@ class IKNode(Node):
         response.success, response.message = self.execute()
         return response
 
+    def arm_moving(self) -> bool:
+        """True when the last joint_states showed a joint moving."""
+        return self.last_qd is not None and float(np.abs(self.last_qd).max()) > 1e-4
+
     def on_joint_states(self, msg: JointState) -> None:
         try:
-            q, _, _ = joint_state_arrays(msg, JOINT_NAMES)
+            q, qd, _ = joint_state_arrays(msg, JOINT_NAMES)
         except ContractError as e:
             self.diag.warn(f'{TOPIC_JOINT_STATES} ignored: {e}')
             return
         if not np.all(np.isfinite(q)):
             return
+        self.last_qd = qd
         T = self.fk.tool_pose(q)
         pose = PoseStamped(header=Header(stamp=msg.header.stamp, frame_id=FRAME_BASE),
                            pose=_pose(T))
@@ -263,6 +289,8 @@ def _figures(sols: list[LayerSolution]) -> dict:
                         f'layer_{s.layer}_max_cond': float(r.cond.max()),
                         f'layer_{s.layer}_collision_points': int((r.mode == MODE_COLLISION).sum()),
                         f'layer_{s.layer}_switches': len(r.switches),
+                        f'layer_{s.layer}_slowed_segments': s.stretched,
+                        f'layer_{s.layer}_slowed_by_s': s.delay,
                         f'layer_{s.layer}_min_elbow_distance':
                             float(np.nanmin(d)) if np.isfinite(d).any() else float('nan')})
     return figures

@@ -12,10 +12,12 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from roboturb_description.model import limit_arrays
 from roboturb_description.transforms import pose_from_axes
 
 from .joint_files import write_csv, write_dat
 from .roboturb import IKError, IKResult, RoboturbIK
+from .timing import retime
 
 
 @dataclass
@@ -24,6 +26,8 @@ class LayerSolution:
     rows: np.ndarray        # indices of the layer's points in the plan
     result: IKResult
     seconds: float
+    stretched: int = 0      # segments slowed down to respect the joint limits
+    delay: float = 0.0      # s added to the layer's end by that
 
 
 def plan_poses(plan: np.ndarray) -> np.ndarray:
@@ -34,13 +38,16 @@ def plan_poses(plan: np.ndarray) -> np.ndarray:
 
 
 def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
-                 q_init: np.ndarray) -> list[LayerSolution]:
+                 q_init: np.ndarray, margin: float = 0.8) -> list[LayerSolution]:
     """Solve each named layer from q_init; raises IKError naming layer, point, reason.
 
     The torch stands still at the first and last point and at every dwell (turn-around, arc
-    on/off): those points get zero velocity and acceleration.
+    on/off): those points get zero velocity and acceleration. Where the plan's times would ask
+    more than ``margin`` of a joint's velocity or acceleration limit, the stretch is slowed down
+    (:func:`roboturb_ik.timing.retime`), so what is returned is executable.
     """
     out = []
+    limits = limit_arrays(ik.model)
     for layer in layers:
         rows = np.flatnonzero(plan['layer'] == layer)
         if rows.size < 2:
@@ -52,9 +59,13 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
         # same place): zero velocity and acceleration there, velocities elsewhere by differences
         still = np.flatnonzero(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1) < 1e-9)
         stop = np.unique(np.concatenate([[0, len(rows) - 1], still, still + 1]))
-        r.qd[stop] = 0.0
-        r.qdd[stop] = 0.0
-        out.append(LayerSolution(layer, rows, r, time.perf_counter() - t0))
+        try:
+            timed = retime(r.t, r.q, limits['velocity'], limits['acceleration'], stop, margin)
+        except ValueError as e:
+            raise IKError(str(e), layer=layer) from None
+        r.t, r.qd, r.qdd = timed.t, timed.qd, timed.qdd
+        out.append(LayerSolution(layer, rows, r, time.perf_counter() - t0, timed.stretched,
+                                 timed.delay))
     return out
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _box(net, lo, hi):
     for k in range(3):
         lo[k] = net[0, 0, k]
@@ -29,7 +29,7 @@ def _box(net, lo, hi):
                     hi[k] = v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _overlap(lo_a, hi_a, lo_b, hi_b):
     for k in range(3):
         flat = (hi_a[k] - lo_a[k]) == 0.0 or (hi_b[k] - lo_b[k]) == 0.0
@@ -41,7 +41,7 @@ def _overlap(lo_a, hi_a, lo_b, hi_b):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _split_u(net, lo_out, hi_out):
     for b in range(4):
         for k in range(3):
@@ -56,7 +56,7 @@ def _split_u(net, lo_out, hi_out):
             hi_out[0, b, k], hi_out[1, b, k], hi_out[2, b, k], hi_out[3, b, k] = f, e, c2, p3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _split_v(net, lo_out, hi_out):
     for a in range(4):
         for k in range(3):
@@ -71,7 +71,7 @@ def _split_v(net, lo_out, hi_out):
             hi_out[a, 0, k], hi_out[a, 1, k], hi_out[a, 2, k], hi_out[a, 3, k] = f, e, c2, p3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _quarters(net, out, ul, uh):
     """out[0..3] = (u lo, v lo), (u hi, v lo), (u lo, v hi), (u hi, v hi); ul, uh: buffers."""
     _split_u(net, ul, uh)
@@ -79,7 +79,7 @@ def _quarters(net, out, ul, uh):
     _split_v(uh, out[1], out[3])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _push_quarters(top, s_split, box_split, uv_split, s_other, box_other, uv_other, q, ul, uh,
                    other, olo, ohi, ouv, lo, hi):
     """Replace stack entry ``top`` by the children of its ``split`` patch that still overlap
@@ -110,12 +110,12 @@ def _push_quarters(top, s_split, box_split, uv_split, s_other, box_other, uv_oth
     return top, 4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _diag(lo, hi):
     return math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth):
     """Refine the initial pairs (ia[k], ib[k]) of unit patches; returns (xyz, uv_a, uv_b, n,
     examined) with n the number of points (-1 if more than max_out).

@@ -109,3 +109,28 @@ def test_chord_rule_keeps_the_curve_within_delta_of_each_chord():
         worst = max(worst, np.linalg.norm(p + t[:, None] * (q - p) - curve, axis=1).max())
     assert worst <= delta
     assert worst > 0.3 * delta       # the rule is not simply taking tiny steps
+
+
+def _bernstein_patch(net, s, t):
+    """Bicubic Bezier patch point at (s, t) in [0, 1]^2, by the Bernstein sum (independent)."""
+    from math import comb
+    bs = [comb(3, i) * s ** i * (1 - s) ** (3 - i) for i in range(4)]
+    bt = [comb(3, j) * t ** j * (1 - t) ** (3 - j) for j in range(4)]
+    return sum(bs[i] * bt[j] * net[i, j] for i in range(4) for j in range(4))
+
+
+def test_compiled_subdivision_equals_de_casteljau_and_reparameterizes_the_patch():
+    from roboturb_planner.subdivision_kernel import _quarters
+    rng = np.random.default_rng(11)
+    nets = rng.normal(size=(6, 4, 4, 3))
+    py = subdivide(nets)
+    for k, net in enumerate(nets):
+        out = np.empty((4, 4, 4, 3))
+        _quarters(np.ascontiguousarray(net), out, np.empty((4, 4, 3)), np.empty((4, 4, 3)))
+        np.testing.assert_array_equal(out, py[k])
+        # quarter q covers (s, t) in [su, su + 1/2] x [tv, tv + 1/2] of the parent patch
+        for q, (su, tv) in enumerate([(0, 0), (0.5, 0), (0, 0.5), (0.5, 0.5)]):
+            for s, t in rng.uniform(0, 1, (5, 2)):
+                np.testing.assert_allclose(_bernstein_patch(out[q], s, t),
+                                           _bernstein_patch(net, su + s / 2, tv + t / 2),
+                                           atol=1e-12)

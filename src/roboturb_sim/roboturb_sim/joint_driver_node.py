@@ -12,10 +12,12 @@ tracking error and real-time factor on /diagnostics.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 from typing import Optional
 
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -76,22 +78,29 @@ class JointDriverNode(Node):
         self.pub = self.create_publisher(JointState, TOPIC_JOINT_STATES, joint_states_qos())
         description = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, latched_qos())
         description.publish(String(data=urdf_from_model(kin)))
+        # the control tick has its own callback group (and executor thread), so that decoding a
+        # large trajectory never stalls joint_states; the lock orders tick and acceptance
+        self.lock = threading.Lock()
+        self.tick_group = MutuallyExclusiveCallbackGroup()
         self.create_subscription(JointTrajectory, DRIVER_COMMAND_PRIVATE, self.on_trajectory,
                                  command_qos())
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.wall0 = time.monotonic()
-        self.timer = self.create_timer(1.0 / s.publish_rate, self.tick)
+        self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
+                                       callback_group=self.tick_group)
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
         self.report()
 
     def on_params_changed(self, names: list[str]) -> None:
         s = self.params.settings()
-        self.driver.configure(s.driver())
+        with self.lock:
+            self.driver.configure(s.driver())
         if 'publish_rate' in names:
             self.timer.cancel()
-            self.timer = self.create_timer(1.0 / s.publish_rate, self.tick)
+            self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
+                                           callback_group=self.tick_group)
 
     def sim_time_of(self, stamp) -> Optional[float]:
         """Simulated time of a ROS stamp (None for a zero stamp: 'now')."""
@@ -106,9 +115,10 @@ class JointDriverNode(Node):
 
     def _accept(self, msg: JointTrajectory) -> None:
         try:
-            arr = trajectory_to_arrays(msg, JOINT_NAMES)
-            self.driver.accept(arr.names, arr.t, arr.positions, arr.velocities,
-                               arr.accelerations, self.sim_time_of(msg.header.stamp))
+            arr = trajectory_to_arrays(msg, JOINT_NAMES)      # decoded outside the lock
+            with self.lock:
+                self.driver.accept(arr.names, arr.t, arr.positions, arr.velocities,
+                                   arr.accelerations, self.sim_time_of(msg.header.stamp))
         except (ContractError, TrajectoryRejected) as e:
             self.diag.last_error = f'trajectory rejected: {e}'
             self.report()
@@ -121,9 +131,11 @@ class JointDriverNode(Node):
         d = self.driver
         before = d.state
         try:
-            d.advance(self.params['time_scale'] / self.params['publish_rate'])
+            with self.lock:
+                d.advance(self.params['time_scale'] / self.params['publish_rate'])
+                q, qd, u = d.measured(), d.qd.copy(), d.u.copy()
             self.pub.publish(make_joint_state(JOINT_NAMES, self.get_clock().now().to_msg(),
-                                              d.measured(), d.qd, d.u))
+                                              q, qd, u))
         except Exception as e:  # noqa: BLE001 - e.g. the context closing on SIGTERM
             if self.context.ok():
                 self.get_logger().error(f'control tick failed: {e}')
@@ -145,14 +157,16 @@ class JointDriverNode(Node):
                          values, state=d.state)
 
     def on_stop(self, request, response):
-        response.message = self.driver.stop()
+        with self.lock:
+            response.message = self.driver.stop()
         response.success = True
         self.report()
         return response
 
     def on_start(self, request, response):
         try:
-            response.message = self.driver.start()
+            with self.lock:
+                response.message = self.driver.start()
             response.success = True
         except TrajectoryRejected as e:
             response.success, response.message = False, str(e)
@@ -161,7 +175,7 @@ class JointDriverNode(Node):
 
 
 def main(args=None) -> None:
-    run_node(JointDriverNode, args)
+    run_node(JointDriverNode, args, threads=2)
 
 
 if __name__ == '__main__':
