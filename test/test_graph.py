@@ -3,81 +3,20 @@
 import array
 import json
 import subprocess
-import time
 
 import numpy as np
-import pytest
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2, PointField
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
-from visualization_msgs.msg import MarkerArray
 
 from roboturb_msgs_py import JOINT_NAMES, cloud_to_plan, trajectory_to_arrays
 from roboturb_msgs_py.names import (
-    TOPIC_DIAGNOSTICS,
     TOPIC_JOINT_STATES,
     TOPIC_JOINT_TRAJECTORY,
-    TOPIC_PLAN,
-    TOPIC_PLAN_MARKERS,
     TOPIC_SURFACE_GRID,
 )
 from roboturb_msgs_py.processes import find_executable
-from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
-
-
-class Probe:
-    """An rclpy node in the test process, in the test's domain, recording topics."""
-
-    def __init__(self, domain_id: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id)
-        self.node = Node('probe', context=self.ctx)
-        self.got = {'plan': [], 'markers': [], 'traj': [], 'diag': [], 'js': []}
-        n = self.node
-        n.create_subscription(PointCloud2, TOPIC_PLAN, self.got['plan'].append, latched_qos())
-        n.create_subscription(MarkerArray, TOPIC_PLAN_MARKERS, self.got['markers'].append,
-                              latched_qos())
-        n.create_subscription(JointTrajectory, TOPIC_JOINT_TRAJECTORY, self.got['traj'].append,
-                              latched_qos())
-        n.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self.got['diag'].append,
-                              diagnostics_qos())
-        n.create_subscription(JointState, TOPIC_JOINT_STATES,
-                              lambda m: self.got['js'].append(time.monotonic()),
-                              joint_states_qos())
-        self.exec = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
-        self.exec.add_node(n)
-
-    def spin_until(self, cond, timeout, what, procs=()):
-        deadline = time.monotonic() + timeout
-        while not cond():
-            for p in procs:
-                assert p.alive(), f'{p.name} died:\n{p.output()}'
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            self.exec.spin_once(timeout_sec=0.05)
-
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.exec.spin_once(timeout_sec=0.02)
-
-    def diag_text(self, name):
-        return [s.message for a in self.got['diag'] for s in a.status
-                if s.name.lstrip('/') == name]
-
-    def close(self):
-        self.exec.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-
-@pytest.fixture
-def probe(graph):
-    p = Probe(graph.domain_id)
-    yield p
-    p.close()
+from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 
 
 def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):

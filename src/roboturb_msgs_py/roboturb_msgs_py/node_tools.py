@@ -9,6 +9,7 @@ into :attr:`NodeParameters.values` once accepted.
 
 from __future__ import annotations
 
+import sys
 import threading
 import traceback
 from typing import Any, Callable, Optional
@@ -265,12 +266,18 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     try:
         node = node_class()
         if threads > 1:
-            # services that wait for worker results run beside the parameter services
+            # services that wait for worker results run beside the parameter services; a
+            # short switch interval keeps them answering while a worker thread computes
+            sys.setswitchinterval(0.001)
             rclpy.spin(node, MultiThreadedExecutor(num_threads=threads))
         else:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # a signal may close the context while an executor thread waits: that is a shutdown
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -88,6 +88,148 @@ def arrays_to_trajectory(traj: JointTrajectoryArrays, header: Header) -> JointTr
     return JointTrajectory(header=header, joint_names=list(traj.names), points=points)
 
 
+class _CDRReader:
+    """Little-endian CDR (XCDR1) as rmw serializes messages: alignment relative to the body,
+    which starts after the 4-byte encapsulation header.
+    """
+
+    def __init__(self, raw: bytes) -> None:
+        if len(raw) < 4 or raw[1] not in (0, 1):
+            raise ContractError('serialized trajectory: bad CDR encapsulation header')
+        if raw[1] != 1:
+            raise ContractError('serialized trajectory: big-endian CDR is not supported')
+        self.buf = memoryview(raw)
+        self.pos = 4
+
+    def _align(self, n: int) -> None:
+        self.pos += (-(self.pos - 4)) % n
+
+    def u32(self) -> int:
+        self._align(4)
+        if self.pos + 4 > len(self.buf):
+            raise ContractError(f'serialized trajectory truncated at byte {self.pos}')
+        v = int.from_bytes(self.buf[self.pos:self.pos + 4], 'little')
+        self.pos += 4
+        return v
+
+    def i32(self) -> int:
+        v = self.u32()
+        return v - (1 << 32) if v >= 1 << 31 else v
+
+    def string(self) -> str:
+        n = self.u32()
+        if self.pos + n > len(self.buf):
+            raise ContractError(f'serialized trajectory: string truncated at byte {self.pos}')
+        s = bytes(self.buf[self.pos:self.pos + n]).rstrip(b'\0').decode('utf-8', 'replace')
+        self.pos += n
+        return s
+
+    def doubles(self) -> tuple[np.ndarray, int, int]:
+        """A sequence<double>: (values, offset of its count, offset of its values)."""
+        n = self.u32()
+        count_at = self.pos - 4
+        if n == 0:
+            return np.empty(0), count_at, self.pos
+        self._align(8)
+        end = self.pos + 8 * n
+        if end > len(self.buf):
+            raise ContractError(f'serialized trajectory: array truncated at byte {self.pos}')
+        at = self.pos
+        v = np.frombuffer(self.buf[at:end], dtype='<f8')
+        self.pos = end
+        return v, count_at, at
+
+
+def trajectory_from_serialized(raw: bytes, expected_names: Optional[Sequence[str]] = None
+                               ) -> tuple[tuple[int, int], JointTrajectoryArrays]:
+    """Decode a serialized JointTrajectory (a raw subscription's bytes) without building the
+    message objects: ((stamp sec, nanosec), arrays), with the checks of
+    :func:`trajectory_to_arrays`. Plain Python between array reads, so a large trajectory does
+    not hold the interpreter lock for long (other threads keep running).
+    """
+    r = _CDRReader(raw)
+    stamp = (r.i32(), r.u32())
+    r.string()                                   # frame_id
+    names = [r.string() for _ in range(r.u32())]
+    n = r.u32()
+    if n > MAX_TRAJECTORY_POINTS:
+        raise ContractError(f'trajectory of {n} points is above the limit of '
+                            f'{MAX_TRAJECTORY_POINTS} points')
+    points = _Points(n, len(names))
+    layouts = [_read_point(r, points, i) for i in range(min(n, 2))]
+    if n > 2 and not _read_uniform(r, points, layouts[1], n):
+        for i in range(2, n):
+            _read_point(r, points, i)
+    return stamp, _arrays(names, points, expected_names, True)
+
+
+def _read_point(r: _CDRReader, points: '_Points', i: int) -> dict:
+    """Read point i; its layout: start, (count offset, count) and value offsets, time offset."""
+    start = r.pos
+    layout = {'start': start, 'counts': [], 'values': []}
+    for label in (*_LABELS, 'effort'):
+        v, count_at, at = r.doubles()
+        layout['counts'].append((count_at - start, len(v)))
+        if label != 'effort':
+            points.put(label, i, v)
+            layout['values'].append((label, at - start, len(v)))
+    sec = r.i32()
+    layout['time'] = r.pos - 4 - start
+    points.t[i] = sec + r.u32() * 1e-9
+    layout['stride'] = r.pos - start
+    return layout
+
+
+def _read_uniform(r: _CDRReader, points: '_Points', layout: dict, n: int) -> bool:
+    """Read points 2.. at once when they repeat point 1's layout (the usual case: the same
+    counts everywhere and, from point 1 on, the same alignment: a constant stride). True when
+    done; False, with nothing consumed, when the bytes do not fit that layout.
+    """
+    stride, start = layout['stride'], r.pos
+    # (serialized buffers may carry padding after the message: only a shortfall disqualifies)
+    if (start - layout['start']) % 8 or len(r.buf) - start < (n - 2) * stride:
+        return False
+    rows = np.frombuffer(r.buf, dtype=np.uint8, count=(n - 2) * stride,
+                         offset=start).reshape(n - 2, stride)
+
+    def column(off: int, width: int, dtype: str) -> np.ndarray:
+        return np.ascontiguousarray(rows[:, off:off + width]).view(dtype)
+
+    if any(np.any(column(off, 4, '<u4')[:, 0] != count) for off, count in layout['counts']):
+        return False
+    for label, off, count in layout['values']:
+        if count:
+            points.values[label][2:] = column(off, 8 * count, '<f8')
+        points.lengths[label][2:] = count
+    off = layout['time']
+    nsec = column(off + 4, 4, '<u4')[:, 0]
+    if np.any(nsec >= 1_000_000_000):
+        return False
+    points.t[2:] = column(off, 4, '<i4')[:, 0] + nsec * 1e-9
+    r.pos = start + (n - 2) * stride
+    return True
+
+
+_LABELS = ('positions', 'velocities', 'accelerations')
+
+
+class _Points:
+    """Per-point values gathered into (n, j) arrays one point at a time (a Python loop that
+    lets other threads run), with each point's count kept for the checks.
+    """
+
+    def __init__(self, n: int, j: int) -> None:
+        self.t = np.empty(n)
+        self.j = j
+        self.values = {label: np.zeros((n, j)) for label in _LABELS}
+        self.lengths = {label: np.zeros(n, dtype=np.int64) for label in _LABELS}
+
+    def put(self, label: str, i: int, v) -> None:
+        self.lengths[label][i] = len(v)
+        if len(v) == self.j:
+            self.values[label][i] = v
+
+
 def trajectory_to_arrays(msg: JointTrajectory,
                          expected_names: Optional[Sequence[str]] = None,
                          require_increasing: bool = True) -> JointTrajectoryArrays:
@@ -96,7 +238,21 @@ def trajectory_to_arrays(msg: JointTrajectory,
     With ``expected_names`` the joints must be exactly those (any order); the arrays come back in
     the expected order. Velocities/accelerations are returned only when every point has them.
     """
-    names = list(msg.joint_names)
+    if len(msg.points) > MAX_TRAJECTORY_POINTS:
+        raise ContractError(f'trajectory of {len(msg.points)} points is above the limit of '
+                            f'{MAX_TRAJECTORY_POINTS} points')
+    points = _Points(len(msg.points), len(msg.joint_names))
+    for i, p in enumerate(msg.points):
+        points.t[i] = duration_to_seconds(p.time_from_start)
+        for label in _LABELS:
+            points.put(label, i, getattr(p, label))
+    return _arrays(list(msg.joint_names), points, expected_names, require_increasing)
+
+
+def _arrays(names: list[str], points: _Points, expected_names: Optional[Sequence[str]],
+            require_increasing: bool) -> JointTrajectoryArrays:
+    """Validate decoded points into arrays in the expected joint order."""
+    t = points.t
     if not names:
         raise ContractError('joint_names is empty')
     if len(set(names)) != len(names):
@@ -109,38 +265,24 @@ def trajectory_to_arrays(msg: JointTrajectory,
             raise ContractError(f'joint names do not match: unknown {unknown}, missing {missing}')
         order = np.array([names.index(n) for n in expected_names])
         names = list(expected_names)
-    if not msg.points:
+    if len(t) == 0:
         raise ContractError('trajectory has no points')
-    if len(msg.points) > MAX_TRAJECTORY_POINTS:
-        raise ContractError(f'trajectory of {len(msg.points)} points is above the limit of '
-                            f'{MAX_TRAJECTORY_POINTS} points')
     j = len(names)
-    n = len(msg.points)
-    t = np.empty(n)
-    pos = np.empty((n, j))
-    have = {'velocities': True, 'accelerations': True}
-    vel = np.empty((n, j))
-    acc = np.empty((n, j))
-    for i, p in enumerate(msg.points):
-        t[i] = duration_to_seconds(p.time_from_start)
-        if len(p.positions) != j:
-            raise ContractError(f'point {i}: {len(p.positions)} positions for {j} joints')
-        pos[i] = p.positions
-        for label, out in (('velocities', vel), ('accelerations', acc)):
-            values = getattr(p, label)
-            if len(values) == 0:
-                have[label] = False
-            elif len(values) != j:
-                raise ContractError(f'point {i}: {len(values)} {label} for {j} joints')
-            elif have[label]:
-                out[i] = values
+    out = {}
+    for label in _LABELS:
+        lengths = points.lengths[label]
+        bad = np.flatnonzero((lengths != j) & ((lengths != 0) | (label == 'positions')))
+        if bad.size:
+            i = int(bad[0])
+            raise ContractError(f'point {i}: {lengths[i]} {label} for {j} joints')
+        if label != 'positions' and np.any(lengths == 0):
+            out[label] = None
+        else:
+            out[label] = points.values[label][:, order]
     if require_increasing:
         bad = np.flatnonzero(np.diff(t) <= 0)
         if bad.size:
             k = int(bad[0]) + 1
             raise ContractError(f'time_from_start not strictly increasing at point {k} '
                                 f'({t[k]:.9f} s after {t[k - 1]:.9f} s)')
-    return JointTrajectoryArrays(
-        names=tuple(names), t=t, positions=pos[:, order],
-        velocities=vel[:, order] if have['velocities'] else None,
-        accelerations=acc[:, order] if have['accelerations'] else None)
+    return JointTrajectoryArrays(names=tuple(names), t=t, **out)

@@ -98,3 +98,40 @@ def test_diagnostics_builder():
     arr = diagnostic_array(Header().stamp, [status])
     assert arr.status[0].level == ERROR
     assert status_values(arr.status[0]) == {'rms': '1.5e-05', 'n': '3'}
+
+
+@pytest.mark.parametrize('have', ['pva', 'pv', 'p'])
+def test_serialized_decoder_equals_the_message_decoder(have):
+    from rclpy.serialization import serialize_message
+
+    from roboturb_msgs_py.trajectory import trajectory_from_serialized
+    rng = np.random.default_rng(4)
+    n = 37
+    t = np.cumsum(rng.uniform(0.001, 0.5, n))
+    q = rng.normal(size=(n, 7))
+    traj = JointTrajectoryArrays(JOINT_NAMES, t, q, rng.normal(size=(n, 7)) if 'v' in have
+                                 else None, rng.normal(size=(n, 7)) if 'a' in have else None)
+    msg = arrays_to_trajectory(traj, Header(frame_id='roboturb_base'))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1234, 5678
+    msg.joint_names = list(JOINT_NAMES[::-1])           # any order on the wire
+    for p in msg.points:
+        p.positions = p.positions[::-1]
+        if 'v' in have:
+            p.velocities = p.velocities[::-1]
+        if 'a' in have:
+            p.accelerations = p.accelerations[::-1]
+    stamp, got = trajectory_from_serialized(serialize_message(msg), JOINT_NAMES)
+    want = trajectory_to_arrays(msg, JOINT_NAMES)
+    assert stamp == (1234, 5678)
+    np.testing.assert_array_equal(got.t, want.t)
+    np.testing.assert_array_equal(got.positions, q)
+    for label in ('velocities', 'accelerations'):
+        a, b = getattr(got, label), getattr(want, label)
+        assert (a is None) == (b is None)
+        if a is not None:
+            np.testing.assert_array_equal(a, b)
+    msg.points[5].time_from_start = msg.points[4].time_from_start
+    with pytest.raises(ContractError, match='not strictly increasing at point 5'):
+        trajectory_from_serialized(serialize_message(msg), JOINT_NAMES)
+    with pytest.raises(ContractError, match='truncated'):
+        trajectory_from_serialized(serialize_message(msg)[:500], JOINT_NAMES)

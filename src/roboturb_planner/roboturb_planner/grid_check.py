@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 from scipy import ndimage
 
@@ -76,3 +78,33 @@ def check_and_fill(P: np.ndarray, max_hole_fraction: float = 0.05, max_hole_poin
                         f'{int(r.max()) + 1} and columns {int(c.min())}-{int(c.max()) + 1} are '
                         'turned over or degenerate (rows or columns cross)')
     return P, warnings
+
+
+def border_erosion(P: np.ndarray, threshold: float) -> Optional[str]:
+    """A warning when the grid's border dips below a smooth surface by more than ``threshold``.
+
+    The reference surface is built from the border (Coons, §2.2), so a crater that reaches the
+    border makes the reference itself eroded and the region too shallow. The border points are
+    compared with a least-squares cubic in the grid's mean plane (a sound blade over a scan
+    region is smooth to far better than a crater's depth). None when the border looks sound.
+    """
+    m, n = P.shape[:2]
+    ring = np.concatenate([P[0], P[-1], P[1:-1, 0], P[1:-1, -1]])
+    ring = ring[np.isfinite(ring).all(axis=1)]
+    if len(ring) < 20:
+        return None
+    c = ring.mean(axis=0)
+    _, _, vt = np.linalg.svd(ring - c, full_matrices=False)
+    local = (ring - c) @ vt.T
+    x, y = (local[:, k] / max(np.ptp(local[:, k]), 1e-12) for k in range(2))
+    z = local[:, 2]
+    A = np.column_stack([x ** i * y ** j for i in range(4) for j in range(4 - i)])
+    coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+    dev = np.abs(z - A @ coef)
+    worst = float(dev.max())
+    if worst <= threshold:
+        return None
+    return (f'the grid border deviates up to {worst * 1e3:.2f} mm from a smooth surface: the '
+            'erosion may reach the edge of the scan, where the reference surface is built '
+            f'(Coons, from the border); the region and layers may be too shallow. Scan a region '
+            f'that surrounds the crater ({m} x {n} grid)')

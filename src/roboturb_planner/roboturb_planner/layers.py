@@ -39,6 +39,9 @@ class Layer:
         return self.boundary.loops
 
 
+INSIDE_WORK = 2_000_000     # point-vertex tests per contains_points call (~10 ms)
+
+
 def inside(loops: list[Loop], uv: np.ndarray) -> np.ndarray:
     """Points of the (u, v) plane inside the boundary (even-odd over the loops)."""
     uv = np.asarray(uv, dtype=float)
@@ -47,8 +50,13 @@ def inside(loops: list[Loop], uv: np.ndarray) -> np.ndarray:
         poly = lp.poly_uv if lp.poly_uv is not None else lp.uv
         lo, hi = poly.min(axis=0), poly.max(axis=0)
         near = np.flatnonzero(np.all((uv >= lo) & (uv <= hi), axis=1))
-        if near.size:
-            count[near] += MplPath(poly).contains_points(uv[near])
+        path = MplPath(poly)
+        # in chunks: matplotlib holds the interpreter lock for a whole call, and the node's
+        # parameter services must answer while a plan is computed
+        chunk = max(1, INSIDE_WORK // max(len(poly), 1))
+        for k in range(0, near.size, chunk):
+            part = near[k:k + chunk]
+            count[part] += path.contains_points(uv[part])
     return count % 2 == 1
 
 

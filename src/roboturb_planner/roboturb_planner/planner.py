@@ -18,7 +18,7 @@ from roboturb_msgs_py.params import param, specs_of, validate_values
 
 from .bezier import BezierNetwork
 from .coons import reference_surface
-from .grid_check import PlanError, check_and_fill
+from .grid_check import PlanError, border_erosion, check_and_fill
 from .intersection import Intersection
 from .layers import Layer, inside, layer_boundary, plan_layers
 from .paths import PathSettings, iso_path, oriented_normals, parallel_paths
@@ -111,6 +111,9 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
     p.validate()
     t0 = time.perf_counter()
     P, warnings = check_and_fill(grid, p.max_hole_fraction, p.max_hole_points)
+    edge = border_erosion(P, p.erosion_threshold)
+    if edge:
+        warnings.append(edge)
     S_e = BezierNetwork.from_grid(P)
     S_r = reference_surface(P)
     outward = np.asarray(p.outward, dtype=float) / np.linalg.norm(p.outward)

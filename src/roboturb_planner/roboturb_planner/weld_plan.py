@@ -31,6 +31,7 @@ class TimingSettings:
     transit_step: float = 0.005     # m between transit samples
     delta: float = 1e-4             # chord tolerance, m (eq. 2.1)
     max_step: float = 0.01          # longest step on a straight stretch, m
+    max_axis_rate: float = 0.5      # rad/s, fastest turn of the torch axis off the bead
 
 
 @dataclass
@@ -77,35 +78,58 @@ def _frames(S: BezierNetwork, uv: np.ndarray, outward: np.ndarray):
     return d.S, -n_out, t
 
 
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle (rad) between unit vectors a and b (rows)."""
+    return np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0))
+
+
+def _segment_frames(S: BezierNetwork, segs: list[_Segment], k: int, outward: np.ndarray):
+    """Points, torch axes and directions of segment k (computed once and kept on it)."""
+    seg = segs[k]
+    if seg.frames is not None:
+        return seg.frames
+    if seg.kind == KIND_RETURN and k > 0 and segs[k - 1].frames is not None:
+        # the return retraces its weld exactly, with the weld's directions
+        P, n_in, t_dir = (a[::-1].copy() for a in segs[k - 1].frames)
+    else:
+        P, n_in, t_dir = _frames(S, seg.uv, outward)
+    if seg.fixed_t is not None:
+        t_dir = seg.fixed_t - (n_in @ seg.fixed_t)[:, None] * n_in
+        t_dir /= np.linalg.norm(t_dir, axis=1)[:, None]
+    seg.frames = (P, n_in, t_dir)
+    return seg.frames
+
+
 def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np.ndarray,
               outward: np.ndarray, timing: TimingSettings) -> np.ndarray:
     """Samples of consecutive segments with times (lead-in, dwell at each segment change).
 
-    Returns keep the directions of their weld; transits blend the direction of the previous
-    segment's end into the next segment's start, so the torch never spins.
+    Returns keep the directions of their weld; transits blend the torch axis and direction of
+    the previous segment's end into the next segment's start, so the torch never jumps or spins,
+    and take at least the time to turn at ``max_axis_rate``.
     """
     parts = []
     time = timing.lead_in
-    prev_end = None
+    prev_end = prev_n = None
     for k, seg in enumerate(segs):
-        if seg.kind == KIND_RETURN and k > 0 and segs[k - 1].frames is not None:
-            # the return retraces its weld exactly, with the weld's directions
-            P, n_in, t_dir = (a[::-1].copy() for a in segs[k - 1].frames)
-        else:
-            P, n_in, t_dir = _frames(S, seg.uv, outward)
-        if seg.fixed_t is not None:
-            t_dir = seg.fixed_t - (n_in @ seg.fixed_t)[:, None] * n_in
-            t_dir /= np.linalg.norm(t_dir, axis=1)[:, None]
-        seg.frames = (P, n_in, t_dir)
-        if seg.kind == KIND_RETURN or seg.fixed_t is not None:
-            pass
-        elif seg.kind == KIND_TRANSIT and k > 0:
-            t0 = segs[k - 1].t_dir[-1]
-            t1 = _frames(S, segs[k + 1].uv[:3], outward)[2][0] if k + 1 < len(segs) else t0
+        P, n_in, t_dir = _segment_frames(S, segs, k, outward)
+        if seg.kind == KIND_TRANSIT and k > 0:
+            # blend the torch axis and direction from the previous segment's end into the next
+            # segment's start: no jump of the torch at either end of the transit
+            n0, t0 = segs[k - 1].frames[1][-1], segs[k - 1].t_dir[-1]
+            if k + 1 < len(segs):
+                _, n_next, t_next = _segment_frames(S, segs, k + 1, outward)
+                n1, t1 = n_next[0], t_next[0]
+            else:
+                n1, t1 = n0, t0
             w = np.linspace(0.0, 1.0, len(P) + 2)[1:-1, None]
-            t_dir = (1 - w) * t0 + w * t1
-            t_dir -= np.sum(t_dir * n_in, axis=1)[:, None] * n_in
+            n_in = (1 - w) * n0 + w * n1
+            n_in /= np.linalg.norm(n_in, axis=1)[:, None]
+            if seg.fixed_t is None:
+                t_dir = (1 - w) * t0 + w * t1
+            t_dir = t_dir - np.sum(t_dir * n_in, axis=1)[:, None] * n_in
             t_dir /= np.linalg.norm(t_dir, axis=1)[:, None]
+            seg.frames = (P, n_in, t_dir)
         seg.t_dir = t_dir
         P = P + offset_vec
         a = np.zeros(len(P), dtype=PLAN_DTYPE)
@@ -115,11 +139,16 @@ def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np
         a['layer'], a['bead'], a['kind'] = layer, seg.bead, seg.kind
         if prev_end is not None:
             gap = np.linalg.norm(P[0] - prev_end)
-            time += timing.dwell if gap < 1e-9 else gap / seg.speed
+            turn = _angle(prev_n, n_in[0])
+            time += timing.dwell if gap < 1e-9 else max(gap / seg.speed,
+                                                         turn / timing.max_axis_rate)
         steps = np.linalg.norm(np.diff(P, axis=0), axis=1) / seg.speed
+        if seg.kind == KIND_TRANSIT:
+            # off the bead the torch may slow down so that it turns at most max_axis_rate
+            steps = np.maximum(steps, _angle(n_in[:-1], n_in[1:]) / timing.max_axis_rate)
         a['t'] = time + np.concatenate([[0.0], np.cumsum(steps)])
         time = float(a['t'][-1])
-        prev_end = P[-1]
+        prev_end, prev_n = P[-1], n_in[-1]
         parts.append(a)
     return np.concatenate(parts) if parts else np.zeros(0, dtype=PLAN_DTYPE)
 

@@ -54,26 +54,29 @@ class Limits:
 
 
 def segment_coefficients(t0, q0, v0, a0, t1, q1, v1, a1, order: int) -> np.ndarray:
-    """Polynomial coefficients (6, ...), ascending powers of (t - t0), of segments: quintic
+    """Polynomial coefficients (..., 6, n), ascending powers of (t - t0), of segments: quintic
     (order 5) matching q, v, a at both ends, cubic (3) matching q, v, linear (1).
 
-    q0 ... a1 are (n,) for one segment or (S, n) for S segments (t0, t1 then (S, 1)).
+    q0 ... a1 are (n,) for one segment, giving (6, n), or (S, n) for S segments (t0, t1 then
+    (S, 1)), giving (S, 6, n).
     """
     T = np.asarray(t1, float) - np.asarray(t0, float)
     q0, v0, a0, q1, v1, a1 = (np.asarray(x, float) for x in (q0, v0, a0, q1, v1, a1))
-    c = np.zeros((6,) + np.broadcast_shapes(q0.shape, np.shape(T)))
+    shape = np.broadcast_shapes(q0.shape, np.shape(T))
+    c = np.zeros(shape[:-1] + (6,) + shape[-1:])
     if order == 1:
-        c[0], c[1] = q0, (q1 - q0) / T
+        c[..., 0, :], c[..., 1, :] = q0, (q1 - q0) / T
     elif order == 3:
-        c[0], c[1] = q0, v0
-        c[2] = (3 * (q1 - q0) - (2 * v0 + v1) * T) / T ** 2
-        c[3] = (2 * (q0 - q1) + (v0 + v1) * T) / T ** 3
+        c[..., 0, :], c[..., 1, :] = q0, v0
+        c[..., 2, :] = (3 * (q1 - q0) - (2 * v0 + v1) * T) / T ** 2
+        c[..., 3, :] = (2 * (q0 - q1) + (v0 + v1) * T) / T ** 3
     else:
-        c[0], c[1], c[2] = q0, v0, a0 / 2
+        c[..., 0, :], c[..., 1, :], c[..., 2, :] = q0, v0, a0 / 2
         h = q1 - q0
-        c[3] = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
-        c[4] = (-30 * h + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
-        c[5] = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T ** 2) / (2 * T ** 5)
+        c[..., 3, :] = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
+        c[..., 4, :] = (-30 * h + (14 * v1 + 16 * v0) * T
+                        + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
+        c[..., 5, :] = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T ** 2) / (2 * T ** 5)
     return c
 
 
@@ -92,27 +95,60 @@ class Plan:
         return float(self.times[-1])
 
 
-def build_plan(t_start: float, q_now, qd_now, qdd_now, t: np.ndarray, q: np.ndarray,
-               qd: Optional[np.ndarray], qdd: Optional[np.ndarray]) -> Plan:
-    """Segments from the current state (at t_start) through every point (absolute times t);
-    points at or before t_start are already passed. Vectorized over the segments.
+@dataclass
+class Prepared:
+    """A validated trajectory whose segments between its points are computed (absolute times):
+    times (N + 1,), coeffs (N, 6, n); slot k of both is filled in by :func:`commit_plan` with
+    the segment from the state at acceptance to point k.
     """
-    n = q.shape[1]
+
+    times: np.ndarray
+    coeffs: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    order: int
+
+
+def prepare_plan(t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
+                 qdd: Optional[np.ndarray]) -> Prepared:
+    """The segments between consecutive points (absolute times t), vectorized; the work of
+    acceptance that does not depend on the current state.
+    """
     order = 5 if (qd is not None and qdd is not None) else (3 if qd is not None else 1)
     V = qd if qd is not None else np.zeros_like(q)
     A = qdd if qdd is not None else np.zeros_like(q)
-    keep = np.flatnonzero(t > t_start + 1e-12)
-    if keep.size == 0:
-        c = segment_coefficients(t_start, q_now, np.zeros(n), np.zeros(n), t_start + 1e-3,
-                                 q[-1], np.zeros(n), np.zeros(n), 5)
-        return Plan(np.array([t_start, t_start + 1e-3]), c[None], np.asarray(q[-1], float))
-    T = np.concatenate([[t_start], t[keep]])
-    Q = np.vstack([np.asarray(q_now, float)[None], q[keep]])
-    Vs = np.vstack([np.asarray(qd_now, float)[None], V[keep]])
-    As = np.vstack([np.asarray(qdd_now, float)[None], A[keep]])
-    coeffs = segment_coefficients(T[:-1, None], Q[:-1], Vs[:-1], As[:-1], T[1:, None], Q[1:],
-                                  Vs[1:], As[1:], order)
-    return Plan(T, np.ascontiguousarray(np.moveaxis(coeffs, 0, 1)), np.asarray(q[-1], float))
+    n = q.shape[1]
+    coeffs = np.empty((len(t), 6, n))
+    if len(t) > 1:
+        coeffs[1:] = segment_coefficients(t[:-1, None], q[:-1], V[:-1], A[:-1], t[1:, None],
+                                          q[1:], V[1:], A[1:], order)
+    return Prepared(np.concatenate([[np.nan], t]), coeffs, q, V, A, order)
+
+
+def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
+    """The plan from the state at t_now: a segment from it to the first point after t_now,
+    then the prepared segments (views, no copy). Points at or before t_now are passed.
+    """
+    t = p.times[1:]
+    k = int(np.searchsorted(t, t_now + 1e-12, side='right'))
+    n = p.q.shape[1]
+    if k == len(t):
+        c = segment_coefficients(t_now, q_now, np.zeros(n), np.zeros(n), t_now + 1e-3,
+                                 p.q[-1], np.zeros(n), np.zeros(n), 5)
+        return Plan(np.array([t_now, t_now + 1e-3]), c[None], p.q[-1].copy())
+    p.times[k] = t_now
+    p.coeffs[k] = segment_coefficients(t_now, q_now, qd_now, qdd_now, t[k], p.q[k], p.v[k],
+                                       p.a[k], p.order)
+    return Plan(p.times[k:], p.coeffs[k:], p.q[-1].copy())
+
+
+def build_plan(t_start: float, q_now, qd_now, qdd_now, t: np.ndarray, q: np.ndarray,
+               qd: Optional[np.ndarray], qdd: Optional[np.ndarray]) -> Plan:
+    """Segments from the current state (at t_start) through every point (absolute times t);
+    points at or before t_start are already passed.
+    """
+    return commit_plan(prepare_plan(t, q, qd, qdd), t_start, q_now, qd_now, qdd_now)
 
 
 @njit(cache=True)
@@ -328,14 +364,25 @@ class JointDriver:
         """Replace the current motion (joint_trajectory_controller semantics); ``start`` is the
         absolute simulated time of time_from_start = 0 (None: now).
         """
+        self.commit(self.prepare(names, t, q, qd, qdd, start))
+
+    def prepare(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None
+                ) -> Prepared:
+        """Validate and compute a trajectory's segments (raises TrajectoryRejected); this
+        reads the state only for the checks, so it may run beside :meth:`advance`.
+        """
         start = self.t if start is None else start
         t = np.asarray(t, float)
         q = np.asarray(q, float)
         qd = None if qd is None else np.asarray(qd, float)
         qdd = None if qdd is None else np.asarray(qdd, float)
         self.validate(names, t, q, qd, start)
+        return prepare_plan(start + t, q, qd, qdd)
+
+    def commit(self, prepared: Prepared) -> None:
+        """Make a prepared trajectory the current motion, from the reference state now."""
         ref_q, ref_v, ref_a = self.reference()
-        self.plan = build_plan(self.t, ref_q, ref_v, ref_a, start + t, q, qd, qdd)
+        self.plan = commit_plan(prepared, self.t, ref_q, ref_v, ref_a)
         self.state = EXECUTING
         self.last_error = ''
         self.max_err[:] = 0.0

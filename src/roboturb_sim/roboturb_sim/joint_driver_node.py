@@ -12,6 +12,7 @@ tracking error and real-time factor on /diagnostics.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ from roboturb_description.model import (
     roboturb_model,
 )
 from roboturb_description.urdf import urdf_from_model
-from roboturb_msgs_py import JOINT_NAMES, ContractError, trajectory_to_arrays
+from roboturb_msgs_py import JOINT_NAMES, ContractError
 from roboturb_msgs_py.diagnostics import ERROR, OK
 from roboturb_msgs_py.joint_state import make_joint_state
 from roboturb_msgs_py.names import (
@@ -45,10 +46,20 @@ from roboturb_msgs_py.names import (
 from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
-from roboturb_msgs_py.trajectory import duration_to_seconds
+from roboturb_msgs_py.trajectory import trajectory_from_serialized
 
 from .driver import FAULT, DriverSettings, JointDriver, Limits, TrajectoryRejected
 from .dynamics import roboturb_model as roboturb_dynamics
+
+
+def _raise_priority() -> None:
+    """Give the control tick's thread a higher scheduling priority where allowed (a real-time
+    controller's loop would run at real-time priority); silently keep it otherwise.
+    """
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
+    except (OSError, AttributeError):
+        pass
 
 
 @dataclass
@@ -82,11 +93,14 @@ class JointDriverNode(Node):
         # large trajectory never stalls joint_states; the lock orders tick and acceptance
         self.lock = threading.Lock()
         self.tick_group = MutuallyExclusiveCallbackGroup()
+        # raw: decoded by trajectory_from_serialized, which never holds the interpreter lock
+        # for long (rclpy's deserialization of a 100 000-point message holds it ~1 s)
         self.create_subscription(JointTrajectory, DRIVER_COMMAND_PRIVATE, self.on_trajectory,
-                                 command_qos())
+                                 command_qos(), raw=True)
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
         self.create_service(Trigger, SERVICE_START, self.on_start)
-        self.wall0 = time.monotonic()
+        self.wall0 = self.last_tick = time.monotonic()
+        self.ticks, self.max_gap = 0, 0.0
         self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
                                        callback_group=self.tick_group)
         self.create_timer(1.0, self.report)
@@ -102,23 +116,31 @@ class JointDriverNode(Node):
             self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
                                            callback_group=self.tick_group)
 
-    def sim_time_of(self, stamp) -> Optional[float]:
-        """Simulated time of a ROS stamp (None for a zero stamp: 'now')."""
-        if stamp.sec == 0 and stamp.nanosec == 0:
+    def sim_time_of(self, stamp: tuple[int, int]) -> Optional[float]:
+        """Simulated time of a ROS stamp (sec, nanosec); None for a zero stamp: 'now'."""
+        if stamp == (0, 0):
             return None
         wall_now = self.get_clock().now().nanoseconds * 1e-9
-        dt_wall = duration_to_seconds(stamp) - wall_now
+        dt_wall = stamp[0] + stamp[1] * 1e-9 - wall_now
         return self.driver.t + dt_wall * self.params['time_scale']
 
-    def on_trajectory(self, msg: JointTrajectory) -> None:
-        guarded(self.diag, 'trajectory')(self._accept)(msg)
+    def on_trajectory(self, raw: bytes) -> None:
+        guarded(self.diag, 'trajectory')(self._accept)(raw)
 
-    def _accept(self, msg: JointTrajectory) -> None:
+    def _accept(self, raw: bytes) -> None:
         try:
-            arr = trajectory_to_arrays(msg, JOINT_NAMES)      # decoded outside the lock
+            # decoding and the segments outside the lock; only the first segment inside it
+            t0 = time.monotonic()
+            stamp, arr = trajectory_from_serialized(raw, JOINT_NAMES)
+            t1 = time.monotonic()
+            prepared = self.driver.prepare(arr.names, arr.t, arr.positions, arr.velocities,
+                                           arr.accelerations, self.sim_time_of(stamp))
+            t2 = time.monotonic()
             with self.lock:
-                self.driver.accept(arr.names, arr.t, arr.positions, arr.velocities,
-                                   arr.accelerations, self.sim_time_of(msg.header.stamp))
+                self.driver.commit(prepared)
+            self.get_logger().debug(f'accepted in {(t1 - t0) * 1e3:.0f} ms (decode) + '
+                                    f'{(t2 - t1) * 1e3:.0f} ms (segments) + '
+                                    f'{(time.monotonic() - t2) * 1e3:.0f} ms (commit)')
         except (ContractError, TrajectoryRejected) as e:
             self.diag.last_error = f'trajectory rejected: {e}'
             self.report()
@@ -130,6 +152,15 @@ class JointDriverNode(Node):
     def tick(self) -> None:
         d = self.driver
         before = d.state
+        now = time.monotonic()
+        gap = now - self.last_tick
+        self.last_tick = now
+        if self.ticks == 0:
+            _raise_priority()
+        if gap > 3.0 / self.params['publish_rate'] and self.ticks > 0:
+            self.max_gap = max(self.max_gap, gap)
+            self.get_logger().warning(f'joint_states gap of {gap * 1e3:.0f} ms')
+        self.ticks += 1
         try:
             with self.lock:
                 d.advance(self.params['time_scale'] / self.params['publish_rate'])
@@ -151,7 +182,7 @@ class JointDriverNode(Node):
         wall = time.monotonic() - self.wall0
         values = {'sim_time_s': d.t, 'real_time_factor': d.t / wall if wall > 0 else 0.0,
                   'tracking_error_max': float(d.max_err.max()),
-                  'tracking_error_rms': d.rms_error}
+                  'tracking_error_rms': d.rms_error, 'max_publish_gap_ms': self.max_gap * 1e3}
         level = ERROR if d.state == FAULT else OK
         self.diag.report(level, f'{d.state}' + (f': {d.last_error}' if d.last_error else ''),
                          values, state=d.state)

@@ -1,0 +1,254 @@
+"""Safe execution and nodes that survive faults and bad input (contract v2), over real DDS."""
+
+import signal
+import time
+
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory
+
+from roboturb_description.model import initial_configuration, limit_arrays, roboturb_model
+from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
+from roboturb_msgs_py.layout import PLAN_DTYPE
+from roboturb_msgs_py.plan import plan_to_cloud
+from roboturb_msgs_py.qos import joint_states_qos, latched_qos
+
+Q0 = np.array(initial_configuration(roboturb_model()))
+
+
+def _value(v):
+    if isinstance(v, bool):
+        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
+    if isinstance(v, int):
+        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
+    if isinstance(v, float):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+    return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+
+
+def _set(probe, node, name, value, procs=()):
+    cli = probe.node.create_client(SetParameters, f'/{node}/set_parameters')
+    probe.spin_until(cli.service_is_ready, 60, f'/{node}/set_parameters', procs)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name,
+                                                                     value=_value(value))]))
+    probe.spin_until(fut.done, 30, f'setting {node}.{name}', procs)
+    return fut.result().results[0]
+
+
+def _stamps(probe):
+    """(publisher stamp s, positions) of every joint_states message (deep history: a busy
+    probe must not drop samples and see gaps that are not there)."""
+    out = []
+    qos = joint_states_qos()
+    qos.depth = 2000
+    probe.node.create_subscription(
+        JointState, 'joint_states',
+        lambda m: out.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                              np.array(m.position))), qos)
+    return out
+
+
+def _move(goal, t_end=2.0, n=2):
+    z = np.zeros((n, 7))
+    t = np.linspace(t_end / n, t_end, n)
+    q = Q0 + (goal - Q0) * (t / t_end)[:, None]
+    vel = None if n == 2 else np.gradient(q, t, axis=0)
+    if vel is not None:
+        vel[-1] = 0.0                       # the driver requires a stop at the end
+    return arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, t, q, vel, None if vel is None
+                                                      else z), Header())
+
+
+def test_two_graphs_side_by_side_in_two_namespaces(graph, probe):
+    plans = {'/cell_a': [], '/cell_b': []}
+    procs = []
+    for ns, depth in (('/cell_a', 0.016), ('/cell_b', 0.010)):
+        procs.append(graph.ros_run('roboturb_sim', 'surface_measurement_node',
+                                   ['--ros-args', '-r', f'__ns:={ns}', '-p',
+                                    f'crater_depth:={depth}'], name=f'sm{ns[-2:]}'))
+        procs.append(graph.ros_run('roboturb_planner', 'planner_node',
+                                   ['--ros-args', '-r', f'__ns:={ns}'], name=f'pl{ns[-2:]}'))
+        probe.node.create_subscription(PointCloud2, f'{ns}/roboturb/plan', plans[ns].append,
+                                       latched_qos())
+    probe.spin_until(lambda: all(plans.values()), 240, 'both plans', procs)
+    from roboturb_msgs_py import cloud_to_plan
+    layers = {ns: int(cloud_to_plan(p[-1])['layer'].max()) for ns, p in plans.items()}
+    assert layers == {'/cell_a': 6, '/cell_b': 4}      # ceil(16 / 3) and ceil(10 / 3)
+
+
+def test_driver_killed_mid_motion_and_restarted_holds_still(graph, probe):
+    js = _stamps(probe)
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node', name='driver')
+    probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    goal = Q0 + np.array([0.1, 0.0, 0.3, -0.3, 0.2, 0.0, 0.2])
+    cmd.publish(_move(goal, 20.0, 200))
+    probe.spin_until(lambda: np.abs(js[-1][1] - Q0).max() > 0.02, 30, 'the motion', [drv])
+    drv.proc.send_signal(signal.SIGKILL)
+    drv.proc.wait(10)
+    js.clear()
+    again = graph.ros_run('roboturb_sim', 'joint_driver_node', name='driver_again')
+    probe.spin_until(lambda: len(js) > 5, 60, 'joint_states after the restart', [again])
+    probe.spin_for(4.0)
+    q = np.array([p for _, p in js])
+    assert np.abs(q - q[0]).max() <= 1e-5, 'the restarted driver moved without a command'
+
+
+def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(graph, probe):
+    js = _stamps(probe)
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
+    probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    goal = Q0 + np.array([0.05, 0.0, 0.1, -0.1, 0.1, 0.0, 0.1])
+    big = _move(goal, 1000.0, 100_000)
+    start = len(js)
+    cmd.publish(big)
+    probe.spin_for(8.0)
+    t = np.array([s for s, _ in js[start:]])
+    gaps = np.diff(t)
+    assert len(t) > 500
+    # measured here (2 cores): 35-50 ms, against 350 ms before the raw subscription and the
+    # split acceptance; what remains is the middleware's copy of the 20 MB message while the
+    # test process sends it (see the README). The contract's 3 periods hold for any plan-sized
+    # trajectory (test_driver_holds_still...: 1.5k points).
+    assert gaps.max() <= 0.060, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
+                                 + drv.output()[-3000:])
+    assert np.abs(js[-1][1] - Q0).max() > 1e-4     # and the trajectory was accepted
+
+
+def test_parameters_answer_within_100_ms_during_a_plan(graph, probe):
+    sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
+                       ['--ros-args', '-p', 'spacing:=0.0025'])
+    pl = graph.ros_run('roboturb_planner', 'planner_node')
+    cli = probe.node.create_client(GetParameters, '/planner/get_parameters')
+    probe.spin_until(cli.service_is_ready, 60, '/planner/get_parameters', [sm, pl])
+    from diagnostic_msgs.msg import DiagnosticArray
+    states = []
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: states.extend(
+        {kv.key: kv.value for kv in s.values}.get('state') for s in m.status
+        if s.name.lstrip('/') == 'planner'), 10)
+    _set(probe, 'planner', 'dc', 0.0065, [pl])          # a new plan starts on the worker
+    latencies = []
+    deadline = time.monotonic() + 60
+    while 'idle' not in states[-1:] and time.monotonic() < deadline:
+        t0 = time.monotonic()
+        fut = cli.call_async(GetParameters.Request(names=['dc']))
+        probe.spin_until(fut.done, 5, 'get dc', [pl])
+        latencies.append(time.monotonic() - t0)
+        probe.spin_for(0.05)
+    assert 'planning' in states, states[-5:]
+    assert len(latencies) >= 5
+    assert max(latencies) <= 0.100, f'slowest parameter answer {max(latencies) * 1e3:.0f} ms'
+
+
+def _plan_cloud(t):
+    plan = np.zeros(len(t), PLAN_DTYPE)
+    plan['layer'] = 1
+    plan['nz'] = -1.0
+    plan['tx'] = 1.0
+    plan['x'] = 0.3
+    plan['t'] = t
+    return plan
+
+
+@pytest.mark.parametrize('case', ['negative t', 't beyond a Duration'])
+def test_bad_plans_are_reported_and_the_ik_stays_up(graph, probe, case):
+    import array
+    ik = graph.ros_run('roboturb_ik', 'ik_node', ['--ros-args', '-p', "output_dir:=''", '-p',
+                                                   'layers:=[1]'])
+    pub = probe.node.create_publisher(PointCloud2, '/roboturb/plan', latched_qos())
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'the IK subscription', [ik])
+    t = np.arange(10) * 1.0
+    if case == 'negative t':
+        plan = _plan_cloud(t)
+        msg = plan_to_cloud(plan, Header(frame_id='roboturb_base'))
+        raw = np.frombuffer(bytes(msg.data), PLAN_DTYPE).copy()
+        raw['t'][0] = -1.0                       # as a foreign publisher might send it
+        msg.data = array.array('B', raw.tobytes())
+        text = "'t' = -1.0 is negative at point 0"
+    else:
+        msg = plan_to_cloud(_plan_cloud(t * 1e9), Header(frame_id='roboturb_base'))
+        text = 'does not fit a Duration'
+    probe.got['diag'].clear()
+    pub.publish(msg)
+    probe.spin_until(lambda: any(text in m for m in probe.diag_text('ik')), 60,
+                     f'the IK to report: {text}', [ik])
+    probe.spin_for(1.0)
+    assert ik.alive() and not probe.got['traj']
+
+
+@pytest.mark.parametrize('node, exe, name, value, reason', [
+    ('surface_measurement', ('roboturb_sim', 'surface_measurement_node'), 'grid_file',
+     '/nonexistent.npy', 'does not exist'),
+    ('surface_measurement', ('roboturb_sim', 'surface_measurement_node'), 'spacing', 1e-4,
+     'above the limit'),
+    ('planner', ('roboturb_planner', 'planner_node'), 'delta', 0.009,
+     'must be smaller than dc'),
+    ('planner', ('roboturb_planner', 'planner_node'), 'csv_path', '/proc/x/plan.csv',
+     'cannot be created'),
+    ('ik', ('roboturb_ik', 'ik_node'), 'publish_layer', 3, 'not among layers'),
+    ('ik', ('roboturb_ik', 'ik_node'), 'scene_file', '/nonexistent.yaml', 'cannot be read'),
+    ('joint_driver', ('roboturb_sim', 'joint_driver_node'), 'controller', 'fast',
+     "must be 'linearizing' or 'pd'"),
+])
+def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, exe, name, value,
+                                                     reason):
+    p = graph.ros_run(*exe)
+    r = _set(probe, node, name, value, [p])
+    assert not r.successful and reason in r.reason, r.reason
+    assert p.alive()
+
+
+def test_stop_while_idle_then_start_returns_to_idle(graph, probe):
+    from std_srvs.srv import Trigger
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
+    for service in ('stop', 'start'):
+        cli = probe.node.create_client(Trigger, f'/joint_driver/{service}')
+        probe.spin_until(cli.service_is_ready, 60, service, [drv])
+        fut = cli.call_async(Trigger.Request())
+        probe.spin_until(fut.done, 10, service, [drv])
+        assert fut.result().success, fut.result().message
+    probe.got['diag'].clear()
+    probe.spin_until(lambda: any(m.startswith('idle') for m in probe.diag_text('joint_driver')),
+                     10, 'the driver idle again', [drv])
+
+
+@pytest.mark.parametrize('exe', [('roboturb_sim', 'surface_measurement_node'),
+                                 ('roboturb_planner', 'planner_node'),
+                                 ('roboturb_ik', 'ik_node'),
+                                 ('roboturb_sim', 'joint_driver_node')])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_nodes_exit_0_on_sigint_and_sigterm(graph, probe, exe, sig):
+    p = graph.ros_run(*exe)
+    probe.spin_until(lambda: any(exe[1].replace('_node', '') in m for a in probe.got['diag']
+                                 for s in a.status for m in [s.name]), 60, 'the node up', [p])
+    p.proc.send_signal(sig)
+    assert p.proc.wait(15) == 0, p.output()[-2000:]
+
+
+def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, probe):
+    """A plan 1000 times too fast: the IK slows it down to the limits and says so."""
+    lim = limit_arrays(roboturb_model())
+    ik = graph.ros_run('roboturb_ik', 'ik_node', ['--ros-args', '-p', "output_dir:=''", '-p',
+                                                   'layers:=[1]'])
+    pub = probe.node.create_publisher(PointCloud2, '/roboturb/plan', latched_qos())
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'the IK subscription', [ik])
+    n = 200
+    plan = _plan_cloud(2.0 + np.arange(n) * 1e-4)     # 1 mm in 0.1 ms: 10 m/s
+    plan['y'] = 0.1 + np.arange(n) * 0.001
+    plan['z'] = -0.25
+    pub.publish(plan_to_cloud(plan, Header(frame_id='roboturb_base')))
+    probe.spin_until(lambda: probe.got['traj'], 120, 'the trajectory', [ik])
+    from roboturb_msgs_py import trajectory_to_arrays
+    traj = trajectory_to_arrays(probe.got['traj'][-1], JOINT_NAMES)
+    assert np.all(np.abs(traj.velocities) <= lim['velocity'] + 1e-9)
+    assert np.all(np.abs(traj.accelerations) <= lim['acceleration'] + 1e-9)
+    assert traj.t[-1] > 10 * (plan['t'][-1] - plan['t'][0])
+    probe.spin_until(lambda: any('to respect the joint limits' in m
+                                 for m in probe.diag_text('ik')), 10, 'the slow-down report')
