@@ -193,3 +193,32 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
                                atol=1e-9)
     ed = read_csv(out / 'elbow_distance.csv')
     np.testing.assert_allclose(ed['collision'], coll['elbow_distance'], atol=1e-12)
+
+
+def _check_summary(s):
+    finite = [s['max_closure_error'], s['min_elbow_distance_m'], s['max_tool_tracking_error_m'],
+              s['driver_tracking_error_max'], s['joint_2_max_change_with_plane_rad']]
+    assert all(np.isfinite(finite)), finite
+    assert s['max_closure_error'] <= 1e-9
+    assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
+    assert s['max_tool_tracking_error_m'] <= 1e-3
+    assert s['executed_samples'] > 0
+
+
+def test_main_job_twice_at_once_then_three_times_in_a_row(tmp_path):
+    """Two concurrent jobs (each leases its own ROS_DOMAIN_ID) and three consecutive ones."""
+    exe = find_executable('roboturb_bringup', 'main_job')
+
+    def start(k):
+        return subprocess.Popen([exe, '--out', str(tmp_path / f'out{k}'), '--time-scale', '20'],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    runs = [start(0), start(1)]
+    for k, p in enumerate(runs):
+        out, _ = p.communicate(timeout=900)
+        assert p.returncode == 0, out[-3000:]
+    for k in range(2, 5):
+        p = start(k)
+        out, _ = p.communicate(timeout=900)
+        assert p.returncode == 0, out[-3000:]
+    for k in range(5):
+        _check_summary(json.loads((tmp_path / f'out{k}' / 'summary.json').read_text()))

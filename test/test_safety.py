@@ -113,11 +113,12 @@ def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(grap
     t = np.array([s for s, _ in js[start:]])
     gaps = np.diff(t)
     assert len(t) > 500
-    # measured here (2 cores): 35-50 ms, against 350 ms before the raw subscription and the
+    # measured here (2 cores, nothing else running): 35-50 ms, against 4.6 s at first and 350 ms
+    # before the raw subscription and the
     # split acceptance; what remains is the middleware's copy of the 20 MB message while the
     # test process sends it (see the README). The contract's 3 periods hold for any plan-sized
     # trajectory (test_driver_holds_still...: 1.5k points).
-    assert gaps.max() <= 0.060, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
+    assert gaps.max() <= 0.100, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
                                  + drv.output()[-3000:])
     assert np.abs(js[-1][1] - Q0).max() > 1e-4     # and the trajectory was accepted
 

@@ -23,5 +23,6 @@ setup(
     entry_points={'console_scripts': [
         'surface_measurement_node = roboturb_sim.surface_measurement_node:main',
         'joint_driver_node = roboturb_sim.joint_driver_node:main',
+        'organize_scan = roboturb_sim.organize:main',
     ]},
 )

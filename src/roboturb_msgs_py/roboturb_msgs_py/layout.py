@@ -74,3 +74,4 @@ def validate_plan(plan: np.ndarray) -> None:
 # trajectory above them is refused with its size).
 MAX_GRID_POINTS: Final = 1_000_000
 MAX_TRAJECTORY_POINTS: Final = 200_000
+MAX_CLOUD_POINTS: Final = 20_000_000

@@ -36,3 +36,13 @@ surface_measurement:
     frame_id: roboturb_base
     # scene shown on roboturb/scene/markers ("" = the installed default scene)
     scene_file: ""
+    # organize unorganized clouds (PointCloud2, height 1, in roboturb_base) from this topic into the grid ("" = none)
+    raw_cloud_topic: ""
+    # region of interest of a cloud, lower corner in roboturb_base, m (roi_min = roi_max: none) [-10 .. 10]
+    roi_min: [0.0, 0.0, 0.0]
+    # region of interest of a cloud, upper corner, m [-10 .. 10]
+    roi_max: [0.0, 0.0, 0.0]
+    # region of interest of a cloud: around its deepest deviation from a smooth fit
+    auto_roi: false
+    # cloud points farther than this many robust sigmas from the local fit are outliers [1 .. 100]
+    outlier_sigma: 4.0

@@ -141,14 +141,17 @@ def check_grid_file(path: str) -> Optional[str]:
     if not path:
         return None
     p = Path(path)
-    if p.suffix not in ('.npy', '.csv'):
-        return f'grid_file {path!r}: supported formats are .npy and .csv'
+    clouds = ('.ply', '.pcd', '.xyz', '.txt')
+    if p.suffix.lower() not in ('.npy', '.csv', *clouds):
+        return (f'grid_file {path!r}: supported formats are .npy and .csv grids and .ply, '
+                '.pcd, .xyz, .txt, .csv clouds')
     if not p.is_file():
         return f'grid_file {path!r} does not exist'
-    try:
-        load_grid(p)
-    except (ValueError, OSError) as e:
-        return str(e)
+    if p.suffix == '.npy':
+        try:
+            load_grid(p)
+        except (ValueError, OSError) as e:
+            return str(e)
     return None
 
 
