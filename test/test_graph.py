@@ -151,6 +151,12 @@ def test_driver_holds_still_until_commanded_and_default_qos_commands_it(graph, p
     held = np.array(positions)
     assert np.abs(held - held[0]).max() <= 1e-5, 'the driver moved without a command'
     np.testing.assert_allclose(held[0], q0, atol=1e-5)
+    # the driver publishes the URDF as robot_state_publisher does (latched)
+    from std_msgs.msg import String
+    urdf = []
+    probe.node.create_subscription(String, '/robot_description', urdf.append, latched_qos())
+    probe.spin_until(lambda: urdf, 30, '/robot_description', [drv])
+    assert '<robot name="roboturb">' in urdf[0].data and 'torch_tip' in urdf[0].data
     # a publisher with default QoS (reliable, volatile, depth 10) on the command topic moves it
     cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
     probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')

@@ -57,3 +57,22 @@ def test_raw_cloud_topic_becomes_the_grid(graph, probe):
     assert ok.mean() > 0.9 and g.shape[0] > 20 and g.shape[1] > 40
     res = L[ok, 2] - height(L[ok, 0], L[ok, 1])
     assert np.sqrt(np.mean(res ** 2)) < 1e-4
+
+
+def test_scan_file_in_any_format_to_grid_and_figures(tmp_path):
+    """A scan saved as PLY and PCD: the same grid from both, and the density/residual maps."""
+    from roboturb_sim.organize import load_scan, write_figures
+    from roboturb_sim.scan_files import read_cloud, write_pcd, write_ply
+    P, _ = scan(n=30000)
+    write_ply(tmp_path / 'scan.ply', P)
+    write_pcd(tmp_path / 'scan.pcd', P, binary=False)
+    settings = OrganizeSettings(spacing=0.005)
+    g_ply, what = load_scan(tmp_path / 'scan.ply', settings)
+    g_pcd, _ = load_scan(tmp_path / 'scan.pcd', settings)
+    assert 'outliers removed' in what
+    np.testing.assert_allclose(g_pcd, g_ply, atol=1e-6)        # PCD stores float32
+    o = organize(read_cloud(tmp_path / 'scan.ply'), settings)
+    from PIL import Image
+    for png in write_figures(o, tmp_path / 'figs'):
+        im = Image.open(png)
+        assert im.size[0] > 300 and len(np.unique(np.asarray(im.convert('L')))) > 20

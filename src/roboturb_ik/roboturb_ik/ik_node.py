@@ -225,15 +225,8 @@ class IKNode(Node):
         if self.plan is None:
             response.success, response.message = False, 'no plan received yet'
             return response
-        done = self.worker.wait(self.start_solve(), SOLVE_SERVICE_TIMEOUT)
-        if done is None:
-            response.success, response.message = False, 'superseded by a newer request'
-        elif done[1] is not None:
-            response.success, response.message = False, str(done[1])
-        else:
-            response.success = True
-            response.message = f'solved, {len(done[0][1].points)} points published'
-        return response
+        return self.worker.answer(response, self.start_solve(), SOLVE_SERVICE_TIMEOUT,
+                                  lambda out: f'solved, {len(out[1].points)} points published')
 
     # --- execution on command ------------------------------------------------------------------
     def execute(self) -> tuple[bool, str]:

@@ -224,6 +224,18 @@ class Worker:
                               or self._stop, timeout)
             return self._finished.pop(request, None)
 
+    def answer(self, response, request: int, timeout: float,
+               describe: Callable[[Any], str]):
+        """Fill a std_srvs/Trigger response with the outcome of a request (waits for it)."""
+        done = self.wait(request, timeout)
+        if done is None:
+            response.success, response.message = False, 'superseded by a newer request'
+        elif done[1] is not None:
+            response.success, response.message = False, str(done[1])
+        else:
+            response.success, response.message = True, describe(done[0])
+        return response
+
     def shutdown(self) -> None:
         with self._cv:
             self._stop = True

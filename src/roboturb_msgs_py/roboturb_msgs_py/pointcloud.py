@@ -171,3 +171,10 @@ def require_fields(cloud: PointCloud2, spec: Iterable[tuple[str, Sequence[int]]]
             got = DATATYPE_NAMES.get(f.datatype, str(f.datatype))
             raise ContractError(
                 f"field '{name}': wrong datatype {got} (count {f.count}); expected {want}")
+
+
+def require_frame(cloud: PointCloud2, what: str, frame: str = 'roboturb_base') -> None:
+    """Raise ContractError unless the cloud is expressed in ``frame`` (the contract's base)."""
+    if cloud.header.frame_id != frame:
+        raise ContractError(f"header.frame_id is '{cloud.header.frame_id}', the {what} must be "
+                            f"in '{frame}'")

@@ -93,11 +93,23 @@ def test_joint_state_helpers():
         make_joint_state(names, Header().stamp, np.array([0, np.nan, 0, 0, 0, 0, 0.0]))
 
 
-def test_diagnostics_builder():
-    status = diagnostic_status('planner', ERROR, 'grid: hole at rows 3-5', {'rms': 1.5e-5, 'n': 3})
-    arr = diagnostic_array(Header().stamp, [status])
-    assert arr.status[0].level == ERROR
-    assert status_values(arr.status[0]) == {'rms': '1.5e-05', 'n': '3'}
+@settings(max_examples=50, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=False, width=64), st.integers(-10**9, 10**9))
+def test_diagnostics_key_values_read_back_as_the_numbers(x, n):
+    """Readers (the main job, rqt) parse key values back: 9 significant digits, nan as 'nan',
+    through a real serialize / deserialize of the message."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message, serialize_message
+    status = diagnostic_status('planner', ERROR, 'grid: hole at rows 3-5', {'x': x, 'n': n})
+    raw = serialize_message(diagnostic_array(Header().stamp, [status]))
+    back = deserialize_message(raw, DiagnosticArray)
+    values = status_values(back.status[0])
+    assert back.status[0].level == ERROR and back.status[0].message == 'grid: hole at rows 3-5'
+    assert int(values['n']) == n
+    if np.isnan(x):
+        assert values['x'] == 'nan'
+    else:
+        assert float(values['x']) == pytest.approx(x, rel=5e-9, abs=0.0)
 
 
 @pytest.mark.parametrize('have', ['pva', 'pv', 'p'])

@@ -43,6 +43,7 @@ from roboturb_msgs_py.node_tools import (
     run_node,
 )
 from roboturb_msgs_py.params import param
+from roboturb_msgs_py.pointcloud import require_frame
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
@@ -100,9 +101,7 @@ class PlannerNode(Node):
 
     def _take_grid(self, msg: PointCloud2) -> None:
         try:
-            if msg.header.frame_id != FRAME_BASE:
-                raise ContractError(f"header.frame_id is '{msg.header.frame_id}', the grid must "
-                                    f"be in '{FRAME_BASE}'")
+            require_frame(msg, 'grid', FRAME_BASE)
             grid = cloud_to_grid(msg)
         except ContractError as e:
             self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: {e}',
@@ -162,17 +161,9 @@ class PlannerNode(Node):
         if self.grid is None:
             response.success, response.message = False, 'no grid received yet'
             return response
-        req = self.start_plan()
-        done = self.worker.wait(req, PLAN_SERVICE_TIMEOUT)
-        if done is None:
-            response.success, response.message = False, 'superseded by a newer request'
-        elif done[1] is not None:
-            response.success, response.message = False, str(done[1])
-        else:
-            result = done[0][0]
-            response.success = True
-            response.message = f'{len(result.plan)} points, {len(result.layers)} layers'
-        return response
+        return self.worker.answer(response, self.start_plan(), PLAN_SERVICE_TIMEOUT,
+                                  lambda out: f'{len(out[0].plan)} points, '
+                                              f'{len(out[0].layers)} layers')
 
 
 def markers(plan: np.ndarray, header: Header) -> MarkerArray:

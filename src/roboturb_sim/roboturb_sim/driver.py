@@ -38,7 +38,12 @@ IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
 RUNNING, DONE, F_POSITION, F_VELOCITY, F_EFFORT, F_TRACKING = 0, 1, 2, 3, 4, 5
 FAULT_TEXT = {F_POSITION: 'position limit', F_VELOCITY: 'velocity limit',
               F_EFFORT: 'effort limit', F_TRACKING: 'path tolerance (tracking error)'}
-LINEARIZING, PD = 0, 1
+# control laws (seed 000): eq. 3.17, the PD inside D (error dynamics e'' + Kd e' + Kp e = 0);
+# eq. 3.20, computed torque tau = D qdd_r + h + c plus a joint PD outside D (D e'' + Kd e' +
+# Kp e = 0: gains in N m/rad); PD with gravity compensation
+EQ_3_17, EQ_3_20, PD = 0, 2, 1
+CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, 'pd': PD}
+LINEARIZING = EQ_3_17
 
 
 class TrajectoryRejected(ValueError):
@@ -182,9 +187,14 @@ def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr,
     for j in range(n):
         qm[j] = quantize(q[j], counts[j])
         v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-    if mode == LINEARIZING:
+    if mode == EQ_3_17:
         u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
                  qm, qd, v)
+    elif mode == EQ_3_20:
+        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
+                 qm, qd, ar)                          # tau(q), eq. 3.19
+        for j in range(n):
+            u[j] += kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
     else:
         zero = np.zeros(n)
         u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
@@ -265,7 +275,7 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
 
 
 def _check_controller(v) -> Optional[str]:
-    return None if v in ('linearizing', 'pd') else "must be 'linearizing' or 'pd'"
+    return None if v in CONTROLLERS else f'must be one of {sorted(CONTROLLERS)}'
 
 
 @dataclass
@@ -274,8 +284,9 @@ class DriverSettings:
 
     control_rate: float = param(1000.0, 'control and integration rate, Hz (simulated time)',
                                 10.0, 20000.0)
-    controller: str = param('linearizing', "'linearizing' (eq. 3.17) or 'pd' (PD with gravity "
-                            'compensation)', check=_check_controller)
+    controller: str = param('linearizing', "'linearizing' = 'eq_3_17' (seed 000, PD inside D), "
+                            "'eq_3_20' (computed torque, PD outside D: kp, kd in N m/rad) or "
+                            "'pd' (PD with gravity compensation)", check=_check_controller)
     kp: float = param(400.0, 'position gain of the error dynamics e" + kd e\' + kp e = 0, 1/s^2',
                       0.0, 1e6)
     kd: float = param(40.0, 'velocity gain of the error dynamics, 1/s', 0.0, 1e4)
@@ -444,8 +455,8 @@ class JointDriver:
         err = self.max_err.copy()
         status, done, self.t = run_steps(
             steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-            self.plan.final, self._plant, self._ctrl, LINEARIZING if s.controller ==
-            'linearizing' else PD, kp, kd, self._M0, L.lower, L.upper, L.velocity, L.effort,
+            self.plan.final, self._plant, self._ctrl, CONTROLLERS[s.controller], kp, kd,
+            self._M0, L.lower, L.upper, L.velocity, L.effort,
             tol, counts, self.u, err, s.continuous)
         if self.state == EXECUTING:
             self.max_err = err

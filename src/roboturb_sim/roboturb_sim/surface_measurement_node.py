@@ -32,6 +32,7 @@ from roboturb_msgs_py.names import (
 )
 from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
 from roboturb_msgs_py.params import param
+from roboturb_msgs_py.pointcloud import require_frame
 from roboturb_msgs_py.qos import latched_qos
 from roboturb_msgs_py.scene_markers import scene_markers
 
@@ -146,9 +147,7 @@ class SurfaceMeasurementNode(Node):
 
     def _take_cloud(self, msg: PointCloud2) -> None:
         try:
-            if msg.header.frame_id != FRAME_BASE:
-                raise ContractError(f"header.frame_id is '{msg.header.frame_id}', the cloud "
-                                    f"must be in '{FRAME_BASE}'")
+            require_frame(msg, 'cloud', FRAME_BASE)
             pts = read_points(msg).reshape(-1)
             P = np.stack([pts['x'], pts['y'], pts['z']], axis=1).astype(float)
             P = P[np.isfinite(P).all(axis=1)]

@@ -186,3 +186,59 @@ def test_stop_holds_and_start_resumes():
     for _ in range(600):
         d.advance(0.01)
     assert d.state == IDLE and np.abs(d.q - q[-1]).max() < 1e-4
+
+
+def _seed_step(controller, ref_deg, rate, continuous, duration=60.0):
+    """The seed's JANUS step at its gains: (times, normalized errors (N, 2), driver)."""
+    m = janus_model()
+    L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 10.0), np.full(2, 1e3))
+    d = JointDriver(m, L, settings=DriverSettings(kp=KP, kd=KD, path_tolerance=10,
+                                                  encoders=False, controller=controller,
+                                                  control_rate=rate, continuous=continuous))
+    qr = np.radians(ref_deg)
+    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
+    d.plan.coeffs[0, 0] = qr
+    d.state = EXECUTING
+    t, q, qd = [], [], []
+    for _ in range(int(duration / 0.01)):
+        d.advance(0.01)
+        t.append(d.t)
+        q.append(d.q.copy())
+        qd.append(d.qd.copy())
+    return np.array(t), qr, np.array(q), np.array(qd)
+
+
+def _settling(t, e, band=0.02):
+    outside = np.flatnonzero(np.abs(e) > band)
+    return t[min(outside[-1] + 1, len(t) - 1)] if outside.size else 0.0
+
+
+def test_eq_3_20_closes_the_loop_through_the_inertia():
+    """Eq. 3.20 with an exact model: D(q) e'' + Kd e' + Kp e = 0 (the PD outside D), checked on
+    the simulated motion by finite differences; eq. 3.17 gives e'' + Kd e' + Kp e = 0."""
+    t, qr, q, qd = _seed_step('eq_3_20', (10, 10), 1000.0, True, 20.0)
+    e, ed = qr - q, -qd
+    edd = np.gradient(ed, t, axis=0)
+    m = janus_model()
+    for k in range(50, len(t) - 50, 97):
+        D = mass_matrix(m, q[k])
+        r = D @ edd[k] + KD * ed[k] + KP * e[k]
+        assert np.abs(r).max() < 1e-6 * max(1.0, np.abs(KP * e[k]).max() * 1e3)
+
+
+@pytest.mark.parametrize('ref', [(10, 10), (90, 0)])
+def test_seed_gains_eq_3_20_has_no_overshoot_and_settles_slower_than_eq_3_17(ref):
+    """At the seed's gains and sample time (T = 0.01 s), eq. 3.20 (the law the seed used)
+    settles (2 %) in 20-25 s without overshoot (the seed: ts = 25 s); eq. 3.17 with the same
+    gains is the designed second-order response: 1.5 % overshoot, 15 s (continuous control)."""
+    t, qr, q, _ = _seed_step('eq_3_20', ref, 100.0, False)
+    moving = np.flatnonzero(qr != 0)
+    e = (qr - q)[:, moving] / qr[moving]
+    assert e.min() > -1e-3                                     # no overshoot
+    ts = [_settling(t, e[:, j]) for j in range(e.shape[1])]
+    assert all(20.0 <= s <= 25.5 for s in ts), ts
+    t, qr, q, _ = _seed_step('eq_3_17', ref, 1000.0, True)
+    e = (qr - q)[:, moving] / qr[moving]
+    overshoot = -e.min()
+    assert overshoot == pytest.approx(math.exp(-math.pi * 0.8 / math.sqrt(1 - 0.64)), rel=0.05)
+    assert all(abs(_settling(t, e[:, j]) - 14.95) < 0.2 for j in range(e.shape[1]))

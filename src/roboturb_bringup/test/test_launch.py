@@ -1,0 +1,38 @@
+"""The launch file for a system ROS 2 (no `launch` in the wheels): it parses, and names the
+executables and parameter files the packages install, as the main job's launcher does."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+from roboturb_bringup.launcher import NODES
+
+LAUNCH = Path(__file__).resolve().parents[1] / 'launch' / 'roboturb.launch.py'
+
+
+def _graph():
+    tree = ast.parse(LAUNCH.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and node.targets[0].id == 'GRAPH':
+            return ast.literal_eval(node.value)
+    raise AssertionError('no GRAPH in the launch file')
+
+
+def test_launch_file_starts_the_launcher_s_nodes():
+    graph = _graph()
+    assert {(p, e, n, c) for p, e, n, c in graph} == {(p, e, n, c) for n, (p, e, c) in
+                                                      NODES.items()}
+    tree = ast.parse(LAUNCH.read_text())
+    assert any(isinstance(f, ast.FunctionDef) and f.name == 'generate_launch_description'
+               for f in tree.body)
+
+
+@pytest.mark.parametrize('package, executable, name, config', _graph())
+def test_named_executables_and_config_files_are_installed(package, executable, name, config):
+    from ament_index_python.packages import get_package_share_directory
+
+    from roboturb_msgs_py.processes import find_executable
+    assert Path(find_executable(package, executable)).is_file()
+    path = Path(get_package_share_directory(package)) / 'config' / config
+    assert path.is_file() and path.read_text().startswith(f'# {name} node')
