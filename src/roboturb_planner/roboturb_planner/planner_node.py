@@ -2,8 +2,9 @@
 
 Subscribes ``roboturb/surface/grid`` (latched); plans on a worker thread (a newer grid or
 request supersedes the one being planned; parameters and services answer meanwhile); publishes
-``roboturb/plan`` and ``roboturb/plan/markers`` (latched); ``~/plan`` re-plans; weld parameters
-are ROS parameters (config/planner.yaml); the plan can also be written as CSV (``csv_path``).
+``roboturb/plan`` and ``roboturb/plan/markers`` (latched); ``~/plan`` re-plans, and so does a
+change of a weld parameter (config/planner.yaml); the plan can also be written as CSV
+(``csv_path``).
 A grid that is refused (frame, size, values) or a plan that fails or comes out empty is
 reported on /diagnostics; the last good plan stays latched and the node keeps running.
 """
@@ -84,7 +85,8 @@ class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_PLANNER)
         self.diag = DiagnosticsReporter(self)
-        self.params = NodeParameters(self, PlannerSettings, _check_all)
+        self.params = NodeParameters(self, PlannerSettings, _check_all,
+                                     on_change=self.on_params_changed)
         self.plan_pub = self.create_publisher(PointCloud2, TOPIC_PLAN, latched_qos())
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
         self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos())
@@ -95,6 +97,12 @@ class PlannerNode(Node):
         self.published = 0
         self.create_timer(1.0, self.diag.publish)
         self.diag.ok('waiting for a grid', state='waiting')
+
+    def on_params_changed(self, names: list[str]) -> None:
+        # a changed weld parameter replans the current grid (on the worker: the parameter
+        # service answers at once)
+        if self.grid is not None and set(names) - {'csv_path'}:
+            guarded(self.diag, 'replan')(self.start_plan)()
 
     def on_grid(self, msg: PointCloud2) -> None:
         guarded(self.diag, 'grid')(self._take_grid)(msg)

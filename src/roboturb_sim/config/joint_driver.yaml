@@ -4,7 +4,7 @@ joint_driver:
   ros__parameters:
     # control and integration rate, Hz (simulated time) [10 .. 20000]
     control_rate: 1000.0
-    # 'linearizing' (eq. 3.17) or 'pd' (PD with gravity compensation)
+    # 'linearizing' = 'eq_3_17' (seed 000, PD inside D), 'eq_3_20' (computed torque, PD outside D: kp, kd in N m/rad) or 'pd' (PD with gravity compensation)
     controller: linearizing
     # position gain of the error dynamics e" + kd e' + kp e = 0, 1/s^2 [0 .. 1e+06]
     kp: 400.0
