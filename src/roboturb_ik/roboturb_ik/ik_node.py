@@ -172,22 +172,29 @@ class IKNode(Node):
     def start_solve(self) -> int:
         plan, settings = self.plan, self.params.settings()
         self.diag.ok(f'solving layers {list(settings.layers)}', state='solving')
-        return self.worker.submit(lambda request: self._solve(plan, settings))
+        self.diag.set_progress(0.0)
+        return self.worker.submit(lambda request: self._solve(request, plan, settings))
 
-    def _solve(self, plan: np.ndarray, settings: IKSettings):
+    def _solve(self, request: int, plan: np.ndarray, settings: IKSettings):
         t0 = time.perf_counter()
+
+        def progress(percent: float) -> None:
+            if self.worker.is_current(request):
+                self.diag.set_progress(percent)
         sols = solve_layers(settings.solver(), plan, [int(v) for v in settings.layers],
-                            np.array(settings.initial_configuration, dtype=float))
+                            np.array(settings.initial_configuration, dtype=float),
+                            progress=progress)
         chosen = [s for s in sols if s.layer == settings.publish_layer]
         if not chosen:
             raise IKError(f'layer {settings.publish_layer} is not in the plan')
+        r = chosen[0].result
+        # the message first: a trajectory the contract refuses writes no files either
+        traj = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, r.t, r.q, r.qd, r.qdd),
+                                    Header(frame_id=FRAME_BASE))
         if settings.output_dir:
             counts = encoder_counts(self.fk.model) if settings.encoder_scaling else None
             for s in sols:
                 write_layer_files(Path(settings.output_dir), s, counts_per_unit=counts)
-        r = chosen[0].result
-        traj = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, r.t, r.q, r.qd, r.qdd),
-                                    Header(frame_id=FRAME_BASE))
         return sols, traj, settings, time.perf_counter() - t0
 
     def on_solved(self, request: int, out, error: Optional[BaseException]) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -38,7 +38,8 @@ def plan_poses(plan: np.ndarray) -> np.ndarray:
 
 
 def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
-                 q_init: np.ndarray, margin: float = 0.8) -> list[LayerSolution]:
+                 q_init: np.ndarray, margin: float = 0.8,
+                 progress: Optional[Callable[[float], None]] = None) -> list[LayerSolution]:
     """Solve each named layer from q_init; raises IKError naming layer, point, reason.
 
     The torch stands still at the first and last point and at every dwell (turn-around, arc
@@ -66,6 +67,8 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
         r.t, r.qd, r.qdd = timed.t, timed.qd, timed.qdd
         out.append(LayerSolution(layer, rows, r, time.perf_counter() - t0, timed.stretched,
                                  timed.delay))
+        if progress is not None:
+            progress(100.0 * len(out) / len(layers))
     return out
 
 

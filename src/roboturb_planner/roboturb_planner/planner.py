@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -105,8 +105,14 @@ class PlanResult:
     grid: Optional[np.ndarray] = None
 
 
-def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> PlanResult:
-    """Plan the weld of the erosion in a measured grid (rows, cols, 3) m. Raises PlanError."""
+def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
+              progress: Optional[Callable[[float], None]] = None) -> PlanResult:
+    """Plan the weld of the erosion in a measured grid (rows, cols, 3) m. Raises PlanError.
+
+    ``progress(percent)`` is called as the stages complete (surfaces, boundary, paths, layers,
+    samples).
+    """
+    report = progress or (lambda percent: None)
     p = params or WeldParameters()
     p.validate()
     t0 = time.perf_counter()
@@ -126,9 +132,11 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
     figures['fit_rms_m'] = float(np.sqrt(np.mean(np.sum(
         (S_e.points(*np.meshgrid(np.arange(n), np.arange(m)))
          - P.reshape(-1, 3)) ** 2, axis=1))))
+    report(10.0)
     t1 = time.perf_counter()
     boundary = layer_boundary(S_e, S_r, z, p.erosion_threshold, p.eps)
     figures['boundary_s'] = time.perf_counter() - t1
+    report(30.0)
     direction = p.path_direction
     if direction == 'auto':
         direction = _long_direction(S_e, boundary)
@@ -140,6 +148,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
     paths, loops_cut = parallel_paths(S_e, ref, settings, outward, side)
     figures['paths'] = len(paths)
     figures['path_loops_cut'] = loops_cut
+    report(45.0)
     step_uv = p.dense_step / _mean_spacing(P)
     layers = []
     if boundary.loops:
@@ -148,6 +157,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
                              first_boundary=boundary)
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
+    report(75.0)
     timing = p.timing()
     parts = []
     if boundary.loops:
@@ -161,6 +171,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None) -> Plan
             parts.append(layer_samples(S_e, layer, z, outward, timing))
     plan = np.concatenate(parts) if parts else np.zeros(0, dtype=PLAN_DTYPE)
     figures['plan_s'] = time.perf_counter() - t0
+    report(90.0)
     result = PlanResult(plan, S_e, S_r, z, boundary, layers, paths, figures, [], warnings, P)
     _quality(result, p, step_uv)
     figures['total_s'] = time.perf_counter() - t0

@@ -126,7 +126,11 @@ class PlannerNode(Node):
 
     def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
         t0 = time.perf_counter()
-        result = plan_weld(grid, settings.weld())
+
+        def progress(percent: float) -> None:
+            if self.worker.is_current(request):
+                self.diag.set_progress(percent)
+        result = plan_weld(grid, settings.weld(), progress)
         if len(result.plan) == 0 or not result.layers:
             raise PlanError('the plan is empty: ' + ('; '.join(result.warnings) or
                                                      'no eroded region deeper than '
