@@ -16,7 +16,3 @@ def quantize(q: np.ndarray, counts_per_unit: np.ndarray) -> np.ndarray:
     safe = np.where(c > 0, c, 1.0)
     return np.where(c > 0, np.floor(q * safe + 0.5) / safe, q)
 
-
-def to_counts(q: np.ndarray, counts_per_unit: np.ndarray) -> np.ndarray:
-    """Joint values (..., n) in encoder counts (the .dat scaling of §7), not rounded."""
-    return np.asarray(q, dtype=float) * np.asarray(counts_per_unit, dtype=float)

@@ -43,7 +43,6 @@ FAULT_TEXT = {F_POSITION: 'position limit', F_VELOCITY: 'velocity limit',
 # Kp e = 0: gains in N m/rad); PD with gravity compensation
 EQ_3_17, EQ_3_20, PD = 0, 2, 1
 CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, 'pd': PD}
-LINEARIZING = EQ_3_17
 
 
 class TrajectoryRejected(ValueError):
@@ -146,14 +145,6 @@ def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
     p.coeffs[k] = segment_coefficients(t_now, q_now, qd_now, qdd_now, t[k], p.q[k], p.v[k],
                                        p.a[k], p.order)
     return Plan(p.times[k:], p.coeffs[k:], p.q[-1].copy())
-
-
-def build_plan(t_start: float, q_now, qd_now, qdd_now, t: np.ndarray, q: np.ndarray,
-               qd: Optional[np.ndarray], qdd: Optional[np.ndarray]) -> Plan:
-    """Segments from the current state (at t_start) through every point (absolute times t);
-    points at or before t_start are already passed.
-    """
-    return commit_plan(prepare_plan(t, q, qd, qdd), t_start, q_now, qd_now, qdd_now)
 
 
 @njit(cache=True)

@@ -12,7 +12,6 @@ tracking error and real-time factor on /diagnostics.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from dataclasses import dataclass
@@ -50,16 +49,6 @@ from roboturb_msgs_py.trajectory import trajectory_from_serialized
 
 from .driver import FAULT, DriverSettings, JointDriver, Limits, TrajectoryRejected
 from .dynamics import roboturb_model as roboturb_dynamics
-
-
-def _raise_priority() -> None:
-    """Give the control tick's thread a higher scheduling priority where allowed (a real-time
-    controller's loop would run at real-time priority); silently keep it otherwise.
-    """
-    try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
-    except (OSError, AttributeError):
-        pass
 
 
 @dataclass
@@ -155,8 +144,6 @@ class JointDriverNode(Node):
         now = time.monotonic()
         gap = now - self.last_tick
         self.last_tick = now
-        if self.ticks == 0:
-            _raise_priority()
         if gap > 3.0 / self.params['publish_rate'] and self.ticks > 0:
             self.max_gap = max(self.max_gap, gap)
             self.get_logger().warning(f'joint_states gap of {gap * 1e3:.0f} ms')
