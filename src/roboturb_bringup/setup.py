@@ -22,5 +22,6 @@ setup(
     tests_require=['pytest'],
     entry_points={'console_scripts': [
         'main_job = roboturb_bringup.main_job:main',
+        'studies = roboturb_bringup.studies:main',
     ]},
 )

@@ -43,6 +43,16 @@ def axis_angle_matrix(s: Sequence[float], theta: float) -> np.ndarray:
     return np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * (K @ K)
 
 
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Axis-angle vector (3,) of a rotation matrix, angle in [0, pi) (the log map of SO(3))."""
+    c = min(1.0, max(-1.0, (float(np.trace(R)) - 1.0) / 2.0))
+    a = math.acos(c)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if a < 1e-9:
+        return 0.5 * w
+    return a / (2.0 * math.sin(a)) * w
+
+
 def rodrigues(s: np.ndarray, s0: np.ndarray, theta: float, t: float = 0.0) -> np.ndarray:
     """Rodrigues' homogeneous matrix (4, 4) of a screw displacement (seed 001, eq. A.1-A.4).
 

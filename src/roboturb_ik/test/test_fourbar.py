@@ -106,3 +106,13 @@ def test_fig_6_4_trend():
 def test_bad_gains_are_rejected():
     with pytest.raises(ValueError, match='ke_dt'):
         ClosureSettings(ke_dt=2.5)
+
+
+def test_fig_6_4_instability_bound_is_k_dt_2():
+    """e <- (1 - K dt) e per correction: bounded up to K dt = 2, K = 200 for dt = 0.01 s (the
+    seed's "about 190" is the last stable gain it tried); on the 4 s path the measured bound is
+    within 2 % of it."""
+    from roboturb_ik.studies import fourbar_stability_bound
+    dt = GENERAL.data['study']['dt']
+    bound = fourbar_stability_bound(GENERAL, iterations=2)
+    assert 2 / dt <= bound < 1.02 * 2 / dt

@@ -1,7 +1,6 @@
 """The Roboturb solver (seed 001, §4.4, §6.3.2, §7.1, §7.3) against independent references."""
 
 import functools
-import math
 import tempfile
 from pathlib import Path
 
@@ -27,7 +26,7 @@ from roboturb_ik.roboturb import (
     collision_plane,
     plane_for_bead,
 )
-from roboturb_ik.studies import serpentine_poses
+from roboturb_ik.studies import closed_lap_poses, serpentine_poses
 
 IK = RoboturbIK()
 Q0 = np.array(initial_configuration(IK.model))
@@ -165,16 +164,7 @@ def test_with_a_vertical_plane_joint_2_moves_as_without_it(free):
 
 
 def test_closed_path_three_laps_returns_the_same_joints_where_pinv_drifts():
-    s = np.linspace(0, 2 * np.pi, 200, endpoint=False)
-    T0 = IK.tool_pose(Q0)
-    lap = []
-    for a in s:
-        T = T0.copy()
-        T[:3, 3] += [0.05 * math.cos(a) - 0.05, 0.08 * math.sin(a), 0.02 * math.sin(2 * a)]
-        T[:3, :3] = T0[:3, :3] @ Rotation.from_euler('xy', [0.15 * math.sin(a),
-                                                          0.1 * math.cos(a)]).as_matrix()
-        lap.append(T)
-    poses = np.array(lap * 3)
+    poses = closed_lap_poses(IK.tool_pose(Q0), 200, 3)
     t = np.arange(len(poses)) * 0.05
     r = IK.solve(poses, t, Q0)
     drift = np.abs(r.q[400:] - r.q[:200]).max()

@@ -10,6 +10,7 @@ steps). Loops (§2.5) are cut as soon as a new segment crosses an earlier one in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -91,9 +92,10 @@ def find_self_crossing(uv: np.ndarray) -> tuple[int, int] | None:
     return j, i_seg + 1
 
 
-def remove_loops(uv: np.ndarray) -> tuple[np.ndarray, int]:
+def remove_loops(uv: np.ndarray, removed: Optional[list] = None) -> tuple[np.ndarray, int]:
     """Cut every loop (§2.5): when segment (i-1, i) crosses an earlier segment (j, j+1), the
-    points j+1 .. i-1 are removed. Returns the polyline and the number of loops cut.
+    points j+1 .. i-1 are removed (appended to ``removed`` if given, Fig. 2.26). Returns the
+    polyline and the number of loops cut.
     """
     cut = 0
     while True:
@@ -101,6 +103,8 @@ def remove_loops(uv: np.ndarray) -> tuple[np.ndarray, int]:
         if hit is None:
             return uv, cut
         j, i = hit
+        if removed is not None:
+            removed.append(uv[j + 1:i].copy())
         uv = np.vstack([uv[:j + 1], uv[i:]])
         cut += 1
 
@@ -148,9 +152,11 @@ def offset_path(S: BezierNetwork, uv: np.ndarray, settings: PathSettings, outwar
 
 
 def parallel_paths(S: BezierNetwork, reference: np.ndarray, settings: PathSettings,
-                   outward: np.ndarray, side: float) -> tuple[list[np.ndarray], int]:
+                   outward: np.ndarray, side: float, removed: Optional[list] = None
+                   ) -> tuple[list[np.ndarray], int]:
     """The reference and its successive parallel paths across the surface, each clipped to the
-    parameter domain; stops when a path leaves the domain. Returns (paths, loops cut).
+    parameter domain; stops when a path leaves the domain. Returns (paths, loops cut); the
+    points cut out of loops are appended to ``removed`` if given.
     """
     umax, vmax = S.domain()
     paths = [reference]
@@ -163,7 +169,7 @@ def parallel_paths(S: BezierNetwork, reference: np.ndarray, settings: PathSettin
         if len(nxt) < 4:
             break
         if settings.remove_loops:
-            nxt, cut = remove_loops(nxt)
+            nxt, cut = remove_loops(nxt, removed)
             loops += cut
         nxt = resample(S, nxt, settings.dense_step)
         if settings.smooth_window > 0 and len(nxt) > 5:

@@ -466,3 +466,27 @@ class JointDriver:
     @property
     def rms_error(self) -> float:
         return math.sqrt(self.sq_err / max(self.err_samples, 1) / self.plant.n)
+
+
+def step_response(plant: ArmModel, q_ref: Sequence[float], settings: DriverSettings,
+                  duration: float, sample: float = 0.01, q0: Optional[Sequence[float]] = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The arm from rest at q0 (default zeros) regulated to the constant reference q_ref with
+    zero reference velocity and acceleration (seed 000, §5): times (N,), q, qd, u (N, n)
+    sampled every ``sample`` s. Limits are wide open: this is a study of the control law.
+    """
+    n = plant.n
+    wide = Limits(np.full(n, -1e3), np.full(n, 1e3), np.full(n, 1e3), np.full(n, 1e6))
+    d = JointDriver(plant, wide, settings=settings, q0=q0)
+    qr = np.asarray(q_ref, float)
+    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, n)), qr)
+    d.plan.coeffs[0, 0] = qr
+    d.state = EXECUTING
+    steps = int(round(duration / sample))
+    t, q, qd, u = (np.empty(steps + 1), np.empty((steps + 1, n)), np.empty((steps + 1, n)),
+                   np.empty((steps + 1, n)))
+    t[0], q[0], qd[0], u[0] = 0.0, d.q, d.qd, 0.0
+    for k in range(1, steps + 1):
+        d.advance(sample)
+        t[k], q[k], qd[k], u[k] = d.t, d.q, d.qd, d.u
+    return t, q, qd, u

@@ -17,6 +17,7 @@ from roboturb_sim.driver import (
     Limits,
     Plan,
     TrajectoryRejected,
+    step_response,
 )
 from roboturb_sim.dynamics import inverse_dynamics, janus_model, mass_matrix, roboturb_model
 
@@ -189,23 +190,13 @@ def test_stop_holds_and_start_resumes():
 
 
 def _seed_step(controller, ref_deg, rate, continuous, duration=60.0):
-    """The seed's JANUS step at its gains: (times, normalized errors (N, 2), driver)."""
-    m = janus_model()
-    L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 10.0), np.full(2, 1e3))
-    d = JointDriver(m, L, settings=DriverSettings(kp=KP, kd=KD, path_tolerance=10,
-                                                  encoders=False, controller=controller,
-                                                  control_rate=rate, continuous=continuous))
+    """The seed's JANUS step at its gains: (times, reference, q (N, 2), qd (N, 2))."""
     qr = np.radians(ref_deg)
-    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
-    d.plan.coeffs[0, 0] = qr
-    d.state = EXECUTING
-    t, q, qd = [], [], []
-    for _ in range(int(duration / 0.01)):
-        d.advance(0.01)
-        t.append(d.t)
-        q.append(d.q.copy())
-        qd.append(d.qd.copy())
-    return np.array(t), qr, np.array(q), np.array(qd)
+    t, q, qd, _ = step_response(
+        janus_model(), qr, DriverSettings(kp=KP, kd=KD, path_tolerance=10, encoders=False,
+                                          controller=controller, control_rate=rate,
+                                          continuous=continuous), duration)
+    return t[1:], qr, q[1:], qd[1:]
 
 
 def _settling(t, e, band=0.02):
@@ -242,3 +233,23 @@ def test_seed_gains_eq_3_20_has_no_overshoot_and_settles_slower_than_eq_3_17(ref
     overshoot = -e.min()
     assert overshoot == pytest.approx(math.exp(-math.pi * 0.8 / math.sqrt(1 - 0.64)), rel=0.05)
     assert all(abs(_settling(t, e[:, j]) - 14.95) < 0.2 for j in range(e.shape[1]))
+
+
+def test_at_the_seeds_sample_time_only_eq_3_20_gives_the_seeds_response():
+    """Seed 000, §5: T = 0.01 s (control held for T), Kp = 0.063165, Kd = 0.402124. Eq. 3.20
+    settles in 25 s +- 2 s without overshoot at (10°, 10°); eq. 3.17 does not: the held gravity
+    term's negative damping is as large as its D-scaled damping on the light joint 2 (with
+    g = 0 the same law gives the designed 1.5 %)."""
+    t, qr, q, _ = _seed_step('eq_3_20', (10, 10), 100.0, False)
+    e = (qr - q) / qr
+    assert e.min() > -1e-3
+    assert abs(max(_settling(t, e[:, j]) for j in range(2)) - 25.0) <= 2.0
+    t, qr, q, _ = _seed_step('eq_3_17', (10, 10), 100.0, False)
+    e = (qr - q) / qr
+    assert -e.min() > 0.1
+    qr = np.radians([10.0, 10.0])
+    t, q, _, _ = step_response(janus_model(0.0), qr, DriverSettings(
+        controller='eq_3_17', kp=KP, kd=KD, control_rate=100.0, encoders=False,
+        path_tolerance=10), 40.0)
+    e = (qr - q) / qr
+    assert -e.min() == pytest.approx(math.exp(-math.pi * 0.8 / 0.6), rel=0.02)

@@ -58,3 +58,16 @@ def test_janus_double_pendulum_conserves_energy():
     assert KE > 1.0                                   # it really swings
     assert np.abs(E - E[0]).max() <= 1e-6 * KE
     assert Q[:, 0].min() < -1.0                       # it falls through the bottom
+
+
+def test_gravity_swing_energy_error_has_the_integrators_order():
+    """The seed's gravity-only run (q = 0, u = 0) at its T = 0.01 s and at T/2: RK4's energy
+    error falls by 2^4 = 16 (measured 15.9)."""
+    m = janus_model()
+
+    def drift(dt):
+        t, Q, QD = simulate_free(m, [0.0, 0.0], [0.0, 0.0], 1.0, dt)
+        E = np.array([energy(m, Q[k], QD[k]) for k in range(len(t))])
+        return np.abs(E - E[0]).max()
+
+    assert 13.0 < drift(0.01) / drift(0.005) < 19.0

@@ -1,0 +1,41 @@
+"""Where a study's numbers and figures go: PNG and CSV files, written atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from roboturb_ik.joint_files import write_csv  # noqa: E402
+from roboturb_msgs_py.files import atomic_path, write_text_atomic  # noqa: E402
+
+
+def save_png(fig, path: Path) -> Path:
+    """Save and close a matplotlib figure as PNG (atomically)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format='png')
+    plt.close(fig)
+    return path
+
+
+def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> Path:
+    """CSV of rows (numbers full precision, text as is) under a header line."""
+    def cell(v) -> str:
+        if isinstance(v, (float, np.floating)):
+            return repr(float(v))
+        return str(v)
+
+    lines = [','.join(header)] + [','.join(cell(v) for v in r) for r in rows]
+    write_text_atomic(path, '\n'.join(lines) + '\n')
+    return path
+
+
+def write_columns(path: Path, columns: dict[str, np.ndarray]) -> Path:
+    """CSV of equal-length numeric columns (a 2-D (N, k) column gives name_1..name_k)."""
+    write_csv(path, columns)
+    return path

@@ -1,0 +1,89 @@
+"""The chapter-3 redundancy resolutions (seed 001, eq. 3.25-3.40) against the Davies solver on
+one closed path repeated three times."""
+
+import numpy as np
+import pytest
+
+from roboturb_ik.baselines import CYCLIC, METHODS, ClassicIK
+from roboturb_ik.roboturb import RoboturbIK
+from roboturb_ik.studies import closed_lap_poses, compare_on_closed_laps, lap_drift
+
+POINTS = 200
+
+
+@pytest.fixture(scope='module')
+def rows():
+    return {r['method']: r for r in compare_on_closed_laps(RoboturbIK(), METHODS, POINTS, 3)}
+
+
+def test_davies_is_repeatable_to_rounding(rows):
+    d = rows['davies']
+    assert d['drift_per_lap'] < 1e-9 and d['repeatability'] < 1e-9
+    assert d['max_pose_error'] < 1e-9
+
+
+@pytest.mark.parametrize('method', [m for m in METHODS if m != 'extended_jacobian'])
+def test_every_method_follows_the_path(rows, method):
+    r = rows[method]
+    assert r['failed_at'] == -1
+    assert r['max_pose_error'] < 1e-9
+
+
+@pytest.mark.parametrize('method', ['task_priority', 'decomposition'])
+def test_methods_with_the_rail_rule_as_a_posture_task_equal_the_davies_solution(rows, method):
+    """Eq. 3.29 and 3.34-3.35 with the secondary task of eq. 7.1 solve the same 7 equations as
+    the Davies solver's free mode: the same joints (to the iteration tolerance), no drift."""
+    r = rows[method]
+    assert r['from_davies'] < 1e-8
+    assert r['drift_per_lap'] < 1e-9
+
+
+@pytest.mark.parametrize('method', ['pinv', 'task_priority_robust', 'dls', 'weighted_dls'])
+def test_rate_level_methods_drift_from_lap_to_lap(rows, method):
+    """The minimum-norm family (eq. 3.25, 3.30, 3.32, 3.33) is not integrable: after a closed
+    lap the joints are elsewhere, by far more than the Davies solver's rounding."""
+    r = rows[method]
+    assert r['drift_per_lap'] > 1e-4 > 1e5 * max(rows['davies']['drift_per_lap'], 1e-15)
+    assert r['from_davies'] > 1e-2
+
+
+def test_extended_jacobian_meets_its_algorithmic_singularity(rows):
+    """With h(q) = sum q_i^2 (eq. 3.40) the step matrix [J; 2 q^T] is ill-conditioned at this
+    start (its self-motion must be large to keep h constant) and the iteration diverges at the
+    first waypoint: the algorithmic singularity of §3.6.2."""
+    r = rows['extended_jacobian']
+    assert r['failed_at'] == 1
+    ik = RoboturbIK()
+    c = ClassicIK(ik, 'extended_jacobian')
+    q = rows['davies']['q'][0]
+    J, _ = c.jacobian(q)
+    assert np.linalg.cond(np.vstack([J, 2 * q])) > 3 * np.linalg.cond(J)
+
+
+def test_task_priority_keeps_the_rail_on_its_rule():
+    ik = RoboturbIK()
+    q0 = np.array(ik.model.data['initial'])
+    poses = closed_lap_poses(ik.tool_pose(q0), 50, 1)
+    r = ClassicIK(ik, 'task_priority').solve(poses, q0)
+    d = ik.settings.long_direction
+    p0 = ik.tool_pose(q0)[:3, 3]
+    s_goal = q0[0] + (poses[:, :3, 3] - p0) @ d
+    assert np.abs(r.q[:, 0] - s_goal).max() < 1e-12
+
+
+def test_lap_drift_measures_what_it_says():
+    q = np.zeros((6, 2))
+    q[3:, 1] = [0.0, 1e-3, 0.0]
+    d = lap_drift(q, 3)
+    assert d['drift_per_lap'] == pytest.approx(1e-3) and d['repeatability'] == pytest.approx(1e-3)
+
+
+def test_unknown_method_is_refused():
+    with pytest.raises(ValueError, match='method must be one of'):
+        ClassicIK(RoboturbIK(), 'jacobian_transpose')
+
+
+def test_cyclic_list_is_what_the_study_measures(rows):
+    for m in CYCLIC:
+        if rows[m]['failed_at'] == -1:
+            assert rows[m]['drift_per_lap'] < 1e-9
