@@ -44,8 +44,9 @@ def _surfaces(out: Path, plan) -> None:
 
 
 def _layers(out: Path, plan) -> None:
-    """Paths of each layer (top view) and the nested boundaries (Figs. 2.17-2.23): a layer's
-    boundary drawn through its beads' ends (from the plan itself), the last panel all nested.
+    """Paths of each layer (top view), as Figs. 2.17-2.22, and an outline through each layer's
+    bead ends (the job sees the published plan only; the computed per-layer boundary curves of
+    Fig. 2.23 are drawn by ``studies layers``), the last panel all nested.
     """
     layers = int(plan['layer'].max())
     c = plan[plan['layer'] == 0]
@@ -77,7 +78,7 @@ def _layers(out: Path, plan) -> None:
     ax.plot(c['x'], c['y'], 'k-', lw=1.5, label='erosion boundary')
     for k, ring in outlines.items():
         ax.plot(ring[:, 0], ring[:, 1], '-', lw=1, label=f'layer {k}')
-    ax.set_title('nested layer boundaries')
+    ax.set_title('outlines through bead ends (Fig. 2.23: studies layers)')
     ax.set_aspect('equal')
     ax.legend(fontsize=6, loc='upper left', bbox_to_anchor=(1.02, 1.0))
     for k in range(n + 1, rows_ * cols):
