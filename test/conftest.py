@@ -86,6 +86,27 @@ class Probe:
             assert time.monotonic() < deadline, f'timed out waiting for {what}'
             self.exec.spin_once(timeout_sec=0.05)
 
+    def call_idempotent(self, client, request, timeout, what, procs=(), resend_after=5.0):
+        """Call a service whose request may be repeated (parameter get/set) and wait for the
+        answer, sending it again every ``resend_after`` s: a DDS service can be matched while its
+        reply path is not yet (the client's reply reader undiscovered), and such a first reply is
+        lost (ros2/rmw_fastrtps#238, ros2/rmw_cyclonedds#187)."""
+        self.spin_until(client.service_is_ready, timeout, f'{what}: service', procs)
+        deadline = time.monotonic() + timeout
+        while True:
+            fut = client.call_async(request)
+            resend = min(time.monotonic() + resend_after, deadline)
+            while not fut.done() and time.monotonic() < resend:
+                for p in procs:
+                    assert p.alive(), f'{p.name} died:\n{p.output()}'
+                self.exec.spin_once(timeout_sec=0.05)
+            if fut.done():
+                return fut.result()
+            client.remove_pending_request(fut)
+            if time.monotonic() >= deadline:
+                logs = ''.join(f'\n--- {p.name}:\n{p.output()[-3000:]}' for p in procs)
+                raise AssertionError(f'timed out waiting for {what}{logs}')
+
     def spin_for(self, seconds):
         end = time.monotonic() + seconds
         while time.monotonic() < end:

@@ -51,22 +51,20 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     from rcl_interfaces.srv import SetParameters
     from std_srvs.srv import Trigger
     setp = probe.node.create_client(SetParameters, '/ik/set_parameters')
-    probe.spin_until(setp.service_is_ready, 30, '/ik/set_parameters')
-    fut = setp.call_async(SetParameters.Request(parameters=[Parameter(
+    res = probe.call_idempotent(setp, SetParameters.Request(parameters=[Parameter(
         name='cond_max', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                              double_value=10.0))]))
-    probe.spin_until(fut.done, 30, 'set cond_max')
-    assert fut.result().results[0].successful
+                                              double_value=10.0))]), 30, 'set cond_max', [ik2])
+    assert res.results[0].successful
     for name, value, reason in (('ke_dt', 5.0, 'ke_dt'),
                                 ('output_dir', '/proc/roboturb_not_writable', 'output_dir')):
         ptype = ParameterType.PARAMETER_DOUBLE if isinstance(value, float) else \
             ParameterType.PARAMETER_STRING
         pv = ParameterValue(type=ptype, double_value=value) if isinstance(value, float) else \
             ParameterValue(type=ptype, string_value=value)
-        fut = setp.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
-        probe.spin_until(fut.done, 30, f'a bad {name}')
-        assert not fut.result().results[0].successful
-        assert reason in fut.result().results[0].reason, fut.result().results[0].reason
+        res = probe.call_idempotent(setp, SetParameters.Request(
+            parameters=[Parameter(name=name, value=pv)]), 30, f'a bad {name}', [ik2]).results[0]
+        assert not res.successful
+        assert reason in res.reason, res.reason
     probe.got['traj'].clear()
     probe.got['diag'].clear()
     solve = probe.node.create_client(Trigger, '/ik/solve')

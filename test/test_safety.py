@@ -32,11 +32,8 @@ def _value(v):
 
 def _set(probe, node, name, value, procs=()):
     cli = probe.node.create_client(SetParameters, f'/{node}/set_parameters')
-    probe.spin_until(cli.service_is_ready, 60, f'/{node}/set_parameters', procs)
-    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name,
-                                                                     value=_value(value))]))
-    probe.spin_until(fut.done, 30, f'setting {node}.{name}', procs)
-    return fut.result().results[0]
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=_value(value))])
+    return probe.call_idempotent(cli, request, 60, f'setting {node}.{name}', procs).results[0]
 
 
 def _stamps(probe):
