@@ -1,0 +1,312 @@
+"""Force control (seed 002): the laws against their closed-loop equations, the contact model
+and the wrist sensor."""
+
+import math
+
+import numpy as np
+import pytest
+
+from roboturb_sim.contact import (
+    CompliantSurface,
+    PlaneSurface,
+    WristSensor,
+    maltese_cross_calibration,
+    wrench_at,
+)
+from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias, roboturb_model
+from roboturb_sim.force_control import (
+    HybridFeedback,
+    Impedance1,
+    SingularTask,
+    constrained_dynamics,
+    dynamic_hybrid_torque,
+    dynamic_hybrid_torque_simplified,
+    impedance_torque,
+    law_3a,
+    law_3b,
+    law_4,
+    plant_acceleration,
+    stiffness_torque,
+)
+from roboturb_sim.operational import jacobian, jacobian_dot_qdot, tool_position
+
+RNG = np.random.default_rng(7)
+ROBOT = roboturb_model()
+TOOL = np.array([0.0, 0.0, -0.3])          # the torch tip in wrist_3 (roboturb.yaml)
+Q0 = np.array([0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385])
+
+
+def _target_acc(t: Impedance1, x, xd, F, x_ref, xd_ref):
+    return (F - t.d * (xd - xd_ref) - t.k * (x - x_ref)) / t.m        # eq. 2
+
+
+@pytest.mark.parametrize('trial', range(20))
+def test_1dof_laws_give_the_target_impedance_for_any_plant(trial):
+    plant = Impedance1(*RNG.uniform([0.1, 0.0, 0.0], [10.0, 50.0, 1e4]))
+    target = Impedance1.from_zeta(RNG.uniform(0.1, 10.0), RNG.uniform(1.0, 1e4),
+                                  RNG.uniform(0.7, 1.0))
+    x, xd, F, x_ref, xd_ref = RNG.normal(size=5)
+    want = _target_acc(target, x, xd, F, x_ref, xd_ref)
+    f3a = law_3a(plant, target, x, xd, want, x_ref, xd_ref)            # x'' measured
+    assert plant_acceleration(plant, x, xd, f3a, F) == pytest.approx(want, rel=1e-10, abs=1e-9)
+    f3b = law_3b(plant, target, x, xd, F, x_ref, xd_ref)               # F measured
+    assert plant_acceleration(plant, x, xd, f3b, F) == pytest.approx(want, rel=1e-10, abs=1e-9)
+    same_mass = Impedance1(plant.m, target.d, target.k)                 # eq. 4: m_d = m_a
+    f4 = law_4(plant, same_mass, x, xd, x_ref, xd_ref)
+    assert plant_acceleration(plant, x, xd, f4, F) == pytest.approx(
+        _target_acc(same_mass, x, xd, F, x_ref, xd_ref), rel=1e-10, abs=1e-9)
+
+
+def _simulate_1dof(plant, target, law, F, x_ref, duration, dt=1e-4):
+    x = xd = 0.0
+    xs = []
+    for _ in range(int(duration / dt)):
+        def acc(x, xd):
+            if law == '3b':
+                f = law_3b(plant, target, x, xd, F, x_ref, 0.0)
+            else:
+                f = law_4(plant, target, x, xd, x_ref, 0.0)
+            return plant_acceleration(plant, x, xd, f, F)
+        k1x, k1v = xd, acc(x, xd)
+        k2x, k2v = xd + dt / 2 * k1v, acc(x + dt / 2 * k1x, xd + dt / 2 * k1v)
+        k3x, k3v = xd + dt / 2 * k2v, acc(x + dt / 2 * k2x, xd + dt / 2 * k2v)
+        k4x, k4v = xd + dt * k3v, acc(x + dt * k3x, xd + dt * k3v)
+        x += dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+        xd += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        xs.append(x)
+    return np.array(xs)
+
+
+def test_1dof_steady_state_is_x_ref_plus_f_over_k():
+    plant, target = Impedance1(2.0, 1.0, 50.0), Impedance1.from_zeta(1.0, 400.0, 0.9)
+    x = _simulate_1dof(plant, target, '3b', F=8.0, x_ref=0.01, duration=3.0)
+    assert x[-1] == pytest.approx(0.01 + 8.0 / 400.0, rel=1e-6)
+
+
+def test_1dof_step_overshoot_at_zeta_0_7_is_4_6_percent():
+    plant = Impedance1(2.0, 3.0, 100.0)
+    target = Impedance1.from_zeta(plant.m, 800.0, 0.7)
+    x = _simulate_1dof(plant, target, '4', F=0.0, x_ref=1.0, duration=2.0)
+    overshoot = x.max() - 1.0
+    assert overshoot == pytest.approx(math.exp(-math.pi * 0.7 / math.sqrt(1 - 0.49)), rel=1e-3)
+    assert overshoot == pytest.approx(0.046, abs=5e-4)
+
+
+def _arm_terms(q, qd, model=ROBOT):
+    a = model.arrays()
+    H, cN = mass_and_bias(*a, q, qd)
+    J = jacobian(model, q, TOOL)
+    return a, H, cN, J, jacobian_dot_qdot(model, q, qd, TOOL)
+
+
+@pytest.mark.parametrize('trial', range(5))
+def test_operational_impedance_eq_18_closes_on_eq_7(trial):
+    q = Q0 + RNG.normal(0, 0.2, 7)
+    qd = RNG.normal(0, 0.3, 7)
+    a, H, cN, J, Jdqd = _arm_terms(q, qd)
+    M_d, D_d, K_d = (np.diag(RNG.uniform(1, 5, 6)), np.diag(RNG.uniform(10, 50, 6)),
+                     np.diag(RNG.uniform(100, 1e3, 6)))
+    F, y_e, yd_e, ydd_d = (RNG.normal(size=6) for _ in range(4))
+    for null in (None, RNG.normal(size=7)):
+        tau = impedance_torque(H, cN, J, Jdqd, F, y_e, yd_e, ydd_d, M_d, D_d, K_d, null)
+        qdd = forward_dynamics(*a, q, qd, tau + J.T @ F)             # eq. 14
+        ydd = J @ qdd + Jdqd
+        residual = M_d @ (ydd - ydd_d) + D_d @ yd_e + K_d @ y_e - F
+        assert np.abs(residual).max() < 1e-9 * max(1.0, np.abs(K_d @ y_e).max())
+
+
+def test_jacobian_matches_finite_differences_of_the_tool_point():
+    q = Q0 + 0.1
+    J = jacobian(ROBOT, q, TOOL)
+    h = 1e-7
+    for j in range(7):
+        dq = np.zeros(7)
+        dq[j] = h
+        v = (tool_position(ROBOT, q + dq, TOOL) - tool_position(ROBOT, q - dq, TOOL)) / (2 * h)
+        np.testing.assert_allclose(J[:3, j], v, atol=1e-7)
+
+
+def test_stiffness_control_eq_23_gives_k_d_as_the_static_stiffness():
+    """At rest under an external force F, tau = g - J^T K_d J q_e balances J^T F: the tool
+    moves by dy with F / dy = K_d (to first order in dy)."""
+    K_d = np.diag([2e4, 1e4, 5e3, 200.0, 200.0, 200.0])
+    a = ROBOT.arrays()
+    q_d = Q0.copy()
+    y0 = tool_position(ROBOT, q_d, TOOL)
+    for axis in range(3):
+        F = np.zeros(6)
+        F[axis] = 2.0
+        q = q_d.copy()
+        for _ in range(30):                      # static equilibrium by Newton (min-norm)
+            def r(qq):
+                J = jacobian(ROBOT, qq, TOOL)
+                g = mass_and_bias(*a, qq, np.zeros(7))[1]
+                return stiffness_torque(g, J, K_d, qq - q_d) + J.T @ F - g
+            R0 = r(q)
+            Jn = np.column_stack([(r(q + 1e-7 * e) - R0) / 1e-7 for e in np.eye(7)])
+            q = q - np.linalg.lstsq(Jn, R0, rcond=1e-10)[0]
+        dy = tool_position(ROBOT, q, TOOL) - y0
+        assert F[axis] / dy[axis] == pytest.approx(K_d[axis, axis], rel=2e-3)
+        others = np.delete(dy, axis)
+        assert np.abs(others).max() < 1e-3 * abs(dy[axis]) + 1e-9
+
+
+def _flat_frame():
+    """E (6, 6): E_p = tangents x, y and the three rotations; E_f = the normal z (m = 1)."""
+    E = np.zeros((6, 6))
+    E[0, 0], E[1, 1] = 1.0, 1.0
+    E[2, 3], E[3, 4], E[4, 5] = 1.0, 1.0, 1.0
+    E[5, 2] = 1.0
+    return E
+
+
+@pytest.mark.parametrize('trial', range(5))
+def test_dynamic_hybrid_gives_u1_and_u2_and_the_null_space_leaves_the_task(trial):
+    q = Q0 + RNG.normal(0, 0.2, 7)
+    qd = RNG.normal(0, 0.3, 7)
+    qd -= np.linalg.pinv(jacobian(ROBOT, q, TOOL)[[2]]) @ (jacobian(ROBOT, q, TOOL)[[2]] @ qd)
+    _, H, cN, J, Jdqd = _arm_terms(q, qd)
+    E = _flat_frame()
+    u1, u2 = RNG.normal(size=5), RNG.uniform(1, 20, 1)
+    qdds = []
+    for k in (None, RNG.normal(size=7)):
+        tau = dynamic_hybrid_torque(H, cN, J, Jdqd, E, np.zeros(6), 1, u1, u2, k)
+        qdd, f_F = constrained_dynamics(H, cN, J, Jdqd, E[5:], np.zeros(1), tau)
+        np.testing.assert_allclose(f_F, u2, atol=1e-9 * max(1, abs(u2[0])))       # eq. 60b
+        ydd_p = E[:5] @ (J @ qdd + Jdqd)
+        np.testing.assert_allclose(ydd_p, u1, atol=1e-9)                          # eq. 60a
+        assert abs(E[5] @ (J @ qdd + Jdqd)) < 1e-9                  # stays on the surface
+        qdds.append(qdd)
+    assert np.abs(qdds[0] - qdds[1]).max() > 1e-3                   # k moved the null space
+
+
+def test_simplified_hybrid_eq_62_is_the_full_law_at_rest_without_gravity():
+    m0 = roboturb_model()
+    m0.gravity = np.zeros(3)
+    q = Q0 + 0.05
+    _, H, cN, J, Jdqd = _arm_terms(q, np.zeros(7), m0)
+    E = _flat_frame()
+    u1, u2 = RNG.normal(size=5), np.array([5.0])
+    full = dynamic_hybrid_torque(H, cN, J, Jdqd, E, np.zeros(6), 1, u1, u2)
+    np.testing.assert_allclose(dynamic_hybrid_torque_simplified(H, J, E, 1, u1, u2), full,
+                               atol=1e-10)
+
+
+def test_singular_task_is_reported_not_divided_by():
+    q = Q0.copy()
+    q[3] = 0.0
+    q[2] = 0.0                                  # elbow stretched across the rail (App. B)
+    _, H, cN, J, Jdqd = _arm_terms(q, np.zeros(7))
+    with pytest.raises(SingularTask, match='rank 5 < 6'):
+        dynamic_hybrid_torque(H, cN, J, Jdqd, _flat_frame(), np.zeros(6), 1, np.zeros(5),
+                              np.ones(1))
+
+
+def _janus_on_floor(duration, f_ref, x_path, dt=2e-4, friction=0.0, integrate='task'):
+    """The JANUS arm's tip pressed on a floor (y = -0.2 m, normal +y) by eq. 24-29 plus gravity
+    compensation, sliding along x."""
+    m = janus_model()
+    a = m.arrays()
+    tool = np.array([0.125, 0.0, 0.0])
+    floor = CompliantSurface(PlaneSurface([0.0, -0.2, 0.0], [0.0, 1.0, 0.0]), 3e4, 50.0,
+                             friction)
+    q = np.array([-0.5, -1.0])
+    p0 = tool_position(m, q, tool)
+    # start just touching: move the floor to the tip
+    floor.surface.point[1] = p0[1]
+    # joint gains for the JANUS inertias (D11 ~ 0.2, D22 ~ 5e-3 kg m^2): about 15 and 30 rad/s
+    ctrl = HybridFeedback(R_c=np.eye(2), S_p=np.diag([1.0, 0.0]), K_pp=np.diag([40.0, 4.0]),
+                          K_vp=np.diag([4.0, 0.2]), K_fi=np.diag([8.0, 8.0]),
+                          integrate=integrate)
+    qd = np.zeros(2)
+    out = []
+    for k in range(int(duration / dt)):
+        t = k * dt
+        J = jacobian(m, q, tool)[:2]
+        p = tool_position(m, q, tool)
+        F_tool, depth = floor.force_on_tool(p, np.concatenate([J @ qd, [0.0]]))
+        f_surface = -F_tool[:2]                                 # what the tool exerts
+        y_ref = np.array([x_path(t), 0.0])
+        g = mass_and_bias(*a, q, np.zeros(2))[1]
+        tau = g + ctrl.torque(J, p[:2], J @ qd, y_ref, np.zeros(2), f_surface,
+                              np.array([0.0, -f_ref]), dt)
+        qdd = forward_dynamics(*a, q, qd, tau + J.T @ F_tool[:2])
+        qd = qd + dt * qdd
+        q = q + dt * qd
+        out.append((t, p[0], y_ref[0], -f_surface[1] * -1.0, depth))
+    return np.array(out), p0
+
+
+@pytest.mark.parametrize('integrate', ['task', 'joint'])
+def test_hybrid_feedback_holds_the_force_and_tracks_the_tangent(integrate):
+    """5 N on a floor while sliding 20 mm: the integral law leaves no force offset; with the
+    force error integrated in the task space the tangent settles on its reference, with eq. 28's
+    joint-space integral the posture change leaves a steady tangential error (mm)."""
+    x0 = tool_position(janus_model(), np.array([-0.5, -1.0]), np.array([0.125, 0, 0]))[0]
+
+    def path(t):
+        return x0 + 0.02 * min(t / 3.0, 1.0)
+
+    out, _ = _janus_on_floor(6.0, 5.0, path, integrate=integrate)
+    t, x, xr, fn = out[:, 0], out[:, 1], out[:, 2], -out[:, 3]
+    late = t > 5.0
+    assert np.abs(fn[late] - 5.0).max() < 0.05                 # integral law: no offset
+    assert out[late, 4].min() > 0                              # never left the surface
+    err = np.abs(x[late] - xr[late]).max()
+    if integrate == 'task':
+        assert err < 1e-4                                      # the tangent tracks
+    else:
+        assert 1e-3 < err < 5e-3
+
+
+def test_hybrid_position_loop_has_no_effect_along_the_force_direction():
+    m = janus_model()
+    q = np.array([-0.5, -1.0])
+    tool = np.array([0.125, 0, 0])
+    J = jacobian(m, q, tool)[:2]
+    p = tool_position(m, q, tool)[:2]
+    ctrl = HybridFeedback(np.eye(2), np.diag([1.0, 0.0]), np.eye(2) * 400, np.eye(2) * 40,
+                          np.eye(2) * 8)
+    a = ctrl.torque(J, p, np.zeros(2), p + [0.01, 0.0], np.zeros(2), np.zeros(2),
+                    np.array([0, -5.0]), 0.0)
+    ctrl.integral[:] = 0
+    b = ctrl.torque(J, p, np.zeros(2), p + [0.01, 0.3], np.zeros(2), np.zeros(2),
+                    np.array([0, -5.0]), 0.0)
+    np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_contact_normal_force_never_pulls_and_friction_opposes_sliding():
+    c = CompliantSurface(PlaneSurface([0, 0, 0], [0, 0, 1]), 1e4, 100.0, 0.3)
+    f, d = c.force_on_tool([0, 0, -1e-3], [0, 0, 0])
+    np.testing.assert_allclose(f, [0, 0, 10.0]) and d == pytest.approx(1e-3)
+    f, _ = c.force_on_tool([0, 0, -1e-3], [0, 0, 1.0])          # leaving fast: no pull
+    assert f[2] == 0.0
+    f, _ = c.force_on_tool([0, 0, -1e-3], [0.1, 0, 0])
+    assert f[0] == pytest.approx(-0.3 * 10.0, rel=1e-5) and f[2] == pytest.approx(10.0)
+    assert np.all(c.force_on_tool([0, 0, 1e-3], [0.1, 0, -1])[0] == 0)   # not in contact
+
+
+def test_wrist_sensor_recovers_the_wrench_and_its_noise_is_c_sigma_ct():
+    w = np.array([3.0, -2.0, 5.0, 0.1, -0.2, 0.05])
+    s = WristSensor(bias=np.linspace(-0.1, 0.1, 8))
+    s.tare(1)
+    np.testing.assert_allclose(s.measure(w), w, atol=1e-12)
+    noisy = WristSensor(noise=1e-3, seed=3)
+    X = np.array([noisy.measure(w) for _ in range(4000)])
+    cov = noisy.C @ noisy.C.T * (1e-3 / noisy.gain) ** 2
+    np.testing.assert_allclose(X.mean(axis=0), w, atol=4 * np.sqrt(np.diag(cov) / 4000).max())
+    np.testing.assert_allclose(np.diag(np.cov(X.T)), np.diag(cov), rtol=0.1)
+
+
+def test_calibration_matrix_has_the_maltese_cross_structure():
+    C = maltese_cross_calibration(0.05)
+    np.testing.assert_allclose(C[2], [0, 1] * 4)                 # F_z: the four z gauges
+    np.testing.assert_allclose(C[5], [0.05, 0] * 4)              # M_z: the in-plane gauges
+    assert np.linalg.matrix_rank(C) == 6
+
+
+def test_wrench_about_a_centre():
+    np.testing.assert_allclose(wrench_at([0, 0, -5.0], [0, 0, -0.3], np.zeros(3)),
+                               [0, 0, -5, 0, 0, 0])
+    np.testing.assert_allclose(wrench_at([1.0, 0, 0], [0, 0, -0.3], np.zeros(3)),
+                               [1, 0, 0, 0, -0.3, 0])
