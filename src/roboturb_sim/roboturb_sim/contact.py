@@ -45,7 +45,8 @@ class PlaneSurface:
 @dataclass
 class CompliantSurface:
     """Normal force k delta + d delta' (delta = penetration > 0, never pulling), tangential
-    Coulomb friction mu F_n against the sliding velocity (regularized below ``v_slip`` m/s)."""
+    Coulomb friction mu F_n against the sliding velocity (regularized below ``v_slip`` m/s).
+    """
 
     surface: PlaneSurface
     stiffness: float = 3e4        # N/m
@@ -61,7 +62,8 @@ class CompliantSurface:
 
     def force_on_tool(self, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
         """(force the surface exerts on the tool tip (3,), N; penetration, m) at tip position p
-        and velocity v (base frame)."""
+        and velocity v (base frame).
+        """
         v = np.asarray(v, float)
         depth = -self.surface.signed_distance(p)
         if depth <= 0.0:
@@ -76,7 +78,8 @@ class CompliantSurface:
 
 def maltese_cross_calibration(radius: float) -> np.ndarray:
     """C (6, 8): (F; M) = C w for the readings w = (bar k: across-in-plane, along-z), k = 1..4
-    for the bars along +x, +y, -x, -y at ``radius`` m (statics of seed 002, Fig. 1)."""
+    for the bars along +x, +y, -x, -y at ``radius`` m (statics of seed 002, Fig. 1).
+    """
     C = np.zeros((6, 8))
     z = np.array([0.0, 0.0, 1.0])
     for k, a in enumerate(np.array([0.0, 0.5, 1.0, 1.5]) * np.pi):
@@ -92,7 +95,8 @@ def maltese_cross_calibration(radius: float) -> np.ndarray:
 @dataclass
 class WristSensor:
     """The eight-gauge wrist sensor: readings (V) = gain * C^+ W + bias + noise; the wrench
-    reported is C (readings - tare) / gain (tare: the bias measured at rest, :meth:`tare`)."""
+    reported is C (readings - tare) / gain (tare: the bias measured at rest, :meth:`tare`).
+    """
 
     radius: float = 0.03                  # m, bar length to the gauges
     gain: float = 0.01                    # V per N of bar force

@@ -51,7 +51,7 @@ class Impedance1:
 
     @property
     def damping_ratio(self) -> float:
-        """zeta = d / (2 sqrt(m k)) (eq. 6)."""
+        """Zeta = d / (2 sqrt(m k)) (eq. 6)."""
         return float(self.d / (2.0 * np.sqrt(self.m * self.k)))
 
     @classmethod
@@ -79,13 +79,14 @@ def law_3b(plant: Impedance1, target: Impedance1, x: float, xd: float, F: float,
 def law_4(plant: Impedance1, target: Impedance1, x: float, xd: float, x_ref: float,
           xd_ref: float) -> float:
     """f_u when the target keeps the plant's mass, m_d = m_a (eq. 4): position and velocity
-    feedback only."""
+    feedback only.
+    """
     a, t = plant, target
     return (a.d - t.d) * xd + (a.k - t.k) * x + t.d * xd_ref + t.k * x_ref
 
 
 def plant_acceleration(plant: Impedance1, x: float, xd: float, f_u: float, F: float) -> float:
-    """x'' of eq. 1."""
+    """X'' of eq. 1."""
     return (f_u + F - plant.d * xd - plant.k * x) / plant.m
 
 
@@ -93,7 +94,8 @@ def plant_acceleration(plant: Impedance1, x: float, xd: float, f_u: float, F: fl
 
 def right_inverse(J: np.ndarray, min_sigma: float = 1e-9) -> np.ndarray:
     """J^-1 for a square J, J^+ = J^T (J J^T)^-1 for a wide one; SingularTask when the
-    smallest singular value is below ``min_sigma`` (relative to the largest)."""
+    smallest singular value is below ``min_sigma`` (relative to the largest).
+    """
     s = np.linalg.svd(J, compute_uv=False)
     rank = int(np.sum(s > min_sigma * s[0]))
     if rank < J.shape[0]:
@@ -126,7 +128,8 @@ def impedance_torque(H, c_N, J, Jdqd, F, y_e, yd_e, ydd_d, M_d, D_d, K_d, null=N
 
 def impedance_torque_natural_inertia(c_N, H, J, Jdqd, F, y_e, yd_e, D_d, K_d, K_Fd):
     """Eq. 20: the target keeps the arm's task inertia, M_y(q) y'' + D_d y_e' + K_d y_e =
-    K_Fd F (eq. 19; y_d'' = 0 as in the seed)."""
+    K_Fd F (eq. 19; y_d'' = 0 as in the seed).
+    """
     Ji = right_inverse(J)
     return c_N - H @ (Ji @ Jdqd) - J.T @ (D_d @ yd_e + K_d @ y_e - (K_Fd - np.eye(6)) @ F)
 
@@ -138,7 +141,8 @@ def impedance_torque_low_speed(g, J, F, y_e, yd_e, D_d, K_d, K_Fd):
 
 def stiffness_torque(g, J, K_d, q_e):
     """Stiffness (compliance) control, eq. 23 plus gravity: tau = g - J^T K_d J q_e, q_e = q -
-    q_d; the static stiffness in task space is K_d."""
+    q_d; the static stiffness in task space is K_d.
+    """
     return g - J.T @ (K_d @ (J @ q_e))
 
 
@@ -177,8 +181,9 @@ class HybridFeedback:
         return np.eye(len(self.S_p)) - self.S_p
 
     def torque(self, J, y, yd, y_ref, yd_ref, f, f_ref, dt: float) -> np.ndarray:
-        """tau = tau_p + tau_f (eq. 29) for task position y, velocity yd and measured force f
-        (base frame, the force the tool exerts on the surface); advances the integral by dt."""
+        """Tau = tau_p + tau_f (eq. 29) for task position y, velocity yd and measured force f
+        (base frame, the force the tool exerts on the surface); advances the integral by dt.
+        """
         Rc = self.R_c
         y_e = Rc.T @ (self.S_p @ (Rc @ (y_ref - y)))             # eq. 24, back in the base
         yd_e = Rc.T @ (self.S_p @ (Rc @ (yd_ref - yd)))
@@ -200,7 +205,8 @@ class HybridFeedback:
 def constrained_dynamics(H, c_N, J_r, Jdqd, E_f, Edot_f_rdot, tau_c):
     """Joint accelerations and constraint force f_F (m,) of the arm pressed on the constraint
     surfaces E_f r' = 0 under the command tau_c (eq. 51-55, E_f corrected for E_p):
-    H qdd + (E_f J_r)^T f_F = b_1 = tau_c - c_N; E_f J_r qdd = b_2 = -E_f J_r' qd - E_f' r'."""
+    H qdd + (E_f J_r)^T f_F = b_1 = tau_c - c_N; E_f J_r qdd = b_2 = -E_f J_r' qd - E_f' r'.
+    """
     A = E_f @ J_r
     b1 = tau_c - c_N
     b2 = -E_f @ Jdqd - Edot_f_rdot
@@ -219,7 +225,8 @@ def dynamic_hybrid_torque(H, c_N, J_r, Jdqd, E, Edot_rdot, m: int, u1, u2, k=Non
     """Eq. 56-59: tau_c = H qdd_d + c_N + J_r^T E_f^T u_2 with
     qdd_d = J_r^+ (E^-1 ([u_1; 0] - E' r') - J_r' qd) + (I - J_r^+ J_r) k (eq. 58, E^-1 for the
     printed J^-1). E (6, 6) stacks E_p (6 - m rows) over E_f (m rows); Edot_rdot = E' r' (6,).
-    Closed loop (eq. 60): y_p'' = u_1 and f_F = u_2; k (n,) moves only the null space."""
+    Closed loop (eq. 60): y_p'' = u_1 and f_F = u_2; k (n,) moves only the null space.
+    """
     Ji = right_inverse(J_r)
     if np.linalg.matrix_rank(E) < 6:
         raise SingularTask('the constraint frame E is singular')

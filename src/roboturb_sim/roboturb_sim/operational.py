@@ -42,7 +42,8 @@ def jacobian(model: ArmModel, q: np.ndarray, tool: np.ndarray) -> np.ndarray:
 def jacobian_dot_qdot(model: ArmModel, q: np.ndarray, qd: np.ndarray, tool: np.ndarray,
                       h: float = 1e-6) -> np.ndarray:
     """J'(q, qd) qd (6,), the task acceleration at qdd = 0 (eq. 17, 46), by a central difference
-    of J along qd (error O(h^2 |qd|^3))."""
+    of J along qd (error O(h^2 |qd|^3)).
+    """
     q, qd = np.asarray(q, float), np.asarray(qd, float)
     dJ = (jacobian(model, q + h * qd, tool) - jacobian(model, q - h * qd, tool)) / (2 * h)
     return dJ @ qd
