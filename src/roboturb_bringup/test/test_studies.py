@@ -30,6 +30,8 @@ EXPECTED = {
        'fig_2_17-2_22_beads.csv', 'fig_2_24_loop_appears.png',
        'fig_2_25_paths_with_and_without_removal.png', 'fig_2_26_points_eliminated.png',
        'fig_2_24-2_26_paths.csv'],
+    'force': ['seed002_eq_1-6_impedance_1dof.png', 'seed002_eq_1-6_impedance_1dof.csv',
+              'seed002_eq_24-29_hybrid_floor.png', 'seed002_eq_24-29_hybrid_floor.csv'],
 }
 
 
@@ -126,6 +128,16 @@ def test_layers_and_loops(studies):
                         if r['layer'] == str(k) and r['loop'] == '0'])
         assert len(pts) > 50
         assert np.linalg.norm(pts[0] - pts[-1]) < 2e-3
+
+
+def test_force_control_studies(studies):
+    _, s, _ = studies
+    f = s['force']
+    assert f['law4_zeta_0.7_overshoot_pct'] == pytest.approx(4.6, abs=0.05)   # eq. 6
+    assert f['law4_zeta_1.0_overshoot_pct'] < 1e-6
+    assert f['law3b_steady_state_m'] == pytest.approx(f['law3b_expected_m'], rel=1e-6)
+    assert f['hybrid_task_force_error_N'] < 0.05 and f['hybrid_joint_force_error_N'] < 0.05
+    assert f['hybrid_task_tangent_error_m'] < 1e-4 < f['hybrid_joint_tangent_error_m']
 
 
 def test_unknown_study_is_refused():

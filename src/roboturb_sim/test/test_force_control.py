@@ -13,6 +13,7 @@ from roboturb_sim.contact import (
     maltese_cross_calibration,
     wrench_at,
 )
+from roboturb_sim.contact_sim import JANUS_START, JANUS_TOOL, janus_on_floor, simulate_1dof
 from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias, roboturb_model
 from roboturb_sim.force_control import (
     HybridFeedback,
@@ -57,36 +58,16 @@ def test_1dof_laws_give_the_target_impedance_for_any_plant(trial):
         _target_acc(same_mass, x, xd, F, x_ref, xd_ref), rel=1e-10, abs=1e-9)
 
 
-def _simulate_1dof(plant, target, law, F, x_ref, duration, dt=1e-4):
-    x = xd = 0.0
-    xs = []
-    for _ in range(int(duration / dt)):
-        def acc(x, xd):
-            if law == '3b':
-                f = law_3b(plant, target, x, xd, F, x_ref, 0.0)
-            else:
-                f = law_4(plant, target, x, xd, x_ref, 0.0)
-            return plant_acceleration(plant, x, xd, f, F)
-        k1x, k1v = xd, acc(x, xd)
-        k2x, k2v = xd + dt / 2 * k1v, acc(x + dt / 2 * k1x, xd + dt / 2 * k1v)
-        k3x, k3v = xd + dt / 2 * k2v, acc(x + dt / 2 * k2x, xd + dt / 2 * k2v)
-        k4x, k4v = xd + dt * k3v, acc(x + dt * k3x, xd + dt * k3v)
-        x += dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
-        xd += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        xs.append(x)
-    return np.array(xs)
-
-
 def test_1dof_steady_state_is_x_ref_plus_f_over_k():
     plant, target = Impedance1(2.0, 1.0, 50.0), Impedance1.from_zeta(1.0, 400.0, 0.9)
-    x = _simulate_1dof(plant, target, '3b', F=8.0, x_ref=0.01, duration=3.0)
+    _, x = simulate_1dof(plant, target, '3b', F=8.0, x_ref=0.01, duration=3.0)
     assert x[-1] == pytest.approx(0.01 + 8.0 / 400.0, rel=1e-6)
 
 
 def test_1dof_step_overshoot_at_zeta_0_7_is_4_6_percent():
     plant = Impedance1(2.0, 3.0, 100.0)
     target = Impedance1.from_zeta(plant.m, 800.0, 0.7)
-    x = _simulate_1dof(plant, target, '4', F=0.0, x_ref=1.0, duration=2.0)
+    _, x = simulate_1dof(plant, target, '4', F=0.0, x_ref=1.0, duration=2.0)
     overshoot = x.max() - 1.0
     assert overshoot == pytest.approx(math.exp(-math.pi * 0.7 / math.sqrt(1 - 0.49)), rel=1e-3)
     assert overshoot == pytest.approx(0.046, abs=5e-4)
@@ -202,57 +183,21 @@ def test_singular_task_is_reported_not_divided_by():
                               np.ones(1))
 
 
-def _janus_on_floor(duration, f_ref, x_path, dt=2e-4, friction=0.0, integrate='task'):
-    """The JANUS arm's tip pressed on a floor (y = -0.2 m, normal +y) by eq. 24-29 plus gravity
-    compensation, sliding along x."""
-    m = janus_model()
-    a = m.arrays()
-    tool = np.array([0.125, 0.0, 0.0])
-    floor = CompliantSurface(PlaneSurface([0.0, -0.2, 0.0], [0.0, 1.0, 0.0]), 3e4, 50.0,
-                             friction)
-    q = np.array([-0.5, -1.0])
-    p0 = tool_position(m, q, tool)
-    # start just touching: move the floor to the tip
-    floor.surface.point[1] = p0[1]
-    # joint gains for the JANUS inertias (D11 ~ 0.2, D22 ~ 5e-3 kg m^2): about 15 and 30 rad/s
-    ctrl = HybridFeedback(R_c=np.eye(2), S_p=np.diag([1.0, 0.0]), K_pp=np.diag([40.0, 4.0]),
-                          K_vp=np.diag([4.0, 0.2]), K_fi=np.diag([8.0, 8.0]),
-                          integrate=integrate)
-    qd = np.zeros(2)
-    out = []
-    for k in range(int(duration / dt)):
-        t = k * dt
-        J = jacobian(m, q, tool)[:2]
-        p = tool_position(m, q, tool)
-        F_tool, depth = floor.force_on_tool(p, np.concatenate([J @ qd, [0.0]]))
-        f_surface = -F_tool[:2]                                 # what the tool exerts
-        y_ref = np.array([x_path(t), 0.0])
-        g = mass_and_bias(*a, q, np.zeros(2))[1]
-        tau = g + ctrl.torque(J, p[:2], J @ qd, y_ref, np.zeros(2), f_surface,
-                              np.array([0.0, -f_ref]), dt)
-        qdd = forward_dynamics(*a, q, qd, tau + J.T @ F_tool[:2])
-        qd = qd + dt * qdd
-        q = q + dt * qd
-        out.append((t, p[0], y_ref[0], -f_surface[1] * -1.0, depth))
-    return np.array(out), p0
-
-
 @pytest.mark.parametrize('integrate', ['task', 'joint'])
 def test_hybrid_feedback_holds_the_force_and_tracks_the_tangent(integrate):
     """5 N on a floor while sliding 20 mm: the integral law leaves no force offset; with the
     force error integrated in the task space the tangent settles on its reference, with eq. 28's
     joint-space integral the posture change leaves a steady tangential error (mm)."""
-    x0 = tool_position(janus_model(), np.array([-0.5, -1.0]), np.array([0.125, 0, 0]))[0]
+    x0 = tool_position(janus_model(), JANUS_START, JANUS_TOOL)[0]
 
     def path(t):
         return x0 + 0.02 * min(t / 3.0, 1.0)
 
-    out, _ = _janus_on_floor(6.0, 5.0, path, integrate=integrate)
-    t, x, xr, fn = out[:, 0], out[:, 1], out[:, 2], -out[:, 3]
-    late = t > 5.0
-    assert np.abs(fn[late] - 5.0).max() < 0.05                 # integral law: no offset
-    assert out[late, 4].min() > 0                              # never left the surface
-    err = np.abs(x[late] - xr[late]).max()
+    r = janus_on_floor(6.0, 5.0, path, integrate=integrate)
+    late = r['t'] > 5.0
+    assert np.abs(r['normal_force'][late] - 5.0).max() < 0.05  # integral law: no offset
+    assert r['penetration'][late].min() > 0                    # never left the surface
+    err = np.abs(r['x'][late] - r['x_ref'][late]).max()
     if integrate == 'task':
         assert err < 1e-4                                      # the tangent tracks
     else:

@@ -1,4 +1,5 @@
-"""The seeds' studies, each as figures and CSVs (seed 000 ch. 5; seed 001 ch. 2, 3, 6, App. B).
+"""The seeds' studies, each as figures and CSVs (seed 000 ch. 5; seed 001 ch. 2, 3, 6, App. B;
+seed 002).
 
     ros2 run roboturb_bringup studies [--out DIR] [name ...]
 
@@ -26,6 +27,7 @@ STUDIES = {
     'redundancy': ('redundancy', 'seed 001 ch. 3 methods vs Davies on closed laps'),
     'singularities': ('singularities', 'seed 001 App. B: singularities by reciprocal screws'),
     'layers': ('layers', 'seed 001 Figs. 2.17-2.26: layers, boundaries, loops in paths'),
+    'force': ('force', 'seed 002: 1-DOF impedance (eq. 1-6), hybrid control (eq. 24-29)'),
 }
 
 

@@ -23,6 +23,16 @@ def save_png(fig, path: Path) -> Path:
     return path
 
 
+def finish_figure(fig, axes, title: str, path: Path, legend_size: int = 8) -> Path:
+    """Grid and legend on each axis, the figure's title, tight layout, saved as PNG."""
+    for ax in np.ravel(axes):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=legend_size)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save_png(fig, path)
+
+
 def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> Path:
     """CSV of rows (numbers full precision, text as is) under a header line."""
     def cell(v) -> str:

@@ -17,7 +17,7 @@ from roboturb_ik.network import KinematicNetwork
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_ik.singularities import NOISE, ReciprocalScrewAnalysis, joint_screws
 
-from .output import save_png, write_table
+from .output import finish_figure, save_png, write_table
 
 SAMPLES = 91
 FAMILIES = (  # name, joint index that carries the root, where to start, what it means
@@ -125,12 +125,9 @@ def run(out: Path) -> dict:
         ax.set(xlabel='joint value on the family (m or rad)',
                ylabel='|W_recip . $_rail| (solid), sigma_min(J) (dotted)',
                title=f'{family}: {meaning}')
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle('Appendix B on the Roboturb (rail redundant): where J_sub is singular, the '
-                 'rail helps unless W_recip . $_rail = 0 (eq. B.2)', fontsize=10)
-    fig.tight_layout()
-    save_png(fig, out / 'app_b_singular_families.png')
+    finish_figure(fig, axes, 'Appendix B on the Roboturb (rail redundant): where J_sub is '
+                  'singular, the rail helps unless W_recip . $_rail = 0 (eq. B.2)',
+                  out / 'app_b_singular_families.png', legend_size=7)
     write_table(out / 'app_b_singularities.csv',
                 ('family', 'scanned_joint', 'kind', 'on_families', *names, 'W_dot_rail',
                  'sigma_min_J'), rows)
