@@ -1,6 +1,7 @@
 """Safe execution and nodes that survive faults and bad input (contract v2), over real DDS."""
 
 import signal
+import subprocess
 import time
 
 import numpy as np
@@ -226,7 +227,13 @@ def test_nodes_exit_0_on_sigint_and_sigterm(graph, probe, exe, sig):
     probe.spin_until(lambda: any(exe[1].replace('_node', '') in m for a in probe.got['diag']
                                  for s in a.status for m in [s.name]), 60, 'the node up', [p])
     p.proc.send_signal(sig)
-    assert p.proc.wait(15) == 0, p.output()[-2000:]
+    try:
+        rc = p.proc.wait(15)
+    except subprocess.TimeoutExpired:
+        p.proc.send_signal(signal.SIGUSR1)          # run_node: every thread's stack to stderr
+        time.sleep(1.0)
+        raise AssertionError(f'no exit 15 s after {sig.name}; stacks:\n{p.output()[-8000:]}')
+    assert rc == 0, p.output()[-2000:]
 
 
 def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, probe):

@@ -9,8 +9,12 @@ into :attr:`NodeParameters.values` once accepted.
 
 from __future__ import annotations
 
+import faulthandler
+import os
+import signal
 import sys
 import threading
+import time
 import traceback
 from typing import Any, Callable, Optional
 
@@ -265,32 +269,69 @@ class Worker:
                 self._cv.notify_all()
 
 
+def _join_or_exit(timeout: float) -> None:
+    """Wait up to ``timeout`` s for the threads that would keep the process alive; if one is
+    still there, name it on stderr and end the process with code 0 (the node is shut down).
+    """
+    deadline = time.monotonic() + timeout
+    me = threading.current_thread()
+    for t in threading.enumerate():
+        if t is not me and not t.daemon:
+            t.join(max(0.0, deadline - time.monotonic()))
+    stuck = [t.name for t in threading.enumerate() if t is not me and not t.daemon
+             and t.is_alive()]
+    if stuck:
+        print(f'[run_node] threads {stuck} still alive {timeout:.0f} s after shutdown; '
+              'exiting', file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(0)
+
+
 def run_node(node_class, args=None, threads: int = 1) -> None:
     """The demo_nodes_py main: init, spin until Ctrl-C, SIGTERM or external shutdown, clean up.
 
     rclpy's default signal handlers turn SIGINT and SIGTERM into a shutdown of the context, so
-    both end here with exit code 0. ``threads`` > 1 spins a multi-threaded executor.
+    both end here with exit code 0. ``threads`` > 1 spins a multi-threaded executor, shut down
+    explicitly at the end: one of its pool threads was seen left waiting for work after the
+    interpreter's own clean-up (about 1 exit in 15 under load), which kept the process alive,
+    so after a clean shutdown a thread still alive 3 s later ends the process (code 0).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    # `kill -USR1 <pid>` prints every thread's stack to stderr (diagnosing a hang)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
+    executor = None
+    clean = False
     try:
         node = node_class()
         if threads > 1:
             # services that wait for worker results run beside the parameter services; a
             # short switch interval keeps them answering while a worker thread computes
             sys.setswitchinterval(0.001)
-            rclpy.spin(node, MultiThreadedExecutor(num_threads=threads))
+            executor = MultiThreadedExecutor(num_threads=threads)
+            rclpy.spin(node, executor)
         else:
             rclpy.spin(node)
+        clean = True
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        clean = True
     except Exception:
         # a signal may close the context while an executor thread waits: that is a shutdown
         if rclpy.ok():
             raise
+        clean = True
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+            # rclpy leaves its thread pool to the interpreter's exit; end it here (private
+            # attribute of MultiThreadedExecutor, checked)
+            pool = getattr(executor, '_executor', None)
+            if pool is not None and hasattr(pool, 'shutdown'):
+                pool.shutdown(wait=False, cancel_futures=True)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if clean and executor is not None:
+        _join_or_exit(3.0)
