@@ -23,9 +23,9 @@ from roboturb_description import encoders
 from roboturb_description.kernels import quantize
 from roboturb_msgs_py.params import param
 
+from .articulated import aba
 from .dynamics import (
     ArmModel,
-    forward_dynamics,
     mass_matrix,
     rk4_combine,
     rk4_stage,
@@ -201,19 +201,19 @@ def _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, P, ctrl, mode, kp, kd
     """One RK4 step with the control law evaluated in every stage (an ideal continuous-time
     controller); u is the torque at the step's start.
     """
-    a1 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
+    a1 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
     q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
     u2, _ = _control(t + 0.5 * dt, q2, v2, times, coeffs, final, ctrl, mode, kp, kd, M0,
                      counts, qr, vr, ar, qm)
-    a2 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
+    a2 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
     q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
     u3, _ = _control(t + 0.5 * dt, q3, v3, times, coeffs, final, ctrl, mode, kp, kd, M0,
                      counts, qr, vr, ar, qm)
-    a3 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
+    a3 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
     u4, _ = _control(t + dt, q4, v4, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
                      qr, vr, ar, qm)
-    a4 = forward_dynamics(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
+    a4 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
     return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
 
 

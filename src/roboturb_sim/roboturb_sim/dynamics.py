@@ -3,8 +3,10 @@
 * Lagrange-Euler (Uicker) formulation, the reference: tau = D(q) qdd + h(q, qd) + c(q) with
   D_ik = sum_j Tr(U_jk J_j U_ji^T) (eq. 2.26), h_ikm = sum_j Tr(U_jkm J_j U_ji^T) (eq. 2.28),
   c_i = -sum_j m_j g^T U_ji r_j (eq. 2.29); pseudo-inertia J_j (eq. 2.18). Plain numpy, O(n^4).
-* Recursive Newton-Euler (inverse dynamics) and the mass matrix from it, compiled (numba), for
-  the 1 kHz control loop; forward dynamics qdd = D^-1 (tau - h - c) and a classical RK4 step.
+* Recursive Newton-Euler (inverse dynamics, the control laws' model) and the mass matrix from
+  it, compiled (numba); forward dynamics qdd = D^-1 (tau - h - c) (the reference) and a
+  classical RK4 step on the articulated-body algorithm (:mod:`roboturb_sim.articulated`, O(n),
+  tested equal), for the 1 kHz loop.
 
 An arm is data (:class:`ArmModel`): each joint's origin in its parent link (R, p at q = 0), axis,
 type, and each link's mass, centre of mass and inertia (at the centre of mass, link frame).
@@ -20,9 +22,11 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.inertia import G0, box_inertia, load_inertias
-from roboturb_description.kernels import axis_rotation
 from roboturb_description.model import roboturb_model as roboturb_kinematics
 from roboturb_description.transforms import axis_angle_matrix, skew
+
+from .articulated import aba
+from .link_poses import link_poses
 
 
 @dataclass
@@ -210,42 +214,6 @@ def _cx(a, b, out):
 
 
 @njit(cache=True)
-def _kinematics(oR, op, ax, prism, q, R, p):
-    """Link rotations R (n, 3, 3) and origins p (n, 3) in the base frame."""
-    n = q.shape[0]
-    E = np.empty((3, 3))
-    Ro = np.empty((3, 3))
-    tmp = np.empty(3)
-    for k in range(n):
-        # Ro = Rprev oR[k], po = pprev + Rprev op[k]
-        for i in range(3):
-            for j in range(3):
-                if k == 0:
-                    Ro[i, j] = oR[k, i, j]
-                else:
-                    Ro[i, j] = (R[k - 1, i, 0] * oR[k, 0, j] + R[k - 1, i, 1] * oR[k, 1, j]
-                                + R[k - 1, i, 2] * oR[k, 2, j])
-        for i in range(3):
-            if k == 0:
-                p[k, i] = op[k, i]
-            else:
-                p[k, i] = p[k - 1, i] + (R[k - 1, i, 0] * op[k, 0] + R[k - 1, i, 1] * op[k, 1]
-                                         + R[k - 1, i, 2] * op[k, 2])
-        a = ax[k]
-        if prism[k] == 1:
-            R[k] = Ro
-            for i in range(3):
-                tmp[i] = a[i] * q[k]
-            for i in range(3):
-                p[k, i] += Ro[i, 0] * tmp[0] + Ro[i, 1] * tmp[1] + Ro[i, 2] * tmp[2]
-        else:
-            axis_rotation(a, q[k], E)
-            for i in range(3):
-                for j in range(3):
-                    R[k, i, j] = Ro[i, 0] * E[0, j] + Ro[i, 1] * E[1, j] + Ro[i, 2] * E[2, j]
-
-
-@njit(cache=True)
 def _rnea_kin(R, p, ax, prism, mass, com, inertia, qd, qdd, g, W, tau):
     """Newton-Euler on precomputed link poses; W: (n, 6, 3) scratch; tau written."""
     n = qd.shape[0]
@@ -339,7 +307,7 @@ def rnea(oR, op, ax, prism, mass, com, inertia, g, q, qd, qdd):
     p = np.empty((n, 3))
     W = np.empty((n, 4, 3))
     tau = np.empty(n)
-    _kinematics(oR, op, ax, prism, q, R, p)
+    link_poses(oR, op, ax, prism, q, R, p)
     _rnea_kin(R, p, ax, prism, mass, com, inertia, qd, qdd, g, W, tau)
     return tau
 
@@ -351,7 +319,7 @@ def mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd):
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
     W = np.empty((n, 4, 3))
-    _kinematics(oR, op, ax, prism, q, R, p)
+    link_poses(oR, op, ax, prism, q, R, p)
     zero = np.zeros(n)
     g0 = np.zeros(3)
     D = np.empty((n, n))
@@ -389,14 +357,16 @@ def rk4_combine(q, qd, dt, v1, v2, v3, v4, a1, a2, a3, a4):
 
 @njit(cache=True)
 def rk4_step(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau, dt):
-    """One classical Runge-Kutta 4 step of the arm under a torque held over the step."""
-    a1 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau)
+    """One classical Runge-Kutta 4 step of the arm under a torque held over the step (the
+    accelerations by the articulated-body algorithm, equal to D^-1 (tau - h - c)).
+    """
+    a1 = aba(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau)
     q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    a2 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q2, v2, tau)
+    a2 = aba(oR, op, ax, prism, mass, com, inertia, g, q2, v2, tau)
     q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    a3 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q3, v3, tau)
+    a3 = aba(oR, op, ax, prism, mass, com, inertia, g, q3, v3, tau)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    a4 = forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q4, v4, tau)
+    a4 = aba(oR, op, ax, prism, mass, com, inertia, g, q4, v4, tau)
     return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
 
 

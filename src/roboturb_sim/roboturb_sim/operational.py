@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dynamics import ArmModel, _kinematics
+from .dynamics import ArmModel
+from .link_poses import link_poses
 
 
 def link_frames(model: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -17,7 +18,7 @@ def link_frames(model: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     a = model.arrays()
     n = model.n
     R, p = np.empty((n, 3, 3)), np.empty((n, 3))
-    _kinematics(a[0], a[1], a[2], a[3], np.asarray(q, float), R, p)
+    link_poses(a[0], a[1], a[2], a[3], np.asarray(q, float), R, p)
     return R, p
 
 
