@@ -23,34 +23,44 @@ _FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
 def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     """Encode a grid of shape (rows, cols, 3), metres, NaN for missing points.
 
-    A point with any non-finite coordinate is sent as NaN in all three fields.
+    A point with any non-finite coordinate is sent as NaN in all three fields. One copy (into
+    the message's buffer); a float32 grid whose missing points are already all-NaN is not copied
+    before that.
     """
     grid = np.asarray(grid)
     if grid.ndim != 3 or grid.shape[2] != 3:
         raise ContractError(f'grid must have shape (rows, cols, 3), got {grid.shape}')
     xyz = np.ascontiguousarray(grid, dtype='<f4')
-    missing = _missing(xyz)
-    if missing is not None:
-        xyz = xyz.copy() if xyz is grid else xyz
+    missing, fix = _missing(xyz)
+    if fix:
+        xyz = xyz.copy() if np.shares_memory(xyz, grid) else xyz
         xyz[missing] = np.nan
     # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
     points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
     return create_cloud(header, points, is_dense=missing is None)
 
 
-def _missing(xyz: np.ndarray) -> np.ndarray | None:
-    """Mask (rows, cols) of points with a non-finite coordinate, or None if all are finite."""
+def _missing(xyz: np.ndarray) -> tuple[np.ndarray | None, bool]:
+    """(mask (rows, cols) of points with a non-finite coordinate or None if all are finite,
+    whether some of them are not NaN in all three coordinates yet).
+    """
     if np.isfinite(xyz).all():
-        return None
-    # A sum is non-finite exactly when a term is (inf - inf gives NaN).
+        return None, False
+    # A sum is non-finite exactly when a term is (inf - inf gives NaN; float64: no overflow).
+    # Element-wise over the three planes: a reduction along the short last axis is ~10x slower.
     with np.errstate(invalid='ignore', over='ignore'):
-        return ~np.isfinite(xyz[..., 0].astype(np.float64) + xyz[..., 1] + xyz[..., 2])
+        missing = ~np.isfinite(xyz[..., 0].astype(np.float64) + xyz[..., 1] + xyz[..., 2])
+    return missing, not bool(np.isnan(xyz[missing]).all())
 
 
-def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float64) -> np.ndarray:
+def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = False
+                  ) -> np.ndarray:
     """Decode an organized cloud into a grid of shape (rows, cols, 3) (raises ContractError).
 
     A point with a NaN (or any non-finite) coordinate comes back NaN in all three coordinates.
+    For the contract's layout (packed little-endian x, y, z float32) and ``dtype`` float32 the
+    grid is a view of the message's buffer (no copy) unless ``copy`` or a missing point needs
+    fixing; any other layout or dtype is converted (a copy).
     """
     require_fields(cloud, [(n, _FLOAT_TYPES) for n in 'xyz'])
     if cloud.height < 2 or cloud.width < 2:
@@ -62,12 +72,15 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float64) -> np.ndarray:
                             f'{cloud.height * cloud.width} points is above the limit of '
                             f'{MAX_GRID_POINTS} points')
     if is_packed_xyz32(cloud):
-        grid = np.frombuffer(cloud.data, dtype=np.float32).reshape(
-            cloud.height, cloud.width, 3).astype(dtype)
+        grid = np.frombuffer(cloud.data, dtype='<f4').reshape(cloud.height, cloud.width, 3)
+        if np.dtype(dtype) != np.float32 or copy:
+            grid = grid.astype(dtype)
     else:
         points = read_points(cloud)
         grid = np.stack([points['x'], points['y'], points['z']], axis=-1).astype(dtype)
-    missing = _missing(grid)
-    if missing is not None:
+    missing, fix = _missing(grid)
+    if fix:
+        if not grid.flags.owndata:
+            grid = grid.copy()
         grid[missing] = np.nan
     return grid

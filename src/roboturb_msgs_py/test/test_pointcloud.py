@@ -42,6 +42,26 @@ def test_partial_nan_point_becomes_all_nan():
     grid[1, 2, 0] = np.nan
     back = cloud_to_grid(grid_to_cloud(grid, HEADER))
     assert np.isnan(back[1, 2]).all() and np.isfinite(np.delete(back.reshape(-1, 3), 6, 0)).all()
+    assert np.isnan(grid[1, 2]).sum() == 1                     # the caller's grid untouched
+
+
+def test_decode_is_a_view_of_the_message_unless_asked_or_needed():
+    grid = np.arange(36, dtype=np.float32).reshape(3, 4, 3)
+    grid[2, 1] = np.nan
+    cloud = grid_to_cloud(grid, HEADER)
+    view = cloud_to_grid(cloud)
+    assert np.shares_memory(view, np.frombuffer(cloud.data, np.uint8))
+    assert not np.shares_memory(cloud_to_grid(cloud, copy=True),
+                                np.frombuffer(cloud.data, np.uint8))
+    assert cloud_to_grid(cloud, np.float64).dtype == np.float64
+    # a foreign publisher's partial NaN: fixed in a copy, the message left as it came
+    raw = np.frombuffer(cloud.data, np.float32).copy()
+    raw[0] = np.nan
+    cloud.data = array.array('B', raw.tobytes())
+    fixed = cloud_to_grid(cloud)
+    assert np.isnan(fixed[0, 0]).all() and not np.shares_memory(
+        fixed, np.frombuffer(cloud.data, np.uint8))
+    assert np.isfinite(np.frombuffer(cloud.data, np.float32)[1])
 
 
 @settings(max_examples=60, deadline=None)
@@ -124,7 +144,7 @@ def test_float64_and_extra_fields_are_accepted():
               PointField(name='ring', offset=28, datatype=PointField.UINT16, count=1)]
     cloud = PointCloud2(height=3, width=4, fields=fields, is_bigendian=True, point_step=30,
                         row_step=120, data=array.array('B', pts.tobytes()), is_dense=True)
-    grid = cloud_to_grid(cloud)
+    grid = cloud_to_grid(cloud, np.float64)
     assert np.array_equal(grid[..., 0], pts['x'].astype(float))
     assert read_points(cloud)['ring'].dtype == np.dtype('=u2')
     cloud.fields[4].datatype = 42
