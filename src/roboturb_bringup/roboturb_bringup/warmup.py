@@ -21,10 +21,14 @@ def warm_driver() -> None:
     kin = roboturb_model()
     lim = limit_arrays(kin)
     q0 = np.array(initial_configuration(kin))
-    for continuous in (False, True):
+    # the position loop (digital and continuous) and the contact loop in both modes
+    variants = [DriverSettings(continuous=False), DriverSettings(continuous=True)]
+    variants += [DriverSettings(surface=True, control_mode=mode, surface_point=(0.0, 0.0, -5.0))
+                 for mode in ('position', 'hybrid')]
+    for settings in variants:
         d = JointDriver(dynamics(), Limits(lim['lower'], lim['upper'], lim['velocity'],
-                                           lim['effort']), encoder_counts(kin),
-                        DriverSettings(continuous=continuous), q0)
+                                           lim['effort']), encoder_counts(kin), settings, q0,
+                        tool=kin.T_tool[:3, 3])
         d.accept(kin.joint_names, [0.1, 0.2], np.stack([q0, q0]), np.zeros((2, 7)),
                  np.zeros((2, 7)))
         d.advance(0.05)

@@ -16,6 +16,34 @@ joint_driver:
     encoders: true
     # relative error of the controller model's masses (the controller's masses = plant's x (1 + this)) [-0.9 .. 10]
     controller_mass_error: 0.0
+    # 'position' (the trajectory, whatever the surface does) or 'hybrid' (seed 002 eq. 24-29: position on the surface tangents and orientation, contact_force along the normal)
+    control_mode: position
+    # simulate the true surface (a compliant plane) the tool tip can touch
+    surface: false
+    # a point of the true surface, m (roboturb_base) [-10 .. 10]
+    surface_point: [0.0, 0.0, -1.0]
+    # its normal, out of the material [-1 .. 1]
+    surface_normal: [0.0, 0.0, 1.0]
+    # normal stiffness of the surface, N/m [1 .. 1e+07]
+    surface_stiffness: 30000.0
+    # normal damping of the surface, N s/m [0 .. 100000]
+    surface_damping: 100.0
+    # Coulomb friction coefficient tool/surface [0 .. 2]
+    surface_friction: 0.3
+    # hybrid mode: normal force setpoint (into the surface), N [0 .. 500]
+    contact_force: 5.0
+    # hybrid mode: integral gain of the force law, 1/s [0 .. 1000]
+    force_gain: 20.0
+    # hybrid mode: damping along the normal, N s/m [0 .. 100000]
+    normal_damping: 200.0
+    # a normal force above this is a fault, N [0.1 .. 10000]
+    max_force: 60.0
+    # a penetration beyond this is a fault, m [1e-05 .. 0.1]
+    max_depth: 0.005
+    # out of contact this long after contact: a fault, s [0.001 .. 10]
+    contact_lost_time: 0.05
+    # wrist sensor noise on the normal force, N (one sigma) [0 .. 10]
+    sensor_noise: 0.05
     # joint_states rate, Hz (wall clock) [1 .. 1000]
     publish_rate: 100.0
     # simulated seconds per wall second [0.01 .. 100]

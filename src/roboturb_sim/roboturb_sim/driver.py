@@ -24,6 +24,9 @@ from roboturb_description.kernels import quantize
 from roboturb_msgs_py.params import param
 
 from .articulated import aba
+from .contact_loop import run_contact_steps
+from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, state_status
+from .reference import reference_at
 from .dynamics import (
     ArmModel,
     mass_matrix,
@@ -35,9 +38,6 @@ from .dynamics import (
 
 IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
 # status codes of the compiled loop
-RUNNING, DONE, F_POSITION, F_VELOCITY, F_EFFORT, F_TRACKING = 0, 1, 2, 3, 4, 5
-FAULT_TEXT = {F_POSITION: 'position limit', F_VELOCITY: 'velocity limit',
-              F_EFFORT: 'effort limit', F_TRACKING: 'path tolerance (tracking error)'}
 # control laws (seed 000): eq. 3.17, the PD inside D (error dynamics e'' + Kd e' + Kp e = 0);
 # eq. 3.20, computed torque tau = D qdd_r + h + c plus a joint PD outside D (D e'' + Kd e' +
 # Kp e = 0: gains in N m/rad); PD with gravity compensation
@@ -148,32 +148,10 @@ def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
 
 
 @njit(cache=True)
-def _reference(times, coeffs, final, t, q, qd, qdd):
-    n = q.shape[0]
-    S = coeffs.shape[0]
-    if t >= times[S]:
-        for j in range(n):
-            q[j] = final[j]
-            qd[j] = 0.0
-            qdd[j] = 0.0
-        return True
-    k = np.searchsorted(times, t, side='right') - 1
-    if k < 0:
-        k = 0
-    x = t - times[k]
-    for j in range(n):
-        c = coeffs[k, :, j]
-        q[j] = c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (c[4] + x * c[5]))))
-        qd[j] = c[1] + x * (2 * c[2] + x * (3 * c[3] + x * (4 * c[4] + x * 5 * c[5])))
-        qdd[j] = 2 * c[2] + x * (6 * c[3] + x * (12 * c[4] + x * 20 * c[5]))
-    return False
-
-
-@njit(cache=True)
 def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr, vr, ar, qm):
     """Control torque at time t for state (q, qd) (measured through the encoders)."""
     n = q.shape[0]
-    done = _reference(times, coeffs, final, t, qr, vr, ar)
+    done = reference_at(times, coeffs, final, t, qr, vr, ar)
     v = np.empty(n)
     for j in range(n):
         qm[j] = quantize(q[j], counts[j])
@@ -237,15 +215,9 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
     for s in range(steps):
         u, done = _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
                            qr, vr, ar, qm)
-        for j in range(n):
-            e = qr[j] - qm[j]
-            if abs(e) > out_err[j]:
-                out_err[j] = abs(e)
-            if abs(e) > tol[j]:
-                return F_TRACKING, s, t
-            out_u[j] = u[j]
-            if abs(u[j]) > emax[j]:
-                return F_EFFORT, s, t
+        status = command_status(qr, qm, u, tol, emax, out_err, out_u)
+        if status != RUNNING:
+            return status, s, t
         if continuous:
             qn, vn = _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, plant, ctrl, mode,
                                      kp, kd, M0, counts, qr, vr, ar, qm)
@@ -255,11 +227,9 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
             q[j] = qn[j]
             qd[j] = vn[j]
         t += dt
-        for j in range(n):
-            if q[j] < lower[j] or q[j] > upper[j]:
-                return F_POSITION, s + 1, t
-            if abs(qd[j]) > vmax[j]:
-                return F_VELOCITY, s + 1, t
+        status = state_status(q, qd, lower, upper, vmax)
+        if status != RUNNING:
+            return status, s + 1, t
         if done:
             reached = True
     return (DONE if reached else RUNNING), steps, t
@@ -267,6 +237,24 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
 
 def _check_controller(v) -> Optional[str]:
     return None if v in CONTROLLERS else f'must be one of {sorted(CONTROLLERS)}'
+
+
+CONTROL_MODES = ('position', 'hybrid')
+
+
+def _check_mode(v) -> Optional[str]:
+    return None if v in CONTROL_MODES else f'must be one of {list(CONTROL_MODES)}'
+
+
+def check_driver_settings(s: 'DriverSettings') -> Optional[str]:
+    """The reason a combination of settings is refused, or None."""
+    if s.control_mode == 'hybrid' and not s.surface:
+        return 'control_mode hybrid needs surface:=true (the contact surface and its normal)'
+    if s.surface and np.linalg.norm(s.surface_normal) < 1e-9:
+        return 'surface_normal must be a non-zero 3-vector'
+    if s.contact_force >= s.max_force:
+        return f'contact_force ({s.contact_force}) must be below max_force ({s.max_force})'
+    return None
 
 
 @dataclass
@@ -287,7 +275,45 @@ class DriverSettings:
     controller_mass_error: float = param(0.0, "relative error of the controller model's masses "
                                          "(the controller's masses = plant's x (1 + this))",
                                          -0.9, 10.0)
+    control_mode: str = param('position', "'position' (the trajectory, whatever the surface "
+                              "does) or 'hybrid' (seed 002 eq. 24-29: position on the surface "
+                              "tangents and orientation, contact_force along the normal)",
+                              check=_check_mode)
+    surface: bool = param(False, 'simulate the true surface (a compliant plane) the tool tip '
+                          'can touch')
+    surface_point: tuple = param((0.0, 0.0, -1.0), 'a point of the true surface, m '
+                                 '(roboturb_base)', -10.0, 10.0, 3)
+    surface_normal: tuple = param((0.0, 0.0, 1.0), 'its normal, out of the material',
+                                  -1.0, 1.0, 3)
+    surface_stiffness: float = param(3e4, 'normal stiffness of the surface, N/m', 1.0, 1e7)
+    surface_damping: float = param(100.0, 'normal damping of the surface, N s/m', 0.0, 1e5)
+    surface_friction: float = param(0.3, 'Coulomb friction coefficient tool/surface', 0.0, 2.0)
+    contact_force: float = param(5.0, 'hybrid mode: normal force setpoint (into the surface), N',
+                                 0.0, 500.0)
+    force_gain: float = param(20.0, 'hybrid mode: integral gain of the force law, 1/s',
+                              0.0, 1000.0)
+    normal_damping: float = param(200.0, 'hybrid mode: damping along the normal, N s/m',
+                                  0.0, 1e5)
+    max_force: float = param(60.0, 'a normal force above this is a fault, N', 0.1, 1e4)
+    max_depth: float = param(0.005, 'a penetration beyond this is a fault, m', 1e-5, 0.1)
+    contact_lost_time: float = param(0.05, 'out of contact this long after contact: a fault, s',
+                                     1e-3, 10.0)
+    sensor_noise: float = param(0.05, 'wrist sensor noise on the normal force, N (one sigma)',
+                                0.0, 10.0)
     continuous: bool = False               # control law in every RK4 stage (validation only)
+
+    def contact_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(env [c, n, k, d, mu, v_slip], force [f_d, k_fi, d_n, f_max, depth_max, lost_max,
+        noise]) for the compiled contact loop.
+        """
+        nrm = np.asarray(self.surface_normal, float)
+        env = np.concatenate([np.asarray(self.surface_point, float), nrm / np.linalg.norm(nrm),
+                              [self.surface_stiffness, self.surface_damping,
+                               self.surface_friction, 1e-4]])
+        force = np.array([self.contact_force, self.force_gain, self.normal_damping,
+                          self.max_force, self.max_depth, self.contact_lost_time,
+                          self.sensor_noise])
+        return env, force
 
 
 class JointDriver:
@@ -295,8 +321,11 @@ class JointDriver:
 
     def __init__(self, plant: ArmModel, limits: Limits, counts: Optional[np.ndarray] = None,
                  settings: Optional[DriverSettings] = None,
-                 q0: Optional[Sequence[float]] = None) -> None:
+                 q0: Optional[Sequence[float]] = None,
+                 tool: Optional[Sequence[float]] = None) -> None:
+        """``tool``: the torch tip in the last link's frame (3,), m (contact needs it)."""
         self.plant = plant
+        self.tool = np.zeros(3) if tool is None else np.asarray(tool, float).reshape(3)
         self.settings = settings or DriverSettings()
         self.limits = limits
         n = plant.n
@@ -311,6 +340,8 @@ class JointDriver:
         self.held: Optional[Plan] = None
         self.hold_since = 0.0
         self.max_err = np.zeros(n)
+        self.contact_state = np.array([0.0, 0.0, -1.0, -1.0, 0.0])
+        self.contact_F = np.zeros(3)            # force of the surface on the tool, base frame
         self.sq_err = 0.0
         self.err_samples = 0
         self.configure(self.settings)
@@ -318,6 +349,9 @@ class JointDriver:
         self.state = IDLE
 
     def configure(self, settings: DriverSettings) -> None:
+        reason = check_driver_settings(settings)
+        if reason:
+            raise ValueError(reason)
         self.settings = settings
         ctrl = self.plant.scaled(np.full(self.plant.n, 1.0 + settings.controller_mass_error))
         self._plant = self.plant.arrays()
@@ -394,7 +428,7 @@ class JointDriver:
         qr, vr, ar = (np.zeros(self.plant.n) for _ in range(3))
         if self.plan is None:
             return self.q.copy(), np.zeros(self.plant.n), np.zeros(self.plant.n)
-        _reference(self.plan.times, self.plan.coeffs, self.plan.final, self.t, qr, vr, ar)
+        reference_at(self.plan.times, self.plan.coeffs, self.plan.final, self.t, qr, vr, ar)
         return qr, vr, ar
 
     def _hold_here(self) -> None:
@@ -444,11 +478,19 @@ class JointDriver:
         tol = np.full(n, s.path_tolerance) if self.state == EXECUTING else np.full(n, np.inf)
         counts = self.counts if s.encoders else np.zeros(n)
         err = self.max_err.copy()
-        status, done, self.t = run_steps(
-            steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-            self.plan.final, self._plant, self._ctrl, CONTROLLERS[s.controller], kp, kd,
-            self._M0, L.lower, L.upper, L.velocity, L.effort,
-            tol, counts, self.u, err, s.continuous)
+        if s.surface:
+            env, force = s.contact_arrays()
+            status, done, self.t = run_contact_steps(
+                steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
+                self.plan.final, self._plant, self._ctrl, s.control_mode == 'hybrid', kp, kd,
+                L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, env, force,
+                self.u, err, self.contact_F, self.contact_state)
+        else:
+            status, done, self.t = run_steps(
+                steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
+                self.plan.final, self._plant, self._ctrl, CONTROLLERS[s.controller], kp, kd,
+                self._M0, L.lower, L.upper, L.velocity, L.effort,
+                tol, counts, self.u, err, s.continuous)
         if self.state == EXECUTING:
             self.max_err = err
             qr, _, _ = self.reference()

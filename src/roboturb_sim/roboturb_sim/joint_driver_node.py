@@ -17,6 +17,8 @@ import time
 from dataclasses import dataclass
 from typing import Optional
 
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -41,14 +43,26 @@ from roboturb_msgs_py.names import (
     SERVICE_STOP,
     TOPIC_JOINT_STATES,
     TOPIC_ROBOT_DESCRIPTION,
+    TOPIC_WRENCH,
 )
 from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 from roboturb_msgs_py.trajectory import trajectory_from_serialized
+from roboturb_msgs_py.wrench import make_wrench
 
-from .driver import FAULT, DriverSettings, JointDriver, Limits, TrajectoryRejected
+from .contact import WristSensor
+from .driver import (
+    EXECUTING,
+    FAULT,
+    DriverSettings,
+    JointDriver,
+    Limits,
+    TrajectoryRejected,
+    check_driver_settings,
+)
 from .dynamics import roboturb_model as roboturb_dynamics
+from .operational import link_frames
 
 
 @dataclass
@@ -68,14 +82,18 @@ class JointDriverNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_JOINT_DRIVER)
         self.diag = DiagnosticsReporter(self)
-        self.params = NodeParameters(self, JointDriverSettings, on_change=self.on_params_changed)
+        self.params = NodeParameters(self, JointDriverSettings, check_all=self.check_settings,
+                                     on_change=self.on_params_changed)
         kin = roboturb_model()
         lim = limit_arrays(kin)
         limits = Limits(lim['lower'], lim['upper'], lim['velocity'], lim['effort'])
         s = self.params.settings()
         self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin), s.driver(),
-                                  s.initial_positions)
+                                  s.initial_positions, tool=kin.T_tool[:3, 3])
+        self.R_last_tool = kin.T_tool[:3, :3]
+        self.sensor = WristSensor(noise=s.sensor_noise * WristSensor.gain, seed=None)
         self.pub = self.create_publisher(JointState, TOPIC_JOINT_STATES, joint_states_qos())
+        self.wrench_pub = self.create_publisher(WrenchStamped, TOPIC_WRENCH, joint_states_qos())
         description = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, latched_qos())
         description.publish(String(data=urdf_from_model(kin)))
         # the control tick has its own callback group (and executor thread), so that decoding a
@@ -96,8 +114,20 @@ class JointDriverNode(Node):
         self.driver.advance(0.0)
         self.report()
 
+    def check_settings(self, s: JointDriverSettings) -> Optional[str]:
+        """Combinations (driver.check_driver_settings); the control mode and the surface
+        change only while no trajectory executes.
+        """
+        reason = check_driver_settings(s)
+        d = getattr(self, 'driver', None)
+        if reason is None and d is not None and d.state == EXECUTING and (
+                s.control_mode != d.settings.control_mode or s.surface != d.settings.surface):
+            reason = 'control_mode and surface change only while no trajectory executes'
+        return reason
+
     def on_params_changed(self, names: list[str]) -> None:
         s = self.params.settings()
+        self.sensor.noise = s.sensor_noise * self.sensor.gain
         with self.lock:
             self.driver.configure(s.driver())
         if 'publish_rate' in names:
@@ -152,8 +182,16 @@ class JointDriverNode(Node):
             with self.lock:
                 d.advance(self.params['time_scale'] / self.params['publish_rate'])
                 q, qd, u = d.measured(), d.qd.copy(), d.u.copy()
-            self.pub.publish(make_joint_state(JOINT_NAMES, self.get_clock().now().to_msg(),
-                                              q, qd, u))
+                F_base = d.contact_F.copy() if d.settings.surface else np.zeros(3)
+                q_true = d.q.copy()
+            stamp = self.get_clock().now().to_msg()
+            self.pub.publish(make_joint_state(JOINT_NAMES, stamp, q, qd, u))
+            # the wrist sensor: the surface's force on the tool, in torch_tip (point contact at
+            # the tip: no torque about it), through the eight gauges with their noise
+            R, _ = link_frames(d.plant, q_true)
+            F_tool = (R[-1] @ self.R_last_tool).T @ F_base
+            w = self.sensor.measure(np.concatenate([F_tool, np.zeros(3)]))
+            self.wrench_pub.publish(make_wrench(stamp, w[:3], w[3:]))
         except Exception as e:  # noqa: BLE001 - e.g. the context closing on SIGTERM
             if self.context.ok():
                 self.get_logger().error(f'control tick failed: {e}')
@@ -169,7 +207,10 @@ class JointDriverNode(Node):
         wall = time.monotonic() - self.wall0
         values = {'sim_time_s': d.t, 'real_time_factor': d.t / wall if wall > 0 else 0.0,
                   'tracking_error_max': float(d.max_err.max()),
-                  'tracking_error_rms': d.rms_error, 'max_publish_gap_ms': self.max_gap * 1e3}
+                  'tracking_error_rms': d.rms_error, 'max_publish_gap_ms': self.max_gap * 1e3,
+                  'control_mode': d.settings.control_mode,
+                  'contact_force_n': float(d.contact_state[4]) if d.settings.surface else 0.0,
+                  'penetration_m': float(d.contact_state[3]) if d.settings.surface else 0.0}
         level = ERROR if d.state == FAULT else OK
         self.diag.report(level, f'{d.state}' + (f': {d.last_error}' if d.last_error else ''),
                          values, state=d.state)

@@ -1,0 +1,195 @@
+"""The driver's compiled control loop with the tool in contact with a compliant surface
+(seed 002; issue: force control).
+
+The true surface is a plane (point c, unit normal n out of the material) with normal stiffness,
+damping and Coulomb friction acting on the torch tip (as :class:`roboturb_sim.contact.
+CompliantSurface`); the plant integrates qdd = ABA(tau + J^T F_contact) by RK4, the contact force
+re-evaluated in every stage. Two control laws on the same loop:
+
+* position: the linearizing law of eq. 3.17 (seed 000) on the joint trajectory; the surface only
+  pushes back (what a position-controlled arm does on a surface that is not where the plan
+  assumed it);
+* hybrid (seed 002 eq. 24-29 on the linearizing law): the commanded joint acceleration mapped to
+  the task space (v; omega) by J, its component along the surface normal removed (S_p of eq. 24:
+  position control on the tangents and the orientation), back by the inertia-weighted inverse
+  (eq. 26a), the null space of the redundant arm kept under joint-space regulation; along the
+  normal a force command
+  f_cmd = f_d + k_fi int(f_d - f) dt (the integral law of eq. 28, integrated in the task space)
+  plus a normal damping; f is the wrist sensor's normal force (true force plus Gaussian noise).
+
+Faults (the arm then holds): effort limit, force above f_max, penetration beyond depth_max,
+tracking beyond the path tolerance, and in hybrid mode contact lost for longer than lost_max
+after it was made (a position-mode task may leave the surface).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from roboturb_description.kernels import quantize
+
+from .articulated import aba, crba
+from .dynamics import rk4_combine, rk4_stage, rnea
+from .link_poses import link_poses
+from .loop_status import (
+    DONE,
+    F_CONTACT_LOST,
+    F_DEPTH,
+    F_FORCE,
+    RUNNING,
+    command_status,
+    state_status,
+)
+from .reference import reference_at
+
+
+
+@njit(cache=True)
+def tip_jacobian6(P, q, tool, J6):
+    """Tip position (3,) and its geometric Jacobian J6 (6, n), rows (v; omega) (written)."""
+    n = q.shape[0]
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    link_poses(P[0], P[1], P[2], P[3], q, R, p)
+    tip = p[n - 1] + R[n - 1] @ tool
+    for k in range(n):
+        w = R[k] @ P[2][k]
+        if P[3][k] == 1:
+            for i in range(3):
+                J6[i, k] = w[i]
+                J6[3 + i, k] = 0.0
+        else:
+            r = tip - p[k]
+            J6[0, k] = w[1] * r[2] - w[2] * r[1]
+            J6[1, k] = w[2] * r[0] - w[0] * r[2]
+            J6[2, k] = w[0] * r[1] - w[1] * r[0]
+            for i in range(3):
+                J6[3 + i, k] = w[i]
+    return tip
+
+
+@njit(cache=True)
+def contact_force(tip, v, env):
+    """(force on the tool (3,), penetration) from the plane env = [c (3), n (3), k, d, mu,
+    v_slip].
+    """
+    c, nrm = env[0:3], env[3:6]
+    depth = -(nrm[0] * (tip[0] - c[0]) + nrm[1] * (tip[1] - c[1]) + nrm[2] * (tip[2] - c[2]))
+    F = np.zeros(3)
+    if depth <= 0.0:
+        return F, depth
+    vn = nrm[0] * v[0] + nrm[1] * v[1] + nrm[2] * v[2]
+    fn = env[6] * depth - env[7] * vn
+    if fn < 0.0:
+        fn = 0.0
+    vt = v - vn * nrm
+    speed = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)
+    scale = env[8] * fn / np.sqrt(speed * speed + env[9] * env[9])
+    for i in range(3):
+        F[i] = fn * nrm[i] - scale * vt[i]
+    return F, depth
+
+
+@njit(cache=True)
+def _accel(P, q, qd, u, tool, env, J6):
+    tip = tip_jacobian6(P, q, tool, J6)
+    J = J6[:3]
+    F, depth = contact_force(tip, J @ qd, env)
+    return aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u + J.T @ F), F, depth
+
+
+@njit(cache=True)
+def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hybrid, kp, kd,
+                      lower, upper, vmax, emax, tol, counts, tool, env, force, out_u,
+                      out_err, out_F, out_state):
+    """Advance ``steps`` control steps in contact (state q, qd changed in place).
+
+    force = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state =
+    [integral, contact_seen (0/1), lost_since, depth, measured normal force] carried between
+    calls; out_F: the last force on the tool (3,). Returns (status, steps done, time).
+    """
+    n = q.shape[0]
+    qr, vr, ar, qm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    Jp = np.empty((6, n))          # the plant's tip Jacobian (the true contact)
+    J6 = np.empty((6, n))          # the controller's, at the measured joints
+    reached = False
+    nrm = env[3:6]
+    P = plant
+    for s in range(steps):
+        done = reference_at(times, coeffs, final, t, qr, vr, ar)
+        v = np.empty(n)
+        for j in range(n):
+            qm[j] = quantize(q[j], counts[j])
+            v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
+        # the true contact now (what the wrist sensor sees)
+        tip = tip_jacobian6(P, q, tool, Jp)
+        Ft, depth = contact_force(tip, Jp[:3] @ qd, env)
+        fn_true = nrm[0] * Ft[0] + nrm[1] * Ft[1] + nrm[2] * Ft[2]   # pushes back along n
+        f_meas = fn_true
+        if force[6] > 0.0:
+            f_meas += np.random.normal(0.0, force[6])
+        if depth > 0.0:
+            out_state[1] = 1.0
+            out_state[2] = -1.0
+        elif hybrid and out_state[1] > 0.0:      # a contact task lost its contact
+            if out_state[2] < 0.0:
+                out_state[2] = t
+            elif t - out_state[2] > force[5]:
+                return F_CONTACT_LOST, s, t
+        if fn_true > force[3]:
+            return F_FORCE, s, t
+        if depth > force[4]:
+            return F_DEPTH, s, t
+        out_state[3], out_state[4] = depth, f_meas
+        if hybrid:
+            # eq. 24-26: the commanded motion in the task space, its normal component removed
+            # (S_p), back to joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1
+            # J^T)^-1, so that the torque D v exerts task forces only in the selected
+            # directions; the null space (the rail/elbow self-motion) keeps its joint-space
+            # regulation through I - J# J, which exerts no task force at all (a plain J^+
+            # leaks a tangential force that makes the tool creep against friction)
+            tip_jacobian6(ctrl, qm, tool, J6)
+            D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+            DiJt = np.linalg.solve(D, J6.T)
+            Li = J6 @ DiJt
+            y = J6 @ v
+            vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
+            ys = y.copy()
+            for i in range(3):
+                ys[i] -= vn_cmd * nrm[i]
+            v = v + DiJt @ np.linalg.solve(Li, ys - y)
+            u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
+                     qm, qd, v)
+            out_state[0] += (force[0] - f_meas) * dt
+            f_cmd = force[0] + force[1] * out_state[0]
+            Jn = J6[:3].T @ nrm                  # joint torque per newton along n
+            vn = Jn @ qd
+            u = u - Jn * (f_cmd + force[2] * vn)  # push along -n with f_cmd, damp along n
+        else:
+            u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
+                     qm, qd, v)
+        status = command_status(qr, qm, u, tol, emax, out_err, out_u)
+        if status != RUNNING:
+            return status, s, t
+        # RK4, the torque held over the step, the contact force in every stage
+        a1, F1, _ = _accel(P, q, qd, u, tool, env, Jp)
+        q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
+        a2, _, _ = _accel(P, q2, v2, u, tool, env, Jp)
+        q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
+        a3, _, _ = _accel(P, q3, v3, u, tool, env, Jp)
+        q4, v4 = rk4_stage(q, qd, v3, a3, dt)
+        a4, _, _ = _accel(P, q4, v4, u, tool, env, Jp)
+        qn, vn_ = rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+        for i in range(3):
+            out_F[i] = F1[i]
+        for j in range(n):
+            q[j] = qn[j]
+            qd[j] = vn_[j]
+        t += dt
+        status = state_status(q, qd, lower, upper, vmax)
+        if status != RUNNING:
+            return status, s + 1, t
+        if done:
+            reached = True
+    return (DONE if reached else RUNNING), steps, t

@@ -1,0 +1,121 @@
+"""The driver in contact with a compliant surface: position mode versus hybrid force control
+(seed 002 eq. 24-29 on the linearizing law), and the contact faults."""
+
+import numpy as np
+import pytest
+
+from roboturb_description.model import encoder_counts, limit_arrays
+from roboturb_description.model import roboturb_model as kinematics
+from roboturb_description.transforms import rpy_matrix
+from roboturb_sim.driver import FAULT, IDLE, DriverSettings, JointDriver, Limits
+from roboturb_sim.dynamics import roboturb_model
+from roboturb_sim.operational import link_frames, tool_position
+
+KIN = kinematics()
+TOOL = KIN.T_tool[:3, 3]
+LIM = limit_arrays(KIN)
+LIMITS = Limits(LIM['lower'], LIM['upper'], LIM['velocity'], LIM['effort'])
+Q0 = np.array(KIN.data['initial'], float)
+PLANT = roboturb_model()
+
+
+def torch_axis(q):
+    R, _ = link_frames(PLANT, q)
+    return R[-1] @ KIN.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
+
+
+def make(mode, offset, slope=0.0, **kw):
+    """The driver at Q0 with a plane through the tip moved ``offset`` m along the torch axis
+    (positive: the surface is deeper than the plan, the tool must go to it), rising towards
+    the torch by ``slope`` m per m of rail."""
+    tip = tool_position(PLANT, Q0, TOOL)
+    z = torch_axis(Q0)
+    n = -z - slope * np.array([0.0, 1.0, 0.0])
+    s = DriverSettings(control_mode=mode, surface=True,
+                       surface_point=tuple(tip + offset * z),
+                       surface_normal=tuple(n / np.linalg.norm(n)), **{"sensor_noise": 0.0, **kw})
+    return JointDriver(PLANT, LIMITS, encoder_counts(KIN), s, Q0, tool=TOOL)
+
+
+def slide(d, distance=0.02, duration=4.0):
+    """A joint trajectory moving the rail by ``distance`` (the tip slides along the surface)."""
+    t = np.linspace(0.05, duration, 80)
+    s = (t / duration) ** 3 * (10 - 15 * t / duration + 6 * (t / duration) ** 2)
+    q = np.tile(Q0, (len(t), 1))
+    q[:, 0] += distance * s
+    d.accept(d.names, t, q)
+
+
+def run(d, duration, dt=0.01):
+    out = []
+    for _ in range(int(duration / dt)):
+        d.advance(dt)
+        out.append((d.t, d.contact_state[4], d.contact_state[3], d.state))
+        if d.state == FAULT:
+            break
+    return out
+
+
+def test_hybrid_goes_to_a_deeper_surface_and_holds_the_force_while_sliding():
+    d = make('hybrid', 0.0005)                    # the true surface 0.5 mm off the scan
+    slide(d)
+    out = run(d, 6.0)
+    assert d.state == IDLE, d.last_error
+    t = np.array([o[0] for o in out])
+    f = np.array([o[1] for o in out])
+    depth = np.array([o[2] for o in out])
+    late = t > 2.0
+    assert np.abs(f[late] - 5.0).max() < 0.25      # within 5 % of 5 N while sliding
+    assert depth[late].min() > 0                   # never out of contact once there
+    assert abs(d.q[0] - (Q0[0] + 0.02)) < 1e-3     # the tangent followed the plan
+
+
+def test_position_mode_overloads_where_the_surface_rises_and_hybrid_follows_it():
+    """A surface 0.5 mm below the plan at the start rising 1.5 mm over the 20 mm slide (1 mm
+    above the plan at the end): a stiff position servo (kp = 4e4 1/s^2) first misses it, then
+    drives the tool into it (over 20 N at the end on 3e4 N/m); hybrid follows it at 5 N."""
+    d = make('position', 0.0005, slope=0.075, kp=4e4, kd=400.0)
+    slide(d)
+    out = run(d, 5.0)
+    f = np.array([o[1] for o in out])
+    assert f[:20].max() == 0.0 and d.state == IDLE and f[-1] > 20.0
+    h = make('hybrid', 0.0005, slope=0.075)
+    slide(h)
+    out = run(h, 5.0)
+    t = np.array([o[0] for o in out])
+    f = np.array([o[1] for o in out])
+    assert h.state == IDLE, h.last_error
+    assert np.abs(f[t > 1.5] - 5.0).max() < 0.25
+
+
+def test_position_mode_loses_contact_where_the_surface_is_deeper():
+    d = make('position', 0.0005)
+    run(d, 1.0)
+    assert d.contact_state[3] < 0 and d.contact_state[4] == 0.0
+
+
+def test_force_above_the_limit_is_a_fault_that_holds():
+    d = make('position', -0.002, max_force=20.0)
+    run(d, 2.0)
+    assert d.state == FAULT and 'contact force above max_force' in d.last_error
+
+
+def test_lost_contact_is_a_fault():
+    d = make('hybrid', -0.0005, contact_lost_time=0.05)
+    run(d, 1.0)
+    assert d.contact_state[1] == 1.0               # contact made
+    s = d.settings
+    s.surface_point = tuple(np.asarray(s.surface_point) + 0.05 * torch_axis(Q0))  # it drops
+    s.max_depth = 0.1
+    d.configure(s)
+    run(d, 1.0)
+    assert d.state == FAULT and 'contact lost' in d.last_error
+
+
+def test_hybrid_needs_the_surface():
+    with pytest.raises(ValueError, match='needs surface:=true'):
+        JointDriver(PLANT, LIMITS, settings=DriverSettings(control_mode='hybrid'), q0=Q0)
+
+
+def test_the_torch_axis_is_the_published_wrench_z():
+    assert np.allclose(rpy_matrix((np.pi, 0.0, np.pi / 2)), KIN.T_tool[:3, :3])

@@ -1,0 +1,75 @@
+"""The joint driver in contact over real DDS: hybrid force control on a simulated surface, the
+wrist sensor on /roboturb/wrench (frame torch_tip: a push into the surface is a negative z
+force), and a mode change refused while executing."""
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from roboturb_description.model import roboturb_model as kinematics
+from roboturb_msgs_py import JOINT_NAMES
+from roboturb_msgs_py.qos import joint_states_qos
+from roboturb_msgs_py.wrench import wrench_arrays
+from roboturb_sim.dynamics import roboturb_model
+from roboturb_sim.operational import link_frames, tool_position
+
+KIN = kinematics()
+Q0 = np.array(KIN.data['initial'], float)
+
+
+def _surface_args(offset: float) -> list[str]:
+    plant = roboturb_model()
+    tip = tool_position(plant, Q0, KIN.T_tool[:3, 3])
+    R, _ = link_frames(plant, Q0)
+    z = R[-1] @ KIN.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    point = tip + offset * z
+
+    def vec(v):
+        return '[' + ', '.join(f'{x:.9f}' for x in v) + ']'
+
+    return ['--ros-args', '-p', 'surface:=true', '-p', 'control_mode:=hybrid',
+            '-p', f'surface_point:={vec(point)}', '-p', f'surface_normal:={vec(-z)}']
+
+
+def test_hybrid_driver_presses_with_the_setpoint_and_publishes_the_wrench(graph, probe):
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node', _surface_args(0.0005))
+    got = []
+    probe.node.create_subscription(WrenchStamped, 'roboturb/wrench', got.append,
+                                   joint_states_qos())
+    probe.spin_until(lambda: len(got) > 300, 60, 'wrench messages', [drv])
+    f = np.array([wrench_arrays(m)[0] for m in got[-100:]])
+    assert got[-1].header.frame_id == 'torch_tip'
+    # 5 N into the surface: the surface pushes back along -z of the torch (noise 0.05 N); the
+    # tangential force is friction, bounded by mu F_n = 1.5 N (the wrist creeps against it at
+    # about 2 mrad/s: see the closing note of session 3)
+    assert abs(f[:, 2].mean() + 5.0) < 0.1
+    assert np.linalg.norm(f[:, :2], axis=1).max() < 0.3 * 5.0 + 0.3
+    assert drv.alive()
+
+
+def test_control_mode_changes_only_while_idle(graph, probe):
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node', _surface_args(0.0005))
+    cli = probe.node.create_client(SetParameters, '/joint_driver/set_parameters')
+
+    def set_mode(mode):
+        value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=mode)
+        req = SetParameters.Request(parameters=[Parameter(name='control_mode', value=value)])
+        return probe.call_idempotent(cli, req, 60, 'set control_mode', [drv]).results[0]
+
+    r = set_mode('warp')
+    assert not r.successful and "must be one of ['position', 'hybrid']" in r.reason
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    msg.points = [JointTrajectoryPoint(positions=Q0.tolist(),
+                                       time_from_start=Duration(sec=30))]
+    cmd.publish(msg)
+    probe.spin_until(lambda: any(m.startswith('executing')
+                                 for m in probe.diag_text('joint_driver')), 30, 'executing',
+                     [drv])
+    r = set_mode('position')
+    assert not r.successful and 'only while no trajectory executes' in r.reason
+
