@@ -42,11 +42,10 @@ def test_hybrid_driver_presses_with_the_setpoint_and_publishes_the_wrench(graph,
     probe.spin_until(lambda: len(got) > 300, 60, 'wrench messages', [drv])
     f = np.array([wrench_arrays(m)[0] for m in got[-100:]])
     assert got[-1].header.frame_id == 'torch_tip'
-    # 5 N into the surface: the surface pushes back along -z of the torch (noise 0.05 N); the
-    # tangential force is friction, bounded by mu F_n = 1.5 N (the wrist creeps against it at
-    # about 2 mrad/s: see the closing note of session 3)
+    # 5 N into the surface: the surface pushes back along -z of the torch; at rest no
+    # tangential force (noise 0.05 N on the normal, spread over the gauges)
     assert abs(f[:, 2].mean() + 5.0) < 0.1
-    assert np.linalg.norm(f[:, :2], axis=1).max() < 0.3 * 5.0 + 0.3
+    assert np.abs(f[:, :2].mean(axis=0)).max() < 0.05 and np.abs(f[:, :2]).max() < 0.5
     assert drv.alive()
 
 

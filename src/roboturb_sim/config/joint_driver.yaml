@@ -30,6 +30,8 @@ joint_driver:
     surface_damping: 100.0
     # Coulomb friction coefficient tool/surface [0 .. 2]
     surface_friction: 0.3
+    # below this sliding speed friction is viscous (mu F_n / slip speed, N s/m), m/s; the 1 kHz RK4 needs it above about mu F_n dt / (2.8 m_tip) [1e-05 .. 1]
+    surface_slip_speed: 0.005
     # hybrid mode: normal force setpoint (into the surface), N [0 .. 500]
     contact_force: 5.0
     # hybrid mode: integral gain of the force law, 1/s [0 .. 1000]

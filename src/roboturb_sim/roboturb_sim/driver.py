@@ -288,6 +288,9 @@ class DriverSettings:
     surface_stiffness: float = param(3e4, 'normal stiffness of the surface, N/m', 1.0, 1e7)
     surface_damping: float = param(100.0, 'normal damping of the surface, N s/m', 0.0, 1e5)
     surface_friction: float = param(0.3, 'Coulomb friction coefficient tool/surface', 0.0, 2.0)
+    surface_slip_speed: float = param(5e-3, 'below this sliding speed friction is viscous '
+                                      '(mu F_n / slip speed, N s/m), m/s; the 1 kHz RK4 needs it '
+                                      'above about mu F_n dt / (2.8 m_tip)', 1e-5, 1.0)
     contact_force: float = param(5.0, 'hybrid mode: normal force setpoint (into the surface), N',
                                  0.0, 500.0)
     force_gain: float = param(20.0, 'hybrid mode: integral gain of the force law, 1/s',
@@ -309,7 +312,7 @@ class DriverSettings:
         nrm = np.asarray(self.surface_normal, float)
         env = np.concatenate([np.asarray(self.surface_point, float), nrm / np.linalg.norm(nrm),
                               [self.surface_stiffness, self.surface_damping,
-                               self.surface_friction, 1e-4]])
+                               self.surface_friction, self.surface_slip_speed]])
         force = np.array([self.contact_force, self.force_gain, self.normal_damping,
                           self.max_force, self.max_depth, self.contact_lost_time,
                           self.sensor_noise])

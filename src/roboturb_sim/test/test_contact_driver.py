@@ -88,6 +88,17 @@ def test_position_mode_overloads_where_the_surface_rises_and_hybrid_follows_it()
     assert np.abs(f[t > 1.5] - 5.0).max() < 0.25
 
 
+def test_hybrid_at_rest_has_no_tangential_force():
+    """Held in contact at 5 N with friction: at rest the surface's tangential force vanishes
+    (with a slip speed below ~1 mm/s the 1 kHz RK4 chatters on the friction instead: the tool
+    then reads mu F_n tangentially while its mean position does not move)."""
+    d = make('hybrid', 0.0005)
+    run(d, 4.0)
+    R, _ = link_frames(PLANT, d.q)
+    F_tool = (R[-1] @ KIN.T_tool[:3, :3]).T @ d.contact_F
+    assert abs(F_tool[2] + 5.0) < 0.01 and np.linalg.norm(F_tool[:2]) < 0.01
+
+
 def test_position_mode_loses_contact_where_the_surface_is_deeper():
     d = make('position', 0.0005)
     run(d, 1.0)
