@@ -1,5 +1,7 @@
 """Driver benchmark: median microseconds per control step (reference interpolation,
-linearizing control, RK4 of the 7-joint Roboturb dynamics), for the 1 kHz loop.
+linearizing control, RK4 of the 7-joint Roboturb dynamics), for the 1 kHz loop; and the same
+in contact with a compliant surface (the contact force in every RK4 stage), in position and in
+hybrid force-control mode.
 
     source scripts/env.sh && python bench/bench_sim.py
 """
@@ -34,6 +36,26 @@ def main() -> None:
         per.append((time.perf_counter() - t0) / 1000 * 1e6)
     print(f'control step (7 joints, RK4, linearizing): median {np.median(per):.1f} us, '
           f'min {min(per):.1f} us; 1 kHz real time uses {np.median(per) / 10:.1f} % of a core')
+    tool = kin.T_tool[:3, 3]
+    for mode in ('position', 'hybrid'):
+        # a plane 0.5 mm beyond the tip along the torch axis: the tool in contact at 5 N
+        from roboturb_sim.operational import link_frames, tool_position
+        plant = roboturb_model()
+        R, _ = link_frames(plant, q0)
+        z = R[-1] @ kin.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
+        s = DriverSettings(surface=True, control_mode=mode,
+                           surface_point=tuple(tool_position(plant, q0, tool) + 5e-4 * z),
+                           surface_normal=tuple(-z))
+        c = JointDriver(plant, L, np.array(kin.data['encoder_counts_per_unit']), s, q0,
+                        tool=tool)
+        c.advance(0.5)
+        per = []
+        for _ in range(15):
+            t0 = time.perf_counter()
+            c.advance(1.0)
+            per.append((time.perf_counter() - t0) / 1000 * 1e6)
+        print(f'control step in contact, {mode:8s}: median {np.median(per):.1f} us '
+              f'(normal force {c.contact_state[4]:.2f} N)')
 
 
 if __name__ == '__main__':
