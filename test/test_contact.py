@@ -34,12 +34,27 @@ def _surface_args(offset: float) -> list[str]:
             '-p', f'surface_point:={vec(point)}', '-p', f'surface_normal:={vec(-z)}']
 
 
+def _command_hold(probe, drv, seconds):
+    """Send the driver a trajectory that stays at the initial posture for ``seconds``."""
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription',
+                     [drv])
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    msg.points = [JointTrajectoryPoint(positions=Q0.tolist(),
+                                       time_from_start=Duration(sec=seconds))]
+    cmd.publish(msg)
+
+
 def test_hybrid_driver_presses_with_the_setpoint_and_publishes_the_wrench(graph, probe):
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node', _surface_args(0.0005))
     got = []
     probe.node.create_subscription(WrenchStamped, 'roboturb/wrench', got.append,
                                    joint_states_qos())
-    probe.spin_until(lambda: len(got) > 300, 60, 'wrench messages', [drv])
+    probe.spin_until(lambda: len(got) > 20, 60, 'wrench messages', [drv])
+    assert np.abs(wrench_arrays(got[-1])[0]).max() < 0.5       # idle: holds, no contact
+    _command_hold(probe, drv, 60)
+    start = len(got)
+    probe.spin_until(lambda: len(got) > start + 300, 60, 'wrench messages', [drv])
     f = np.array([wrench_arrays(m)[0] for m in got[-100:]])
     assert got[-1].header.frame_id == 'torch_tip'
     # 5 N into the surface: the surface pushes back along -z of the torch; at rest no
@@ -60,12 +75,7 @@ def test_control_mode_changes_only_while_idle(graph, probe):
 
     r = set_mode('warp')
     assert not r.successful and "must be one of ['position', 'hybrid']" in r.reason
-    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
-    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
-    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
-    msg.points = [JointTrajectoryPoint(positions=Q0.tolist(),
-                                       time_from_start=Duration(sec=30))]
-    cmd.publish(msg)
+    _command_hold(probe, drv, 30)
     probe.spin_until(lambda: any(m.startswith('executing')
                                  for m in probe.diag_text('joint_driver')), 30, 'executing',
                      [drv])

@@ -39,7 +39,7 @@ from .loop_status import (
     F_FORCE,
     RUNNING,
     command_status,
-    state_status,
+    commit_state,
 )
 from .reference import reference_at
 
@@ -100,6 +100,78 @@ def _accel(P, q, qd, u, tool, env, J6):
 
 
 @njit(cache=True)
+def _sense(P, q, qd, tool, env, Jp, noise):
+    """The true contact now: (force on the tool (3,), penetration, true normal force, the wrist
+    sensor's normal force with its noise).
+    """
+    nrm = env[3:6]
+    tip = tip_jacobian6(P, q, tool, Jp)
+    Ft, depth = contact_force(tip, Jp[:3] @ qd, env)
+    fn_true = nrm[0] * Ft[0] + nrm[1] * Ft[1] + nrm[2] * Ft[2]   # pushes back along n
+    f_meas = fn_true + (np.random.normal(0.0, noise) if noise > 0.0 else 0.0)
+    return Ft, depth, fn_true, f_meas
+
+
+@njit(cache=True)
+def _contact_fault(t, depth, fn_true, hybrid, force, state):
+    """F_FORCE, F_DEPTH or (hybrid only) F_CONTACT_LOST, else RUNNING; updates the contact
+    bookkeeping in state (contact_seen, lost_since).
+    """
+    if depth > 0.0:
+        state[1] = 1.0
+        state[2] = -1.0
+    elif hybrid and state[1] > 0.0:              # a contact task lost its contact
+        if state[2] < 0.0:
+            state[2] = t
+        elif t - state[2] > force[5]:
+            return F_CONTACT_LOST
+    if fn_true > force[3]:
+        return F_FORCE
+    if depth > force[4]:
+        return F_DEPTH
+    return RUNNING
+
+
+@njit(cache=True)
+def _hybrid_torque(ctrl, qm, qd, v, tool, nrm, f_meas, force, state, dt, J6):
+    """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its normal
+    component removed (S_p), back to joints by the inertia-weighted inverse J# = D^-1 J^T (J
+    D^-1 J^T)^-1, so that the torque D v exerts task forces only in the selected directions (the
+    null space, the rail/elbow self-motion, keeps its joint-space regulation through I - J# J,
+    which exerts no task force); along the normal f_cmd = f_d + k_fi int(f_d - f) dt and a
+    damping. Advances the force integral state[0].
+    """
+    tip_jacobian6(ctrl, qm, tool, J6)
+    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+    DiJt = np.linalg.solve(D, J6.T)
+    y = J6 @ v
+    vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
+    ys = y.copy()
+    for i in range(3):
+        ys[i] -= vn_cmd * nrm[i]
+    v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
+    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, v)
+    state[0] += (force[0] - f_meas) * dt
+    f_cmd = force[0] + force[1] * state[0]
+    Jn = J6[:3].T @ nrm                          # joint torque per newton along n
+    return u - Jn * (f_cmd + force[2] * (Jn @ qd))   # push along -n with f_cmd, damp along n
+
+
+@njit(cache=True)
+def _rk4_contact(P, q, qd, u, tool, env, dt, Jp):
+    """One RK4 step, the torque held, the contact force in every stage: (q, qd, F at start)."""
+    a1, F1, _ = _accel(P, q, qd, u, tool, env, Jp)
+    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
+    a2, _, _ = _accel(P, q2, v2, u, tool, env, Jp)
+    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
+    a3, _, _ = _accel(P, q3, v3, u, tool, env, Jp)
+    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
+    a4, _, _ = _accel(P, q4, v4, u, tool, env, Jp)
+    qn, vn = rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+    return qn, vn, F1
+
+
+@njit(cache=True)
 def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hybrid, kp, kd,
                       lower, upper, vmax, emax, tol, counts, tool, env, force, out_u,
                       out_err, out_F, out_state):
@@ -114,80 +186,30 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hy
     Jp = np.empty((6, n))          # the plant's tip Jacobian (the true contact)
     J6 = np.empty((6, n))          # the controller's, at the measured joints
     reached = False
-    nrm = env[3:6]
-    P = plant
     for s in range(steps):
         done = reference_at(times, coeffs, final, t, qr, vr, ar)
         v = np.empty(n)
         for j in range(n):
             qm[j] = quantize(q[j], counts[j])
             v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-        # the true contact now (what the wrist sensor sees)
-        tip = tip_jacobian6(P, q, tool, Jp)
-        Ft, depth = contact_force(tip, Jp[:3] @ qd, env)
-        fn_true = nrm[0] * Ft[0] + nrm[1] * Ft[1] + nrm[2] * Ft[2]   # pushes back along n
-        f_meas = fn_true
-        if force[6] > 0.0:
-            f_meas += np.random.normal(0.0, force[6])
-        if depth > 0.0:
-            out_state[1] = 1.0
-            out_state[2] = -1.0
-        elif hybrid and out_state[1] > 0.0:      # a contact task lost its contact
-            if out_state[2] < 0.0:
-                out_state[2] = t
-            elif t - out_state[2] > force[5]:
-                return F_CONTACT_LOST, s, t
-        if fn_true > force[3]:
-            return F_FORCE, s, t
-        if depth > force[4]:
-            return F_DEPTH, s, t
+        _, depth, fn_true, f_meas = _sense(plant, q, qd, tool, env, Jp, force[6])
+        status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
+        if status != RUNNING:
+            return status, s, t
         out_state[3], out_state[4] = depth, f_meas
         if hybrid:
-            # eq. 24-26: the commanded motion in the task space, its normal component removed
-            # (S_p), back to joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1
-            # J^T)^-1, so that the torque D v exerts task forces only in the selected
-            # directions; the null space (the rail/elbow self-motion) keeps its joint-space
-            # regulation through I - J# J, which exerts no task force at all (a plain J^+
-            # leaks a tangential force that makes the tool creep against friction)
-            tip_jacobian6(ctrl, qm, tool, J6)
-            D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
-            DiJt = np.linalg.solve(D, J6.T)
-            Li = J6 @ DiJt
-            y = J6 @ v
-            vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
-            ys = y.copy()
-            for i in range(3):
-                ys[i] -= vn_cmd * nrm[i]
-            v = v + DiJt @ np.linalg.solve(Li, ys - y)
-            u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
-                     qm, qd, v)
-            out_state[0] += (force[0] - f_meas) * dt
-            f_cmd = force[0] + force[1] * out_state[0]
-            Jn = J6[:3].T @ nrm                  # joint torque per newton along n
-            vn = Jn @ qd
-            u = u - Jn * (f_cmd + force[2] * vn)  # push along -n with f_cmd, damp along n
+            u = _hybrid_torque(ctrl, qm, qd, v, tool, env[3:6], f_meas, force, out_state, dt,
+                               J6)
         else:
             u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
                      qm, qd, v)
         status = command_status(qr, qm, u, tol, emax, out_err, out_u)
         if status != RUNNING:
             return status, s, t
-        # RK4, the torque held over the step, the contact force in every stage
-        a1, F1, _ = _accel(P, q, qd, u, tool, env, Jp)
-        q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-        a2, _, _ = _accel(P, q2, v2, u, tool, env, Jp)
-        q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-        a3, _, _ = _accel(P, q3, v3, u, tool, env, Jp)
-        q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-        a4, _, _ = _accel(P, q4, v4, u, tool, env, Jp)
-        qn, vn_ = rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
-        for i in range(3):
-            out_F[i] = F1[i]
-        for j in range(n):
-            q[j] = qn[j]
-            qd[j] = vn_[j]
+        qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, env, dt, Jp)
+        out_F[:] = F1
         t += dt
-        status = state_status(q, qd, lower, upper, vmax)
+        status = commit_state(q, qd, qn, vn, lower, upper, vmax)
         if status != RUNNING:
             return status, s + 1, t
         if done:

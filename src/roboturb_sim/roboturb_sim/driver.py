@@ -25,7 +25,7 @@ from roboturb_msgs_py.params import param
 
 from .articulated import aba
 from .contact_loop import run_contact_steps
-from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, state_status
+from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, commit_state
 from .reference import reference_at
 from .dynamics import (
     ArmModel,
@@ -223,11 +223,8 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
                                      kp, kd, M0, counts, qr, vr, ar, qm)
         else:
             qn, vn = rk4_step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u, dt)
-        for j in range(n):
-            q[j] = qn[j]
-            qd[j] = vn[j]
         t += dt
-        status = state_status(q, qd, lower, upper, vmax)
+        status = commit_state(q, qd, qn, vn, lower, upper, vmax)
         if status != RUNNING:
             return status, s + 1, t
         if done:
@@ -482,10 +479,13 @@ class JointDriver:
         counts = self.counts if s.encoders else np.zeros(n)
         err = self.max_err.copy()
         if s.surface:
+            # force control only under a commanded trajectory: idle or holding, the arm holds
+            # its posture (contract v2: it moves only when told to)
+            hybrid = s.control_mode == 'hybrid' and self.state == EXECUTING
             env, force = s.contact_arrays()
             status, done, self.t = run_contact_steps(
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-                self.plan.final, self._plant, self._ctrl, s.control_mode == 'hybrid', kp, kd,
+                self.plan.final, self._plant, self._ctrl, hybrid, kp, kd,
                 L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, env, force,
                 self.u, err, self.contact_F, self.contact_state)
         else:

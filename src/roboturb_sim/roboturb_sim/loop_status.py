@@ -29,8 +29,13 @@ def command_status(qr, qm, u, tol, emax, out_err, out_u):
 
 
 @njit(cache=True, inline='always')
-def state_status(q, qd, lower, upper, vmax):
-    """Position and velocity limits after a step."""
+def commit_state(q, qd, qn, vn, lower, upper, vmax):
+    """Take the step's new state (q, qd written in place) and check the position and
+    velocity limits.
+    """
+    for j in range(q.shape[0]):
+        q[j] = qn[j]
+        qd[j] = vn[j]
     for j in range(q.shape[0]):
         if q[j] < lower[j] or q[j] > upper[j]:
             return F_POSITION

@@ -46,6 +46,11 @@ def slide(d, distance=0.02, duration=4.0):
     d.accept(d.names, t, q)
 
 
+def hold(d, duration=30.0):
+    """A commanded trajectory that stays at Q0 (force control acts only while one executes)."""
+    d.accept(d.names, [duration], Q0[None, :])
+
+
 def run(d, duration, dt=0.01):
     out = []
     for _ in range(int(duration / dt)):
@@ -64,7 +69,7 @@ def test_hybrid_goes_to_a_deeper_surface_and_holds_the_force_while_sliding():
     t = np.array([o[0] for o in out])
     f = np.array([o[1] for o in out])
     depth = np.array([o[2] for o in out])
-    late = t > 2.0
+    late = (t > 2.0) & (t < 3.9)                 # while the slide executes
     assert np.abs(f[late] - 5.0).max() < 0.25      # within 5 % of 5 N while sliding
     assert depth[late].min() > 0                   # never out of contact once there
     assert abs(d.q[0] - (Q0[0] + 0.02)) < 1e-3     # the tangent followed the plan
@@ -85,7 +90,7 @@ def test_position_mode_overloads_where_the_surface_rises_and_hybrid_follows_it()
     t = np.array([o[0] for o in out])
     f = np.array([o[1] for o in out])
     assert h.state == IDLE, h.last_error
-    assert np.abs(f[t > 1.5] - 5.0).max() < 0.25
+    assert np.abs(f[(t > 1.5) & (t < 3.9)] - 5.0).max() < 0.25   # while it executes
 
 
 def test_hybrid_at_rest_has_no_tangential_force():
@@ -93,6 +98,7 @@ def test_hybrid_at_rest_has_no_tangential_force():
     (with a slip speed below ~1 mm/s the 1 kHz RK4 chatters on the friction instead: the tool
     then reads mu F_n tangentially while its mean position does not move)."""
     d = make('hybrid', 0.0005)
+    hold(d)
     run(d, 4.0)
     R, _ = link_frames(PLANT, d.q)
     F_tool = (R[-1] @ KIN.T_tool[:3, :3]).T @ d.contact_F
@@ -113,6 +119,7 @@ def test_force_above_the_limit_is_a_fault_that_holds():
 
 def test_lost_contact_is_a_fault():
     d = make('hybrid', -0.0005, contact_lost_time=0.05)
+    hold(d)
     run(d, 1.0)
     assert d.contact_state[1] == 1.0               # contact made
     s = d.settings
@@ -121,6 +128,17 @@ def test_lost_contact_is_a_fault():
     d.configure(s)
     run(d, 1.0)
     assert d.state == FAULT and 'contact lost' in d.last_error
+
+
+def test_idle_hybrid_driver_holds_its_posture():
+    """No trajectory commanded: no force control, the arm stays where it is (0.5 mm above the
+    surface) instead of going to it."""
+    d = make('hybrid', 0.0005)
+    run(d, 2.0)
+    assert d.contact_state[1] == 0.0 and np.abs(d.q - Q0).max() < 1e-3
+    hold(d)
+    run(d, 2.0)
+    assert abs(d.contact_state[4] - 5.0) < 0.25
 
 
 def test_hybrid_needs_the_surface():

@@ -58,12 +58,11 @@ def _xyz(S: BezierNetwork, uv: np.ndarray) -> np.ndarray:
     return S.points(uv[:, 0], uv[:, 1])
 
 
-def run(out: Path) -> dict:
-    """Write Figs. 2.17-2.26 and their numbers; return layer and loop counts."""
-    out.mkdir(parents=True, exist_ok=True)
+def _layer_figures(out: Path, summary: dict) -> None:
+    """Figs. 2.17-2.23 on the default plan, their CSVs; layer counts into summary."""
     r = plan_weld(blade_grid())
     S = r.eroded
-    summary: dict = {'layers': len(r.layers)}
+    summary['layers'] = len(r.layers)
     bead_rows, boundary_rows = [], []
     colors = plt.cm.viridis(np.linspace(0, 1, max(len(r.layers), 1)))
     for layer in r.layers:
@@ -103,6 +102,9 @@ def run(out: Path) -> dict:
     write_table(out / 'fig_2_23_layer_boundaries.csv', ('layer', 'loop', 'x', 'y', 'z'),
                 boundary_rows)
 
+
+def _loop_figures(out: Path, summary: dict) -> None:
+    """Figs. 2.24-2.26 on the wavy plate, their CSV; loop counts into summary."""
     cases = loop_study()
     path_rows = []
     for c, case in enumerate(cases):
@@ -151,4 +153,12 @@ def run(out: Path) -> dict:
                                          f'({case["cut"]} loops, {n_removed} points)')
     ax.legend(fontsize=7)
     save_png(fig, out / 'fig_2_26_points_eliminated.png')
+
+
+def run(out: Path) -> dict:
+    """Write Figs. 2.17-2.26 and their numbers; return layer and loop counts."""
+    out.mkdir(parents=True, exist_ok=True)
+    summary: dict = {}
+    _layer_figures(out, summary)
+    _loop_figures(out, summary)
     return summary
