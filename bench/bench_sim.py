@@ -47,7 +47,7 @@ def main() -> None:
                            surface_point=tuple(tool_position(plant, q0, tool) + 5e-4 * z),
                            surface_normal=tuple(-z))
         c = JointDriver(plant, L, np.array(kin.data['encoder_counts_per_unit']), s, q0,
-                        tool=tool)
+                        tool=kin.T_tool)
         c.advance(0.5)
         per = []
         for _ in range(15):

@@ -197,6 +197,29 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
                                atol=1e-9)
     ed = read_csv(out / 'elbow_distance.csv')
     np.testing.assert_allclose(ed['collision'], coll['elbow_distance'], atol=1e-12)
+    _check_contact(out, s['contact'])
+
+
+def _check_contact(out, c):
+    """The contact passes (issue 12): the true blade 0.5 mm beneath the scan; hybrid holds the
+    setpoint in contact all along, position control loses the contact; the sensor's force is
+    the surface's stiffness times the penetration found by forward kinematics."""
+    k = c['settings']['stiffness']
+    for name in ('contour_hybrid', 'layer1_hybrid'):
+        p = c[name]
+        assert abs(p['mean_force_error_pct']) < 5.0, (name, p)
+        assert p['out_of_contact_s'] == 0.0 and p['fault'] == '', (name, p)
+        assert abs(k * p['mean_penetration_m'] - p['mean_force_n']) < 0.05 * p['setpoint_n'], p
+    pos = c['contour_position']
+    assert pos['out_of_contact_pct'] > 50.0 and pos['mean_force_n'] < 1.0, pos
+    from roboturb_ik.joint_files import read_csv
+    rows = read_csv(out / 'contact.csv')
+    hyb = rows['pass'] == c['csv_pass_index']['contour_hybrid']
+    assert hyb.sum() > 100 and np.isfinite(rows['force_n'][hyb]).all()
+    from PIL import Image
+    for png in ('contact_force.png', 'contact_penetration.png'):
+        im = Image.open(out / png)
+        assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
 
 
 def _check_summary(s):
@@ -214,7 +237,8 @@ def test_main_job_twice_at_once_then_three_times_in_a_row(tmp_path):
     exe = find_executable('roboturb_bringup', 'main_job')
 
     def start(k):
-        return subprocess.Popen([exe, '--out', str(tmp_path / f'out{k}'), '--time-scale', '20'],
+        return subprocess.Popen([exe, '--out', str(tmp_path / f'out{k}'), '--time-scale', '20',
+                                 '--no-contact'],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     runs = [start(0), start(1)]
     for k, p in enumerate(runs):

@@ -149,3 +149,30 @@ def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, plane, distmin
     _joints(out, free, coll)
     _tool_path(out, plan, tool_exec)
     _elbow_distance(out, free, coll, plane, distmin, elbow_point)
+
+
+def contact_figures(out: Path, runs) -> None:
+    """The contact passes (seed 002; seed 001 Fig. 7.4): the wrist sensor's force along the
+    torch axis and the penetration into the true surface (forward kinematics) over time.
+    """
+    for key, ylabel, name, title in (
+            ('force', 'force along the torch axis (N)', 'contact_force.png',
+             'Contact passes: wrist-sensor force (setpoint dashed)'),
+            ('penetration', 'penetration into the true blade (mm)', 'contact_penetration.png',
+             'Contact passes: penetration by forward kinematics (<= 0: out of contact)')):
+        fig, axs = plt.subplots(len(runs), 1, figsize=(10, 2.6 * len(runs)), squeeze=False)
+        for ax, r in zip(axs[:, 0], runs):
+            if key == 'force':
+                ax.plot(r.t, r.force, lw=0.7)
+                ax.axhline(r.setpoint_n, color='k', ls='--', lw=0.8)
+            else:
+                ax.plot(r.t_q, 1e3 * r.penetration, lw=0.7)
+                ax.axhline(0.0, color='k', lw=0.6)
+            ax.axvspan(r.t[0] if len(r.t) else 0.0, r.window[0], color='0.9', lw=0)
+            ax.set_title(f'{r.name} ({r.mode}, {r.setpoint_n:g} N)'
+                         + (f' - fault: {r.fault}' if r.fault else ''), fontsize=9)
+            ax.set_ylabel(ylabel, fontsize=8)
+        axs[-1, 0].set_xlabel('t (s, simulated; grey: the approach to the first point)')
+        fig.suptitle(title)
+        fig.tight_layout()
+        _save(fig, out / name)

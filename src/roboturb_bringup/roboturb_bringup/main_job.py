@@ -6,11 +6,13 @@ named stages: measurement and plan (contour and all layers) -> IK of the contour
 without obstacles -> IK in the scene of the default scene file (its wall and monitored point)
 -> the driver moves the arm to the layer's start, then, on the job's explicit command
 (``/ik/execute``), executes the layer (``--time-scale`` faster than real time) while a recorder
-collects joint states. Writes the report (CSV, .dat, PNG figures, summary.json) to the output
-folder, replaced atomically at the end. Exits non-zero when a node dies or the report is not
-consistent (a non-finite figure, missing samples).
+collects joint states -> passes in contact with the true blade, 0.5 mm off the scan (the
+contour at 5 N in position and in hybrid control, layer 1 at 20 N in hybrid control:
+:mod:`roboturb_bringup.contact_pass`). Writes the report (CSV, .dat, PNG figures, summary.json) to
+the output folder, replaced atomically at the end. Exits non-zero when a node dies or the report is
+not consistent (a non-finite figure, missing samples).
 
-    ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N]
+    ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N] [--no-contact]
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 
 from roboturb_msgs_py.files import replace_dir_atomic
 
+from .contact_pass import ContactSettings, stage_contact
 from .launcher import Launcher, NodeDied, share_file
 
 
@@ -53,6 +56,8 @@ class Job:
     stage_s: dict = field(default_factory=dict)
     exec_start: float = 0.0
     exec_end: float = 0.0
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    contact_runs: list = field(default_factory=list)
 
     def step(self) -> None:
         """Spin the recorder once; fail when a node died."""
@@ -164,7 +169,7 @@ def stage_execute(job: Job) -> None:
     while rec.value('joint_driver', 'state') == 'executing':
         job.step()
         done = rec.number('joint_driver', 'sim_time_s', sim_start) - sim_start
-        pct = 55 + 40 * min(done / duration, 1.0)
+        pct = 55 + 20 * min(done / duration, 1.0)
         if pct - last >= 5:
             progress(pct, f'executing layer 1: {min(done, duration):.0f} / {duration:.0f} s '
                           f'(real-time factor {rec.value("joint_driver", "real_time_factor")})')
@@ -179,11 +184,12 @@ def stage_execute(job: Job) -> None:
 
 
 STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
-          ('ik_collision_s', stage_ik_scene), ('execute_s', stage_execute))
+          ('ik_collision_s', stage_ik_scene), ('execute_s', stage_execute),
+          ('contact_s', stage_contact))
 
 
 def run(out: Path, time_scale: float, domain: Optional[int],
-        scene_file: Optional[str] = None) -> dict:
+        scene_file: Optional[str] = None, contact: bool = True) -> dict:
     """Run every stage and write the report to ``out`` (replaced atomically); the summary."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -204,6 +210,8 @@ def run(out: Path, time_scale: float, domain: Optional[int],
                       lambda s: ex.spin_once(timeout_sec=s),
                       scene_file or share_file('roboturb_description', 'config/scene.yaml'))
             for name, stage in STAGES:
+                if stage is stage_contact and not contact:
+                    continue
                 ts = time.monotonic()
                 stage(job)
                 job.stage_s[name] = time.monotonic() - ts
@@ -227,9 +235,11 @@ def main(argv=None) -> int:
                     help='simulated seconds per wall second for the execution')
     ap.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: a free one)')
     ap.add_argument('--scene', default=None, help='scene file (default: the installed one)')
+    ap.add_argument('--no-contact', action='store_true',
+                    help='skip the passes in contact with the blade (about 40 s)')
     a = ap.parse_args(argv)
     try:
-        run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene)
+        run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact)
     except JobFailed as e:
         print(f'[main_job] FAILED: {e}', file=sys.stderr, flush=True)
         return 1

@@ -9,7 +9,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
@@ -26,8 +26,10 @@ from roboturb_msgs_py.names import (
     TOPIC_JOINT_STATES,
     TOPIC_PLAN,
     TOPIC_TOOL_POSE,
+    TOPIC_WRENCH,
 )
 from roboturb_msgs_py.qos import command_qos, diagnostics_qos, joint_states_qos, latched_qos
+from roboturb_msgs_py.wrench import wrench_arrays
 
 
 def _parameter(name: str, value: Any) -> Parameter:
@@ -41,6 +43,10 @@ def _parameter(name: str, value: Any) -> Parameter:
         v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
                            double_array_value=[float(x) for x in value])
     return Parameter(name=name, value=v)
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
 class Recorder(Node):
@@ -59,6 +65,14 @@ class Recorder(Node):
                                  diagnostics_qos())
         self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_js, joint_states_qos())
         self.create_subscription(PoseStamped, TOPIC_TOOL_POSE, self._on_pose, 50)
+        # contact passes: the wrist force and the joints, by header stamp (the driver stamps
+        # both with the same tick)
+        self.create_subscription(WrenchStamped, TOPIC_WRENCH, self._on_wrench,
+                                 joint_states_qos())
+        self.recording_contact = False
+        self.contact_js: list[tuple[float, np.ndarray]] = []
+        self.contact_wrench: list[tuple[float, np.ndarray]] = []
+        self.driver_clock: list[tuple[float, float, str]] = []   # (stamp, sim time, state)
         self.command = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND, command_qos())
         self.seen_joint_states = 0
 
@@ -72,12 +86,24 @@ class Recorder(Node):
                                    else s.level)
             values['_message'] = s.message
             self.diag[s.name.lstrip('/')] = values
+            if self.recording_contact and s.name.lstrip('/') == 'joint_driver':
+                try:
+                    self.driver_clock.append((_stamp(msg), float(values['sim_time_s']),
+                                              values.get('state', '')))
+                except (KeyError, ValueError):
+                    pass
 
     def _on_js(self, msg: JointState) -> None:
         self.seen_joint_states += 1
         self.last_q = joint_state_arrays(msg, JOINT_NAMES)[0]
         if self.recording:
             self.joint_states.append((time.monotonic(), self.last_q))
+        if self.recording_contact:
+            self.contact_js.append((_stamp(msg), self.last_q))
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        if self.recording_contact:
+            self.contact_wrench.append((_stamp(msg), wrench_arrays(msg)[0]))
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position

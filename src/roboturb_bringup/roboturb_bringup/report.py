@@ -15,6 +15,7 @@ from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK
 from roboturb_msgs_py.layout import LAYER_CONTOUR
 
 from . import figures
+from .contact_pass import write_contact_report
 
 THESIS_POINTS = {'contour': 92, 'layer_1': 2295}   # seed 001, §7.2.1-7.2.2
 
@@ -83,6 +84,8 @@ def write_report(job) -> dict:
                     if not k.startswith('_')},
         'stage_wall_s': dict(job.stage_s),
     }
+    if job.contact_runs:
+        summary['contact'] = write_contact_report(job)
     _check(summary)
     print_table(summary)
     return summary
@@ -97,6 +100,10 @@ def print_table(s: dict) -> None:
             ('max tool tracking error (m)', f'{s["max_tool_tracking_error_m"]:.2e}'),
             ('executed samples', s['executed_samples']),
             ('joint 2 change with plane (rad)', f'{s["joint_2_max_change_with_plane_rad"]:.2e}'),
+            *[(f'contact {k}', f'mean {v["mean_force_n"]:.2f} N (set {v["setpoint_n"]:g}), '
+                               f'largest deviation {v["largest_force_deviation_n"]:.2f} N, out '
+                               f'of contact {v["out_of_contact_pct"]:.1f} %')
+              for k, v in s.get('contact', {}).items() if isinstance(v, dict) and 'mode' in v],
             *[(f'wall {k}', f'{v:.1f}') for k, v in s['stage_wall_s'].items()]]
     w = max(len(r[0]) for r in rows)
     print('\n'.join(f'  {k:<{w}}  {v}' for k, v in rows), flush=True)

@@ -25,10 +25,11 @@ def warm_driver() -> None:
     variants = [DriverSettings(continuous=False), DriverSettings(continuous=True)]
     variants += [DriverSettings(surface=True, control_mode=mode, surface_point=(0.0, 0.0, -5.0))
                  for mode in ('position', 'hybrid')]
+    variants.append(DriverSettings(surface=True, surface_shape='blade'))   # surfaces kernels
     for settings in variants:
         d = JointDriver(dynamics(), Limits(lim['lower'], lim['upper'], lim['velocity'],
                                            lim['effort']), encoder_counts(kin), settings, q0,
-                        tool=kin.T_tool[:3, 3])
+                        tool=kin.T_tool)
         d.accept(kin.joint_names, [0.1, 0.2], np.stack([q0, q0]), np.zeros((2, 7)),
                  np.zeros((2, 7)))
         d.advance(0.05)

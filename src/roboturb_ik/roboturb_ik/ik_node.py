@@ -113,6 +113,9 @@ class IKSettings:
     initial_configuration: tuple = param(tuple(initial_configuration(roboturb_model())),
                                          'joint values each layer starts from (m, rad)',
                                          -10.0, 10.0, 7)
+    press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
+                               'into the surface (a tool pressed on it in position control), m',
+                               -0.01, 0.01)
     auto_execute: bool = param(False, 'send each new solution to the driver (default: only '
                                'on ~/execute)')
 
@@ -183,7 +186,7 @@ class IKNode(Node):
                 self.diag.set_progress(percent)
         sols = solve_layers(settings.solver(), plan, [int(v) for v in settings.layers],
                             np.array(settings.initial_configuration, dtype=float),
-                            progress=progress)
+                            progress=progress, press_depth=settings.press_depth)
         chosen = [s for s in sols if s.layer == settings.publish_layer]
         if not chosen:
             raise IKError(f'layer {settings.publish_layer} is not in the plan')

@@ -30,17 +30,23 @@ class LayerSolution:
     delay: float = 0.0      # s added to the layer's end by that
 
 
-def plan_poses(plan: np.ndarray) -> np.ndarray:
-    """Torch-tip poses (N, 4, 4) of plan points: z = (nx, ny, nz), x = (tx, ty, tz)."""
+def plan_poses(plan: np.ndarray, press_depth: float = 0.0) -> np.ndarray:
+    """Torch-tip poses (N, 4, 4) of plan points: z = (nx, ny, nz), x = (tx, ty, tz); the tip
+    moved ``press_depth`` m along the torch axis, into the surface (a position-controlled tool
+    pressed on it: the preload of a pen or a grinder is the depth times the contact stiffness).
+    """
     def col(*names):
         return np.stack([plan[n] for n in names], axis=1).astype(float)
-    return pose_from_axes(col('x', 'y', 'z'), col('nx', 'ny', 'nz'), col('tx', 'ty', 'tz'))
+    axis = col('nx', 'ny', 'nz')
+    return pose_from_axes(col('x', 'y', 'z') + press_depth * axis, axis, col('tx', 'ty', 'tz'))
 
 
 def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
                  q_init: np.ndarray, margin: float = 0.8,
-                 progress: Optional[Callable[[float], None]] = None) -> list[LayerSolution]:
+                 progress: Optional[Callable[[float], None]] = None,
+                 press_depth: float = 0.0) -> list[LayerSolution]:
     """Solve each named layer from q_init; raises IKError naming layer, point, reason.
+    ``press_depth``: see :func:`plan_poses`.
 
     The torch stands still at the first and last point and at every dwell (turn-around, arc
     on/off): those points get zero velocity and acceleration. Where the plan's times would ask
@@ -54,7 +60,7 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
         if rows.size < 2:
             raise IKError(f'the plan has {rows.size} points in this layer', layer=layer)
         t0 = time.perf_counter()
-        poses = plan_poses(plan[rows])
+        poses = plan_poses(plan[rows], press_depth)
         r = ik.solve(poses, plan['t'][rows].astype(float), q_init, layer=layer)
         # the torch stands still at the layer's ends and during each dwell (two samples at the
         # same place): zero velocity and acceleration there, velocities elsewhere by differences

@@ -18,12 +18,16 @@ joint_driver:
     controller_mass_error: 0.0
     # 'position' (the trajectory, whatever the surface does) or 'hybrid' (seed 002 eq. 24-29: position on the surface tangents and orientation, contact_force along the normal)
     control_mode: position
-    # simulate the true surface (a compliant plane) the tool tip can touch
+    # simulate the true surface the tool tip can touch (compliant)
     surface: false
-    # a point of the true surface, m (roboturb_base) [-10 .. 10]
+    # 'plane' (surface_point, surface_normal) or 'blade' (the surface_measurement node's default blade and crater, noiseless, moved surface_offset along its normal)
+    surface_shape: plane
+    # plane: a point of the true surface, m (roboturb_base) [-10 .. 10]
     surface_point: [0.0, 0.0, -1.0]
-    # its normal, out of the material [-1 .. 1]
+    # plane: its normal, out of the material [-1 .. 1]
     surface_normal: [0.0, 0.0, 1.0]
+    # the true surface moved along its normal (out of the material: towards the tool), m [-0.05 .. 0.05]
+    surface_offset: 0.0
     # normal stiffness of the surface, N/m [1 .. 1e+07]
     surface_stiffness: 30000.0
     # normal damping of the surface, N s/m [0 .. 100000]
@@ -32,7 +36,7 @@ joint_driver:
     surface_friction: 0.3
     # below this sliding speed friction is viscous (mu F_n / slip speed, N s/m), m/s; the 1 kHz RK4 needs it above about mu F_n dt / (2.8 m_tip) [1e-05 .. 1]
     surface_slip_speed: 0.005
-    # hybrid mode: normal force setpoint (into the surface), N [0 .. 500]
+    # hybrid mode: force setpoint along the torch axis (into the surface), N [0 .. 500]
     contact_force: 5.0
     # hybrid mode: integral gain of the force law, 1/s [0 .. 1000]
     force_gain: 20.0

@@ -95,6 +95,49 @@ def crater_shape(spec: BladeSpec, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return f
 
 
+def pit_centres(spec: BladeSpec, rng: np.random.Generator) -> np.ndarray:
+    """The pits (K, 3): centre x, y (blade frame, m) and depth (m), placed at points of the scan
+    grid inside the crater (drawn from ``rng`` first, so the scan and the true surface share
+    them).
+    """
+    s = spec
+    ny, nx = s.grid_shape()
+    x = np.linspace(-s.length / 2, s.length / 2, nx)
+    y = np.linspace(-s.width / 2, s.width / 2, ny)
+    X, Y = np.meshgrid(x, y)
+    fmax = _crater_max(s)
+    shape = crater_shape(s, X, Y) / fmax if fmax > 0 else np.zeros_like(X)
+    if not (s.pits and s.pit_depth > 0):
+        return np.zeros((0, 3))
+    inside = np.argwhere(shape > 0.25)
+    if not len(inside):
+        return np.zeros((0, 3))
+    picks = inside[rng.integers(0, len(inside), s.pits)]
+    a = rng.uniform(0.3, 1.0, s.pits)
+    return np.column_stack([x[picks[:, 1]], y[picks[:, 0]], a * s.pit_depth])
+
+
+def _crater_max(s: BladeSpec) -> float:
+    # the max over a fine grid, not the samples
+    fx, fy = np.meshgrid(np.linspace(-s.length / 2, s.length / 2, 601),
+                         np.linspace(-s.width / 2, s.width / 2, 301))
+    return float(crater_shape(s, fx, fy).max())
+
+
+def blade_heights(spec: BladeSpec, X: np.ndarray, Y: np.ndarray, pits: np.ndarray
+                  ) -> np.ndarray:
+    """The noiseless blade z (blade frame, m) at (X, Y): the doubly curved surface minus the
+    crater (its lobes scaled to the maximum depth) and the pits (from :func:`pit_centres`).
+    """
+    s = spec
+    Z = X ** 2 / (2 * s.r_long) + Y ** 2 / (2 * s.r_across)
+    fmax = _crater_max(s)
+    depth = s.crater_depth * (crater_shape(s, X, Y) / fmax if fmax > 0 else np.zeros_like(X))
+    for cx, cy, d in pits:
+        depth += d * np.exp(-0.5 * ((X - cx) ** 2 + (Y - cy) ** 2) / s.pit_sigma ** 2)
+    return Z - depth
+
+
 def blade_grid(spec: Optional[BladeSpec] = None, noiseless: bool = False) -> np.ndarray:
     """The scanned grid (rows, cols, 3) in roboturb_base, m; NaN where a point dropped out."""
     s = spec or BladeSpec()
@@ -104,20 +147,7 @@ def blade_grid(spec: Optional[BladeSpec] = None, noiseless: bool = False) -> np.
     x = np.linspace(-s.length / 2, s.length / 2, nx)
     y = np.linspace(-s.width / 2, s.width / 2, ny)
     X, Y = np.meshgrid(x, y)                      # rows along y, columns along x
-    Z = X ** 2 / (2 * s.r_long) + Y ** 2 / (2 * s.r_across)
-    # the crater: lobes scaled to the maximum depth (the max over a fine grid, not the samples)
-    fx, fy = np.meshgrid(np.linspace(x[0], x[-1], 601), np.linspace(y[0], y[-1], 301))
-    fmax = crater_shape(s, fx, fy).max()
-    shape = crater_shape(s, X, Y) / fmax if fmax > 0 else np.zeros_like(X)
-    depth = s.crater_depth * shape
-    if s.pits and s.pit_depth > 0:
-        inside = np.argwhere(shape > 0.25)
-        if len(inside):
-            picks = inside[rng.integers(0, len(inside), s.pits)]
-            for (i, j), a in zip(picks, rng.uniform(0.3, 1.0, s.pits)):
-                depth += a * s.pit_depth * np.exp(-0.5 * ((X - x[j]) ** 2 + (Y - y[i]) ** 2)
-                                                  / s.pit_sigma ** 2)
-    Z = Z - depth
+    Z = blade_heights(s, X, Y, pit_centres(s, rng))
     if not noiseless:
         Z = Z + rng.normal(0.0, s.noise, Z.shape)
     P = np.stack([X, Y, Z], axis=-1) @ rpy_matrix(s.rpy).T + np.asarray(s.position)

@@ -1,21 +1,24 @@
 """The driver's compiled control loop with the tool in contact with a compliant surface
 (seed 002; issue: force control).
 
-The true surface is a plane (point c, unit normal n out of the material) with normal stiffness,
-damping and Coulomb friction acting on the torch tip (as :class:`roboturb_sim.contact.
-CompliantSurface`); the plant integrates qdd = ABA(tau + J^T F_contact) by RK4, the contact force
-re-evaluated in every stage. Two control laws on the same loop:
+The true surface is a height field (:mod:`roboturb_sim.surfaces`: a plane, the blade) with
+normal stiffness, damping and Coulomb friction acting on the torch tip (as
+:class:`roboturb_sim.contact.CompliantSurface`); the plant integrates
+qdd = ABA(tau + J^T F_contact) by RK4, the contact force re-evaluated in every stage. Two
+control laws on the same loop:
 
 * position: the linearizing law of eq. 3.17 (seed 000) on the joint trajectory; the surface only
   pushes back (what a position-controlled arm does on a surface that is not where the plan
   assumed it);
 * hybrid (seed 002 eq. 24-29 on the linearizing law): the commanded joint acceleration mapped to
-  the task space (v; omega) by J, its component along the surface normal removed (S_p of eq. 24:
-  position control on the tangents and the orientation), back by the inertia-weighted inverse
+  the task space (v; omega) by J, its component along the torch axis removed (S_p of eq. 24:
+  position control on the tangents and the orientation; the planned torch axis is the surface
+  normal of the scan), back by the inertia-weighted inverse
   (eq. 26a), the null space of the redundant arm kept under joint-space regulation; along the
   normal a force command
   f_cmd = f_d + k_fi int(f_d - f) dt (the integral law of eq. 28, integrated in the task space)
-  plus a normal damping; f is the wrist sensor's normal force (true force plus Gaussian noise).
+  plus a damping along the axis; f is the wrist sensor's force along the torch axis (true force
+  plus Gaussian noise); the integral starts at the first contact (no wind-up on the approach).
 
 Faults (the arm then holds): effort limit, force above f_max, penetration beyond depth_max,
 tracking beyond the path tolerance, and in hybrid mode contact lost for longer than lost_max
@@ -42,17 +45,20 @@ from .loop_status import (
     commit_state,
 )
 from .reference import reference_at
+from .surfaces import field_depth
 
 
 
 @njit(cache=True)
 def tip_jacobian6(P, q, tool, J6):
-    """Tip position (3,) and its geometric Jacobian J6 (6, n), rows (v; omega) (written)."""
+    """(tip position (3,), torch axis (3,)) for tool = [tip in the last link (3), torch axis in
+    the last link (3)], and the tip's geometric Jacobian J6 (6, n), rows (v; omega) (written).
+    """
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
     link_poses(P[0], P[1], P[2], P[3], q, R, p)
-    tip = p[n - 1] + R[n - 1] @ tool
+    tip = p[n - 1] + R[n - 1] @ tool[:3]
     for k in range(n):
         w = R[k] @ P[2][k]
         if P[3][k] == 1:
@@ -66,50 +72,53 @@ def tip_jacobian6(P, q, tool, J6):
             J6[2, k] = w[0] * r[1] - w[1] * r[0]
             for i in range(3):
                 J6[3 + i, k] = w[i]
-    return tip
+    return tip, R[n - 1] @ tool[3:6]
 
 
 @njit(cache=True)
-def contact_force(tip, v, env):
-    """(force on the tool (3,), penetration) from the plane env = [c (3), n (3), k, d, mu,
+def contact_force(tip, v, geo, H, env):
+    """(force on the tool (3,), penetration) at tip position and velocity (base frame) from
+    the height field (geo, H) (:func:`roboturb_sim.surfaces.field_depth`) and env = [k, d, mu,
     v_slip].
     """
-    c, nrm = env[0:3], env[3:6]
-    depth = -(nrm[0] * (tip[0] - c[0]) + nrm[1] * (tip[1] - c[1]) + nrm[2] * (tip[2] - c[2]))
+    depth, nrm = field_depth(geo, H, tip)
     F = np.zeros(3)
     if depth <= 0.0:
         return F, depth
     vn = nrm[0] * v[0] + nrm[1] * v[1] + nrm[2] * v[2]
-    fn = env[6] * depth - env[7] * vn
+    fn = env[0] * depth - env[1] * vn
     if fn < 0.0:
         fn = 0.0
     vt = v - vn * nrm
     speed = np.sqrt(vt[0] ** 2 + vt[1] ** 2 + vt[2] ** 2)
-    scale = env[8] * fn / np.sqrt(speed * speed + env[9] * env[9])
+    scale = env[2] * fn / np.sqrt(speed * speed + env[3] * env[3])
     for i in range(3):
         F[i] = fn * nrm[i] - scale * vt[i]
     return F, depth
 
 
 @njit(cache=True)
-def _accel(P, q, qd, u, tool, env, J6):
-    tip = tip_jacobian6(P, q, tool, J6)
+def _accel(P, q, qd, u, tool, geo, H, env, J6):
+    tip, _ = tip_jacobian6(P, q, tool, J6)
     J = J6[:3]
-    F, depth = contact_force(tip, J @ qd, env)
+    F, depth = contact_force(tip, J @ qd, geo, H, env)
     return aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u + J.T @ F), F, depth
 
 
 @njit(cache=True)
-def _sense(P, q, qd, tool, env, Jp, noise):
-    """The true contact now: (force on the tool (3,), penetration, true normal force, the wrist
-    sensor's normal force with its noise).
+def _sense(P, q, qd, tool, geo, H, env, Jp, noise):
+    """The true contact now: (the wrist sensor's force on the tool (3,) with its noise,
+    penetration, the true force against the torch axis, the sensor's reading of it).
     """
-    nrm = env[3:6]
-    tip = tip_jacobian6(P, q, tool, Jp)
-    Ft, depth = contact_force(tip, Jp[:3] @ qd, env)
-    fn_true = nrm[0] * Ft[0] + nrm[1] * Ft[1] + nrm[2] * Ft[2]   # pushes back along n
-    f_meas = fn_true + (np.random.normal(0.0, noise) if noise > 0.0 else 0.0)
-    return Ft, depth, fn_true, f_meas
+    tip, axis = tip_jacobian6(P, q, tool, Jp)
+    Ft, depth = contact_force(tip, Jp[:3] @ qd, geo, H, env)
+    fn_true = -(axis[0] * Ft[0] + axis[1] * Ft[1] + axis[2] * Ft[2])   # pushes the torch back
+    Fm = Ft.copy()
+    if noise > 0.0:
+        for i in range(3):
+            Fm[i] += np.random.normal(0.0, noise)
+    f_meas = -(axis[0] * Fm[0] + axis[1] * Fm[1] + axis[2] * Fm[2])
+    return Fm, depth, fn_true, f_meas
 
 
 @njit(cache=True)
@@ -133,15 +142,20 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
 
 
 @njit(cache=True)
-def _hybrid_torque(ctrl, qm, qd, v, tool, nrm, f_meas, force, state, dt, J6):
-    """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its normal
-    component removed (S_p), back to joints by the inertia-weighted inverse J# = D^-1 J^T (J
-    D^-1 J^T)^-1, so that the torque D v exerts task forces only in the selected directions (the
-    null space, the rail/elbow self-motion, keeps its joint-space regulation through I - J# J,
-    which exerts no task force); along the normal f_cmd = f_d + k_fi int(f_d - f) dt and a
-    damping. Advances the force integral state[0].
+def _hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
+    """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
+    along the torch axis (the force direction, at the measured joints) removed (S_p), back to
+    joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1 J^T)^-1, so that the torque D
+    v exerts task forces only in the selected directions (the null space, the rail/elbow self-
+    motion, keeps its joint-space regulation through I - J# J, which exerts no task force);
+    along the axis f_cmd = f_d + k_fi int(f_d - f) dt and a damping. The measured force across
+    the axis (friction) is compensated, -J^T F_t, as the impedance law's -J^T F (eq. 18):
+    uncompensated, 6 N of friction at 20 N acts on the light wrist joints through the 0.3 m
+    torch and breaks the path tolerance. Advances the force integral state[0] once contact was
+    made (state[1]).
     """
-    tip_jacobian6(ctrl, qm, tool, J6)
+    _, axis = tip_jacobian6(ctrl, qm, tool, J6)
+    nrm = -axis
     D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
     DiJt = np.linalg.solve(D, J6.T)
     y = J6 @ v
@@ -151,33 +165,37 @@ def _hybrid_torque(ctrl, qm, qd, v, tool, nrm, f_meas, force, state, dt, J6):
         ys[i] -= vn_cmd * nrm[i]
     v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
     u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, v)
-    state[0] += (force[0] - f_meas) * dt
+    if state[1] > 0.0:
+        state[0] += (force[0] - f_meas) * dt
     f_cmd = force[0] + force[1] * state[0]
     Jn = J6[:3].T @ nrm                          # joint torque per newton along n
-    return u - Jn * (f_cmd + force[2] * (Jn @ qd))   # push along -n with f_cmd, damp along n
+    F_t = F_meas - (nrm[0] * F_meas[0] + nrm[1] * F_meas[1] + nrm[2] * F_meas[2]) * nrm
+    # push along -n with f_cmd, damp along n, cancel the tangential force
+    return u - Jn * (f_cmd + force[2] * (Jn @ qd)) - J6[:3].T @ F_t
 
 
 @njit(cache=True)
-def _rk4_contact(P, q, qd, u, tool, env, dt, Jp):
+def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
     """One RK4 step, the torque held, the contact force in every stage: (q, qd, F at start)."""
-    a1, F1, _ = _accel(P, q, qd, u, tool, env, Jp)
+    a1, F1, _ = _accel(P, q, qd, u, tool, geo, H, env, Jp)
     q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    a2, _, _ = _accel(P, q2, v2, u, tool, env, Jp)
+    a2, _, _ = _accel(P, q2, v2, u, tool, geo, H, env, Jp)
     q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    a3, _, _ = _accel(P, q3, v3, u, tool, env, Jp)
+    a3, _, _ = _accel(P, q3, v3, u, tool, geo, H, env, Jp)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    a4, _, _ = _accel(P, q4, v4, u, tool, env, Jp)
+    a4, _, _ = _accel(P, q4, v4, u, tool, geo, H, env, Jp)
     qn, vn = rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
     return qn, vn, F1
 
 
 @njit(cache=True)
 def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hybrid, kp, kd,
-                      lower, upper, vmax, emax, tol, counts, tool, env, force, out_u,
+                      lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, out_u,
                       out_err, out_F, out_state):
     """Advance ``steps`` control steps in contact (state q, qd changed in place).
 
-    force = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state =
+    tool = [tip (3), torch axis (3)] in the last link; (geo, H) the surface, env = [k, d, mu,
+    v_slip]; force = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state =
     [integral, contact_seen (0/1), lost_since, depth, measured normal force] carried between
     calls; out_F: the last force on the tool (3,). Returns (status, steps done, time).
     """
@@ -192,13 +210,14 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hy
         for j in range(n):
             qm[j] = quantize(q[j], counts[j])
             v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-        _, depth, fn_true, f_meas = _sense(plant, q, qd, tool, env, Jp, force[6])
+        F_meas, depth, fn_true, f_meas = _sense(plant, q, qd, tool, geo, H, env, Jp,
+                                                force[6])
         status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
         if status != RUNNING:
             return status, s, t
         out_state[3], out_state[4] = depth, f_meas
         if hybrid:
-            u = _hybrid_torque(ctrl, qm, qd, v, tool, env[3:6], f_meas, force, out_state, dt,
+            u = _hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, out_state, dt,
                                J6)
         else:
             u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
@@ -206,7 +225,7 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hy
         status = command_status(qr, qm, u, tol, emax, out_err, out_u)
         if status != RUNNING:
             return status, s, t
-        qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, env, dt, Jp)
+        qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, geo, H, env, dt, Jp)
         out_F[:] = F1
         t += dt
         status = commit_state(q, qd, qn, vn, lower, upper, vmax)

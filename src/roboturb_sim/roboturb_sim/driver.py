@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Optional, Sequence
 
 import numpy as np
@@ -27,6 +28,7 @@ from .articulated import aba
 from .contact_loop import run_contact_steps
 from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, commit_state
 from .reference import reference_at
+from .surfaces import HeightField, blade_field, plane_field
 from .dynamics import (
     ArmModel,
     mass_matrix,
@@ -237,10 +239,15 @@ def _check_controller(v) -> Optional[str]:
 
 
 CONTROL_MODES = ('position', 'hybrid')
+SURFACE_SHAPES = ('plane', 'blade')
 
 
 def _check_mode(v) -> Optional[str]:
     return None if v in CONTROL_MODES else f'must be one of {list(CONTROL_MODES)}'
+
+
+def _check_shape(v) -> Optional[str]:
+    return None if v in SURFACE_SHAPES else f'must be one of {list(SURFACE_SHAPES)}'
 
 
 def check_driver_settings(s: 'DriverSettings') -> Optional[str]:
@@ -276,20 +283,25 @@ class DriverSettings:
                               "does) or 'hybrid' (seed 002 eq. 24-29: position on the surface "
                               "tangents and orientation, contact_force along the normal)",
                               check=_check_mode)
-    surface: bool = param(False, 'simulate the true surface (a compliant plane) the tool tip '
-                          'can touch')
-    surface_point: tuple = param((0.0, 0.0, -1.0), 'a point of the true surface, m '
+    surface: bool = param(False, 'simulate the true surface the tool tip can touch (compliant)')
+    surface_shape: str = param('plane', "'plane' (surface_point, surface_normal) or 'blade' "
+                               "(the surface_measurement node's default blade and crater, "
+                               "noiseless, moved surface_offset along its normal)",
+                               check=_check_shape)
+    surface_point: tuple = param((0.0, 0.0, -1.0), 'plane: a point of the true surface, m '
                                  '(roboturb_base)', -10.0, 10.0, 3)
-    surface_normal: tuple = param((0.0, 0.0, 1.0), 'its normal, out of the material',
+    surface_normal: tuple = param((0.0, 0.0, 1.0), 'plane: its normal, out of the material',
                                   -1.0, 1.0, 3)
+    surface_offset: float = param(0.0, 'the true surface moved along its normal (out of the '
+                                  'material: towards the tool), m', -0.05, 0.05)
     surface_stiffness: float = param(3e4, 'normal stiffness of the surface, N/m', 1.0, 1e7)
     surface_damping: float = param(100.0, 'normal damping of the surface, N s/m', 0.0, 1e5)
     surface_friction: float = param(0.3, 'Coulomb friction coefficient tool/surface', 0.0, 2.0)
     surface_slip_speed: float = param(5e-3, 'below this sliding speed friction is viscous '
                                       '(mu F_n / slip speed, N s/m), m/s; the 1 kHz RK4 needs it '
                                       'above about mu F_n dt / (2.8 m_tip)', 1e-5, 1.0)
-    contact_force: float = param(5.0, 'hybrid mode: normal force setpoint (into the surface), N',
-                                 0.0, 500.0)
+    contact_force: float = param(5.0, 'hybrid mode: force setpoint along the torch axis (into '
+                                 'the surface), N', 0.0, 500.0)
     force_gain: float = param(20.0, 'hybrid mode: integral gain of the force law, 1/s',
                               0.0, 1000.0)
     normal_damping: float = param(200.0, 'hybrid mode: damping along the normal, N s/m',
@@ -302,18 +314,39 @@ class DriverSettings:
                                 0.0, 10.0)
     continuous: bool = False               # control law in every RK4 stage (validation only)
 
+    def height_field(self) -> HeightField:
+        """The true surface (:mod:`roboturb_sim.surfaces`)."""
+        if self.surface_shape == 'blade':
+            return blade_field(offset=self.surface_offset)
+        n = np.asarray(self.surface_normal, float)
+        n = n / np.linalg.norm(n)
+        return plane_field(np.asarray(self.surface_point, float) + self.surface_offset * n, n)
+
     def contact_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(env [c, n, k, d, mu, v_slip], force [f_d, k_fi, d_n, f_max, depth_max, lost_max,
+        """(env [k, d, mu, v_slip], force [f_d, k_fi, d_n, f_max, depth_max, lost_max,
         noise]) for the compiled contact loop.
         """
-        nrm = np.asarray(self.surface_normal, float)
-        env = np.concatenate([np.asarray(self.surface_point, float), nrm / np.linalg.norm(nrm),
-                              [self.surface_stiffness, self.surface_damping,
-                               self.surface_friction, self.surface_slip_speed]])
+        env = np.array([self.surface_stiffness, self.surface_damping, self.surface_friction,
+                        self.surface_slip_speed])
         force = np.array([self.contact_force, self.force_gain, self.normal_damping,
                           self.max_force, self.max_depth, self.contact_lost_time,
                           self.sensor_noise])
         return env, force
+
+
+@lru_cache(maxsize=8)
+def _field_arrays(shape: str, offset: float, point: tuple, normal: tuple
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    return DriverSettings(surface_shape=shape, surface_offset=offset, surface_point=point,
+                          surface_normal=normal).height_field().arrays()
+
+
+def surface_arrays(s: DriverSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The true surface's (geo, H) for the contact loop, cached (the blade takes ~50 ms: a
+    node builds it before it takes the control loop's lock).
+    """
+    return _field_arrays(s.surface_shape, float(s.surface_offset),
+                         tuple(map(float, s.surface_point)), tuple(map(float, s.surface_normal)))
 
 
 class JointDriver:
@@ -322,10 +355,15 @@ class JointDriver:
     def __init__(self, plant: ArmModel, limits: Limits, counts: Optional[np.ndarray] = None,
                  settings: Optional[DriverSettings] = None,
                  q0: Optional[Sequence[float]] = None,
-                 tool: Optional[Sequence[float]] = None) -> None:
-        """``tool``: the torch tip in the last link's frame (3,), m (contact needs it)."""
+                 tool: Optional[np.ndarray] = None) -> None:
+        """``tool``: T_last_tool (4, 4), the torch tip frame in the last link's (z: the torch
+        axis, into the surface); contact needs it.
+        """
         self.plant = plant
-        self.tool = np.zeros(3) if tool is None else np.asarray(tool, float).reshape(3)
+        T = np.eye(4) if tool is None else np.asarray(tool, float)
+        if T.shape != (4, 4):
+            raise ValueError(f'tool must be the 4 x 4 transform T_last_tool, got shape {T.shape}')
+        self.tool = np.concatenate([T[:3, 3], T[:3, 2]])     # tip, torch axis (last link)
         self.settings = settings or DriverSettings()
         self.limits = limits
         n = plant.n
@@ -357,6 +395,7 @@ class JointDriver:
         self._plant = self.plant.arrays()
         self._ctrl = ctrl.arrays()
         self._M0 = np.diag(mass_matrix(ctrl, self.q)).copy()
+        self._field = surface_arrays(settings) if settings.surface else None
 
     @property
     def names(self) -> list[str]:
@@ -483,10 +522,12 @@ class JointDriver:
             # its posture (contract v2: it moves only when told to)
             hybrid = s.control_mode == 'hybrid' and self.state == EXECUTING
             env, force = s.contact_arrays()
+            geo, H = self._field
             status, done, self.t = run_contact_steps(
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
                 self.plan.final, self._plant, self._ctrl, hybrid, kp, kd,
-                L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, env, force,
+                L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, geo, H, env,
+                force,
                 self.u, err, self.contact_F, self.contact_state)
         else:
             status, done, self.t = run_steps(

@@ -60,6 +60,7 @@ from .driver import (
     Limits,
     TrajectoryRejected,
     check_driver_settings,
+    surface_arrays,
 )
 from .dynamics import roboturb_model as roboturb_dynamics
 from .operational import link_frames
@@ -89,7 +90,7 @@ class JointDriverNode(Node):
         limits = Limits(lim['lower'], lim['upper'], lim['velocity'], lim['effort'])
         s = self.params.settings()
         self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin), s.driver(),
-                                  s.initial_positions, tool=kin.T_tool[:3, 3])
+                                  s.initial_positions, tool=kin.T_tool)
         self.R_last_tool = kin.T_tool[:3, :3]
         self.sensor = WristSensor(noise=s.sensor_noise * WristSensor.gain, seed=None)
         self.pub = self.create_publisher(JointState, TOPIC_JOINT_STATES, joint_states_qos())
@@ -128,6 +129,8 @@ class JointDriverNode(Node):
     def on_params_changed(self, names: list[str]) -> None:
         s = self.params.settings()
         self.sensor.noise = s.sensor_noise * self.sensor.gain
+        if s.surface:
+            surface_arrays(s)                      # the blade is sampled outside the lock
         with self.lock:
             self.driver.configure(s.driver())
         if 'publish_rate' in names:

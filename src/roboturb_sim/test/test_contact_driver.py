@@ -13,6 +13,7 @@ from roboturb_sim.operational import link_frames, tool_position
 
 KIN = kinematics()
 TOOL = KIN.T_tool[:3, 3]
+T_TOOL = KIN.T_tool
 LIM = limit_arrays(KIN)
 LIMITS = Limits(LIM['lower'], LIM['upper'], LIM['velocity'], LIM['effort'])
 Q0 = np.array(KIN.data['initial'], float)
@@ -34,7 +35,7 @@ def make(mode, offset, slope=0.0, **kw):
     s = DriverSettings(control_mode=mode, surface=True,
                        surface_point=tuple(tip + offset * z),
                        surface_normal=tuple(n / np.linalg.norm(n)), **{"sensor_noise": 0.0, **kw})
-    return JointDriver(PLANT, LIMITS, encoder_counts(KIN), s, Q0, tool=TOOL)
+    return JointDriver(PLANT, LIMITS, encoder_counts(KIN), s, Q0, tool=T_TOOL)
 
 
 def slide(d, distance=0.02, duration=4.0):
