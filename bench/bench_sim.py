@@ -1,7 +1,7 @@
 """Driver benchmark: median microseconds per control step (reference interpolation,
 linearizing control, RK4 of the 7-joint Roboturb dynamics), for the 1 kHz loop; and the same
-in contact with a compliant surface (the contact force in every RK4 stage), in position and in
-hybrid force-control mode.
+in contact with a compliant surface (the contact force in every RK4 stage), in position, hybrid
+force-control and impedance mode.
 
     source scripts/env.sh && python bench/bench_sim.py
 """
@@ -37,7 +37,7 @@ def main() -> None:
     print(f'control step (7 joints, RK4, linearizing): median {np.median(per):.1f} us, '
           f'min {min(per):.1f} us; 1 kHz real time uses {np.median(per) / 10:.1f} % of a core')
     tool = kin.T_tool[:3, 3]
-    for mode in ('position', 'hybrid'):
+    for mode in ('position', 'hybrid', 'impedance'):
         # a plane 0.5 mm beyond the tip along the torch axis: the tool in contact at 5 N
         from roboturb_sim.operational import link_frames, tool_position
         plant = roboturb_model()
@@ -48,6 +48,7 @@ def main() -> None:
                            surface_normal=tuple(-z))
         c = JointDriver(plant, L, np.array(kin.data['encoder_counts_per_unit']), s, q0,
                         tool=kin.T_tool)
+        c.accept(c.names, [30.0], q0[None, :])    # force control acts while one executes
         c.advance(0.5)
         per = []
         for _ in range(15):

@@ -16,7 +16,7 @@ joint_driver:
     encoders: true
     # relative error of the controller model's masses (the controller's masses = plant's x (1 + this)) [-0.9 .. 10]
     controller_mass_error: 0.0
-    # 'position' (the trajectory, whatever the surface does) or 'hybrid' (seed 002 eq. 24-29: position on the surface tangents and orientation, contact_force along the normal)
+    # 'position' (the trajectory, whatever the surface does), 'hybrid' (seed 002 eq. 24-29: position on the surface tangents and orientation, contact_force along the torch axis) or 'impedance' (eq. 18: the tip a mass-spring-damper about the trajectory's, impedance_* parameters)
     control_mode: position
     # simulate the true surface the tool tip can touch (compliant)
     surface: false
@@ -42,6 +42,12 @@ joint_driver:
     force_gain: 20.0
     # hybrid mode: damping along the normal, N s/m [0 .. 100000]
     normal_damping: 200.0
+    # impedance mode: M_d diagonal (x, y, z in kg; rotations in kg m^2) [0.0001 .. 1000]
+    impedance_mass: [2.0, 2.0, 2.0, 0.02, 0.02, 0.02]
+    # impedance mode: K_d diagonal (N/m; N m/rad) [0 .. 1e+07]
+    impedance_stiffness: [4000.0, 4000.0, 4000.0, 20.0, 20.0, 20.0]
+    # impedance mode: zeta of every axis, D_d = 2 zeta sqrt(M_d K_d) [0 .. 5]
+    impedance_damping_ratio: 0.8
     # a normal force above this is a fault, N [0.1 .. 10000]
     max_force: 60.0
     # a penetration beyond this is a fault, m [1e-05 .. 0.1]

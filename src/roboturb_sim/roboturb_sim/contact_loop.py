@@ -4,21 +4,19 @@
 The true surface is a height field (:mod:`roboturb_sim.surfaces`: a plane, the blade) with
 normal stiffness, damping and Coulomb friction acting on the torch tip (as
 :class:`roboturb_sim.contact.CompliantSurface`); the plant integrates
-qdd = ABA(tau + J^T F_contact) by RK4, the contact force re-evaluated in every stage. Two
-control laws on the same loop:
+qdd = ABA(tau + J^T F_contact) by RK4, the contact force re-evaluated in every stage. Three
+control laws on the same loop (:mod:`roboturb_sim.contact_laws`):
 
 * position: the linearizing law of eq. 3.17 (seed 000) on the joint trajectory; the surface only
   pushes back (what a position-controlled arm does on a surface that is not where the plan
   assumed it);
-* hybrid (seed 002 eq. 24-29 on the linearizing law): the commanded joint acceleration mapped to
-  the task space (v; omega) by J, its component along the torch axis removed (S_p of eq. 24:
-  position control on the tangents and the orientation; the planned torch axis is the surface
-  normal of the scan), back by the inertia-weighted inverse
-  (eq. 26a), the null space of the redundant arm kept under joint-space regulation; along the
-  normal a force command
-  f_cmd = f_d + k_fi int(f_d - f) dt (the integral law of eq. 28, integrated in the task space)
-  plus a damping along the axis; f is the wrist sensor's force along the torch axis (true force
-  plus Gaussian noise); the integral starts at the first contact (no wind-up on the approach).
+* hybrid (seed 002 eq. 24-29 on the linearizing law): position on the surface tangents and the
+  orientation, along the torch axis (the planned torch axis is the scan's normal) the integral
+  force law f_cmd = f_d + k_fi int(f_d - f) dt (eq. 28, integrated in the task space) plus a
+  damping; f is the wrist sensor's force along the torch axis (true force plus Gaussian noise);
+  the integral starts at the first contact (no wind-up on the approach);
+* impedance (eq. 18): the tip behaves as the target mass-spring-damper about the reference's
+  tip pose under the contact force.
 
 Faults (the arm then holds): effort limit, force above f_max, penetration beyond depth_max,
 tracking beyond the path tolerance, and in hybrid mode contact lost for longer than lost_max
@@ -32,9 +30,9 @@ from numba import njit
 
 from roboturb_description.kernels import quantize
 
-from .articulated import aba, crba
+from .articulated import aba
+from .contact_laws import hybrid_torque, impedance_torque, tip_jacobian6
 from .dynamics import rk4_combine, rk4_stage, rnea
-from .link_poses import link_poses
 from .loop_status import (
     DONE,
     F_CONTACT_LOST,
@@ -47,32 +45,8 @@ from .loop_status import (
 from .reference import reference_at
 from .surfaces import field_depth
 
-
-
-@njit(cache=True)
-def tip_jacobian6(P, q, tool, J6):
-    """(tip position (3,), torch axis (3,)) for tool = [tip in the last link (3), torch axis in
-    the last link (3)], and the tip's geometric Jacobian J6 (6, n), rows (v; omega) (written).
-    """
-    n = q.shape[0]
-    R = np.empty((n, 3, 3))
-    p = np.empty((n, 3))
-    link_poses(P[0], P[1], P[2], P[3], q, R, p)
-    tip = p[n - 1] + R[n - 1] @ tool[:3]
-    for k in range(n):
-        w = R[k] @ P[2][k]
-        if P[3][k] == 1:
-            for i in range(3):
-                J6[i, k] = w[i]
-                J6[3 + i, k] = 0.0
-        else:
-            r = tip - p[k]
-            J6[0, k] = w[1] * r[2] - w[2] * r[1]
-            J6[1, k] = w[2] * r[0] - w[0] * r[2]
-            J6[2, k] = w[0] * r[1] - w[1] * r[0]
-            for i in range(3):
-                J6[3 + i, k] = w[i]
-    return tip, R[n - 1] @ tool[3:6]
+# the control laws of the contact loop
+POSITION, HYBRID, IMPEDANCE = 0, 1, 2
 
 
 @njit(cache=True)
@@ -142,39 +116,6 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
 
 
 @njit(cache=True)
-def _hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
-    """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
-    along the torch axis (the force direction, at the measured joints) removed (S_p), back to
-    joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1 J^T)^-1, so that the torque D
-    v exerts task forces only in the selected directions (the null space, the rail/elbow self-
-    motion, keeps its joint-space regulation through I - J# J, which exerts no task force);
-    along the axis f_cmd = f_d + k_fi int(f_d - f) dt and a damping. The measured force across
-    the axis (friction) is compensated, -J^T F_t, as the impedance law's -J^T F (eq. 18):
-    uncompensated, 6 N of friction at 20 N acts on the light wrist joints through the 0.3 m
-    torch and breaks the path tolerance. Advances the force integral state[0] once contact was
-    made (state[1]).
-    """
-    _, axis = tip_jacobian6(ctrl, qm, tool, J6)
-    nrm = -axis
-    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
-    DiJt = np.linalg.solve(D, J6.T)
-    y = J6 @ v
-    vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
-    ys = y.copy()
-    for i in range(3):
-        ys[i] -= vn_cmd * nrm[i]
-    v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
-    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, v)
-    if state[1] > 0.0:
-        state[0] += (force[0] - f_meas) * dt
-    f_cmd = force[0] + force[1] * state[0]
-    Jn = J6[:3].T @ nrm                          # joint torque per newton along n
-    F_t = F_meas - (nrm[0] * F_meas[0] + nrm[1] * F_meas[1] + nrm[2] * F_meas[2]) * nrm
-    # push along -n with f_cmd, damp along n, cancel the tangential force
-    return u - Jn * (f_cmd + force[2] * (Jn @ qd)) - J6[:3].T @ F_t
-
-
-@njit(cache=True)
 def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
     """One RK4 step, the torque held, the contact force in every stage: (q, qd, F at start)."""
     a1, F1, _ = _accel(P, q, qd, u, tool, geo, H, env, Jp)
@@ -189,20 +130,23 @@ def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
 
 
 @njit(cache=True)
-def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hybrid, kp, kd,
-                      lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, out_u,
-                      out_err, out_F, out_state):
+def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd,
+                      lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, imp,
+                      out_u, out_err, out_F, out_state):
     """Advance ``steps`` control steps in contact (state q, qd changed in place).
 
     tool = [tip (3), torch axis (3)] in the last link; (geo, H) the surface, env = [k, d, mu,
-    v_slip]; force = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state =
-    [integral, contact_seen (0/1), lost_since, depth, measured normal force] carried between
-    calls; out_F: the last force on the tool (3,). Returns (status, steps done, time).
+    v_slip]; mode: POSITION, HYBRID or IMPEDANCE (imp = [M_d, D_d, K_d] diagonals (18,)); force
+    = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state = [integral,
+    contact_seen (0/1), lost_since, depth, measured normal force] carried between calls; out_F:
+    the last force on the tool (3,). Returns (status, steps done, time).
     """
     n = q.shape[0]
     qr, vr, ar, qm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     Jp = np.empty((6, n))          # the plant's tip Jacobian (the true contact)
     J6 = np.empty((6, n))          # the controller's, at the measured joints
+    Jr = np.empty((6, n))          # and at the reference (impedance)
+    hybrid = mode == HYBRID
     reached = False
     for s in range(steps):
         done = reference_at(times, coeffs, final, t, qr, vr, ar)
@@ -217,8 +161,9 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, hy
             return status, s, t
         out_state[3], out_state[4] = depth, f_meas
         if hybrid:
-            u = _hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, out_state, dt,
-                               J6)
+            u = hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, out_state, dt, J6)
+        elif mode == IMPEDANCE:
+            u = impedance_torque(ctrl, qm, qd, qr, vr, ar, v, tool, F_meas, imp, J6, Jr)
         else:
             u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
                      qm, qd, v)

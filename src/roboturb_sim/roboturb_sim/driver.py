@@ -25,7 +25,7 @@ from roboturb_description.kernels import quantize
 from roboturb_msgs_py.params import param
 
 from .articulated import aba
-from .contact_loop import run_contact_steps
+from .contact_loop import HYBRID, IMPEDANCE, POSITION, run_contact_steps
 from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, commit_state
 from .reference import reference_at
 from .surfaces import HeightField, blade_field, plane_field
@@ -238,7 +238,7 @@ def _check_controller(v) -> Optional[str]:
     return None if v in CONTROLLERS else f'must be one of {sorted(CONTROLLERS)}'
 
 
-CONTROL_MODES = ('position', 'hybrid')
+CONTROL_MODES = {'position': POSITION, 'hybrid': HYBRID, 'impedance': IMPEDANCE}
 SURFACE_SHAPES = ('plane', 'blade')
 
 
@@ -252,8 +252,9 @@ def _check_shape(v) -> Optional[str]:
 
 def check_driver_settings(s: 'DriverSettings') -> Optional[str]:
     """The reason a combination of settings is refused, or None."""
-    if s.control_mode == 'hybrid' and not s.surface:
-        return 'control_mode hybrid needs surface:=true (the contact surface and its normal)'
+    if s.control_mode != 'position' and not s.surface:
+        return (f'control_mode {s.control_mode} needs surface:=true (the contact surface it '
+                'acts on)')
     if s.surface and np.linalg.norm(s.surface_normal) < 1e-9:
         return 'surface_normal must be a non-zero 3-vector'
     if s.contact_force >= s.max_force:
@@ -280,9 +281,10 @@ class DriverSettings:
                                          "(the controller's masses = plant's x (1 + this))",
                                          -0.9, 10.0)
     control_mode: str = param('position', "'position' (the trajectory, whatever the surface "
-                              "does) or 'hybrid' (seed 002 eq. 24-29: position on the surface "
-                              "tangents and orientation, contact_force along the normal)",
-                              check=_check_mode)
+                              "does), 'hybrid' (seed 002 eq. 24-29: position on the surface "
+                              "tangents and orientation, contact_force along the torch axis) or "
+                              "'impedance' (eq. 18: the tip a mass-spring-damper about the "
+                              "trajectory's, impedance_* parameters)", check=_check_mode)
     surface: bool = param(False, 'simulate the true surface the tool tip can touch (compliant)')
     surface_shape: str = param('plane', "'plane' (surface_point, surface_normal) or 'blade' "
                                "(the surface_measurement node's default blade and crater, "
@@ -306,6 +308,14 @@ class DriverSettings:
                               0.0, 1000.0)
     normal_damping: float = param(200.0, 'hybrid mode: damping along the normal, N s/m',
                                   0.0, 1e5)
+    impedance_mass: tuple = param((2.0, 2.0, 2.0, 0.02, 0.02, 0.02),
+                                  'impedance mode: M_d diagonal (x, y, z in kg; rotations in '
+                                  'kg m^2)', 1e-4, 1e3, 6)
+    impedance_stiffness: tuple = param((4000.0, 4000.0, 4000.0, 20.0, 20.0, 20.0),
+                                       'impedance mode: K_d diagonal (N/m; N m/rad)',
+                                       0.0, 1e7, 6)
+    impedance_damping_ratio: float = param(0.8, 'impedance mode: zeta of every axis, D_d = '
+                                           '2 zeta sqrt(M_d K_d)', 0.0, 5.0)
     max_force: float = param(60.0, 'a normal force above this is a fault, N', 0.1, 1e4)
     max_depth: float = param(0.005, 'a penetration beyond this is a fault, m', 1e-5, 0.1)
     contact_lost_time: float = param(0.05, 'out of contact this long after contact: a fault, s',
@@ -321,6 +331,12 @@ class DriverSettings:
         n = np.asarray(self.surface_normal, float)
         n = n / np.linalg.norm(n)
         return plane_field(np.asarray(self.surface_point, float) + self.surface_offset * n, n)
+
+    def impedance_arrays(self) -> np.ndarray:
+        """[M_d, D_d, K_d] diagonals (18,) of the impedance mode."""
+        M = np.asarray(self.impedance_mass, float)
+        K = np.asarray(self.impedance_stiffness, float)
+        return np.concatenate([M, 2.0 * self.impedance_damping_ratio * np.sqrt(M * K), K])
 
     def contact_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(env [k, d, mu, v_slip], force [f_d, k_fi, d_n, f_max, depth_max, lost_max,
@@ -520,14 +536,14 @@ class JointDriver:
         if s.surface:
             # force control only under a commanded trajectory: idle or holding, the arm holds
             # its posture (contract v2: it moves only when told to)
-            hybrid = s.control_mode == 'hybrid' and self.state == EXECUTING
+            mode = CONTROL_MODES[s.control_mode] if self.state == EXECUTING else POSITION
             env, force = s.contact_arrays()
             geo, H = self._field
             status, done, self.t = run_contact_steps(
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-                self.plan.final, self._plant, self._ctrl, hybrid, kp, kd,
+                self.plan.final, self._plant, self._ctrl, mode, kp, kd,
                 L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, geo, H, env,
-                force,
+                force, s.impedance_arrays(),
                 self.u, err, self.contact_F, self.contact_state)
         else:
             status, done, self.t = run_steps(

@@ -149,3 +149,44 @@ def test_hybrid_needs_the_surface():
 
 def test_the_torch_axis_is_the_published_wrench_z():
     assert np.allclose(rpy_matrix((np.pi, 0.0, np.pi / 2)), KIN.T_tool[:3, :3])
+
+
+def test_impedance_pressed_on_a_plane_is_two_springs_in_series():
+    """Eq. 18 in contact: the reference tip 1 mm inside a plane of stiffness K_s; the target
+    impedance K_d and the surface in series give F = delta K_d K_s / (K_d + K_s) (3.53 N for
+    4000 and 3e4 N/m), the penetration F / K_s."""
+    d = make('impedance', -0.001)
+    hold(d)
+    out = run(d, 3.0)
+    assert d.state != FAULT, d.last_error
+    K_d, K_s = 4000.0, d.settings.surface_stiffness
+    F = 0.001 * K_d * K_s / (K_d + K_s)
+    assert out[-1][1] == pytest.approx(F, rel=1e-3)
+    assert out[-1][2] == pytest.approx(F / K_s, rel=1e-3)
+
+
+def test_impedance_sliding_lags_by_the_friction_over_the_stiffness():
+    """Sliding 20 mm along the rail at the same press: the friction pulls the tip back from the
+    reference's by mu F / K_d along the motion (0.26 mm; times v / sqrt(v^2 + v_slip^2), the
+    friction's regularization at the sliding speed v), the normal force stays."""
+    d = make('impedance', -0.001)
+    slide(d, distance=0.02, duration=4.0)
+    K_d, K_s = 4000.0, d.settings.surface_stiffness
+    mu, v_slip = d.settings.surface_friction, d.settings.surface_slip_speed
+    F = 0.001 * K_d * K_s / (K_d + K_s)
+    n = -torch_axis(Q0)
+    lag, expected, force = [], [], []
+    for _ in range(300):
+        d.advance(0.01)
+        if 1.6 < d.t < 2.4:                  # the rail near its top speed
+            qr, vr, _ = d.reference()
+            tip_r = tool_position(PLANT, qr, TOOL)
+            v = (tool_position(PLANT, qr + 1e-6 * vr, TOOL) - tip_r) / 1e-6
+            v_t = v - (v @ n) * n
+            lag.append(tool_position(PLANT, d.q, TOOL) - tip_r)
+            expected.append(-mu * F / K_d * v_t / np.hypot(np.linalg.norm(v_t), v_slip))
+            force.append(d.contact_state[4])
+    lag, expected = np.mean(lag, axis=0), np.mean(expected, axis=0)
+    u = expected / np.linalg.norm(expected)
+    assert lag @ u == pytest.approx(np.linalg.norm(expected), rel=0.02)
+    assert np.mean(force) == pytest.approx(F, rel=0.01)

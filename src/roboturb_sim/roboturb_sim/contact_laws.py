@@ -1,0 +1,144 @@
+"""The control laws of the driver's contact loop, compiled (seed 002; issue: force control).
+
+Both act on the torch tip with task velocities (v; omega) and the geometric Jacobian J (6, n)
+of the redundant arm (n = 7), mapped back to joints by the inertia-weighted inverse
+J# = D^-1 J^T (J D^-1 J^T)^-1, whose null space I - J# J (the rail/elbow self-motion) exerts no
+task force and keeps the joint-space regulation of the trajectory:
+
+* :func:`hybrid_torque`: hybrid position/force control by feedback compensation (eq. 24-29);
+* :func:`impedance_torque`: active impedance in operational space (eq. 18, with the desired
+  acceleration: closed loop M_d y_e'' + D_d y_e' + K_d y_e = F, eq. 7), the compiled form of
+  :func:`roboturb_sim.force_control.impedance_torque`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .articulated import crba
+from .dynamics import rnea
+from .link_poses import link_poses
+
+
+@njit(cache=True)
+def tip_state(P, q, tool, J6):
+    """(tip position (3,), rotation of the last link (3, 3)) for tool = [tip in the last link
+    (3), torch axis in the last link (3)], and the tip's geometric Jacobian J6 (6, n), rows
+    (v; omega) (written).
+    """
+    n = q.shape[0]
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    link_poses(P[0], P[1], P[2], P[3], q, R, p)
+    tip = p[n - 1] + R[n - 1] @ tool[:3]
+    for k in range(n):
+        w = R[k] @ P[2][k]
+        if P[3][k] == 1:
+            for i in range(3):
+                J6[i, k] = w[i]
+                J6[3 + i, k] = 0.0
+        else:
+            r = tip - p[k]
+            J6[0, k] = w[1] * r[2] - w[2] * r[1]
+            J6[1, k] = w[2] * r[0] - w[0] * r[2]
+            J6[2, k] = w[0] * r[1] - w[1] * r[0]
+            for i in range(3):
+                J6[3 + i, k] = w[i]
+    return tip, R[n - 1].copy()
+
+
+@njit(cache=True)
+def tip_jacobian6(P, q, tool, J6):
+    """(tip position (3,), torch axis (3,)) and J6 (written), as :func:`tip_state`."""
+    tip, R = tip_state(P, q, tool, J6)
+    return tip, R @ tool[3:6]
+
+
+
+@njit(cache=True)
+def hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
+    """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
+    along the torch axis (the force direction, at the measured joints) removed (S_p), back to
+    joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1 J^T)^-1, so that the torque D
+    v exerts task forces only in the selected directions (the null space, the rail/elbow self-
+    motion, keeps its joint-space regulation through I - J# J, which exerts no task force);
+    along the axis f_cmd = f_d + k_fi int(f_d - f) dt and a damping. The measured force across
+    the axis (friction) is compensated, -J^T F_t, as the impedance law's -J^T F (eq. 18):
+    uncompensated, 6 N of friction at 20 N acts on the light wrist joints through the 0.3 m
+    torch and breaks the path tolerance. Advances the force integral state[0] once contact was
+    made (state[1]).
+    """
+    _, axis = tip_jacobian6(ctrl, qm, tool, J6)
+    nrm = -axis
+    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+    DiJt = np.linalg.solve(D, J6.T)
+    y = J6 @ v
+    vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
+    ys = y.copy()
+    for i in range(3):
+        ys[i] -= vn_cmd * nrm[i]
+    v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
+    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, v)
+    if state[1] > 0.0:
+        state[0] += (force[0] - f_meas) * dt
+    f_cmd = force[0] + force[1] * state[0]
+    Jn = J6[:3].T @ nrm                          # joint torque per newton along n
+    F_t = F_meas - (nrm[0] * F_meas[0] + nrm[1] * F_meas[1] + nrm[2] * F_meas[2]) * nrm
+    # push along -n with f_cmd, damp along n, cancel the tangential force
+    return u - Jn * (f_cmd + force[2] * (Jn @ qd)) - J6[:3].T @ F_t
+
+
+@njit(cache=True)
+def jdot_qdot(P, q, qd, tool, J6):
+    """J'(q, qd) qd (6,) by a directional difference of J along qd (J6: scratch)."""
+    speed = np.sqrt(np.sum(qd * qd))
+    if speed < 1e-12:
+        return np.zeros(6)
+    h = 1e-7 / speed
+    tip_state(P, q, tool, J6)
+    a = J6 @ qd
+    tip_state(P, q + h * qd, tool, J6)
+    return (J6 @ qd - a) / h
+
+
+@njit(cache=True)
+def rotation_error(R, R_d):
+    """The small rotation e (3,) with R = exp([e]) R_d: vee of the skew part of R R_d^T."""
+    E = R @ R_d.T
+    return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+
+
+@njit(cache=True)
+def impedance_torque(ctrl, qm, qd, qr, vr, ar, v, tool, F_meas, imp, J6, Jr):
+    """Operational-space active impedance (seed 002 eq. 18, corrected: the desired acceleration
+    enters, M_y = J^-T H J^-1 of eq. 16 is never formed): the tip's target is the reference
+    posture's, y_d = FK(q_r), y_d' = J(q_r) q_r', y_d'' = J(q_r) q_r'' + J'(q_r) q_r';
+    y'' = y_d'' - M_d^-1 (D_d y_e' + K_d y_e - F) with y_e = (p - p_d; rotation error) and
+    F = (F_meas; 0) the sensor's force on the tip; qdd = J# (y'' - J' qd) + (I - J# J) v (v: the
+    joint law's acceleration, kept in the null space); tau = D qdd + h - J^T F (the plant is
+    D qdd + h = tau + J^T F). imp = [M_d (6), D_d (6), K_d (6)] diagonals.
+    """
+    n = qm.shape[0]
+    p_d, R_d = tip_state(ctrl, qr, tool, Jr)
+    yd_d = Jr @ vr
+    ydd_d = Jr @ ar + jdot_qdot(ctrl, qr, vr, tool, Jr)
+    jdq = jdot_qdot(ctrl, qm, qd, tool, J6)
+    p, R = tip_state(ctrl, qm, tool, J6)
+    e = np.empty(6)
+    e[:3] = p - p_d
+    e[3:] = rotation_error(R, R_d)
+    ed = J6 @ qd - yd_d
+    a = np.empty(6)
+    for i in range(6):
+        f = F_meas[i] if i < 3 else 0.0
+        a[i] = ydd_d[i] - (imp[6 + i] * ed[i] + imp[12 + i] * e[i] - f) / imp[i] - jdq[i]
+    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+    DiJt = np.linalg.solve(D, J6.T)
+    L = J6 @ DiJt
+    qdd = v + DiJt @ np.linalg.solve(L, a - J6 @ v)      # J# a + (I - J# J) v
+    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, qdd)
+    F6 = np.zeros(n)
+    for k in range(n):
+        F6[k] = J6[0, k] * F_meas[0] + J6[1, k] * F_meas[1] + J6[2, k] * F_meas[2]
+    return u - F6
