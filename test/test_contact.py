@@ -74,7 +74,7 @@ def test_control_mode_changes_only_while_idle(graph, probe):
         return probe.call_idempotent(cli, req, 60, 'set control_mode', [drv]).results[0]
 
     r = set_mode('warp')
-    assert not r.successful and "must be one of ['position', 'hybrid']" in r.reason
+    assert not r.successful and "must be one of ['position', 'hybrid', 'impedance']" in r.reason
     _command_hold(probe, drv, 30)
     probe.spin_until(lambda: any(m.startswith('executing')
                                  for m in probe.diag_text('joint_driver')), 30, 'executing',
