@@ -54,6 +54,8 @@ joint_driver:
     max_depth: 0.005
     # out of contact this long after contact: a fault, s [0.001 .. 10]
     contact_lost_time: 0.05
+    # wrist sensor bias (an untared sensor): the force it reads with no load, N, torch_tip frame [-100 .. 100]
+    sensor_bias: [0.0, 0.0, 0.0]
     # wrist sensor noise on the normal force, N (one sigma) [0 .. 10]
     sensor_noise: 0.05
     # joint_states rate, Hz (wall clock) [1 .. 1000]

@@ -31,7 +31,7 @@ from numba import njit
 from roboturb_description.kernels import quantize
 
 from .articulated import aba
-from .contact_laws import hybrid_torque, impedance_torque, tip_jacobian6
+from .contact_laws import hybrid_torque, impedance_torque, tip_jacobian6, tip_state
 from .dynamics import rk4_combine, rk4_stage, rnea
 from .loop_status import (
     DONE,
@@ -80,14 +80,16 @@ def _accel(P, q, qd, u, tool, geo, H, env, J6):
 
 
 @njit(cache=True)
-def _sense(P, q, qd, tool, geo, H, env, Jp, noise):
-    """The true contact now: (the wrist sensor's force on the tool (3,) with its noise,
-    penetration, the true force against the torch axis, the sensor's reading of it).
+def _sense(P, q, qd, tool, geo, H, env, Jp, noise, bias):
+    """The true contact now: (the wrist sensor's force on the tool (3,) with its noise and bias
+    (3,), last-link frame), penetration, the true force against the torch axis, the sensor's
+    reading of it).
     """
-    tip, axis = tip_jacobian6(P, q, tool, Jp)
+    tip, R = tip_state(P, q, tool, Jp)
+    axis = R @ tool[3:6]
     Ft, depth = contact_force(tip, Jp[:3] @ qd, geo, H, env)
     fn_true = -(axis[0] * Ft[0] + axis[1] * Ft[1] + axis[2] * Ft[2])   # pushes the torch back
-    Fm = Ft.copy()
+    Fm = Ft + R @ bias
     if noise > 0.0:
         for i in range(3):
             Fm[i] += np.random.normal(0.0, noise)
@@ -137,7 +139,8 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
 
     tool = [tip (3), torch axis (3)] in the last link; (geo, H) the surface, env = [k, d, mu,
     v_slip]; mode: POSITION, HYBRID or IMPEDANCE (imp = [M_d, D_d, K_d] diagonals (18,)); force
-    = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise]; out_state = [integral,
+    = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise, sensor bias in the last link
+    (3)]; out_state = [integral,
     contact_seen (0/1), lost_since, depth, measured normal force] carried between calls; out_F:
     the last force on the tool (3,). Returns (status, steps done, time).
     """
@@ -155,7 +158,7 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
             qm[j] = quantize(q[j], counts[j])
             v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
         F_meas, depth, fn_true, f_meas = _sense(plant, q, qd, tool, geo, H, env, Jp,
-                                                force[6])
+                                                force[6], force[7:10])
         status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
         if status != RUNNING:
             return status, s, t

@@ -320,6 +320,9 @@ class DriverSettings:
     max_depth: float = param(0.005, 'a penetration beyond this is a fault, m', 1e-5, 0.1)
     contact_lost_time: float = param(0.05, 'out of contact this long after contact: a fault, s',
                                      1e-3, 10.0)
+    sensor_bias: tuple = param((0.0, 0.0, 0.0), 'wrist sensor bias (an untared sensor): the '
+                               'force it reads with no load, N, torch_tip frame', -100.0, 100.0,
+                               3)
     sensor_noise: float = param(0.05, 'wrist sensor noise on the normal force, N (one sigma)',
                                 0.0, 10.0)
     continuous: bool = False               # control law in every RK4 stage (validation only)
@@ -380,6 +383,7 @@ class JointDriver:
         if T.shape != (4, 4):
             raise ValueError(f'tool must be the 4 x 4 transform T_last_tool, got shape {T.shape}')
         self.tool = np.concatenate([T[:3, 3], T[:3, 2]])     # tip, torch axis (last link)
+        self.R_last_tool = T[:3, :3].copy()
         self.settings = settings or DriverSettings()
         self.limits = limits
         n = plant.n
@@ -543,7 +547,8 @@ class JointDriver:
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
                 self.plan.final, self._plant, self._ctrl, mode, kp, kd,
                 L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, geo, H, env,
-                force, s.impedance_arrays(),
+                np.concatenate([force, self.R_last_tool @ np.asarray(s.sensor_bias, float)]),
+                s.impedance_arrays(),
                 self.u, err, self.contact_F, self.contact_state)
         else:
             status, done, self.t = run_steps(

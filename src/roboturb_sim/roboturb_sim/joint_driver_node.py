@@ -93,6 +93,7 @@ class JointDriverNode(Node):
                                   s.initial_positions, tool=kin.T_tool)
         self.R_last_tool = kin.T_tool[:3, :3]
         self.sensor = WristSensor(noise=s.sensor_noise * WristSensor.gain, seed=None)
+        self._set_bias(s)
         self.pub = self.create_publisher(JointState, TOPIC_JOINT_STATES, joint_states_qos())
         self.wrench_pub = self.create_publisher(WrenchStamped, TOPIC_WRENCH, joint_states_qos())
         description = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, latched_qos())
@@ -129,6 +130,7 @@ class JointDriverNode(Node):
     def on_params_changed(self, names: list[str]) -> None:
         s = self.params.settings()
         self.sensor.noise = s.sensor_noise * self.sensor.gain
+        self._set_bias(s)
         if s.surface:
             surface_arrays(s)                      # the blade is sampled outside the lock
         with self.lock:
@@ -137,6 +139,11 @@ class JointDriverNode(Node):
             self.timer.cancel()
             self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
                                            callback_group=self.tick_group)
+
+    def _set_bias(self, s: JointDriverSettings) -> None:
+        """The gauges' offset that reads ``sensor_bias`` with no load (the sensor is not tared)."""
+        w = np.concatenate([np.asarray(s.sensor_bias, float), np.zeros(3)])
+        self.sensor.bias = self.sensor.gain * (self.sensor.C_pinv @ w)
 
     def sim_time_of(self, stamp: tuple[int, int]) -> Optional[float]:
         """Simulated time of a ROS stamp (sec, nanosec); None for a zero stamp: 'now'."""

@@ -190,3 +190,15 @@ def test_impedance_sliding_lags_by_the_friction_over_the_stiffness():
     u = expected / np.linalg.norm(expected)
     assert lag @ u == pytest.approx(np.linalg.norm(expected), rel=0.02)
     assert np.mean(force) == pytest.approx(F, rel=0.01)
+
+
+def test_an_untared_sensor_biases_the_hybrid_force_by_its_offset():
+    """A bias b along the torch axis (the sensor reads -b N with no load, torch_tip z): hybrid
+    control regulates the reading, so the true force is off by b."""
+    d = make('hybrid', 0.0005, sensor_bias=(0.0, 0.0, -1.0))   # reads 1 N too much
+    hold(d)
+    run(d, 4.0)
+    R, _ = link_frames(PLANT, d.q)
+    F_tool = (R[-1] @ KIN.T_tool[:3, :3]).T @ d.contact_F
+    assert d.contact_state[4] == pytest.approx(5.0, abs=0.01)      # the reading
+    assert -F_tool[2] == pytest.approx(4.0, abs=0.01)              # the true force
