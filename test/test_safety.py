@@ -1,8 +1,10 @@
 """Safe execution and nodes that survive faults and bad input (contract v2), over real DDS."""
 
+import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,12 +99,69 @@ def test_driver_killed_mid_motion_and_restarted_holds_still(graph, probe):
     assert np.abs(q - q[0]).max() <= 1e-5, 'the restarted driver moved without a command'
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+def test_command_receiver_process_dies_with_the_driver_and_is_replaced_if_it_dies(graph,
+                                                                                 probe):
+    """The driver's receiver child (command_receiver.py): killed, the driver takes commands in
+    its own process and says so; the driver killed (SIGKILL), the child does not outlive it."""
+    js = _stamps(probe)
+    drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
+    probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
+    cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
+    probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    kids = _children(drv.proc.pid)
+    assert len(kids) == 1, kids
+    os.kill(kids[0], signal.SIGKILL)
+
+    def last_error() -> str:
+        values = [{kv.key: kv.value for kv in st.values} for a in probe.got['diag']
+                  for st in a.status if st.name.lstrip('/') == 'joint_driver']
+        return values[-1].get('last_error', '') if values else ''
+    probe.spin_until(lambda: 'command receiver process exited' in last_error(), 30,
+                     'the report', [drv])
+    probe.spin_for(1.0)
+    goal = Q0 + np.array([0.02, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
+    cmd.publish(_move(goal, 1.0, 20))
+    probe.spin_until(lambda: np.abs(js[-1][1] - goal).max() < 1e-3, 30, 'the motion', [drv])
+    drv2 = graph.ros_run('roboturb_sim', 'joint_driver_node', name='driver_2',
+                         args=['--ros-args', '-r', '__ns:=/other'])
+    probe.spin_until(lambda: len(_children(drv2.proc.pid)) == 1, 30, 'the second receiver')
+    kid = _children(drv2.proc.pid)[0]
+    drv2.proc.send_signal(signal.SIGKILL)
+    drv2.proc.wait(10)
+    deadline = time.monotonic() + 10
+    while _alive(kid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(kid), 'the receiver outlived its driver'
+
+
 def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(graph, probe):
     js = _stamps(probe)
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
     probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
     cmd = probe.node.create_publisher(JointTrajectory, '/joint_driver/joint_trajectory', 10)
     probe.spin_until(lambda: cmd.get_subscription_count() > 0, 30, 'the driver subscription')
+    # the discovery of a participant (here the driver's receiver process) can hold the
+    # driver's publisher for up to ~0.3 s (Fast DDS matching): let it settle first
+    probe.spin_for(2.0)
     goal = Q0 + np.array([0.05, 0.0, 0.1, -0.1, 0.1, 0.0, 0.1])
     big = _move(goal, 1000.0, 100_000)
     start = len(js)
@@ -111,14 +170,12 @@ def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(grap
     t = np.array([s for s, _ in js[start:]])
     gaps = np.diff(t)
     assert len(t) > 500
-    # measured here (2 cores): 40-150 ms with the driver alone, 400-510 ms in 2 runs of 4 in
-    # this test in session 3, against 4.6 s at first; the gap ends where the subscription
-    # callback starts: it is rclpy taking the 20 MB serialized message with the interpreter
-    # lock held (our decode and segments, 350 ms, leave no gap over 14 ms). A regression guard,
-    # not the contract's 30 ms, which this message size does not meet (issue 10, README
-    # "Safety and faults"). Plan-sized trajectories (1.5k points) cause no gap.
-    assert gaps.max() <= 1.0, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
-                               + drv.output()[-3000:])
+    # the driver takes the 20 MB message off DDS in a child process (command_receiver.py):
+    # measured 15-25 ms in 8 of 8 runs here (10 ms is one period), against 40-510 ms when rclpy
+    # took it in the driver's process and 4.6 s at first; the contract allows 3 periods
+    # (30 ms); the bound leaves room for a slower machine
+    assert gaps.max() <= 0.050, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
+                                 + drv.output()[-3000:])
     assert np.abs(js[-1][1] - Q0).max() > 1e-4     # and the trajectory was accepted
 
 

@@ -10,6 +10,7 @@ into :attr:`NodeParameters.values` once accepted.
 from __future__ import annotations
 
 import faulthandler
+import gc
 import os
 import signal
 import sys
@@ -306,6 +307,10 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     clean = False
     try:
         node = node_class()
+        # the start-up's objects (rclpy, numpy, numba's compiler: ~130 000) leave the
+        # collector's care: a full collection walked them in ~100 ms, a joint_states gap
+        gc.collect()
+        gc.freeze()
         if threads > 1:
             # services that wait for worker results run beside the parameter services; a
             # short switch interval keeps them answering while a worker thread computes

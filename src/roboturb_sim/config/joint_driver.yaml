@@ -62,5 +62,7 @@ joint_driver:
     publish_rate: 100.0
     # simulated seconds per wall second [0.01 .. 100]
     time_scale: 1.0
+    # take ~/joint_trajectory off DDS in a child process, so that a large trajectory never stalls joint_states (read at start-up)
+    command_process: true
     # joint positions at start-up (m, rad) [-10 .. 10]
     initial_positions: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]

@@ -51,6 +51,7 @@ from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 from roboturb_msgs_py.trajectory import trajectory_from_serialized
 from roboturb_msgs_py.wrench import make_wrench
 
+from .command_receiver import CommandReceiver
 from .contact import WristSensor
 from .driver import (
     EXECUTING,
@@ -72,6 +73,9 @@ class JointDriverSettings(DriverSettings):
 
     publish_rate: float = param(100.0, 'joint_states rate, Hz (wall clock)', 1.0, 1000.0)
     time_scale: float = param(1.0, 'simulated seconds per wall second', 0.01, 100.0)
+    command_process: bool = param(True, 'take ~/joint_trajectory off DDS in a child process, '
+                                  'so that a large trajectory never stalls joint_states (read '
+                                  'at start-up)')
     initial_positions: tuple = param(tuple(initial_configuration(roboturb_model())),
                                      'joint positions at start-up (m, rad)', -10.0, 10.0, 7)
 
@@ -103,9 +107,16 @@ class JointDriverNode(Node):
         self.lock = threading.Lock()
         self.tick_group = MutuallyExclusiveCallbackGroup()
         # raw: decoded by trajectory_from_serialized, which never holds the interpreter lock
-        # for long (rclpy's deserialization of a 100 000-point message holds it ~1 s)
-        self.create_subscription(JointTrajectory, DRIVER_COMMAND_PRIVATE, self.on_trajectory,
-                                 command_qos(), raw=True)
+        # for long; taken off DDS in a child process, since rclpy's take of a 100 000-point
+        # message holds this process's lock for up to 0.5 s (command_receiver.py)
+        self.receiver: Optional[CommandReceiver] = None
+        if s.command_process:
+            self.receiver = CommandReceiver(self.resolve_topic_name(DRIVER_COMMAND_PRIVATE),
+                                            f'{self.get_name()}_command_receiver',
+                                            self.get_namespace(), self.on_trajectory,
+                                            self.on_receiver_exit)
+        else:
+            self._subscribe_here()
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.wall0 = self.last_tick = time.monotonic()
@@ -114,7 +125,38 @@ class JointDriverNode(Node):
                                        callback_group=self.tick_group)
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
+        self._load_contact_loop(limits)
         self.report()
+
+    @staticmethod
+    def _load_contact_loop(limits: Limits) -> None:
+        """Load the compiled contact loop now (from numba's cache, ~50 ms), not when a surface
+        is first switched on during operation.
+        """
+        kin = roboturb_model()
+        d = JointDriver(roboturb_dynamics(), limits, settings=DriverSettings(
+            surface=True, surface_point=(0.0, 0.0, -5.0)), q0=initial_configuration(kin),
+            tool=kin.T_tool)
+        d.advance(1e-3)
+
+    def _subscribe_here(self) -> None:
+        self.create_subscription(JointTrajectory, DRIVER_COMMAND_PRIVATE, self.on_trajectory,
+                                 command_qos(), raw=True)
+
+    def on_receiver_exit(self, code: int) -> None:
+        """The child process ended on its own: take the commands in this process from now."""
+        if not self.context.ok():
+            return
+        self.diag.last_error = (f'the command receiver process exited (code {code}); taking '
+                                'trajectories in the driver process from now on')
+        self.get_logger().error(self.diag.last_error)
+        self._subscribe_here()
+        self.report()
+
+    def destroy_node(self) -> None:
+        if self.receiver is not None:
+            self.receiver.close()
+        super().destroy_node()
 
     def check_settings(self, s: JointDriverSettings) -> Optional[str]:
         """Combinations (driver.check_driver_settings); the control mode and the surface
