@@ -197,7 +197,63 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
                                atol=1e-9)
     ed = read_csv(out / 'elbow_distance.csv')
     np.testing.assert_allclose(ed['collision'], coll['elbow_distance'], atol=1e-12)
+    _check_channel(out, s)
     _check_contact(out, s['contact'])
+
+
+def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
+    """Points (N, P, 3) at joint values Q (N, 7) of (link, xyz) by the URDF alone (ElementTree
+    and scipy, parsed once): the reference the solver's own distances are checked against."""
+    import xml.etree.ElementTree as ET
+
+    from scipy.spatial.transform import Rotation
+    root = ET.fromstring(urdf)
+    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
+    out = np.empty((len(Q), len(where), 3))
+    for k, (link, xyz) in enumerate(where):
+        chain, name = [], link
+        while name in joints:
+            chain.append(joints[name])
+            name = joints[name].find('parent').get('link')
+        for i, q in enumerate(Q):
+            T = np.eye(4)
+            for j in reversed(chain):
+                o = j.find('origin')
+                A = np.eye(4)
+                A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]
+                                                ).as_matrix()
+                A[:3, 3] = [float(v) for v in o.get('xyz').split()]
+                M = np.eye(4)
+                if j.get('type') != 'fixed':
+                    a = np.array([float(v) for v in j.find('axis').get('xyz').split()])
+                    v = q[int(j.get('name').split('_')[1]) - 1]
+                    if j.get('type') == 'prismatic':
+                        M[:3, 3] = a * v
+                    else:
+                        M[:3, :3] = Rotation.from_rotvec(a * v).as_matrix()
+                T = T @ A @ M
+            out[i, k] = T[:3, :3] @ np.asarray(xyz, float) + T[:3, 3]
+    return out
+
+
+def _check_channel(out, s):
+    """Issue 11: in the default channel scene every monitored point of the contour and of layer
+    1 keeps Distmin from both walls by the URDF's forward kinematics, and collision control
+    holds the elbow at the band over at least 20 % of layer 1."""
+    from roboturb_description.scene import load_scene
+    from roboturb_description.urdf import installed_urdf_path
+    from roboturb_ik.joint_files import read_csv
+    scene = load_scene(s['scene_file'])
+    assert {w.name for w in scene.planes} == {'next_blade', 'band'}
+    urdf = installed_urdf_path().read_text()
+    for layer in (0, 1):
+        sol = read_csv(out / 'ik_collision' / f'layer_{layer}.csv')
+        Q = np.column_stack([sol[f'q_{k}'] for k in range(1, 8)])[::3]
+        P = _urdf_points(urdf, Q, [(m.link, m.xyz) for m in scene.monitored])
+        for w in scene.planes:
+            assert w.distance(P).min() >= scene.distmin - 1e-6, (layer, w.name)
+        assert sol['closure_pos'].max() <= 1e-9 and sol['closure_rot'].max() <= 1e-9
+    assert s['collision_share_pct']['layer_1'] >= 20.0, s['collision_share_pct']
 
 
 def _check_contact(out, c):

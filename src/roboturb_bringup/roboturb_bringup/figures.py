@@ -123,32 +123,49 @@ def _tool_path(out: Path, plan, tool_exec) -> None:
     _save(fig, out / 'tool_path.png')
 
 
-def _elbow_distance(out: Path, free: dict, coll: dict, plane, distmin: float,
-                    elbow_point) -> None:
-    """Elbow distance to the plane."""
-    d_free = np.array([plane.distance(elbow_point(q)) for q in
-                       np.column_stack([free[f'q_{k}'] for k in range(1, 8)])])
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(free['t'], d_free, lw=1, label='without collision control')
-    ax.plot(coll['t'], coll['elbow_distance'], lw=1, label='with collision control')
-    ax.axhline(distmin, color='k', ls='--', lw=0.8, label='Distmin')
-    ax.set_xlabel('t (s)')
-    ax.set_ylabel('elbow to plane (m)')
-    ax.set_title('Elbow distance to the collision plane, layer 1')
-    ax.legend()
+def clearances(ik, sol: dict) -> np.ndarray:
+    """Distances (N, P, W) of the monitored points to the walls along a solved layer (model
+    forward kinematics of its joints).
+    """
+    Q = np.column_stack([sol[f'q_{k}'] for k in range(1, 8)])
+    return np.array([ik.distances(ik.robot.body_poses(q)) for q in Q])
+
+
+def _clearance(out: Path, free: dict, coll: dict, ik) -> None:
+    """Each monitored point's distance to the nearest wall over layer 1, with and without
+    collision control; elbow_distance.csv (the elbow) and clearance.csv (every point, wall).
+    """
+    D_free, D_coll = clearances(ik, free), clearances(ik, coll)
+    names = [p[0] for p in ik.points]
+    fig, axs = plt.subplots(len(names), 1, figsize=(9, 2.6 * len(names)), squeeze=False)
+    for k, (ax, name) in enumerate(zip(axs[:, 0], names)):
+        ax.plot(free['t'], D_free[:, k].min(axis=1), lw=1, label='without collision control')
+        ax.plot(coll['t'], D_coll[:, k].min(axis=1), lw=1, label='with collision control')
+        ax.axhline(ik.settings.distmin, color='k', ls='--', lw=0.8, label='Distmin')
+        ax.set_ylabel(f'{name} to wall (m)', fontsize=8)
+    axs[0, 0].legend(fontsize=7)
+    axs[-1, 0].set_xlabel('t (s)')
+    fig.suptitle('Layer 1: monitored points to the nearest wall (' +
+                 ', '.join(w.name for w in ik.walls) + ')')
+    fig.tight_layout()
     _save(fig, out / 'elbow_distance.png')
-    write_csv(out / 'elbow_distance.csv', {'t': free['t'], 'free': d_free,
+    write_csv(out / 'elbow_distance.csv', {'t': free['t'], 'free': D_free[:, 0].min(axis=1),
                                            'collision': coll['elbow_distance']})
+    cols = {'t': coll['t']}
+    for k, name in enumerate(names):
+        for w, wall in enumerate(ik.walls):
+            cols[f'free_{name}_{wall.name}'] = D_free[:, k, w]
+            cols[f'collision_{name}_{wall.name}'] = D_coll[:, k, w]
+    write_csv(out / 'clearance.csv', cols)
 
 
-def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, plane, distmin: float,
-              elbow_point) -> None:
-    """Every figure of the report; ``elbow_point(q)`` gives the monitored point by FK."""
+def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik) -> None:
+    """Every figure of the report; ``ik``: the solver of the scene (walls, monitored points)."""
     _surfaces(out, plan)
     _layers(out, plan)
     _joints(out, free, coll)
     _tool_path(out, plan, tool_exec)
-    _elbow_distance(out, free, coll, plane, distmin, elbow_point)
+    _clearance(out, free, coll, ik)
 
 
 def contact_figures(out: Path, runs) -> None:

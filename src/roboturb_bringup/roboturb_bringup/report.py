@@ -55,8 +55,9 @@ def write_report(job) -> dict:
     mode = coll['mode']
     rows = plan[plan['layer'] == 1]
     switch = np.flatnonzero(np.diff(mode) > 0) + 1
-    figures.write_all(work, plan, free, coll, tool, ik.plane, ik.settings.distmin,
-                      ik.elbow_point)
+    figures.write_all(work, plan, free, coll, tool, ik)
+    contour_coll = read_csv(work / 'ik_collision' / f'layer_{LAYER_CONTOUR}.csv')
+    D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
     summary = {
         'points_per_layer': {f'layer_{k}': int((plan['layer'] == k).sum())
@@ -72,7 +73,15 @@ def write_report(job) -> dict:
         'min_elbow_distance_m': float(np.nanmin(coll['elbow_distance'])),
         'distmin_m': ik.settings.distmin,
         'scene_file': job.scene_file,
-        'collision_plane': {'point': ik.plane.point.tolist(), 'normal': ik.plane.normal.tolist()},
+        'walls': {w.name: {'point': w.point.tolist(), 'normal': w.normal.tolist()}
+                  for w in ik.walls},
+        'min_clearance_m': {path: {p[0]: {w.name: float(d[:, k, j].min())
+                                          for j, w in enumerate(ik.walls)}
+                                   for k, p in enumerate(ik.points)}
+                            for path, d in D.items()},
+        'collision_share_pct': {'layer_1': float(100 * np.mean(mode == MODE_COLLISION)),
+                                'contour': float(100 * np.mean(contour_coll['mode']
+                                                               == MODE_COLLISION))},
         'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
         'collision_points': int((mode == MODE_COLLISION).sum()),
         'max_tool_tracking_error_m': float(dev.max()),
@@ -97,6 +106,8 @@ def print_table(s: dict) -> None:
             ('max closure error', f'{s["max_closure_error"]:.2e}'),
             ('min elbow distance (m)', f'{s["min_elbow_distance_m"]:.6f}'),
             ('collision control from bead', s['collision_starts_at_bead']),
+            *[(f'collision control, {k} (% of points)', f'{v:.1f}')
+              for k, v in s['collision_share_pct'].items()],
             ('max tool tracking error (m)', f'{s["max_tool_tracking_error_m"]:.2e}'),
             ('executed samples', s['executed_samples']),
             ('joint 2 change with plane (rad)', f'{s["joint_2_max_change_with_plane_rad"]:.2e}'),

@@ -1,12 +1,23 @@
-# The default scene: what the arm must not touch (ARCHITECTURE.md, "The robot and the cell as data").
-# One vertical wall across the rail, the thesis's chapter-7 set-up (seed 001, §7.3): a collision
-# plane near the elbow. It is placed once, as data: where the elbow of the free-mode solution of
-# layer 1 of the default blade would come closer than Distmin from bead 6 on (the former main
-# job searched for this plane with local IK solves; its result is written here). The channel
-# between two blades with more monitored points is the collision-avoidance issue's work.
+# The default scene: the channel of the default turbine, what the arm must not touch
+# (ARCHITECTURE.md, "The robot and the cell as data"; seed 001 §4.4, §7.3, §8.2). Placed once,
+# as data, from the turbine's geometry around the default blade region (roboturb_sim.blade:
+# centre (0.30, 0.25, -0.28) m in roboturb_base, the rail along y, the blade's normal +z):
+# * next_blade: the suction side of the next blade across the channel, 0.44 m from the repaired
+#   blade's surface at the region's centre (z = -0.28 + 0.44), facing it (normal -z);
+# * band: the runner's band closing the channel across the rail, 0.02 m before the region's
+#   lower edge along the rail (y = 0.10 - 0.02), normal +y (the thesis's chapter-7 wall).
+# The Roboturb's one redundant joint moves the elbow along the rail and across it, not
+# vertically, and cannot move the spherical wrist or the torch at all (their positions follow
+# from the torch pose): the band is where collision control works (it holds the elbow over about
+# a quarter of layer 1); a point of the wrist or the torch closer than Distmin to a wall, or the
+# elbow pressed on both walls at once, has no posture, and the IK says which and why.
 distmin: 0.03
 planes:
-  - {name: wall_ch7, point: [0.0, -0.011275684875785744, 0.0], normal: [0.0, 1.0, 0.0]}
+  - {name: next_blade, point: [0.0, 0.0, 0.16], normal: [0.0, 0.0, -1.0]}
+  - {name: band, point: [0.0, 0.08, 0.0], normal: [0.0, 1.0, 0.0]}
 monitored:
   # the elbow: joint_4's centre, fixed on the upper arm (seed 001, §4.4, Fig. 4.17)
   - {name: elbow, link: arm, xyz: [0.150, 0.0, 0.0]}
+  # the wrist centre (joints 5-7 intersect there) and a point halfway down the 0.3 m torch
+  - {name: wrist_centre, link: wrist_1, xyz: [0.0, 0.0, 0.0]}
+  - {name: torch_body, link: wrist_3, xyz: [0.0, 0.0, -0.15]}

@@ -83,6 +83,9 @@ class SolverSettings:
     cond_max: float = 1e7           # condition number of N_s above which a point is singular
     approach_step: float = 0.002    # m (and 0.002 rad x 10) per step from the start pose
     singularity_cos: float = 0.2    # warn when a 3P3R chain's cos(ry) drops below this
+    # out of collision the rail follows the tool (eq. 7.1) and, after collision control moved
+    # it, returns to the tool's offset at the path start by this fraction per point
+    rail_return: float = 0.05
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)
@@ -115,6 +118,8 @@ class IKResult:
     switches: list[tuple[int, str]]
     warnings: list[str]
     step_ns: np.ndarray            # wall time of each point's solve (ns; 0 for the first)
+    distances: Optional[np.ndarray] = None   # (N, P, W) monitored point to wall, m
+    active: Optional[np.ndarray] = None      # (N, 2) (point, wall) held in collision mode; -1
 
     @property
     def max_closure(self) -> float:
@@ -138,8 +143,11 @@ class RoboturbIK:
         self.robot = KinematicNetwork(m.joints, m.root, np.zeros(N_ROBOT))
         self.bi = self.robot.body_index
         self.tool_body = self.bi[m.tool_parent]
-        self.elbow_body = self.bi[m.elbow_body]
-        self.T_elbow = m.T_elbow
+        # the monitored points (name, body index, offset T) and the walls; by default the
+        # model's elbow against ``plane``
+        self.points: list[tuple[str, int, np.ndarray]] = [('elbow', self.bi[m.elbow_body],
+                                                            m.T_elbow)]
+        self.walls: list[Plane] = []
         self.plane = plane
         if scene is not None:
             self._use_scene(scene)
@@ -151,21 +159,36 @@ class RoboturbIK:
         self.shoulder = m.joints[1].origin[:3, 3]
         self._kargs = self._kernel_args()
 
+    @property
+    def plane(self) -> Optional[Plane]:
+        """The first wall (None: free mode only)."""
+        return self.walls[0] if self.walls else None
+
+    @plane.setter
+    def plane(self, value: Optional[Plane]) -> None:
+        self.walls = [] if value is None else [value]
+
+    @property
+    def elbow_body(self) -> int:
+        return self.points[0][1]
+
+    @property
+    def T_elbow(self) -> np.ndarray:
+        return self.points[0][2]
+
     def _use_scene(self, scene: Scene) -> None:
-        if len(scene.planes) > 1 or len(scene.monitored) > 1:
-            raise ValueError(f'{scene.source}: this solver watches one point against one plane; '
-                             f'the scene has {len(scene.planes)} planes and '
-                             f'{len(scene.monitored)} monitored points')
+        """Every wall of the scene against every monitored point (seed 001 §4.4, §8.2)."""
         self.settings.distmin = scene.distmin
-        self.plane = scene.planes[0] if scene.planes else None
+        self.walls = list(scene.planes)
         if scene.monitored:
-            point = scene.monitored[0]
-            if point.link not in self.bi:
-                raise ValueError(f'{scene.source}: monitored point {point.name!r} is on link '
-                                 f'{point.link!r}, which the model does not have')
-            self.elbow_body = self.bi[point.link]
-            self.T_elbow = np.eye(4)
-            self.T_elbow[:3, 3] = point.xyz
+            self.points = []
+            for point in scene.monitored:
+                if point.link not in self.bi:
+                    raise ValueError(f'{scene.source}: monitored point {point.name!r} is on '
+                                     f'link {point.link!r}, which the model does not have')
+                T = np.eye(4)
+                T[:3, 3] = point.xyz
+                self.points.append((point.name, self.bi[point.link], T))
 
     # --- kinematics of the real robot --------------------------------------------------------
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
@@ -175,6 +198,37 @@ class RoboturbIK:
     def elbow_point(self, q7: np.ndarray) -> np.ndarray:
         T = self.robot.body_poses(np.asarray(q7, float))[self.elbow_body] @ self.T_elbow
         return T[:3, 3]
+
+    def monitored_points(self, q7: np.ndarray) -> np.ndarray:
+        """Positions (P, 3) of the monitored points at q7, by forward kinematics."""
+        B = self.robot.body_poses(np.asarray(q7, float))
+        return np.array([(B[b] @ T)[:3, 3] for _, b, T in self.points])
+
+    def distances(self, B: np.ndarray) -> np.ndarray:
+        """Signed distances (P, W) of every monitored point to every wall, body poses B."""
+        P = np.array([B[b][:3, :3] @ T[:3, 3] + B[b][:3, 3] for _, b, T in self.points])
+        return np.array([w.distance(P) for w in self.walls]).T.reshape(len(P), len(self.walls))
+
+    def self_motion(self, q7: np.ndarray, h: float = 1e-6) -> np.ndarray:
+        """Velocities (P, 3) of the monitored points along the arm's self-motion (the null
+        space of the 6 x 7 tool Jacobian), per unit rail velocity (finite differences).
+        """
+        q7 = np.asarray(q7, float)
+        T0 = self.tool_pose(q7)
+        P0 = self.monitored_points(q7)
+
+        def task(q):
+            T = self.tool_pose(q)
+            dR = T0[:3, :3].T @ T[:3, :3]
+            return np.concatenate([T[:3, 3], 0.5 * np.array([dR[2, 1] - dR[1, 2],
+                                                             dR[0, 2] - dR[2, 0],
+                                                             dR[1, 0] - dR[0, 1]])])
+        e0 = task(q7)
+        J = np.stack([(task(q7 + h * e) - e0) / h for e in np.eye(7)], axis=1)
+        nul = np.linalg.svd(J)[2][-1]
+        nul = nul / nul[0] if abs(nul[0]) > 1e-9 else nul
+        Jp = np.stack([(self.monitored_points(q7 + h * e) - P0) / h for e in np.eye(7)], axis=2)
+        return Jp @ nul
 
     def reference_network(self, q19: np.ndarray, kind: int, T_tb: np.ndarray,
                           T_cb: np.ndarray) -> tuple[KinematicNetwork, Partition]:
@@ -230,8 +284,11 @@ class RoboturbIK:
             for k, v in _PRIM.items()}
     _EYE4 = np.eye(4)
 
-    def _set_mode(self, st: '_State', kind: int, q7: np.ndarray, B: Optional[np.ndarray]) -> None:
-        """Switch circuit 2 to the carriage (free) or collision chain, closed at posture q7."""
+    def _set_mode(self, st: '_State', kind: int, q7: np.ndarray, B: Optional[np.ndarray],
+                  pair: tuple[int, int] = (0, 0)) -> None:
+        """Switch circuit 2 to the carriage (free) or the collision chain of ``pair``
+        (monitored point, wall), closed at posture q7.
+        """
         if B is None:
             B = self.robot.body_poses(q7)
             st.B[:] = B
@@ -241,12 +298,14 @@ class RoboturbIK:
             st.q[Q_CHAIN_POS] = T_end[:3, 3]
             st.q[Q_CHAIN_ROT] = rxyz_angles(T_end[:3, :3])
         else:
-            T_end = B[self.elbow_body] @ self.T_elbow
-            n = self.plane.normal
-            c = T_end[:3, 3] - self.plane.distance(T_end[:3, 3]) * n
-            st.T_cb, st.end2, st.T_c2 = self._plane_frame(c, n, T_end[:3, :3]), \
-                self.elbow_body, self.T_elbow
+            _, body, T_point = self.points[pair[0]]
+            wall = self.walls[pair[1]]
+            T_end = B[body] @ T_point
+            n = wall.normal
+            c = T_end[:3, 3] - wall.distance(T_end[:3, 3]) * n
+            st.T_cb, st.end2, st.T_c2 = self._plane_frame(c, n, T_end[:3, :3]), body, T_point
             st.q[Q_CHAIN] = _close_3p3r(st.T_cb, T_end)
+            st.pair = pair
         st.kind = kind
         st.q[Q_ROBOT] = q7
         st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
@@ -257,9 +316,8 @@ class RoboturbIK:
             st.q, dq_p, st.prim, st.sec, *self._kargs, self.model.T_tool, st.T_tb, st.T_cb,
             st.end2, st.T_c2, c.ke_dt, c.tol, c.max_iter, st.Ns, st.B)
 
-    def _elbow_distance(self, B: np.ndarray) -> float:
-        Tb = B[self.elbow_body]
-        return self.plane.distance(Tb[:3, :3] @ self.T_elbow[:3, 3] + Tb[:3, 3])
+    def pair_name(self, pair: tuple[int, int]) -> str:
+        return f'{self.points[pair[0]][0]} / wall {self.walls[pair[1]].name!r}'
 
     def solve(self, targets: np.ndarray, t: np.ndarray, q_init: Sequence[float],
               layer: Optional[int] = None) -> IKResult:
@@ -289,6 +347,7 @@ class RoboturbIK:
         st = _State(targets[0])
         st.q[Q_TRAJ] = _close_3p3r(st.T_tb, self.tool_pose(q7))
         self._set_mode(st, MODE_FREE, q7, None)
+        st.rail_offset = self._rail_gap(st, 0.0)
         warnings: list[str] = []
         switches: list[tuple[int, str]] = []
         goals = _close_3p3r_batch(st.T_tb, targets)
@@ -297,14 +356,19 @@ class RoboturbIK:
         delta0 = _wrap_delta(goals[0] - start)
         for k in range(1, steps + 1):
             self._advance(st, start + delta0 * k / steps, None, layer, switches)
-        if self.plane is not None and self._elbow_distance(st.B) < self.settings.distmin - 1e-9:
-            raise IKError('the elbow is closer than Distmin to the collision plane at the path '
-                          'start', 0, layer)
+        if self.walls:
+            D = self.distances(st.B)
+            if D.min() < self.settings.distmin - 1e-9:
+                pair = np.unravel_index(int(np.argmin(D)), D.shape)
+                raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m at the path start, '
+                              f'closer than Distmin ({self.settings.distmin} m)', 0, layer)
         switches.clear()
         rec_q = np.empty((n, 7))
         rec_cp, rec_cr = np.empty(n), np.empty(n)
         rec_mode = np.empty(n, dtype=np.uint8)
         rec_d = np.full(n, np.nan)
+        rec_D = np.full((n, len(self.points), len(self.walls)), np.nan)
+        rec_pair = np.full((n, 2), -1, dtype=np.int16)
         rec_it = np.zeros(n, dtype=np.int32)
         Ns_stack = np.empty((n, 12, 12))
         rec_ns = np.zeros(n, dtype=np.int64)
@@ -318,8 +382,11 @@ class RoboturbIK:
             rec_q[i] = st.q[Q_ROBOT]
             rec_cp[i], rec_cr[i] = pos, rot
             rec_mode[i] = st.kind
-            if self.plane is not None:
-                rec_d[i] = self._elbow_distance(st.B)
+            if self.walls:
+                rec_D[i] = self.distances(st.B)
+                rec_d[i] = rec_D[i, 0].min()
+                if st.kind == MODE_COLLISION:
+                    rec_pair[i] = st.pair
             Ns_stack[i] = st.Ns
         self._check_limits(rec_q, layer)
         self._check_representation(st, warnings)
@@ -333,7 +400,7 @@ class RoboturbIK:
         return IKResult(t=t.copy(), q=rec_q, qd=qd, qdd=qdd, closure_pos=rec_cp,
                         closure_rot=rec_cr, cond=cond, mode=rec_mode, elbow_distance=rec_d,
                         iterations=rec_it, switches=switches, warnings=warnings,
-                        step_ns=rec_ns)
+                        step_ns=rec_ns, distances=rec_D, active=rec_pair)
 
     def _advance(self, st: '_State', goal: np.ndarray, i, layer, switches
                  ) -> tuple[int, float, float]:
@@ -341,37 +408,68 @@ class RoboturbIK:
 
         ``i`` is None while approaching the first pose (errors then name point 0).
         """
+        st.snapshot = st.save()
         try:
-            return self._advance_mode(st, goal, i, layer, switches)
+            try:
+                return self._advance_mode(st, goal, i, layer, switches)
+            except IKError as e:
+                if not e.reason.startswith(roboturb_kernel.STATUS_TEXT[roboturb_kernel.CAP]):
+                    raise
+                return self._substeps(st, goal, i, layer, switches, e)
         except IKError as e:
             if i is None:
                 raise IKError(f'{e.reason} while approaching the first pose', 0, layer) from None
             raise
+
+    def _substeps(self, st: '_State', goal: np.ndarray, i, layer, switches,
+                  error: IKError) -> tuple[int, float, float]:
+        """The step again from where it started, in 2, 4, then 8 equal parts of the
+        trajectory chain's motion: Algorithm 2 converges within its cap on smaller steps (a
+        transit, or the first free step out of collision mode, can be too large for 10).
+        """
+        start = st.snapshot
+        for parts in (2, 4, 8):
+            st.restore(start)
+            delta = _wrap_delta(goal - st.q[Q_TRAJ])
+            origin = st.q[Q_TRAJ].copy()
+            try:
+                total = 0
+                for k in range(1, parts + 1):
+                    it, pos, rot = self._advance_mode(st, origin + delta * k / parts, i, layer,
+                                                      switches)
+                    total += it
+                return total, pos, rot
+            except IKError as e:
+                if not e.reason.startswith(roboturb_kernel.STATUS_TEXT[roboturb_kernel.CAP]):
+                    raise
+                error = e
+        raise IKError(f'{error.reason}; also in 8 sub-steps', i, layer)
 
     def _advance_mode(self, st: '_State', goal: np.ndarray, i, layer, switches
                       ) -> tuple[int, float, float]:
         s = self.settings
         dtraj = _wrap_delta(goal - st.q[Q_TRAJ])
         dp = st.T_tb[:3, :3] @ dtraj[:3]            # tool displacement in the base frame
-        if self.plane is None:
-            status, it, pos, rot = self._integrate(
-                st, np.concatenate([dtraj, [s.long_direction @ dp]]))
+        dq_free = np.concatenate([dtraj, [s.long_direction @ dp
+                                          + s.rail_return * self._rail_gap(st, st.rail_offset)]])
+        if not self.walls:
+            status, it, pos, rot = self._integrate(st, dq_free)
             if status != roboturb_kernel.OK:
                 raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                               f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
             return it, pos, rot
-        # Fig. 7.7: the free solution first (on scratch buffers), kept if the elbow stays at
-        # Distmin or more from the plane; otherwise circuit 2 becomes the collision chain.
-        dq_free = np.concatenate([dtraj, [s.long_direction @ dp]])
+        # Fig. 7.7: the free solution first (on scratch buffers), kept if every monitored point
+        # stays at Distmin or more from every wall; otherwise circuit 2 becomes the collision
+        # chain of the pair the free step drove deepest (one redundant joint: one chain)
         if st.kind == MODE_COLLISION and st.skip_free > 0:
-            # the last free trial left the elbow so far inside Distmin that, at the rate it
+            # the last free trial left the point so far inside Distmin that, at the rate it
             # was changing, it cannot be out again yet: go on with the collision chain
             st.skip_free -= 1
             status = -1
         else:
             status, it, pos, rot = self._try_free(st, dq_free)
-        d_free = self._elbow_distance(st.trial_B) if status == roboturb_kernel.OK else None
-        if d_free is not None and d_free >= s.distmin:
+        D_free = self.distances(st.trial_B) if status == roboturb_kernel.OK else None
+        if D_free is not None and D_free.min() >= s.distmin:
             st.last_d_free = None
             if st.kind != MODE_FREE:
                 switches.append((i, 'free'))
@@ -385,20 +483,73 @@ class RoboturbIK:
         if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-        if d_free is not None and st.kind == MODE_COLLISION:
+        if D_free is not None and st.kind == MODE_COLLISION:
+            d_free = D_free[st.pair]
             if st.last_d_free is not None:
                 rate = abs(d_free - st.last_d_free)
                 st.skip_free = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
             st.last_d_free = d_free
+        saved = (st.q.copy(), st.B.copy(), st.Ns.copy(), st.kind,
+                 getattr(st, 'pair', (0, 0)))
         if st.kind == MODE_FREE:
-            self._set_mode(st, MODE_COLLISION, st.q[:7].copy(), st.B.copy())
+            pair = np.unravel_index(int(np.argmin(D_free)), D_free.shape)
+            self._activate(st, (int(pair[0]), int(pair[1])), D_free, i, layer)
             switches.append((i, 'collision'))
             st.skip_free, st.last_d_free = 0, None
+        it, pos, rot = self._hold(st, dtraj, i, layer)
+        D = self.distances(st.B)
+        D[st.pair] = np.inf
+        if D.min() >= s.distmin - 1e-9:
+            return it, pos, rot
+        # another pair is inside Distmin now: let it be the held one, if that keeps the first
+        first = st.pair
+        other = np.unravel_index(int(np.argmin(D)), D.shape)
+        other = (int(other[0]), int(other[1]))
+        st.q[:], st.B[:], st.Ns[:] = saved[0], saved[1], saved[2]
+        self._activate(st, other, self.distances(st.B), i, layer)
+        it, pos, rot = self._hold(st, dtraj, i, layer)
+        D2 = self.distances(st.B)
+        if D2[first] < s.distmin - 1e-9:
+            raise IKError(f'{self.pair_name(first)} and {self.pair_name(other)} both need the '
+                          f'collision chain (holding one leaves the other at '
+                          f'{min(D[other], D2[first]):.4f} m < Distmin {s.distmin} m): the arm '
+                          'has one redundant joint, so one point can be held at a wall at a time',
+                          i, layer)
+        switches.append((i, f'collision {self.pair_name(other)}'))
+        return it, pos, rot
+
+    def _rail_gap(self, st: '_State', offset: float) -> float:
+        """Where the rail should be minus where it is, m: the tool's position along the long
+        direction less ``offset``, less the rail (joint 1).
+        """
+        p_tool = st.T_tb[:3, :3] @ st.q[Q_TRAJ][:3]
+        return float(self.settings.long_direction @ p_tool - offset - st.q[0])
+
+    def _activate(self, st: '_State', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
+        """Circuit 2 becomes the collision chain of ``pair``, after checking that the arm's
+        self-motion can move that point along the wall's normal at all.
+        """
+        q7 = st.q[:7].copy()
+        v = self.self_motion(q7)[pair[0]]
+        n = self.walls[pair[1]].normal
+        if abs(n @ v) < 0.02 * max(1.0, np.linalg.norm(v)):
+            raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m, closer than Distmin '
+                          f'({self.settings.distmin} m), and the arm\'s self-motion moves '
+                          f'this point by {np.round(v, 3).tolist()} m per m of rail, '
+                          f'{n @ v:.3g} along the wall normal {np.round(n, 3).tolist()}: '
+                          'the redundancy cannot hold it there (a point on the spherical '
+                          'wrist or the torch is fixed by the torch pose; the elbow moves '
+                          'along the rail, not vertically)', i, layer)
+        self._set_mode(st, MODE_COLLISION, q7, st.B.copy(), pair)
+
+    def _hold(self, st: '_State', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
+        """One collision-mode step: the held point's distance p_z driven to Distmin."""
         status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [s.distmin - st.q[I_COLLISION_PZ]]]))
+            st, np.concatenate([dtraj, [self.settings.distmin - st.q[I_COLLISION_PZ]]]))
         if status != roboturb_kernel.OK:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
-                          f'(closure {max(pos, rot):.3e}, collision mode)', i, layer)
+                          f'(closure {max(pos, rot):.3e}, collision mode, '
+                          f'{self.pair_name(st.pair)})', i, layer)
         return it, pos, rot
 
     def _try_free(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
@@ -491,6 +642,18 @@ class _State:
         self.trial_Ns = np.zeros((12, 12))
         self.trial_B = np.zeros((8, 4, 4))
         self.skip_free = 0                       # collision points before the next free trial
+        self.pair = (0, 0)                       # (monitored point, wall) of the collision chain
+        self.snapshot: dict = {}
+        self.rail_offset = 0.0                   # tool along the long direction minus rail
+
+    def save(self) -> dict:
+        """A copy of the state (arrays copied), for :meth:`restore`."""
+        return {k: (v.copy() if isinstance(v, np.ndarray) else v)
+                for k, v in self.__dict__.items() if k != 'snapshot'}
+
+    def restore(self, saved: dict) -> None:
+        for k, v in saved.items():
+            setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
         self.last_d_free: Optional[float] = None
 
 

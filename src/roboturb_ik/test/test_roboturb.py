@@ -206,3 +206,95 @@ def test_failures_name_the_point_and_the_reason(case):
         ik = RoboturbIK(settings=SolverSettings(cond_max=5.0))
         with pytest.raises(IKError, match=r'layer 1, point 0: N_s singular: condition number'):
             ik.solve(poses, t, Q0, layer=1)
+
+
+# --- several walls and monitored points (issue: collision avoidance in a channel) -------------
+
+def _scene(walls, points=(('elbow', 'arm', (0.15, 0.0, 0.0)),
+                          ('wrist_centre', 'wrist_1', (0.0, 0.0, 0.0)),
+                          ('torch_body', 'wrist_3', (0.0, 0.0, -0.15)))):
+    from roboturb_description.scene import MonitoredPoint, Plane, Scene
+    return Scene(0.03, [Plane(n, p, v) for n, p, v in walls],
+                 [MonitoredPoint(n, link, np.array(xyz)) for n, link, xyz in points])
+
+
+def test_self_motion_keeps_the_tool_and_moves_only_the_elbow():
+    """The null space of the 6 x 7 tool Jacobian: the torch pose does not move (checked by FK
+    along it), nor do the wrist centre and the torch body (a spherical wrist: fixed by the torch
+    pose); the elbow moves along and across the rail, barely vertically."""
+    ik = RoboturbIK(scene=_scene([('w', (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))]))
+    for q in (Q0, Q0 + np.array([0.05, 0.1, -0.2, 0.3, 0.1, -0.2, 0.3])):
+        v = ik.self_motion(q)
+        np.testing.assert_allclose(v[1:], 0.0, atol=1e-6)
+        assert np.hypot(v[0, 0], v[0, 1]) > 0.3
+        # follow the self-motion for 1 mm of rail: the tool pose stays (to second order)
+        h = 1e-3
+        T0 = ik.tool_pose(q)
+        q2 = q.copy()
+        for _ in range(10):          # small steps along the (re-evaluated) null direction
+            J_null = _null(ik, q2)
+            q2 = q2 + (h / 10) * J_null
+        assert np.linalg.norm(ik.tool_pose(q2)[:3, 3] - T0[:3, 3]) < 1e-6      # 2nd order
+        assert np.linalg.norm(ik.monitored_points(q2)[0] - ik.monitored_points(q)[0]) > 3e-4
+
+
+def _null(ik, q, h=1e-6):
+    T0 = ik.tool_pose(q)
+
+    def task(qq):
+        T = ik.tool_pose(qq)
+        return np.concatenate([T[:3, 3], Rotation.from_matrix(T0[:3, :3].T @ T[:3, :3])
+                               .as_rotvec()])
+    e0 = task(q)
+    J = np.stack([(task(q + h * e) - e0) / h for e in np.eye(7)], axis=1)
+    n = np.linalg.svd(J)[2][-1]
+    return n / n[0]
+
+
+def test_the_elbow_is_held_at_one_wall_while_the_others_are_kept(free):
+    """A wall across the rail where the free elbow passes (its lowest rail position + 2 cm)
+    and a far ceiling: the elbow held at Distmin over part of the path, every point of every
+    wall at Distmin or more, the tool on the path, the circuits closed."""
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    y = elbow[:, 1].min() + 0.02 - 0.03
+    ik = RoboturbIK(scene=_scene([('ceiling', (0.0, 0.0, elbow[:, 2].max() + 0.1),
+                                   (0.0, 0.0, -1.0)), ('band', (0.0, y, 0.0), (0.0, 1.0, 0.0))]))
+    r = ik.solve(POSES, TIMES, free.q[0])
+    assert r.max_closure <= 1e-9
+    assert np.nanmin(r.distances) >= ik.settings.distmin - 1e-9
+    held = r.active[:, 0] >= 0
+    assert held.mean() > 0.02 and {tuple(p) for p in r.active[held]} == {(0, 1)}
+    np.testing.assert_allclose(r.distances[held, 0, 1], ik.settings.distmin, atol=1e-9)
+    for i in np.flatnonzero(held)[::10]:
+        np.testing.assert_allclose(ik.tool_pose(r.q[i])[:3, 3], POSES[i][:3, 3], atol=1e-9)
+
+
+def test_a_wall_at_the_wrist_has_no_posture_and_says_why(free):
+    """The wrist centre is fixed by the torch pose: a wall closer than Distmin to where the path
+    puts it (an independent check: the wrist centre of the free solution, computed from the
+    target pose alone) is refused with the point, the wall and the reason."""
+    R_tool, p_tool = POSES[:, :3, :3], POSES[:, :3, 3]
+    T_lt = IK.model.T_tool
+    # wrist centre = tip - R_tool R_lt^T t_lt (the last three joints intersect at the origin of
+    # wrist_1 = wrist_3's origin)
+    wc = p_tool - np.einsum('nij,j->ni', R_tool @ T_lt[:3, :3].T, T_lt[:3, 3])
+    ik_w = RoboturbIK(scene=_scene([('wall', (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))],
+                                   (('wrist_centre', 'wrist_1', (0.0, 0.0, 0.0)),)))
+    np.testing.assert_allclose(wc, [ik_w.monitored_points(q)[0] for q in free.q], atol=1e-9)
+    x = wc[:, 0].max() + 0.02            # 2 cm beyond its farthest reach: inside Distmin
+    ik = RoboturbIK(scene=_scene([('blade_b', (x, 0.0, 0.0), (-1.0, 0.0, 0.0))]))
+    with pytest.raises(IKError, match=r"(wrist_centre|torch_body) / wall 'blade_b'.*"
+                                      r"cannot hold it"):
+        ik.solve(POSES, TIMES, free.q[0])
+
+
+def test_the_elbow_on_two_walls_at_once_is_refused(free):
+    """Two walls across each other where the elbow passes: one redundant joint cannot hold the
+    elbow at both; the error names both pairs."""
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    y = elbow[:, 1].min() + 0.02 - 0.03
+    x = elbow[:, 0].min() + 0.02 - 0.03
+    ik = RoboturbIK(scene=_scene([('band', (0.0, y, 0.0), (0.0, 1.0, 0.0)),
+                                  ('blade_b', (x, 0.0, 0.0), (1.0, 0.0, 0.0))]))
+    with pytest.raises(IKError, match=r"both need the collision chain"):
+        ik.solve(POSES, TIMES, free.q[0])
