@@ -193,3 +193,29 @@ def contact_figures(out: Path, runs) -> None:
         fig.suptitle(title)
         fig.tight_layout()
         _save(fig, out / name)
+
+
+def activation(out: Path, free: dict, abrupt: dict, smooth: dict, band: float) -> None:
+    """Joint velocities around layer 1's first collision activation of the abrupt switch, with
+    the abrupt switch and with smooth activation (issue: collision avoidance, §8.3).
+    """
+    on = np.flatnonzero(np.diff(abrupt['mode']) > 0) + 1
+    if not len(on):
+        return
+    k = int(on[0])
+    window = slice(max(k - 60, 0), k + 60)
+    fig, axs = plt.subplots(2, 4, figsize=(16, 6), sharex=True)
+    for j, ax in enumerate(axs.ravel()[:7]):
+        for sol, label in ((free, 'without collision control'), (abrupt, 'abrupt switch'),
+                           (smooth, f'smooth activation ({band * 1e3:g} mm band)')):
+            t = sol['t'][window]
+            qd = np.gradient(sol[f'q_{j + 1}'][window], t)
+            ax.plot(t, qd, lw=1, label=label)
+        ax.axvline(abrupt['t'][k], color='k', lw=0.6, ls=':')
+        ax.set_title(f'joint {j + 1} velocity', fontsize=9)
+    axs[0, 0].legend(fontsize=7)
+    axs.ravel()[7].axis('off')
+    fig.suptitle('Layer 1: joint velocities at the first activation of collision control '
+                 '(dotted: the abrupt switch)')
+    fig.tight_layout()
+    _save(fig, out / 'activation.png')

@@ -109,17 +109,22 @@ def stage_ik_free(job: Job) -> None:
 
 
 def stage_ik_scene(job: Job) -> None:
-    """Solve again with the obstacles of the scene file."""
+    """Solve again with the obstacles of the scene file: with the thesis's abrupt switch into
+    collision mode (``ik_collision_abrupt``, for comparison), then with smooth activation (the
+    solution the driver executes).
+    """
+    from roboturb_ik.roboturb import SolverSettings
     rec = job.recorder
     progress(40, f'IK in the scene {job.scene_file}')
-    bad = rec.set_parameters('ik', {'scene_file': job.scene_file,
-                                    'output_dir': str(job.work / 'ik_collision')},
-                             job.spin_until)
-    if bad:
-        raise JobFailed(f'ik rejected the parameters: {bad}')
-    ok, message = rec.trigger('/ik/solve', job.spin_until, 300)
-    if not ok:
-        raise JobFailed(f'IK in the scene failed: {message}')
+    for folder, band in (('ik_collision_abrupt', 0.0),
+                         ('ik_collision', SolverSettings().activation_band)):
+        bad = rec.set_parameters('ik', {'scene_file': job.scene_file, 'activation_band': band,
+                                        'output_dir': str(job.work / folder)}, job.spin_until)
+        if bad:
+            raise JobFailed(f'ik rejected the parameters: {bad}')
+        ok, message = rec.trigger('/ik/solve', job.spin_until, 300)
+        if not ok:
+            raise JobFailed(f'IK in the scene ({folder}) failed: {message}')
 
 
 def _move_to_start(job: Job, q_start: np.ndarray) -> None:

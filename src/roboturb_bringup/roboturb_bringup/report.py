@@ -5,13 +5,14 @@ execution; an inconsistent report (a non-finite figure, missing samples) fails t
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from roboturb_description.scene import load_scene
 from roboturb_ik.joint_files import read_csv, write_csv
-from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK
+from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK, activation_jump
 from roboturb_msgs_py.layout import LAYER_CONTOUR
 
 from . import figures
@@ -27,6 +28,13 @@ def planned_polyline(plan: np.ndarray, layer: int, per_segment: int = 20) -> np.
     f = np.linspace(0, 1, per_segment, endpoint=False)[None, :, None]
     dense = (P[:-1, None] + f * (P[1:] - P[:-1])[:, None]).reshape(-1, 3)
     return np.vstack([dense, P[-1:]])
+
+
+def _solution(sol: dict) -> SimpleNamespace:
+    """A layer CSV as the fields :func:`activation_jump` reads (t, q, switches)."""
+    q = np.column_stack([sol[f'q_{k}'] for k in range(1, 8)])
+    on = np.flatnonzero(np.diff(sol['mode']) > 0) + 1
+    return SimpleNamespace(t=sol['t'], q=q, switches=[(int(k), 'collision') for k in on])
 
 
 def _check(summary: dict) -> None:
@@ -57,6 +65,10 @@ def write_report(job) -> dict:
     switch = np.flatnonzero(np.diff(mode) > 0) + 1
     figures.write_all(work, plan, free, coll, tool, ik)
     contour_coll = read_csv(work / 'ik_collision' / f'layer_{LAYER_CONTOUR}.csv')
+    abrupt = read_csv(work / 'ik_collision_abrupt' / 'layer_1.csv')
+    jumps = {name: activation_jump(_solution(sol), _solution(free))
+             for name, sol in (('abrupt', abrupt), ('smooth', coll))}
+    figures.activation(work, free, abrupt, coll, ik.settings.activation_band)
     D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
     summary = {
@@ -79,6 +91,10 @@ def write_report(job) -> dict:
                                           for j, w in enumerate(ik.walls)}
                                    for k, p in enumerate(ik.points)}
                             for path, d in D.items()},
+        'activation_jump': {**jumps, 'unit': 'rad/s (m/s for joint 1): the largest change of '
+                            'a joint velocity across a collision activation of layer 1, less '
+                            "the free solution's there",
+                            'activation_band_m': ik.settings.activation_band},
         'collision_share_pct': {'layer_1': float(100 * np.mean(mode == MODE_COLLISION)),
                                 'contour': float(100 * np.mean(contour_coll['mode']
                                                                == MODE_COLLISION))},
@@ -108,6 +124,8 @@ def print_table(s: dict) -> None:
             ('collision control from bead', s['collision_starts_at_bead']),
             *[(f'collision control, {k} (% of points)', f'{v:.1f}')
               for k, v in s['collision_share_pct'].items()],
+            ('velocity jump at activation, abrupt / smooth',
+             f'{s["activation_jump"]["abrupt"]:.4f} / {s["activation_jump"]["smooth"]:.4f}'),
             ('max tool tracking error (m)', f'{s["max_tool_tracking_error_m"]:.2e}'),
             ('executed samples', s['executed_samples']),
             ('joint 2 change with plane (rad)', f'{s["joint_2_max_change_with_plane_rad"]:.2e}'),

@@ -113,6 +113,9 @@ class IKSettings:
     initial_configuration: tuple = param(tuple(initial_configuration(roboturb_model())),
                                          'joint values each layer starts from (m, rad)',
                                          -10.0, 10.0, 7)
+    activation_band: float = param(_DEFAULTS.activation_band, 'smooth activation: the band '
+                                   'above Distmin in which the collision chain blends in, m '
+                                   '(0: the thesis\'s abrupt switch)', 0.0, 0.1)
     press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
                                'into the surface (a tool pressed on it in position control), m',
                                -0.01, 0.01)
@@ -122,7 +125,8 @@ class IKSettings:
     def solver(self) -> RoboturbIK:
         settings = SolverSettings(
             closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
-            long_direction=np.array(self.long_direction), cond_max=self.cond_max)
+            long_direction=np.array(self.long_direction), cond_max=self.cond_max,
+            activation_band=self.activation_band)
         scene = load_scene(self.scene_file) if self.scene_file else None
         return RoboturbIK(settings=settings, scene=scene)
 

@@ -86,6 +86,10 @@ class SolverSettings:
     # out of collision the rail follows the tool (eq. 7.1) and, after collision control moved
     # it, returns to the tool's offset at the path start by this fraction per point
     rail_return: float = 0.05
+    # smooth activation (§8.3's remedy): within this band above Distmin the collision chain
+    # holds the point at distmin + band exp((d_free - distmin) / band - 1) (C1 in the free
+    # distance d_free: joint velocities stay continuous); 0: the thesis's abrupt switch
+    activation_band: float = 0.01
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)
@@ -94,6 +98,8 @@ class SolverSettings:
         self.long_direction = d / np.linalg.norm(d)
         if not (np.isfinite(self.distmin) and self.distmin > 0):
             raise ValueError(f'distmin must be positive, got {self.distmin}')
+        if not (np.isfinite(self.activation_band) and self.activation_band >= 0):
+            raise ValueError(f'activation_band must be >= 0, got {self.activation_band}')
         if not (np.isfinite(self.cond_max) and self.cond_max > 1):
             raise ValueError(f'cond_max must be > 1, got {self.cond_max}')
 
@@ -461,7 +467,8 @@ class RoboturbIK:
         # Fig. 7.7: the free solution first (on scratch buffers), kept if every monitored point
         # stays at Distmin or more from every wall; otherwise circuit 2 becomes the collision
         # chain of the pair the free step drove deepest (one redundant joint: one chain)
-        if st.kind == MODE_COLLISION and st.skip_free > 0:
+        band = s.activation_band
+        if st.kind == MODE_COLLISION and st.skip_free > 0 and band == 0:
             # the last free trial left the point so far inside Distmin that, at the rate it
             # was changing, it cannot be out again yet: go on with the collision chain
             st.skip_free -= 1
@@ -469,7 +476,8 @@ class RoboturbIK:
         else:
             status, it, pos, rot = self._try_free(st, dq_free)
         D_free = self.distances(st.trial_B) if status == roboturb_kernel.OK else None
-        if D_free is not None and D_free.min() >= s.distmin:
+        hold = self._pair_to_hold(st, D_free, i, layer) if D_free is not None else None
+        if D_free is not None and hold is None:
             st.last_d_free = None
             if st.kind != MODE_FREE:
                 switches.append((i, 'free'))
@@ -483,7 +491,7 @@ class RoboturbIK:
         if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-        if D_free is not None and st.kind == MODE_COLLISION:
+        if D_free is not None and st.kind == MODE_COLLISION and band == 0:
             d_free = D_free[st.pair]
             if st.last_d_free is not None:
                 rate = abs(d_free - st.last_d_free)
@@ -492,10 +500,10 @@ class RoboturbIK:
         saved = (st.q.copy(), st.B.copy(), st.Ns.copy(), st.kind,
                  getattr(st, 'pair', (0, 0)))
         if st.kind == MODE_FREE:
-            pair = np.unravel_index(int(np.argmin(D_free)), D_free.shape)
-            self._activate(st, (int(pair[0]), int(pair[1])), D_free, i, layer)
+            self._activate(st, hold, D_free, i, layer)
             switches.append((i, 'collision'))
             st.skip_free, st.last_d_free = 0, None
+        st.target = self._target(D_free[st.pair] if D_free is not None else None)
         it, pos, rot = self._hold(st, dtraj, i, layer)
         D = self.distances(st.B)
         D[st.pair] = np.inf
@@ -507,6 +515,7 @@ class RoboturbIK:
         other = (int(other[0]), int(other[1]))
         st.q[:], st.B[:], st.Ns[:] = saved[0], saved[1], saved[2]
         self._activate(st, other, self.distances(st.B), i, layer)
+        st.target = self.settings.distmin
         it, pos, rot = self._hold(st, dtraj, i, layer)
         D2 = self.distances(st.B)
         if D2[first] < s.distmin - 1e-9:
@@ -525,14 +534,38 @@ class RoboturbIK:
         p_tool = st.T_tb[:3, :3] @ st.q[Q_TRAJ][:3]
         return float(self.settings.long_direction @ p_tool - offset - st.q[0])
 
+    def _controllable(self, q7: np.ndarray, pair: tuple[int, int]) -> tuple[bool, np.ndarray]:
+        """Whether the self-motion moves the pair's point along the wall's normal; (yes or no,
+        the point's self-motion velocity per unit rail).
+        """
+        v = self.self_motion(q7)[pair[0]]
+        n = self.walls[pair[1]].normal
+        return abs(n @ v) >= 0.02 * max(1.0, float(np.linalg.norm(v))), v
+
+    def _pair_to_hold(self, st: '_State', D: np.ndarray, i, layer
+                      ) -> Optional[tuple[int, int]]:
+        """The (point, wall) pair the collision chain should hold after the free step with
+        distances D (P, W), deepest first, or None when the free step stands: every pair at
+        Distmin plus the activation band or more, or only points the redundancy cannot move
+        within the band (still at Distmin or more).
+        """
+        s = self.settings
+        for flat in np.argsort(D, axis=None):
+            pair = tuple(int(v) for v in np.unravel_index(int(flat), D.shape))
+            if D[pair] >= s.distmin + s.activation_band:
+                return None
+            if D[pair] < s.distmin or self._controllable(st.q[:7], pair)[0]:
+                return pair
+        return None
+
     def _activate(self, st: '_State', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
         """Circuit 2 becomes the collision chain of ``pair``, after checking that the arm's
         self-motion can move that point along the wall's normal at all.
         """
         q7 = st.q[:7].copy()
-        v = self.self_motion(q7)[pair[0]]
+        ok, v = self._controllable(q7, pair)
         n = self.walls[pair[1]].normal
-        if abs(n @ v) < 0.02 * max(1.0, np.linalg.norm(v)):
+        if not ok:
             raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m, closer than Distmin '
                           f'({self.settings.distmin} m), and the arm\'s self-motion moves '
                           f'this point by {np.round(v, 3).tolist()} m per m of rail, '
@@ -542,10 +575,20 @@ class RoboturbIK:
                           'along the rail, not vertically)', i, layer)
         self._set_mode(st, MODE_COLLISION, q7, st.B.copy(), pair)
 
+    def _target(self, d_free: Optional[float]) -> float:
+        """The held distance: Distmin (abrupt), or within the activation band the smooth
+        d_min + band exp((d_free - d_min) / band - 1) of the free step's distance.
+        """
+        s = self.settings
+        if s.activation_band == 0 or d_free is None:
+            return s.distmin
+        x = (d_free - s.distmin) / s.activation_band
+        return s.distmin + s.activation_band * math.exp(min(x, 1.0) - 1.0)
+
     def _hold(self, st: '_State', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
-        """One collision-mode step: the held point's distance p_z driven to Distmin."""
+        """One collision-mode step: the held point's distance p_z driven to st.target."""
         status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [self.settings.distmin - st.q[I_COLLISION_PZ]]]))
+            st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
         if status != roboturb_kernel.OK:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, collision mode, '
@@ -645,6 +688,7 @@ class _State:
         self.pair = (0, 0)                       # (monitored point, wall) of the collision chain
         self.snapshot: dict = {}
         self.rail_offset = 0.0                   # tool along the long direction minus rail
+        self.target = 0.03                       # distance the collision chain holds, m
 
     def save(self) -> dict:
         """A copy of the state (arrays copied), for :meth:`restore`."""
@@ -655,6 +699,21 @@ class _State:
         for k, v in saved.items():
             setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
         self.last_d_free: Optional[float] = None
+
+
+def activation_jump(r: IKResult, free: IKResult) -> float:
+    """The largest joint-velocity jump at a collision activation of ``r`` (rad/s or m/s): the
+    change of velocity across the activation point less that of the free solution ``free`` of
+    the same path there (velocities by differences of the positions).
+    """
+    def velocity(res):
+        return np.diff(res.q, axis=0) / np.diff(res.t)[:, None]
+    qd, qd_free = velocity(r), velocity(free)
+    points = [k for k, m in r.switches if m.startswith('collision') and 0 < k < len(qd)]
+    if not points:
+        return 0.0
+    return max(float(np.max(np.abs(qd[k] - qd[k - 1]) - np.abs(qd_free[k] - qd_free[k - 1])))
+               for k in points)
 
 
 def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,

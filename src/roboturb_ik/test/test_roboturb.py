@@ -23,6 +23,7 @@ from roboturb_ik.roboturb import (
     SolverSettings,
     _close_3p3r,
     _State,
+    activation_jump,
     collision_plane,
     plane_for_bead,
 )
@@ -128,7 +129,7 @@ def _collision_run(free, normal, first_bead=7):
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     distmin = IK.settings.distmin
     plane = plane_for_bead(elbow, BEAD, first_bead, normal, distmin)
-    ik = RoboturbIK(plane=plane)
+    ik = RoboturbIK(plane=plane, settings=SolverSettings(activation_band=0.0))   # the thesis's
     # Start where the free solution starts: the plane is placed for the path, not for Q0.
     return ik, ik.solve(POSES, TIMES, free.q[0]), plane
 
@@ -264,7 +265,9 @@ def test_the_elbow_is_held_at_one_wall_while_the_others_are_kept(free):
     assert np.nanmin(r.distances) >= ik.settings.distmin - 1e-9
     held = r.active[:, 0] >= 0
     assert held.mean() > 0.02 and {tuple(p) for p in r.active[held]} == {(0, 1)}
-    np.testing.assert_allclose(r.distances[held, 0, 1], ik.settings.distmin, atol=1e-9)
+    d = r.distances[held, 0, 1]            # smooth activation: within the band above Distmin
+    assert d.min() >= ik.settings.distmin - 1e-9
+    assert d.max() <= ik.settings.distmin + ik.settings.activation_band + 1e-9
     for i in np.flatnonzero(held)[::10]:
         np.testing.assert_allclose(ik.tool_pose(r.q[i])[:3, 3], POSES[i][:3, 3], atol=1e-9)
 
@@ -298,3 +301,20 @@ def test_the_elbow_on_two_walls_at_once_is_refused(free):
                                   ('blade_b', (x, 0.0, 0.0), (1.0, 0.0, 0.0))]))
     with pytest.raises(IKError, match=r"both need the collision chain"):
         ik.solve(POSES, TIMES, free.q[0])
+
+
+def test_smooth_activation_quarters_the_velocity_jump(free):
+    """The same wall (across the rail, met by the elbow from bead 7) with the thesis's abrupt
+    switch and with the activation band: the joint-velocity jump at each activation (the change
+    of velocity across the point, less the free solution's there) falls to at most a quarter
+    (measured: 0.28 rad/s abrupt, 0.0065 smooth), and the elbow stays out."""
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    plane = plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)
+    jump = {}
+    for band in (0.0, 0.01):
+        ik = RoboturbIK(plane=plane, settings=SolverSettings(activation_band=band))
+        r = ik.solve(POSES, TIMES, free.q[0])
+        assert np.nanmin(r.elbow_distance) >= ik.settings.distmin - 1e-9
+        assert r.max_closure <= 1e-9
+        jump[band] = activation_jump(r, free)
+    assert jump[0.0] > 0.05 and jump[0.01] <= 0.25 * jump[0.0], jump
