@@ -10,7 +10,7 @@ source scripts/env.sh
 
 status=0
 echo "== colcon test =="
-rm -rf build/*/test_results build/*/pytest.xml log/latest_test
+rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test
 colcon test --base-paths src --event-handlers console_direct+ summary+ \
   --return-code-on-test-failure || status=1
 echo "== colcon test-result --verbose =="
