@@ -513,8 +513,9 @@ class RoboturbIK:
         first = st.pair
         other = np.unravel_index(int(np.argmin(D)), D.shape)
         other = (int(other[0]), int(other[1]))
+        D_after = self.distances(st.B)
         st.q[:], st.B[:], st.Ns[:] = saved[0], saved[1], saved[2]
-        self._activate(st, other, self.distances(st.B), i, layer)
+        self._activate(st, other, D_after, i, layer)
         st.target = self.settings.distmin
         it, pos, rot = self._hold(st, dtraj, i, layer)
         D2 = self.distances(st.B)

@@ -1,0 +1,128 @@
+"""Walls that failed before (issue: collision avoidance in a turbine channel), on layer 1 of the
+default plan: each either solves with the guarantees or fails naming the point and the wall, and
+an independent check proves which (seed 001 §4.4, §7.3).
+
+The independent checks use no solver state: forward kinematics of the model, the torch poses
+of the plan, and a search along the arm's self-motion (the rail swept, the six other joints by
+least squares on the torch pose, within the joint limits).
+"""
+
+import functools
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from roboturb_description.model import initial_configuration, roboturb_model
+from roboturb_description.scene import MonitoredPoint, Plane, Scene
+from roboturb_ik.plan_ik import plan_poses
+from roboturb_ik.roboturb import IKError, RoboturbIK, plane_for_bead
+from roboturb_planner.planner import WeldParameters, plan_weld
+from roboturb_sim.blade import blade_grid
+
+Q0 = np.array(initial_configuration(roboturb_model()))
+ELBOW = MonitoredPoint('elbow', 'arm', np.array([0.15, 0.0, 0.0]))
+TORCH = MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))
+
+
+@functools.lru_cache(maxsize=1)
+def layer_1():
+    plan = plan_weld(blade_grid(), WeldParameters()).plan
+    rows = plan[plan['layer'] == 1]
+    return rows, plan_poses(rows)
+
+
+def _solve(walls, points):
+    rows, poses = layer_1()
+    ik = RoboturbIK(scene=Scene(0.03, walls, points))
+    return ik, ik.solve(poses, rows['t'], Q0, layer=1)
+
+
+def _check_guarantees(ik, r, poses):
+    """Every monitored point at Distmin or more from every wall by FK, the torch on the plan
+    (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
+    for q in r.q[::5]:
+        P = ik.monitored_points(q)
+        for w in ik.walls:
+            assert w.distance(P).min() >= ik.settings.distmin - 1e-6
+    for i in range(0, len(r.q), 7):
+        T = ik.tool_pose(r.q[i])
+        assert np.linalg.norm(T[:3, 3] - poses[i][:3, 3]) <= 1e-6
+        assert np.arccos(min(1.0, T[:3, 2] @ poses[i][:3, 2])) <= 1e-5
+    assert r.max_closure <= 1e-9
+
+
+@pytest.mark.parametrize('y', [0.19, 0.15, 0.10])
+def test_walls_across_the_rail_hold_the_elbow(y):
+    """The README's former example (y = 0.19 m, normal +y) and y = 0.15, 0.10: with the elbow
+    watched they solve (they hit the iteration cap before the rail returned after collision
+    control), the elbow held at the wall over most of the layer."""
+    ik, r = _solve([Plane('wall', [0.0, y, 0.0], [0.0, 1.0, 0.0])], [ELBOW])
+    _check_guarantees(ik, r, layer_1()[1])
+    assert np.mean(r.active[:, 0] >= 0) > 0.3
+
+
+@pytest.mark.parametrize('y', [0.19, 0.15])
+def test_walls_in_the_work_region_fail_at_the_torch_as_they_must(y):
+    """With the torch body watched too, walls at y = 0.19 and 0.15 cut the region being
+    welded: the torch body, fixed by the torch pose, comes within Distmin of them. The IK fails
+    naming it, and the independent check agrees: the torch point computed from the plan's
+    torch poses alone (no joints) is inside Distmin at the point named."""
+    wall = Plane('wall', [0.0, y, 0.0], [0.0, 1.0, 0.0])
+    with pytest.raises(IKError, match=r"torch_body / wall 'wall'.*cannot hold it") as e:
+        _solve([wall], [ELBOW, TORCH])
+    rows, poses = layer_1()
+    ik = RoboturbIK()
+    T_wrist3_tip = ik.model.T_tool
+    # the torch body in the tip frame: wrist_3's (0, 0, -0.15) = tip frame's T^-1 applied
+    p_tip = np.linalg.inv(T_wrist3_tip) @ np.array([0.0, 0.0, -0.15, 1.0])
+    torch = poses @ p_tip
+    k = e.value.point
+    assert wall.distance(torch[k, :3]) < 0.03 + 1e-9
+    assert k == 0 or wall.distance(torch[:k, :3]).min() >= 0.03 - 1e-9
+
+
+def _best_distance_on_the_self_motion(ik, pose, q_start, wall):
+    """The largest elbow distance to ``wall`` over the arm's self-motion through q_start with
+    the torch at ``pose``: the rail swept from q_start's both ways in 2 mm steps, the other six
+    joints by least squares on the pose (continuation), within the joint limits."""
+    lim = ik.model.limits
+
+    def residual(q6, rail):
+        T = ik.tool_pose(np.concatenate([[rail], q6]))
+        return np.concatenate([T[:3, 3] - pose[:3, 3],
+                               Rotation.from_matrix(pose[:3, :3].T @ T[:3, :3]).as_rotvec()])
+    best = -np.inf
+    for end in (lim['joint_1'].upper, lim['joint_1'].lower):
+        q6 = q_start[1:].copy()
+        for rail in np.arange(q_start[0], end, 0.002 * np.sign(end - q_start[0])):
+            sol = least_squares(residual, q6, args=(rail,), xtol=1e-14, ftol=1e-14)
+            q = np.concatenate([[rail], sol.x])
+            if np.abs(sol.fun).max() > 1e-8 or not all(
+                    lim[j.name].lower <= q[i] <= lim[j.name].upper
+                    for i, j in enumerate(ik.model.joints)):
+                break
+            q6 = sol.x
+            best = max(best, wall.distance(ik.elbow_point(q)))
+    return best
+
+
+def test_a_side_wall_from_bead_7_has_no_posture_where_the_ik_stops():
+    """A side wall facing the arm (normal -x) placed where the free elbow meets it from bead 7:
+    the IK stops at a point naming the elbow and the wall, at most one point before the path
+    has no posture: along the self-motion at the next point no posture within the joint limits
+    keeps the elbow at Distmin (measured: 0.0308 m at best at the point where it stops, where
+    the margin is 0.8 mm, 0.0282 m at the next)."""
+    rows, poses = layer_1()
+    free = RoboturbIK().solve(poses, rows['t'], Q0, layer=1)
+    elbow = np.array([RoboturbIK().elbow_point(q) for q in free.q])
+    wall = plane_for_bead(elbow, rows['bead'].astype(int), 7, [-1.0, 0.0, 0.0], 0.03)
+    wall.name = 'side'
+    with pytest.raises(IKError, match=r"elbow / wall 'side'") as e:
+        _solve([wall], [ELBOW])
+    k = e.value.point
+    assert rows['bead'][k] >= 7
+    best = [_best_distance_on_the_self_motion(RoboturbIK(), poses[j], free.q[j], wall)
+            for j in (k, k + 1)]
+    assert min(best) < 0.03, best
