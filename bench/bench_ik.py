@@ -46,6 +46,29 @@ def main() -> None:
           f'{cik.settings.distmin})')
     print(f'  same run, free points: {stats(coll.step_ns[1:][coll.mode[1:] == MODE_FREE])}; '
           f'collision from point {coll.switches[0][0]} (bead {bead[coll.switches[0][0]]})')
+    # the channel: two walls (a band across the rail 2 cm inside the free elbow's lowest rail
+    # position, and a ceiling 0.1 m over its highest point) and three monitored points, smooth
+    # activation (the default)
+    from roboturb_description.scene import MonitoredPoint, Plane, Scene
+    band_y = elbow[:, 1].min() + 0.02 - ik.settings.distmin
+    scene = Scene(ik.settings.distmin,
+                  [Plane('band', [0.0, band_y, 0.0], [0, 1, 0]),
+                   Plane('ceiling', [0.0, 0.0, elbow[:, 2].max() + 0.1], [0, 0, -1])],
+                  [MonitoredPoint('elbow', 'arm', np.array([0.15, 0.0, 0.0])),
+                   MonitoredPoint('wrist_centre', 'wrist_1', np.zeros(3)),
+                   MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))])
+    chik = RoboturbIK(scene=scene)
+    chan = chik.solve(poses, t, free.q[0])
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        chan = chik.solve(poses, t, free.q[0])
+        runs.append(time.perf_counter() - t0)
+    ratio = np.median(chan.step_ns[1:]) / np.median(free.step_ns[1:])
+    print(f'Davies, channel (2 walls, 3 points): {stats(chan.step_ns[1:])}  layer '
+          f'{min(runs) * 1e3:.0f} ms  closure {chan.max_closure:.1e}  held '
+          f'{100 * np.mean(chan.active[:, 0] >= 0):.0f} % of points; median per waypoint '
+          f'{ratio:.2f}x free mode')
     for method in ('pinv', 'dls'):
         base = ClassicIK(ik, method)
         t0 = time.perf_counter()

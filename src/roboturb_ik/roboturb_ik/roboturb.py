@@ -477,6 +477,15 @@ class RoboturbIK:
             status, it, pos, rot = self._try_free(st, dq_free)
         D_free = self.distances(st.trial_B) if status == roboturb_kernel.OK else None
         hold = self._pair_to_hold(st, D_free, i, layer) if D_free is not None else None
+        if D_free is not None and hold is not None and band > 0 and D_free.min() >= s.distmin:
+            # smooth activation is a refinement: where its hold does not converge and the free
+            # step keeps every point at Distmin, the free step stands
+            trial = st.save()
+            try:
+                return self._hold_in_band(st, dtraj, D_free, hold, i, layer, switches)
+            except IKError:
+                st.restore(trial)
+                hold = None
         if D_free is not None and hold is None:
             st.last_d_free = None
             if st.kind != MODE_FREE:
@@ -528,6 +537,20 @@ class RoboturbIK:
         switches.append((i, f'collision {self.pair_name(other)}'))
         return it, pos, rot
 
+    def _hold_in_band(self, st: '_State', dtraj: np.ndarray, D_free: np.ndarray,
+                      hold: tuple[int, int], i, layer, switches) -> tuple[int, float, float]:
+        """The smooth hold of ``hold`` while the free step is still outside Distmin."""
+        if st.kind == MODE_FREE:
+            self._activate(st, hold, D_free, i, layer)
+            switches.append((i, 'collision'))
+            st.skip_free, st.last_d_free = 0, None
+        st.target = self._target(D_free[st.pair])
+        it, pos, rot = self._hold(st, dtraj, i, layer)
+        D = self.distances(st.B)
+        if D.min() < self.settings.distmin - 1e-9:
+            raise IKError('another pair inside Distmin', i, layer)
+        return it, pos, rot
+
     def _rail_gap(self, st: '_State', offset: float) -> float:
         """Where the rail should be minus where it is, m: the tool's position along the long
         direction less ``offset``, less the rail (joint 1).
@@ -555,9 +578,18 @@ class RoboturbIK:
             pair = tuple(int(v) for v in np.unravel_index(int(flat), D.shape))
             if D[pair] >= s.distmin + s.activation_band:
                 return None
-            if D[pair] < s.distmin or self._controllable(st.q[:7], pair)[0]:
+            if D[pair] < s.distmin or not self._fixed_point(st, pair[0]):
                 return pair
         return None
+
+    def _fixed_point(self, st: '_State', point: int) -> bool:
+        """Whether the self-motion leaves monitored point ``point`` where it is (a point of the
+        spherical wrist or the torch: fixed by the torch pose), found once per path.
+        """
+        if point not in st.fixed:
+            v = self.self_motion(st.q[:7])[point]
+            st.fixed[point] = bool(np.linalg.norm(v) < 1e-6)
+        return st.fixed[point]
 
     def _activate(self, st: '_State', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
         """Circuit 2 becomes the collision chain of ``pair``, after checking that the arm's
@@ -587,9 +619,18 @@ class RoboturbIK:
         return s.distmin + s.activation_band * math.exp(min(x, 1.0) - 1.0)
 
     def _hold(self, st: '_State', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
-        """One collision-mode step: the held point's distance p_z driven to st.target."""
+        """One collision-mode step: the held point's distance p_z driven to st.target; where the
+        smooth target above Distmin cannot be reached (a thin margin: the self-motion near its
+        end), Distmin itself, as the abrupt switch holds.
+        """
+        before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
             st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
+        if status != roboturb_kernel.OK and st.target > self.settings.distmin:
+            st.q[:], st.B[:], st.Ns[:] = before
+            st.target = self.settings.distmin
+            status, it, pos, rot = self._integrate(
+                st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
         if status != roboturb_kernel.OK:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, collision mode, '
@@ -690,6 +731,8 @@ class _State:
         self.snapshot: dict = {}
         self.rail_offset = 0.0                   # tool along the long direction minus rail
         self.target = 0.03                       # distance the collision chain holds, m
+        self.fixed: dict[int, bool] = {}         # monitored points the self-motion cannot move
+        self.last_d_free: Optional[float] = None
 
     def save(self) -> dict:
         """A copy of the state (arrays copied), for :meth:`restore`."""
@@ -699,7 +742,6 @@ class _State:
     def restore(self, saved: dict) -> None:
         for k, v in saved.items():
             setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
-        self.last_d_free: Optional[float] = None
 
 
 def activation_jump(r: IKResult, free: IKResult) -> float:
