@@ -204,34 +204,12 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
 def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
     """Points (N, P, 3) at joint values Q (N, 7) of (link, xyz) by the URDF alone (ElementTree
     and scipy, parsed once): the reference the solver's own distances are checked against."""
-    import xml.etree.ElementTree as ET
-
-    from scipy.spatial.transform import Rotation
-    root = ET.fromstring(urdf)
-    joints = {j.find('child').get('link'): j for j in root.findall('joint')}
+    from roboturb_description.urdf import urdf_chain
     out = np.empty((len(Q), len(where), 3))
     for k, (link, xyz) in enumerate(where):
-        chain, name = [], link
-        while name in joints:
-            chain.append(joints[name])
-            name = joints[name].find('parent').get('link')
+        pose = urdf_chain(urdf, link)
         for i, q in enumerate(Q):
-            T = np.eye(4)
-            for j in reversed(chain):
-                o = j.find('origin')
-                A = np.eye(4)
-                A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]
-                                                ).as_matrix()
-                A[:3, 3] = [float(v) for v in o.get('xyz').split()]
-                M = np.eye(4)
-                if j.get('type') != 'fixed':
-                    a = np.array([float(v) for v in j.find('axis').get('xyz').split()])
-                    v = q[int(j.get('name').split('_')[1]) - 1]
-                    if j.get('type') == 'prismatic':
-                        M[:3, 3] = a * v
-                    else:
-                        M[:3, :3] = Rotation.from_rotvec(a * v).as_matrix()
-                T = T @ A @ M
+            T = pose(q)
             out[i, k] = T[:3, :3] @ np.asarray(xyz, float) + T[:3, 3]
     return out
 

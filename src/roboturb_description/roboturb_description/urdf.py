@@ -80,9 +80,9 @@ def installed_urdf_path():
     return Path(get_package_share_directory('roboturb_description')) / 'urdf' / 'roboturb.urdf'
 
 
-def urdf_forward_kinematics(urdf_text: str, q: np.ndarray, tip: str = 'torch_tip'
-                            ) -> np.ndarray:
-    """Pose (4, 4) of link ``tip`` at joint values q (joint_k = q[k - 1]) read from URDF text.
+def urdf_chain(urdf_text: str, tip: str = 'torch_tip'):
+    """Forward kinematics of link ``tip`` read once from URDF text: a function q -> pose (4, 4)
+    (joint_k = q[k - 1]).
 
     A reference independent of the model code: ElementTree parses the joints, scipy builds the
     rotations (origin rpy, then the joint's motion about or along its axis).
@@ -96,20 +96,33 @@ def urdf_forward_kinematics(urdf_text: str, q: np.ndarray, tip: str = 'torch_tip
     while link in joints:
         chain.append(joints[link])
         link = joints[link].find('parent').get('link')
-    T = np.eye(4)
+    steps = []                      # (origin A, kind, index, axis) from the root outwards
     for j in reversed(chain):
         o = j.find('origin')
         A = np.eye(4)
         A[:3, :3] = Rotation.from_euler('xyz', [float(v) for v in o.get('rpy').split()]
                                         ).as_matrix()
         A[:3, 3] = [float(v) for v in o.get('xyz').split()]
-        M = np.eye(4)
-        if j.get('type') != 'fixed':
-            k = int(j.get('name').split('_')[1]) - 1
+        if j.get('type') == 'fixed':
+            steps.append((A, 'fixed', -1, None))
+        else:
             axis = np.array([float(v) for v in j.find('axis').get('xyz').split()])
-            if j.get('type') == 'prismatic':
+            steps.append((A, j.get('type'), int(j.get('name').split('_')[1]) - 1, axis))
+
+    def pose(q: np.ndarray) -> np.ndarray:
+        T = np.eye(4)
+        for A, kind, k, axis in steps:
+            M = np.eye(4)
+            if kind == 'prismatic':
                 M[:3, 3] = axis * q[k]
-            else:
+            elif kind != 'fixed':
                 M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
-        T = T @ A @ M
-    return T
+            T = T @ A @ M
+        return T
+    return pose
+
+
+def urdf_forward_kinematics(urdf_text: str, q: np.ndarray, tip: str = 'torch_tip'
+                            ) -> np.ndarray:
+    """Pose (4, 4) of link ``tip`` at joint values q, read from URDF text (:func:`urdf_chain`)."""
+    return urdf_chain(urdf_text, tip)(q)
