@@ -183,7 +183,7 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
         assert (out / name).is_file(), name
     from PIL import Image
     for png in ('surfaces_boundary.png', 'layers_paths.png', 'layer1_joints.png',
-                'tool_path.png', 'elbow_distance.png'):
+                'contour_joints.png', 'activation.png', 'tool_path.png', 'elbow_distance.png'):
         im = Image.open(out / png)
         assert im.size[0] > 300 and im.size[1] > 200
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
@@ -254,6 +254,32 @@ def _check_contact(out, c):
     for png in ('contact_force.png', 'contact_penetration.png'):
         im = Image.open(out / png)
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
+
+
+def test_main_job_reproduces_the_chapter_7_experiment(ros_domain, tmp_path):
+    """--config chapter7 (seed 001 §7.2-7.3): 20 mm between paths, contour at 20 mm/s, layer 1
+    at 25 mm/s, one wall (data) watched at the elbow, the abrupt switch: collision control from
+    the 7th bead, the rail reverses at the activation, joint 2 does not change, the contour's and
+    layer 1's joint figures (Figs. 7.8-7.19) and the point counts next to the thesis's."""
+    out = tmp_path / 'ch7'
+    exe = find_executable('roboturb_bringup', 'main_job')
+    r = subprocess.run([exe, '--out', str(out), '--time-scale', '20', '--domain',
+                        str(ros_domain), '--config', 'chapter7'],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    s = json.loads((out / 'summary.json').read_text())
+    assert s['config'] == 'chapter7' and 'contact' not in s
+    assert s['collision_starts_at_bead'] == 7
+    before, after = s['rail_velocity_at_activation_m_s']
+    assert before > 0.0 > after, (before, after)
+    assert s['joint_2_max_change_with_plane_rad'] < 1e-9
+    assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
+    assert s['max_closure_error'] <= 1e-9
+    assert s['thesis_points'] == {'contour': 92, 'layer_1': 2295}
+    assert s['ik_points']['layer_1'] > 0 and s['ik_points']['contour'] > 0
+    from PIL import Image
+    for png in ('contour_joints.png', 'layer1_joints.png'):
+        assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png
 
 
 def _check_summary(s):

@@ -87,8 +87,10 @@ def _layers(out: Path, plan) -> None:
     _save(fig, out / 'layers_paths.png')
 
 
-def _joints(out: Path, free: dict, coll: dict) -> None:
-    """Layer-1 joint positions, velocities, accelerations with and without collision control."""
+def _joints(out: Path, free: dict, coll: dict, name: str, title: str) -> None:
+    """Joint positions, velocities, accelerations of a layer with and without collision
+    control (the thesis's Figs. 7.8-7.13 for the contour, 7.14-7.19 for layer 1).
+    """
     fig, axs = plt.subplots(3, 7, figsize=(20, 8), sharex=True)
     for j in range(7):
         for row, key in enumerate(('q', 'qd', 'qdd')):
@@ -102,9 +104,9 @@ def _joints(out: Path, free: dict, coll: dict) -> None:
             if row == 2:
                 ax.set_xlabel('t (s)')
     axs[0][0].legend(fontsize=7)
-    fig.suptitle('Layer 1 joint trajectories (joint_1 in m, m/s, m/s^2; others rad)')
+    fig.suptitle(f'{title} joint trajectories (joint_1 in m, m/s, m/s^2; others rad)')
     fig.tight_layout()
-    _save(fig, out / 'layer1_joints.png')
+    _save(fig, out / name)
 
 
 def _tool_path(out: Path, plan, tool_exec) -> None:
@@ -159,11 +161,13 @@ def _clearance(out: Path, free: dict, coll: dict, ik) -> None:
     write_csv(out / 'clearance.csv', cols)
 
 
-def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik) -> None:
+def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik,
+              contour_free: dict, contour_coll: dict) -> None:
     """Every figure of the report; ``ik``: the solver of the scene (walls, monitored points)."""
     _surfaces(out, plan)
     _layers(out, plan)
-    _joints(out, free, coll)
+    _joints(out, free, coll, 'layer1_joints.png', 'Layer 1 (Figs. 7.14-7.19)')
+    _joints(out, contour_free, contour_coll, 'contour_joints.png', 'Contour (Figs. 7.8-7.13)')
     _tool_path(out, plan, tool_exec)
     _clearance(out, free, coll, ik)
 

@@ -13,6 +13,7 @@ the output folder, replaced atomically at the end. Exits non-zero when a node di
 not consistent (a non-finite figure, missing samples).
 
     ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N] [--no-contact]
+        [--config channel|chapter7]
 """
 
 from __future__ import annotations
@@ -42,6 +43,28 @@ def progress(pct: float, stage: str) -> None:
     print(f'[main_job] {pct:5.1f} %  {stage}', flush=True)
 
 
+@dataclass(frozen=True)
+class JobConfig:
+    """A configuration of the main job: planner overrides, the scene, collision activation."""
+
+    name: str
+    planner: tuple = ()                  # '-p name:=value' overrides of the planner
+    scene: str = 'config/scene.yaml'     # in share/roboturb_description
+    activation_band: Optional[float] = None   # None: the solver's default (smooth)
+    contact: bool = True
+
+
+CONFIGS = {
+    'channel': JobConfig('channel'),
+    # seed 001 §7.2-7.3: 20 mm between paths (beads across the region: about ten), contour at
+    # 20 mm/s, layer 1 at 25 mm/s, one wall placed where the elbow meets it from the 7th bead,
+    # the thesis's abrupt switch into collision mode
+    'chapter7': JobConfig('chapter7', ('dc:=0.02', 'path_direction:=v', 'contour_speed:=0.02',
+                                       'weld_speed:=0.025'),
+                          'config/scene_chapter7.yaml', 0.0, False),
+}
+
+
 @dataclass
 class Job:
     """What the stages share: the work folder, the launcher, the recorder, results."""
@@ -58,6 +81,7 @@ class Job:
     exec_end: float = 0.0
     contact: ContactSettings = field(default_factory=ContactSettings)
     contact_runs: list = field(default_factory=list)
+    config: JobConfig = CONFIGS['channel']
 
     def step(self) -> None:
         """Spin the recorder once; fail when a node died."""
@@ -87,7 +111,7 @@ def stage_plan(job: Job) -> None:
     L = job.launcher
     progress(0, f'launching surface_measurement, planner, ik (ROS_DOMAIN_ID={L.domain_id})')
     L.start('surface_measurement')
-    L.start('planner')
+    L.start('planner', list(job.config.planner))
     L.start('ik', [f'output_dir:={job.work / "ik_free"}'])      # no scene: free mode
     progress(5, 'measuring and planning')
     job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
@@ -116,8 +140,10 @@ def stage_ik_scene(job: Job) -> None:
     from roboturb_ik.roboturb import SolverSettings
     rec = job.recorder
     progress(40, f'IK in the scene {job.scene_file}')
+    band = job.config.activation_band
     for folder, band in (('ik_collision_abrupt', 0.0),
-                         ('ik_collision', SolverSettings().activation_band)):
+                         ('ik_collision', SolverSettings().activation_band if band is None
+                          else band)):
         bad = rec.set_parameters('ik', {'scene_file': job.scene_file, 'activation_band': band,
                                         'output_dir': str(job.work / folder)}, job.spin_until)
         if bad:
@@ -194,7 +220,8 @@ STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
 
 
 def run(out: Path, time_scale: float, domain: Optional[int],
-        scene_file: Optional[str] = None, contact: bool = True) -> dict:
+        scene_file: Optional[str] = None, contact: bool = True,
+        config: JobConfig = CONFIGS['channel']) -> dict:
     """Run every stage and write the report to ``out`` (replaced atomically); the summary."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -213,9 +240,10 @@ def run(out: Path, time_scale: float, domain: Optional[int],
         try:
             job = Job(work, time_scale, launcher, rec,
                       lambda s: ex.spin_once(timeout_sec=s),
-                      scene_file or share_file('roboturb_description', 'config/scene.yaml'))
+                      scene_file or share_file('roboturb_description', config.scene),
+                      config=config)
             for name, stage in STAGES:
-                if stage is stage_contact and not contact:
+                if stage is stage_contact and not (contact and config.contact):
                     continue
                 ts = time.monotonic()
                 stage(job)
@@ -242,9 +270,13 @@ def main(argv=None) -> int:
     ap.add_argument('--scene', default=None, help='scene file (default: the installed one)')
     ap.add_argument('--no-contact', action='store_true',
                     help='skip the passes in contact with the blade (about 40 s)')
+    ap.add_argument('--config', choices=sorted(CONFIGS), default='channel',
+                    help="'channel' (the default turbine channel) or 'chapter7' (the thesis's "
+                         'experiment of §7.2-7.3)')
     a = ap.parse_args(argv)
     try:
-        run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact)
+        run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact,
+            CONFIGS[a.config])
     except JobFailed as e:
         print(f'[main_job] FAILED: {e}', file=sys.stderr, flush=True)
         return 1

@@ -63,11 +63,12 @@ def write_report(job) -> dict:
     mode = coll['mode']
     rows = plan[plan['layer'] == 1]
     switch = np.flatnonzero(np.diff(mode) > 0) + 1
-    figures.write_all(work, plan, free, coll, tool, ik)
     contour_coll = read_csv(work / 'ik_collision' / f'layer_{LAYER_CONTOUR}.csv')
+    figures.write_all(work, plan, free, coll, tool, ik, contour, contour_coll)
     abrupt = read_csv(work / 'ik_collision_abrupt' / 'layer_1.csv')
+    smooth = job.config.activation_band != 0.0          # the executed solution's activation
     jumps = {name: activation_jump(_solution(sol), _solution(free))
-             for name, sol in (('abrupt', abrupt), ('smooth', coll))}
+             for name, sol in (('abrupt', abrupt), ('smooth', coll)) if smooth or sol is abrupt}
     figures.activation(work, free, abrupt, coll, ik.settings.activation_band)
     D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
@@ -94,11 +95,18 @@ def write_report(job) -> dict:
         'activation_jump': {**jumps, 'unit': 'rad/s (m/s for joint 1): the largest change of '
                             'a joint velocity across a collision activation of layer 1, less '
                             "the free solution's there",
-                            'activation_band_m': ik.settings.activation_band},
+                            'activation_band_m': (ik.settings.activation_band if smooth
+                                                  else 0.0)},
         'collision_share_pct': {'layer_1': float(100 * np.mean(mode == MODE_COLLISION)),
                                 'contour': float(100 * np.mean(contour_coll['mode']
                                                                == MODE_COLLISION))},
+        'config': job.config.name,
         'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
+        # the rail (joint 1) just before and after the first activation: the thesis's reversal
+        'rail_velocity_at_activation_m_s': ([float(coll['qd_1'][switch[0] - 2]),
+                                             float(coll['qd_1'][switch[0] + 2])]
+                                            if switch.size and 2 <= switch[0] < len(mode) - 2
+                                            else None),
         'collision_points': int((mode == MODE_COLLISION).sum()),
         'max_tool_tracking_error_m': float(dev.max()),
         'executed_samples': int(len(tool)),
@@ -125,7 +133,9 @@ def print_table(s: dict) -> None:
             *[(f'collision control, {k} (% of points)', f'{v:.1f}')
               for k, v in s['collision_share_pct'].items()],
             ('velocity jump at activation, abrupt / smooth',
-             f'{s["activation_jump"]["abrupt"]:.4f} / {s["activation_jump"]["smooth"]:.4f}'),
+             f'{s["activation_jump"]["abrupt"]:.4f} / '
+             + (f'{s["activation_jump"]["smooth"]:.4f}' if 'smooth' in s['activation_jump']
+                else 'n/a (abrupt configuration)')),
             ('max tool tracking error (m)', f'{s["max_tool_tracking_error_m"]:.2e}'),
             ('executed samples', s['executed_samples']),
             ('joint 2 change with plane (rad)', f'{s["joint_2_max_change_with_plane_rad"]:.2e}'),
