@@ -333,42 +333,13 @@ class RoboturbIK:
         Raises IKError (layer, point, reason) when a pose is unreachable, N_s is singular, the
         closure iteration hits its cap or a joint leaves its limits.
         """
-        targets = np.asarray(targets, dtype=float)
-        t = np.asarray(t, dtype=float)
+        targets, t, q7 = self._checked_inputs(targets, t, q_init, layer)
         n = len(targets)
-        if targets.shape != (n, 4, 4) or t.shape != (n,) or n < 2:
-            raise IKError(f'need at least 2 poses (N, 4, 4) with N times, got {targets.shape} '
-                          f'and {t.shape}', layer=layer)
-        bad = np.flatnonzero(~np.isfinite(targets).all(axis=(1, 2)))
-        if bad.size:
-            raise IKError('target pose is not finite', int(bad[0]), layer)
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        if bad.size:
-            raise IKError('times not strictly increasing', int(bad[0]) + 1, layer)
-        self._check_reach(targets, layer)
-        q7 = np.asarray(q_init, dtype=float).copy()
-        if q7.shape != (7,) or not np.all(np.isfinite(q7)):
-            raise IKError(f'initial configuration must be 7 finite values, got {q7.tolist()}',
-                          layer=layer)
         st = _State(targets[0])
-        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, self.tool_pose(q7))
-        self._set_mode(st, MODE_FREE, q7, None)
-        st.rail_offset = self._rail_gap(st, 0.0)
+        goals = _close_3p3r_batch(st.T_tb, targets)
         warnings: list[str] = []
         switches: list[tuple[int, str]] = []
-        goals = _close_3p3r_batch(st.T_tb, targets)
-        steps = self._approach_steps(self.tool_pose(q7), targets[0])
-        start = st.q[Q_TRAJ].copy()
-        delta0 = _wrap_delta(goals[0] - start)
-        for k in range(1, steps + 1):
-            self._advance(st, start + delta0 * k / steps, None, layer, switches)
-        if self.walls:
-            D = self.distances(st.B)
-            if D.min() < self.settings.distmin - 1e-9:
-                pair = np.unravel_index(int(np.argmin(D)), D.shape)
-                raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m at the path start, '
-                              f'closer than Distmin ({self.settings.distmin} m)', 0, layer)
-        switches.clear()
+        self._approach(st, q7, targets[0], goals[0], layer, switches)
         rec_q = np.empty((n, 7))
         rec_cp, rec_cr = np.empty(n), np.empty(n)
         rec_mode = np.empty(n, dtype=np.uint8)
@@ -407,6 +378,49 @@ class RoboturbIK:
                         closure_rot=rec_cr, cond=cond, mode=rec_mode, elbow_distance=rec_d,
                         iterations=rec_it, switches=switches, warnings=warnings,
                         step_ns=rec_ns, distances=rec_D, active=rec_pair)
+
+    def _checked_inputs(self, targets, t, q_init, layer
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(targets (N, 4, 4), t (N,), q7 (7,)) as arrays, or IKError naming what is wrong."""
+        targets = np.asarray(targets, dtype=float)
+        t = np.asarray(t, dtype=float)
+        n = len(targets)
+        if targets.shape != (n, 4, 4) or t.shape != (n,) or n < 2:
+            raise IKError(f'need at least 2 poses (N, 4, 4) with N times, got {targets.shape} '
+                          f'and {t.shape}', layer=layer)
+        bad = np.flatnonzero(~np.isfinite(targets).all(axis=(1, 2)))
+        if bad.size:
+            raise IKError('target pose is not finite', int(bad[0]), layer)
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            raise IKError('times not strictly increasing', int(bad[0]) + 1, layer)
+        self._check_reach(targets, layer)
+        q7 = np.asarray(q_init, dtype=float).copy()
+        if q7.shape != (7,) or not np.all(np.isfinite(q7)):
+            raise IKError(f'initial configuration must be 7 finite values, got {q7.tolist()}',
+                          layer=layer)
+        return targets, t, q7
+
+    def _approach(self, st: '_State', q7: np.ndarray, T_first: np.ndarray,
+                  goal_first: np.ndarray, layer, switches) -> None:
+        """From q7 to the path's first pose in small steps (not recorded); the start must keep
+        every monitored point at Distmin from every wall.
+        """
+        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, self.tool_pose(q7))
+        self._set_mode(st, MODE_FREE, q7, None)
+        st.rail_offset = self._rail_gap(st, 0.0)
+        steps = self._approach_steps(self.tool_pose(q7), T_first)
+        start = st.q[Q_TRAJ].copy()
+        delta0 = _wrap_delta(goal_first - start)
+        for k in range(1, steps + 1):
+            self._advance(st, start + delta0 * k / steps, None, layer, switches)
+        if self.walls:
+            D = self.distances(st.B)
+            if D.min() < self.settings.distmin - 1e-9:
+                pair = np.unravel_index(int(np.argmin(D)), D.shape)
+                raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m at the path start, '
+                              f'closer than Distmin ({self.settings.distmin} m)', 0, layer)
+        switches.clear()
 
     def _advance(self, st: '_State', goal: np.ndarray, i, layer, switches
                  ) -> tuple[int, float, float]:
@@ -487,15 +501,7 @@ class RoboturbIK:
                 st.restore(trial)
                 hold = None
         if D_free is not None and hold is None:
-            st.last_d_free = None
-            if st.kind != MODE_FREE:
-                switches.append((i, 'free'))
-                st.kind = MODE_FREE
-                st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
-                st.prim, st.sec = self._PRIM[MODE_FREE], self._SEC[MODE_FREE]
-            st.q, st.trial_q = st.trial_q, st.q
-            st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
-            st.B, st.trial_B = st.trial_B, st.B
+            self._keep_free_step(st, i, switches)
             return it, pos, rot
         if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
@@ -506,19 +512,42 @@ class RoboturbIK:
                 rate = abs(d_free - st.last_d_free)
                 st.skip_free = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
             st.last_d_free = d_free
-        saved = (st.q.copy(), st.B.copy(), st.Ns.copy(), st.kind,
-                 getattr(st, 'pair', (0, 0)))
+        saved = (st.q.copy(), st.B.copy(), st.Ns.copy())
+        it, pos, rot = self._activate_and_hold(st, dtraj, D_free, hold, i, layer, switches)
+        D = self.distances(st.B)
+        D[st.pair] = np.inf
+        if D.min() >= s.distmin - 1e-9:
+            return it, pos, rot
+        return self._hold_other(st, dtraj, D, saved, i, layer, switches)
+
+    def _keep_free_step(self, st: '_State', i, switches) -> None:
+        """The free trial becomes the state (circuit 2 back to the carriage chain)."""
+        st.last_d_free = None
+        if st.kind != MODE_FREE:
+            switches.append((i, 'free'))
+            st.kind = MODE_FREE
+            st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
+            st.prim, st.sec = self._PRIM[MODE_FREE], self._SEC[MODE_FREE]
+        st.q, st.trial_q = st.trial_q, st.q
+        st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
+        st.B, st.trial_B = st.trial_B, st.B
+
+    def _activate_and_hold(self, st: '_State', dtraj: np.ndarray, D_free: Optional[np.ndarray],
+                           hold, i, layer, switches) -> tuple[int, float, float]:
+        """Out of free mode onto ``hold``'s collision chain if needed, then one held step."""
         if st.kind == MODE_FREE:
             self._activate(st, hold, D_free, i, layer)
             switches.append((i, 'collision'))
             st.skip_free, st.last_d_free = 0, None
         st.target = self._target(D_free[st.pair] if D_free is not None else None)
-        it, pos, rot = self._hold(st, dtraj, i, layer)
-        D = self.distances(st.B)
-        D[st.pair] = np.inf
-        if D.min() >= s.distmin - 1e-9:
-            return it, pos, rot
-        # another pair is inside Distmin now: let it be the held one, if that keeps the first
+        return self._hold(st, dtraj, i, layer)
+
+    def _hold_other(self, st: '_State', dtraj: np.ndarray, D: np.ndarray, saved: tuple, i,
+                    layer, switches) -> tuple[int, float, float]:
+        """Another pair is inside Distmin after the held step (distances D, the held pair at
+        inf): the step again from ``saved`` holding that one, if that keeps the first.
+        """
+        s = self.settings
         first = st.pair
         other = np.unravel_index(int(np.argmin(D)), D.shape)
         other = (int(other[0]), int(other[1]))
@@ -540,12 +569,7 @@ class RoboturbIK:
     def _hold_in_band(self, st: '_State', dtraj: np.ndarray, D_free: np.ndarray,
                       hold: tuple[int, int], i, layer, switches) -> tuple[int, float, float]:
         """The smooth hold of ``hold`` while the free step is still outside Distmin."""
-        if st.kind == MODE_FREE:
-            self._activate(st, hold, D_free, i, layer)
-            switches.append((i, 'collision'))
-            st.skip_free, st.last_d_free = 0, None
-        st.target = self._target(D_free[st.pair])
-        it, pos, rot = self._hold(st, dtraj, i, layer)
+        it, pos, rot = self._activate_and_hold(st, dtraj, D_free, hold, i, layer, switches)
         D = self.distances(st.B)
         if D.min() < self.settings.distmin - 1e-9:
             raise IKError('another pair inside Distmin', i, layer)
