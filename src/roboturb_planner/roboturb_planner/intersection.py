@@ -89,10 +89,13 @@ def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.n
         return np.zeros(0, int), np.zeros(0, int)
     ra = 0.5 * np.linalg.norm(ha - la, axis=1).max()
     rb = 0.5 * np.linalg.norm(hb - lb, axis=1).max()
-    tb = cKDTree(0.5 * (lb + hb))
-    cand = tb.query_ball_point(0.5 * (la + ha), ra + rb)
-    ia = np.repeat(np.arange(len(la)), [len(c) for c in cand])
-    ib = np.fromiter((j for c in cand for j in c), dtype=int, count=len(ia))
+    # all close pairs in one call (query_ball_point per point stalled the node's other
+    # threads for ~100 ms: it takes and drops the interpreter lock per query point)
+    close = cKDTree(0.5 * (la + ha)).sparse_distance_matrix(
+        cKDTree(0.5 * (lb + hb)), ra + rb, output_type='ndarray')
+    order = np.lexsort((close['j'], close['i']))
+    ia = close['i'][order].astype(int)
+    ib = close['j'][order].astype(int)
     ok = _overlap(la[ia], ha[ia], lb[ib], hb[ib])
     return ia[ok], ib[ok]
 

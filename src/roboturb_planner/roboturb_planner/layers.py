@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.path import Path as MplPath
 
 from .bezier import BezierNetwork
 from .intersection import Intersection, Loop, intersect
+from .polygon_kernel import add_crossing_parity
 
 
 @dataclass
@@ -39,24 +39,17 @@ class Layer:
         return self.boundary.loops
 
 
-INSIDE_WORK = 2_000_000     # point-vertex tests per contains_points call (~10 ms)
-
-
 def inside(loops: list[Loop], uv: np.ndarray) -> np.ndarray:
-    """Points of the (u, v) plane inside the boundary (even-odd over the loops)."""
-    uv = np.asarray(uv, dtype=float)
-    count = np.zeros(len(uv), dtype=int)
+    """Points of the (u, v) plane inside the boundary (even-odd over the loops).
+
+    uv: (n, 2); returns (n,) bool. The compiled test releases the interpreter lock, so the
+    node's parameter services answer while a plan is computed.
+    """
+    uv = np.ascontiguousarray(uv, dtype=float).reshape(-1, 2)
+    count = np.zeros(len(uv), dtype=np.int64)
     for lp in loops:
         poly = lp.poly_uv if lp.poly_uv is not None else lp.uv
-        lo, hi = poly.min(axis=0), poly.max(axis=0)
-        near = np.flatnonzero(np.all((uv >= lo) & (uv <= hi), axis=1))
-        path = MplPath(poly)
-        # in chunks: matplotlib holds the interpreter lock for a whole call, and the node's
-        # parameter services must answer while a plan is computed
-        chunk = max(1, INSIDE_WORK // max(len(poly), 1))
-        for k in range(0, near.size, chunk):
-            part = near[k:k + chunk]
-            count[part] += path.contains_points(uv[part])
+        add_crossing_parity(np.ascontiguousarray(poly, dtype=float), uv, count)
     return count % 2 == 1
 
 
