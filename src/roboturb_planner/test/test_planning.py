@@ -169,3 +169,25 @@ def test_small_folded_and_bad_parameters_are_rejected():
         plan_weld(_plane(), WeldParameters(dc=-0.006))
     with pytest.raises(PlanError, match='eps must be finite, got nan'):
         plan_weld(_plane(), WeldParameters(eps=float('nan')))
+
+
+def test_crossing_number_matches_analytic_regions():
+    """The compiled even-odd test against shapes whose inside is known in closed form: a
+    disc (polygon of 720 vertices, points kept 1e-4 away from the circle, where the chords
+    deviate by at most R (1 - cos(pi/720)) = 9.5e-7), an L-shaped non-convex polygon, and a
+    ring of two loops (even-odd: the hole is outside)."""
+    from roboturb_planner.intersection import Loop
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1.2, 1.2, (20000, 2))
+    a = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    disc = np.column_stack([np.cos(a), np.sin(a)])
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    keep = np.abs(r - 1) > 1e-4
+    got = inside([Loop(None, disc, None)], pts)
+    assert np.array_equal(got[keep], (r < 1)[keep])
+    ell = np.array([[0, 0], [1, 0], [1, 0.4], [0.4, 0.4], [0.4, 1], [0, 1], [0, 0]], float)
+    expect = ((pts >= 0) & (pts <= 1)).all(1) & ~((pts[:, 0] > 0.4) & (pts[:, 1] > 0.4))
+    assert np.array_equal(inside([Loop(None, ell, None)], pts), expect)
+    ring = inside([Loop(None, disc, None), Loop(None, 0.5 * disc, None)], pts)
+    keep &= np.abs(r - 0.5) > 1e-4
+    assert np.array_equal(ring[keep], ((r < 1) & (r > 0.5))[keep])
