@@ -11,7 +11,13 @@ import numpy as np
 
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model
-from roboturb_ik.roboturb import MODE_COLLISION, MODE_FREE, RoboturbIK, plane_for_bead
+from roboturb_ik.roboturb import (
+    MODE_COLLISION,
+    MODE_FREE,
+    RoboturbIK,
+    SolverSettings,
+    plane_for_bead,
+)
 from roboturb_ik.studies import fourbar_sweep, serpentine_poses
 
 
@@ -68,7 +74,16 @@ def main() -> None:
     print(f'Davies, channel (2 walls, 3 points): {stats(chan.step_ns[1:])}  layer '
           f'{min(runs) * 1e3:.0f} ms  closure {chan.max_closure:.1e}  held '
           f'{100 * np.mean(chan.active[:, 0] >= 0):.0f} % of points; median per waypoint '
-          f'{ratio:.2f}x free mode')
+          f'{ratio:.2f}x free mode; whole layer with the look-ahead pass of smooth '
+          f'activation {min(runs) / best:.2f}x free mode')
+    abik = RoboturbIK(scene=scene, settings=SolverSettings(smooth_activation=False))
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        abik.solve(poses, t, free.q[0])
+        runs.append(time.perf_counter() - t0)
+    print(f'  same channel, abrupt switch (no look-ahead): layer {min(runs) * 1e3:.0f} ms, '
+          f'{min(runs) / best:.2f}x free mode')
     for method in ('pinv', 'dls'):
         base = ClassicIK(ik, method)
         t0 = time.perf_counter()

@@ -232,6 +232,12 @@ def _check_channel(out, s):
             assert w.distance(P).min() >= scene.distmin - 1e-6, (layer, w.name)
         assert sol['closure_pos'].max() <= 1e-9 and sol['closure_rot'].max() <= 1e-9
     assert s['collision_share_pct']['layer_1'] >= 20.0, s['collision_share_pct']
+    # smooth activation: the jump at activation a quarter of the abrupt switch's at most, on
+    # the same layer, in the report (and the raw change across the switch likewise)
+    j = s['activation_jump']
+    assert j['abrupt'] > 0.1 and j['smooth'] <= 0.25 * j['abrupt'], j
+    raw = j['raw_less_free_solution']
+    assert raw['smooth'] <= 0.25 * raw['abrupt'], raw
 
 
 def _check_contact(out, c):

@@ -126,3 +126,30 @@ def test_a_side_wall_from_bead_7_has_no_posture_where_the_ik_stops():
     best = [_best_distance_on_the_self_motion(RoboturbIK(), poses[j], free.q[j], wall)
             for j in (k, k + 1)]
     assert min(best) < 0.03, best
+
+
+def test_smooth_activation_quarters_the_jump_on_the_main_jobs_layer_1():
+    """The default channel scene, layer 1 of the default plan (the main job's path), with the
+    thesis's abrupt switch and with smooth activation: the joint-velocity jump at activation
+    (what the collision chain adds on the step into its first point, against the free-mode
+    trial from the same posture) falls to at most a quarter (measured 0.431 -> 0.035 rad/s),
+    and so does the raw change of joint velocity across the switch less the free solution's
+    (0.427 -> 0.039 rad/s); both keep the guarantees by FK and hold a point at a wall over
+    20 % of the layer or more."""
+    from roboturb_description.scene import load_scene
+    from roboturb_ik.roboturb import SolverSettings, activation_jump, switch_velocity_change
+    rows, poses = layer_1()
+    free = RoboturbIK().solve(poses, rows['t'], Q0, layer=1)
+    jump, raw = {}, {}
+    for smooth in (False, True):
+        ik = RoboturbIK(scene=load_scene(), settings=SolverSettings(smooth_activation=smooth))
+        r = ik.solve(poses, rows['t'], Q0, layer=1)
+        _check_guarantees(ik, r, poses)
+        assert not r.warnings
+        jump[smooth] = activation_jump(r.t, r.q, r.q_free_step, r.active)
+        held = r.active[:, 0] >= 0
+        on = list(np.flatnonzero(~held[:-1] & held[1:]) + 1)
+        raw[smooth] = switch_velocity_change(r.t, r.q, on, free.t, free.q)
+        assert held.mean() >= 0.2
+    assert jump[False] > 0.1 and jump[True] <= 0.25 * jump[False], jump
+    assert raw[True] <= 0.25 * raw[False], raw

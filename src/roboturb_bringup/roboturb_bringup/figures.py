@@ -6,6 +6,7 @@ boundaries (Figs. 2.17-2.23), layer-1 joint trajectories with and without collis
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import matplotlib
 
@@ -199,27 +200,41 @@ def contact_figures(out: Path, runs) -> None:
         _save(fig, out / name)
 
 
-def activation(out: Path, free: dict, abrupt: dict, smooth: dict, band: float) -> None:
-    """Joint velocities around layer 1's first collision activation of the abrupt switch, with
-    the abrupt switch and with smooth activation (issue: collision avoidance, §8.3).
+def activation(out: Path, free: dict, abrupt: dict, smooth: dict, k: Optional[int]) -> None:
+    """Joint velocities around layer 1's point ``k`` (the abrupt switch's largest jump at an
+    activation) without collision control, with the abrupt switch and with smooth activation;
+    the elbow's distance to its nearest wall; and the rail velocity the collision chain adds
+    (the step less the free-mode trial from the same posture: the arm's one redundant motion)
+    (issue: collision avoidance, §8.3).
     """
-    on = np.flatnonzero(np.diff(abrupt['mode']) > 0) + 1
-    if not len(on):
+    if k is None:
         return
-    k = int(on[0])
-    window = slice(max(k - 60, 0), k + 60)
-    fig, axs = plt.subplots(2, 4, figsize=(16, 6), sharex=True)
+    window = slice(max(k - 60, 1), k + 60)
+    labels = ((free, 'without collision control'), (abrupt, 'abrupt switch'),
+              (smooth, 'smooth activation'))
+    fig, axs = plt.subplots(3, 3, figsize=(15, 9), sharex=True)
     for j, ax in enumerate(axs.ravel()[:7]):
-        for sol, label in ((free, 'without collision control'), (abrupt, 'abrupt switch'),
-                           (smooth, f'smooth activation ({band * 1e3:g} mm band)')):
+        for sol, label in labels:
             t = sol['t'][window]
             qd = np.gradient(sol[f'q_{j + 1}'][window], t)
             ax.plot(t, qd, lw=1, label=label)
-        ax.axvline(abrupt['t'][k], color='k', lw=0.6, ls=':')
         ax.set_title(f'joint {j + 1} velocity', fontsize=9)
+    ax = axs.ravel()[7]
+    for sol, label in labels:
+        ax.plot(sol['t'][window], sol['elbow_distance'][window] * 1e3, lw=1, label=label)
+    ax.set_title('elbow to its nearest wall, mm', fontsize=9)
+    ax = axs.ravel()[8]
+    ax.plot([], [])                      # keep the colours of the other panels
+    for sol, label in labels[1:]:
+        t = sol['t']
+        added = (sol['q_1'][1:] - sol['q_free_step_1'][1:]) / np.diff(t)
+        ax.plot(t[1:][window], added[window.start - 1:window.stop - 1], lw=1,
+                label=label)
+    ax.set_title('rail velocity the collision chain adds, m/s', fontsize=9)
+    for ax in axs.ravel():
+        ax.axvline(abrupt['t'][k], color='k', lw=0.6, ls=':')
     axs[0, 0].legend(fontsize=7)
-    axs.ravel()[7].axis('off')
-    fig.suptitle('Layer 1: joint velocities at the first activation of collision control '
-                 '(dotted: the abrupt switch)')
+    fig.suptitle('Layer 1: where the abrupt switch jumps most at an activation of collision '
+                 'control (dotted)')
     fig.tight_layout()
     _save(fig, out / 'activation.png')

@@ -50,7 +50,7 @@ class JobConfig:
     name: str
     planner: tuple = ()                  # '-p name:=value' overrides of the planner
     scene: str = 'config/scene.yaml'     # in share/roboturb_description
-    activation_band: Optional[float] = None   # None: the solver's default (smooth)
+    smooth_activation: bool = True       # False: the thesis's abrupt switch only
     contact: bool = True
 
 
@@ -61,7 +61,7 @@ CONFIGS = {
     # the thesis's abrupt switch into collision mode
     'chapter7': JobConfig('chapter7', ('dc:=0.02', 'path_direction:=v', 'contour_speed:=0.02',
                                        'weld_speed:=0.025'),
-                          'config/scene_chapter7.yaml', 0.0, False),
+                          'config/scene_chapter7.yaml', False, False),
 }
 
 
@@ -137,14 +137,12 @@ def stage_ik_scene(job: Job) -> None:
     collision mode (``ik_collision_abrupt``, for comparison), then with smooth activation (the
     solution the driver executes).
     """
-    from roboturb_ik.roboturb import SolverSettings
     rec = job.recorder
     progress(40, f'IK in the scene {job.scene_file}')
-    band = job.config.activation_band
-    for folder, band in (('ik_collision_abrupt', 0.0),
-                         ('ik_collision', SolverSettings().activation_band if band is None
-                          else band)):
-        bad = rec.set_parameters('ik', {'scene_file': job.scene_file, 'activation_band': band,
+    for folder, smooth in (('ik_collision_abrupt', False),
+                           ('ik_collision', job.config.smooth_activation)):
+        bad = rec.set_parameters('ik', {'scene_file': job.scene_file,
+                                        'smooth_activation': smooth,
                                         'output_dir': str(job.work / folder)}, job.spin_until)
         if bad:
             raise JobFailed(f'ik rejected the parameters: {bad}')

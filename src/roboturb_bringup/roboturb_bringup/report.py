@@ -12,7 +12,14 @@ from scipy.spatial import cKDTree
 
 from roboturb_description.scene import load_scene
 from roboturb_ik.joint_files import read_csv, write_csv
-from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK, activation_jump
+from roboturb_ik.roboturb import (
+    MODE_COLLISION,
+    RoboturbIK,
+    activation_jump,
+    activation_jumps,
+    engaged_velocity_change,
+    switch_velocity_change,
+)
 from roboturb_msgs_py.layout import LAYER_CONTOUR
 
 from . import figures
@@ -31,10 +38,29 @@ def planned_polyline(plan: np.ndarray, layer: int, per_segment: int = 20) -> np.
 
 
 def _solution(sol: dict) -> SimpleNamespace:
-    """A layer CSV as the fields :func:`activation_jump` reads (t, q, switches)."""
-    q = np.column_stack([sol[f'q_{k}'] for k in range(1, 8)])
-    on = np.flatnonzero(np.diff(sol['mode']) > 0) + 1
-    return SimpleNamespace(t=sol['t'], q=q, switches=[(int(k), 'collision') for k in on])
+    """A layer CSV as arrays: t, q (N, 7), q_free_step (N, 7), active (N, 2), the activations."""
+    def cols(name, n):
+        return np.column_stack([sol[f'{name}_{k}'] for k in range(1, n + 1)])
+    active = cols('active', 2)
+    held = active[:, 0] >= 0
+    return SimpleNamespace(t=sol['t'], q=cols('q', 7), q_free_step=cols('q_free_step', 7),
+                           active=active, on=list(np.flatnonzero(~held[:-1] & held[1:]) + 1))
+
+
+def activation_figures(free: dict, sols: dict) -> dict:
+    """The velocity jumps of collision control on layer 1 for the solutions ``sols`` (name ->
+    layer CSV): at activation (the criterion), while engaged, and the raw change across the
+    switch less the free solution's (rad/s; m/s for the rail).
+    """
+    f = _solution(free)
+    out: dict = {'at_activation': {}, 'while_engaged': {}, 'raw_less_free_solution': {}}
+    for name, sol in sols.items():
+        r = _solution(sol)
+        args = (r.t, r.q, r.q_free_step, r.active)
+        out['at_activation'][name] = activation_jump(*args)
+        out['while_engaged'][name] = engaged_velocity_change(*args)
+        out['raw_less_free_solution'][name] = switch_velocity_change(r.t, r.q, r.on, f.t, f.q)
+    return out
 
 
 def _check(summary: dict) -> None:
@@ -66,10 +92,12 @@ def write_report(job) -> dict:
     contour_coll = read_csv(work / 'ik_collision' / f'layer_{LAYER_CONTOUR}.csv')
     figures.write_all(work, plan, free, coll, tool, ik, contour, contour_coll)
     abrupt = read_csv(work / 'ik_collision_abrupt' / 'layer_1.csv')
-    smooth = job.config.activation_band != 0.0          # the executed solution's activation
-    jumps = {name: activation_jump(_solution(sol), _solution(free))
-             for name, sol in (('abrupt', abrupt), ('smooth', coll)) if smooth or sol is abrupt}
-    figures.activation(work, free, abrupt, coll, ik.settings.activation_band)
+    smooth = job.config.smooth_activation              # the executed solution's activation
+    jumps = activation_figures(free, {'abrupt': abrupt, **({'smooth': coll} if smooth else {})})
+    a = _solution(abrupt)
+    worst = max(activation_jumps(a.t, a.q, a.q_free_step, a.active), key=lambda kj: kj[1],
+                default=(None, 0.0))[0]
+    figures.activation(work, free, abrupt, coll, worst)
     D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
     summary = {
@@ -92,11 +120,22 @@ def write_report(job) -> dict:
                                           for j, w in enumerate(ik.walls)}
                                    for k, p in enumerate(ik.points)}
                             for path, d in D.items()},
-        'activation_jump': {**jumps, 'unit': 'rad/s (m/s for joint 1): the largest change of '
-                            'a joint velocity across a collision activation of layer 1, less '
-                            "the free solution's there",
-                            'activation_band_m': (ik.settings.activation_band if smooth
-                                                  else 0.0)},
+        'activation_jump': {**jumps['at_activation'],
+                            'unit': 'rad/s (m/s for joint 1): at each collision activation of '
+                            'layer 1, the joint velocity the collision chain adds on the step '
+                            'into its first point (the step less the free-mode trial from the '
+                            'same posture); the largest',
+                            'while_engaged': jumps['while_engaged'],
+                            'while_engaged_note': 'the largest change per point of that '
+                            'velocity while collision control stays on: holding a point at a '
+                            'wall it cancels what the path asks, so it follows the path (the '
+                            "beads' turn-arounds)",
+                            'raw_less_free_solution': jumps['raw_less_free_solution'],
+                            'raw_note': 'the largest change of a joint velocity across an '
+                            "activation less the free solution's change there (a different "
+                            'posture once collision control has acted)',
+                            'smooth_activation': smooth,
+                            'activation_accel_m_s2': ik.settings.activation_accel},
         'collision_share_pct': {'layer_1': float(100 * np.mean(mode == MODE_COLLISION)),
                                 'contour': float(100 * np.mean(contour_coll['mode']
                                                                == MODE_COLLISION))},

@@ -24,8 +24,10 @@ ik:
     long_direction: [0.0, 1.0, 0.0]
     # joint values each layer starts from (m, rad) [-10 .. 10]
     initial_configuration: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
-    # smooth activation: the band above Distmin in which the collision chain blends in, m (0: the thesis's abrupt switch) [0 .. 0.1]
-    activation_band: 0.01
+    # smooth activation: the collision chain holds a point on a smooth schedule planned from a free-mode look-ahead (false: the thesis's abrupt switch)
+    smooth_activation: true
+    # smooth activation: the curvature of the schedule (about half the largest acceleration it adds to a point's distance from a wall), m/s^2 [0.001 .. 100]
+    activation_accel: 0.05
     # the torch tip targets moved this far along the torch axis into the surface (a tool pressed on it in position control), m [-0.01 .. 0.01]
     press_depth: 0.0
     # send each new solution to the driver (default: only on ~/execute)

@@ -113,9 +113,14 @@ class IKSettings:
     initial_configuration: tuple = param(tuple(initial_configuration(roboturb_model())),
                                          'joint values each layer starts from (m, rad)',
                                          -10.0, 10.0, 7)
-    activation_band: float = param(_DEFAULTS.activation_band, 'smooth activation: the band '
-                                   'above Distmin in which the collision chain blends in, m '
-                                   '(0: the thesis\'s abrupt switch)', 0.0, 0.1)
+    smooth_activation: bool = param(_DEFAULTS.smooth_activation, 'smooth activation: the '
+                                    'collision chain holds a point on a smooth schedule planned '
+                                    'from a free-mode look-ahead (false: the thesis\'s abrupt '
+                                    'switch)')
+    activation_accel: float = param(_DEFAULTS.activation_accel, 'smooth activation: the '
+                                    'curvature of the schedule (about half the largest '
+                                    'acceleration it adds to a point\'s distance from a wall), '
+                                    'm/s^2', 1e-3, 100.0)
     press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
                                'into the surface (a tool pressed on it in position control), m',
                                -0.01, 0.01)
@@ -126,7 +131,7 @@ class IKSettings:
         settings = SolverSettings(
             closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
             long_direction=np.array(self.long_direction), cond_max=self.cond_max,
-            activation_band=self.activation_band)
+            smooth_activation=self.smooth_activation, activation_accel=self.activation_accel)
         scene = load_scene(self.scene_file) if self.scene_file else None
         return RoboturbIK(settings=settings, scene=scene)
 

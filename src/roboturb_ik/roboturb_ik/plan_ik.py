@@ -78,6 +78,10 @@ def solve_layers(ik: RoboturbIK, plan: np.ndarray, layers: Sequence[int],
     return out
 
 
+def _or_nan(a: Optional[np.ndarray], shape: tuple) -> np.ndarray:
+    return np.full(shape, np.nan) if a is None else a
+
+
 def write_layer_files(folder: Path, sol: LayerSolution, stem: Optional[str] = None,
                       counts_per_unit: Optional[Sequence[float]] = None) -> list[Path]:
     """The Roboturb .dat triple (SI, and encoder counts when given) and a CSV with a header."""
@@ -89,5 +93,7 @@ def write_layer_files(folder: Path, sol: LayerSolution, stem: Optional[str] = No
     csv = Path(folder) / f'{stem}.csv'
     write_csv(csv, {'t': r.t, 'q': r.q, 'qd': r.qd, 'qdd': r.qdd, 'closure_pos': r.closure_pos,
                     'closure_rot': r.closure_rot, 'cond': r.cond, 'mode': r.mode,
-                    'elbow_distance': r.elbow_distance, 'iterations': r.iterations})
+                    'elbow_distance': r.elbow_distance, 'iterations': r.iterations,
+                    'active': _or_nan(r.active, (len(r.t), 2)),
+                    'q_free_step': _or_nan(r.q_free_step, r.q.shape)})
     return paths + [csv]

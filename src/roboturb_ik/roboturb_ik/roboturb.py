@@ -22,6 +22,7 @@ until every circuit is closed (Algorithm 2).
 from __future__ import annotations
 
 import math
+import operator
 import time
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
@@ -86,10 +87,15 @@ class SolverSettings:
     # out of collision the rail follows the tool (eq. 7.1) and, after collision control moved
     # it, returns to the tool's offset at the path start by this fraction per point
     rail_return: float = 0.05
-    # smooth activation (§8.3's remedy): within this band above Distmin the collision chain
-    # holds the point at distmin + band exp((d_free - distmin) / band - 1) (C1 in the free
-    # distance d_free: joint velocities stay continuous); 0: the thesis's abrupt switch
-    activation_band: float = 0.01
+    # smooth activation (§8.3's remedy; False: the thesis's abrupt switch). The path is known
+    # before it is welded, so the activation looks ahead: a free-mode pass gives each (point,
+    # wall) pair's free distance d and the push it needs, R = max(0, Distmin - d); a smooth
+    # cover W >= R (activation_schedule: its second derivative within about
+    # 2 activation_accel) starts before R does, and the collision chain holds the pair at
+    # d + W, so its contribution grows and fades without a jump. Distmin is held as the
+    # abrupt switch does wherever the solution still reaches it.
+    smooth_activation: bool = True
+    activation_accel: float = 0.05  # m/s^2
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)
@@ -98,8 +104,8 @@ class SolverSettings:
         self.long_direction = d / np.linalg.norm(d)
         if not (np.isfinite(self.distmin) and self.distmin > 0):
             raise ValueError(f'distmin must be positive, got {self.distmin}')
-        if not (np.isfinite(self.activation_band) and self.activation_band >= 0):
-            raise ValueError(f'activation_band must be >= 0, got {self.activation_band}')
+        if not (np.isfinite(self.activation_accel) and self.activation_accel > 0):
+            raise ValueError(f'activation_accel must be positive, got {self.activation_accel}')
         if not (np.isfinite(self.cond_max) and self.cond_max > 1):
             raise ValueError(f'cond_max must be > 1, got {self.cond_max}')
 
@@ -126,6 +132,13 @@ class IKResult:
     step_ns: np.ndarray            # wall time of each point's solve (ns; 0 for the first)
     distances: Optional[np.ndarray] = None   # (N, P, W) monitored point to wall, m
     active: Optional[np.ndarray] = None      # (N, 2) (point, wall) held in collision mode; -1
+    # (N,) in collision mode, the held pair's distance after the free-mode trial of the step
+    # into the point (Fig. 7.7): what the collision chain changed is the distance less this;
+    # NaN elsewhere (free mode, skipped trials, sub-steps)
+    free_distance: Optional[np.ndarray] = None
+    # (N, 7) the joints the free-mode trial of the step into each point reached (Fig. 7.7),
+    # where one was made: q less this is what the collision chain added; NaN elsewhere
+    q_free_step: Optional[np.ndarray] = None
 
     @property
     def max_closure(self) -> float:
@@ -212,8 +225,24 @@ class RoboturbIK:
 
     def distances(self, B: np.ndarray) -> np.ndarray:
         """Signed distances (P, W) of every monitored point to every wall, body poses B."""
-        P = np.array([B[b][:3, :3] @ T[:3, 3] + B[b][:3, 3] for _, b, T in self.points])
-        return np.array([w.distance(P) for w in self.walls]).T.reshape(len(P), len(self.walls))
+        body, xyz, normals, offsets = self._geometry()
+        out = np.empty((len(body), len(offsets)))
+        roboturb_kernel.point_wall_distances(B, body, xyz, normals, offsets, out)
+        return out
+
+    def _geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The points and walls as arrays: body indices (P,), offsets (P, 3), wall normals
+        (W, 3) and n . point (W,); rebuilt when the points or walls change.
+        """
+        key = (tuple(map(id, self.points)), tuple(map(id, self.walls)))
+        if getattr(self, '_geometry_key', None) != key:
+            self._geometry_key = key
+            self._geometry_arrays = (
+                np.array([b for _, b, _ in self.points], dtype=np.int64),
+                np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3),
+                np.array([w.normal for w in self.walls], dtype=float).reshape(-1, 3),
+                np.array([w.normal @ w.point for w in self.walls], dtype=float))
+        return self._geometry_arrays
 
     def self_motion(self, q7: np.ndarray, h: float = 1e-6) -> np.ndarray:
         """Velocities (P, 3) of the monitored points along the arm's self-motion (the null
@@ -340,6 +369,11 @@ class RoboturbIK:
         warnings: list[str] = []
         switches: list[tuple[int, str]] = []
         self._approach(st, q7, targets[0], goals[0], layer, switches)
+        smooth = bool(self.walls) and self.settings.smooth_activation
+        if smooth:
+            st.schedule = np.full((n, len(self.points), len(self.walls)), -np.inf)
+            st.d_free = np.full_like(st.schedule, np.inf)   # free distances known, m
+        snaps: list = [None] * n         # the state before each point's step (a rewind target)
         rec_q = np.empty((n, 7))
         rec_cp, rec_cr = np.empty(n), np.empty(n)
         rec_mode = np.empty(n, dtype=np.uint8)
@@ -347,15 +381,24 @@ class RoboturbIK:
         rec_D = np.full((n, len(self.points), len(self.walls)), np.nan)
         rec_pair = np.full((n, 2), -1, dtype=np.int16)
         rec_it = np.zeros(n, dtype=np.int32)
+        rec_dfree = np.full(n, np.nan)
+        rec_qfree = np.full((n, 7), np.nan)
         Ns_stack = np.empty((n, 12, 12))
         rec_ns = np.zeros(n, dtype=np.int64)
         pos = rot = 0.0
         clock = time.perf_counter_ns
-        for i in range(n):
+        i = 0
+        while i < n:
             if i > 0:
                 t0 = clock()
-                rec_it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
+                try:
+                    rec_it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
+                except _LookAhead:
+                    snaps[i] = st.snapshot
+                    i = self._schedule_episode(st, snaps, i, t, goals, layer, switches)
+                    continue
                 rec_ns[i] = clock() - t0
+                snaps[i] = st.snapshot
             rec_q[i] = st.q[Q_ROBOT]
             rec_cp[i], rec_cr[i] = pos, rot
             rec_mode[i] = st.kind
@@ -364,7 +407,14 @@ class RoboturbIK:
                 rec_d[i] = rec_D[i, 0].min()
                 if st.kind == MODE_COLLISION:
                     rec_pair[i] = st.pair
+                    if st.D_free is not None:
+                        rec_dfree[i] = st.D_free[st.pair]
+                if st.D_free is not None:
+                    rec_qfree[i] = st.q_free
+                if smooth and i >= st.scheduled_to and st.kind == MODE_FREE:
+                    st.d_free[i] = rec_D[i]
             Ns_stack[i] = st.Ns
+            i += 1
         self._check_limits(rec_q, layer)
         self._check_representation(st, warnings)
         cond = np.linalg.cond(Ns_stack)
@@ -377,7 +427,61 @@ class RoboturbIK:
         return IKResult(t=t.copy(), q=rec_q, qd=qd, qdd=qdd, closure_pos=rec_cp,
                         closure_rot=rec_cr, cond=cond, mode=rec_mode, elbow_distance=rec_d,
                         iterations=rec_it, switches=switches, warnings=warnings,
-                        step_ns=rec_ns, distances=rec_D, active=rec_pair)
+                        step_ns=rec_ns, distances=rec_D, active=rec_pair,
+                        free_distance=rec_dfree, q_free_step=rec_qfree)
+
+    def _schedule_episode(self, st: '_State', snaps: list, i: int, t: np.ndarray,
+                          goals: np.ndarray, layer, switches: list) -> int:
+        """Smooth activation at a point ``i`` whose free step goes inside Distmin: look ahead
+        in free mode from the state before it (walls ignored) until the push the pairs need,
+        R = max(0, Distmin - d), has been 0 for twice as long as its cover reaches; cover R
+        (known so far, the path's) by :func:`activation_schedule`; hold the pairs at d + W
+        where W > 0 (Distmin where that is less); rewind to the first point whose schedule
+        changed. Returns the point to go on from. Where the look-ahead fails, that point has
+        no schedule: Distmin is held as the abrupt switch holds it.
+        """
+        s = self.settings
+        la = _State(np.eye(4))
+        la.restore(snaps[i])
+        la.T_tb = st.T_tb
+        la.rail_offset, la.fixed = st.rail_offset, st.fixed
+        if la.kind != MODE_FREE:
+            self._set_mode(la, MODE_FREE, la.q[Q_ROBOT].copy(), la.B.copy())
+        la.use_walls = False
+        n = len(t)
+        last_push, reach = i, 0.0
+        k = i
+        try:
+            while k < n:
+                self._advance(la, goals[k], k, layer, [])
+                st.d_free[k] = self.distances(la.B)
+                push = float(np.max(s.distmin - st.d_free[k]))
+                if push > 0:
+                    last_push = k
+                    reach = max(reach, math.sqrt(2.0 * push / s.activation_accel))
+                elif t[k] - t[last_push] > 2.0 * reach:
+                    break
+                k += 1
+        except IKError:
+            st.scheduled_to = i + 1          # this point goes on with Distmin alone
+            st.restore(snaps[i])
+            return i
+        end = min(k + 1, n)
+        R = np.maximum(s.distmin - st.d_free[:end], 0.0)
+        for p in range(len(self.points)):
+            if self._fixed_point(st, p):
+                R[:, p, :] = 0.0             # cannot be held: Distmin and its error decide
+        W = activation_schedule(t[:end], R, s.activation_accel)
+        new = np.where(W > 0, st.d_free[:end] + W, -np.inf)
+        changed = np.flatnonzero(np.any(new != st.schedule[:end], axis=(1, 2)))
+        st.schedule[:end] = new
+        st.scheduled_to = end
+        first = max(min(int(changed[0]) if changed.size else i, i), 1)
+        scheduled_to = st.scheduled_to
+        st.restore(snaps[first])
+        st.scheduled_to = scheduled_to
+        switches[:] = [sw for sw in switches if sw[0] < first]
+        return first
 
     def _checked_inputs(self, targets, t, q_init, layer
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -455,9 +559,12 @@ class RoboturbIK:
             try:
                 total = 0
                 for k in range(1, parts + 1):
+                    st.frac = k / parts
                     it, pos, rot = self._advance_mode(st, origin + delta * k / parts, i, layer,
                                                       switches)
                     total += it
+                st.D_free = None          # no free trial of the whole step
+                st.frac = 1.0
                 return total, pos, rot
             except IKError as e:
                 if not e.reason.startswith(roboturb_kernel.STATUS_TEXT[roboturb_kernel.CAP]):
@@ -472,7 +579,7 @@ class RoboturbIK:
         dp = st.T_tb[:3, :3] @ dtraj[:3]            # tool displacement in the base frame
         dq_free = np.concatenate([dtraj, [s.long_direction @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
-        if not self.walls:
+        if not self.walls or not st.use_walls:
             status, it, pos, rot = self._integrate(st, dq_free)
             if status != roboturb_kernel.OK:
                 raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
@@ -481,8 +588,8 @@ class RoboturbIK:
         # Fig. 7.7: the free solution first (on scratch buffers), kept if every monitored point
         # stays at Distmin or more from every wall; otherwise circuit 2 becomes the collision
         # chain of the pair the free step drove deepest (one redundant joint: one chain)
-        band = s.activation_band
-        if st.kind == MODE_COLLISION and st.skip_free > 0 and band == 0:
+        smooth = st.schedule is not None
+        if st.kind == MODE_COLLISION and st.skip_free > 0 and not smooth:
             # the last free trial left the point so far inside Distmin that, at the rate it
             # was changing, it cannot be out again yet: go on with the collision chain
             st.skip_free -= 1
@@ -490,8 +597,15 @@ class RoboturbIK:
         else:
             status, it, pos, rot = self._try_free(st, dq_free)
         D_free = self.distances(st.trial_B) if status == roboturb_kernel.OK else None
+        st.D_free = D_free
+        if D_free is not None:
+            st.q_free = st.trial_q[Q_ROBOT].copy()
+        st.allowed = self._allowed(st, i)
         hold = self._pair_to_hold(st, D_free, i, layer) if D_free is not None else None
-        if D_free is not None and hold is not None and band > 0 and D_free.min() >= s.distmin:
+        if (smooth and hold is not None and i is not None and i >= st.scheduled_to
+                and D_free[hold] < s.distmin and not self._fixed_point(st, hold[0])):
+            raise _LookAhead()
+        if D_free is not None and hold is not None and smooth and D_free.min() >= s.distmin:
             # smooth activation is a refinement: where its hold does not converge and the free
             # step keeps every point at Distmin, the free step stands
             trial = st.save()
@@ -506,7 +620,7 @@ class RoboturbIK:
         if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
             raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-        if D_free is not None and st.kind == MODE_COLLISION and band == 0:
+        if D_free is not None and st.kind == MODE_COLLISION and not smooth:
             d_free = D_free[st.pair]
             if st.last_d_free is not None:
                 rate = abs(d_free - st.last_d_free)
@@ -539,7 +653,7 @@ class RoboturbIK:
             self._activate(st, hold, D_free, i, layer)
             switches.append((i, 'collision'))
             st.skip_free, st.last_d_free = 0, None
-        st.target = self._target(D_free[st.pair] if D_free is not None else None)
+        st.target = float(st.allowed[st.pair])
         return self._hold(st, dtraj, i, layer)
 
     def _hold_other(self, st: '_State', dtraj: np.ndarray, D: np.ndarray, saved: tuple, i,
@@ -593,18 +707,37 @@ class RoboturbIK:
     def _pair_to_hold(self, st: '_State', D: np.ndarray, i, layer
                       ) -> Optional[tuple[int, int]]:
         """The (point, wall) pair the collision chain should hold after the free step with
-        distances D (P, W), deepest first, or None when the free step stands: every pair at
-        Distmin plus the activation band or more, or only points the redundancy cannot move
-        within the band (still at Distmin or more).
+        distances D (P, W), or None when the free step stands: the deepest pair inside
+        Distmin; else, with smooth activation, the pair its schedule holds at point ``i``
+        (the largest W), whether the free step would come closer or stay farther, so that
+        the chain's share grows and fades as the schedule does.
         """
         s = self.settings
-        for flat in np.argsort(D, axis=None):
-            pair = tuple(int(v) for v in np.unravel_index(int(flat), D.shape))
-            if D[pair] >= s.distmin + s.activation_band:
-                return None
-            if D[pair] < s.distmin or not self._fixed_point(st, pair[0]):
-                return pair
-        return None
+        if D.min() < s.distmin:
+            pair = np.unravel_index(int(np.argmin(D)), D.shape)
+            return int(pair[0]), int(pair[1])
+        if st.schedule is None or i is None:
+            return None
+        target = st.allowed
+        if not np.any(target > s.distmin):
+            return None
+        pair = np.unravel_index(int(np.argmax(np.where(np.isfinite(st.schedule[i]),
+                                                        st.schedule[i] - D, -np.inf))),
+                                D.shape)
+        return int(pair[0]), int(pair[1])
+
+    def _allowed(self, st: '_State', i: Optional[int]) -> np.ndarray:
+        """The distance (P, W) each (point, wall) pair is to keep after this step, m: Distmin,
+        or with smooth activation the schedule's d + W at point ``i`` (in a sub-step, its
+        share of the way from the last point's).
+        """
+        s = self.settings
+        if st.schedule is None or i is None:
+            return np.full((len(self.points), len(self.walls)), s.distmin)
+        target = st.schedule[i]
+        if st.frac < 1.0:
+            target = st.schedule[i - 1] + st.frac * (target - st.schedule[i - 1])
+        return np.maximum(target, s.distmin)
 
     def _fixed_point(self, st: '_State', point: int) -> bool:
         """Whether the self-motion leaves monitored point ``point`` where it is (a point of the
@@ -631,16 +764,6 @@ class RoboturbIK:
                           'wrist or the torch is fixed by the torch pose; the elbow moves '
                           'along the rail, not vertically)', i, layer)
         self._set_mode(st, MODE_COLLISION, q7, st.B.copy(), pair)
-
-    def _target(self, d_free: Optional[float]) -> float:
-        """The held distance: Distmin (abrupt), or within the activation band the smooth
-        d_min + band exp((d_free - d_min) / band - 1) of the free step's distance.
-        """
-        s = self.settings
-        if s.activation_band == 0 or d_free is None:
-            return s.distmin
-        x = (d_free - s.distmin) / s.activation_band
-        return s.distmin + s.activation_band * math.exp(min(x, 1.0) - 1.0)
 
     def _hold(self, st: '_State', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
         """One collision-mode step: the held point's distance p_z driven to st.target; where the
@@ -736,6 +859,10 @@ def _close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
     return np.column_stack([T[:, :3, 3], rxyz_angles_batch(T[:, :3, :3])])
 
 
+class _LookAhead(Exception):
+    """A free step goes inside Distmin where smooth activation has no schedule yet."""
+
+
 class _State:
     """The solver's state: joint values q (N_STATE,) laid out as Q_ROBOT, Q_TRAJ, Q_CHAIN."""
 
@@ -755,32 +882,140 @@ class _State:
         self.snapshot: dict = {}
         self.rail_offset = 0.0                   # tool along the long direction minus rail
         self.target = 0.03                       # distance the collision chain holds, m
+        self.allowed = np.zeros((0, 0))          # closest each pair may come this step, m
+        self.use_walls = True                    # False: free mode only (a look-ahead pass)
+        # (N, P, W) smooth activation's distance to keep per point, m (None: abrupt switch)
+        self.schedule: Optional[np.ndarray] = None
+        self.scheduled_to = 0                    # points before this have their schedule
+        self.d_free = np.zeros((0, 0, 0))        # (N, P, W) free distances known, m
+        self.frac = 1.0                          # share of the point's step (sub-steps)
+        self.D_free: Optional[np.ndarray] = None  # distances after the step's free trial
+        self.q_free = np.zeros(7)                # the robot joints of that trial
         self.fixed: dict[int, bool] = {}         # monitored points the self-motion cannot move
+        # circuit 2 (set by RoboturbIK._set_mode): base frame, end body and its frame, partition
+        self.T_cb, self.end2, self.T_c2 = np.eye(4), 0, np.eye(4)
+        self.prim: Optional[np.ndarray] = None
+        self.sec: Optional[np.ndarray] = None
         self.last_d_free: Optional[float] = None
 
+    # what :meth:`save` keeps: the arrays the steps change in place (copied), and the rest
+    # by reference (replaced, never changed in place); the trial buffers are scratch
+    _COPIED = ('q', 'B', 'Ns')
+    _KEPT = ('kind', 'pair', 'T_cb', 'end2', 'T_c2', 'prim', 'sec', 'skip_free', 'rail_offset',
+             'target', 'last_d_free', 'frac', 'allowed', 'D_free', 'q_free')
+
+    _get_kept = operator.attrgetter(*_KEPT)
+
     def save(self) -> dict:
-        """A copy of the state (arrays copied), for :meth:`restore`."""
-        return {k: (v.copy() if isinstance(v, np.ndarray) else v)
-                for k, v in self.__dict__.items() if k != 'snapshot'}
+        """A copy of the state, for :meth:`restore`."""
+        saved = dict(zip(self._KEPT, self._get_kept(self)))
+        saved['q'], saved['B'], saved['Ns'] = self.q.copy(), self.B.copy(), self.Ns.copy()
+        return saved
 
     def restore(self, saved: dict) -> None:
         for k, v in saved.items():
-            setattr(self, k, v.copy() if isinstance(v, np.ndarray) else v)
+            setattr(self, k, v.copy() if k in self._COPIED else v)
 
 
-def activation_jump(r: IKResult, free: IKResult) -> float:
-    """The largest joint-velocity jump at a collision activation of ``r`` (rad/s or m/s): the
-    change of velocity across the activation point less that of the free solution ``free`` of
-    the same path there (velocities by differences of the positions).
+def _dilate(t: np.ndarray, f: np.ndarray, a: float) -> np.ndarray:
+    """max_j f[j] - a/2 (t - t_j)^2 along axis 0 (f (N, ...), t (N,) increasing)."""
+    out = f.copy()
+    reach = math.sqrt(2.0 * max(float(f.max(initial=0.0)) - float(f.min(initial=0.0)), 0.0) / a)
+    span = int(np.max(np.searchsorted(t, t + reach) - np.arange(len(t)), initial=0))
+    for off in range(1, span + 1):
+        dt2 = (t[off:] - t[:-off]) ** 2
+        dt2 = dt2.reshape((-1,) + (1,) * (f.ndim - 1))
+        np.maximum(out[:-off], f[off:] - 0.5 * a * dt2, out=out[:-off])
+        np.maximum(out[off:], f[:-off] - 0.5 * a * dt2, out=out[off:])
+    return out
+
+
+def activation_schedule(t: np.ndarray, R: np.ndarray, accel: float) -> np.ndarray:
+    """A smooth cover W of the push R (N, ...) each pair needs along the path (m, times t
+    (N,) s): R's closing by parabolas, dilated with curvature ``accel`` then eroded with
+    2 accel (erosion(dilation(R)) >= R when the second curvature is the larger), so W rises
+    before R does and its second derivative stays within about 2 accel (m/s^2) instead of
+    the abrupt switch's kink: the velocity collision control adds changes by at most about
+    2 accel dt per point. From the path's start W rises as accel t^2 / 2 at most, so there
+    it can be below R (Distmin then holds).
     """
-    def velocity(res):
-        return np.diff(res.q, axis=0) / np.diff(res.t)[:, None]
-    qd, qd_free = velocity(r), velocity(free)
-    points = [k for k, m in r.switches if m.startswith('collision') and 0 < k < len(qd)]
-    if not points:
-        return 0.0
-    return max(float(np.max(np.abs(qd[k] - qd[k - 1]) - np.abs(qd_free[k] - qd_free[k - 1])))
-               for k in points)
+    R = np.asarray(R, dtype=float)
+    if not np.any(R > 0):
+        return np.zeros_like(R)
+    up = _dilate(t, R, accel)
+    W = -_dilate(t, -up, 2.0 * accel)
+    # the path starts with no push: W may rise from there no faster (where R does, Distmin
+    # is held as the abrupt switch holds it, as the approach to the first pose left it)
+    start = 0.5 * accel * (t - t[0]) ** 2
+    return np.minimum(W, start.reshape((-1,) + (1,) * (R.ndim - 1)))
+
+
+def collision_velocity(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray) -> np.ndarray:
+    """The joint velocity the collision chain added on each step (N-1, 7), rad/s (m/s for the
+    rail): the step's end q less the free-mode trial's from the same state (Fig. 7.7), over
+    the step's time; 0 where the free step was kept, NaN where no free trial was made.
+    """
+    return (q[1:] - q_free_step[1:]) / np.diff(t)[:, None]
+
+
+def _episodes(active: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) held point of each stretch of collision control (active (N, 2))."""
+    held = np.asarray(active)[:, 0] >= 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], held.astype(int), [0]])))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def activation_jumps(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
+                     active: np.ndarray) -> list[tuple[int, float]]:
+    """(first held point, jump) of each collision activation (rad/s, m/s for the rail): the
+    joint velocity the collision chain adds on the step into its first point
+    (:func:`collision_velocity`; on the step before, it added none). The abrupt switch adds
+    at once what cancels the free approach; smooth activation starts from a schedule that
+    rises from zero.
+    """
+    c = collision_velocity(t, q, q_free_step)
+    out = []
+    for k, _ in _episodes(active):
+        if k > 0 and np.all(np.isfinite(c[k - 1])):
+            out.append((k, float(np.abs(c[k - 1]).max())))
+    return out
+
+
+def activation_jump(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
+                    active: np.ndarray) -> float:
+    """The largest joint-velocity jump at a collision activation (:func:`activation_jumps`)."""
+    return max((j for _, j in activation_jumps(t, q, q_free_step, active)), default=0.0)
+
+
+def engaged_velocity_change(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
+                            active: np.ndarray) -> float:
+    """The largest change, from one step to the next while collision control stays on, of
+    the joint velocity the collision chain adds (rad/s, m/s for the rail). Holding a point
+    at a wall, the chain cancels what the path asks of it, so this follows the path (a
+    bead's turn-around) as much as the activation law.
+    """
+    c = collision_velocity(t, q, q_free_step)
+    worst = 0.0
+    for a, b in _episodes(active):
+        if b > a:
+            d = np.abs(np.diff(c[a - 1 if a > 0 else 0:b], axis=0)).max(axis=1)
+            d = d[np.isfinite(d)]
+            worst = max(worst, float(d.max(initial=0.0)))
+    return worst
+
+
+def switch_velocity_change(t: np.ndarray, q: np.ndarray, switches: Sequence[int],
+                           t_free: np.ndarray, q_free: np.ndarray) -> float:
+    """The largest change of a joint velocity across a switch into collision mode (points
+    ``switches``), less the free solution's change there (rad/s, m/s for the rail): the raw
+    measure, which also counts what the path itself asks at that point (a turn-around).
+    """
+    def velocity(tt, qq):
+        return np.diff(qq, axis=0) / np.diff(tt)[:, None]
+    qd, qd_free = velocity(t, q), velocity(t_free, q_free)
+    points = [k for k in switches if 0 < k < len(qd)]
+    return max((float(np.max(np.abs(qd[k] - qd[k - 1]) - np.abs(qd_free[k] - qd_free[k - 1])))
+                for k in points), default=0.0)
 
 
 def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,

@@ -233,3 +233,19 @@ def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, en
             return OK, it, pos, rot
         if it >= max_iter:
             return CAP, it, pos, rot
+
+
+@njit(cache=True)
+def point_wall_distances(B, body, xyz, normals, offsets, out):
+    """Signed distances of the monitored points to the walls into ``out`` (P, W).
+
+    Points: body indices (P,) and offsets in their bodies (P, 3); walls: normals (W, 3) and
+    n . point (W,); body poses B (bodies, 4, 4).
+    """
+    for p in range(body.shape[0]):
+        T = B[body[p]]
+        x = T[0, 0] * xyz[p, 0] + T[0, 1] * xyz[p, 1] + T[0, 2] * xyz[p, 2] + T[0, 3]
+        y = T[1, 0] * xyz[p, 0] + T[1, 1] * xyz[p, 1] + T[1, 2] * xyz[p, 2] + T[1, 3]
+        z = T[2, 0] * xyz[p, 0] + T[2, 1] * xyz[p, 1] + T[2, 2] * xyz[p, 2] + T[2, 3]
+        for w in range(normals.shape[0]):
+            out[p, w] = normals[w, 0] * x + normals[w, 1] * y + normals[w, 2] * z - offsets[w]

@@ -24,8 +24,10 @@ from roboturb_ik.roboturb import (
     _close_3p3r,
     _State,
     activation_jump,
+    activation_schedule,
     collision_plane,
     plane_for_bead,
+    switch_velocity_change,
 )
 from roboturb_ik.studies import closed_lap_poses, serpentine_poses
 
@@ -129,7 +131,7 @@ def _collision_run(free, normal, first_bead=7):
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     distmin = IK.settings.distmin
     plane = plane_for_bead(elbow, BEAD, first_bead, normal, distmin)
-    ik = RoboturbIK(plane=plane, settings=SolverSettings(activation_band=0.0))   # the thesis's
+    ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=False))  # thesis's
     # Start where the free solution starts: the plane is placed for the path, not for Q0.
     return ik, ik.solve(POSES, TIMES, free.q[0]), plane
 
@@ -265,9 +267,7 @@ def test_the_elbow_is_held_at_one_wall_while_the_others_are_kept(free):
     assert np.nanmin(r.distances) >= ik.settings.distmin - 1e-9
     held = r.active[:, 0] >= 0
     assert held.mean() > 0.02 and {tuple(p) for p in r.active[held]} == {(0, 1)}
-    d = r.distances[held, 0, 1]            # smooth activation: within the band above Distmin
-    assert d.min() >= ik.settings.distmin - 1e-9
-    assert d.max() <= ik.settings.distmin + ik.settings.activation_band + 1e-9
+    assert r.distances[held, 0, 1].min() >= ik.settings.distmin - 1e-9
     for i in np.flatnonzero(held)[::10]:
         np.testing.assert_allclose(ik.tool_pose(r.q[i])[:3, 3], POSES[i][:3, 3], atol=1e-9)
 
@@ -303,18 +303,75 @@ def test_the_elbow_on_two_walls_at_once_is_refused(free):
         ik.solve(POSES, TIMES, free.q[0])
 
 
-def test_smooth_activation_quarters_the_velocity_jump(free):
-    """The same wall (across the rail, met by the elbow from bead 7) with the thesis's abrupt
-    switch and with the activation band: the joint-velocity jump at each activation (the change
-    of velocity across the point, less the free solution's there) falls to at most a quarter
-    (measured: 0.28 rad/s abrupt, 0.0065 smooth), and the elbow stays out."""
+def test_activation_schedule_is_a_smooth_cover_of_the_push():
+    """activation_schedule against its closed form: a push R = h at one instant t_p dilates
+    to h - a (t - t_p)^2 / 2; the erosion with b = 2a (inf over s of it + b (t - s)^2 / 2,
+    attained at s = 2t - t_p) gives h - a (t - t_p)^2 near t_p, rounded at its feet; W >= R,
+    W <= the dilation, the change of W' per step within 2 a dt, and from the path's start
+    W <= a t^2 / 2."""
+    a, h = 0.05, 0.01
+    t = np.arange(0.0, 6.0, 0.01)
+    p = 300                                    # t_p = 3 s
+    R = np.zeros((len(t), 1, 1))
+    R[p] = h
+    W = activation_schedule(t, R, a)[:, 0, 0]
+    bump = h - 0.5 * a * (t - t[p]) ** 2
+    assert np.all(W >= R[:, 0, 0] - 1e-15) and W[p] == pytest.approx(h, abs=1e-15)
+    assert np.all(W <= np.maximum(bump, 0.0) + 1e-15)
+    inner = np.abs(t - t[p]) < 0.5 * np.sqrt(h / a)
+    np.testing.assert_allclose(W[inner], (h - a * (t - t[p]) ** 2)[inner], atol=1e-12)
+    dv = np.abs(np.diff(np.diff(W) / 0.01))
+    assert dv.max() <= 2 * a * 0.01 * 1.01 + 1e-12
+    assert W[0] == 0.0 and W[-1] == 0.0
+    # near the start the push cannot have begun earlier than the path
+    R2 = np.zeros_like(R)
+    R2[20] = h
+    W2 = activation_schedule(t, R2, a)[:, 0, 0]
+    assert np.all(W2 <= 0.5 * a * t ** 2 + 1e-15) and W2[20] < h
+
+
+def test_smooth_activation_follows_its_schedule_and_quarters_the_jump(free):
+    """The same wall (across the rail, met by the elbow from bead 7), abrupt and smooth.
+    Independent references from the free solution (forward kinematics): before its first
+    activation the abrupt solution is the free one, so the free trial it records there is the
+    free solution's distance, and it holds the point at Distmin at once; the smooth solution
+    holds it on d + W (d the free solution's distance, W activation_schedule of its push)
+    over its first held stretch wherever Distmin does not bind. The jump at activation (the
+    joint velocity the collision chain adds on the step into its first point) and the raw
+    change across the switch less the free solution's fall to at most a quarter (measured
+    0.284 -> 0.006 and 0.281 -> 0.033 rad/s): the path's beads change in one sample, and the
+    schedule starts the push before."""
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)
-    jump = {}
-    for band in (0.0, 0.01):
-        ik = RoboturbIK(plane=plane, settings=SolverSettings(activation_band=band))
+    d_free = np.array([plane.distance(e) for e in elbow])
+    jump, raw = {}, {}
+    for smooth in (False, True):
+        ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
         r = ik.solve(POSES, TIMES, free.q[0])
-        assert np.nanmin(r.elbow_distance) >= ik.settings.distmin - 1e-9
+        s = ik.settings
+        assert np.nanmin(r.elbow_distance) >= s.distmin - 1e-9
         assert r.max_closure <= 1e-9
-        jump[band] = activation_jump(r, free)
-    assert jump[0.0] > 0.05 and jump[0.01] <= 0.25 * jump[0.0], jump
+        jump[smooth] = activation_jump(r.t, r.q, r.q_free_step, r.active)
+        held = r.active[:, 0] >= 0
+        on = list(np.flatnonzero(~held[:-1] & held[1:]) + 1)
+        raw[smooth] = switch_velocity_change(r.t, r.q, on, free.t, free.q)
+        k0 = on[0]
+        np.testing.assert_allclose(r.q[:k0], free.q[:k0], atol=1e-9)
+        if not smooth:
+            np.testing.assert_allclose(r.free_distance[k0], d_free[k0], atol=1e-9)
+            np.testing.assert_allclose(r.elbow_distance[k0], s.distmin, atol=1e-9)
+        else:
+            W = activation_schedule(TIMES, np.maximum(s.distmin - d_free, 0.0)[:, None, None],
+                                    s.activation_accel)[:, 0, 0]
+            # the first held stretch: until it ends the state is the free solution's, so the
+            # look-ahead's free distances are d_free
+            first = np.zeros_like(held)
+            a = on[0]
+            b = a + int(np.argmin(held[a:])) if not held[a:].all() else len(held)
+            first[a:b] = True
+            on_schedule = first & (W > 0) & (d_free + W > s.distmin + 1e-6)
+            assert on_schedule.sum() >= 10
+            np.testing.assert_allclose(r.elbow_distance[on_schedule],
+                                       (d_free + W)[on_schedule], atol=1e-6)
+    assert jump[False] > 0.05 and jump[True] <= 0.25 * jump[False], jump
+    assert raw[True] <= 0.25 * raw[False], raw
