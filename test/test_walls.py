@@ -27,10 +27,19 @@ TORCH = MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))
 
 
 @functools.lru_cache(maxsize=1)
-def layer_1():
-    plan = plan_weld(blade_grid(), WeldParameters()).plan
-    rows = plan[plan['layer'] == 1]
+def default_plan():
+    return plan_weld(blade_grid(), WeldParameters()).plan
+
+
+def layer(k: int):
+    """The rows and torch poses of layer k of the default plan (0: the contour)."""
+    plan = default_plan()
+    rows = plan[plan['layer'] == k]
     return rows, plan_poses(rows)
+
+
+def layer_1():
+    return layer(1)
 
 
 def _solve(walls, points):
@@ -153,3 +162,18 @@ def test_smooth_activation_quarters_the_jump_on_the_main_jobs_layer_1():
         assert held.mean() >= 0.2
     assert jump[False] > 0.1 and jump[True] <= 0.25 * jump[False], jump
     assert raw[True] <= 0.25 * raw[False], raw
+
+
+@pytest.mark.parametrize('smooth', [False, True])
+def test_the_default_channel_holds_on_the_contour(smooth):
+    """The contour of the default plan in the default channel scene (both walls, the three
+    monitored points), abrupt and smooth: every point at Distmin or more from both walls by
+    forward kinematics, the torch on the plan (1e-6 m, 1e-5 rad), the circuits closed, and
+    collision control acting (the elbow meets the band)."""
+    from roboturb_description.scene import load_scene
+    from roboturb_ik.roboturb import SolverSettings
+    rows, poses = layer(0)
+    ik = RoboturbIK(scene=load_scene(), settings=SolverSettings(smooth_activation=smooth))
+    r = ik.solve(poses, rows['t'], Q0, layer=0)
+    _check_guarantees(ik, r, poses)
+    assert (r.active[:, 0] >= 0).mean() > 0.2
