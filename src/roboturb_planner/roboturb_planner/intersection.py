@@ -8,6 +8,8 @@ they are then ordered into closed polylines, also expressed in the (u, v) of the
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -100,6 +102,38 @@ def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.n
     return ia[ok], ib[ok]
 
 
+_WORKERS = max(1, min(os.cpu_count() or 1, 8))
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
+    """subdivide_pairs over the initial pairs in chunks on every core (the kernel releases
+    the interpreter lock); the chunks' points joined in the pairs' order, so the result is
+    the serial one exactly. Returns (xyz, uv_a, uv_b, n, examined), n = -1 past max_points.
+    """
+    global _POOL
+    if _WORKERS == 1 or len(ia) < 64:
+        return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels)
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(_WORKERS, thread_name_prefix='subdivide')
+    chunks = np.array_split(np.arange(len(ia)), 4 * _WORKERS)
+    # each chunk's buffers sized for it (the whole bound in every one would map gigabytes);
+    # a chunk that overflows is done again with the whole bound
+    room = max(100_000, 8 * max_points // len(chunks))
+
+    def run(c, limit):
+        return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia[c], ib[c], eps, limit, max_levels)
+    parts = list(_POOL.map(lambda c: run(c, min(room, max_points)), chunks))
+    parts = [p if p[3] >= 0 or room >= max_points else run(c, max_points)
+             for p, c in zip(parts, chunks)]
+    counts = [p[3] for p in parts]
+    examined = sum(p[4] for p in parts)
+    if min(counts) < 0 or sum(counts) > max_points:
+        return None, None, None, -1, examined
+    join = [np.concatenate([p[k][:m] for p, m in zip(parts, counts)]) for k in range(3)]
+    return join[0], join[1], join[2], sum(counts), examined
+
+
 def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 24,
               max_points: int = 4_000_000, refine: bool = True) -> Intersection:
     """Intersection points of A and B to within eps (largest final box diagonal < eps).
@@ -117,7 +151,7 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
     idx_b = np.arange((B.rows - 1) * nb)
     uv_a = np.column_stack([idx_a % na, idx_a // na]).astype(float)
     uv_b = np.column_stack([idx_b % nb, idx_b // nb]).astype(float)
-    xyz, ua, ub, n, examined = subdivide_pairs(
+    xyz, ua, ub, n, examined = _subdivide(
         np.ascontiguousarray(A.nets.reshape(-1, 4, 4, 3)), uv_a,
         np.ascontiguousarray(B.nets.reshape(-1, 4, 4, 3)), uv_b, ia.astype(np.int64),
         ib.astype(np.int64), float(eps), int(max_points), int(max_levels))
