@@ -103,6 +103,8 @@ def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.n
 
 
 _WORKERS = max(1, min(os.cpu_count() or 1, 8))
+_CHUNK_ROOM = 100_000       # points a chunk's buffers hold at least,
+_ROOM_PER_PAIR = 1024       # and per initial pair (the default plan: 34-127 at eps 0.1-0.01 mm)
 _POOL: ThreadPoolExecutor | None = None
 
 
@@ -119,7 +121,7 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
     chunks = np.array_split(np.arange(len(ia)), 4 * _WORKERS)
     # each chunk's buffers sized for it (the whole bound in every one would map gigabytes);
     # a chunk that overflows is done again with the whole bound
-    room = max(100_000, 8 * max_points // len(chunks))
+    room = max(_CHUNK_ROOM, _ROOM_PER_PAIR * max(len(c) for c in chunks))
 
     def run(c, limit):
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia[c], ib[c], eps, limit, max_levels)

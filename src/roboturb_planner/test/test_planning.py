@@ -191,3 +191,33 @@ def test_crossing_number_matches_analytic_regions():
     ring = inside([Loop(None, disc, None), Loop(None, 0.5 * disc, None)], pts)
     keep &= np.abs(r - 0.5) > 1e-4
     assert np.array_equal(ring[keep], ((r < 1) & (r > 0.5))[keep])
+
+
+@pytest.mark.parametrize('room', [100_000, 50])
+def test_chunked_subdivision_is_the_serial_one(monkeypatch, room):
+    """The subdivision run in chunks on every core gives the serial kernel's points in the
+    same order, also where chunks overflow their buffers and are done again (room 50), and
+    reports more than max_points as the serial kernel does (n = -1)."""
+    import roboturb_planner.intersection as inter
+    monkeypatch.setattr(inter, '_WORKERS', 2)
+    monkeypatch.setattr(inter, '_CHUNK_ROOM', room)
+    monkeypatch.setattr(inter, '_ROOM_PER_PAIR', 1024 if room > 1000 else 1)
+    A = BezierNetwork.from_grid(_plane(41, 41))
+    g = _plane(41, 41)
+    g[..., 2] = 0.02 * np.exp(-((g[..., 0] - 0.1) ** 2 + (g[..., 1] - 0.1) ** 2) / 0.004) - 0.01
+    B = BezierNetwork.from_grid(g)
+    ia, ib = inter._initial_pairs(A, B)
+    assert len(ia) >= 64
+    n_a = A.cols - 1
+    idx = np.arange((A.rows - 1) * n_a)
+    uv = np.column_stack([idx % n_a, idx // n_a]).astype(float)
+    args = (np.ascontiguousarray(A.nets.reshape(-1, 4, 4, 3)), uv,
+            np.ascontiguousarray(B.nets.reshape(-1, 4, 4, 3)), uv, ia.astype(np.int64),
+            ib.astype(np.int64), 1e-4)
+    serial = inter.subdivide_pairs(*args, 4_000_000, 24)
+    chunked = inter._subdivide(*args, 4_000_000, 24)
+    n = serial[3]
+    assert n > 1000 and chunked[3] == n and chunked[4] == serial[4]
+    for k in range(3):
+        np.testing.assert_array_equal(chunked[k][:n], serial[k][:n])
+    assert inter._subdivide(*args, n - 1, 24)[3] == -1
