@@ -7,6 +7,7 @@ import statistics
 import time
 
 import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from roboturb_msgs_py import cloud_to_grid, cloud_to_plan, empty_plan, grid_to_cloud, plan_to_cloud
@@ -30,14 +31,29 @@ def main() -> None:
     for name in ('x', 'y', 'z', 'nx', 'ny', 'nz', 'tx', 'ty', 'tz'):
         plan[name] = rng.normal(size=plan.size)
     plan['t'] = np.cumsum(rng.uniform(0.01, 0.1, plan.size))
+    def baseline():
+        # the least a round trip can do: the bytes into the message, a frombuffer view out
+        # (what sensor_msgs_py does), no validation, no NaN handling
+        msg = PointCloud2(header=header, height=1000, width=1000, point_step=12,
+                          row_step=12000, is_dense=False,
+                          fields=[PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32,
+                                             count=1) for i, n in enumerate('xyz')])
+        msg.data = grid.tobytes()
+        return np.frombuffer(msg.data, dtype='<f4').reshape(1000, 1000, 3)
     cases = {
         'grid 1000x1000 encode+decode': lambda: cloud_to_grid(grid_to_cloud(grid, header)),
+        'grid baseline (bytes in, view out)': baseline,
         'plan 100000 points encode+decode': lambda: cloud_to_plan(plan_to_cloud(plan, header)),
     }
     print(f'{"case":36s} {"median ms":>10s} {"min ms":>8s}')
+    medians = {}
     for label, fn in cases.items():
         med, best = timed(fn)
+        medians[label] = med
         print(f'{label:36s} {med:10.1f} {best:8.1f}')
+    ratio = (medians['grid 1000x1000 encode+decode']
+             / medians['grid baseline (bytes in, view out)'])
+    print(f'grid round trip / baseline: {ratio:.2f}x')
 
 
 if __name__ == '__main__':

@@ -34,23 +34,27 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     missing, fix = _missing(xyz)
     if fix:
         xyz = xyz.copy() if np.shares_memory(xyz, grid) else xyz
-        xyz[missing] = np.nan
+        xyz.reshape(-1, 3)[missing] = np.nan
     # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
     points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
     return create_cloud(header, points, is_dense=missing is None)
 
 
 def _missing(xyz: np.ndarray) -> tuple[np.ndarray | None, bool]:
-    """(mask (rows, cols) of points with a non-finite coordinate or None if all are finite,
-    whether some of them are not NaN in all three coordinates yet).
+    """(flat indices of the points (rows x cols) with a non-finite coordinate, or None if all
+    are finite; whether some of them are not NaN in all three coordinates yet).
     """
-    if np.isfinite(xyz).all():
+    # NaN and inf propagate through sums, so a finite sum means finite terms; a huge finite
+    # value may overflow one, so the points flagged are checked coordinate by coordinate
+    with np.errstate(over='ignore', invalid='ignore'):
+        if np.isfinite(xyz.sum()):
+            return None, False
+        flagged = np.flatnonzero(~np.isfinite(xyz[..., 0] + xyz[..., 1] + xyz[..., 2]))
+    points = xyz.reshape(-1, 3)[flagged]
+    bad = ~np.isfinite(points).all(axis=1)
+    if not bad.any():
         return None, False
-    # A sum is non-finite exactly when a term is (inf - inf gives NaN; float64: no overflow).
-    # Element-wise over the three planes: a reduction along the short last axis is ~10x slower.
-    with np.errstate(invalid='ignore', over='ignore'):
-        missing = ~np.isfinite(xyz[..., 0].astype(np.float64) + xyz[..., 1] + xyz[..., 2])
-    return missing, not bool(np.isnan(xyz[missing]).all())
+    return flagged[bad], not bool(np.isnan(points[bad]).all())
 
 
 def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = False
@@ -82,5 +86,5 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = Fal
     if fix:
         if not grid.flags.owndata:
             grid = grid.copy()
-        grid[missing] = np.nan
+        grid.reshape(-1, 3)[missing] = np.nan
     return grid

@@ -194,3 +194,18 @@ def test_malformed_plans_raise_contract_error():
         cloud_to_plan(cloud)
     with pytest.raises(ContractError, match='shape'):
         grid_to_cloud(np.zeros((4, 3)), HEADER)
+
+
+def test_huge_finite_values_are_kept_and_infinities_become_missing():
+    """The fast all-finite check sums the grid: 3e38 + 3e38 overflows to inf, yet those points
+    are finite and must come back as they are; an inf coordinate makes its point missing."""
+    grid = np.ones((3, 4, 3), dtype=np.float32)
+    grid[0, 0] = [3e38, 3e38, 3e38]
+    grid[2, 3] = [-3e38, 3e38, -3e38]
+    back = cloud_to_grid(grid_to_cloud(grid, HEADER))
+    assert back.tobytes() == grid.tobytes()
+    assert grid_to_cloud(grid, HEADER).is_dense
+    grid[1, 1, 2] = np.inf
+    back = cloud_to_grid(grid_to_cloud(grid, HEADER))
+    assert np.isnan(back[1, 1]).all()
+    assert np.isfinite(np.delete(back.reshape(-1, 3), 5, 0)).all()
