@@ -15,7 +15,6 @@ from roboturb_ik.joint_files import read_csv, write_csv
 from roboturb_ik.roboturb import (
     MODE_COLLISION,
     RoboturbIK,
-    activation_jump,
     activation_jumps,
     engaged_velocity_change,
     switch_velocity_change,
@@ -50,17 +49,53 @@ def _solution(sol: dict) -> SimpleNamespace:
 def activation_figures(free: dict, sols: dict) -> dict:
     """The velocity jumps of collision control on layer 1 for the solutions ``sols`` (name ->
     layer CSV): at activation (the criterion), while engaged, and the raw change across the
-    switch less the free solution's (rad/s; m/s for the rail).
+    switch less the free solution's (rad/s; m/s for the rail); and, per solution, the point
+    of its largest jump at activation (None without one).
     """
     f = _solution(free)
-    out: dict = {'at_activation': {}, 'while_engaged': {}, 'raw_less_free_solution': {}}
+    out: dict = {'at_activation': {}, 'while_engaged': {}, 'raw_less_free_solution': {},
+                 'worst_point': {}}
     for name, sol in sols.items():
         r = _solution(sol)
         args = (r.t, r.q, r.q_free_step, r.active)
-        out['at_activation'][name] = activation_jump(*args)
+        jumps = activation_jumps(*args)
+        out['at_activation'][name] = max((j for _, j in jumps), default=0.0)
+        out['worst_point'][name] = max(jumps, key=lambda kj: kj[1], default=(None, 0.0))[0]
         out['while_engaged'][name] = engaged_velocity_change(*args)
         out['raw_less_free_solution'][name] = switch_velocity_change(r.t, r.q, r.on, f.t, f.q)
     return out
+
+
+def _activation_summary(jumps: dict, smooth: bool, accel: float) -> dict:
+    """The summary's ``activation_jump`` section from :func:`activation_figures`."""
+    return {**jumps['at_activation'],
+            'unit': 'rad/s (m/s for joint 1): at each collision activation of layer 1, the '
+            'joint velocity the collision chain adds on the step into its first point (the '
+            'step less the free-mode trial from the same posture); the largest',
+            'while_engaged': jumps['while_engaged'],
+            'while_engaged_note': 'the largest change per point of that velocity while '
+            'collision control stays on: holding a point at a wall it cancels what the path '
+            "asks, so it follows the path (the beads' turn-arounds)",
+            'raw_less_free_solution': jumps['raw_less_free_solution'],
+            'raw_note': "the largest change of a joint velocity across an activation less the "
+            "free solution's change there (a different posture once collision control has "
+            'acted)',
+            'smooth_activation': smooth,
+            'activation_accel_m_s2': accel}
+
+
+def _executed_tool(job, ik: RoboturbIK) -> tuple[np.ndarray, np.ndarray]:
+    """executed.csv from the recorded joint states; (tool tip positions (M, 3), their
+    distances to the planned layer-1 path (M,), inf if nothing was recorded).
+    """
+    js = job.recorder.joint_states
+    t_js = np.array([(t - job.exec_start) * job.time_scale for t, _ in js])
+    q_js = np.array([q for _, q in js]).reshape(-1, 7)
+    tool = np.array([ik.tool_pose(q)[:3, 3] for q in q_js]).reshape(-1, 3)
+    write_csv(job.work / 'executed.csv', {'t': t_js, 'q': q_js, 'tool': tool})
+    dev = (cKDTree(planned_polyline(job.plan, 1)).query(tool)[0] if len(tool)
+           else np.array([np.inf]))
+    return tool, dev
 
 
 def _check(summary: dict) -> None:
@@ -78,14 +113,8 @@ def write_report(job) -> dict:
     free = read_csv(work / 'ik_free' / 'layer_1.csv')
     coll = read_csv(work / 'ik_collision' / 'layer_1.csv')
     contour = read_csv(work / 'ik_free' / f'layer_{LAYER_CONTOUR}.csv')
-    scene = load_scene(job.scene_file)
-    ik = RoboturbIK(scene=scene)
-    js = rec.joint_states
-    t_js = np.array([(t - job.exec_start) * job.time_scale for t, _ in js])
-    q_js = np.array([q for _, q in js]).reshape(-1, 7)
-    tool = np.array([ik.tool_pose(q)[:3, 3] for q in q_js]).reshape(-1, 3)
-    write_csv(work / 'executed.csv', {'t': t_js, 'q': q_js, 'tool': tool})
-    dev = cKDTree(planned_polyline(plan, 1)).query(tool)[0] if len(tool) else np.array([np.inf])
+    ik = RoboturbIK(scene=load_scene(job.scene_file))
+    tool, dev = _executed_tool(job, ik)
     mode = coll['mode']
     rows = plan[plan['layer'] == 1]
     switch = np.flatnonzero(np.diff(mode) > 0) + 1
@@ -94,10 +123,7 @@ def write_report(job) -> dict:
     abrupt = read_csv(work / 'ik_collision_abrupt' / 'layer_1.csv')
     smooth = job.config.smooth_activation              # the executed solution's activation
     jumps = activation_figures(free, {'abrupt': abrupt, **({'smooth': coll} if smooth else {})})
-    a = _solution(abrupt)
-    worst = max(activation_jumps(a.t, a.q, a.q_free_step, a.active), key=lambda kj: kj[1],
-                default=(None, 0.0))[0]
-    figures.activation(work, free, abrupt, coll, worst)
+    figures.activation(work, free, abrupt, coll, jumps['worst_point']['abrupt'])
     D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
     summary = {
@@ -120,22 +146,7 @@ def write_report(job) -> dict:
                                           for j, w in enumerate(ik.walls)}
                                    for k, p in enumerate(ik.points)}
                             for path, d in D.items()},
-        'activation_jump': {**jumps['at_activation'],
-                            'unit': 'rad/s (m/s for joint 1): at each collision activation of '
-                            'layer 1, the joint velocity the collision chain adds on the step '
-                            'into its first point (the step less the free-mode trial from the '
-                            'same posture); the largest',
-                            'while_engaged': jumps['while_engaged'],
-                            'while_engaged_note': 'the largest change per point of that '
-                            'velocity while collision control stays on: holding a point at a '
-                            'wall it cancels what the path asks, so it follows the path (the '
-                            "beads' turn-arounds)",
-                            'raw_less_free_solution': jumps['raw_less_free_solution'],
-                            'raw_note': 'the largest change of a joint velocity across an '
-                            "activation less the free solution's change there (a different "
-                            'posture once collision control has acted)',
-                            'smooth_activation': smooth,
-                            'activation_accel_m_s2': ik.settings.activation_accel},
+        'activation_jump': _activation_summary(jumps, smooth, ik.settings.activation_accel),
         'collision_share_pct': {'layer_1': float(100 * np.mean(mode == MODE_COLLISION)),
                                 'contour': float(100 * np.mean(contour_coll['mode']
                                                                == MODE_COLLISION))},
