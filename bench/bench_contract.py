@@ -13,13 +13,19 @@ from std_msgs.msg import Header
 from roboturb_msgs_py import cloud_to_grid, cloud_to_plan, empty_plan, grid_to_cloud, plan_to_cloud
 
 
-def timed(fn, repeats: int = 15) -> tuple[float, float]:
-    samples = []
+def timed_interleaved(cases: dict, repeats: int = 40) -> dict[str, tuple[float, float]]:
+    """(median, min) ms of each case, the cases run in turn so that they share the machine's
+    state (this VM's speed drifts between runs).
+    """
+    samples: dict[str, list[float]] = {label: [] for label in cases}
+    for fn in cases.values():
+        fn()   # load the compiled kernels from their cache
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples) * 1e3, min(samples) * 1e3
+        for label, fn in cases.items():
+            t0 = time.perf_counter()
+            fn()
+            samples[label].append(time.perf_counter() - t0)
+    return {label: (statistics.median(s) * 1e3, min(s) * 1e3) for label, s in samples.items()}
 
 
 def main() -> None:
@@ -46,11 +52,10 @@ def main() -> None:
         'plan 100000 points encode+decode': lambda: cloud_to_plan(plan_to_cloud(plan, header)),
     }
     print(f'{"case":36s} {"median ms":>10s} {"min ms":>8s}')
-    medians = {}
-    for label, fn in cases.items():
-        med, best = timed(fn)
-        medians[label] = med
-        print(f'{label:36s} {med:10.1f} {best:8.1f}')
+    times = timed_interleaved(cases)
+    medians = {label: med for label, (med, _) in times.items()}
+    for label, (med, best) in times.items():
+        print(f'{label:36s} {med:10.2f} {best:8.2f}')
     ratio = (medians['grid 1000x1000 encode+decode']
              / medians['grid baseline (bytes in, view out)'])
     print(f'grid round trip / baseline: {ratio:.2f}x')

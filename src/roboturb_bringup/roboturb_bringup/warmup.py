@@ -13,6 +13,18 @@ import time
 import numpy as np
 
 
+def warm_contract() -> None:
+    from roboturb_msgs_py.finite_kernel import count_missing, set_missing_nan
+    grid = np.zeros((4, 3), dtype=np.float32)
+    grid[1, 0] = np.nan
+    # the signatures the converters meet: float32 / float64, writable (array.array, numpy)
+    # and read-only (bytes) buffers
+    for flat in (grid.reshape(-1), grid.astype(np.float64).reshape(-1)):
+        count_missing(flat)
+        set_missing_nan(flat)
+        count_missing(np.frombuffer(flat.tobytes(), dtype=flat.dtype))
+
+
 def warm_driver() -> None:
     from roboturb_description.model import (encoder_counts, initial_configuration,
                                             limit_arrays, roboturb_model)
@@ -54,7 +66,8 @@ def warm_planner() -> None:
 
 
 def main() -> int:
-    for name, fn in (('driver', warm_driver), ('ik', warm_ik), ('planner', warm_planner)):
+    for name, fn in (('contract', warm_contract), ('driver', warm_driver), ('ik', warm_ik),
+                     ('planner', warm_planner)):
         t0 = time.perf_counter()
         fn()
         print(f'[warmup] {name} kernels ready in {time.perf_counter() - t0:.1f} s', flush=True)

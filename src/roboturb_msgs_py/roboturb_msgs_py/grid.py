@@ -12,6 +12,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from .errors import ContractError
+from .finite_kernel import count_missing, set_missing_nan
 from .layout import MAX_GRID_POINTS
 from .pointcloud import create_cloud, is_packed_xyz32, read_points, require_fields
 
@@ -24,8 +25,8 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     """Encode a grid of shape (rows, cols, 3), metres, NaN for missing points.
 
     A point with any non-finite coordinate is sent as NaN in all three fields. One copy (into
-    the message's buffer); a float32 grid whose missing points are already all-NaN is not copied
-    before that.
+    the message's buffer) after one compiled pass over the points; a float32 grid whose missing
+    points are already all-NaN is not copied before that.
     """
     grid = np.asarray(grid)
     if grid.ndim != 3 or grid.shape[2] != 3:
@@ -33,28 +34,25 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     xyz = np.ascontiguousarray(grid, dtype='<f4')
     missing, fix = _missing(xyz)
     if fix:
-        xyz = xyz.copy() if np.shares_memory(xyz, grid) else xyz
-        xyz.reshape(-1, 3)[missing] = np.nan
+        xyz = _with_missing_nan(xyz)
     # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
     points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
-    return create_cloud(header, points, is_dense=missing is None)
+    return create_cloud(header, points, is_dense=not missing)
 
 
-def _missing(xyz: np.ndarray) -> tuple[np.ndarray | None, bool]:
-    """(flat indices of the points (rows x cols) with a non-finite coordinate, or None if all
-    are finite; whether some of them are not NaN in all three coordinates yet).
+def _missing(xyz: np.ndarray) -> tuple[bool, bool]:
+    """(whether some point of ``xyz`` (rows, cols, 3), C-contiguous, has a non-finite
+    coordinate; whether some of those are not NaN in all three coordinates yet).
     """
-    # NaN and inf propagate through sums, so a finite sum means finite terms; a huge finite
-    # value may overflow one, so the points flagged are checked coordinate by coordinate
-    with np.errstate(over='ignore', invalid='ignore'):
-        if np.isfinite(xyz.sum()):
-            return None, False
-        flagged = np.flatnonzero(~np.isfinite(xyz[..., 0] + xyz[..., 1] + xyz[..., 2]))
-    points = xyz.reshape(-1, 3)[flagged]
-    bad = ~np.isfinite(points).all(axis=1)
-    if not bad.any():
-        return None, False
-    return flagged[bad], not bool(np.isnan(points[bad]).all())
+    missing, to_fix = count_missing(xyz.reshape(-1))
+    return missing > 0, to_fix > 0
+
+
+def _with_missing_nan(xyz: np.ndarray) -> np.ndarray:
+    """A copy of ``xyz`` (rows, cols, 3) whose missing points are NaN in all three."""
+    fixed = xyz.copy()
+    set_missing_nan(fixed.reshape(-1))
+    return fixed
 
 
 def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = False
@@ -64,8 +62,10 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = Fal
     A point with a NaN (or any non-finite) coordinate comes back NaN in all three coordinates.
     For the contract's layout (packed little-endian x, y, z float32) and ``dtype`` float32 the
     grid is a view of the message's buffer (no copy) unless ``copy`` or a missing point needs
-    fixing; any other layout or dtype is converted (a copy).
+    fixing; any other layout is converted (a copy). ``dtype``: float32 or float64.
     """
+    if np.dtype(dtype) not in (np.float32, np.float64):
+        raise ContractError(f'grid dtype must be float32 or float64, got {np.dtype(dtype)}')
     require_fields(cloud, [(n, _FLOAT_TYPES) for n in 'xyz'])
     if cloud.height < 2 or cloud.width < 2:
         raise ContractError(
@@ -82,9 +82,6 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = Fal
     else:
         points = read_points(cloud)
         grid = np.stack([points['x'], points['y'], points['z']], axis=-1).astype(dtype)
-    missing, fix = _missing(grid)
-    if fix:
-        if not grid.flags.owndata:
-            grid = grid.copy()
-        grid.reshape(-1, 3)[missing] = np.nan
+    if _missing(grid)[1]:
+        grid = _with_missing_nan(grid)
     return grid

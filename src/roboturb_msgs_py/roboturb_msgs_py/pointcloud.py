@@ -141,8 +141,10 @@ def create_cloud(header: Header, points: np.ndarray, is_dense: bool) -> PointClo
     cloud = PointCloud2(
         header=header, height=height, width=width, fields=fields_for_dtype(points.dtype),
         is_bigendian=sys.byteorder == 'big', point_step=points.dtype.itemsize,
-        row_step=points.dtype.itemsize * width, is_dense=bool(is_dense))
-    # Set after construction: the constructor copies `data` element by element.
+        row_step=points.dtype.itemsize * width, is_dense=bool(is_dense), check_fields=True)
+    # Set after construction: the constructor copies `data` element by element, and without
+    # check_fields the setter copies an array.array again (array.array('B', value)); with it,
+    # an array of type code 'B' is kept as it is.
     cloud.data = buf
     return cloud
 

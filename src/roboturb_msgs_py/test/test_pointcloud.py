@@ -11,6 +11,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from roboturb_msgs_py import ContractError, cloud_to_grid, cloud_to_plan, grid_to_cloud
+from roboturb_msgs_py.finite_kernel import count_missing, set_missing_nan
 from roboturb_msgs_py.layout import PLAN_DTYPE, empty_plan
 from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.pointcloud import read_points
@@ -209,3 +210,31 @@ def test_huge_finite_values_are_kept_and_infinities_become_missing():
     back = cloud_to_grid(grid_to_cloud(grid, HEADER))
     assert np.isnan(back[1, 1]).all()
     assert np.isfinite(np.delete(back.reshape(-1, 3), 5, 0)).all()
+
+
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+def test_missing_point_kernel_matches_numpy(dtype):
+    """The compiled one-pass count against numpy's per-coordinate tests, on points with every
+    mix of finite, NaN, +-inf and huge finite coordinates."""
+    rng = np.random.default_rng(7)
+    values = np.array([1.0, -2.5, np.nan, np.inf, -np.inf, 3e38, -3e38], dtype=dtype)
+    points = values[rng.integers(0, values.size, size=(5000, 3))]
+    finite = np.isfinite(points).all(axis=1)
+    all_nan = np.isnan(points).all(axis=1)
+    assert count_missing(points.reshape(-1)) == ((~finite).sum(), (~finite & ~all_nan).sum())
+    fixed = points.copy()
+    set_missing_nan(fixed.reshape(-1))
+    assert np.array_equal(fixed[finite], points[finite])
+    assert np.isnan(fixed[~finite]).all()
+
+
+def test_encoder_buffer_is_the_message_data():
+    """One copy on the way out: the message keeps the array.array the encoder filled (the
+    generated setter copies any array it is given unless the message checks its fields)."""
+    grid = np.arange(24, dtype=np.float32).reshape(2, 4, 3)
+    cloud = grid_to_cloud(grid, HEADER)
+    data = cloud.data
+    assert cloud.data is data and bytes(data) == grid.tobytes()
+    view = cloud_to_grid(cloud)
+    view[0, 0, 0] = 99.0
+    assert np.frombuffer(cloud.data, np.float32)[0] == 99.0
