@@ -15,14 +15,18 @@ import math
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import axis_rotation, rxyz_angles_into, rxyz_matrix_into
+from roboturb_description.kernels import rxyz_angles_into, rxyz_matrix_into
 
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
 
 
-@njit(cache=True)
+# The helpers index whole arrays (B[j, r, c], q[off + k]) rather than taking views (B[j],
+# q[7:13]): every view numba makes takes and drops a reference to its parent's buffer (atomic
+# operations), which cost more than the arithmetic here (2.6 -> 0.6 us an evaluation).
+
+@njit(cache=True, inline='always')
 def _mul44(A, B, out):
     for i in range(4):
         for j in range(4):
@@ -32,7 +36,16 @@ def _mul44(A, B, out):
             out[i, j] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
+def _body_mul44(B, j, A, out):
+    """Out = B[j] A for the body poses B (bodies, 4, 4)."""
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = (B[j, r, 0] * A[0, c] + B[j, r, 1] * A[1, c] + B[j, r, 2] * A[2, c]
+                         + B[j, r, 3] * A[3, c])
+
+
+@njit(cache=True, inline='always')
 def _inv_mul44(A, B, out):
     """Out = A^-1 B for homogeneous A."""
     for i in range(3):
@@ -48,59 +61,92 @@ def _inv_mul44(A, B, out):
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
-def _joint_local(Ro, o, ax, kind, pitch, q, out):
-    """T_parent_child = origin * exp(axis q) for one joint (kind 0 R, 1 P, 2 H)."""
-    E = np.eye(4)
-    if kind == 1:
-        E[0, 3] = ax[0] * q
-        E[1, 3] = ax[1] * q
-        E[2, 3] = ax[2] * q
-    else:
-        axis_rotation(ax, q, E)
-        if kind == 2:
-            E[0, 3] = ax[0] * pitch * q
-            E[1, 3] = ax[1] * pitch * q
-            E[2, 3] = ax[2] * pitch * q
-    O = np.eye(4)
-    O[:3, :3] = Ro
-    O[:3, 3] = o
-    _mul44(O, E, out)
+@njit(cache=True, inline='always')
+def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
+    """Body poses B[j + 1] = B[j] origin_j exp(axis_j q_j) (kind 0 R, 1 P, 2 H); E, L: scratch."""
+    for r in range(4):
+        for c in range(4):
+            B[0, r, c] = 1.0 if r == c else 0.0
+    for j in range(kind.shape[0]):
+        qj = q[j]
+        a0, a1, a2 = ax[j, 0], ax[j, 1], ax[j, 2]
+        if kind[j] == 1:
+            for r in range(3):
+                for c in range(3):
+                    E[r, c] = 1.0 if r == c else 0.0
+            d0, d1, d2 = a0 * qj, a1 * qj, a2 * qj
+        else:
+            cq, sq = math.cos(qj), math.sin(qj)   # Rodrigues (eq. A.2)
+            v = 1.0 - cq
+            E[0, 0] = cq + a0 * a0 * v
+            E[0, 1] = a0 * a1 * v - a2 * sq
+            E[0, 2] = a0 * a2 * v + a1 * sq
+            E[1, 0] = a1 * a0 * v + a2 * sq
+            E[1, 1] = cq + a1 * a1 * v
+            E[1, 2] = a1 * a2 * v - a0 * sq
+            E[2, 0] = a2 * a0 * v - a1 * sq
+            E[2, 1] = a2 * a1 * v + a0 * sq
+            E[2, 2] = cq + a2 * a2 * v
+            h = pitch[j] * qj if kind[j] == 2 else 0.0
+            d0, d1, d2 = a0 * h, a1 * h, a2 * h
+        # L = origin * [E d; 0 1], then B[j + 1] = B[j] L
+        for r in range(3):
+            for c in range(3):
+                L[r, c] = Ro[j, r, 0] * E[0, c] + Ro[j, r, 1] * E[1, c] + Ro[j, r, 2] * E[2, c]
+            L[r, 3] = Ro[j, r, 0] * d0 + Ro[j, r, 1] * d1 + Ro[j, r, 2] * d2 + o[j, r]
+        L[3, 0], L[3, 1], L[3, 2], L[3, 3] = 0.0, 0.0, 0.0, 1.0
+        for r in range(4):
+            for c in range(4):
+                B[j + 1, r, c] = (B[j, r, 0] * L[0, c] + B[j, r, 1] * L[1, c]
+                                  + B[j, r, 2] * L[2, c] + B[j, r, 3] * L[3, c])
 
 
-@njit(cache=True)
-def _chain_frame(T_base, v, out):
-    """End frame of a 3P3R chain: T_base Trans(v[0:3]) Rx(v[3]) Ry(v[4]) Rz(v[5])."""
-    L = np.eye(4)
-    rxyz_matrix_into(v[3], v[4], v[5], L)
-    L[0, 3] = v[0]
-    L[1, 3] = v[1]
-    L[2, 3] = v[2]
+@njit(cache=True, inline='always')
+def _chain_frame(T_base, v, off, L, out):
+    """End frame of a 3P3R chain, T_base Trans(v[off:off+3]) Rx Ry Rz(v[off+3:off+6]).
+
+    L: 4x4 scratch.
+    """
+    rxyz_matrix_into(v[off + 3], v[off + 4], v[off + 5], L)
+    L[0, 3] = v[off]
+    L[1, 3] = v[off + 1]
+    L[2, 3] = v[off + 2]
+    L[3, 0] = 0.0
+    L[3, 1] = 0.0
+    L[3, 2] = 0.0
+    L[3, 3] = 1.0
     _mul44(T_base, L, out)
 
 
-@njit(cache=True)
-def _screws_3p3r(T, rx, ry, p, out, col, sign, row0, prism_first):
-    """Write sign * Ad(T) * (3P3R screws at (rx, ry, p)) into out[row0:row0+6, col:col+6].
+@njit(cache=True, inline='always')
+def _screws_3p3r(T, v, off, out, col, sign, row0, prism_first):
+    """Write sign * Ad(T) * (3P3R screws at v[off:off+6]) into out[row0:row0+6, col:col+6].
 
-    prism_first: columns px, py, pz, rx, ry, rz (a virtual chain) or rx, ry, rz, px, py, pz (an
-    error chain, in the order of q_e).
+    v[off:off+6] is (px, py, pz, rx, ry, rz) when prism_first (a virtual chain: columns px, py,
+    pz, rx, ry, rz) and (rx, ry, rz, px, py, pz) otherwise (an error chain, the order of q_e).
     """
+    pp = off if prism_first else off + 3
+    rr = off + 3 if prism_first else off
+    rx, ry = v[rr], v[rr + 1]
     cx, sx, cy, sy = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry)
-    W = np.empty((3, 3))
-    W[0, 0], W[1, 0], W[2, 0] = 1.0, 0.0, 0.0
-    W[0, 1], W[1, 1], W[2, 1] = 0.0, cx, sx
-    W[0, 2], W[1, 2], W[2, 2] = sy, -sx * cy, cx * cy
-    R = T[:3, :3]
-    t = T[:3, 3]
+    R = T
+    # the point p (local) in the base frame, shared by the three rotations
+    p0, p1, p2 = v[pp], v[pp + 1], v[pp + 2]
+    P0 = R[0, 0] * p0 + R[0, 1] * p1 + R[0, 2] * p2 + T[0, 3]
+    P1 = R[1, 0] * p0 + R[1, 1] * p1 + R[1, 2] * p2 + T[1, 3]
+    P2 = R[2, 0] * p0 + R[2, 1] * p1 + R[2, 2] * p2 + T[2, 3]
     for k in range(3):
-        # rotation k about w_k through p (local), then to the base: w = R w_k, v = (Rp + t) x w
-        w0 = R[0, 0] * W[0, k] + R[0, 1] * W[1, k] + R[0, 2] * W[2, k]
-        w1 = R[1, 0] * W[0, k] + R[1, 1] * W[1, k] + R[1, 2] * W[2, k]
-        w2 = R[2, 0] * W[0, k] + R[2, 1] * W[1, k] + R[2, 2] * W[2, k]
-        P0 = R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2] + t[0]
-        P1 = R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2] + t[1]
-        P2 = R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2] + t[2]
+        # rotation k about w_k through p (local), then to the base: w = R w_k, v = (Rp + t) x w;
+        # the local axes w_k are the columns of [[1, 0, sy], [0, cx, -sx cy], [0, sx, cx cy]]
+        if k == 0:
+            a0, a1, a2 = 1.0, 0.0, 0.0
+        elif k == 1:
+            a0, a1, a2 = 0.0, cx, sx
+        else:
+            a0, a1, a2 = sy, -sx * cy, cx * cy
+        w0 = R[0, 0] * a0 + R[0, 1] * a1 + R[0, 2] * a2
+        w1 = R[1, 0] * a0 + R[1, 1] * a1 + R[1, 2] * a2
+        w2 = R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
         c = col + (3 + k if prism_first else k)
         out[row0 + 0, c] = sign * w0
         out[row0 + 1, c] = sign * w1
@@ -118,7 +164,7 @@ def _screws_3p3r(T, rx, ry, p, out, col, sign, row0, prism_first):
         out[row0 + 5, c] = sign * R[2, k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _error_vector(E, qe, off):
     rxyz_angles_into(E, qe, off)
     qe[off + 3] = E[0, 3]
@@ -129,49 +175,52 @@ def _error_vector(E, qe, off):
 @njit(cache=True)
 def evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B):
     """Fill N (12, n+12), q_e (12,), N_e (12, 12) and body poses B (n+1, 4, 4) at q."""
+    _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
+              np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)))
+
+
+@njit(cache=True)
+def _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
+              L, C, F, E):
+    """:func:`evaluate` on the scratch 4x4 matrices L, C, F, E: no allocation, no view."""
     n = kind.shape[0]
-    B[0] = np.eye(4)
-    L = np.empty((4, 4))
+    _forward(q, Ro, o, ax, kind, pitch, B, E, L)
+    for r in range(12):
+        for c in range(N.shape[1]):
+            N[r, c] = 0.0
     for j in range(n):
-        _joint_local(Ro[j], o[j], ax[j], kind[j], pitch[j], q[j], L)
-        _mul44(B[j], L, B[j + 1])
-    N[:, :] = 0.0
-    for j in range(n):
-        T = B[j + 1]
-        w0 = T[0, 0] * ax[j, 0] + T[0, 1] * ax[j, 1] + T[0, 2] * ax[j, 2]
-        w1 = T[1, 0] * ax[j, 0] + T[1, 1] * ax[j, 1] + T[1, 2] * ax[j, 2]
-        w2 = T[2, 0] * ax[j, 0] + T[2, 1] * ax[j, 1] + T[2, 2] * ax[j, 2]
+        b = j + 1
+        w0 = B[b, 0, 0] * ax[j, 0] + B[b, 0, 1] * ax[j, 1] + B[b, 0, 2] * ax[j, 2]
+        w1 = B[b, 1, 0] * ax[j, 0] + B[b, 1, 1] * ax[j, 1] + B[b, 1, 2] * ax[j, 2]
+        w2 = B[b, 2, 0] * ax[j, 0] + B[b, 2, 1] * ax[j, 1] + B[b, 2, 2] * ax[j, 2]
         if kind[j] == 1:
             xi = (0.0, 0.0, 0.0, w0, w1, w2)
         else:
             h = pitch[j] if kind[j] == 2 else 0.0
-            p0, p1, p2 = T[0, 3], T[1, 3], T[2, 3]
+            p0, p1, p2 = B[b, 0, 3], B[b, 1, 3], B[b, 2, 3]
             xi = (w0, w1, w2, p1 * w2 - p2 * w1 + h * w0, p2 * w0 - p0 * w2 + h * w1,
                   p0 * w1 - p1 * w0 + h * w2)
         for r in range(6):
             N[r, j] = xi[r]
             if j < end2:
                 N[6 + r, j] = xi[r]
-    v = q[n:n + 6]
-    w = q[n + 6:n + 12]
-    _screws_3p3r(T_tb, v[3], v[4], v[0:3], N, n, -1.0, 0, True)
-    _screws_3p3r(T_cb, w[3], w[4], w[0:3], N, n + 6, -1.0, 6, True)
-    C = np.empty((4, 4))
-    F = np.empty((4, 4))
-    E = np.empty((4, 4))
-    Ne[:, :] = 0.0
+    _screws_3p3r(T_tb, q, n, N, n, -1.0, 0, True)
+    _screws_3p3r(T_cb, q, n + 6, N, n + 6, -1.0, 6, True)
+    for r in range(12):
+        for c in range(12):
+            Ne[r, c] = 0.0
     # Circuit 1: the tool frame through the robot, seen from the trajectory chain's end.
-    _chain_frame(T_tb, v, C)
-    _mul44(B[n], T_tool, F)
+    _chain_frame(T_tb, q, n, L, C)
+    _body_mul44(B, n, T_tool, F)
     _inv_mul44(C, F, E)
     _error_vector(E, qe, 0)
-    _screws_3p3r(C, qe[0], qe[1], qe[3:6], Ne, 0, 1.0, 0, False)
+    _screws_3p3r(C, qe, 0, Ne, 0, 1.0, 0, False)
     # Circuit 2: the chain's end frame on body end2, through the robot, seen from the chain.
-    _chain_frame(T_cb, w, C)
-    _mul44(B[end2], T_c2, F)
+    _chain_frame(T_cb, q, n + 6, L, C)
+    _body_mul44(B, end2, T_c2, F)
     _inv_mul44(C, F, E)
     _error_vector(E, qe, 6)
-    _screws_3p3r(C, qe[6], qe[7], qe[9:12], Ne, 6, 1.0, 6, False)
+    _screws_3p3r(C, qe, 6, Ne, 6, 1.0, 6, False)
 
 
 @njit(cache=True)
@@ -187,6 +236,52 @@ def _closure(qe):
 
 
 @njit(cache=True)
+def lu_solve(A, b, LU, piv, x):
+    """Solve A x = b by Gaussian elimination with partial pivoting (LAPACK dgesv's pivots) on the
+    copy LU of the square A; False when a pivot is 0 (A singular) or not finite.
+    """
+    m = A.shape[0]
+    for r in range(m):
+        x[r] = b[r]
+        for c in range(m):
+            LU[r, c] = A[r, c]
+    for k in range(m):
+        p = k
+        big = abs(LU[k, k])
+        for r in range(k + 1, m):
+            if abs(LU[r, k]) > big:
+                big, p = abs(LU[r, k]), r
+        if not (big > 0.0 and math.isfinite(big)):
+            return False
+        piv[k] = p
+        if p != k:
+            for c in range(m):
+                LU[k, c], LU[p, c] = LU[p, c], LU[k, c]
+            x[k], x[p] = x[p], x[k]
+        inv = 1.0 / LU[k, k]
+        for r in range(k + 1, m):
+            f = LU[r, k] * inv
+            if f != 0.0:
+                for c in range(k + 1, m):
+                    LU[r, c] -= f * LU[k, c]
+                x[r] -= f * x[k]
+    for k in range(m - 1, -1, -1):
+        s = x[k]
+        for c in range(k + 1, m):
+            s -= LU[k, c] * x[c]
+        x[k] = s / LU[k, k]
+    return True
+
+
+@njit(cache=True)
+def workspace(m):
+    """Scratch arrays of :func:`integrate_ws` for a state of m joints."""
+    return (np.empty((12, m)), np.empty(12), np.empty((12, 12)), np.empty((4, 4)),
+            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((12, 12)),
+            np.empty(12, dtype=np.int64), np.empty(12), np.empty(12))
+
+
+@njit(cache=True)
 def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2,
               ke_dt, tol, max_iter, Ns_out, B):
     """Algorithm 2 for one primary displacement, in place on q.
@@ -195,14 +290,24 @@ def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, en
     (status, iterations, closure position error m, closure orientation error rad); on return N_s
     of the final state is in Ns_out and the body poses in B.
     """
-    m = q.shape[0]
-    N = np.empty((12, m))
-    qe = np.empty(12)
-    Ne = np.empty((12, 12))
-    evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B)
+    return integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2,
+                        T_c2, ke_dt, tol, max_iter, Ns_out, B, workspace(q.shape[0]))
+
+
+@njit(cache=True)
+def integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2,
+                 ke_dt, tol, max_iter, Ns_out, B, ws):
+    """:func:`integrate` on the scratch arrays ``ws`` of :func:`workspace`: no allocation."""
+    N, qe, Ne, L, C, F, E, LU, piv, rhs, dq_s = ws
+    _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
+              L, C, F, E)
     it = 0
     while True:
-        rhs = Ne @ (ke_dt * qe)
+        for r in range(12):
+            s = 0.0
+            for k in range(12):
+                s += Ne[r, k] * (ke_dt * qe[k])
+            rhs[r] = s
         if it == 0:
             for r in range(12):
                 s = 0.0
@@ -212,9 +317,7 @@ def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, en
         for r in range(12):
             for k in range(12):
                 Ns_out[r, k] = N[r, sec[k]]
-        try:
-            dq_s = np.linalg.solve(Ns_out, rhs)
-        except Exception:  # noqa: BLE001 - numba raises a generic LinAlgError
+        if not lu_solve(Ns_out, rhs, LU, piv, dq_s):
             return SINGULAR, it, np.inf, np.inf
         if it == 0:
             for k in range(prim.shape[0]):
@@ -222,7 +325,8 @@ def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, en
         for k in range(12):
             q[sec[k]] -= dq_s[k]
         it += 1
-        evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B)
+        _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
+                  L, C, F, E)
         pos, rot = _closure(qe)
         if not (math.isfinite(pos) and math.isfinite(rot)):
             return NONFINITE, it, pos, rot

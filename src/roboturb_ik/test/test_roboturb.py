@@ -87,6 +87,28 @@ def test_compiled_network_equals_the_generic_network():
     IK.plane = None
 
 
+def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
+    """The kernel's 12x12 Gaussian elimination against numpy's LAPACK solve on well and badly
+    conditioned matrices; an exactly singular matrix is reported, not solved."""
+    rng = np.random.default_rng(11)
+    LU, piv, x = np.empty((12, 12)), np.empty(12, dtype=np.int64), np.empty(12)
+    for scale in (1.0, 1e-4, 1e4):
+        for _ in range(20):
+            U, _, Vt = np.linalg.svd(rng.normal(size=(12, 12)))
+            A = U @ np.diag(np.geomspace(1.0, scale * 1e-6, 12)) @ Vt
+            b = rng.normal(size=12)
+            assert roboturb_kernel.lu_solve(A, b, LU, piv, x)
+            ref = np.linalg.solve(A, b)
+            # backward stable as LAPACK: the residual at round-off of |A| |x|, and x as close
+            # to LAPACK's as the condition number allows
+            assert np.linalg.norm(A @ x - b) <= 1e-14 * np.linalg.norm(A, 2) * np.linalg.norm(x)
+            cond = np.linalg.cond(A)
+            assert np.linalg.norm(x - ref) <= 1e-14 * cond * np.linalg.norm(ref)
+    A = rng.normal(size=(12, 12))
+    A[5] = 0.0
+    assert not roboturb_kernel.lu_solve(A, rng.normal(size=12), LU, piv, x)
+
+
 def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
     rng = np.random.default_rng(8)
     for _ in range(10):
