@@ -84,6 +84,23 @@ def main() -> None:
         runs.append(time.perf_counter() - t0)
     print(f'  same channel, abrupt switch (no look-ahead): layer {min(runs) * 1e3:.0f} ms, '
           f'{min(runs) / best:.2f}x free mode')
+    from peers_ik import pinocchio_clik
+    peer = None
+    for _ in range(3):
+        run = pinocchio_clik(ik.model, poses, free.q[:, 0], free.q[0])
+        if run is None:
+            break
+        if peer is None or np.median(run['ns']) < np.median(peer['ns']):
+            peer = run
+    if peer is None:
+        print('Pinocchio CLIK: not installed (pip install pin), no side-by-side figure')
+    else:
+        ratio = np.median(free.step_ns[1:]) / np.median(peer['ns'][1:])
+        print(f'Pinocchio CLIK (Python, same 7-row task, tol {ik.settings.closure.tol:g}): '
+              f'{stats(peer["ns"][1:])}  iterations/pt {peer["iterations"][1:].mean():.2f}  '
+              f'max |q - Davies q| {np.abs(peer["q"] - free.q).max():.1e} rad/m')
+        print(f'  Davies free mode per waypoint / Pinocchio CLIK: {ratio:.2f}x (issue 13: '
+              f'<= 0.15x; Pinocchio C++ is not reachable from this bench)')
     for method in ('pinv', 'dls'):
         base = ClassicIK(ik, method)
         t0 = time.perf_counter()

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import math
 import operator
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
@@ -96,6 +98,9 @@ class SolverSettings:
     # abrupt switch does wherever the solution still reaches it.
     smooth_activation: bool = True
     activation_accel: float = 0.05  # m/s^2
+    # free-mode stretches of a path without walls run in one compiled call (free_run); False:
+    # point by point in Python, the reference the compiled loop is tested against
+    compiled_layer: bool = True
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)
@@ -345,6 +350,20 @@ class RoboturbIK:
         st.q[Q_ROBOT] = q7
         st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
 
+    def _free_run(self, st: '_State', goals: np.ndarray, i: int, rec_q: np.ndarray,
+                  rec_cp: np.ndarray, rec_cr: np.ndarray, rec_it: np.ndarray,
+                  Ns_stack: np.ndarray) -> int:
+        """Free-mode points i, i + 1, ... in one compiled call (roboturb_kernel.free_run, the
+        steps of :meth:`_advance_mode` without walls), recorded in place; returns the point it
+        stopped before (its step did not converge; the state is as before it) or N.
+        """
+        c, s = self.settings.closure, self.settings
+        j, _ = roboturb_kernel.free_run(
+            st.q, st.B, st.Ns, goals, i, st.T_tb, s.long_direction, s.rail_return,
+            st.rail_offset, st.prim, st.sec, *self._kargs, self.model.T_tool, st.T_cb, st.end2,
+            st.T_c2, c.ke_dt, c.tol, c.max_iter, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+        return int(j)
+
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
         c = self.settings.closure
         return roboturb_kernel.integrate(
@@ -387,8 +406,20 @@ class RoboturbIK:
         rec_ns = np.zeros(n, dtype=np.int64)
         pos = rot = 0.0
         clock = time.perf_counter_ns
+        compiled = not self.walls and self.settings.compiled_layer
+        stop = -1                        # where the compiled run stopped: point by point
         i = 0
         while i < n:
+            if compiled and i > 0 and i != stop:
+                # the stretch in one call; the point it stops before (a step that did not
+                # converge) goes point by point below: sub-steps, or the error
+                t0 = clock()
+                j = self._free_run(st, goals, i, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+                rec_ns[i:j] = (clock() - t0) // max(j - i, 1)
+                rec_mode[i:j] = MODE_FREE
+                if j >= n:
+                    break
+                i = stop = j
             if i > 0:
                 t0 = clock()
                 try:
@@ -417,7 +448,7 @@ class RoboturbIK:
             i += 1
         self._check_limits(rec_q, layer)
         self._check_representation(st, warnings)
-        cond = np.linalg.cond(Ns_stack)
+        cond = condition_numbers(Ns_stack)
         bad = np.flatnonzero(~(cond <= self.settings.cond_max))
         if bad.size:
             raise IKError(f'N_s singular: condition number {cond[bad[0]]:.3e} above '
@@ -839,6 +870,25 @@ class RoboturbIK:
         if c < self.settings.singularity_cos:
             warnings.append(f'trajectory 3P3R chain near its representation singularity '
                             f'(cos ry = {c:.3f})')
+
+
+_COND_POOL: Optional[ThreadPoolExecutor] = None
+_COND_WORKERS = max(1, min(os.cpu_count() or 1, 4))
+
+
+def condition_numbers(Ns: np.ndarray) -> np.ndarray:
+    """2-norm condition numbers of the matrices N_s (N, 12, 12), as np.linalg.cond.
+
+    LAPACK's SVD takes ~13 us a 12x12 matrix here, more than the step that made it; numpy
+    releases the interpreter lock inside it, so the stack is split over the cores.
+    """
+    global _COND_POOL
+    if _COND_WORKERS == 1 or len(Ns) < 256:
+        return np.linalg.cond(Ns)
+    if _COND_POOL is None:
+        _COND_POOL = ThreadPoolExecutor(_COND_WORKERS, thread_name_prefix='ik-cond')
+    parts = np.array_split(Ns, _COND_WORKERS)
+    return np.concatenate(list(_COND_POOL.map(np.linalg.cond, parts)))
 
 
 def _wrap_delta(d: np.ndarray) -> np.ndarray:

@@ -353,3 +353,69 @@ def point_wall_distances(B, body, xyz, normals, offsets, out):
         z = T[2, 0] * xyz[p, 0] + T[2, 1] * xyz[p, 1] + T[2, 2] * xyz[p, 2] + T[2, 3]
         for w in range(normals.shape[0]):
             out[p, w] = normals[w, 0] * x + normals[w, 1] * y + normals[w, 2] * z - offsets[w]
+
+
+@njit(cache=True)
+def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim, sec,
+             Ro, o, ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter,
+             rec_q, rec_cp, rec_cr, rec_it, Ns_stack):
+    """Free-mode points i0, i0 + 1, ... of a path in one call (Fig. 7.7 out of collision).
+
+    Each point: the trajectory chain's step to goals[i] (its six joint values; angle steps
+    wrapped to [-pi, pi)), the carriage's p_y step = the tool's step along long_dir plus
+    rail_return times the rail's gap to its offset (eq. 7.1), then Algorithm 2 (integrate).
+    The state (q, B, Ns) and the records (rec_q (N, 7), closure errors, iterations, N_s) are
+    written in place. Stops before the first point whose step does not converge, with the state
+    as it was before that point: returns (that point or N, its status).
+    """
+    ws = workspace(q.shape[0])
+    m = q.shape[0]
+    q_save = np.empty(m)
+    B_save = np.empty_like(B)
+    Ns_save = np.empty_like(Ns)
+    dq = np.empty(7)
+    two_pi = 2.0 * math.pi
+    for i in range(i0, goals.shape[0]):
+        for k in range(m):
+            q_save[k] = q[k]
+        for b in range(B.shape[0]):
+            for r in range(4):
+                for c in range(4):
+                    B_save[b, r, c] = B[b, r, c]
+        for r in range(12):
+            for c in range(12):
+                Ns_save[r, c] = Ns[r, c]
+        for k in range(6):
+            d = goals[i, k] - q[7 + k]
+            dq[k] = (d + math.pi) % two_pi - math.pi if k >= 3 else d
+        step_long = 0.0
+        tool_long = 0.0
+        for r in range(3):
+            dp = T_tb[r, 0] * dq[0] + T_tb[r, 1] * dq[1] + T_tb[r, 2] * dq[2]
+            p = T_tb[r, 0] * q[7] + T_tb[r, 1] * q[8] + T_tb[r, 2] * q[9]
+            step_long += long_dir[r] * dp
+            tool_long += long_dir[r] * p
+        dq[6] = step_long + rail_return * (tool_long - rail_offset - q[0])
+        status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+                                            T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B,
+                                            ws)
+        if status != OK:
+            for k in range(m):
+                q[k] = q_save[k]
+            for b in range(B.shape[0]):
+                for r in range(4):
+                    for c in range(4):
+                        B[b, r, c] = B_save[b, r, c]
+            for r in range(12):
+                for c in range(12):
+                    Ns[r, c] = Ns_save[r, c]
+            return i, status
+        for k in range(7):
+            rec_q[i, k] = q[k]
+        rec_cp[i] = pos
+        rec_cr[i] = rot
+        rec_it[i] = it
+        for r in range(12):
+            for c in range(12):
+                Ns_stack[i, r, c] = Ns[r, c]
+    return goals.shape[0], OK
