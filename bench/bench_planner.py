@@ -43,6 +43,7 @@ def main() -> None:
     S_e, S_r = BezierNetwork.from_grid(G), reference_surface(G)
     z = np.array([0.0, 0.0, 1.0])
     p = WeldParameters()
+    accuracy = {}
     for eps in (1e-4, 1e-5):
         I, dt = best_of(lambda: layer_boundary(S_e, S_r, z, p.erosion_threshold, eps))
         pts = np.vstack([lp.xyz for lp in I.loops])
@@ -55,6 +56,19 @@ def main() -> None:
         print(f'boundary eps {eps * 1e3:.2f} mm: {dt * 1e3:7.1f} ms, {len(I.xyz)} box centres '
               f'(<= {raw_e * 1e3:.4f} mm from the eroded surface), ordered points within '
               f'{max(de, dr) * 1e3:.2e} mm of both surfaces')
+        accuracy[eps] = (dt, max(de, dr))
+    from peers_boundary import occt_boundary
+    peer = occt_boundary(S_e.translated(p.erosion_threshold * z).nets, S_r.nets)
+    if peer is None:
+        print('OCCT: not installed (pip install cadquery-ocp-novtk), no side-by-side figure')
+    else:
+        dt, dist = accuracy[1e-5]
+        print(f'OCCT GeomAPI_IntSS, the same surfaces as B-splines: '
+              f'{peer["time_s"] * 1e3:7.1f} ms, {peer["curves"]} curves, sampled points within '
+              f'{peer["max_distance"] * 1e3:.2e} mm of the surfaces')
+        print(f'  boundary eps 0.01 mm / OCCT: {dt / peer["time_s"]:.2f}x the time, '
+              f'{peer["max_distance"] / max(dist, 1e-300):.0f}x more accurate (issue 13: <= 1x '
+              'at >= 10x)')
 
 
 if __name__ == '__main__':

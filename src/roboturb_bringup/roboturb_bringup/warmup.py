@@ -55,6 +55,7 @@ def warm_ik() -> None:
     q0 = np.array(initial_configuration(ik.model))
     poses, t, _ = serpentine_poses(ik.tool_pose(q0), beads=1, length=0.02)
     ik.solve(poses, t, q0)
+    RoboturbIK().solve(poses, t, q0)          # no walls: the compiled free-mode run
 
 
 def warm_planner() -> None:

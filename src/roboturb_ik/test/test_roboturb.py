@@ -397,3 +397,25 @@ def test_smooth_activation_follows_its_schedule_and_quarters_the_jump(free):
                                        (d_free + W)[on_schedule], atol=1e-6)
     assert jump[False] > 0.05 and jump[True] <= 0.25 * jump[False], jump
     assert raw[True] <= 0.25 * raw[False], raw
+
+
+def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
+    """The free-mode stretches in one compiled call give the Python loop's result to the bit,
+    also across a 10 cm transit that Algorithm 2 closes only in sub-steps (iteration cap 3):
+    the compiled run stops before it, the point goes point by point, the run resumes."""
+    from roboturb_ik.closure import ClosureSettings
+    poses, t, _ = serpentine_poses(IK.tool_pose(Q0), beads=3, dx=0.004, length=0.05)
+    poses[len(poses) // 2:, 0, 3] += 0.1
+    capped = ClosureSettings(1.0, 1e-10, 3)
+    fast = RoboturbIK(settings=SolverSettings(closure=capped))
+    runs = []
+    run = fast._free_run
+    fast._free_run = lambda st, goals, i, *a: runs.append((i, run(st, goals, i, *a))) or runs[-1][1]
+    a = fast.solve(poses, t, Q0)
+    b = RoboturbIK(settings=SolverSettings(closure=capped, compiled_layer=False)).solve(
+        poses, t, Q0)
+    half = len(poses) // 2
+    assert runs == [(1, half), (half + 1, len(poses))]
+    assert a.iterations[half] > 3                      # sub-steps: more than one cap's worth
+    for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))

@@ -18,6 +18,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .bezier import BezierNetwork
+from .refine_kernel import gauss_newton
 from .subdivision_kernel import subdivide_pairs
 
 _CHILD_OFFSETS = np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 0.5], [0.5, 0.5]])
@@ -108,16 +109,21 @@ _ROOM_PER_PAIR = 1024       # and per initial pair (the default plan: 34-127 at 
 _POOL: ThreadPoolExecutor | None = None
 
 
+def _pool() -> ThreadPoolExecutor:
+    """The planner's worker threads (created on first use; the kernels release the GIL)."""
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(_WORKERS, thread_name_prefix='planner')
+    return _POOL
+
+
 def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
     """subdivide_pairs over the initial pairs in chunks on every core (the kernel releases
     the interpreter lock); the chunks' points joined in the pairs' order, so the result is
     the serial one exactly. Returns (xyz, uv_a, uv_b, n, examined), n = -1 past max_points.
     """
-    global _POOL
     if _WORKERS == 1 or len(ia) < 64:
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels)
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(_WORKERS, thread_name_prefix='subdivide')
     chunks = np.array_split(np.arange(len(ia)), 4 * _WORKERS)
     # each chunk's buffers sized for it (the whole bound in every one would map gigabytes);
     # a chunk that overflows is done again with the whole bound
@@ -125,7 +131,7 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
 
     def run(c, limit):
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia[c], ib[c], eps, limit, max_levels)
-    parts = list(_POOL.map(lambda c: run(c, min(room, max_points)), chunks))
+    parts = list(_pool().map(lambda c: run(c, min(room, max_points)), chunks))
     parts = [p if p[3] >= 0 or room >= max_points else run(c, max_points)
              for p, c in zip(parts, chunks)]
     counts = [p[3] for p in parts]
@@ -173,20 +179,24 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
 def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.ndarray,
                   xyz: np.ndarray, eps: float, steps: int = 3):
     """Gauss-Newton onto A(ua) = B(ub) with the minimum-norm step (the 3 x 4 system
-    [A_u A_v -B_u -B_v] d = B - A); points that move more than a patch are dropped.
+    [A_u A_v -B_u -B_v] d = B - A; compiled: refine_kernel.gauss_newton, on every core);
+    points that move more than a patch are dropped.
     """
     ua0, ub0 = ua.copy(), ub.copy()
-    for _ in range(steps):
-        da = A.evaluate(ua[:, 0], ua[:, 1])
-        db = B.evaluate(ub[:, 0], ub[:, 1])
-        r = db.S - da.S
-        J = np.stack([da.Su, da.Sv, -db.Su, -db.Sv], axis=2)            # (N, 3, 4)
-        JJt = J @ J.transpose(0, 2, 1) + 1e-18 * np.eye(3)
-        step = (J.transpose(0, 2, 1) @ np.linalg.solve(JJt, r[:, :, None]))[:, :, 0]
-        ua = ua + step[:, :2]
-        ub = ub + step[:, 2:]
-    pa = A.points(ua[:, 0], ua[:, 1])
-    pb = B.points(ub[:, 0], ub[:, 1])
+    ua = np.ascontiguousarray(ua, dtype=float).copy()
+    ub = np.ascontiguousarray(ub, dtype=float).copy()
+    nets_a, nets_b = np.ascontiguousarray(A.nets), np.ascontiguousarray(B.nets)
+    pa, pb = np.empty((len(ua), 3)), np.empty((len(ua), 3))
+    # slices of C-contiguous rows are views: each chunk refines its own rows in place
+    bounds = np.linspace(0, len(ua), (1 if len(ua) < 4096 else _WORKERS) + 1).astype(int)
+
+    def run(k: int) -> None:
+        rows = slice(bounds[k], bounds[k + 1])
+        gauss_newton(nets_a, nets_b, ua[rows], ub[rows], steps, pa[rows], pb[rows])
+    if len(bounds) == 2:
+        run(0)
+    else:
+        list(_pool().map(run, range(len(bounds) - 1)))
     umax_a, vmax_a = A.domain()
     ok = (np.linalg.norm(pa - pb, axis=1) < 0.01 * eps) \
         & (np.abs(ua - ua0).max(axis=1) < 1.0) & (np.abs(ub - ub0).max(axis=1) < 1.0) \

@@ -221,3 +221,46 @@ def test_chunked_subdivision_is_the_serial_one(monkeypatch, room):
     for k in range(3):
         np.testing.assert_array_equal(chunked[k][:n], serial[k][:n])
     assert inter._subdivide(*args, n - 1, 24)[3] == -1
+
+
+def _gauss_newton_numpy(A, B, ua, ub, steps):
+    """The refinement in numpy (the formulation before the compiled kernel): minimum-norm steps
+    J^T (J J^T)^-1 (B - A), J = [A_u A_v -B_u -B_v], by BezierNetwork.evaluate and LAPACK."""
+    for _ in range(steps):
+        da, db = A.evaluate(ua[:, 0], ua[:, 1]), B.evaluate(ub[:, 0], ub[:, 1])
+        J = np.stack([da.Su, da.Sv, -db.Su, -db.Sv], axis=2)
+        JJt = J @ J.transpose(0, 2, 1) + 1e-18 * np.eye(3)
+        step = (J.transpose(0, 2, 1) @ np.linalg.solve(JJt, (db.S - da.S)[:, :, None]))[..., 0]
+        ua, ub = ua + step[:, :2], ub + step[:, 2:]
+    return ua, ub
+
+
+@pytest.mark.parametrize('workers', [1, 2])
+def test_compiled_refinement_is_the_numpy_gauss_newton(monkeypatch, workers):
+    """The compiled Gauss-Newton (one core or split over two) against numpy's on the
+    paraboloid-plane pair: the same parameters to round-off after each number of steps, and
+    the refined points on the analytic circle to 1e-12 m."""
+    import roboturb_planner.intersection as inter
+    from roboturb_planner.refine_kernel import gauss_newton
+    monkeypatch.setattr(inter, '_WORKERS', workers)
+    x = np.linspace(-0.1, 0.1, 41)
+    X, Y = np.meshgrid(x, x)
+    plane = BezierNetwork.from_grid(np.stack([X, Y, 0 * X], -1))
+    par = BezierNetwork.from_grid(np.stack([X, Y, (X ** 2 + Y ** 2) / 0.4 - 0.01], -1))
+    rng = np.random.default_rng(4)
+    phi = rng.uniform(0, 2 * np.pi, 6000)
+    r0 = math.sqrt(0.01 * 0.4)
+    # start 0.3 mm off the circle, in the parameters of both surfaces (u = 200 x + 20)
+    start = np.column_stack([np.cos(phi), np.sin(phi)]) * (r0 + 3e-4) * 200 + 20
+    for steps in (1, 2, 3):
+        ua, ub = start.copy(), start + rng.normal(scale=0.02, size=start.shape)
+        ref_a, ref_b = _gauss_newton_numpy(par, plane, ua, ub, steps)
+        pa, pb = np.empty((len(ua), 3)), np.empty((len(ua), 3))
+        gauss_newton(par.nets, plane.nets, ua, ub, steps, pa, pb)
+        np.testing.assert_allclose(ua, ref_a, atol=1e-11)
+        np.testing.assert_allclose(ub, ref_b, atol=1e-11)
+        np.testing.assert_allclose(pa, par.points(*ua.T), atol=1e-15)
+    xyz, uva, _ = inter.refine_points(par, plane, start, start.copy(), None, 1e-4)
+    assert len(xyz) == len(start)
+    assert np.abs(np.hypot(xyz[:, 0], xyz[:, 1]) - r0).max() < 1e-12
+    assert np.abs(xyz[:, 2]).max() < 1e-12
