@@ -410,7 +410,11 @@ def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
     fast = RoboturbIK(settings=SolverSettings(closure=capped))
     runs = []
     run = fast._free_run
-    fast._free_run = lambda st, goals, i, *a: runs.append((i, run(st, goals, i, *a))) or runs[-1][1]
+
+    def spy(st, goals, i, *records):
+        runs.append((i, run(st, goals, i, *records)))
+        return runs[-1][1]
+    fast._free_run = spy
     a = fast.solve(poses, t, Q0)
     b = RoboturbIK(settings=SolverSettings(closure=capped, compiled_layer=False)).solve(
         poses, t, Q0)
