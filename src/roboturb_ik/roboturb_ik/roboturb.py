@@ -364,6 +364,51 @@ class RoboturbIK:
             st.T_c2, c.ke_dt, c.tol, c.max_iter, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
         return int(j)
 
+    def _lookahead_run(self, la: '_State', d_free: np.ndarray, goals: np.ndarray,
+                       t: np.ndarray, k: int, track: np.ndarray) -> tuple[int, int]:
+        """The look-ahead's free-mode points from k in one compiled call
+        (roboturb_kernel.lookahead_run), their distances into d_free (N, P, W).
+        """
+        c, s = self.settings.closure, self.settings
+        body, xyz, normals, offsets = self._geometry()
+        j, how = roboturb_kernel.lookahead_run(
+            k, goals, t, la.q, la.B, la.Ns, la.T_tb, s.long_direction, s.rail_return,
+            la.rail_offset, la.prim, la.sec, *self._kargs, self.model.T_tool, la.T_cb, la.end2,
+            la.T_c2, c.ke_dt, c.tol, c.max_iter, body, xyz, normals, offsets, s.distmin,
+            s.activation_accel, d_free, track)
+        return int(j), int(how)
+
+    def _wall_run(self, st: '_State', goals: np.ndarray, i: int, rec: '_WallRecords') -> int:
+        """Points i, i + 1, ... of a path with walls in one compiled call while the mode stays
+        (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
+        ``rec``; returns the point it stopped before (the state is as before it) or N.
+        """
+        c, s = self.settings.closure, self.settings
+        body, xyz, normals, offsets = self._geometry()
+        smooth = st.schedule is not None
+        ints = np.array([st.skip_free], dtype=np.int64)
+        floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target,
+                           0.0])
+        empty = np.zeros((0, 0, 0))
+        coll = st.kind == MODE_COLLISION
+        j, _ = roboturb_kernel.wall_run(
+            i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
+            floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
+            self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE], self.carriage_body,
+            self._EYE4, self._PRIM[MODE_COLLISION], self._SEC[MODE_COLLISION],
+            st.T_cb if coll else self._EYE4, st.end2, st.T_c2 if coll else self._EYE4, body,
+            xyz, normals, offsets, s.distmin, smooth, st.schedule if smooth else empty,
+            st.scheduled_to, st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter,
+            *rec.arrays(), rec.D_free, rec.q_free)
+        j = int(j)
+        st.skip_free = int(ints[0])
+        st.last_d_free = None if math.isnan(floats[0]) else float(floats[0])
+        st.target = float(floats[1])
+        if j > i:
+            st.D_free = rec.D_free.copy() if floats[2] else None
+            st.q_free = rec.q_free.copy()
+        return j
+
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
         c = self.settings.closure
         return roboturb_kernel.integrate(
@@ -406,17 +451,25 @@ class RoboturbIK:
         rec_ns = np.zeros(n, dtype=np.int64)
         pos = rot = 0.0
         clock = time.perf_counter_ns
-        compiled = not self.walls and self.settings.compiled_layer
+        compiled = self.settings.compiled_layer
+        if compiled and self.walls:
+            rec = _WallRecords(n, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
+                               rec_d, rec_pair, rec_dfree, rec_qfree)
         stop = -1                        # where the compiled run stopped: point by point
         i = 0
         while i < n:
             if compiled and i > 0 and i != stop:
-                # the stretch in one call; the point it stops before (a step that did not
-                # converge) goes point by point below: sub-steps, or the error
+                # the stretch in one call; the point it stops before (a mode switch, a
+                # look-ahead, a step that did not converge) goes point by point below
                 t0 = clock()
-                j = self._free_run(st, goals, i, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+                if self.walls:
+                    j = self._wall_run(st, goals, i, rec)
+                    if smooth:
+                        snaps[i:j] = [rec.snapshot(st, k) for k in range(i, j)]
+                else:
+                    j = self._free_run(st, goals, i, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+                    rec_mode[i:j] = MODE_FREE
                 rec_ns[i:j] = (clock() - t0) // max(j - i, 1)
-                rec_mode[i:j] = MODE_FREE
                 if j >= n:
                     break
                 i = stop = j
@@ -480,17 +533,20 @@ class RoboturbIK:
             self._set_mode(la, MODE_FREE, la.q[Q_ROBOT].copy(), la.B.copy())
         la.use_walls = False
         n = len(t)
-        last_push, reach = i, 0.0
+        track = np.array([float(i), 0.0])      # the last point with a push, the reach (s)
         k = i
         try:
             while k < n:
-                self._advance(la, goals[k], k, layer, [])
+                if s.compiled_layer:
+                    k, how = self._lookahead_run(la, st.d_free, goals, t, k, track)
+                    if how != roboturb_kernel.LOOKAHEAD_FAILED:
+                        break
+                self._advance(la, goals[k], k, layer, [])     # sub-steps, or the error
                 st.d_free[k] = self.distances(la.B)
                 push = float(np.max(s.distmin - st.d_free[k]))
                 if push > 0:
-                    last_push = k
-                    reach = max(reach, math.sqrt(2.0 * push / s.activation_accel))
-                elif t[k] - t[last_push] > 2.0 * reach:
+                    track[:] = k, max(track[1], math.sqrt(2.0 * push / s.activation_accel))
+                elif t[k] - t[int(track[0])] > 2.0 * track[1]:
                     break
                 k += 1
         except IKError:
@@ -907,6 +963,39 @@ def _close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
     """Vectorized :func:`_close_3p3r` for (N, 4, 4) end frames -> (N, 6)."""
     T = inv_h(T_base)[None] @ T_end
     return np.column_stack([T[:, :3, 3], rxyz_angles_batch(T[:, :3, :3])])
+
+
+class _WallRecords:
+    """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
+    before each point (hist_*: smooth activation's rewind targets) and the last free trial.
+    """
+
+    def __init__(self, n: int, *records: np.ndarray) -> None:
+        self.records = records
+        P, W = records[6].shape[1:]
+        self.hist_q = np.empty((n, N_STATE))
+        self.hist_B = np.empty((n, 8, 4, 4))
+        self.hist_Ns = np.empty((n, 12, 12))
+        self.hist_ints = np.empty((n, 1), dtype=np.int64)
+        self.hist_floats = np.empty((n, 3))
+        self.D_free = np.empty((P, W))
+        self.q_free = np.empty(7)
+
+    def arrays(self) -> tuple:
+        return (*self.records, self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
+                self.hist_floats)
+
+    def snapshot(self, st: '_State', k: int) -> dict:
+        """The state before point k, as :meth:`_State.save` gives it (the mode, its chain and
+        the rail offset are the run's; the last trial's distances are recomputed by the step).
+        """
+        saved = dict(zip(st._KEPT, st._get_kept(st)))
+        last = self.hist_floats[k, 0]
+        saved.update(q=self.hist_q[k], B=self.hist_B[k], Ns=self.hist_Ns[k],
+                     skip_free=int(self.hist_ints[k, 0]),
+                     last_d_free=None if math.isnan(last) else float(last),
+                     target=float(self.hist_floats[k, 1]), frac=1.0, D_free=None)
+        return saved
 
 
 class _LookAhead(Exception):

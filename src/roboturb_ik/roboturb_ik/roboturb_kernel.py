@@ -356,6 +356,23 @@ def point_wall_distances(B, body, xyz, normals, offsets, out):
 
 
 @njit(cache=True)
+def _free_point(goal, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, sec, Ro, o,
+                ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved):
+    """One free-mode point (RoboturbIK._advance_mode without walls): the step of
+    :func:`_free_step`, then Algorithm 2; where it does not converge, the state (q, B, Ns) is
+    put back from before. Returns integrate's (status, iterations, closure errors).
+    """
+    sq, sB, sNs = saved
+    _copy_state(q, B, Ns, sq, sB, sNs)
+    _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
+    status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws)
+    if status != OK:
+        _copy_state(sq, sB, sNs, q, B, Ns)
+    return status, it, pos, rot
+
+
+@njit(cache=True)
 def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim, sec,
              Ro, o, ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter,
              rec_q, rec_cp, rec_cr, rec_it, Ns_stack):
@@ -369,46 +386,14 @@ def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim
     as it was before that point: returns (that point or N, its status).
     """
     ws = workspace(q.shape[0])
-    m = q.shape[0]
-    q_save = np.empty(m)
-    B_save = np.empty_like(B)
-    Ns_save = np.empty_like(Ns)
+    saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
-    two_pi = 2.0 * math.pi
     for i in range(i0, goals.shape[0]):
-        for k in range(m):
-            q_save[k] = q[k]
-        for b in range(B.shape[0]):
-            for r in range(4):
-                for c in range(4):
-                    B_save[b, r, c] = B[b, r, c]
-        for r in range(12):
-            for c in range(12):
-                Ns_save[r, c] = Ns[r, c]
-        for k in range(6):
-            d = goals[i, k] - q[7 + k]
-            dq[k] = (d + math.pi) % two_pi - math.pi if k >= 3 else d
-        step_long = 0.0
-        tool_long = 0.0
-        for r in range(3):
-            dp = T_tb[r, 0] * dq[0] + T_tb[r, 1] * dq[1] + T_tb[r, 2] * dq[2]
-            p = T_tb[r, 0] * q[7] + T_tb[r, 1] * q[8] + T_tb[r, 2] * q[9]
-            step_long += long_dir[r] * dp
-            tool_long += long_dir[r] * p
-        dq[6] = step_long + rail_return * (tool_long - rail_offset - q[0])
-        status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                                            T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B,
-                                            ws)
+        status, it, pos, rot = _free_point(goals[i], q, B, Ns, T_tb, long_dir, rail_return,
+                                           rail_offset, prim, sec, Ro, o, ax, kind, pitch,
+                                           T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws,
+                                           dq, saved)
         if status != OK:
-            for k in range(m):
-                q[k] = q_save[k]
-            for b in range(B.shape[0]):
-                for r in range(4):
-                    for c in range(4):
-                        B[b, r, c] = B_save[b, r, c]
-            for r in range(12):
-                for c in range(12):
-                    Ns[r, c] = Ns_save[r, c]
             return i, status
         for k in range(7):
             rec_q[i, k] = q[k]
@@ -419,3 +404,245 @@ def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim
             for c in range(12):
                 Ns_stack[i, r, c] = Ns[r, c]
     return goals.shape[0], OK
+
+
+LOOKAHEAD_STOPPED, LOOKAHEAD_END, LOOKAHEAD_FAILED = 0, 1, 2
+
+
+@njit(cache=True)
+def lookahead_run(k0, goals, t, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, sec,
+                  Ro, o, ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, body,
+                  xyz, normals, offsets, distmin, accel, d_free, track):
+    """Smooth activation's look-ahead (RoboturbIK._schedule_episode) from point k0: free-mode
+    points, walls ignored, each one's distances (P, W) into d_free[k]; track = [last point
+    with a push, the cover's reach (s)], in/out. The push R = max(Distmin - d) > 0 moves the
+    reach to sqrt(2 R / accel); the run stops at the first point without a push more than
+    twice the reach after the last push. Returns (k, LOOKAHEAD_STOPPED at k / END (k = N) /
+    FAILED: k's step did not converge, the state as before it).
+    """
+    ws = workspace(q.shape[0])
+    saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
+    dq = np.empty(7)
+    D = np.empty((body.shape[0], offsets.shape[0]))
+    for k in range(k0, goals.shape[0]):
+        status, _, _, _ = _free_point(goals[k], q, B, Ns, T_tb, long_dir, rail_return,
+                                      rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+                                      T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved)
+        if status != OK:
+            return k, LOOKAHEAD_FAILED
+        point_wall_distances(B, body, xyz, normals, offsets, D)
+        push = -np.inf
+        for p in range(D.shape[0]):
+            for w in range(D.shape[1]):
+                d_free[k, p, w] = D[p, w]
+                push = max(push, distmin - D[p, w])
+        if push > 0:
+            track[0] = k
+            track[1] = max(track[1], math.sqrt(2.0 * push / accel))
+        elif t[k] - t[int(track[0])] > 2.0 * track[1]:
+            return k, LOOKAHEAD_STOPPED
+    return goals.shape[0], LOOKAHEAD_END
+
+
+HANDBACK = -1   # wall_run: this point goes point by point (a switch, an error or a refinement)
+
+
+@njit(cache=True, inline='always')
+def _copy_state(q, B, Ns, q_to, B_to, Ns_to):
+    for k in range(q.shape[0]):
+        q_to[k] = q[k]
+    for b in range(B.shape[0]):
+        for r in range(4):
+            for c in range(4):
+                B_to[b, r, c] = B[b, r, c]
+    for r in range(12):
+        for c in range(12):
+            Ns_to[r, c] = Ns[r, c]
+
+
+@njit(cache=True, inline='always')
+def _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq):
+    """Into dq (7,): the trajectory chain's step to ``goal`` (angles wrapped to [-pi, pi)) and the
+    carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1).
+    """
+    for k in range(6):
+        d = goal[k] - q[7 + k]
+        dq[k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
+    step_long = 0.0
+    tool_long = 0.0
+    for r in range(3):
+        dp = T_tb[r, 0] * dq[0] + T_tb[r, 1] * dq[1] + T_tb[r, 2] * dq[2]
+        p = T_tb[r, 0] * q[7] + T_tb[r, 1] * q[8] + T_tb[r, 2] * q[9]
+        step_long += long_dir[r] * dp
+        tool_long += long_dir[r] * p
+    dq[6] = step_long + rail_return * (tool_long - rail_offset - q[0])
+
+
+@njit(cache=True)
+def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail_return,
+             rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
+             prim_c, sec_c, T_cb, end2, T_c2, body, xyz, normals, offsets, distmin, smooth,
+             schedule, scheduled_to, d_free, ke_dt, tol, max_iter, rec_q, rec_cp, rec_cr,
+             rec_it, rec_mode, Ns_stack, rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, hist_q,
+             hist_B, hist_Ns, hist_ints, hist_floats, D_free, q_free):
+    """Points i0, i0 + 1, ... of a path with walls in one call, as RoboturbIK._advance_mode
+    decides them (Fig. 7.7), while the mode stays: in free mode the free step is kept where it
+    leaves every (point, wall) pair at Distmin or more (and, with smooth activation, no
+    schedule holds a pair); in collision mode the held pair (pair[0], pair[1]) is held at its
+    target (Distmin, or the schedule's d + W; where that fails, Distmin) while every other
+    pair stays at Distmin, with the abrupt switch's skipped free trials.
+
+    Stops with the state as before the first point it cannot decide alone (a mode switch, a
+    look-ahead, a step that does not converge, another pair inside Distmin): returns that
+    point (or N) and HANDBACK (or OK). ints = [skip_free], floats = [last_d_free (NaN: none),
+    target, whether D_free holds the last free trial's distances (1) or none (0)], in/out;
+    hist_* keep the state before each point (the rewind targets of smooth activation).
+    """
+    n = goals.shape[0]
+    m = q.shape[0]
+    P, W = body.shape[0], offsets.shape[0]
+    ws = workspace(m)
+    tq, tB, tNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
+    bq, bB, bNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
+    dq = np.empty(7)
+    Df = np.empty((P, W))
+    D = np.empty((P, W))
+    allowed = np.empty((P, W))
+    for i in range(i0, n):
+        _copy_state(q, B, Ns, hist_q[i], hist_B[i], hist_Ns[i])
+        hist_ints[i, 0] = ints[0]
+        for k in range(3):
+            hist_floats[i, k] = floats[k]
+        _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
+        skipping = mode == 1 and ints[0] > 0 and not smooth
+        status = -1
+        it = 0
+        pos = 0.0
+        rot = 0.0
+        if not skipping:
+            for k in range(m):
+                tq[k] = q[k]
+            if mode == 1:
+                # the carriage chain closes on the carriage (a translation along the rail)
+                tq[13] = B[carriage, 0, 3]
+                tq[14] = B[carriage, 1, 3]
+                tq[15] = B[carriage, 2, 3]
+                rxyz_angles_into(B[carriage], tq, 16)
+            status, it, pos, rot = integrate_ws(tq, dq, prim_f, sec_f, Ro, o, ax, kind, pitch,
+                                                T_tool, T_tb, eye4, carriage, eye4, ke_dt, tol,
+                                                max_iter, tNs, tB, ws)
+        have_free = status == OK
+        dmin = np.inf
+        if have_free:
+            point_wall_distances(tB, body, xyz, normals, offsets, Df)
+            for p in range(P):
+                for w in range(W):
+                    dmin = min(dmin, Df[p, w])
+        any_above = False
+        for p in range(P):
+            for w in range(W):
+                a = distmin
+                if smooth and schedule[i, p, w] > distmin:
+                    a = schedule[i, p, w]
+                allowed[p, w] = a
+                any_above = any_above or a > distmin
+        # the pair _pair_to_hold would pick (-1: none)
+        hp, hw = -1, -1
+        if have_free:
+            if dmin < distmin:
+                best = np.inf
+                for p in range(P):
+                    for w in range(W):
+                        if Df[p, w] < best:
+                            best, hp, hw = Df[p, w], p, w
+            elif smooth and any_above:
+                best = -np.inf
+                hp, hw = 0, 0
+                for p in range(P):
+                    for w in range(W):
+                        s = schedule[i, p, w]
+                        v = s - Df[p, w] if math.isfinite(s) else -np.inf
+                        if v > best:
+                            best, hp, hw = v, p, w
+        if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
+            return i, HANDBACK                               # a look-ahead
+        if have_free and hp < 0:
+            if mode != 0:
+                return i, HANDBACK                           # back to free mode: a switch
+            _copy_state(tq, tB, tNs, q, B, Ns)
+            floats[0] = np.nan
+        else:
+            if mode == 0:
+                return i, HANDBACK                           # activation, or an error
+            in_band = have_free and smooth and dmin >= distmin
+            if skipping:
+                ints[0] -= 1
+            if have_free and not smooth:
+                d = Df[pair[0], pair[1]]
+                if math.isfinite(floats[0]):
+                    rate = abs(d - floats[0])
+                    ints[0] = int(min(4.0, 0.5 * (distmin - d) / max(rate, 1e-12)))
+                floats[0] = d
+            floats[1] = allowed[pair[0], pair[1]]
+            _copy_state(q, B, Ns, bq, bB, bNs)
+            dq[6] = floats[1] - q[15]
+            status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind, pitch,
+                                                T_tool, T_tb, T_cb, end2, T_c2, ke_dt, tol,
+                                                max_iter, Ns, B, ws)
+            if status != OK and floats[1] > distmin:
+                _copy_state(bq, bB, bNs, q, B, Ns)
+                floats[1] = distmin
+                dq[6] = floats[1] - q[15]
+                status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind,
+                                                    pitch, T_tool, T_tb, T_cb, end2, T_c2,
+                                                    ke_dt, tol, max_iter, Ns, B, ws)
+            others_ok = status == OK
+            if others_ok:
+                point_wall_distances(B, body, xyz, normals, offsets, D)
+                for p in range(P):
+                    for w in range(W):
+                        held = p == pair[0] and w == pair[1]
+                        if (not held or in_band) and D[p, w] < distmin - 1e-9:
+                            others_ok = False
+            if not others_ok:
+                _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)
+                ints[0] = hist_ints[i, 0]
+                for k in range(3):
+                    floats[k] = hist_floats[i, k]
+                return i, HANDBACK                           # another pair, or no solution
+        # the point is done: its records, as RoboturbIK.solve keeps them
+        floats[2] = 1.0 if have_free else 0.0
+        if have_free:
+            for p in range(P):
+                for w in range(W):
+                    D_free[p, w] = Df[p, w]
+            for k in range(7):
+                q_free[k] = tq[k]
+                rec_qfree[i, k] = tq[k]
+        point_wall_distances(B, body, xyz, normals, offsets, D)
+        d0 = np.inf
+        for p in range(P):
+            for w in range(W):
+                rec_D[i, p, w] = D[p, w]
+        for w in range(W):
+            d0 = min(d0, D[0, w])
+        rec_d[i] = d0
+        if mode == 1:
+            rec_pair[i, 0] = pair[0]
+            rec_pair[i, 1] = pair[1]
+            if have_free:
+                rec_dfree[i] = Df[pair[0], pair[1]]
+        elif smooth and i >= scheduled_to:
+            for p in range(P):
+                for w in range(W):
+                    d_free[i, p, w] = D[p, w]
+        for k in range(7):
+            rec_q[i, k] = q[k]
+        rec_cp[i] = pos
+        rec_cr[i] = rot
+        rec_it[i] = it
+        rec_mode[i] = mode
+        for r in range(12):
+            for c in range(12):
+                Ns_stack[i, r, c] = Ns[r, c]
+    return n, OK

@@ -423,3 +423,38 @@ def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
     assert a.iterations[half] > 3                      # sub-steps: more than one cap's worth
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def _channel_scene(free):
+    """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a
+    ceiling 0.1 m over its highest point) and three monitored points, as bench_ik.py's."""
+    from roboturb_description.scene import MonitoredPoint, Plane, Scene
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    band_y = elbow[:, 1].min() + 0.02 - IK.settings.distmin
+    return Scene(IK.settings.distmin,
+                 [Plane('band', [0.0, band_y, 0.0], [0, 1, 0]),
+                  Plane('ceiling', [0.0, 0.0, elbow[:, 2].max() + 0.1], [0, 0, -1])],
+                 [MonitoredPoint('elbow', 'arm', np.array([0.15, 0.0, 0.0])),
+                  MonitoredPoint('wrist_centre', 'wrist_1', np.zeros(3)),
+                  MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))])
+
+
+@pytest.mark.parametrize('where', ['channel', 'plane'])
+@pytest.mark.parametrize('smooth', [True, False])
+def test_compiled_wall_runs_are_the_python_loop(free, where, smooth):
+    """With walls, the compiled runs (free stretches, held stretches, smooth activation's
+    look-ahead) decide every point as the Python loop does: the same joints, distances, held
+    pairs, free trials and switches, to the bit."""
+    if where == 'channel':
+        walls = {'scene': _channel_scene(free)}
+    else:
+        elbow = np.array([IK.elbow_point(q) for q in free.q])
+        walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
+    solved = [RoboturbIK(settings=SolverSettings(smooth_activation=smooth, compiled_layer=c),
+                         **walls).solve(POSES, TIMES, free.q[0]) for c in (True, False)]
+    a, b = solved
+    assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
+    assert a.switches == b.switches
+    for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
+                 'elbow_distance', 'active', 'free_distance', 'q_free_step'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
