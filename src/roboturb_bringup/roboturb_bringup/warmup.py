@@ -49,13 +49,22 @@ def warm_driver() -> None:
 
 def warm_ik() -> None:
     from roboturb_description.model import initial_configuration
-    from roboturb_ik.roboturb import RoboturbIK, collision_plane
+    from roboturb_ik import roboturb_kernel
+    from roboturb_ik.roboturb import RoboturbIK, SolverSettings, plane_for_bead
     from roboturb_ik.studies import serpentine_poses
-    ik = RoboturbIK(plane=collision_plane([0.0, -1.0, 0.0], [0.0, 1.0, 0.0]))
-    q0 = np.array(initial_configuration(ik.model))
-    poses, t, _ = serpentine_poses(ik.tool_pose(q0), beads=1, length=0.02)
-    ik.solve(poses, t, q0)
-    RoboturbIK().solve(poses, t, q0)          # no walls: the compiled free-mode run
+    free_ik = RoboturbIK()
+    q0 = np.array(initial_configuration(free_ik.model))
+    poses, t, bead = serpentine_poses(free_ik.tool_pose(q0), beads=4, length=0.03)
+    free = free_ik.solve(poses, t, q0)             # no walls: the compiled free-mode run
+    elbow = np.array([free_ik.elbow_point(q) for q in free.q])
+    plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
+    for smooth in (True, False):                   # the wall runs and the look-ahead
+        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
+            poses, t, free.q[0])
+    for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
+                   roboturb_kernel.lookahead_run):
+        if not kernel.signatures:
+            raise RuntimeError(f'warm-up did not compile {kernel.__name__}')
 
 
 def warm_planner() -> None:

@@ -465,7 +465,9 @@ class RoboturbIK:
                 if self.walls:
                     j = self._wall_run(st, goals, i, rec)
                     if smooth:
-                        snaps[i:j] = [rec.snapshot(st, k) for k in range(i, j)]
+                        # (run, point): made into a state only where a rewind needs it
+                        run = rec.run_state(st)
+                        snaps[i:j] = [(run, k) for k in range(i, j)]
                 else:
                     j = self._free_run(st, goals, i, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
                     rec_mode[i:j] = MODE_FREE
@@ -985,17 +987,19 @@ class _WallRecords:
         return (*self.records, self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
                 self.hist_floats)
 
-    def snapshot(self, st: '_State', k: int) -> dict:
-        """The state before point k, as :meth:`_State.save` gives it (the mode, its chain and
-        the rail offset are the run's; the last trial's distances are recomputed by the step).
+    def run_state(self, st: '_State') -> tuple['_WallRecords', dict]:
+        """What stays over a run (the mode, its chain, the rail offset), for :meth:`snapshot`."""
+        return self, dict(zip(st._KEPT, st._get_kept(st)))
+
+    def snapshot(self, kept: dict, k: int) -> dict:
+        """The state before point k of a run, as :meth:`_State.save` gives it (the last free
+        trial's distances are left out: the step recomputes them).
         """
-        saved = dict(zip(st._KEPT, st._get_kept(st)))
         last = self.hist_floats[k, 0]
-        saved.update(q=self.hist_q[k], B=self.hist_B[k], Ns=self.hist_Ns[k],
-                     skip_free=int(self.hist_ints[k, 0]),
-                     last_d_free=None if math.isnan(last) else float(last),
-                     target=float(self.hist_floats[k, 1]), frac=1.0, D_free=None)
-        return saved
+        return {**kept, 'q': self.hist_q[k], 'B': self.hist_B[k], 'Ns': self.hist_Ns[k],
+                'skip_free': int(self.hist_ints[k, 0]),
+                'last_d_free': None if math.isnan(last) else float(last),
+                'target': float(self.hist_floats[k, 1]), 'frac': 1.0, 'D_free': None}
 
 
 class _LookAhead(Exception):
@@ -1051,7 +1055,11 @@ class _State:
         saved['q'], saved['B'], saved['Ns'] = self.q.copy(), self.B.copy(), self.Ns.copy()
         return saved
 
-    def restore(self, saved: dict) -> None:
+    def restore(self, saved) -> None:
+        """Back to a :meth:`save`, or to ((records, kept), point) of a compiled run."""
+        if isinstance(saved, tuple):
+            (rec, kept), point = saved
+            saved = rec.snapshot(kept, point)
         for k, v in saved.items():
             setattr(self, k, v.copy() if k in self._COPIED else v)
 

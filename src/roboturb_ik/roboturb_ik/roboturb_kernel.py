@@ -291,16 +291,21 @@ def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, en
     of the final state is in Ns_out and the body poses in B.
     """
     return integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2,
-                        T_c2, ke_dt, tol, max_iter, Ns_out, B, workspace(q.shape[0]))
+                        T_c2, ke_dt, tol, max_iter, Ns_out, B, workspace(q.shape[0]), False)
 
 
 @njit(cache=True)
 def integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2,
-                 ke_dt, tol, max_iter, Ns_out, B, ws):
-    """:func:`integrate` on the scratch arrays ``ws`` of :func:`workspace`: no allocation."""
+                 ke_dt, tol, max_iter, Ns_out, B, ws, evaluated):
+    """:func:`integrate` on the scratch arrays ``ws`` of :func:`workspace`: no allocation.
+
+    ``evaluated``: ws (N, q_e, N_e) and B already hold this network at q (the last call ended
+    here with OK): the first evaluation is skipped, as it would give the same values.
+    """
     N, qe, Ne, L, C, F, E, LU, piv, rhs, dq_s = ws
-    _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
-              L, C, F, E)
+    if not evaluated:
+        _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
+                  L, C, F, E)
     it = 0
     while True:
         for r in range(12):
@@ -357,7 +362,8 @@ def point_wall_distances(B, body, xyz, normals, offsets, out):
 
 @njit(cache=True)
 def _free_point(goal, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, sec, Ro, o,
-                ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved):
+                ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved,
+                evaluated):
     """One free-mode point (RoboturbIK._advance_mode without walls): the step of
     :func:`_free_step`, then Algorithm 2; where it does not converge, the state (q, B, Ns) is
     put back from before. Returns integrate's (status, iterations, closure errors).
@@ -366,7 +372,8 @@ def _free_point(goal, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, 
     _copy_state(q, B, Ns, sq, sB, sNs)
     _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
     status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws)
+                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws,
+                                        evaluated)
     if status != OK:
         _copy_state(sq, sB, sNs, q, B, Ns)
     return status, it, pos, rot
@@ -392,7 +399,7 @@ def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim
         status, it, pos, rot = _free_point(goals[i], q, B, Ns, T_tb, long_dir, rail_return,
                                            rail_offset, prim, sec, Ro, o, ax, kind, pitch,
                                            T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws,
-                                           dq, saved)
+                                           dq, saved, i > i0)
         if status != OK:
             return i, status
         for k in range(7):
@@ -427,7 +434,8 @@ def lookahead_run(k0, goals, t, q, B, Ns, T_tb, long_dir, rail_return, rail_offs
     for k in range(k0, goals.shape[0]):
         status, _, _, _ = _free_point(goals[k], q, B, Ns, T_tb, long_dir, rail_return,
                                       rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                                      T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved)
+                                      T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved,
+                                      k > k0)
         if status != OK:
             return k, LOOKAHEAD_FAILED
         point_wall_distances(B, body, xyz, normals, offsets, D)
@@ -501,7 +509,10 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     n = goals.shape[0]
     m = q.shape[0]
     P, W = body.shape[0], offsets.shape[0]
-    ws = workspace(m)
+    ws = workspace(m)           # the free trials'
+    ws_h = workspace(m)         # the held steps'
+    trial_at_q = False          # ws and the trial's B are at the state q (a kept free step)
+    held_at_q = False           # ws_h is at the state q (a held step)
     tq, tB, tNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
     bq, bB, bNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
     dq = np.empty(7)
@@ -530,7 +541,7 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                 rxyz_angles_into(B[carriage], tq, 16)
             status, it, pos, rot = integrate_ws(tq, dq, prim_f, sec_f, Ro, o, ax, kind, pitch,
                                                 T_tool, T_tb, eye4, carriage, eye4, ke_dt, tol,
-                                                max_iter, tNs, tB, ws)
+                                                max_iter, tNs, tB, ws, trial_at_q)
         have_free = status == OK
         dmin = np.inf
         if have_free:
@@ -571,6 +582,7 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                 return i, HANDBACK                           # back to free mode: a switch
             _copy_state(tq, tB, tNs, q, B, Ns)
             floats[0] = np.nan
+            trial_at_q = True
         else:
             if mode == 0:
                 return i, HANDBACK                           # activation, or an error
@@ -588,14 +600,15 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
             dq[6] = floats[1] - q[15]
             status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind, pitch,
                                                 T_tool, T_tb, T_cb, end2, T_c2, ke_dt, tol,
-                                                max_iter, Ns, B, ws)
+                                                max_iter, Ns, B, ws_h, held_at_q)
             if status != OK and floats[1] > distmin:
                 _copy_state(bq, bB, bNs, q, B, Ns)
                 floats[1] = distmin
                 dq[6] = floats[1] - q[15]
                 status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind,
                                                     pitch, T_tool, T_tb, T_cb, end2, T_c2,
-                                                    ke_dt, tol, max_iter, Ns, B, ws)
+                                                    ke_dt, tol, max_iter, Ns, B, ws_h, False)
+            held_at_q = status == OK
             others_ok = status == OK
             if others_ok:
                 point_wall_distances(B, body, xyz, normals, offsets, D)
