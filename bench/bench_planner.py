@@ -57,18 +57,31 @@ def main() -> None:
               f'(<= {raw_e * 1e3:.4f} mm from the eroded surface), ordered points within '
               f'{max(de, dr) * 1e3:.2e} mm of both surfaces')
         accuracy[eps] = (dt, max(de, dr))
+    # the same eps, the subdivision stopped at 0.1 mm and the loops followed to 0.01 mm
+    I, dt = best_of(lambda: layer_boundary(S_e, S_r, z, p.erosion_threshold, 1e-5, 1e-4))
+    pts = np.vstack([lp.xyz for lp in I.loops])
+    uva = np.vstack([lp.uv for lp in I.loops])
+    uvb = np.vstack([lp.uv_b for lp in I.loops])
+    de = np.linalg.norm(S_e.points(*uva.T) + p.erosion_threshold * z - pts, axis=1).max()
+    dr = np.linalg.norm(S_r.points(*uvb.T) - pts, axis=1).max()
+    gap = max(lp.max_gap for lp in I.loops)
+    print(f'boundary eps 0.01 mm seeded at 0.1 mm: {dt * 1e3:7.1f} ms, {len(pts)} points in '
+          f'{len(I.loops)} loops, largest step {gap * 1e3:.4f} mm, within '
+          f'{max(de, dr) * 1e3:.2e} mm of both surfaces')
+    accuracy['seeded'] = (dt, max(de, dr))
     from peers_boundary import occt_boundary
     peer = occt_boundary(S_e.translated(p.erosion_threshold * z).nets, S_r.nets)
     if peer is None:
         print('OCCT: not installed (pip install cadquery-ocp-novtk), no side-by-side figure')
     else:
-        dt, dist = accuracy[1e-5]
         print(f'OCCT GeomAPI_IntSS, the same surfaces as B-splines: '
               f'{peer["time_s"] * 1e3:7.1f} ms, {peer["curves"]} curves, sampled points within '
               f'{peer["max_distance"] * 1e3:.2e} mm of the surfaces')
-        print(f'  boundary eps 0.01 mm / OCCT: {dt / peer["time_s"]:.2f}x the time, '
-              f'{peer["max_distance"] / max(dist, 1e-300):.0f}x more accurate (issue 13: <= 1x '
-              'at >= 10x)')
+        for key, label in ((1e-5, 'subdivided to 0.01 mm'), ('seeded', 'seeded at 0.1 mm')):
+            dt, dist = accuracy[key]
+            print(f'  boundary eps 0.01 mm, {label} / OCCT: {dt / peer["time_s"]:.2f}x the '
+                  f'time, {peer["max_distance"] / max(dist, 1e-300):.3g}x more accurate '
+                  '(issue 13: <= 1x at >= 10x)')
 
 
 if __name__ == '__main__':

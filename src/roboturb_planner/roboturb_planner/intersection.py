@@ -143,16 +143,29 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
 
 
 def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 24,
-              max_points: int = 4_000_000, refine: bool = True) -> Intersection:
+              max_points: int = 4_000_000, refine: bool = True,
+              seed_eps: float | None = None) -> Intersection:
     """Intersection points of A and B to within eps (largest final box diagonal < eps).
 
     The box centres are then (``refine``) moved onto the intersection curve by a few
     minimum-norm Gauss-Newton steps on A(u1, v1) = B(u2, v2): where the surfaces meet at a
     shallow angle the boxes below eps form a band across the curve, and the refined points lie
     on it (much closer than eps) so they can be ordered into a thin polyline.
+
+    ``seed_eps`` > eps: the boxes are subdivided to seed_eps only and the loops found there
+    are followed to eps (:func:`densify_loops`: points inserted along each loop until no step
+    exceeds eps, every point then put on both surfaces by Gauss-Newton). Much faster for a
+    small eps, and more accurate (no cell averaging); loops shorter than about 8 seed_eps are
+    not found (the raw points are the seed level's).
     """
     if not (np.isfinite(eps) and eps > 0):
         raise ValueError(f'eps must be positive, got {eps}')
+    if seed_eps is not None and seed_eps > eps:
+        if not np.isfinite(seed_eps):
+            raise ValueError(f'seed_eps must be finite, got {seed_eps}')
+        seeds = intersect(A, B, seed_eps, max_levels, max_points, True)
+        seeds.loops = densify_loops(A, B, seeds.loops, eps)
+        return seeds
     ia, ib = _initial_pairs(A, B)
     na, nb = A.cols - 1, B.cols - 1
     idx_a = np.arange((A.rows - 1) * na)
@@ -202,6 +215,29 @@ def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.nda
         & (np.abs(ua - ua0).max(axis=1) < 1.0) & (np.abs(ub - ub0).max(axis=1) < 1.0) \
         & (ua[:, 0] >= 0) & (ua[:, 0] <= umax_a) & (ua[:, 1] >= 0) & (ua[:, 1] <= vmax_a)
     return 0.5 * (pa + pb)[ok], ua[ok], ub[ok]
+
+
+def densify_loops(A: BezierNetwork, B: BezierNetwork, loops: list[Loop], eps: float,
+                  steps: int = 3) -> list[Loop]:
+    """Each closed loop with points inserted (linearly in both surfaces' parameters) wherever
+    a step is longer than eps, then every point moved onto A(ua) = B(ub) by :func:`refine_points`
+    (points that do not converge are dropped). The loops' order along the curve is kept.
+    """
+    out = []
+    for lp in loops:
+        nxt = np.roll(np.arange(len(lp.xyz)), -1)
+        gaps = np.linalg.norm(lp.xyz[nxt] - lp.xyz, axis=1)
+        parts = np.maximum(np.ceil(gaps / (0.9 * eps)).astype(np.int64), 1)
+        start = np.repeat(np.arange(len(lp.xyz)), parts)
+        frac = (np.arange(parts.sum()) - np.repeat(np.cumsum(parts) - parts, parts)) \
+            / np.repeat(parts, parts)
+        ua = lp.uv[start] + frac[:, None] * (lp.uv[nxt][start] - lp.uv[start])
+        ub = lp.uv_b[start] + frac[:, None] * (lp.uv_b[nxt][start] - lp.uv_b[start])
+        xyz, ua, ub = refine_points(A, B, ua, ub, None, eps, steps)
+        if len(xyz) >= 8:
+            out.append(Loop(xyz, ua, ub, _decimate(xyz, ua, eps / 10)))
+    out.sort(key=lambda lp: -lp.length)
+    return out
 
 
 def order_loops(xyz: np.ndarray, uv_a: np.ndarray, uv_b: np.ndarray, eps: float,

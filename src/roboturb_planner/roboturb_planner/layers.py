@@ -54,9 +54,11 @@ def inside(loops: list[Loop], uv: np.ndarray) -> np.ndarray:
 
 
 def layer_boundary(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
-                   offset: float, eps: float) -> Intersection:
-    """Intersection of the eroded surface moved by ``offset`` along z with the reference."""
-    return intersect(eroded.translated(offset * z), reference, eps)
+                   offset: float, eps: float, seed_eps: float | None = None) -> Intersection:
+    """Intersection of the eroded surface moved by ``offset`` along z with the reference
+    (``seed_eps``: see :func:`roboturb_planner.intersection.intersect`).
+    """
+    return intersect(eroded.translated(offset * z), reference, eps, seed_eps=seed_eps)
 
 
 def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],

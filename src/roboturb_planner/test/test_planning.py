@@ -264,3 +264,26 @@ def test_compiled_refinement_is_the_numpy_gauss_newton(monkeypatch, workers):
     assert len(xyz) == len(start)
     assert np.abs(np.hypot(xyz[:, 0], xyz[:, 1]) - r0).max() < 1e-12
     assert np.abs(xyz[:, 2]).max() < 1e-12
+
+
+def test_seeded_boundary_follows_the_circle_to_eps():
+    """Subdivided to 0.1 mm only, the loop followed to eps = 0.01 mm: one closed loop with no
+    step above eps, every point on the analytic circle (the paraboloid's level z = 0) to
+    1e-12 m, as long as the circle; the unseeded eps gives the same loop within its own
+    accuracy (cell averages, about eps^2 / R)."""
+    x = np.linspace(-0.1, 0.1, 41)
+    X, Y = np.meshgrid(x, x)
+    plane = BezierNetwork.from_grid(np.stack([X, Y, 0 * X], -1))
+    par = BezierNetwork.from_grid(np.stack([X, Y, (X ** 2 + Y ** 2) / 0.4 - 0.01], -1))
+    eps = 1e-5
+    I = intersect(par, plane, eps, seed_eps=1e-4)
+    r0 = math.sqrt(0.01 * 0.4)
+    assert len(I.loops) == 1
+    lp = I.loops[0]
+    assert lp.max_gap <= eps
+    assert np.abs(np.hypot(lp.xyz[:, 0], lp.xyz[:, 1]) - r0).max() < 1e-12
+    assert np.abs(lp.xyz[:, 2]).max() < 1e-12
+    assert abs(lp.length - 2 * math.pi * r0) < 1e-6 * r0
+    fine = intersect(par, plane, eps).loops[0]
+    assert abs(fine.length - lp.length) < 1e-3 * r0
+    assert np.abs(np.hypot(fine.xyz[:, 0], fine.xyz[:, 1]) - r0).max() < 1e-8
