@@ -1,14 +1,20 @@
 """IK benchmark: microseconds per waypoint of the Davies solver (free and collision modes,
-closure control included) side by side with the classic baselines on the same path; and the
-four-bar gain sweep of seed 001, Fig. 6.4.
+closure control included) side by side with Pinocchio's CLIK and the classic baselines on the
+same path; and the four-bar gain sweep of seed 001, Fig. 6.4.
 
     source scripts/env.sh && python bench/bench_ik.py
+
+Per-waypoint times of the compiled runs are each run's mean (the layer is solved in stretches
+of one compiled call); the whole layer adds the approach, the condition numbers of every N_s
+and the results.
 """
 
 import time
 
 import numpy as np
 
+from peers_ik import pinocchio_clik
+from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model
 from roboturb_ik.roboturb import (
@@ -26,36 +32,54 @@ def stats(ns: np.ndarray) -> str:
     return f'median {np.median(us):6.1f} us  p95 {np.percentile(us, 95):6.1f} us  (n={us.size})'
 
 
-def main() -> None:
-    ik = RoboturbIK()
-    q0 = np.array(ik.model.data['initial'])
-    # 15 beads of 0.3 m at 2 mm: 2250 points, about the thesis's 2295-point first layer.
-    poses, t, bead = serpentine_poses(ik.tool_pose(q0), beads=15, dx=0.004)
-    ik.solve(poses[:5], t[:5], q0)                       # load the compiled kernel
-    best = None
-    for _ in range(5):
+def best_layer(ik: RoboturbIK, poses, t, q0, runs: int = 3):
+    """(the last result, the best wall time of ``runs`` solves, s)."""
+    best, result = np.inf, None
+    for _ in range(runs):
         t0 = time.perf_counter()
-        free = ik.solve(poses, t, q0)
-        wall = time.perf_counter() - t0
-        best = wall if best is None else min(best, wall)
+        result = ik.solve(poses, t, q0)
+        best = min(best, time.perf_counter() - t0)
+    return result, best
+
+
+def free_mode(ik, poses, t, q0, bead):
+    ik.solve(poses[:5], t[:5], q0)                       # load the compiled kernel
+    free, layer = best_layer(ik, poses, t, q0, 5)
     print(f'path: {len(t)} points, {bead.max()} beads')
     print(f'Davies, free:      {stats(free.step_ns[1:])}  closure {free.max_closure:.1e}  '
-          f'layer {best * 1e3:.0f} ms')
+          f'layer {layer * 1e3:.0f} ms')
+    return free, layer
+
+
+def collision_mode(ik, poses, t, bead, free):
+    """A plane from bead 7 on: smooth activation and the abrupt switch."""
     elbow = np.array([ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 7, [-1.0, 0.0, 0.0], ik.settings.distmin)
-    cik = RoboturbIK(plane=plane)
-    coll = cik.solve(poses, t, free.q[0])
-    coll = cik.solve(poses, t, free.q[0])
-    on = coll.mode[1:] == MODE_COLLISION
-    print(f'Davies, collision: {stats(coll.step_ns[1:][on])}  closure {coll.max_closure:.1e}  '
-          f'min elbow distance {np.nanmin(coll.elbow_distance):.6f} m (Distmin '
-          f'{cik.settings.distmin})')
-    print(f'  same run, free points: {stats(coll.step_ns[1:][coll.mode[1:] == MODE_FREE])}; '
-          f'collision from point {coll.switches[0][0]} (bead {bead[coll.switches[0][0]]})')
-    # the channel: two walls (a band across the rail 2 cm inside the free elbow's lowest rail
-    # position, and a ceiling 0.1 m over its highest point) and three monitored points, smooth
-    # activation (the default)
-    from roboturb_description.scene import MonitoredPoint, Plane, Scene
+    base = np.median(free.step_ns[1:])
+    for smooth in (True, False):
+        cik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
+        coll, _ = best_layer(cik, poses, t, free.q[0], 2)
+        on = coll.mode[1:] == MODE_COLLISION
+        ratio = np.median(coll.step_ns[1:][on]) / base
+        if smooth:
+            print(f'Davies, collision: {stats(coll.step_ns[1:][on])}  closure '
+                  f'{coll.max_closure:.1e}  min elbow distance '
+                  f'{np.nanmin(coll.elbow_distance):.6f} m (Distmin {cik.settings.distmin}); '
+                  f'{ratio:.2f}x free mode (smooth activation: a free trial at every point)')
+            print(f'  same run, free points: '
+                  f'{stats(coll.step_ns[1:][coll.mode[1:] == MODE_FREE])}; collision from '
+                  f'point {coll.switches[0][0]} (bead {bead[coll.switches[0][0]]})')
+        else:
+            print(f'  abrupt switch (the thesis\'s; free trials skipped while they cannot '
+                  f'succeed): collision points {stats(coll.step_ns[1:][on])}, {ratio:.2f}x '
+                  'free mode')
+
+
+def channel(ik, poses, t, free, layer):
+    """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a
+    ceiling 0.1 m over its highest point) and three monitored points.
+    """
+    elbow = np.array([ik.elbow_point(q) for q in free.q])
     band_y = elbow[:, 1].min() + 0.02 - ik.settings.distmin
     scene = Scene(ik.settings.distmin,
                   [Plane('band', [0.0, band_y, 0.0], [0, 1, 0]),
@@ -64,27 +88,21 @@ def main() -> None:
                    MonitoredPoint('wrist_centre', 'wrist_1', np.zeros(3)),
                    MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))])
     chik = RoboturbIK(scene=scene)
-    chan = chik.solve(poses, t, free.q[0])
-    runs = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        chan = chik.solve(poses, t, free.q[0])
-        runs.append(time.perf_counter() - t0)
+    chik.solve(poses, t, free.q[0])
+    chan, wall = best_layer(chik, poses, t, free.q[0])
     ratio = np.median(chan.step_ns[1:]) / np.median(free.step_ns[1:])
     print(f'Davies, channel (2 walls, 3 points): {stats(chan.step_ns[1:])}  layer '
-          f'{min(runs) * 1e3:.0f} ms  closure {chan.max_closure:.1e}  held '
+          f'{wall * 1e3:.0f} ms  closure {chan.max_closure:.1e}  held '
           f'{100 * np.mean(chan.active[:, 0] >= 0):.0f} % of points; median per waypoint '
           f'{ratio:.2f}x free mode; whole layer with the look-ahead pass of smooth '
-          f'activation {min(runs) / best:.2f}x free mode')
+          f'activation {wall / layer:.2f}x free mode')
     abik = RoboturbIK(scene=scene, settings=SolverSettings(smooth_activation=False))
-    runs = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        abik.solve(poses, t, free.q[0])
-        runs.append(time.perf_counter() - t0)
-    print(f'  same channel, abrupt switch (no look-ahead): layer {min(runs) * 1e3:.0f} ms, '
-          f'{min(runs) / best:.2f}x free mode')
-    from peers_ik import pinocchio_clik
+    _, wall = best_layer(abik, poses, t, free.q[0])
+    print(f'  same channel, abrupt switch (no look-ahead): layer {wall * 1e3:.0f} ms, '
+          f'{wall / layer:.2f}x free mode')
+
+
+def peers(ik, poses, free):
     peer = None
     for _ in range(3):
         run = pinocchio_clik(ik.model, poses, free.q[:, 0], free.q[0])
@@ -106,8 +124,11 @@ def main() -> None:
         t0 = time.perf_counter()
         r = base.solve(poses, free.q[0])
         wall = time.perf_counter() - t0
-        print(f'{method:5s} baseline:    {wall / len(t) * 1e6:6.1f} us/waypoint (mean)  '
+        print(f'{method:5s} baseline:    {wall / len(poses) * 1e6:6.1f} us/waypoint (mean)  '
               f'iterations/pt {r.iterations.mean():.2f}  max pose error {r.max_pose_error:.1e}')
+
+
+def fourbar() -> None:
     print('\nFour-bar (fourbar_general), max closure error over the path, Fig. 6.4:')
     gains, its = [10, 50, 100, 150, 190, 210], [1, 2, 3, 4]
     table = {(r['K'], r['iterations']): r['max_closure']
@@ -115,6 +136,18 @@ def main() -> None:
     print('   K  ' + ''.join(f'{f"{i} it":>12s}' for i in its))
     for K in gains:
         print(f'{K:4d}  ' + ''.join(f'{table[(K, i)]:12.3e}' for i in its))
+
+
+def main() -> None:
+    ik = RoboturbIK()
+    q0 = np.array(ik.model.data['initial'])
+    # 15 beads of 0.3 m at 2 mm: 2250 points, about the thesis's 2295-point first layer.
+    poses, t, bead = serpentine_poses(ik.tool_pose(q0), beads=15, dx=0.004)
+    free, layer = free_mode(ik, poses, t, q0, bead)
+    collision_mode(ik, poses, t, bead, free)
+    channel(ik, poses, t, free, layer)
+    peers(ik, poses, free)
+    fourbar()
 
 
 if __name__ == '__main__':

@@ -438,83 +438,70 @@ class RoboturbIK:
             st.schedule = np.full((n, len(self.points), len(self.walls)), -np.inf)
             st.d_free = np.full_like(st.schedule, np.inf)   # free distances known, m
         snaps: list = [None] * n         # the state before each point's step (a rewind target)
-        rec_q = np.empty((n, 7))
-        rec_cp, rec_cr = np.empty(n), np.empty(n)
-        rec_mode = np.empty(n, dtype=np.uint8)
-        rec_d = np.full(n, np.nan)
-        rec_D = np.full((n, len(self.points), len(self.walls)), np.nan)
-        rec_pair = np.full((n, 2), -1, dtype=np.int16)
-        rec_it = np.zeros(n, dtype=np.int32)
-        rec_dfree = np.full(n, np.nan)
-        rec_qfree = np.full((n, 7), np.nan)
-        Ns_stack = np.empty((n, 12, 12))
-        rec_ns = np.zeros(n, dtype=np.int64)
+        rec = _Records(n, len(self.points), len(self.walls))
+        wall_rec = _WallRecords(n, rec) if self.walls and self.settings.compiled_layer else None
         pos = rot = 0.0
         clock = time.perf_counter_ns
-        compiled = self.settings.compiled_layer
-        if compiled and self.walls:
-            rec = _WallRecords(n, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
-                               rec_d, rec_pair, rec_dfree, rec_qfree)
         stop = -1                        # where the compiled run stopped: point by point
         i = 0
         while i < n:
-            if compiled and i > 0 and i != stop:
+            if self.settings.compiled_layer and i > 0 and i != stop:
                 # the stretch in one call; the point it stops before (a mode switch, a
                 # look-ahead, a step that did not converge) goes point by point below
-                t0 = clock()
-                if self.walls:
-                    j = self._wall_run(st, goals, i, rec)
-                    if smooth:
-                        # (run, point): made into a state only where a rewind needs it
-                        run = rec.run_state(st)
-                        snaps[i:j] = [(run, k) for k in range(i, j)]
-                else:
-                    j = self._free_run(st, goals, i, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
-                    rec_mode[i:j] = MODE_FREE
-                rec_ns[i:j] = (clock() - t0) // max(j - i, 1)
-                if j >= n:
+                i = stop = self._compiled_stretch(st, goals, i, rec, wall_rec, snaps)
+                if i >= n:
                     break
-                i = stop = j
             if i > 0:
                 t0 = clock()
                 try:
-                    rec_it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
+                    rec.it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
                 except _LookAhead:
                     snaps[i] = st.snapshot
                     i = self._schedule_episode(st, snaps, i, t, goals, layer, switches)
                     continue
-                rec_ns[i] = clock() - t0
+                rec.ns[i] = clock() - t0
                 snaps[i] = st.snapshot
-            rec_q[i] = st.q[Q_ROBOT]
-            rec_cp[i], rec_cr[i] = pos, rot
-            rec_mode[i] = st.kind
-            if self.walls:
-                rec_D[i] = self.distances(st.B)
-                rec_d[i] = rec_D[i, 0].min()
-                if st.kind == MODE_COLLISION:
-                    rec_pair[i] = st.pair
-                    if st.D_free is not None:
-                        rec_dfree[i] = st.D_free[st.pair]
-                if st.D_free is not None:
-                    rec_qfree[i] = st.q_free
-                if smooth and i >= st.scheduled_to and st.kind == MODE_FREE:
-                    st.d_free[i] = rec_D[i]
-            Ns_stack[i] = st.Ns
+            rec.point(self, st, i, pos, rot)
             i += 1
-        self._check_limits(rec_q, layer)
+        return self._result(st, t, rec, switches, warnings, layer)
+
+    def _compiled_stretch(self, st: '_State', goals: np.ndarray, i: int, rec: '_Records',
+                          wall_rec: Optional['_WallRecords'], snaps: list) -> int:
+        """Points i, i + 1, ... in one compiled call (with walls or without); each one's
+        wall time is the run's mean. Returns the point the run stopped before, or N.
+        """
+        t0 = time.perf_counter_ns()
+        if wall_rec is not None:
+            j = self._wall_run(st, goals, i, wall_rec)
+            if st.schedule is not None:
+                # (run, point): made into a state only where a rewind needs it
+                run = wall_rec.run_state(st)
+                snaps[i:j] = [(run, k) for k in range(i, j)]
+        else:
+            j = self._free_run(st, goals, i, rec.q, rec.cp, rec.cr, rec.it, rec.Ns)
+            rec.mode[i:j] = MODE_FREE
+        rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
+        return j
+
+    def _result(self, st: '_State', t: np.ndarray, rec: '_Records', switches: list,
+                warnings: list, layer) -> IKResult:
+        """The solved path's IKResult, after the checks of the whole path (joint limits, the
+        trajectory chain's representation, the condition number of every N_s).
+        """
+        self._check_limits(rec.q, layer)
         self._check_representation(st, warnings)
-        cond = condition_numbers(Ns_stack)
+        cond = condition_numbers(rec.Ns)
         bad = np.flatnonzero(~(cond <= self.settings.cond_max))
         if bad.size:
             raise IKError(f'N_s singular: condition number {cond[bad[0]]:.3e} above '
                           f'{self.settings.cond_max:.1e}', int(bad[0]), layer)
-        qd = np.gradient(rec_q, t, axis=0)
+        qd = np.gradient(rec.q, t, axis=0)
         qdd = np.gradient(qd, t, axis=0)
-        return IKResult(t=t.copy(), q=rec_q, qd=qd, qdd=qdd, closure_pos=rec_cp,
-                        closure_rot=rec_cr, cond=cond, mode=rec_mode, elbow_distance=rec_d,
-                        iterations=rec_it, switches=switches, warnings=warnings,
-                        step_ns=rec_ns, distances=rec_D, active=rec_pair,
-                        free_distance=rec_dfree, q_free_step=rec_qfree)
+        return IKResult(t=t.copy(), q=rec.q, qd=qd, qdd=qdd, closure_pos=rec.cp,
+                        closure_rot=rec.cr, cond=cond, mode=rec.mode, elbow_distance=rec.d,
+                        iterations=rec.it, switches=switches, warnings=warnings,
+                        step_ns=rec.ns, distances=rec.D, active=rec.pair,
+                        free_distance=rec.dfree, q_free_step=rec.qfree)
 
     def _schedule_episode(self, st: '_State', snaps: list, i: int, t: np.ndarray,
                           goals: np.ndarray, layer, switches: list) -> int:
@@ -967,14 +954,52 @@ def _close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
     return np.column_stack([T[:, :3, 3], rxyz_angles_batch(T[:, :3, :3])])
 
 
+class _Records:
+    """Per point of a path (N): the joints, closure errors, mode, distances (P, W) and the
+    elbow's, the held pair, iterations, the free trial's distance and joints, N_s, wall time.
+    """
+
+    def __init__(self, n: int, P: int, W: int) -> None:
+        self.q = np.empty((n, 7))
+        self.cp, self.cr = np.empty(n), np.empty(n)
+        self.mode = np.empty(n, dtype=np.uint8)
+        self.d = np.full(n, np.nan)
+        self.D = np.full((n, P, W), np.nan)
+        self.pair = np.full((n, 2), -1, dtype=np.int16)
+        self.it = np.zeros(n, dtype=np.int32)
+        self.dfree = np.full(n, np.nan)
+        self.qfree = np.full((n, 7), np.nan)
+        self.Ns = np.empty((n, 12, 12))
+        self.ns = np.zeros(n, dtype=np.int64)
+
+    def point(self, ik: 'RoboturbIK', st: '_State', i: int, pos: float, rot: float) -> None:
+        """Point i's records from the state after its step."""
+        self.q[i] = st.q[Q_ROBOT]
+        self.cp[i], self.cr[i] = pos, rot
+        self.mode[i] = st.kind
+        if ik.walls:
+            self.D[i] = ik.distances(st.B)
+            self.d[i] = self.D[i, 0].min()
+            if st.kind == MODE_COLLISION:
+                self.pair[i] = st.pair
+                if st.D_free is not None:
+                    self.dfree[i] = st.D_free[st.pair]
+            if st.D_free is not None:
+                self.qfree[i] = st.q_free
+            if st.schedule is not None and i >= st.scheduled_to and st.kind == MODE_FREE:
+                st.d_free[i] = self.D[i]
+        self.Ns[i] = st.Ns
+
+
 class _WallRecords:
     """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
     before each point (hist_*: smooth activation's rewind targets) and the last free trial.
     """
 
-    def __init__(self, n: int, *records: np.ndarray) -> None:
-        self.records = records
-        P, W = records[6].shape[1:]
+    def __init__(self, n: int, rec: '_Records') -> None:
+        self.records = (rec.q, rec.cp, rec.cr, rec.it, rec.mode, rec.Ns, rec.D, rec.d,
+                        rec.pair, rec.dfree, rec.qfree)
+        P, W = rec.D.shape[1:]
         self.hist_q = np.empty((n, N_STATE))
         self.hist_B = np.empty((n, 8, 4, 4))
         self.hist_Ns = np.empty((n, 12, 12))

@@ -487,94 +487,195 @@ def _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq):
 
 
 @njit(cache=True)
+def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, allowed):
+    """The pair RoboturbIK._pair_to_hold picks after a free trial with distances Df (P, W)
+    (-1, -1: none; the deepest pair inside Distmin, else with smooth activation the pair whose
+    schedule at point i is farthest above Df); allowed (P, W) is filled with each pair's
+    distance to keep (Distmin, or the schedule's where higher).
+    """
+    P, W = allowed.shape
+    any_above = False
+    for p in range(P):
+        for w in range(W):
+            a = distmin
+            if smooth and schedule[i, p, w] > distmin:
+                a = schedule[i, p, w]
+            allowed[p, w] = a
+            any_above = any_above or a > distmin
+    hp, hw = -1, -1
+    if have_free and dmin < distmin:
+        best = np.inf
+        for p in range(P):
+            for w in range(W):
+                if Df[p, w] < best:
+                    best, hp, hw = Df[p, w], p, w
+    elif have_free and smooth and any_above:
+        best = -np.inf
+        hp, hw = 0, 0
+        for p in range(P):
+            for w in range(W):
+                v = schedule[i, p, w] - Df[p, w] if math.isfinite(schedule[i, p, w]) else -np.inf
+                if v > best:
+                    best, hp, hw = v, p, w
+    return hp, hw
+
+
+@njit(cache=True)
+def _others_clear(B, body, xyz, normals, offsets, pair, with_held, distmin, D):
+    """Whether every (point, wall) pair is at Distmin - 1e-9 or more at body poses B (the held
+    pair too when ``with_held``); the distances in D.
+    """
+    point_wall_distances(B, body, xyz, normals, offsets, D)
+    for p in range(D.shape[0]):
+        for w in range(D.shape[1]):
+            held = p == pair[0] and w == pair[1]
+            if (with_held or not held) and D[p, w] < distmin - 1e-9:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
+                  scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
+                  rec_d, rec_pair, rec_dfree, rec_qfree):
+    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step)."""
+    P, W = D.shape
+    if have_free:
+        for k in range(7):
+            rec_qfree[i, k] = tq[k]
+    d0 = np.inf
+    for p in range(P):
+        for w in range(W):
+            rec_D[i, p, w] = D[p, w]
+    for w in range(W):
+        d0 = min(d0, D[0, w])
+    rec_d[i] = d0
+    if mode == 1:
+        rec_pair[i, 0] = pair[0]
+        rec_pair[i, 1] = pair[1]
+        if have_free:
+            rec_dfree[i] = Df[pair[0], pair[1]]
+    elif smooth and i >= scheduled_to:
+        for p in range(P):
+            for w in range(W):
+                d_free[i, p, w] = D[p, w]
+    for k in range(7):
+        rec_q[i, k] = q[k]
+    rec_cp[i] = pos
+    rec_cr[i] = rot
+    rec_it[i] = it
+    rec_mode[i] = mode
+    for r in range(12):
+        for c in range(12):
+            Ns_stack[i, r, c] = Ns[r, c]
+
+
+@njit(cache=True)
+def _skip_rule(Df, pair, distmin, ints, floats):
+    """The abrupt switch's skipped free trials: after a trial that left the held pair at d,
+    skip as many points (at most 4) as, at the rate d changed, it cannot be out yet.
+    """
+    d = Df[pair[0], pair[1]]
+    if math.isfinite(floats[0]):
+        rate = abs(d - floats[0])
+        ints[0] = int(min(4.0, 0.5 * (distmin - d) / max(rate, 1e-12)))
+    floats[0] = d
+
+
+@njit(cache=True)
+def _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
+                save):
+    """The state (q, B, Ns, ints, floats) into the history of point i (save), or back."""
+    if save:
+        _copy_state(q, B, Ns, hist_q[i], hist_B[i], hist_Ns[i])
+        hist_ints[i, 0] = ints[0]
+        hist_floats[i, :] = floats
+    else:
+        _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)
+        ints[0] = hist_ints[i, 0]
+        floats[:] = hist_floats[i]
+
+
+@njit(cache=True)
+def _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                carriage, eye4, ke_dt, tol, max_iter, ws, at_q):
+    """Fig. 7.7's free-mode trial of the step dq from the state (q, B) into (tq, tB, tNs); in
+    collision mode the carriage chain is first closed on the carriage (a translation along
+    the rail). Returns integrate's (status, iterations, closure errors).
+    """
+    for k in range(q.shape[0]):
+        tq[k] = q[k]
+    if mode == 1:
+        for k in range(3):
+            tq[13 + k] = B[carriage, k, 3]
+        rxyz_angles_into(B[carriage], tq, 16)
+    return integrate_ws(tq, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, eye4, carriage,
+                        eye4, ke_dt, tol, max_iter, tNs, tB, ws, at_q)
+
+
+@njit(cache=True)
+def _held_step(q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
+               T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, at_q, saved):
+    """One collision-mode step (RoboturbIK._hold): the trajectory chain's dq[:6] with the
+    held distance p_z driven to floats[1]; where that target above Distmin is out of reach,
+    Distmin (floats[1] then says so). Returns integrate's (status, iterations, errors).
+    """
+    sq, sB, sNs = saved
+    _copy_state(q, B, Ns, sq, sB, sNs)
+    dq[6] = floats[1] - q[15]
+    status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws, at_q)
+    if status != OK and floats[1] > distmin:
+        _copy_state(sq, sB, sNs, q, B, Ns)
+        floats[1] = distmin
+        dq[6] = floats[1] - q[15]
+        status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+                                            T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B,
+                                            ws, False)
+    return status, it, pos, rot
+
+
+@njit(cache=True)
 def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail_return,
              rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
              prim_c, sec_c, T_cb, end2, T_c2, body, xyz, normals, offsets, distmin, smooth,
              schedule, scheduled_to, d_free, ke_dt, tol, max_iter, rec_q, rec_cp, rec_cr,
              rec_it, rec_mode, Ns_stack, rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, hist_q,
              hist_B, hist_Ns, hist_ints, hist_floats, D_free, q_free):
-    """Points i0, i0 + 1, ... of a path with walls in one call, as RoboturbIK._advance_mode
-    decides them (Fig. 7.7), while the mode stays: in free mode the free step is kept where it
-    leaves every (point, wall) pair at Distmin or more (and, with smooth activation, no
-    schedule holds a pair); in collision mode the held pair (pair[0], pair[1]) is held at its
-    target (Distmin, or the schedule's d + W; where that fails, Distmin) while every other
-    pair stays at Distmin, with the abrupt switch's skipped free trials.
-
-    Stops with the state as before the first point it cannot decide alone (a mode switch, a
-    look-ahead, a step that does not converge, another pair inside Distmin): returns that
-    point (or N) and HANDBACK (or OK). ints = [skip_free], floats = [last_d_free (NaN: none),
-    target, whether D_free holds the last free trial's distances (1) or none (0)], in/out;
-    hist_* keep the state before each point (the rewind targets of smooth activation).
+    """Points i0, i0 + 1, ... of a path with walls in one call, decided as
+    RoboturbIK._advance_mode does (Fig. 7.7) while the mode stays: free steps kept where every
+    (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
+    its target while every other pair stays at Distmin. Stops, the state as before it, at the
+    first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
+    another pair inside): returns (that point or N, HANDBACK or OK). ints = [skip_free],
+    floats = [last_d_free (NaN: none), target, D_free holds a trial (1) or none (0)], in/out;
+    hist_*: the state before each point (smooth activation's rewind targets).
     """
-    n = goals.shape[0]
     m = q.shape[0]
     P, W = body.shape[0], offsets.shape[0]
-    ws = workspace(m)           # the free trials'
-    ws_h = workspace(m)         # the held steps'
+    ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
     trial_at_q = False          # ws and the trial's B are at the state q (a kept free step)
     held_at_q = False           # ws_h is at the state q (a held step)
     tq, tB, tNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
-    bq, bB, bNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
+    saved = (np.empty(m), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
-    Df = np.empty((P, W))
-    D = np.empty((P, W))
-    allowed = np.empty((P, W))
-    for i in range(i0, n):
-        _copy_state(q, B, Ns, hist_q[i], hist_B[i], hist_Ns[i])
-        hist_ints[i, 0] = ints[0]
-        for k in range(3):
-            hist_floats[i, k] = floats[k]
+    Df, D, allowed = np.empty((P, W)), np.empty((P, W)), np.empty((P, W))
+    for i in range(i0, goals.shape[0]):
+        _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
+                    True)
         _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
         skipping = mode == 1 and ints[0] > 0 and not smooth
-        status = -1
-        it = 0
-        pos = 0.0
-        rot = 0.0
+        status, it, pos, rot = -1, 0, 0.0, 0.0
         if not skipping:
-            for k in range(m):
-                tq[k] = q[k]
-            if mode == 1:
-                # the carriage chain closes on the carriage (a translation along the rail)
-                tq[13] = B[carriage, 0, 3]
-                tq[14] = B[carriage, 1, 3]
-                tq[15] = B[carriage, 2, 3]
-                rxyz_angles_into(B[carriage], tq, 16)
-            status, it, pos, rot = integrate_ws(tq, dq, prim_f, sec_f, Ro, o, ax, kind, pitch,
-                                                T_tool, T_tb, eye4, carriage, eye4, ke_dt, tol,
-                                                max_iter, tNs, tB, ws, trial_at_q)
+            status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro,
+                                               o, ax, kind, pitch, T_tool, T_tb, carriage,
+                                               eye4, ke_dt, tol, max_iter, ws, trial_at_q)
         have_free = status == OK
         dmin = np.inf
         if have_free:
             point_wall_distances(tB, body, xyz, normals, offsets, Df)
-            for p in range(P):
-                for w in range(W):
-                    dmin = min(dmin, Df[p, w])
-        any_above = False
-        for p in range(P):
-            for w in range(W):
-                a = distmin
-                if smooth and schedule[i, p, w] > distmin:
-                    a = schedule[i, p, w]
-                allowed[p, w] = a
-                any_above = any_above or a > distmin
-        # the pair _pair_to_hold would pick (-1: none)
-        hp, hw = -1, -1
-        if have_free:
-            if dmin < distmin:
-                best = np.inf
-                for p in range(P):
-                    for w in range(W):
-                        if Df[p, w] < best:
-                            best, hp, hw = Df[p, w], p, w
-            elif smooth and any_above:
-                best = -np.inf
-                hp, hw = 0, 0
-                for p in range(P):
-                    for w in range(W):
-                        s = schedule[i, p, w]
-                        v = s - Df[p, w] if math.isfinite(s) else -np.inf
-                        if v > best:
-                            best, hp, hw = v, p, w
+            dmin = Df.min()
+        hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, allowed)
         if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
             return i, HANDBACK                               # a look-ahead
         if have_free and hp < 0:
@@ -586,76 +687,28 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
         else:
             if mode == 0:
                 return i, HANDBACK                           # activation, or an error
-            in_band = have_free and smooth and dmin >= distmin
             if skipping:
                 ints[0] -= 1
             if have_free and not smooth:
-                d = Df[pair[0], pair[1]]
-                if math.isfinite(floats[0]):
-                    rate = abs(d - floats[0])
-                    ints[0] = int(min(4.0, 0.5 * (distmin - d) / max(rate, 1e-12)))
-                floats[0] = d
+                _skip_rule(Df, pair, distmin, ints, floats)
             floats[1] = allowed[pair[0], pair[1]]
-            _copy_state(q, B, Ns, bq, bB, bNs)
-            dq[6] = floats[1] - q[15]
-            status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind, pitch,
-                                                T_tool, T_tb, T_cb, end2, T_c2, ke_dt, tol,
-                                                max_iter, Ns, B, ws_h, held_at_q)
-            if status != OK and floats[1] > distmin:
-                _copy_state(bq, bB, bNs, q, B, Ns)
-                floats[1] = distmin
-                dq[6] = floats[1] - q[15]
-                status, it, pos, rot = integrate_ws(q, dq, prim_c, sec_c, Ro, o, ax, kind,
-                                                    pitch, T_tool, T_tb, T_cb, end2, T_c2,
-                                                    ke_dt, tol, max_iter, Ns, B, ws_h, False)
+            status, it, pos, rot = _held_step(q, B, Ns, dq, floats, distmin, prim_c, sec_c, Ro,
+                                              o, ax, kind, pitch, T_tool, T_tb, T_cb, end2,
+                                              T_c2, ke_dt, tol, max_iter, ws_h, held_at_q,
+                                              saved)
             held_at_q = status == OK
-            others_ok = status == OK
-            if others_ok:
-                point_wall_distances(B, body, xyz, normals, offsets, D)
-                for p in range(P):
-                    for w in range(W):
-                        held = p == pair[0] and w == pair[1]
-                        if (not held or in_band) and D[p, w] < distmin - 1e-9:
-                            others_ok = False
-            if not others_ok:
-                _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)
-                ints[0] = hist_ints[i, 0]
-                for k in range(3):
-                    floats[k] = hist_floats[i, k]
+            in_band = have_free and smooth and dmin >= distmin
+            if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
+                                                distmin, D)):
+                _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
+                            hist_floats, False)
                 return i, HANDBACK                           # another pair, or no solution
-        # the point is done: its records, as RoboturbIK.solve keeps them
         floats[2] = 1.0 if have_free else 0.0
         if have_free:
-            for p in range(P):
-                for w in range(W):
-                    D_free[p, w] = Df[p, w]
-            for k in range(7):
-                q_free[k] = tq[k]
-                rec_qfree[i, k] = tq[k]
+            D_free[:, :] = Df
+            q_free[:] = tq[:7]
         point_wall_distances(B, body, xyz, normals, offsets, D)
-        d0 = np.inf
-        for p in range(P):
-            for w in range(W):
-                rec_D[i, p, w] = D[p, w]
-        for w in range(W):
-            d0 = min(d0, D[0, w])
-        rec_d[i] = d0
-        if mode == 1:
-            rec_pair[i, 0] = pair[0]
-            rec_pair[i, 1] = pair[1]
-            if have_free:
-                rec_dfree[i] = Df[pair[0], pair[1]]
-        elif smooth and i >= scheduled_to:
-            for p in range(P):
-                for w in range(W):
-                    d_free[i, p, w] = D[p, w]
-        for k in range(7):
-            rec_q[i, k] = q[k]
-        rec_cp[i] = pos
-        rec_cr[i] = rot
-        rec_it[i] = it
-        rec_mode[i] = mode
-        for r in range(12):
-            for c in range(12):
-                Ns_stack[i, r, c] = Ns[r, c]
-    return n, OK
+        _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
+                      scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
+                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree)
+    return goals.shape[0], OK
