@@ -12,9 +12,14 @@ from numba import njit
 @njit(cache=True, inline='always')
 def axis_rotation(a, q, E):
     """Write Rodrigues' rotation by q rad about the unit axis a (3,) into E[:3, :3] (eq. A.2)."""
+    axis_rotation_xyz(a[0], a[1], a[2], q, E)
+
+
+@njit(cache=True, inline='always')
+def axis_rotation_xyz(x, y, z, q, E):
+    """:func:`axis_rotation` about the axis (x, y, z) given as numbers (no array view)."""
     c, s = math.cos(q), math.sin(q)
     v = 1.0 - c
-    x, y, z = a[0], a[1], a[2]
     E[0, 0] = c + x * x * v
     E[0, 1] = x * y * v - z * s
     E[0, 2] = x * z * v + y * s

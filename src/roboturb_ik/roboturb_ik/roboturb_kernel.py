@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import rxyz_angles_into, rxyz_matrix_into
+from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
@@ -76,17 +76,7 @@ def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
                     E[r, c] = 1.0 if r == c else 0.0
             d0, d1, d2 = a0 * qj, a1 * qj, a2 * qj
         else:
-            cq, sq = math.cos(qj), math.sin(qj)   # Rodrigues (eq. A.2)
-            v = 1.0 - cq
-            E[0, 0] = cq + a0 * a0 * v
-            E[0, 1] = a0 * a1 * v - a2 * sq
-            E[0, 2] = a0 * a2 * v + a1 * sq
-            E[1, 0] = a1 * a0 * v + a2 * sq
-            E[1, 1] = cq + a1 * a1 * v
-            E[1, 2] = a1 * a2 * v - a0 * sq
-            E[2, 0] = a2 * a0 * v - a1 * sq
-            E[2, 1] = a2 * a1 * v + a0 * sq
-            E[2, 2] = cq + a2 * a2 * v
+            axis_rotation_xyz(a0, a1, a2, qj, E)
             h = pitch[j] * qj if kind[j] == 2 else 0.0
             d0, d1, d2 = a0 * h, a1 * h, a2 * h
         # L = origin * [E d; 0 1], then B[j + 1] = B[j] L
@@ -402,15 +392,21 @@ def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim
                                            dq, saved, i > i0)
         if status != OK:
             return i, status
-        for k in range(7):
-            rec_q[i, k] = q[k]
-        rec_cp[i] = pos
-        rec_cr[i] = rot
-        rec_it[i] = it
-        for r in range(12):
-            for c in range(12):
-                Ns_stack[i, r, c] = Ns[r, c]
+        _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
     return goals.shape[0], OK
+
+
+@njit(cache=True, inline='always')
+def _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack):
+    """Point i's joints, closure errors, iterations and N_s."""
+    for k in range(7):
+        rec_q[i, k] = q[k]
+    rec_cp[i] = pos
+    rec_cr[i] = rot
+    rec_it[i] = it
+    for r in range(12):
+        for c in range(12):
+            Ns_stack[i, r, c] = Ns[r, c]
 
 
 LOOKAHEAD_STOPPED, LOOKAHEAD_END, LOOKAHEAD_FAILED = 0, 1, 2
@@ -559,15 +555,8 @@ def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smoo
         for p in range(P):
             for w in range(W):
                 d_free[i, p, w] = D[p, w]
-    for k in range(7):
-        rec_q[i, k] = q[k]
-    rec_cp[i] = pos
-    rec_cr[i] = rot
-    rec_it[i] = it
     rec_mode[i] = mode
-    for r in range(12):
-        for c in range(12):
-            Ns_stack[i, r, c] = Ns[r, c]
+    _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
 
 
 @njit(cache=True)
