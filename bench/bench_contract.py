@@ -46,18 +46,21 @@ def main() -> None:
                                              count=1) for i, n in enumerate('xyz')])
         msg.data = grid.tobytes()
         return np.frombuffer(msg.data, dtype='<f4').reshape(1000, 1000, 3)
-    cases = {
+    # the two grid cases in turn (they share the machine's state); the plan case apart: its
+    # 100 000-point allocations between them evicted the caches of whichever ran next
+    grid_cases = {
         'grid 1000x1000 encode+decode': lambda: cloud_to_grid(grid_to_cloud(grid, header)),
         'grid baseline (bytes in, view out)': baseline,
-        'plan 100000 points encode+decode': lambda: cloud_to_plan(plan_to_cloud(plan, header)),
     }
+    times = timed_interleaved(grid_cases)
+    times |= timed_interleaved(
+        {'plan 100000 points encode+decode': lambda: cloud_to_plan(plan_to_cloud(plan, header))},
+        15)
     print(f'{"case":36s} {"median ms":>10s} {"min ms":>8s}')
-    times = timed_interleaved(cases)
-    medians = {label: med for label, (med, _) in times.items()}
     for label, (med, best) in times.items():
         print(f'{label:36s} {med:10.2f} {best:8.2f}')
-    ratio = (medians['grid 1000x1000 encode+decode']
-             / medians['grid baseline (bytes in, view out)'])
+    ratio = (times['grid 1000x1000 encode+decode'][0]
+             / times['grid baseline (bytes in, view out)'][0])
     print(f'grid round trip / baseline: {ratio:.2f}x')
 
 

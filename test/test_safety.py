@@ -1,5 +1,6 @@
 """Safe execution and nodes that survive faults and bad input (contract v2), over real DDS."""
 
+import gc
 import os
 import signal
 import subprocess
@@ -193,12 +194,19 @@ def test_parameters_answer_within_100_ms_during_a_plan(graph, probe):
     _set(probe, 'planner', 'dc', 0.0065, [pl])          # a new plan starts on the worker
     latencies = []
     deadline = time.monotonic() + 60
-    while 'idle' not in states[-1:] and time.monotonic() < deadline:
-        t0 = time.monotonic()
-        fut = cli.call_async(GetParameters.Request(names=['dc']))
-        probe.spin_until(fut.done, 5, 'get dc', [pl])
-        latencies.append(time.monotonic() - t0)
-        probe.spin_for(0.05)
+    # the node's latency, not this process's: a full collection of the test session's heap
+    # in the probe took ~100 ms once in a whole-suite run (the node itself answers in 10 ms)
+    gc.collect()
+    gc.disable()
+    try:
+        while 'idle' not in states[-1:] and time.monotonic() < deadline:
+            t0 = time.monotonic()
+            fut = cli.call_async(GetParameters.Request(names=['dc']))
+            probe.spin_until(fut.done, 5, 'get dc', [pl])
+            latencies.append(time.monotonic() - t0)
+            probe.spin_for(0.05)
+    finally:
+        gc.enable()
     assert 'planning' in states, states[-5:]
     assert len(latencies) >= 5
     assert max(latencies) <= 0.100, f'slowest parameter answer {max(latencies) * 1e3:.0f} ms'

@@ -7,6 +7,9 @@ fields x, y, z FLOAT32 in metres; a missing point is NaN in all three fields, an
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
@@ -40,12 +43,30 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     return create_cloud(header, points, is_dense=not missing)
 
 
+_SPLIT_POINTS = 250_000       # grids this large are checked in two halves at once
+_POOL: ThreadPoolExecutor | None = None
+
+
 def _missing(xyz: np.ndarray) -> tuple[bool, bool]:
     """(whether some point of ``xyz`` (rows, cols, 3), C-contiguous, has a non-finite
     coordinate; whether some of those are not NaN in all three coordinates yet).
+
+    A large grid's second half is counted on another thread meanwhile (the kernel releases
+    the interpreter lock; one pass is bound by memory, not arithmetic).
     """
-    missing, to_fix = count_missing(xyz.reshape(-1))
-    return missing > 0, to_fix > 0
+    global _POOL
+    flat = xyz.reshape(-1)
+    n = flat.size // 3
+    if n < _SPLIT_POINTS or (os.cpu_count() or 1) < 2:
+        missing, to_fix = count_missing(flat)
+        return missing > 0, to_fix > 0
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(1, thread_name_prefix='grid-check')
+    half = 3 * (n // 2)
+    other = _POOL.submit(count_missing, flat[half:])
+    m1, f1 = count_missing(flat[:half])
+    m2, f2 = other.result()
+    return m1 + m2 > 0, f1 + f2 > 0
 
 
 def _with_missing_nan(xyz: np.ndarray) -> np.ndarray:

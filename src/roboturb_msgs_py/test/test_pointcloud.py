@@ -238,3 +238,27 @@ def test_encoder_buffer_is_the_message_data():
     view = cloud_to_grid(cloud)
     view[0, 0, 0] = 99.0
     assert np.frombuffer(cloud.data, np.float32)[0] == 99.0
+
+
+def test_large_grids_checked_in_two_halves_as_in_one():
+    """Above 250 000 points the missing-point count runs in two halves at once: a partial-NaN
+    point in either half is found and fixed, a grid without one is not copied."""
+    rng = np.random.default_rng(9)
+    grid = rng.normal(size=(600, 500, 3)).astype(np.float32)
+    assert grid_to_cloud(grid, HEADER).is_dense
+    view = cloud_to_grid(grid_to_cloud(grid, HEADER))
+    assert not view.flags.owndata and np.array_equal(view, grid)
+    for flat_index in (7, 299_993):                    # one point in each half
+        g = grid.copy()
+        g.reshape(-1, 3)[flat_index, 1] = np.inf
+        cloud = grid_to_cloud(g, HEADER)
+        assert not cloud.is_dense
+        back = cloud_to_grid(cloud)
+        assert np.isnan(back.reshape(-1, 3)[flat_index]).all()
+        assert np.isfinite(np.delete(back.reshape(-1, 3), flat_index, 0)).all()
+        # a foreign encoder's partial NaN is fixed on the way in as well
+        raw = PointCloud2(header=HEADER, height=600, width=500, fields=cloud.fields,
+                          point_step=12, row_step=6000, is_dense=False)
+        raw.data = array.array('B', g.tobytes())
+        fixed = cloud_to_grid(raw)
+        assert np.isnan(fixed.reshape(-1, 3)[flat_index]).all() and fixed.flags.owndata
