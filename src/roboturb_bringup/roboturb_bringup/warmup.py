@@ -48,19 +48,9 @@ def warm_driver() -> None:
 
 
 def warm_ik() -> None:
-    from roboturb_description.model import initial_configuration
     from roboturb_ik import roboturb_kernel
-    from roboturb_ik.roboturb import RoboturbIK, SolverSettings, plane_for_bead
-    from roboturb_ik.studies import serpentine_poses
-    free_ik = RoboturbIK()
-    q0 = np.array(initial_configuration(free_ik.model))
-    poses, t, bead = serpentine_poses(free_ik.tool_pose(q0), beads=4, length=0.03)
-    free = free_ik.solve(poses, t, q0)             # no walls: the compiled free-mode run
-    elbow = np.array([free_ik.elbow_point(q) for q in free.q])
-    plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
-    for smooth in (True, False):                   # the wall runs and the look-ahead
-        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
-            poses, t, free.q[0])
+    from roboturb_ik.roboturb import load_compiled
+    load_compiled()
     for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
                    roboturb_kernel.lookahead_run):
         if not kernel.signatures:
@@ -68,11 +58,8 @@ def warm_ik() -> None:
 
 
 def warm_planner() -> None:
-    from roboturb_planner.planner import WeldParameters, plan_weld
-    x = (np.arange(25) - 12) * 0.005
-    X, Y = np.meshgrid(x, x)
-    Z = -0.004 * np.exp(-0.5 * (X ** 2 + Y ** 2) / 0.015 ** 2)
-    plan_weld(np.stack([X, Y, Z], -1), WeldParameters(erosion_threshold=2e-4))
+    from roboturb_planner.planner import load_compiled
+    load_compiled()
 
 
 def main() -> int:

@@ -61,7 +61,7 @@ from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 
 from .closure import ClosureSettings
 from .plan_ik import LayerSolution, solve_layers, write_layer_files
-from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings
+from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings, load_compiled
 
 _DEFAULTS = SolverSettings()
 SOLVE_SERVICE_TIMEOUT = 600.0   # s
@@ -145,6 +145,7 @@ def _check_all(s: IKSettings) -> Optional[str]:
 class IKNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_IK)
+        load_compiled()     # the kernels from numba's cache now, not in the first job
         self.diag = DiagnosticsReporter(self)
         self.params = NodeParameters(self, IKSettings, _check_all)
         self.traj_pub = self.create_publisher(JointTrajectory, TOPIC_JOINT_TRAJECTORY,

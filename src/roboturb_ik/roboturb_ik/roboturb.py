@@ -1211,3 +1211,21 @@ def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal:
                          f'{first_bead} than before it')
     threshold = 0.5 * (h_before + h_at)
     return Plane('plane', (threshold - distmin) * n, n)
+
+
+def load_compiled() -> None:
+    """Load the solver's compiled kernels (numba's cache; compiled where it has none) with
+    short solves: without walls, and against a plane with smooth activation and with the
+    abrupt switch (the free, wall and look-ahead runs). A node calls this before it spins, so
+    that its first solve does not hold the interpreter lock loading them.
+    """
+    from .studies import serpentine_poses
+    free_ik = RoboturbIK()
+    q0 = np.array(free_ik.model.data['initial'])
+    poses, t, bead = serpentine_poses(free_ik.tool_pose(q0), beads=4, length=0.03)
+    free = free_ik.solve(poses, t, q0)
+    elbow = np.array([free_ik.elbow_point(q) for q in free.q])
+    plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
+    for smooth in (True, False):
+        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
+            poses, t, free.q[0])

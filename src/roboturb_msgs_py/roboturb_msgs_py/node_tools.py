@@ -288,6 +288,18 @@ def _join_or_exit(timeout: float) -> None:
         os._exit(0)
 
 
+def _shutdown(rclpy) -> None:
+    """rclpy.try_shutdown(), where a signal's own shutdown may have closed the context
+    between try_shutdown's check and its call (seen once: "rcl_shutdown already called").
+    """
+    from rclpy._rclpy_pybind11 import RCLError
+    try:
+        rclpy.try_shutdown()
+    except RCLError as e:
+        if 'already called' not in str(e):
+            raise
+
+
 def run_node(node_class, args=None, threads: int = 1) -> None:
     """The demo_nodes_py main: init, spin until Ctrl-C, SIGTERM or external shutdown, clean up.
 
@@ -337,6 +349,6 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
                 pool.shutdown(wait=False, cancel_futures=True)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        _shutdown(rclpy)
     if clean and executor is not None:
         _join_or_exit(3.0)

@@ -306,3 +306,15 @@ def write_plan_csv(path: Path, plan: np.ndarray) -> None:
     np.savetxt(buf, np.column_stack([plan[n].astype(float) for n in PLAN_DTYPE.names]),
                delimiter=',', fmt=fmt)
     write_text_atomic(path, buf.getvalue())
+
+
+def load_compiled() -> None:
+    """Load the planner's compiled kernels (numba's cache; compiled where it has none) with a
+    plan of a small synthetic crater (~0.1 s from the cache): a node calls this before it
+    spins, so that its first plan does not hold the interpreter lock loading them (parameter
+    answers waited up to 0.3 s on a loaded machine).
+    """
+    x = (np.arange(25) - 12) * 0.005
+    X, Y = np.meshgrid(x, x)
+    Z = -0.004 * np.exp(-0.5 * (X ** 2 + Y ** 2) / 0.015 ** 2)
+    plan_weld(np.stack([X, Y, Z], -1), WeldParameters(erosion_threshold=2e-4))

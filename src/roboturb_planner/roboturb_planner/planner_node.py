@@ -48,7 +48,7 @@ from roboturb_msgs_py.pointcloud import require_frame
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
-from .planner import WeldParameters, plan_weld, write_plan_csv
+from .planner import WeldParameters, load_compiled, plan_weld, write_plan_csv
 
 
 def _check_csv_path(v: str) -> Optional[str]:
@@ -84,6 +84,7 @@ PLAN_SERVICE_TIMEOUT = 600.0   # s
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_PLANNER)
+        load_compiled()     # the kernels from numba's cache now, not in the first job
         self.diag = DiagnosticsReporter(self)
         self.params = NodeParameters(self, PlannerSettings, _check_all,
                                      on_change=self.on_params_changed)
