@@ -98,8 +98,9 @@ class SolverSettings:
     # abrupt switch does wherever the solution still reaches it.
     smooth_activation: bool = True
     activation_accel: float = 0.05  # m/s^2
-    # free-mode stretches of a path without walls run in one compiled call (free_run); False:
-    # point by point in Python, the reference the compiled loop is tested against
+    # the path in compiled runs (free_run, wall_run, lookahead_run in roboturb_kernel), Python
+    # only where the mode switches, a step needs sub-steps or an error is raised; False: point
+    # by point in Python, the reference the runs are tested against (to the bit)
     compiled_layer: bool = True
 
     def __post_init__(self) -> None:
