@@ -37,7 +37,7 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     xyz = np.ascontiguousarray(grid, dtype='<f4')
     missing, fix = _missing(xyz)
     if fix:
-        xyz = _with_missing_nan(xyz)
+        xyz = _with_missing_nan(xyz, in_place=not np.shares_memory(xyz, grid))
     # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
     points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
     return create_cloud(header, points, is_dense=not missing)
@@ -69,9 +69,12 @@ def _missing(xyz: np.ndarray) -> tuple[bool, bool]:
     return m1 + m2 > 0, f1 + f2 > 0
 
 
-def _with_missing_nan(xyz: np.ndarray) -> np.ndarray:
-    """A copy of ``xyz`` (rows, cols, 3) whose missing points are NaN in all three."""
-    fixed = xyz.copy()
+def _with_missing_nan(xyz: np.ndarray, in_place: bool) -> np.ndarray:
+    """``xyz`` (rows, cols, 3) with its missing points NaN in all three: fixed in place where
+    it is this module's own copy, else a fixed copy (the caller's grid or the message's buffer
+    stays as it is).
+    """
+    fixed = xyz if in_place else xyz.copy()
     set_missing_nan(fixed.reshape(-1))
     return fixed
 
@@ -104,5 +107,5 @@ def cloud_to_grid(cloud: PointCloud2, dtype: type = np.float32, copy: bool = Fal
         points = read_points(cloud)
         grid = np.stack([points['x'], points['y'], points['z']], axis=-1).astype(dtype)
     if _missing(grid)[1]:
-        grid = _with_missing_nan(grid)
+        grid = _with_missing_nan(grid, in_place=grid.flags.owndata)
     return grid

@@ -195,9 +195,9 @@ def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.nda
     [A_u A_v -B_u -B_v] d = B - A; compiled: refine_kernel.gauss_newton, on every core);
     points that move more than a patch are dropped.
     """
-    ua0, ub0 = ua.copy(), ub.copy()
-    ua = np.ascontiguousarray(ua, dtype=float).copy()
-    ub = np.ascontiguousarray(ub, dtype=float).copy()
+    ua0, ub0 = np.asarray(ua), np.asarray(ub)       # the starts (the steps work on copies)
+    ua = np.array(ua0, dtype=float, order='C')
+    ub = np.array(ub0, dtype=float, order='C')
     nets_a, nets_b = np.ascontiguousarray(A.nets), np.ascontiguousarray(B.nets)
     pa, pb = np.empty((len(ua), 3)), np.empty((len(ua), 3))
     # slices of C-contiguous rows are views: each chunk refines its own rows in place
