@@ -13,6 +13,7 @@ from roboturb_description.model import roboturb_model as kinematics
 from roboturb_msgs_py import JOINT_NAMES
 from roboturb_msgs_py.qos import joint_states_qos
 from roboturb_msgs_py.wrench import wrench_arrays
+from roboturb_sim.driver import DriverSettings
 from roboturb_sim.dynamics import roboturb_model
 from roboturb_sim.operational import link_frames, tool_position
 
@@ -57,10 +58,19 @@ def test_hybrid_driver_presses_with_the_setpoint_and_publishes_the_wrench(graph,
     probe.spin_until(lambda: len(got) > start + 300, 60, 'wrench messages', [drv])
     f = np.array([wrench_arrays(m)[0] for m in got[-100:]])
     assert got[-1].header.frame_id == 'torch_tip'
-    # 5 N into the surface: the surface pushes back along -z of the torch; at rest no
-    # tangential force (noise 0.05 N on the normal, spread over the gauges)
+    # 5 N into the surface: the surface pushes back along -z of the torch; at rest no mean
+    # tangential force (its 100-sample mean: sigma 0.010 N over 80 in-process runs). What is
+    # left is noise: the gauges' (0.05 N a gauge: 0.071 N rms on each tangential axis) and the
+    # friction the force loop's own noise makes as the tip jitters below the slip speed
+    # (0.12-0.15 N rms in all; the largest of 100 samples 0.36-0.50 N, so a 0.5 N bound on it
+    # failed about one run in twenty); the friction never exceeds the cone mu F_n
     assert abs(f[:, 2].mean() + 5.0) < 0.1
-    assert np.abs(f[:, :2].mean(axis=0)).max() < 0.05 and np.abs(f[:, :2]).max() < 0.5
+    tangential = f[:, :2]
+    assert np.abs(tangential.mean(axis=0)).max() < 0.05
+    assert np.sqrt((tangential ** 2).mean()) < 0.2
+    s = DriverSettings()
+    gauge_rms = s.sensor_noise * np.sqrt(2.0)          # C has two unit bars on each axis
+    assert np.abs(tangential).max() < s.surface_friction * 5.0 + 5 * gauge_rms
     assert drv.alive()
 
 
