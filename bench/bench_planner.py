@@ -1,6 +1,7 @@
 """Planner benchmark: full plan on the default grid and on grids 2x and 4x finer in each
 direction (fitted scaling exponent), and the erosion boundary alone at eps = 0.1 mm and
-0.01 mm with the largest distance of its points from either surface.
+0.01 mm (the planner's path: seeded at seed_eps = 0.1 mm; and subdivided all the way) with the
+largest distance of its points from either surface, beside OCCT where it is installed.
 
     source scripts/env.sh && python bench/bench_planner.py
 """
@@ -44,31 +45,22 @@ def main() -> None:
     z = np.array([0.0, 0.0, 1.0])
     p = WeldParameters()
     accuracy = {}
-    for eps in (1e-4, 1e-5):
-        I, dt = best_of(lambda: layer_boundary(S_e, S_r, z, p.erosion_threshold, eps))
+    # the planner's path (seed_eps 0.1 mm: a finer eps is seeded there and followed to eps),
+    # and the subdivision all the way to 0.01 mm for reference
+    cases = (('eps 0.10 mm', 1e-4, p.seed_eps), ('eps 0.01 mm seeded at 0.1 mm', 1e-5, p.seed_eps),
+             ('eps 0.01 mm subdivided to 0.01 mm', 1e-5, 1e-5))
+    for label, eps, seed_eps in cases:
+        I, dt = best_of(lambda: layer_boundary(S_e, S_r, z, p.erosion_threshold, eps, seed_eps))
         pts = np.vstack([lp.xyz for lp in I.loops])
         uva = np.vstack([lp.uv for lp in I.loops])
         uvb = np.vstack([lp.uv_b for lp in I.loops])
         de = np.linalg.norm(S_e.points(*uva.T) + p.erosion_threshold * z - pts, axis=1).max()
         dr = np.linalg.norm(S_r.points(*uvb.T) - pts, axis=1).max()
-        raw_e = np.linalg.norm(S_e.points(*I.uv_a.T) + p.erosion_threshold * z - I.xyz,
-                               axis=1).max()
-        print(f'boundary eps {eps * 1e3:.2f} mm: {dt * 1e3:7.1f} ms, {len(I.xyz)} box centres '
-              f'(<= {raw_e * 1e3:.4f} mm from the eroded surface), ordered points within '
-              f'{max(de, dr) * 1e3:.2e} mm of both surfaces')
-        accuracy[eps] = (dt, max(de, dr))
-    # the same eps, the subdivision stopped at 0.1 mm and the loops followed to 0.01 mm
-    I, dt = best_of(lambda: layer_boundary(S_e, S_r, z, p.erosion_threshold, 1e-5, 1e-4))
-    pts = np.vstack([lp.xyz for lp in I.loops])
-    uva = np.vstack([lp.uv for lp in I.loops])
-    uvb = np.vstack([lp.uv_b for lp in I.loops])
-    de = np.linalg.norm(S_e.points(*uva.T) + p.erosion_threshold * z - pts, axis=1).max()
-    dr = np.linalg.norm(S_r.points(*uvb.T) - pts, axis=1).max()
-    gap = max(lp.max_gap for lp in I.loops)
-    print(f'boundary eps 0.01 mm seeded at 0.1 mm: {dt * 1e3:7.1f} ms, {len(pts)} points in '
-          f'{len(I.loops)} loops, largest step {gap * 1e3:.4f} mm, within '
-          f'{max(de, dr) * 1e3:.2e} mm of both surfaces')
-    accuracy['seeded'] = (dt, max(de, dr))
+        gap = max(lp.max_gap for lp in I.loops)
+        print(f'boundary {label}: {dt * 1e3:7.1f} ms, {len(pts)} points in {len(I.loops)} '
+              f'loops, largest step {gap * 1e3:.4f} mm, within {max(de, dr) * 1e3:.2e} mm of '
+              'both surfaces')
+        accuracy[label] = (dt, max(de, dr))
     from peers_boundary import occt_boundary
     peer = occt_boundary(S_e.translated(p.erosion_threshold * z).nets, S_r.nets)
     if peer is None:
@@ -77,9 +69,9 @@ def main() -> None:
         print(f'OCCT GeomAPI_IntSS, the same surfaces as B-splines: '
               f'{peer["time_s"] * 1e3:7.1f} ms, {peer["curves"]} curves, sampled points within '
               f'{peer["max_distance"] * 1e3:.2e} mm of the surfaces')
-        for key, label in ((1e-5, 'subdivided to 0.01 mm'), ('seeded', 'seeded at 0.1 mm')):
-            dt, dist = accuracy[key]
-            print(f'  boundary eps 0.01 mm, {label} / OCCT: {dt / peer["time_s"]:.2f}x the '
+        for label in [c[0] for c in cases[1:]]:
+            dt, dist = accuracy[label]
+            print(f'  boundary {label} / OCCT: {dt / peer["time_s"]:.2f}x the '
                   f'time, {peer["max_distance"] / max(dist, 1e-300):.3g}x more accurate '
                   '(issue 13: <= 1x at >= 10x)')
 

@@ -12,6 +12,8 @@ planner:
     delta: 0.0001
     # intersection tolerance: largest final box diagonal, m [1e-07 .. 0.01]
     eps: 0.0001
+    # a finer eps subdivides to this box only and follows the loops found there to eps (loops under ~8 seed_eps are not found), m [1e-07 .. 0.01]
+    seed_eps: 0.0001
     # weld speed, m/s [0.0001 .. 1]
     weld_speed: 0.025
     # return speed (pilot arc only), m/s [0.0001 .. 1]

@@ -116,15 +116,19 @@ def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],
 def plan_layers(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
                 paths: list[np.ndarray], cd: float, threshold: float, eps: float,
                 max_layers: int, min_length_uv: float,
-                first_boundary: Intersection | None = None) -> list[Layer]:
-    """Algorithm 1: layer boundaries and beads until the cavity is full or max_layers."""
+                first_boundary: Intersection | None = None,
+                seed_eps: float | None = None) -> list[Layer]:
+    """Algorithm 1: layer boundaries and beads until the cavity is full or max_layers
+    (``seed_eps``: :func:`layer_boundary`).
+    """
     layers = []
     for k in range(1, max_layers + 1):
         offset = (k - 1) * cd
         if k == 1 and first_boundary is not None:
             boundary = first_boundary
         else:
-            boundary = layer_boundary(eroded, reference, z, max(offset, threshold), eps)
+            boundary = layer_boundary(eroded, reference, z, max(offset, threshold), eps,
+                                      seed_eps)
         if not boundary.loops:
             break
         layer = Layer(k, offset, boundary)

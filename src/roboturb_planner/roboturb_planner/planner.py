@@ -42,6 +42,9 @@ class WeldParameters:
     w: float = param(0.003, 'electrode tip to surface distance of eq. 2.5, m', 1e-5, 0.1)
     delta: float = param(1e-4, 'chord tolerance of eq. 2.1, m', 1e-7, 0.01)
     eps: float = param(1e-4, 'intersection tolerance: largest final box diagonal, m', 1e-7, 0.01)
+    seed_eps: float = param(1e-4, 'a finer eps subdivides to this box only and follows the '
+                            'loops found there to eps (loops under ~8 seed_eps are not '
+                            'found), m', 1e-7, 0.01)
     weld_speed: float = param(0.025, 'weld speed, m/s', 1e-4, 1.0)
     return_speed: float = param(0.05, 'return speed (pilot arc only), m/s', 1e-4, 1.0)
     transit_speed: float = param(0.05, 'transit speed between beads, m/s', 1e-4, 1.0)
@@ -134,7 +137,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
          - P.reshape(-1, 3)) ** 2, axis=1))))
     report(10.0)
     t1 = time.perf_counter()
-    boundary = layer_boundary(S_e, S_r, z, p.erosion_threshold, p.eps)
+    boundary = layer_boundary(S_e, S_r, z, p.erosion_threshold, p.eps, p.seed_eps)
     figures['boundary_s'] = time.perf_counter() - t1
     report(30.0)
     direction = p.path_direction
@@ -154,7 +157,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     if boundary.loops:
         layers = plan_layers(S_e, S_r, z, paths, p.cd, p.erosion_threshold, p.eps,
                              int(p.max_layers), min_length_uv=p.dc / _mean_spacing(P),
-                             first_boundary=boundary)
+                             first_boundary=boundary, seed_eps=p.seed_eps)
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
     report(75.0)

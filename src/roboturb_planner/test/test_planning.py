@@ -287,3 +287,28 @@ def test_seeded_boundary_follows_the_circle_to_eps():
     fine = intersect(par, plane, eps).loops[0]
     assert abs(fine.length - lp.length) < 1e-3 * r0
     assert np.abs(np.hypot(fine.xyz[:, 0], fine.xyz[:, 1]) - r0).max() < 1e-8
+
+
+def test_a_fine_eps_plan_is_seeded_and_matches_the_full_subdivision():
+    """eps = 0.01 mm with the default seed_eps (0.1 mm: the boxes subdivided to 0.1 mm, the
+    loops followed to eps) against the subdivision all the way to eps (seed_eps = eps), on the
+    crater of known depth: the same layers and loops; loop lengths equal to 1e-6 relative (both
+    lie on the curve, Gauss-Newton; a polyline falls short of the curve by gap^2 / (24 R^2),
+    3e-7 for the subdivision's gaps of up to 2.5 eps on radii >= 9 mm); every subdivided point
+    within eps of the seeded loop (no stretch missed); the seeded loop's steps <= eps; the
+    beads' clipped ends equal to 1e-4 of a grid step.
+    """
+    grid = _crater_grid(0.010)
+    eps = 1e-5
+    seeded = plan_weld(grid, WeldParameters(eps=eps, erosion_threshold=2e-4))
+    full = plan_weld(grid, WeldParameters(eps=eps, seed_eps=eps, erosion_threshold=2e-4))
+    assert len(seeded.layers) == len(full.layers) == 4
+    for a, b in zip(seeded.layers, full.layers):
+        assert len(a.boundary.loops) == len(b.boundary.loops) == 1
+        la, lb = a.boundary.loops[0], b.boundary.loops[0]
+        assert abs(la.length - lb.length) < 1e-6 * lb.length
+        assert la.max_gap <= eps
+        assert cKDTree(la.xyz).query(lb.xyz)[0].max() <= eps
+        ends_a = np.array([bead.uv[[0, -1]] for bead in a.beads])
+        ends_b = np.array([bead.uv[[0, -1]] for bead in b.beads])
+        assert ends_a.shape == ends_b.shape and np.abs(ends_a - ends_b).max() < 1e-4
