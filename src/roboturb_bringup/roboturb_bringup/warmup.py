@@ -23,6 +23,12 @@ def warm_contract() -> None:
         count_missing(flat)
         set_missing_nan(flat)
         count_missing(np.frombuffer(flat.tobytes(), dtype=flat.dtype))
+    # the encoder's fused copy (into a numpy view of an array.array) through the converters
+    from std_msgs.msg import Header
+
+    from roboturb_msgs_py.grid import cloud_to_grid, grid_to_cloud
+    for g in (grid, grid.astype(np.float64)):
+        cloud_to_grid(grid_to_cloud(g.reshape(2, 2, 3), Header()))
 
 
 def warm_driver() -> None:

@@ -5,7 +5,8 @@ three (ARCHITECTURE.md, `/roboturb/surface/grid`). The encoder and the decoder b
 whether any point is missing (``is_dense``) and whether some missing point is not NaN in all
 three yet (then a fixed copy is made). numpy needs several passes and temporaries for that; this
 kernel reads each point once, without branches, so LLVM vectorizes it (0.66 ms for a million
-points here, about one memory pass), and releases the interpreter lock.
+points here, about one memory pass), and releases the interpreter lock. The encoder's copy into
+the message buffer is fused with its check (:func:`copy_missing_nan`): one pass, not two.
 """
 
 from __future__ import annotations
@@ -46,3 +47,26 @@ def set_missing_nan(flat: np.ndarray) -> None:
             flat[3 * i] = np.nan
             flat[3 * i + 1] = np.nan
             flat[3 * i + 2] = np.nan
+
+
+@njit(cache=True, nogil=True)
+def copy_missing_nan(src: np.ndarray, dst: np.ndarray) -> int:
+    """Copy src into dst as float32, every missing point all NaN, in one pass; return the number
+    of missing points (the encoder's copy into the message and its check at once).
+
+    src: (3 n,) float32 or float64, dst: (3 n,) float32. A point is missing when a coordinate
+    is not finite as float32 (a float64 above float32's range becomes inf, so missing). The
+    stores are selects, not branches.
+    """
+    nan = np.float32(np.nan)
+    missing = 0
+    for i in range(src.size // 3):
+        x = np.float32(src[3 * i])
+        y = np.float32(src[3 * i + 1])
+        z = np.float32(src[3 * i + 2])
+        finite = ((x - x) == 0) & ((y - y) == 0) & ((z - z) == 0)
+        dst[3 * i] = x if finite else nan
+        dst[3 * i + 1] = y if finite else nan
+        dst[3 * i + 2] = z if finite else nan
+        missing += not finite
+    return missing

@@ -7,6 +7,7 @@ fields x, y, z FLOAT32 in metres; a missing point is NaN in all three fields, an
 
 from __future__ import annotations
 
+import array
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -15,9 +16,9 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from .errors import ContractError
-from .finite_kernel import count_missing, set_missing_nan
+from .finite_kernel import copy_missing_nan, count_missing, set_missing_nan
 from .layout import MAX_GRID_POINTS
-from .pointcloud import create_cloud, is_packed_xyz32, read_points, require_fields
+from .pointcloud import cloud_with_data, is_packed_xyz32, read_points, require_fields
 
 GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
                        'offsets': [0, 4, 8], 'itemsize': 12})
@@ -27,46 +28,56 @@ _FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
 def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     """Encode a grid of shape (rows, cols, 3), metres, NaN for missing points.
 
-    A point with any non-finite coordinate is sent as NaN in all three fields. One copy (into
-    the message's buffer) after one compiled pass over the points; a float32 grid whose missing
-    points are already all-NaN is not copied before that.
+    A point with any non-finite coordinate (as float32) is sent as NaN in all three fields.
+    One compiled pass copies the points into the message's buffer and finds the missing ones
+    (a large grid's halves on two threads); a float32 or float64 grid in C order is read as it
+    is, any other is converted first.
     """
     grid = np.asarray(grid)
     if grid.ndim != 3 or grid.shape[2] != 3:
         raise ContractError(f'grid must have shape (rows, cols, 3), got {grid.shape}')
-    xyz = np.ascontiguousarray(grid, dtype='<f4')
-    missing, fix = _missing(xyz)
-    if fix:
-        xyz = _with_missing_nan(xyz, in_place=not np.shares_memory(xyz, grid))
-    # (rows, cols, 3) little-endian float32 is byte for byte the GRID_DTYPE layout.
-    points = xyz.view(GRID_DTYPE).reshape(grid.shape[:2])
-    return create_cloud(header, points, is_dense=not missing)
+    if grid.dtype not in _READ_AS_IS:
+        grid = grid.astype('<f4')
+    src = np.ascontiguousarray(grid).reshape(-1)
+    # the message's buffer, filled by the kernel (array.array has no uninitialized
+    # constructor: repeating one zero byte is its cheapest, a plain memset)
+    data = array.array('B', b'\0') * (4 * src.size)
+    missing = _split(copy_missing_nan, src, np.frombuffer(data, dtype='<f4'))
+    return cloud_with_data(header, grid.shape[0], grid.shape[1], GRID_DTYPE, data,
+                           is_dense=missing == 0)
 
 
+_READ_AS_IS = (np.dtype('<f4'), np.dtype('<f8'))
 _SPLIT_POINTS = 250_000       # grids this large are checked in two halves at once
 _POOL: ThreadPoolExecutor | None = None
+
+
+def _split(kernel, flat: np.ndarray, *out: np.ndarray):
+    """``kernel(flat, *out)`` (a nogil kernel over points x, y, z one after another), a large
+    array's second half on another thread meanwhile (one pass is bound by memory, not
+    arithmetic); the halves' results added.
+    """
+    global _POOL
+    n = flat.size // 3
+    if n < _SPLIT_POINTS or (os.cpu_count() or 1) < 2:
+        return kernel(flat, *out)
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(1, thread_name_prefix='grid-check')
+    half = 3 * (n // 2)
+    other = _POOL.submit(kernel, flat[half:], *(o[half:] for o in out))
+    first = kernel(flat[:half], *(o[:half] for o in out))
+    second = other.result()
+    if isinstance(first, tuple):
+        return tuple(a + b for a, b in zip(first, second))
+    return first + second
 
 
 def _missing(xyz: np.ndarray) -> tuple[bool, bool]:
     """(whether some point of ``xyz`` (rows, cols, 3), C-contiguous, has a non-finite
     coordinate; whether some of those are not NaN in all three coordinates yet).
-
-    A large grid's second half is counted on another thread meanwhile (the kernel releases
-    the interpreter lock; one pass is bound by memory, not arithmetic).
     """
-    global _POOL
-    flat = xyz.reshape(-1)
-    n = flat.size // 3
-    if n < _SPLIT_POINTS or (os.cpu_count() or 1) < 2:
-        missing, to_fix = count_missing(flat)
-        return missing > 0, to_fix > 0
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(1, thread_name_prefix='grid-check')
-    half = 3 * (n // 2)
-    other = _POOL.submit(count_missing, flat[half:])
-    m1, f1 = count_missing(flat[:half])
-    m2, f2 = other.result()
-    return m1 + m2 > 0, f1 + f2 > 0
+    missing, to_fix = _split(count_missing, xyz.reshape(-1))
+    return missing > 0, to_fix > 0
 
 
 def _with_missing_nan(xyz: np.ndarray, in_place: bool) -> np.ndarray:

@@ -138,14 +138,25 @@ def create_cloud(header: Header, points: np.ndarray, is_dense: bool) -> PointClo
     height, width = points.shape
     buf = array.array('B')
     buf.frombytes(np.ascontiguousarray(points).reshape(-1).view(np.uint8))
+    return cloud_with_data(header, height, width, points.dtype, buf, is_dense)
+
+
+def cloud_with_data(header: Header, height: int, width: int, dtype: np.dtype,
+                    data: array.array, is_dense: bool) -> PointCloud2:
+    """A PointCloud2 of height x width points of the structured ``dtype`` whose data is
+    ``data`` itself (array.array of type code 'B', height * width * itemsize bytes, not copied).
+    """
+    if data.typecode != 'B' or len(data) != height * width * dtype.itemsize:
+        raise ContractError(f'data must be array.array of type B, {height} x {width} x '
+                            f'{dtype.itemsize} bytes, got {data.typecode!r}, {len(data)} bytes')
     cloud = PointCloud2(
-        header=header, height=height, width=width, fields=fields_for_dtype(points.dtype),
-        is_bigendian=sys.byteorder == 'big', point_step=points.dtype.itemsize,
-        row_step=points.dtype.itemsize * width, is_dense=bool(is_dense), check_fields=True)
+        header=header, height=height, width=width, fields=fields_for_dtype(dtype),
+        is_bigendian=sys.byteorder == 'big', point_step=dtype.itemsize,
+        row_step=dtype.itemsize * width, is_dense=bool(is_dense), check_fields=True)
     # Set after construction: the constructor copies `data` element by element, and without
     # check_fields the setter copies an array.array again (array.array('B', value)); with it,
     # an array of type code 'B' is kept as it is.
-    cloud.data = buf
+    cloud.data = data
     return cloud
 
 

@@ -11,7 +11,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from roboturb_msgs_py import ContractError, cloud_to_grid, cloud_to_plan, grid_to_cloud
-from roboturb_msgs_py.finite_kernel import count_missing, set_missing_nan
+from roboturb_msgs_py.finite_kernel import copy_missing_nan, count_missing, set_missing_nan
 from roboturb_msgs_py.layout import PLAN_DTYPE, empty_plan
 from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.pointcloud import read_points
@@ -228,6 +228,24 @@ def test_missing_point_kernel_matches_numpy(dtype):
     assert np.isnan(fixed[~finite]).all()
 
 
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+def test_fused_copy_kernel_matches_numpy(dtype):
+    """The encoder's one-pass copy against numpy: float32 of every point, all NaN where a
+    coordinate is not finite as float32 (a float64 beyond float32's range included), the
+    count of those points."""
+    rng = np.random.default_rng(8)
+    values = np.array([1.0, -2.5, np.nan, np.inf, -np.inf, 3e38, -3e38], dtype=dtype)
+    if dtype == np.float64:
+        values = np.append(values, [1e39, -1e300])          # inf as float32: missing
+    points = values[rng.integers(0, values.size, size=(5000, 3))]
+    with np.errstate(over='ignore'):
+        as32 = points.astype(np.float32)
+    finite = np.isfinite(as32).all(axis=1)
+    out = np.full(points.shape, 7.0, dtype=np.float32)
+    assert copy_missing_nan(points.reshape(-1), out.reshape(-1)) == (~finite).sum() > 0
+    assert np.array_equal(out[finite], as32[finite]) and np.isnan(out[~finite]).all()
+
+
 def test_encoder_buffer_is_the_message_data():
     """One copy on the way out: the message keeps the array.array the encoder filled (the
     generated setter copies any array it is given unless the message checks its fields)."""
@@ -241,13 +259,21 @@ def test_encoder_buffer_is_the_message_data():
 
 
 def test_large_grids_checked_in_two_halves_as_in_one():
-    """Above 250 000 points the missing-point count runs in two halves at once: a partial-NaN
-    point in either half is found and fixed, a grid without one is not copied."""
+    """Above 250 000 points the encoder's copy and the missing-point count run in two halves at
+    once: a partial-NaN point in either half is found and fixed (a float64 grid's too), the
+    decoder copies a grid without one not at all."""
     rng = np.random.default_rng(9)
     grid = rng.normal(size=(600, 500, 3)).astype(np.float32)
     assert grid_to_cloud(grid, HEADER).is_dense
     view = cloud_to_grid(grid_to_cloud(grid, HEADER))
     assert not view.flags.owndata and np.array_equal(view, grid)
+    wide = grid.astype(np.float64)                     # read as it is, cast in the pass
+    wide.reshape(-1, 3)[299_990, 0] = 1e39            # beyond float32: missing
+    cloud = grid_to_cloud(wide, HEADER)
+    back = cloud_to_grid(cloud)
+    assert not cloud.is_dense and np.isnan(back.reshape(-1, 3)[299_990]).all()
+    assert np.array_equal(np.delete(back.reshape(-1, 3), 299_990, 0),
+                          np.delete(grid.reshape(-1, 3), 299_990, 0))
     for flat_index in (7, 299_993):                    # one point in each half
         g = grid.copy()
         g.reshape(-1, 3)[flat_index, 1] = np.inf
