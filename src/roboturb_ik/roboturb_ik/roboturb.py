@@ -937,6 +937,16 @@ def condition_numbers(Ns: np.ndarray) -> np.ndarray:
     return np.concatenate(list(_COND_POOL.map(np.linalg.cond, parts)))
 
 
+def shutdown_pool() -> None:
+    """End the condition numbers' worker threads (a node's shutdown; the next use starts them
+    again).
+    """
+    global _COND_POOL
+    pool, _COND_POOL = _COND_POOL, None
+    if pool is not None:
+        pool.shutdown(wait=True)
+
+
 def _wrap_delta(d: np.ndarray) -> np.ndarray:
     d = d.copy()
     d[3:] = (d[3:] + np.pi) % (2 * np.pi) - np.pi

@@ -72,6 +72,16 @@ def _split(kernel, flat: np.ndarray, *out: np.ndarray):
     return first + second
 
 
+def shutdown_pool() -> None:
+    """End the second thread of the large-grid passes (run_node does at a node's shutdown;
+    the next large grid starts it again).
+    """
+    global _POOL
+    pool, _POOL = _POOL, None
+    if pool is not None:
+        pool.shutdown(wait=True)
+
+
 def _missing(xyz: np.ndarray) -> tuple[bool, bool]:
     """(whether some point of ``xyz`` (rows, cols, 3), C-contiguous, has a non-finite
     coordinate; whether some of those are not NaN in all three coordinates yet).

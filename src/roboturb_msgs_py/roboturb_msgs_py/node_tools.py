@@ -349,6 +349,8 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
                 pool.shutdown(wait=False, cancel_futures=True)
         if node is not None:
             node.destroy_node()
+        from .grid import shutdown_pool
+        shutdown_pool()
         _shutdown(rclpy)
     if clean and executor is not None:
         _join_or_exit(3.0)

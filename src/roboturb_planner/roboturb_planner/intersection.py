@@ -117,6 +117,16 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
+def shutdown_pool() -> None:
+    """End the worker threads once the work in hand is done (a node's shutdown: idle, they
+    would keep its process alive; the next use starts them again).
+    """
+    global _POOL
+    pool, _POOL = _POOL, None
+    if pool is not None:
+        pool.shutdown(wait=True)
+
+
 def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
     """subdivide_pairs over the initial pairs in chunks on every core (the kernel releases
     the interpreter lock); the chunks' points joined in the pairs' order, so the result is
