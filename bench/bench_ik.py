@@ -51,28 +51,40 @@ def free_mode(ik, poses, t, q0, bead):
     return free, layer
 
 
-def collision_mode(ik, poses, t, bead, free):
-    """A plane from bead 7 on: smooth activation and the abrupt switch."""
+def collision_mode(ik, poses, t, bead, free, rounds: int = 5):
+    """A plane from bead 7 on: smooth activation and the abrupt switch, each solve in turn
+    with a free-mode solve (this VM's speed drifts within a run): the ratio of each round's
+    medians, collision points over free points.
+    """
     elbow = np.array([ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 7, [-1.0, 0.0, 0.0], ik.settings.distmin)
-    base = np.median(free.step_ns[1:])
+    solvers = {smooth: RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
+               for smooth in (True, False)}
+    ratios = {True: [], False: []}
+    runs = {}
+    for _ in range(rounds):
+        for smooth, cik in solvers.items():
+            base = np.median(ik.solve(poses, t, free.q[0]).step_ns[1:])
+            coll = cik.solve(poses, t, free.q[0])
+            on = coll.mode[1:] == MODE_COLLISION
+            ratios[smooth].append(np.median(coll.step_ns[1:][on]) / base)
+            runs[smooth] = coll
     for smooth in (True, False):
-        cik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
-        coll, _ = best_layer(cik, poses, t, free.q[0], 2)
+        coll, r = runs[smooth], np.array(ratios[smooth])
         on = coll.mode[1:] == MODE_COLLISION
-        ratio = np.median(coll.step_ns[1:][on]) / base
+        span = f'{r.min():.2f}-{r.max():.2f}x free mode (median {np.median(r):.2f}x, {rounds} ' \
+               'rounds, each beside a free solve)'
         if smooth:
             print(f'Davies, collision: {stats(coll.step_ns[1:][on])}  closure '
                   f'{coll.max_closure:.1e}  min elbow distance '
-                  f'{np.nanmin(coll.elbow_distance):.6f} m (Distmin {cik.settings.distmin}); '
-                  f'{ratio:.2f}x free mode (smooth activation: a free trial at every point)')
+                  f'{np.nanmin(coll.elbow_distance):.6f} m (Distmin {ik.settings.distmin}); '
+                  f'{span} (smooth activation: a free trial at every point)')
             print(f'  same run, free points: '
                   f'{stats(coll.step_ns[1:][coll.mode[1:] == MODE_FREE])}; collision from '
                   f'point {coll.switches[0][0]} (bead {bead[coll.switches[0][0]]})')
         else:
             print(f'  abrupt switch (the thesis\'s; free trials skipped while they cannot '
-                  f'succeed): collision points {stats(coll.step_ns[1:][on])}, {ratio:.2f}x '
-                  'free mode')
+                  f'succeed): collision points {stats(coll.step_ns[1:][on])}, {span}')
 
 
 def channel(ik, poses, t, free, layer):
