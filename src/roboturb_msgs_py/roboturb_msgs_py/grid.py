@@ -23,6 +23,9 @@ from .pointcloud import cloud_with_data, is_packed_xyz32, read_points, require_f
 GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
                        'offsets': [0, 4, 8], 'itemsize': 12})
 _FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
+_READ_AS_IS = (np.dtype('<f4'), np.dtype('<f8'))     # the encoder's kernel reads these
+_SPLIT_POINTS = 250_000       # grids this large are copied and checked in two halves at once
+_POOL: ThreadPoolExecutor | None = None
 
 
 def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
@@ -46,10 +49,6 @@ def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
     return cloud_with_data(header, grid.shape[0], grid.shape[1], GRID_DTYPE, data,
                            is_dense=missing == 0)
 
-
-_READ_AS_IS = (np.dtype('<f4'), np.dtype('<f8'))
-_SPLIT_POINTS = 250_000       # grids this large are checked in two halves at once
-_POOL: ThreadPoolExecutor | None = None
 
 
 def _split(kernel, flat: np.ndarray, *out: np.ndarray):

@@ -198,8 +198,9 @@ def test_malformed_plans_raise_contract_error():
 
 
 def test_huge_finite_values_are_kept_and_infinities_become_missing():
-    """The fast all-finite check sums the grid: 3e38 + 3e38 overflows to inf, yet those points
-    are finite and must come back as they are; an inf coordinate makes its point missing."""
+    """Huge finite coordinates (3e38 + 3e38 overflows to inf: a check that summed the grid
+    would call them missing) come back as they are; an inf coordinate makes its point
+    missing."""
     grid = np.ones((3, 4, 3), dtype=np.float32)
     grid[0, 0] = [3e38, 3e38, 3e38]
     grid[2, 3] = [-3e38, 3e38, -3e38]
