@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from peers_ik import pinocchio_clik
+from peers_ik import pinocchio_clik, pinocchio_clik_cpp
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model
@@ -129,8 +129,9 @@ def peers(ik, poses, free):
         print(f'Pinocchio CLIK (Python, same 7-row task, tol {ik.settings.closure.tol:g}): '
               f'{stats(peer["ns"][1:])}  iterations/pt {peer["iterations"][1:].mean():.2f}  '
               f'max |q - Davies q| {np.abs(peer["q"] - free.q).max():.1e} rad/m')
-        print(f'  Davies free mode per waypoint / Pinocchio CLIK: {ratio:.2f}x (issue 13: '
-              f'<= 0.15x; Pinocchio C++ is not reachable from this bench)')
+        print(f'  Davies free mode per waypoint / Pinocchio CLIK from Python: {ratio:.2f}x '
+              '(issue 13\'s bound where the C++ path is not reachable: <= 0.15x)')
+    cpp_vs_davies(ik, poses, free)
     for method in ('pinv', 'dls'):
         base = ClassicIK(ik, method)
         t0 = time.perf_counter()
@@ -138,6 +139,32 @@ def peers(ik, poses, free):
         wall = time.perf_counter() - t0
         print(f'{method:5s} baseline:    {wall / len(poses) * 1e6:6.1f} us/waypoint (mean)  '
               f'iterations/pt {r.iterations.mean():.2f}  max pose error {r.max_pose_error:.1e}')
+
+
+def cpp_vs_davies(ik, poses, free, rounds: int = 15) -> None:
+    """Pinocchio's CLIK in C++ (peers_ik_clik.cpp) and the Davies free mode in turn, each
+    round's ratio of the means per waypoint (a compiled run's per-point time is its mean).
+    """
+    t = free.t
+    ratios, peer_us, ours_us = [], [], []
+    for _ in range(rounds):
+        peer = pinocchio_clik_cpp(ik.model, poses, free.q[:, 0], free.q[0])
+        if peer is None:
+            print('Pinocchio CLIK in C++: needs pin, cmeel-eigen (requirements-bench.txt) and g++')
+            return
+        ours = ik.solve(poses, t, free.q[0])
+        peer_us.append(peer['ns'][1:].mean() / 1e3)
+        ours_us.append(ours.step_ns[1:].mean() / 1e3)
+        ratios.append(ours_us[-1] / peer_us[-1])
+    r = np.array(ratios)
+    print(f'Pinocchio CLIK in C++ (-O3 -march=native, same task and tol): '
+          f'{min(peer_us):.2f}-{max(peer_us):.2f} us/waypoint (mean), iterations/pt '
+          f'{peer["iterations"][1:].mean():.2f}, max |q - Davies q| '
+          f'{np.abs(peer["q"] - free.q).max():.1e}; Davies '
+          f'{min(ours_us):.2f}-{max(ours_us):.2f} us')
+    print(f'  Davies free mode / Pinocchio C++ per waypoint: {r.min():.2f}-{r.max():.2f}x '
+          f'(median {np.median(r):.2f}x over {rounds} rounds in turn; the best of each '
+          f'{min(ours_us) / min(peer_us):.2f}x; issue 13: <= 1.5x)')
 
 
 def fourbar() -> None:
