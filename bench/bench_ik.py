@@ -141,20 +141,21 @@ def peers(ik, poses, free):
               f'iterations/pt {r.iterations.mean():.2f}  max pose error {r.max_pose_error:.1e}')
 
 
-def cpp_vs_davies(ik, poses, free, rounds: int = 15) -> None:
-    """Pinocchio's CLIK in C++ (peers_ik_clik.cpp) and the Davies free mode in turn, each
-    round's ratio of the means per waypoint (a compiled run's per-point time is its mean).
+def cpp_vs_davies(ik, poses, free, rounds: int = 5, repeats: int = 10) -> None:
+    """Pinocchio's CLIK in C++ (peers_ik_clik.cpp) and the Davies free mode in turn: each round
+    the fastest of ``repeats`` solves of the path for each (this VM's speed drifts and bursts
+    within seconds); the ratio of those per-waypoint means, round by round.
     """
     t = free.t
     ratios, peer_us, ours_us = [], [], []
     for _ in range(rounds):
-        peer = pinocchio_clik_cpp(ik.model, poses, free.q[:, 0], free.q[0])
+        peer = pinocchio_clik_cpp(ik.model, poses, free.q[:, 0], free.q[0], repeats=repeats)
         if peer is None:
             print('Pinocchio CLIK in C++: needs pin, cmeel-eigen (requirements-bench.txt) and g++')
             return
-        ours = ik.solve(poses, t, free.q[0])
+        ours = min(ik.solve(poses, t, free.q[0]).step_ns[1:].mean() for _ in range(repeats))
         peer_us.append(peer['ns'][1:].mean() / 1e3)
-        ours_us.append(ours.step_ns[1:].mean() / 1e3)
+        ours_us.append(ours / 1e3)
         ratios.append(ours_us[-1] / peer_us[-1])
     r = np.array(ratios)
     print(f'Pinocchio CLIK in C++ (-O3 -march=native, same task and tol): '
@@ -163,8 +164,8 @@ def cpp_vs_davies(ik, poses, free, rounds: int = 15) -> None:
           f'{np.abs(peer["q"] - free.q).max():.1e}; Davies '
           f'{min(ours_us):.2f}-{max(ours_us):.2f} us')
     print(f'  Davies free mode / Pinocchio C++ per waypoint: {r.min():.2f}-{r.max():.2f}x '
-          f'(median {np.median(r):.2f}x over {rounds} rounds in turn; the best of each '
-          f'{min(ours_us) / min(peer_us):.2f}x; issue 13: <= 1.5x)')
+          f'(median {np.median(r):.2f}x; {rounds} rounds in turn, each the fastest of '
+          f'{repeats} solves; issue 13: <= 1.5x)')
 
 
 def fourbar() -> None:

@@ -100,10 +100,11 @@ def _clik_binary() -> Optional[Path]:
 
 
 def pinocchio_clik_cpp(model, poses: np.ndarray, rail: np.ndarray, q_start: np.ndarray,
-                       tol: float = 1e-10, max_iter: int = 20) -> Optional[dict]:
+                       tol: float = 1e-10, max_iter: int = 20, repeats: int = 1
+                       ) -> Optional[dict]:
     """:func:`pinocchio_clik` in C++ (the same task, steps and stopping rule; -O3 -march=native,
-    as numba compiles for this CPU): per-waypoint times (ns), iterations and joints, or None
-    without pin, the Eigen headers or g++.
+    as numba compiles for this CPU): the fastest of ``repeats`` solves of the path, its
+    per-waypoint times (ns), iterations and joints; None without pin, the Eigen headers or g++.
     """
     exe = _clik_binary()
     if exe is None:
@@ -117,7 +118,7 @@ def pinocchio_clik_cpp(model, poses: np.ndarray, rail: np.ndarray, q_start: np.n
         np.ascontiguousarray(poses, dtype=float).tofile(d / 'poses.f64')
         np.ascontiguousarray(rail, dtype=float).tofile(d / 'rail.f64')
         np.ascontiguousarray(q_start, dtype=float).tofile(d / 'start.f64')
-        np.array([tol, max_iter], dtype=float).tofile(d / 'settings.f64')
+        np.array([tol, max_iter, repeats], dtype=float).tofile(d / 'settings.f64')
         subprocess.run([str(exe), str(d)], check=True)
         n = len(poses)
         return {'ns': np.fromfile(d / 'ns.i64', dtype=np.int64),

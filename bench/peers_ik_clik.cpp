@@ -4,8 +4,9 @@
 // LU solve. The same loop as peers_ik.pinocchio_clik, without Python around it.
 //
 // Usage: peers_ik_clik DIR, with DIR/model.bin (pin.Model.saveToBinary), DIR/poses.f64 (N x 4 x 4, row-major),
-// DIR/rail.f64 (N), DIR/start.f64 (7), DIR/settings.f64 (tol, max_iter); writes
-// DIR/ns.i64 (N), DIR/iterations.i64 (N), DIR/q.f64 (N x 7).
+// DIR/rail.f64 (N), DIR/start.f64 (7), DIR/settings.f64 (tol, max_iter, repeats); solves the
+// path `repeats` times from the start and writes the fastest repeat's DIR/ns.i64 (N),
+// DIR/iterations.i64 (N), DIR/q.f64 (N x 7).
 // Built by peers_ik.py against the pin wheel's headers and libraries (bench-only).
 
 #include <chrono>
@@ -66,31 +67,43 @@ int main(int argc, char** argv) {
     Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> T(&poses[16 * i]);
     targets.emplace_back(T.topLeftCorner<3, 3>(), T.topRightCorner<3, 1>());
   }
-  Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(start.data(), 7);
+  const int repeats = settings.size() > 2 ? static_cast<int>(settings[2]) : 1;
+  Eigen::VectorXd q(7);
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, 7);
   Eigen::Matrix<double, 7, 7> J7 = Eigen::Matrix<double, 7, 7>::Zero();
   J7(6, 0) = 1.0;
   Eigen::Matrix<double, 7, 1> err;
-  std::vector<int64_t> ns(n), its(n);
+  std::vector<int64_t> ns(n), its(n), run_ns(n);
   std::vector<double> qs(7 * n);
-  for (size_t i = 0; i < n; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    int it = 0;
-    for (; it <= max_iter; ++it) {
-      pinocchio::framesForwardKinematics(model, data, q);
-      err.head<6>() = pinocchio::log6(targets[i].actInv(data.oMf[tip])).toVector();
-      err[6] = q[0] - rail[i];
-      if (std::max(err.head<3>().norm(), err.segment<3>(3).norm()) <= tol && std::abs(err[6]) <= tol)
-        break;
-      J6.setZero();
-      pinocchio::computeFrameJacobian(model, data, q, tip, pinocchio::LOCAL, J6);
-      J7.topRows<6>() = J6;
-      q -= J7.partialPivLu().solve(err);
+  int64_t best = -1;
+  for (int rep = 0; rep < repeats; ++rep) {
+    q = Eigen::Map<const Eigen::VectorXd>(start.data(), 7);
+    int64_t total = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      int it = 0;
+      for (; it <= max_iter; ++it) {
+        pinocchio::framesForwardKinematics(model, data, q);
+        err.head<6>() = pinocchio::log6(targets[i].actInv(data.oMf[tip])).toVector();
+        err[6] = q[0] - rail[i];
+        if (std::max(err.head<3>().norm(), err.segment<3>(3).norm()) <= tol &&
+            std::abs(err[6]) <= tol)
+          break;
+        J6.setZero();
+        pinocchio::computeFrameJacobian(model, data, q, tip, pinocchio::LOCAL, J6);
+        J7.topRows<6>() = J6;
+        q -= J7.partialPivLu().solve(err);
+      }
+      const auto t1 = std::chrono::steady_clock::now();
+      run_ns[i] = std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
+      total += run_ns[i];
+      its[i] = it;
+      for (int k = 0; k < 7; ++k) qs[7 * i + k] = q[k];
     }
-    const auto t1 = std::chrono::steady_clock::now();
-    ns[i] = std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
-    its[i] = it;
-    for (int k = 0; k < 7; ++k) qs[7 * i + k] = q[k];
+    if (best < 0 || total < best) {
+      best = total;
+      ns = run_ns;
+    }
   }
   write_array(dir + "/ns.i64", ns);
   write_array(dir + "/iterations.i64", its);

@@ -26,23 +26,35 @@ STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singula
 # q[7:13]): every view numba makes takes and drops a reference to its parent's buffer (atomic
 # operations), which cost more than the arithmetic here (2.6 -> 0.6 us an evaluation).
 
+# Homogeneous products skip the bottom row [0 0 0 1]: its terms add an exact 0 (or the
+# translation times 1), so the sums below, in the same order, are the full products' (to the
+# bit, but for the sign of an exact zero).
+
 @njit(cache=True, inline='always')
 def _mul44(A, B, out):
-    for i in range(4):
-        for j in range(4):
-            s = 0.0
-            for k in range(4):
-                s += A[i, k] * B[k, j]
-            out[i, j] = s
+    """Out = A B for homogeneous A, B (4, 4)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+        out[i, 3] = A[i, 0] * B[0, 3] + A[i, 1] * B[1, 3] + A[i, 2] * B[2, 3] + A[i, 3]
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
 
 
 @njit(cache=True, inline='always')
 def _body_mul44(B, j, A, out):
-    """Out = B[j] A for the body poses B (bodies, 4, 4)."""
-    for r in range(4):
-        for c in range(4):
-            out[r, c] = (B[j, r, 0] * A[0, c] + B[j, r, 1] * A[1, c] + B[j, r, 2] * A[2, c]
-                         + B[j, r, 3] * A[3, c])
+    """Out = B[j] A for the body poses B (bodies, 4, 4), homogeneous A."""
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = B[j, r, 0] * A[0, c] + B[j, r, 1] * A[1, c] + B[j, r, 2] * A[2, c]
+        out[r, 3] = (B[j, r, 0] * A[0, 3] + B[j, r, 1] * A[1, 3] + B[j, r, 2] * A[2, 3]
+                     + B[j, r, 3])
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
 
 
 @njit(cache=True, inline='always')
@@ -84,11 +96,12 @@ def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
             for c in range(3):
                 L[r, c] = Ro[j, r, 0] * E[0, c] + Ro[j, r, 1] * E[1, c] + Ro[j, r, 2] * E[2, c]
             L[r, 3] = Ro[j, r, 0] * d0 + Ro[j, r, 1] * d1 + Ro[j, r, 2] * d2 + o[j, r]
-        L[3, 0], L[3, 1], L[3, 2], L[3, 3] = 0.0, 0.0, 0.0, 1.0
-        for r in range(4):
-            for c in range(4):
-                B[j + 1, r, c] = (B[j, r, 0] * L[0, c] + B[j, r, 1] * L[1, c]
-                                  + B[j, r, 2] * L[2, c] + B[j, r, 3] * L[3, c])
+        for r in range(3):
+            for c in range(3):
+                B[j + 1, r, c] = B[j, r, 0] * L[0, c] + B[j, r, 1] * L[1, c] + B[j, r, 2] * L[2, c]
+            B[j + 1, r, 3] = (B[j, r, 0] * L[0, 3] + B[j, r, 1] * L[1, 3] + B[j, r, 2] * L[2, 3]
+                              + B[j, r, 3])
+        B[j + 1, 3, 0], B[j + 1, 3, 1], B[j + 1, 3, 2], B[j + 1, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 @njit(cache=True, inline='always')
@@ -227,39 +240,46 @@ def _closure(qe):
 
 @njit(cache=True)
 def lu_solve(A, b, LU, piv, x):
-    """Solve A x = b by Gaussian elimination with partial pivoting (LAPACK dgesv's pivots) on the
-    copy LU of the square A; False when a pivot is 0 (A singular) or not finite.
+    """Solve A x = b, A (12, 12) (N_s), by Gaussian elimination with partial pivoting (LAPACK
+    dgesv's pivots) on LU (144,), A's copy row by row; False when a pivot is 0 (A singular) or
+    not finite, or A is not 12 x 12.
+
+    The size is a literal and the copy flat, so the compiler knows every stride (0.41 -> 0.33
+    us a solve here).
     """
-    m = A.shape[0]
-    for r in range(m):
+    M = 12
+    if A.shape[0] != M or A.shape[1] != M:
+        return False
+    for r in range(M):
         x[r] = b[r]
-        for c in range(m):
-            LU[r, c] = A[r, c]
-    for k in range(m):
+        for c in range(M):
+            LU[r * M + c] = A[r, c]
+    for k in range(M):
         p = k
-        big = abs(LU[k, k])
-        for r in range(k + 1, m):
-            if abs(LU[r, k]) > big:
-                big, p = abs(LU[r, k]), r
+        big = abs(LU[k * M + k])
+        for r in range(k + 1, M):
+            v = abs(LU[r * M + k])
+            if v > big:
+                big, p = v, r
         if not (big > 0.0 and math.isfinite(big)):
             return False
         piv[k] = p
         if p != k:
-            for c in range(m):
-                LU[k, c], LU[p, c] = LU[p, c], LU[k, c]
+            for c in range(M):
+                LU[k * M + c], LU[p * M + c] = LU[p * M + c], LU[k * M + c]
             x[k], x[p] = x[p], x[k]
-        inv = 1.0 / LU[k, k]
-        for r in range(k + 1, m):
-            f = LU[r, k] * inv
+        inv = 1.0 / LU[k * M + k]
+        for r in range(k + 1, M):
+            f = LU[r * M + k] * inv
             if f != 0.0:
-                for c in range(k + 1, m):
-                    LU[r, c] -= f * LU[k, c]
+                for c in range(k + 1, M):
+                    LU[r * M + c] -= f * LU[k * M + c]
                 x[r] -= f * x[k]
-    for k in range(m - 1, -1, -1):
+    for k in range(M - 1, -1, -1):
         s = x[k]
-        for c in range(k + 1, m):
-            s -= LU[k, c] * x[c]
-        x[k] = s / LU[k, k]
+        for c in range(k + 1, M):
+            s -= LU[k * M + c] * x[c]
+        x[k] = s / LU[k * M + k]
     return True
 
 
@@ -267,7 +287,7 @@ def lu_solve(A, b, LU, piv, x):
 def workspace(m):
     """Scratch arrays of :func:`integrate_ws` for a state of m joints."""
     return (np.empty((12, m)), np.empty(12), np.empty((12, 12)), np.empty((4, 4)),
-            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((12, 12)),
+            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty(144),
             np.empty(12, dtype=np.int64), np.empty(12), np.empty(12))
 
 

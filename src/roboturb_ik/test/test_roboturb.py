@@ -91,7 +91,7 @@ def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
     """The kernel's 12x12 Gaussian elimination against numpy's LAPACK solve on well and badly
     conditioned matrices; an exactly singular matrix is reported, not solved."""
     rng = np.random.default_rng(11)
-    LU, piv, x = np.empty((12, 12)), np.empty(12, dtype=np.int64), np.empty(12)
+    LU, piv, x = np.empty(144), np.empty(12, dtype=np.int64), np.empty(12)
     for scale in (1.0, 1e-4, 1e4):
         for _ in range(20):
             U, _, Vt = np.linalg.svd(rng.normal(size=(12, 12)))
@@ -107,6 +107,7 @@ def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
     A = rng.normal(size=(12, 12))
     A[5] = 0.0
     assert not roboturb_kernel.lu_solve(A, rng.normal(size=12), LU, piv, x)
+    assert not roboturb_kernel.lu_solve(np.eye(11), np.ones(11), LU, piv, x)   # not N_s
 
 
 def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
