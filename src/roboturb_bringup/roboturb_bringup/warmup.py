@@ -29,6 +29,8 @@ def warm_contract() -> None:
     from roboturb_msgs_py.grid import cloud_to_grid, grid_to_cloud
     for g in (grid, grid.astype(np.float64)):
         cloud_to_grid(grid_to_cloud(g.reshape(2, 2, 3), Header()))
+        # a read-only grid (a view of bytes) is another signature of the fused copy
+        grid_to_cloud(np.frombuffer(g.tobytes(), dtype=g.dtype).reshape(2, 2, 3), Header())
 
 
 def warm_driver() -> None:
