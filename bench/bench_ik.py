@@ -51,10 +51,11 @@ def free_mode(ik, poses, t, q0, bead):
     return free, layer
 
 
-def collision_mode(ik, poses, t, bead, free, rounds: int = 5):
-    """A plane from bead 7 on: smooth activation and the abrupt switch, each solve in turn
-    with a free-mode solve (this VM's speed drifts within a run): the ratio of each round's
-    medians, collision points over free points.
+def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
+    """A plane from bead 7 on: smooth activation and the abrupt switch, in turn with free-mode
+    solves (this VM's speed drifts and bursts within a run): each round, the fastest of
+    ``repeats`` solves of each (by the median per point), and their ratio, collision points
+    over free points.
     """
     elbow = np.array([ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 7, [-1.0, 0.0, 0.0], ik.settings.distmin)
@@ -62,18 +63,23 @@ def collision_mode(ik, poses, t, bead, free, rounds: int = 5):
                for smooth in (True, False)}
     ratios = {True: [], False: []}
     runs = {}
+
+    def fastest(solver, pick):
+        return min((pick(solver.solve(poses, t, free.q[0])) for _ in range(repeats)),
+                   key=lambda v: v[0])
+
     for _ in range(rounds):
         for smooth, cik in solvers.items():
-            base = np.median(ik.solve(poses, t, free.q[0]).step_ns[1:])
-            coll = cik.solve(poses, t, free.q[0])
-            on = coll.mode[1:] == MODE_COLLISION
-            ratios[smooth].append(np.median(coll.step_ns[1:][on]) / base)
+            base, _ = fastest(ik, lambda r: (np.median(r.step_ns[1:]), r))
+            held, coll = fastest(cik, lambda r: (
+                np.median(r.step_ns[1:][r.mode[1:] == MODE_COLLISION]), r))
+            ratios[smooth].append(held / base)
             runs[smooth] = coll
     for smooth in (True, False):
         coll, r = runs[smooth], np.array(ratios[smooth])
         on = coll.mode[1:] == MODE_COLLISION
-        span = f'{r.min():.2f}-{r.max():.2f}x free mode (median {np.median(r):.2f}x, {rounds} ' \
-               'rounds, each beside a free solve)'
+        span = f'{r.min():.2f}-{r.max():.2f}x free mode (median {np.median(r):.2f}x; {rounds} ' \
+               f'rounds in turn with free solves, each the fastest of {repeats})'
         if smooth:
             print(f'Davies, collision: {stats(coll.step_ns[1:][on])}  closure '
                   f'{coll.max_closure:.1e}  min elbow distance '
