@@ -61,8 +61,7 @@ from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 
 from .closure import ClosureSettings
 from .plan_ik import LayerSolution, solve_layers, write_layer_files
-from .roboturb import (MODE_COLLISION, IKError, RoboturbIK, SolverSettings, load_compiled,
-                       shutdown_pool)
+from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings, load_compiled
 
 _DEFAULTS = SolverSettings()
 SOLVE_SERVICE_TIMEOUT = 600.0   # s
@@ -291,11 +290,6 @@ class IKNode(Node):
         pose = PoseStamped(header=Header(stamp=msg.header.stamp, frame_id=FRAME_BASE),
                            pose=_pose(T))
         self.pose_pub.publish(pose)
-
-    def destroy_node(self) -> None:
-        # the condition numbers' idle worker threads would keep the process alive after spin
-        shutdown_pool()
-        super().destroy_node()
 
 
 def _figures(sols: list[LayerSolution]) -> dict:

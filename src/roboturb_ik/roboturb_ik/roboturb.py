@@ -25,7 +25,6 @@ import math
 import operator
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
@@ -34,6 +33,7 @@ import numpy as np
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import Plane, Scene
 from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batch
+from roboturb_msgs_py.pools import LazyPool
 
 from . import roboturb_kernel
 from .chains import p3r3
@@ -918,8 +918,8 @@ class RoboturbIK:
                             f'(cos ry = {c:.3f})')
 
 
-_COND_POOL: Optional[ThreadPoolExecutor] = None
 _COND_WORKERS = max(1, min(os.cpu_count() or 1, 4))
+_COND_POOL = LazyPool(_COND_WORKERS, 'ik-cond')
 
 
 def condition_numbers(Ns: np.ndarray) -> np.ndarray:
@@ -928,23 +928,10 @@ def condition_numbers(Ns: np.ndarray) -> np.ndarray:
     LAPACK's SVD takes ~13 us a 12x12 matrix here, more than the step that made it; numpy
     releases the interpreter lock inside it, so the stack is split over the cores.
     """
-    global _COND_POOL
     if _COND_WORKERS == 1 or len(Ns) < 256:
         return np.linalg.cond(Ns)
-    if _COND_POOL is None:
-        _COND_POOL = ThreadPoolExecutor(_COND_WORKERS, thread_name_prefix='ik-cond')
     parts = np.array_split(Ns, _COND_WORKERS)
-    return np.concatenate(list(_COND_POOL.map(np.linalg.cond, parts)))
-
-
-def shutdown_pool() -> None:
-    """End the condition numbers' worker threads (a node's shutdown; the next use starts them
-    again).
-    """
-    global _COND_POOL
-    pool, _COND_POOL = _COND_POOL, None
-    if pool is not None:
-        pool.shutdown(wait=True)
+    return np.concatenate(list(_COND_POOL.get().map(np.linalg.cond, parts)))
 
 
 def _wrap_delta(d: np.ndarray) -> np.ndarray:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import array
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
@@ -18,6 +17,7 @@ from std_msgs.msg import Header
 from .errors import ContractError
 from .finite_kernel import copy_missing_nan, count_missing, set_missing_nan
 from .layout import MAX_GRID_POINTS
+from .pools import LazyPool
 from .pointcloud import cloud_with_data, is_packed_xyz32, read_points, require_fields
 
 GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
@@ -25,7 +25,7 @@ GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
 _FLOAT_TYPES = (PointField.FLOAT32, PointField.FLOAT64)
 _READ_AS_IS = (np.dtype('<f4'), np.dtype('<f8'))     # the encoder's kernel reads these
 _SPLIT_POINTS = 250_000       # grids this large are copied and checked in two halves at once
-_POOL: ThreadPoolExecutor | None = None
+_POOL = LazyPool(1, 'grid-check')
 
 
 def grid_to_cloud(grid: np.ndarray, header: Header) -> PointCloud2:
@@ -56,29 +56,16 @@ def _split(kernel, flat: np.ndarray, *out: np.ndarray):
     array's second half on another thread meanwhile (one pass is bound by memory, not
     arithmetic); the halves' results added.
     """
-    global _POOL
     n = flat.size // 3
     if n < _SPLIT_POINTS or (os.cpu_count() or 1) < 2:
         return kernel(flat, *out)
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(1, thread_name_prefix='grid-check')
     half = 3 * (n // 2)
-    other = _POOL.submit(kernel, flat[half:], *(o[half:] for o in out))
+    other = _POOL.get().submit(kernel, flat[half:], *(o[half:] for o in out))
     first = kernel(flat[:half], *(o[:half] for o in out))
     second = other.result()
     if isinstance(first, tuple):
         return tuple(a + b for a, b in zip(first, second))
     return first + second
-
-
-def shutdown_pool() -> None:
-    """End the second thread of the large-grid passes (run_node does at a node's shutdown;
-    the next large grid starts it again).
-    """
-    global _POOL
-    pool, _POOL = _POOL, None
-    if pool is not None:
-        pool.shutdown(wait=True)
 
 
 def _missing(xyz: np.ndarray) -> tuple[bool, bool]:

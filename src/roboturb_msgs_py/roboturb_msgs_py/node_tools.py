@@ -31,6 +31,7 @@ from rclpy.node import Node
 from .diagnostics import ERROR, OK, WARN, diagnostic_array, diagnostic_status
 from .names import TOPIC_DIAGNOSTICS
 from .params import ParamSpec, settings_from, specs_of
+from .pools import shutdown_all
 from .qos import diagnostics_qos
 
 
@@ -349,8 +350,8 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
                 pool.shutdown(wait=False, cancel_futures=True)
         if node is not None:
             node.destroy_node()
-        from .grid import shutdown_pool
-        shutdown_pool()
+        # the algorithm modules' idle worker threads would keep the process alive
+        shutdown_all()
         _shutdown(rclpy)
     if clean and executor is not None:
         _join_or_exit(3.0)

@@ -9,13 +9,14 @@ they are then ordered into closed polylines, also expressed in the (u, v) of the
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from roboturb_msgs_py.pools import LazyPool
 
 from .bezier import BezierNetwork
 from .refine_kernel import gauss_newton
@@ -106,25 +107,7 @@ def _initial_pairs(A: BezierNetwork, B: BezierNetwork) -> tuple[np.ndarray, np.n
 _WORKERS = max(1, min(os.cpu_count() or 1, 8))
 _CHUNK_ROOM = 100_000       # points a chunk's buffers hold at least,
 _ROOM_PER_PAIR = 1024       # and per initial pair (the default plan: 34-127 at eps 0.1-0.01 mm)
-_POOL: ThreadPoolExecutor | None = None
-
-
-def _pool() -> ThreadPoolExecutor:
-    """The planner's worker threads (created on first use; the kernels release the GIL)."""
-    global _POOL
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(_WORKERS, thread_name_prefix='planner')
-    return _POOL
-
-
-def shutdown_pool() -> None:
-    """End the worker threads once the work in hand is done (a node's shutdown: idle, they
-    would keep its process alive; the next use starts them again).
-    """
-    global _POOL
-    pool, _POOL = _POOL, None
-    if pool is not None:
-        pool.shutdown(wait=True)
+_POOL = LazyPool(_WORKERS, 'planner')   # the kernels release the GIL
 
 
 def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
@@ -141,7 +124,7 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
 
     def run(c, limit):
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia[c], ib[c], eps, limit, max_levels)
-    parts = list(_pool().map(lambda c: run(c, min(room, max_points)), chunks))
+    parts = list(_POOL.get().map(lambda c: run(c, min(room, max_points)), chunks))
     parts = [p if p[3] >= 0 or room >= max_points else run(c, max_points)
              for p, c in zip(parts, chunks)]
     counts = [p[3] for p in parts]
@@ -219,7 +202,7 @@ def refine_points(A: BezierNetwork, B: BezierNetwork, ua: np.ndarray, ub: np.nda
     if len(bounds) == 2:
         run(0)
     else:
-        list(_pool().map(run, range(len(bounds) - 1)))
+        list(_POOL.get().map(run, range(len(bounds) - 1)))
     umax_a, vmax_a = A.domain()
     ok = (np.linalg.norm(pa - pb, axis=1) < 0.01 * eps) \
         & (np.abs(ua - ua0).max(axis=1) < 1.0) & (np.abs(ub - ub0).max(axis=1) < 1.0) \

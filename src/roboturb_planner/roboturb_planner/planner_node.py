@@ -48,7 +48,6 @@ from roboturb_msgs_py.pointcloud import require_frame
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
-from .intersection import shutdown_pool
 from .planner import WeldParameters, load_compiled, plan_weld, write_plan_csv
 
 
@@ -178,11 +177,6 @@ class PlannerNode(Node):
         return self.worker.answer(response, self.start_plan(), PLAN_SERVICE_TIMEOUT,
                                   lambda out: f'{len(out[0].plan)} points, '
                                               f'{len(out[0].layers)} layers')
-
-    def destroy_node(self) -> None:
-        # the intersection's idle worker threads would keep the process alive after spin
-        shutdown_pool()
-        super().destroy_node()
 
 
 def markers(plan: np.ndarray, header: Header) -> MarkerArray:
