@@ -183,6 +183,9 @@ class RoboturbIK:
                            + np.linalg.norm(m.T_tool[:3, 3]))
         self.shoulder = m.joints[1].origin[:3, 3]
         self._kargs = self._kernel_args()
+        # the thread that makes the free trials held runs leave (None: after each run, on the
+        # calling thread; the same results either way)
+        self.trial_pool: Optional[LazyPool] = _TRIAL_POOL
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -383,31 +386,43 @@ class RoboturbIK:
         """Points i, i + 1, ... of a path with walls in one compiled call while the mode stays
         (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
         ``rec``; returns the point it stopped before (the state is as before it) or N.
+
+        Held under smooth activation, the free trials the run leaves are made by
+        :class:`_HeldTrials`, on a second thread as the run goes; a guess one of them refutes
+        voids the run from that point.
         """
         c, s = self.settings.closure, self.settings
         body, xyz, normals, offsets = self._geometry()
         smooth = st.schedule is not None
         ints = np.array([st.skip_free], dtype=np.int64)
-        floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target,
-                           0.0])
+        floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target])
         empty = np.zeros((0, 0, 0))
         coll = st.kind == MODE_COLLISION
-        j, _ = roboturb_kernel.wall_run(
-            i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
-            floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
-            self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE], self.carriage_body,
-            self._EYE4, self._PRIM[MODE_COLLISION], self._SEC[MODE_COLLISION],
-            st.T_cb if coll else self._EYE4, st.end2, st.T_c2 if coll else self._EYE4, body,
-            xyz, normals, offsets, s.distmin, smooth, st.schedule if smooth else empty,
-            st.scheduled_to, st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter,
-            *rec.arrays(), rec.D_free, rec.q_free)
-        j = int(j)
+        trials = _HeldTrials(self, st, goals, rec, i) if smooth and coll else None
+        j = i
+        try:
+            j, _ = roboturb_kernel.wall_run(
+                i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
+                floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
+                self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE],
+                self.carriage_body, self._EYE4, self._PRIM[MODE_COLLISION],
+                self._SEC[MODE_COLLISION], st.T_cb if coll else self._EYE4, st.end2,
+                st.T_c2 if coll else self._EYE4, body, xyz, normals, offsets, s.distmin,
+                smooth, st.schedule if smooth else empty, st.scheduled_to,
+                st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter, *rec.arrays(),
+                trials.sync if trials is not None else _NO_SYNC)
+            j = int(j)
+        finally:
+            if trials is not None:
+                j = trials.finish(i, j, st, ints, floats)
         st.skip_free = int(ints[0])
         st.last_d_free = None if math.isnan(floats[0]) else float(floats[0])
         st.target = float(floats[1])
         if j > i:
-            st.D_free = rec.D_free.copy() if floats[2] else None
-            st.q_free = rec.q_free.copy()
+            # the last point's free trial (Fig. 7.7's D_free), as _advance_mode leaves it
+            st.D_free = rec.trial_D[j - 1].copy() if rec.trial_ok[j - 1] else None
+            if st.D_free is not None:
+                st.q_free = rec.qfree[j - 1].copy()
         return j
 
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
@@ -991,24 +1006,36 @@ class _Records:
 
 class _WallRecords:
     """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
-    before each point (hist_*: smooth activation's rewind targets) and the last free trial.
+    before each point (hist_*: smooth activation's rewind targets), each point's free trial
+    (its distances, whether it converged) and which trials were deferred to held_trials.
     """
 
     def __init__(self, n: int, rec: '_Records') -> None:
         self.records = (rec.q, rec.cp, rec.cr, rec.it, rec.mode, rec.Ns, rec.D, rec.d,
                         rec.pair, rec.dfree, rec.qfree)
+        self.pair, self.dfree, self.qfree = rec.pair, rec.dfree, rec.qfree
         P, W = rec.D.shape[1:]
         self.hist_q = np.empty((n, N_STATE))
         self.hist_B = np.empty((n, 8, 4, 4))
         self.hist_Ns = np.empty((n, 12, 12))
         self.hist_ints = np.empty((n, 1), dtype=np.int64)
-        self.hist_floats = np.empty((n, 3))
-        self.D_free = np.empty((P, W))
-        self.q_free = np.empty(7)
+        self.hist_floats = np.empty((n, 2))
+        self.trial_D = np.empty((n, P, W))
+        self.trial_ok = np.zeros(n, dtype=np.bool_)
+        self.deferred = np.zeros(n, dtype=np.int8)   # roboturb_kernel.TRIAL_*
+        self.kept_pair = np.empty_like(rec.pair)
+        self.kept_dfree = np.empty_like(rec.dfree)
+        self.kept_qfree = np.empty_like(rec.qfree)
 
     def arrays(self) -> tuple:
         return (*self.records, self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
-                self.hist_floats)
+                self.hist_floats, self.trial_D, self.trial_ok, self.deferred, self.kept_pair,
+                self.kept_dfree, self.kept_qfree)
+
+    def restore(self, k: int, st: '_State', ints: np.ndarray, floats: np.ndarray) -> None:
+        """The state before point k (wall_run's, ints and floats included) into st."""
+        st.q[:], st.B[:], st.Ns[:] = self.hist_q[k], self.hist_B[k], self.hist_Ns[k]
+        ints[:], floats[:] = self.hist_ints[k], self.hist_floats[k]
 
     def run_state(self, st: '_State') -> tuple['_WallRecords', dict]:
         """What stays over a run (the mode, its chain, the rail offset), for :meth:`snapshot`."""
@@ -1023,6 +1050,67 @@ class _WallRecords:
                 'skip_free': int(self.hist_ints[k, 0]),
                 'last_d_free': None if math.isnan(last) else float(last),
                 'target': float(self.hist_floats[k, 1]), 'frac': 1.0, 'D_free': None}
+
+
+# A second thread follows held runs under smooth activation (where there is a second core).
+_TRIAL_POOL = LazyPool(1, 'ik-trials') if (os.cpu_count() or 1) > 1 else None
+_NO_SYNC = np.zeros(0, dtype=np.int64)
+
+
+class _HeldTrials:
+    """The free trials of Fig. 7.7 that :func:`roboturb_kernel.wall_run` leaves at held
+    points under smooth activation: inside the schedule, where they decide nothing, and (with
+    a second thread) where the run guesses they stay inside Distmin. On ik.trial_pool,
+    :func:`roboturb_kernel.follow_trials` makes them as the run records its points and
+    refutes a guess where a trial comes out clear of Distmin; without it,
+    :func:`roboturb_kernel.held_trials` makes the deferred ones after the run.
+    """
+
+    def __init__(self, ik: 'RoboturbIK', st: '_State', goals: np.ndarray,
+                 rec: _WallRecords, i: int) -> None:
+        c, s = ik.settings.closure, ik.settings
+        body, xyz, normals, offsets = ik._geometry()
+        self.rec, self.n = rec, len(goals)
+        # the follower's own copies of what both threads only read: numba takes and drops a
+        # reference to an array at each call it is passed to, and two cores doing so on one
+        # array's count halve each other's speed
+        model = tuple(np.array(a) for a in (
+            np.array(st.pair, dtype=np.int64), st.T_tb, s.long_direction, s.rail_return,
+            st.rail_offset, *ik._kargs, ik.model.T_tool, ik._PRIM[MODE_FREE],
+            ik._SEC[MODE_FREE], ik.carriage_body, ik._EYE4, c.ke_dt, c.tol, c.max_iter, body,
+            xyz, normals, offsets))
+        self.args = (goals, rec.hist_q, rec.hist_B, *model, rec.dfree, rec.qfree,
+                     rec.trial_D, rec.trial_ok)
+        self.sync, self.future = _NO_SYNC, None
+        if ik.trial_pool is not None:
+            k = roboturb_kernel
+            self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
+            self.sync[[k.PROGRESS, k.STOP, k.DONE, k.REFUTED]] = i, -1, i, self.n
+            self.future = ik.trial_pool.get().submit(k.follow_trials, i, self.sync, rec.deferred,
+                                                   s.distmin, *self.args)
+
+    def finish(self, i: int, j: int, st: '_State', ints: np.ndarray,
+               floats: np.ndarray) -> int:
+        """After the run of points i..j-1: every trial it left made and recorded; returns
+        where the run ends (j, or the refuted point, the state and records put back there).
+        """
+        k, r = roboturb_kernel, self.rec
+        if self.future is None:
+            points = i + np.flatnonzero(r.deferred[i:j] != k.TRIAL_MADE)
+            if points.size:
+                k.held_trials(points, *self.args)
+            return j
+        if self.sync[k.STOP] < 0:
+            self.sync[k.STOP] = j            # the run raised: the follower ends all the same
+        self.future.result()
+        refuted = int(self.sync[k.REFUTED])
+        if refuted < j:
+            r.pair[refuted:j] = r.kept_pair[refuted:j]
+            r.dfree[refuted:j] = r.kept_dfree[refuted:j]
+            r.qfree[refuted:j] = r.kept_qfree[refuted:j]
+            r.restore(refuted, st, ints, floats)
+            return refuted
+        return j
 
 
 class _LookAhead(Exception):
@@ -1224,6 +1312,7 @@ def load_compiled() -> None:
     free = free_ik.solve(poses, t, q0)
     elbow = np.array([free_ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
-    for smooth in (True, False):
-        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
-            poses, t, free.q[0])
+    for smooth, pool in ((True, _TRIAL_POOL), (True, None), (False, None)):
+        ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
+        ik.trial_pool = pool         # with a follower thread, and without one (held_trials)
+        ik.solve(poses, t, free.q[0])

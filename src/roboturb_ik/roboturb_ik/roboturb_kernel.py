@@ -17,6 +17,8 @@ from numba import njit
 
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
+from .atomics import load_acquire, store_release
+
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
@@ -503,11 +505,9 @@ def _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq):
 
 
 @njit(cache=True)
-def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, allowed):
-    """The pair RoboturbIK._pair_to_hold picks after a free trial with distances Df (P, W)
-    (-1, -1: none; the deepest pair inside Distmin, else with smooth activation the pair whose
-    schedule at point i is farthest above Df); allowed (P, W) is filled with each pair's
-    distance to keep (Distmin, or the schedule's where higher).
+def _allowed_at(i, smooth, schedule, distmin, allowed):
+    """Fill allowed (P, W) with each pair's distance to keep at point i (Distmin, or smooth
+    activation's schedule where higher); whether any pair's is above Distmin.
     """
     P, W = allowed.shape
     any_above = False
@@ -518,6 +518,16 @@ def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, allowed):
                 a = schedule[i, p, w]
             allowed[p, w] = a
             any_above = any_above or a > distmin
+    return any_above
+
+
+@njit(cache=True)
+def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above):
+    """The pair RoboturbIK._pair_to_hold picks after a free trial with distances Df (P, W)
+    (-1, -1: none; the deepest pair inside Distmin, else with smooth activation the pair whose
+    schedule at point i is farthest above Df); any_above: :func:`_allowed_at`'s.
+    """
+    P, W = Df.shape
     hp, hw = -1, -1
     if have_free and dmin < distmin:
         best = np.inf
@@ -553,12 +563,25 @@ def _others_clear(B, body, xyz, normals, offsets, pair, with_held, distmin, D):
 @njit(cache=True)
 def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                   scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
-                  rec_d, rec_pair, rec_dfree, rec_qfree):
-    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step)."""
+                  rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok, kept_pair,
+                  kept_dfree, kept_qfree):
+    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step;
+    trial_D, trial_ok: the free trial's distances, and whether it converged); kept_*: the
+    records written only sometimes (the held pair, the trial's distance and joints) as they
+    were before.
+    """
     P, W = D.shape
+    kept_pair[i, 0], kept_pair[i, 1] = rec_pair[i, 0], rec_pair[i, 1]
+    kept_dfree[i] = rec_dfree[i]
+    for k in range(7):
+        kept_qfree[i, k] = rec_qfree[i, k]
+    trial_ok[i] = have_free
     if have_free:
         for k in range(7):
             rec_qfree[i, k] = tq[k]
+        for p in range(P):
+            for w in range(W):
+                trial_D[i, p, w] = Df[p, w]
     d0 = np.inf
     for p in range(P):
         for w in range(W):
@@ -644,24 +667,83 @@ def _held_step(q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch,
     return status, it, pos, rot
 
 
+# wall_run's deferred[i]: the point's free trial was made in the run (TRIAL_MADE), is left to
+# another thread because it decides nothing there (TRIAL_DEFERRED), or because the run guessed
+# it does not come out clear of Distmin (TRIAL_GUESSED: the trial must confirm it, else the
+# run is void from there; RoboturbIK._wall_run rolls it back).
+TRIAL_MADE, TRIAL_DEFERRED, TRIAL_GUESSED = 0, 1, 2
+# sync (int64, SYNC_SIZE) of a run and the thread following it (follow_trials): the points the
+# run has recorded (below PROGRESS), where it ended (STOP; -1 while it runs), the points whose
+# trials are made (below DONE), the first refuted guess (REFUTED; N: none); each on a cache
+# line of its own, so that one thread's stores do not take the line the other reads.
+PROGRESS, STOP, DONE, REFUTED = 0, 8, 16, 24
+SYNC_SIZE = 32
+
+
+# wall_run tells its progress every PUBLISH_EVERY points: the follower then works on points
+# that many behind the ones the run writes, not on the same cache lines of the records.
+PUBLISH_EVERY = 16
+
+
+@njit(cache=True, inline='always')
+def _ended(sync, i, how):
+    """wall_run's return (i, how), its end told to the follower (all before i recorded)."""
+    if sync.shape[0] > 0:
+        store_release(sync, PROGRESS, i)
+        store_release(sync, STOP, i)
+    return i, how
+
+
 @njit(cache=True)
+def _late_trial(i, goals, q_before, B_before, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
+                long_dir, rail_return, rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+                carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals, offsets,
+                distmin):
+    """A deferred point's free trial where the held step left the held pair below Distmin
+    (B: after it): the in-band check reads the trial, so it is made now, from the state before
+    the step (the same inputs as before it). Returns (made, converged, dmin).
+    """
+    point_wall_distances(B, body, xyz, normals, offsets, D)
+    if not D[pair[0], pair[1]] < distmin - 1e-9:
+        return False, False, np.inf
+    _free_step(goals[i], q_before, T_tb, long_dir, rail_return, rail_offset, dq)
+    status, _, _, _ = _free_trial(q_before, B_before, mode, tq, tB, tNs, dq, prim, sec, Ro, o,
+                                  ax, kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
+                                  max_iter, ws, False)
+    if status != OK:
+        return True, False, np.inf
+    point_wall_distances(tB, body, xyz, normals, offsets, Df)
+    return True, True, Df.min()
+
+
+@njit(cache=True, nogil=True)
 def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail_return,
              rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
              prim_c, sec_c, T_cb, end2, T_c2, body, xyz, normals, offsets, distmin, smooth,
              schedule, scheduled_to, d_free, ke_dt, tol, max_iter, rec_q, rec_cp, rec_cr,
              rec_it, rec_mode, Ns_stack, rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, hist_q,
-             hist_B, hist_Ns, hist_ints, hist_floats, D_free, q_free):
+             hist_B, hist_Ns, hist_ints, hist_floats, trial_D, trial_ok, deferred, kept_pair,
+             kept_dfree, kept_qfree, sync):
     """Points i0, i0 + 1, ... of a path with walls in one call, decided as
     RoboturbIK._advance_mode does (Fig. 7.7) while the mode stays: free steps kept where every
     (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
     its target while every other pair stays at Distmin. Stops, the state as before it, at the
     first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
     another pair inside): returns (that point or N, HANDBACK or OK). ints = [skip_free],
-    floats = [last_d_free (NaN: none), target, D_free holds a trial (1) or none (0)], in/out;
-    hist_*: the state before each point (smooth activation's rewind targets).
+    floats = [last_d_free (NaN: none), target], in/out; hist_*: the state before each point
+    (smooth activation's rewind targets); trial_D, trial_ok: each point's free trial; kept_*:
+    the records a refuted guess voids, as they were before (:func:`_record_point`).
+
+    Smooth activation's held points leave their trial to another thread where it decides
+    nothing (deferred[i] says which and why): inside the schedule (the schedule holds the pair
+    whatever it says) but for the in-band check of the held pair, which a converged step
+    passes unless the pair ends below Distmin (there it is made at once: :func:`_late_trial`);
+    and, with a follower (``sync``: :func:`follow_trials`), everywhere else it is guessed
+    to stay inside Distmin. The run stops at the first point after the follower refutes one.
     """
     m = q.shape[0]
     P, W = body.shape[0], offsets.shape[0]
+    following = sync.shape[0] > 0
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
     trial_at_q = False          # ws and the trial's B are at the state q (a kept free step)
     held_at_q = False           # ws_h is at the state q (a held step)
@@ -670,12 +752,19 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     dq = np.empty(7)
     Df, D, allowed = np.empty((P, W)), np.empty((P, W)), np.empty((P, W))
     for i in range(i0, goals.shape[0]):
+        if following and load_acquire(sync, REFUTED) < goals.shape[0]:
+            return _ended(sync, i, HANDBACK)                 # void from the refuted point
         _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
                     True)
         _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
+        any_above = _allowed_at(i, smooth, schedule, distmin, allowed)
+        held_smooth = smooth and mode == 1 and i < scheduled_to
+        defer = held_smooth and any_above
+        guessed = held_smooth and not defer and following
+        deferred[i] = TRIAL_DEFERRED if defer else TRIAL_GUESSED if guessed else TRIAL_MADE
         skipping = mode == 1 and ints[0] > 0 and not smooth
         status, it, pos, rot = -1, 0, 0.0, 0.0
-        if not skipping:
+        if not (skipping or defer or guessed):
             status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro,
                                                o, ax, kind, pitch, T_tool, T_tb, carriage,
                                                eye4, ke_dt, tol, max_iter, ws, trial_at_q)
@@ -684,18 +773,18 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
         if have_free:
             point_wall_distances(tB, body, xyz, normals, offsets, Df)
             dmin = Df.min()
-        hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, allowed)
+        hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above)
         if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
-            return i, HANDBACK                               # a look-ahead
+            return _ended(sync, i, HANDBACK)                 # a look-ahead
         if have_free and hp < 0:
             if mode != 0:
-                return i, HANDBACK                           # back to free mode: a switch
+                return _ended(sync, i, HANDBACK)             # back to free mode: a switch
             _copy_state(tq, tB, tNs, q, B, Ns)
             floats[0] = np.nan
             trial_at_q = True
         else:
             if mode == 0:
-                return i, HANDBACK                           # activation, or an error
+                return _ended(sync, i, HANDBACK)             # activation, or an error
             if skipping:
                 ints[0] -= 1
             if have_free and not smooth:
@@ -706,18 +795,136 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                                               T_c2, ke_dt, tol, max_iter, ws_h, held_at_q,
                                               saved)
             held_at_q = status == OK
+            if held_at_q and defer:
+                made, have_free, dmin = _late_trial(
+                    i, goals, saved[0], saved[1], mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
+                    long_dir, rail_return, rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch,
+                    T_tool, carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals,
+                    offsets, distmin)
+                if made:
+                    deferred[i] = TRIAL_MADE
             in_band = have_free and smooth and dmin >= distmin
             if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
                                                 distmin, D)):
                 _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
                             hist_floats, False)
-                return i, HANDBACK                           # another pair, or no solution
-        floats[2] = 1.0 if have_free else 0.0
-        if have_free:
-            D_free[:, :] = Df
-            q_free[:] = tq[:7]
+                return _ended(sync, i, HANDBACK)             # another pair, or no solution
         point_wall_distances(B, body, xyz, normals, offsets, D)
         _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                       scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
-                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree)
-    return goals.shape[0], OK
+                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok,
+                      kept_pair, kept_dfree, kept_qfree)
+        if following and (i + 1 - i0) % PUBLISH_EVERY == 0:
+            store_release(sync, PROGRESS, i + 1)
+    return _ended(sync, goals.shape[0], OK)
+
+
+# The trials wall_run leaves are made from copies of the state before their points, not from
+# views of it, and recorded element by element: passing an array to a compiled call takes and
+# drops a reference to it, and two cores doing so on one array's count slow each other down.
+
+@njit(cache=True, inline='always')
+def _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal):
+    """Point i's goal and the state before it into q, B[carriage], goal (copies: the trial
+    reads no other body pose, and each is a cache line the run's core wrote).
+    """
+    for k in range(q.shape[0]):
+        q[k] = hist_q[i, k]
+    for r in range(4):
+        for c in range(4):
+            B[carriage, r, c] = hist_B[i, carriage, r, c]
+    for k in range(6):
+        goal[k] = goals[i, k]
+
+
+@njit(cache=True, inline='always')
+def _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D):
+    """A made trial's joints and distances into point i's records, as _record_point does."""
+    for k in range(7):
+        rec_qfree[i, k] = tq[k]
+    for p in range(Df.shape[0]):
+        for w in range(Df.shape[1]):
+            trial_D[i, p, w] = Df[p, w]
+    rec_dfree[i] = Df[pair[0], pair[1]]
+
+
+@njit(cache=True)
+def _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax, kind, pitch,
+                T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol, max_iter, body, xyz,
+                normals, offsets, bufs):
+    """The free trial wall_run left at a point, from the state (q, B) before it and its goal:
+    the same inputs and arithmetic as there, so the same values to the bit. Whether it
+    converged; its joints in bufs' tq, its distances in bufs' Df.
+    """
+    ws, tq, tB, tNs, dq, Df = bufs
+    _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
+    status, _, _, _ = _free_trial(q, B, 1, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind,
+                                  pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol, max_iter,
+                                  ws, False)
+    if status == OK:
+        point_wall_distances(tB, body, xyz, normals, offsets, Df)
+    return status == OK
+
+
+@njit(cache=True)
+def _trial_buffers(hist_q, hist_B, P, W):
+    """(q, B, goal) for a trial's inputs and the scratch of :func:`_left_trial`."""
+    m = hist_q.shape[1]
+    return ((np.empty(m), np.empty_like(hist_B[0]), np.empty(6)),
+            (workspace(m), np.empty(m), np.empty_like(hist_B[0]), np.empty((12, 12)),
+             np.empty(7), np.empty((P, W))))
+
+
+@njit(cache=True, nogil=True)
+def held_trials(points, goals, hist_q, hist_B, pair, T_tb, long_dir, rail_return,
+                rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
+                ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree, rec_qfree,
+                trial_D, trial_ok):
+    """The free trials wall_run left at ``points`` (K,) of a collision run (no follower),
+    made after it (:func:`_left_trial`) and recorded.
+    """
+    (q, B, goal), bufs = _trial_buffers(hist_q, hist_B, body.shape[0], offsets.shape[0])
+    tq, Df = bufs[1], bufs[5]
+    for i in points:
+        _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
+        ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax, kind,
+                         pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol, max_iter,
+                         body, xyz, normals, offsets, bufs)
+        trial_ok[i] = ok
+        if ok:
+            _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
+
+
+@njit(cache=True, nogil=True)
+def follow_trials(i0, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_tb, long_dir,
+                  rail_return, rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f,
+                  carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets,
+                  rec_dfree, rec_qfree, trial_D, trial_ok):
+    """On a second thread, behind wall_run (from point i0; ``sync``: see PROGRESS): the
+    trials it left at the points it has recorded, as they come (:func:`_left_trial`); a
+    guessed one that comes out clear of Distmin is REFUTED (the run then stops) and ends this.
+    Returns when the run has ended and every trial it left is made.
+    """
+    (q, B, goal), bufs = _trial_buffers(hist_q, hist_B, body.shape[0], offsets.shape[0])
+    tq, Df = bufs[1], bufs[5]
+    i = i0
+    while True:
+        stop = load_acquire(sync, STOP)              # before PROGRESS: final once >= 0
+        progress = load_acquire(sync, PROGRESS)
+        while i < progress:
+            if deferred[i] != TRIAL_MADE:
+                _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
+                ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o,
+                                 ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt,
+                                 tol, max_iter, body, xyz, normals, offsets, bufs)
+                trial_ok[i] = ok
+                if ok:
+                    _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
+                    if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
+                        store_release(sync, REFUTED, i)
+                        store_release(sync, DONE, i + 1)
+                        return
+            i += 1
+        store_release(sync, DONE, i)
+        if stop >= 0 and i >= progress:
+            return

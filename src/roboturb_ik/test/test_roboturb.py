@@ -441,21 +441,42 @@ def _channel_scene(free):
 
 
 @pytest.mark.parametrize('where', ['channel', 'plane'])
-@pytest.mark.parametrize('smooth', [True, False])
-def test_compiled_wall_runs_are_the_python_loop(free, where, smooth):
+@pytest.mark.parametrize('smooth,follower', [(True, True), (True, False), (False, True)])
+def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, follower, monkeypatch):
     """With walls, the compiled runs (free stretches, held stretches, smooth activation's
     look-ahead) decide every point as the Python loop does: the same joints, distances, held
-    pairs, free trials and switches, to the bit."""
+    pairs, free trials and switches, to the bit; under smooth activation with the free trials
+    made on a second thread behind the held runs (guessed, and rolled back where a trial
+    refutes a guess: at the switches back to free mode) and without one."""
+    from roboturb_ik import roboturb, roboturb_kernel
     if where == 'channel':
         walls = {'scene': _channel_scene(free)}
     else:
         elbow = np.array([IK.elbow_point(q) for q in free.q])
         walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
-    solved = [RoboturbIK(settings=SolverSettings(smooth_activation=smooth, compiled_layer=c),
-                         **walls).solve(POSES, TIMES, free.q[0]) for c in (True, False)]
+    ends = []                                  # (where a held run ended, the refuted point)
+    finish = roboturb._HeldTrials.finish
+
+    def spy(trials, i, j, *rest):
+        end = finish(trials, i, j, *rest)
+        ends.append((end, int(trials.sync[roboturb_kernel.REFUTED]) if trials.sync.size
+                     else None))
+        return end
+    monkeypatch.setattr(roboturb._HeldTrials, 'finish', spy)
+    solved = []
+    for c in (True, False):
+        ik = RoboturbIK(settings=SolverSettings(smooth_activation=smooth, compiled_layer=c),
+                        **walls)
+        if not follower:
+            ik.trial_pool = None
+        solved.append(ik.solve(POSES, TIMES, free.q[0]))
     a, b = solved
     assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
     assert a.switches == b.switches
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    if smooth:
+        assert ends                                            # held runs went compiled
+        refuted = [end for end, r in ends if r is not None and r == end]
+        assert bool(refuted) == follower, ends                 # guesses were rolled back
