@@ -63,7 +63,7 @@ def warm_ik() -> None:
     kernels = [roboturb_kernel.free_run, roboturb_kernel.wall_run,
                roboturb_kernel.lookahead_run, roboturb_kernel.held_trials]
     if _TRIAL_POOL is not None:
-        kernels.append(roboturb_kernel.follow_trials)
+        kernels.append(roboturb_kernel.claim_trials)
     for kernel in kernels:
         if not kernel.signatures:
             raise RuntimeError(f'warm-up did not compile {kernel.__name__}')

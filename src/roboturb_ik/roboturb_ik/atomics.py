@@ -8,6 +8,9 @@ write before it by a thread that loads it with acquire (on x86 both are plain mo
 
 from __future__ import annotations
 
+import platform
+
+from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -57,3 +60,51 @@ def store_release(arr, index, value):
     """arr[index] = value (int64), after every write before it (for an acquire load)."""
     _store_release(arr, index, value)
 
+
+
+@intrinsic
+def _compare_exchange(typingctx, arr, index, expected, value):
+    _check(arr, index)
+
+    def codegen(context, builder, sig, args):
+        exp = context.cast(builder, args[2], sig.args[2], types.int64)
+        val = context.cast(builder, args[3], sig.args[3], types.int64)
+        out = builder.cmpxchg(_element_pointer(context, builder, sig, args), exp, val,
+                              'acq_rel', 'acquire')
+        return builder.extract_value(out, 1)
+    return types.boolean(arr, index, expected, value), codegen
+
+
+@njit(cache=True, inline='always')
+def compare_exchange(arr, index, expected, value):
+    """arr[index] = value if it is ``expected`` (int64, atomically; acquire and release);
+    whether it was.
+    """
+    return _compare_exchange(arr, index, expected, value)
+
+
+_MACHINE = platform.machine().lower()
+
+
+@intrinsic
+def _spin_pause(typingctx):
+    def codegen(context, builder, sig, args):
+        # x86's PAUSE (and aarch64's YIELD): a waiting loop leaves the core's resources to
+        # the other thread on it, and leaves the memory order alone
+        if _MACHINE in ('x86_64', 'amd64', 'i686', 'x86'):
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), []),
+                                                'llvm.x86.sse2.pause')
+            builder.call(fn, [])
+        elif _MACHINE in ('aarch64', 'arm64'):
+            fn = cgutils.get_or_insert_function(
+                builder.module, ir.FunctionType(ir.VoidType(), [ir.IntType(32)]),
+                'llvm.aarch64.hint')
+            builder.call(fn, [ir.Constant(ir.IntType(32), 1)])
+        return context.get_dummy_value()
+    return types.void(), codegen
+
+
+@njit(cache=True, inline='always')
+def spin_pause():
+    """A hint to the core, in a loop that waits for another thread's store."""
+    _spin_pause()

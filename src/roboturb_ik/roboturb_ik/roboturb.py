@@ -1055,15 +1055,17 @@ class _WallRecords:
 # A second thread follows held runs under smooth activation (where there is a second core).
 _TRIAL_POOL = LazyPool(1, 'ik-trials') if (os.cpu_count() or 1) > 1 else None
 _NO_SYNC = np.zeros(0, dtype=np.int64)
+_BEHIND_BATCH = 16       # points the second thread claims at a time (one atomic exchange)
 
 
 class _HeldTrials:
     """The free trials of Fig. 7.7 that :func:`roboturb_kernel.wall_run` leaves at held
     points under smooth activation: inside the schedule, where they decide nothing, and (with
     a second thread) where the run guesses they stay inside Distmin. On ik.trial_pool,
-    :func:`roboturb_kernel.follow_trials` makes them as the run records its points and
-    refutes a guess where a trial comes out clear of Distmin; without it,
-    :func:`roboturb_kernel.held_trials` makes the deferred ones after the run.
+    :func:`roboturb_kernel.claim_trials` makes them as the run records its points (and the
+    calling thread what is left when the run ends) and refutes a guess where a trial comes out
+    clear of Distmin; without it, :func:`roboturb_kernel.held_trials` makes the deferred ones
+    after the run.
     """
 
     def __init__(self, ik: 'RoboturbIK', st: '_State', goals: np.ndarray,
@@ -1071,7 +1073,7 @@ class _HeldTrials:
         c, s = ik.settings.closure, ik.settings
         body, xyz, normals, offsets = ik._geometry()
         self.rec, self.n = rec, len(goals)
-        # the follower's own copies of what both threads only read: numba takes and drops a
+        # the second thread's own copies of what both threads only read: numba takes and drops a
         # reference to an array at each call it is passed to, and two cores doing so on one
         # array's count halve each other's speed
         model = tuple(np.array(a) for a in (
@@ -1085,9 +1087,10 @@ class _HeldTrials:
         if ik.trial_pool is not None:
             k = roboturb_kernel
             self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
-            self.sync[[k.PROGRESS, k.STOP, k.DONE, k.REFUTED]] = i, -1, i, self.n
-            self.future = ik.trial_pool.get().submit(k.follow_trials, i, self.sync, rec.deferred,
-                                                   s.distmin, *self.args)
+            self.sync[[k.PROGRESS, k.STOP, k.NEXT, k.REFUTED]] = i, -1, i, self.n
+            self.args = (self.sync, rec.deferred, s.distmin, *self.args)
+            self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH,
+                                                     *self.args)
 
     def finish(self, i: int, j: int, st: '_State', ints: np.ndarray,
                floats: np.ndarray) -> int:
@@ -1100,8 +1103,9 @@ class _HeldTrials:
             if points.size:
                 k.held_trials(points, *self.args)
             return j
-        if self.sync[k.STOP] < 0:
-            self.sync[k.STOP] = j            # the run raised: the follower ends all the same
+        if self.sync[k.STOP] < 0:            # the run raised: its thread ends all the same
+            self.sync[k.STOP] = self.sync[k.PROGRESS]
+        k.claim_trials(1, *self.args)        # this thread makes what the other has not yet
         self.future.result()
         refuted = int(self.sync[k.REFUTED])
         if refuted < j:

@@ -17,7 +17,7 @@ from numba import njit
 
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
-from .atomics import load_acquire, store_release
+from .atomics import compare_exchange, load_acquire, spin_pause, store_release
 
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
@@ -645,20 +645,34 @@ def _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, 
                         eye4, ke_dt, tol, max_iter, tNs, tB, ws, at_q)
 
 
+@njit(cache=True, inline='always')
+def _state_before(i, hist_q, hist_B, hist_Ns, q, B, Ns):
+    """The state (q, B, Ns) before point i, from wall_run's history."""
+    for k in range(q.shape[0]):
+        q[k] = hist_q[i, k]
+    for b in range(B.shape[0]):
+        for r in range(4):
+            for c in range(4):
+                B[b, r, c] = hist_B[i, b, r, c]
+    for r in range(12):
+        for c in range(12):
+            Ns[r, c] = hist_Ns[i, r, c]
+
+
 @njit(cache=True)
-def _held_step(q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-               T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, at_q, saved):
-    """One collision-mode step (RoboturbIK._hold): the trajectory chain's dq[:6] with the
+def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+               T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, at_q, hist_q, hist_B,
+               hist_Ns):
+    """Point i's collision-mode step (RoboturbIK._hold): the trajectory chain's dq[:6] with the
     held distance p_z driven to floats[1]; where that target above Distmin is out of reach,
-    Distmin (floats[1] then says so). Returns integrate's (status, iterations, errors).
+    Distmin (floats[1] then says so), from the state before the point again (hist_*).
+    Returns integrate's (status, iterations, errors).
     """
-    sq, sB, sNs = saved
-    _copy_state(q, B, Ns, sq, sB, sNs)
     dq[6] = floats[1] - q[15]
     status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
                                         T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws, at_q)
     if status != OK and floats[1] > distmin:
-        _copy_state(sq, sB, sNs, q, B, Ns)
+        _state_before(i, hist_q, hist_B, hist_Ns, q, B, Ns)
         floats[1] = distmin
         dq[6] = floats[1] - q[15]
         status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
@@ -672,22 +686,24 @@ def _held_step(q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch,
 # it does not come out clear of Distmin (TRIAL_GUESSED: the trial must confirm it, else the
 # run is void from there; RoboturbIK._wall_run rolls it back).
 TRIAL_MADE, TRIAL_DEFERRED, TRIAL_GUESSED = 0, 1, 2
-# sync (int64, SYNC_SIZE) of a run and the thread following it (follow_trials): the points the
-# run has recorded (below PROGRESS), where it ended (STOP; -1 while it runs), the points whose
-# trials are made (below DONE), the first refuted guess (REFUTED; N: none); each on a cache
-# line of its own, so that one thread's stores do not take the line the other reads.
-PROGRESS, STOP, DONE, REFUTED = 0, 8, 16, 24
+# sync (int64, SYNC_SIZE) of a run and the threads making its trials (claim_trials): the
+# points the run has recorded (below PROGRESS), where it ended (STOP; -1 while it runs), the
+# next point to claim (NEXT), the first refuted guess (REFUTED; N: none); each on a cache line
+# of its own, so that one thread's stores do not take the line another reads.
+PROGRESS, STOP, NEXT, REFUTED = 0, 8, 16, 24
 SYNC_SIZE = 32
 
 
-# wall_run tells its progress every PUBLISH_EVERY points: the follower then works on points
-# that many behind the ones the run writes, not on the same cache lines of the records.
+# wall_run tells its progress every PUBLISH_EVERY points: the second thread then works on
+# points that many behind the ones the run writes, not on the same cache lines of the records.
 PUBLISH_EVERY = 16
 
 
 @njit(cache=True, inline='always')
 def _ended(sync, i, how):
-    """wall_run's return (i, how), its end told to the follower (all before i recorded)."""
+    """wall_run's return (i, how), its end told to the trials' threads (all before i
+    recorded).
+    """
     if sync.shape[0] > 0:
         store_release(sync, PROGRESS, i)
         store_release(sync, STOP, i)
@@ -738,8 +754,8 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     nothing (deferred[i] says which and why): inside the schedule (the schedule holds the pair
     whatever it says) but for the in-band check of the held pair, which a converged step
     passes unless the pair ends below Distmin (there it is made at once: :func:`_late_trial`);
-    and, with a follower (``sync``: :func:`follow_trials`), everywhere else it is guessed
-    to stay inside Distmin. The run stops at the first point after the follower refutes one.
+    and, with a second thread (``sync``: :func:`claim_trials`), everywhere else it is guessed
+    to stay inside Distmin. The run stops at the first point after a trial refutes a guess.
     """
     m = q.shape[0]
     P, W = body.shape[0], offsets.shape[0]
@@ -748,7 +764,6 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     trial_at_q = False          # ws and the trial's B are at the state q (a kept free step)
     held_at_q = False           # ws_h is at the state q (a held step)
     tq, tB, tNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
-    saved = (np.empty(m), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
     Df, D, allowed = np.empty((P, W)), np.empty((P, W)), np.empty((P, W))
     for i in range(i0, goals.shape[0]):
@@ -782,6 +797,7 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
             _copy_state(tq, tB, tNs, q, B, Ns)
             floats[0] = np.nan
             trial_at_q = True
+            point_wall_distances(B, body, xyz, normals, offsets, D)
         else:
             if mode == 0:
                 return _ended(sync, i, HANDBACK)             # activation, or an error
@@ -790,14 +806,14 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
             if have_free and not smooth:
                 _skip_rule(Df, pair, distmin, ints, floats)
             floats[1] = allowed[pair[0], pair[1]]
-            status, it, pos, rot = _held_step(q, B, Ns, dq, floats, distmin, prim_c, sec_c, Ro,
-                                              o, ax, kind, pitch, T_tool, T_tb, T_cb, end2,
-                                              T_c2, ke_dt, tol, max_iter, ws_h, held_at_q,
-                                              saved)
+            status, it, pos, rot = _held_step(i, q, B, Ns, dq, floats, distmin, prim_c,
+                                              sec_c, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                                              T_cb, end2, T_c2, ke_dt, tol, max_iter, ws_h,
+                                              held_at_q, hist_q, hist_B, hist_Ns)
             held_at_q = status == OK
             if held_at_q and defer:
                 made, have_free, dmin = _late_trial(
-                    i, goals, saved[0], saved[1], mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
+                    i, goals, hist_q[i], hist_B[i], mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
                     long_dir, rail_return, rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch,
                     T_tool, carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals,
                     offsets, distmin)
@@ -809,7 +825,7 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                 _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
                             hist_floats, False)
                 return _ended(sync, i, HANDBACK)             # another pair, or no solution
-        point_wall_distances(B, body, xyz, normals, offsets, D)
+            # D: _others_clear's, the distances after the step
         _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                       scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
                       rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok,
@@ -895,36 +911,51 @@ def held_trials(points, goals, hist_q, hist_B, pair, T_tb, long_dir, rail_return
             _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
 
 
+@njit(cache=True, inline='always')
+def _refute(sync, i):
+    """REFUTED = min(REFUTED, i), atomically."""
+    while True:
+        current = load_acquire(sync, REFUTED)
+        if i >= current or compare_exchange(sync, REFUTED, current, i):
+            return
+
+
 @njit(cache=True, nogil=True)
-def follow_trials(i0, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_tb, long_dir,
-                  rail_return, rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f,
-                  carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets,
-                  rec_dfree, rec_qfree, trial_D, trial_ok):
-    """On a second thread, behind wall_run (from point i0; ``sync``: see PROGRESS): the
-    trials it left at the points it has recorded, as they come (:func:`_left_trial`); a
-    guessed one that comes out clear of Distmin is REFUTED (the run then stops) and ends this.
-    Returns when the run has ended and every trial it left is made.
+def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_tb, long_dir,
+                 rail_return, rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f,
+                 carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree,
+                 rec_qfree, trial_D, trial_ok):
+    """The trials wall_run leaves, as it records their points (``sync``: see PROGRESS): up to
+    ``batch`` points at a time claimed (NEXT), their trials made (:func:`_left_trial`) and
+    recorded; a guessed one that comes out clear of Distmin refutes the guess (the run then
+    stops; the points after the first refuted one are void). A second thread runs this behind
+    the run, and the run's own thread once it has ended, to share what is left. Returns when
+    every point below the run's end (or the first refuted one) is claimed.
     """
     (q, B, goal), bufs = _trial_buffers(hist_q, hist_B, body.shape[0], offsets.shape[0])
     tq, Df = bufs[1], bufs[5]
-    i = i0
     while True:
         stop = load_acquire(sync, STOP)              # before PROGRESS: final once >= 0
         progress = load_acquire(sync, PROGRESS)
-        while i < progress:
-            if deferred[i] != TRIAL_MADE:
-                _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
-                ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o,
-                                 ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt,
-                                 tol, max_iter, body, xyz, normals, offsets, bufs)
-                trial_ok[i] = ok
-                if ok:
-                    _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
-                    if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
-                        store_release(sync, REFUTED, i)
-                        store_release(sync, DONE, i + 1)
-                        return
-            i += 1
-        store_release(sync, DONE, i)
-        if stop >= 0 and i >= progress:
+        first = load_acquire(sync, NEXT)
+        if first >= load_acquire(sync, REFUTED) or (first >= progress and stop >= 0):
             return
+        end = min(first + batch, progress)
+        if first >= progress:
+            spin_pause()                             # the run is ahead: wait for it
+            continue
+        if not compare_exchange(sync, NEXT, first, end):
+            continue                                 # another thread claimed them
+        for i in range(first, end):
+            if deferred[i] == TRIAL_MADE:
+                continue
+            _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
+            ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax,
+                             kind, pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol,
+                             max_iter, body, xyz, normals, offsets, bufs)
+            trial_ok[i] = ok
+            if ok:
+                _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
+                if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
+                    _refute(sync, i)
+                    break
