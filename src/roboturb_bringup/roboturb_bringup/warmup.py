@@ -59,12 +59,8 @@ def warm_ik() -> None:
     from roboturb_ik import roboturb_kernel
     from roboturb_ik.roboturb import load_compiled
     load_compiled()
-    from roboturb_ik.roboturb import _TRIAL_POOL
-    kernels = [roboturb_kernel.free_run, roboturb_kernel.wall_run,
-               roboturb_kernel.lookahead_run, roboturb_kernel.held_trials]
-    if _TRIAL_POOL is not None:
-        kernels.append(roboturb_kernel.claim_trials)
-    for kernel in kernels:
+    for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
+                   roboturb_kernel.lookahead_run, roboturb_kernel.claim_trials):
         if not kernel.signatures:
             raise RuntimeError(f'warm-up did not compile {kernel.__name__}')
 

@@ -410,7 +410,7 @@ class RoboturbIK:
                 st.T_c2 if coll else self._EYE4, body, xyz, normals, offsets, s.distmin,
                 smooth, st.schedule if smooth else empty, st.scheduled_to,
                 st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter, *rec.arrays(),
-                trials.sync if trials is not None else _NO_SYNC)
+                trials.following if trials is not None else _NO_SYNC)
             j = int(j)
         finally:
             if trials is not None:
@@ -1007,7 +1007,7 @@ class _Records:
 class _WallRecords:
     """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
     before each point (hist_*: smooth activation's rewind targets), each point's free trial
-    (its distances, whether it converged) and which trials were deferred to held_trials.
+    (its distances, whether it converged) and which trials the run left (deferred).
     """
 
     def __init__(self, n: int, rec: '_Records') -> None:
@@ -1064,33 +1064,35 @@ class _HeldTrials:
     a second thread) where the run guesses they stay inside Distmin. On ik.trial_pool,
     :func:`roboturb_kernel.claim_trials` makes them as the run records its points (and the
     calling thread what is left when the run ends) and refutes a guess where a trial comes out
-    clear of Distmin; without it, :func:`roboturb_kernel.held_trials` makes the deferred ones
-    after the run.
+    clear of Distmin; without one, the calling thread makes the deferred ones after the run.
     """
 
     def __init__(self, ik: 'RoboturbIK', st: '_State', goals: np.ndarray,
                  rec: _WallRecords, i: int) -> None:
         c, s = ik.settings.closure, ik.settings
         body, xyz, normals, offsets = ik._geometry()
+        k = roboturb_kernel
         self.rec, self.n = rec, len(goals)
-        # the second thread's own copies of what both threads only read: numba takes and drops a
-        # reference to an array at each call it is passed to, and two cores doing so on one
+        self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
+        self.sync[[k.PROGRESS, k.STOP, k.NEXT, k.REFUTED]] = i, -1, i, self.n
+        # the second thread's own copies of what both threads only read: numba takes and drops
+        # a reference to an array at each call it is passed to, and two cores doing so on one
         # array's count halve each other's speed
         model = tuple(np.array(a) for a in (
             np.array(st.pair, dtype=np.int64), st.T_tb, s.long_direction, s.rail_return,
             st.rail_offset, *ik._kargs, ik.model.T_tool, ik._PRIM[MODE_FREE],
             ik._SEC[MODE_FREE], ik.carriage_body, ik._EYE4, c.ke_dt, c.tol, c.max_iter, body,
             xyz, normals, offsets))
-        self.args = (goals, rec.hist_q, rec.hist_B, *model, rec.dfree, rec.qfree,
-                     rec.trial_D, rec.trial_ok)
-        self.sync, self.future = _NO_SYNC, None
+        self.args = (self.sync, rec.deferred, s.distmin, goals, rec.hist_q, rec.hist_B, *model,
+                     rec.dfree, rec.qfree, rec.trial_D, rec.trial_ok)
+        self.future = None
         if ik.trial_pool is not None:
-            k = roboturb_kernel
-            self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
-            self.sync[[k.PROGRESS, k.STOP, k.NEXT, k.REFUTED]] = i, -1, i, self.n
-            self.args = (self.sync, rec.deferred, s.distmin, *self.args)
-            self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH,
-                                                     *self.args)
+            self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH, *self.args)
+
+    @property
+    def following(self) -> np.ndarray:
+        """wall_run's ``sync``: the run's counters where a thread follows it, else none."""
+        return self.sync if self.future is not None else _NO_SYNC
 
     def finish(self, i: int, j: int, st: '_State', ints: np.ndarray,
                floats: np.ndarray) -> int:
@@ -1099,14 +1101,12 @@ class _HeldTrials:
         """
         k, r = roboturb_kernel, self.rec
         if self.future is None:
-            points = i + np.flatnonzero(r.deferred[i:j] != k.TRIAL_MADE)
-            if points.size:
-                k.held_trials(points, *self.args)
-            return j
-        if self.sync[k.STOP] < 0:            # the run raised: its thread ends all the same
+            self.sync[[k.PROGRESS, k.STOP]] = j, j        # all on this thread, after the run
+        elif self.sync[k.STOP] < 0:          # the run raised: the other thread ends all the same
             self.sync[k.STOP] = self.sync[k.PROGRESS]
-        k.claim_trials(1, *self.args)        # this thread makes what the other has not yet
-        self.future.result()
+        k.claim_trials(self.n, *self.args)   # what the other thread has not yet claimed
+        if self.future is not None:
+            self.future.result()
         refuted = int(self.sync[k.REFUTED])
         if refuted < j:
             r.pair[refuted:j] = r.kept_pair[refuted:j]
@@ -1316,7 +1316,6 @@ def load_compiled() -> None:
     free = free_ik.solve(poses, t, q0)
     elbow = np.array([free_ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
-    for smooth, pool in ((True, _TRIAL_POOL), (True, None), (False, None)):
-        ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
-        ik.trial_pool = pool         # with a follower thread, and without one (held_trials)
-        ik.solve(poses, t, free.q[0])
+    for smooth in (True, False):
+        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
+            poses, t, free.q[0])

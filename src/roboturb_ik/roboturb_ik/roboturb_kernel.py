@@ -864,53 +864,6 @@ def _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D):
     rec_dfree[i] = Df[pair[0], pair[1]]
 
 
-@njit(cache=True)
-def _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax, kind, pitch,
-                T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol, max_iter, body, xyz,
-                normals, offsets, bufs):
-    """The free trial wall_run left at a point, from the state (q, B) before it and its goal:
-    the same inputs and arithmetic as there, so the same values to the bit. Whether it
-    converged; its joints in bufs' tq, its distances in bufs' Df.
-    """
-    ws, tq, tB, tNs, dq, Df = bufs
-    _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
-    status, _, _, _ = _free_trial(q, B, 1, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind,
-                                  pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol, max_iter,
-                                  ws, False)
-    if status == OK:
-        point_wall_distances(tB, body, xyz, normals, offsets, Df)
-    return status == OK
-
-
-@njit(cache=True)
-def _trial_buffers(hist_q, hist_B, P, W):
-    """(q, B, goal) for a trial's inputs and the scratch of :func:`_left_trial`."""
-    m = hist_q.shape[1]
-    return ((np.empty(m), np.empty_like(hist_B[0]), np.empty(6)),
-            (workspace(m), np.empty(m), np.empty_like(hist_B[0]), np.empty((12, 12)),
-             np.empty(7), np.empty((P, W))))
-
-
-@njit(cache=True, nogil=True)
-def held_trials(points, goals, hist_q, hist_B, pair, T_tb, long_dir, rail_return,
-                rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
-                ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree, rec_qfree,
-                trial_D, trial_ok):
-    """The free trials wall_run left at ``points`` (K,) of a collision run (no follower),
-    made after it (:func:`_left_trial`) and recorded.
-    """
-    (q, B, goal), bufs = _trial_buffers(hist_q, hist_B, body.shape[0], offsets.shape[0])
-    tq, Df = bufs[1], bufs[5]
-    for i in points:
-        _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
-        ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax, kind,
-                         pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol, max_iter,
-                         body, xyz, normals, offsets, bufs)
-        trial_ok[i] = ok
-        if ok:
-            _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
-
-
 @njit(cache=True, inline='always')
 def _refute(sync, i):
     """REFUTED = min(REFUTED, i), atomically."""
@@ -925,15 +878,20 @@ def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_
                  rail_return, rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f,
                  carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree,
                  rec_qfree, trial_D, trial_ok):
-    """The trials wall_run leaves, as it records their points (``sync``: see PROGRESS): up to
-    ``batch`` points at a time claimed (NEXT), their trials made (:func:`_left_trial`) and
+    """The free trials wall_run leaves, as it records their points (``sync``: see PROGRESS):
+    up to ``batch`` points at a time claimed (NEXT), their trials made from the state before
+    them (the same inputs and arithmetic as wall_run's, so the same values to the bit) and
     recorded; a guessed one that comes out clear of Distmin refutes the guess (the run then
     stops; the points after the first refuted one are void). A second thread runs this behind
-    the run, and the run's own thread once it has ended, to share what is left. Returns when
-    every point below the run's end (or the first refuted one) is claimed.
+    the run, and the run's own thread once it has ended, to share what is left (or alone,
+    after it: PROGRESS = STOP = the run's end). Returns when every point below the run's end
+    (or the first refuted one) is claimed.
     """
-    (q, B, goal), bufs = _trial_buffers(hist_q, hist_B, body.shape[0], offsets.shape[0])
-    tq, Df = bufs[1], bufs[5]
+    m = hist_q.shape[1]
+    ws = workspace(m)
+    q, B, goal = np.empty(m), np.empty_like(hist_B[0]), np.empty(6)
+    tq, tB, tNs, dq = np.empty(m), np.empty_like(hist_B[0]), np.empty((12, 12)), np.empty(7)
+    Df = np.empty((body.shape[0], offsets.shape[0]))
     while True:
         stop = load_acquire(sync, STOP)              # before PROGRESS: final once >= 0
         progress = load_acquire(sync, PROGRESS)
@@ -950,11 +908,13 @@ def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_
             if deferred[i] == TRIAL_MADE:
                 continue
             _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
-            ok = _left_trial(q, B, goal, T_tb, long_dir, rail_return, rail_offset, Ro, o, ax,
-                             kind, pitch, T_tool, prim_f, sec_f, carriage, eye4, ke_dt, tol,
-                             max_iter, body, xyz, normals, offsets, bufs)
-            trial_ok[i] = ok
-            if ok:
+            _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
+            status, _, _, _ = _free_trial(q, B, 1, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax,
+                                          kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt,
+                                          tol, max_iter, ws, False)
+            trial_ok[i] = status == OK
+            if status == OK:
+                point_wall_distances(tB, body, xyz, normals, offsets, Df)
                 _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
                 if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
                     _refute(sync, i)

@@ -459,8 +459,8 @@ def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, follower, m
 
     def spy(trials, i, j, *rest):
         end = finish(trials, i, j, *rest)
-        ends.append((end, int(trials.sync[roboturb_kernel.REFUTED]) if trials.sync.size
-                     else None))
+        refuted = int(trials.sync[roboturb_kernel.REFUTED])
+        ends.append((end, refuted if refuted < trials.n else None))
         return end
     monkeypatch.setattr(roboturb._HeldTrials, 'finish', spy)
     solved = []
