@@ -19,7 +19,6 @@ from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model
 from roboturb_ik.roboturb import (
     MODE_COLLISION,
-    MODE_FREE,
     RoboturbIK,
     SolverSettings,
     plane_for_bead,
@@ -52,46 +51,57 @@ def free_mode(ik, poses, t, q0, bead):
 
 
 def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
-    """A plane from bead 7 on: smooth activation and the abrupt switch, in turn with free-mode
-    solves (this VM's speed drifts and bursts within a run): each round, the fastest of
-    ``repeats`` solves of each (by the median per point), and their ratio, collision points
-    over free points.
+    """A plane from bead 7 on: smooth activation (its free trials on a second thread, and on
+    one thread) and the abrupt switch, in turn with free-mode solves (this VM's speed drifts
+    and bursts within a run): each round, the fastest of ``repeats`` solves of each (by the
+    median per point), and their ratio, collision points over free points; the process's CPU
+    time of a whole layer beside the free layer's.
     """
     elbow = np.array([ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 7, [-1.0, 0.0, 0.0], ik.settings.distmin)
-    solvers = {smooth: RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
-               for smooth in (True, False)}
-    ratios = {True: [], False: []}
+    solvers = {name: RoboturbIK(plane=plane,
+                                settings=SolverSettings(smooth_activation=name != 'abrupt'))
+               for name in ('smooth', 'smooth, one thread', 'abrupt')}
+    solvers['smooth, one thread'].trial_pool = None
+    ratios = {name: [] for name in solvers}
+    cpu = {name: [] for name in ('free', *solvers)}
     runs = {}
 
     def fastest(solver, pick):
         return min((pick(solver.solve(poses, t, free.q[0])) for _ in range(repeats)),
                    key=lambda v: v[0])
 
+    def cpu_ms(solver):
+        t0 = time.process_time()
+        solver.solve(poses, t, free.q[0])
+        return (time.process_time() - t0) * 1e3
+
     for _ in range(rounds):
-        for smooth, cik in solvers.items():
-            base, _ = fastest(ik, lambda r: (np.median(r.step_ns[1:]), r))
+        base, _ = fastest(ik, lambda r: (np.median(r.step_ns[1:]), r))
+        cpu['free'].append(cpu_ms(ik))
+        for name, cik in solvers.items():
             held, coll = fastest(cik, lambda r: (
                 np.median(r.step_ns[1:][r.mode[1:] == MODE_COLLISION]), r))
-            ratios[smooth].append(held / base)
-            runs[smooth] = coll
-    for smooth in (True, False):
-        coll, r = runs[smooth], np.array(ratios[smooth])
-        on = coll.mode[1:] == MODE_COLLISION
-        span = f'{r.min():.2f}-{r.max():.2f}x free mode (median {np.median(r):.2f}x; {rounds} ' \
-               f'rounds in turn with free solves, each the fastest of {repeats})'
-        if smooth:
-            print(f'Davies, collision: {stats(coll.step_ns[1:][on])}  closure '
-                  f'{coll.max_closure:.1e}  min elbow distance '
-                  f'{np.nanmin(coll.elbow_distance):.6f} m (Distmin {ik.settings.distmin}); '
-                  f'{span} (smooth activation: a free trial at every point)')
-            print(f'  same run, free points: '
-                  f'{stats(coll.step_ns[1:][coll.mode[1:] == MODE_FREE])}; collision from '
-                  f'point {coll.switches[0][0]} (bead {bead[coll.switches[0][0]]})')
-        else:
-            print(f'  abrupt switch (the thesis\'s; free trials skipped while they cannot '
-                  f'succeed): collision points {stats(coll.step_ns[1:][on])}, {span}')
-
+            ratios[name].append(held / base)
+            runs[name] = coll
+            cpu[name].append(cpu_ms(cik))
+    coll = runs['smooth']
+    on = coll.mode[1:] == MODE_COLLISION
+    print(f'Davies, collision (smooth activation): {stats(coll.step_ns[1:][on])}  closure '
+          f'{coll.max_closure:.1e}  min elbow distance {np.nanmin(coll.elbow_distance):.6f} m '
+          f'(Distmin {ik.settings.distmin}); collision from point {coll.switches[0][0]} '
+          f'(bead {bead[coll.switches[0][0]]})')
+    same = all(np.array_equal(getattr(runs[n], f), getattr(coll, f), equal_nan=True)
+               for n in ('smooth, one thread',) for f in ('q', 'q_free_step', 'free_distance'))
+    for name, r in ratios.items():
+        r = np.array(r)
+        held = runs[name].step_ns[1:][runs[name].mode[1:] == MODE_COLLISION]
+        print(f'  {name:19s} collision points {stats(held)}: {r.min():.2f}-{r.max():.2f}x '
+              f'free mode (median {np.median(r):.2f}x; {rounds} rounds in turn with free '
+              f'solves, each the fastest of {repeats}); layer CPU {np.median(cpu[name]):.0f} '
+              f'ms (free layer {np.median(cpu["free"]):.0f} ms)')
+    print(f'  smooth activation with and without the trials\' thread: the same joints and free '
+          f'trials to the bit: {same}')
 
 def channel(ik, poses, t, free, layer):
     """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a

@@ -681,10 +681,13 @@ def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pit
     return status, it, pos, rot
 
 
-# wall_run's deferred[i]: the point's free trial was made in the run (TRIAL_MADE), is left to
-# another thread because it decides nothing there (TRIAL_DEFERRED), or because the run guessed
-# it does not come out clear of Distmin (TRIAL_GUESSED: the trial must confirm it, else the
-# run is void from there; RoboturbIK._wall_run rolls it back).
+# wall_run's deferred[i]: the point's free trial was made in the run (TRIAL_MADE), or left to
+# claim_trials (another thread, or after the run) where it decides nothing: inside smooth
+# activation's schedule (TRIAL_DEFERRED; the schedule holds the pair whatever the trial says,
+# but for the in-band check of the held pair, which a converged step passes unless the pair
+# ends below Distmin: there it is made at once, _late_trial), or, with a second thread, where
+# the run guesses it stays inside Distmin (TRIAL_GUESSED: it must, else the run is void from
+# there; RoboturbIK._wall_run rolls it back).
 TRIAL_MADE, TRIAL_DEFERRED, TRIAL_GUESSED = 0, 1, 2
 # sync (int64, SYNC_SIZE) of a run and the threads making its trials (claim_trials): the
 # points the run has recorded (below PROGRESS), where it ended (STOP; -1 while it runs), the
@@ -710,26 +713,59 @@ def _ended(sync, i, how):
     return i, how
 
 
+@njit(cache=True, inline='always')
+def _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints, deferred):
+    """(skipping, made): whether point i's free trial is skipped (the abrupt switch's rule) and
+    whether the run makes it (else deferred[i] says why it is left).
+    """
+    held_smooth = smooth and mode == 1 and i < scheduled_to
+    defer = held_smooth and any_above
+    guessed = held_smooth and not defer and following
+    deferred[i] = TRIAL_DEFERRED if defer else TRIAL_GUESSED if guessed else TRIAL_MADE
+    skipping = mode == 1 and ints[0] > 0 and not smooth
+    return skipping, not (skipping or defer or guessed)
+
+
 @njit(cache=True)
-def _late_trial(i, goals, q_before, B_before, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
+def _made_trial(made, q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
+                T_tb, carriage, eye4, ke_dt, tol, max_iter, ws, at_q, body, xyz, normals,
+                offsets, Df):
+    """:func:`_free_trial` where ``made`` (else status -1): integrate's (status, iterations,
+    closure errors) and the trial's least distance (its distances in Df; inf: none).
+    """
+    if not made:
+        return -1, 0, 0.0, 0.0, np.inf
+    status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind,
+                                       pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
+                                       max_iter, ws, at_q)
+    if status != OK:
+        return status, it, pos, rot, np.inf
+    point_wall_distances(tB, body, xyz, normals, offsets, Df)
+    return status, it, pos, rot, Df.min()
+
+
+@njit(cache=True)
+def _late_trial(i, goals, hist_q, hist_B, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
                 long_dir, rail_return, rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals, offsets,
-                distmin):
+                carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals, offsets, distmin,
+                deferred):
     """A deferred point's free trial where the held step left the held pair below Distmin
-    (B: after it): the in-band check reads the trial, so it is made now, from the state before
-    the step (the same inputs as before it). Returns (made, converged, dmin).
+    (B: after it): the in-band check reads the trial, so it is made now (deferred[i] then
+    says so), from the state before the step (the same inputs as before it). Returns
+    (converged, dmin) (False, inf where it is not made).
     """
     point_wall_distances(B, body, xyz, normals, offsets, D)
     if not D[pair[0], pair[1]] < distmin - 1e-9:
-        return False, False, np.inf
-    _free_step(goals[i], q_before, T_tb, long_dir, rail_return, rail_offset, dq)
-    status, _, _, _ = _free_trial(q_before, B_before, mode, tq, tB, tNs, dq, prim, sec, Ro, o,
-                                  ax, kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
+        return False, np.inf
+    deferred[i] = TRIAL_MADE
+    _free_step(goals[i], hist_q[i], T_tb, long_dir, rail_return, rail_offset, dq)
+    status, _, _, _ = _free_trial(hist_q[i], hist_B[i], mode, tq, tB, tNs, dq, prim, sec, Ro,
+                                  o, ax, kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
                                   max_iter, ws, False)
     if status != OK:
-        return True, False, np.inf
+        return False, np.inf
     point_wall_distances(tB, body, xyz, normals, offsets, Df)
-    return True, True, Df.min()
+    return True, Df.min()
 
 
 @njit(cache=True, nogil=True)
@@ -745,27 +781,18 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
     its target while every other pair stays at Distmin. Stops, the state as before it, at the
     first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
-    another pair inside): returns (that point or N, HANDBACK or OK). ints = [skip_free],
-    floats = [last_d_free (NaN: none), target], in/out; hist_*: the state before each point
-    (smooth activation's rewind targets); trial_D, trial_ok: each point's free trial; kept_*:
-    the records a refuted guess voids, as they were before (:func:`_record_point`).
-
-    Smooth activation's held points leave their trial to another thread where it decides
-    nothing (deferred[i] says which and why): inside the schedule (the schedule holds the pair
-    whatever it says) but for the in-band check of the held pair, which a converged step
-    passes unless the pair ends below Distmin (there it is made at once: :func:`_late_trial`);
-    and, with a second thread (``sync``: :func:`claim_trials`), everywhere else it is guessed
-    to stay inside Distmin. The run stops at the first point after a trial refutes a guess.
+    another pair inside, a refuted guess): returns (that point or N, HANDBACK or OK).
+    ints = [skip_free], floats = [last_d_free (NaN: none), target], in/out; hist_*: the state
+    before each point (smooth activation's rewind targets); trial_D, trial_ok, deferred: each
+    point's free trial, or why it was left (TRIAL_*); kept_*: the records a refuted guess
+    voids, as they were (:func:`_record_point`); sync: see PROGRESS (size 0: no second thread).
     """
-    m = q.shape[0]
-    P, W = body.shape[0], offsets.shape[0]
-    following = sync.shape[0] > 0
+    m, PW, following = q.shape[0], (body.shape[0], offsets.shape[0]), sync.shape[0] > 0
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
-    trial_at_q = False          # ws and the trial's B are at the state q (a kept free step)
-    held_at_q = False           # ws_h is at the state q (a held step)
-    tq, tB, tNs = np.empty(m), np.empty_like(B), np.empty_like(Ns)
-    dq = np.empty(7)
-    Df, D, allowed = np.empty((P, W)), np.empty((P, W)), np.empty((P, W))
+    # ws and the trial's B are at the state q (a kept free step); ws_h is (a held step)
+    trial_at_q, held_at_q = False, False
+    tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
+    Df, D, allowed = np.empty(PW), np.empty(PW), np.empty(PW)
     for i in range(i0, goals.shape[0]):
         if following and load_acquire(sync, REFUTED) < goals.shape[0]:
             return _ended(sync, i, HANDBACK)                 # void from the refuted point
@@ -773,21 +800,13 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                     True)
         _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
         any_above = _allowed_at(i, smooth, schedule, distmin, allowed)
-        held_smooth = smooth and mode == 1 and i < scheduled_to
-        defer = held_smooth and any_above
-        guessed = held_smooth and not defer and following
-        deferred[i] = TRIAL_DEFERRED if defer else TRIAL_GUESSED if guessed else TRIAL_MADE
-        skipping = mode == 1 and ints[0] > 0 and not smooth
-        status, it, pos, rot = -1, 0, 0.0, 0.0
-        if not (skipping or defer or guessed):
-            status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro,
-                                               o, ax, kind, pitch, T_tool, T_tb, carriage,
-                                               eye4, ke_dt, tol, max_iter, ws, trial_at_q)
+        skipping, made = _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints,
+                                     deferred)
+        status, it, pos, rot, dmin = _made_trial(
+            made, q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool,
+            T_tb, carriage, eye4, ke_dt, tol, max_iter, ws, trial_at_q, body, xyz, normals,
+            offsets, Df)
         have_free = status == OK
-        dmin = np.inf
-        if have_free:
-            point_wall_distances(tB, body, xyz, normals, offsets, Df)
-            dmin = Df.min()
         hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above)
         if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
             return _ended(sync, i, HANDBACK)                 # a look-ahead
@@ -811,21 +830,18 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                                               T_cb, end2, T_c2, ke_dt, tol, max_iter, ws_h,
                                               held_at_q, hist_q, hist_B, hist_Ns)
             held_at_q = status == OK
-            if held_at_q and defer:
-                made, have_free, dmin = _late_trial(
-                    i, goals, hist_q[i], hist_B[i], mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
+            if held_at_q and deferred[i] == TRIAL_DEFERRED:
+                have_free, dmin = _late_trial(
+                    i, goals, hist_q, hist_B, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
                     long_dir, rail_return, rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch,
                     T_tool, carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals,
-                    offsets, distmin)
-                if made:
-                    deferred[i] = TRIAL_MADE
+                    offsets, distmin, deferred)
             in_band = have_free and smooth and dmin >= distmin
             if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
                                                 distmin, D)):
                 _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
                             hist_floats, False)
                 return _ended(sync, i, HANDBACK)             # another pair, or no solution
-            # D: _others_clear's, the distances after the step
         _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                       scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
                       rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok,
