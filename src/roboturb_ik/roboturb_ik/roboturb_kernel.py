@@ -563,14 +563,13 @@ def _others_clear(B, body, xyz, normals, offsets, pair, with_held, distmin, D):
 @njit(cache=True)
 def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                   scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
-                  rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok, kept_pair,
-                  kept_dfree, kept_qfree):
-    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step;
-    trial_D, trial_ok: the free trial's distances, and whether it converged); kept_*: the
-    records written only sometimes (the held pair, the trial's distance and joints) as they
-    were before.
+                  rec_d, rec_pair, rec_dfree, rec_qfree, trials):
+    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step);
+    trials = (trial_D, trial_ok: the free trial's distances and whether it converged, kept_pair,
+    kept_dfree, kept_qfree: the records written only sometimes, as they were before).
     """
     P, W = D.shape
+    trial_D, trial_ok, kept_pair, kept_dfree, kept_qfree = trials
     kept_pair[i, 0], kept_pair[i, 1] = rec_pair[i, 0], rec_pair[i, 1]
     kept_dfree[i] = rec_dfree[i]
     for k in range(7):
@@ -727,14 +726,11 @@ def _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints, defer
 
 
 @njit(cache=True)
-def _made_trial(made, q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                T_tb, carriage, eye4, ke_dt, tol, max_iter, ws, at_q, body, xyz, normals,
-                offsets, Df):
-    """:func:`_free_trial` where ``made`` (else status -1): integrate's (status, iterations,
-    closure errors) and the trial's least distance (its distances in Df; inf: none).
+def _made_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                carriage, eye4, ke_dt, tol, max_iter, ws, at_q, body, xyz, normals, offsets, Df):
+    """:func:`_free_trial`, and the trial's least distance (its distances in Df; inf: it did
+    not converge): integrate's (status, iterations, closure errors) and that distance.
     """
-    if not made:
-        return -1, 0, 0.0, 0.0, np.inf
     status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind,
                                        pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
                                        max_iter, ws, at_q)
@@ -744,28 +740,32 @@ def _made_trial(made, q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, p
     return status, it, pos, rot, Df.min()
 
 
+# A compiled call with more than 30 arguments is made through a tuple of them (CPython's
+# bytecode for such calls), which costs more than the call: the helpers here take fewer.
+
 @njit(cache=True)
-def _late_trial(i, goals, hist_q, hist_B, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
-                long_dir, rail_return, rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals, offsets, distmin,
-                deferred):
+def _late_trial(i, goals, hist_q, hist_B, mode, pair, B, D, T_tb, long_dir, rail_return,
+                rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool, carriage, eye4, closure,
+                ws, walls, bufs, distmin, deferred):
     """A deferred point's free trial where the held step left the held pair below Distmin
     (B: after it): the in-band check reads the trial, so it is made now (deferred[i] then
     says so), from the state before the step (the same inputs as before it). Returns
-    (converged, dmin) (False, inf where it is not made).
+    (converged, dmin) (False, inf where it is not made). closure = (ke_dt, tol, max_iter),
+    walls = (body, xyz, normals, offsets), bufs = (tq, tB, tNs, dq, Df).
     """
+    body, xyz, normals, offsets = walls
+    tq, tB, tNs, dq, Df = bufs
     point_wall_distances(B, body, xyz, normals, offsets, D)
     if not D[pair[0], pair[1]] < distmin - 1e-9:
         return False, np.inf
     deferred[i] = TRIAL_MADE
     _free_step(goals[i], hist_q[i], T_tb, long_dir, rail_return, rail_offset, dq)
-    status, _, _, _ = _free_trial(hist_q[i], hist_B[i], mode, tq, tB, tNs, dq, prim, sec, Ro,
-                                  o, ax, kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
-                                  max_iter, ws, False)
-    if status != OK:
-        return False, np.inf
-    point_wall_distances(tB, body, xyz, normals, offsets, Df)
-    return True, Df.min()
+    ke_dt, tol, max_iter = closure
+    status, _, _, _, dmin = _made_trial(hist_q[i], hist_B[i], mode, tq, tB, tNs, dq, prim, sec,
+                                        Ro, o, ax, kind, pitch, T_tool, T_tb, carriage, eye4,
+                                        ke_dt, tol, max_iter, ws, False, body, xyz, normals,
+                                        offsets, Df)
+    return status == OK, dmin
 
 
 @njit(cache=True, nogil=True)
@@ -781,18 +781,17 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
     (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
     its target while every other pair stays at Distmin. Stops, the state as before it, at the
     first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
-    another pair inside, a refuted guess): returns (that point or N, HANDBACK or OK).
-    ints = [skip_free], floats = [last_d_free (NaN: none), target], in/out; hist_*: the state
-    before each point (smooth activation's rewind targets); trial_D, trial_ok, deferred: each
-    point's free trial, or why it was left (TRIAL_*); kept_*: the records a refuted guess
-    voids, as they were (:func:`_record_point`); sync: see PROGRESS (size 0: no second thread).
+    another pair inside, a refuted guess): returns (that point or N, HANDBACK or OK). ints,
+    floats = [skip_free], [last_d_free (NaN: none), target], in/out; hist_*: the state before
+    each point; trial_D, trial_ok, deferred: each point's free trial or why it was left; kept_*:
+    see _record_point; sync: see PROGRESS (size 0: no second thread).
     """
     m, PW, following = q.shape[0], (body.shape[0], offsets.shape[0]), sync.shape[0] > 0
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
-    # ws and the trial's B are at the state q (a kept free step); ws_h is (a held step)
-    trial_at_q, held_at_q = False, False
+    trial_at_q, held_at_q = False, False    # ws / ws_h at the state q (a kept free / held step)
     tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
     Df, D, allowed = np.empty(PW), np.empty(PW), np.empty(PW)
+    trials = (trial_D, trial_ok, kept_pair, kept_dfree, kept_qfree)   # one argument below
     for i in range(i0, goals.shape[0]):
         if following and load_acquire(sync, REFUTED) < goals.shape[0]:
             return _ended(sync, i, HANDBACK)                 # void from the refuted point
@@ -802,10 +801,12 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
         any_above = _allowed_at(i, smooth, schedule, distmin, allowed)
         skipping, made = _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints,
                                      deferred)
-        status, it, pos, rot, dmin = _made_trial(
-            made, q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool,
-            T_tb, carriage, eye4, ke_dt, tol, max_iter, ws, trial_at_q, body, xyz, normals,
-            offsets, Df)
+        status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf
+        if made:
+            status, it, pos, rot, dmin = _made_trial(
+                q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool, T_tb,
+                carriage, eye4, ke_dt, tol, max_iter, ws, trial_at_q, body, xyz, normals,
+                offsets, Df)
         have_free = status == OK
         hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above)
         if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
@@ -832,10 +833,10 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
             held_at_q = status == OK
             if held_at_q and deferred[i] == TRIAL_DEFERRED:
                 have_free, dmin = _late_trial(
-                    i, goals, hist_q, hist_B, mode, pair, B, tq, tB, tNs, dq, Df, D, T_tb,
-                    long_dir, rail_return, rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch,
-                    T_tool, carriage, eye4, ke_dt, tol, max_iter, ws, body, xyz, normals,
-                    offsets, distmin, deferred)
+                    i, goals, hist_q, hist_B, mode, pair, B, D, T_tb, long_dir, rail_return,
+                    rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool, carriage, eye4,
+                    (ke_dt, tol, max_iter), ws, (body, xyz, normals, offsets),
+                    (tq, tB, tNs, dq, Df), distmin, deferred)
             in_band = have_free and smooth and dmin >= distmin
             if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
                                                 distmin, D)):
@@ -844,8 +845,7 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                 return _ended(sync, i, HANDBACK)             # another pair, or no solution
         _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                       scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
-                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trial_D, trial_ok,
-                      kept_pair, kept_dfree, kept_qfree)
+                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trials)
         if following and (i + 1 - i0) % PUBLISH_EVERY == 0:
             store_release(sync, PROGRESS, i + 1)
     return _ended(sync, goals.shape[0], OK)
