@@ -1087,7 +1087,11 @@ class _HeldTrials:
                      rec.dfree, rec.qfree, rec.trial_D, rec.trial_ok)
         self.future = None
         if ik.trial_pool is not None:
-            self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH, *self.args)
+            try:
+                self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH,
+                                                         *self.args)
+            except RuntimeError:             # the pool was shut down (a node ending): no thread
+                self.future = None
 
     @property
     def following(self) -> np.ndarray:

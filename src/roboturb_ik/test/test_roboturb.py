@@ -426,6 +426,29 @@ def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
 
+
+def test_a_shut_down_trial_pool_leaves_the_trials_to_the_calling_thread(free):
+    """A node's shutdown ends the trials' pool (pools.shutdown_all); a solve that asks it for
+    a thread then makes its held points' trials itself, with the same results."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    class ShutDown:
+        def get(self):
+            pool = ThreadPoolExecutor(1)
+            pool.shutdown()
+            return pool
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    plane = plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)
+    solved = []
+    for pool in (ShutDown(), None):
+        ik = RoboturbIK(plane=plane)
+        ik.trial_pool = pool
+        solved.append(ik.solve(POSES, TIMES, free.q[0]))
+    assert np.mean(solved[0].active[:, 0] >= 0) > 0.02
+    for name in ('q', 'q_free_step', 'free_distance', 'active', 'switches'):
+        a, b = getattr(solved[0], name), getattr(solved[1], name)
+        assert (a == b if name == 'switches' else np.array_equal(a, b, equal_nan=True)), name
+
 def _channel_scene(free):
     """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a
     ceiling 0.1 m over its highest point) and three monitored points, as bench_ik.py's."""
