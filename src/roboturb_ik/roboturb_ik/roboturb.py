@@ -186,6 +186,7 @@ class RoboturbIK:
         # the thread that makes the free trials held runs leave (None: after each run, on the
         # calling thread; the same results either way)
         self.trial_pool: Optional[LazyPool] = _TRIAL_POOL
+        self._trial_model: Optional[tuple] = None     # that thread's copies (_HeldTrials)
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -1055,7 +1056,7 @@ class _WallRecords:
 # A second thread follows held runs under smooth activation (where there is a second core).
 _TRIAL_POOL = LazyPool(1, 'ik-trials') if (os.cpu_count() or 1) > 1 else None
 _NO_SYNC = np.zeros(0, dtype=np.int64)
-_BEHIND_BATCH = 16       # points the second thread claims at a time (one atomic exchange)
+_BEHIND_BATCH = 8        # points the second thread claims at a time (one atomic exchange)
 
 
 class _HeldTrials:
@@ -1075,16 +1076,19 @@ class _HeldTrials:
         self.rec, self.n = rec, len(goals)
         self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
         self.sync[[k.PROGRESS, k.STOP, k.NEXT, k.REFUTED]] = i, -1, i, self.n
-        # the second thread's own copies of what both threads only read: numba takes and drops
-        # a reference to an array at each call it is passed to, and two cores doing so on one
-        # array's count halve each other's speed
-        model = tuple(np.array(a) for a in (
-            np.array(st.pair, dtype=np.int64), st.T_tb, s.long_direction, s.rail_return,
-            st.rail_offset, *ik._kargs, ik.model.T_tool, ik._PRIM[MODE_FREE],
-            ik._SEC[MODE_FREE], ik.carriage_body, ik._EYE4, c.ke_dt, c.tol, c.max_iter, body,
-            xyz, normals, offsets))
-        self.args = (self.sync, rec.deferred, s.distmin, goals, rec.hist_q, rec.hist_B, *model,
-                     rec.dfree, rec.qfree, rec.trial_D, rec.trial_ok)
+        # the second thread's own copies of the arrays both threads only read: numba takes and
+        # drops a reference to an array at each call it is passed to, and two cores doing so
+        # on one array's count halve each other's speed
+        if ik._trial_model is None:
+            ik._trial_model = tuple(a.copy() for a in (
+                *ik._kargs, ik.model.T_tool, ik._PRIM[MODE_FREE], ik._SEC[MODE_FREE]))
+        *robot, T_tool, prim, sec = ik._trial_model
+        own = [a.copy() for a in (st.T_tb, s.long_direction, body, xyz, normals, offsets)]
+        self.args = (self.sync, rec.deferred, s.distmin, goals, rec.hist_q, rec.hist_B,
+                     np.array(st.pair, dtype=np.int64), own[0], own[1], s.rail_return,
+                     st.rail_offset, *robot, T_tool, prim, sec, ik.carriage_body,
+                     ik._EYE4.copy(), c.ke_dt, c.tol, c.max_iter, *own[2:], rec.dfree, rec.qfree,
+                     rec.trial_D, rec.trial_ok)
         self.future = None
         if ik.trial_pool is not None:
             try:
@@ -1108,7 +1112,7 @@ class _HeldTrials:
             self.sync[[k.PROGRESS, k.STOP]] = j, j        # all on this thread, after the run
         elif self.sync[k.STOP] < 0:          # the run raised: the other thread ends all the same
             self.sync[k.STOP] = self.sync[k.PROGRESS]
-        k.claim_trials(self.n, *self.args)   # what the other thread has not yet claimed
+        k.claim_trials(1, *self.args)        # what the other thread has not yet claimed
         if self.future is not None:
             self.future.result()
         refuted = int(self.sync[k.REFUTED])

@@ -895,7 +895,8 @@ def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_
                  carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree,
                  rec_qfree, trial_D, trial_ok):
     """The free trials wall_run leaves, as it records their points (``sync``: see PROGRESS):
-    up to ``batch`` points at a time claimed (NEXT), their trials made from the state before
+    up to ``batch`` points at a time claimed (NEXT; one once the run has ended, so that two
+    threads share what is left), their trials made from the state before
     them (the same inputs and arithmetic as wall_run's, so the same values to the bit) and
     recorded; a guessed one that comes out clear of Distmin refutes the guess (the run then
     stops; the points after the first refuted one are void). A second thread runs this behind
@@ -914,7 +915,7 @@ def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_
         first = load_acquire(sync, NEXT)
         if first >= load_acquire(sync, REFUTED) or (first >= progress and stop >= 0):
             return
-        end = min(first + batch, progress)
+        end = min(first + (batch if stop < 0 else 1), progress)   # ended: share point by point
         if first >= progress:
             spin_pause()                             # the run is ahead: wait for it
             continue
