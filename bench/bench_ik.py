@@ -91,8 +91,8 @@ def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
           f'{coll.max_closure:.1e}  min elbow distance {np.nanmin(coll.elbow_distance):.6f} m '
           f'(Distmin {ik.settings.distmin}); collision from point {coll.switches[0][0]} '
           f'(bead {bead[coll.switches[0][0]]})')
-    same = all(np.array_equal(getattr(runs[n], f), getattr(coll, f), equal_nan=True)
-               for n in ('smooth, one thread',) for f in ('q', 'q_free_step', 'free_distance'))
+    same = all(np.array_equal(getattr(runs['smooth, one thread'], f), getattr(coll, f),
+                              equal_nan=True) for f in ('q', 'q_free_step', 'free_distance'))
     for name, r in ratios.items():
         r = np.array(r)
         held = runs[name].step_ns[1:][runs[name].mode[1:] == MODE_COLLISION]

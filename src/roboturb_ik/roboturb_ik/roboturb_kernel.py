@@ -560,6 +560,16 @@ def _others_clear(B, body, xyz, normals, offsets, pair, with_held, distmin, D):
     return True
 
 
+@njit(cache=True, inline='always')
+def _record_trial(i, tq, Df, rec_qfree, trial_D):
+    """A converged trial's joints and distances into point i's records."""
+    for k in range(7):
+        rec_qfree[i, k] = tq[k]
+    for p in range(Df.shape[0]):
+        for w in range(Df.shape[1]):
+            trial_D[i, p, w] = Df[p, w]
+
+
 @njit(cache=True)
 def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                   scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
@@ -576,11 +586,7 @@ def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smoo
         kept_qfree[i, k] = rec_qfree[i, k]
     trial_ok[i] = have_free
     if have_free:
-        for k in range(7):
-            rec_qfree[i, k] = tq[k]
-        for p in range(P):
-            for w in range(W):
-                trial_D[i, p, w] = Df[p, w]
+        _record_trial(i, tq, Df, rec_qfree, trial_D)
     d0 = np.inf
     for p in range(P):
         for w in range(W):
@@ -644,20 +650,6 @@ def _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, 
                         eye4, ke_dt, tol, max_iter, tNs, tB, ws, at_q)
 
 
-@njit(cache=True, inline='always')
-def _state_before(i, hist_q, hist_B, hist_Ns, q, B, Ns):
-    """The state (q, B, Ns) before point i, from wall_run's history."""
-    for k in range(q.shape[0]):
-        q[k] = hist_q[i, k]
-    for b in range(B.shape[0]):
-        for r in range(4):
-            for c in range(4):
-                B[b, r, c] = hist_B[i, b, r, c]
-    for r in range(12):
-        for c in range(12):
-            Ns[r, c] = hist_Ns[i, r, c]
-
-
 @njit(cache=True)
 def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch, T_tool,
                T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, at_q, hist_q, hist_B,
@@ -671,7 +663,7 @@ def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pit
     status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
                                         T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws, at_q)
     if status != OK and floats[1] > distmin:
-        _state_before(i, hist_q, hist_B, hist_Ns, q, B, Ns)
+        _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)   # rare: views will do
         floats[1] = distmin
         dq[6] = floats[1] - q[15]
         status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
@@ -870,17 +862,6 @@ def _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal):
 
 
 @njit(cache=True, inline='always')
-def _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D):
-    """A made trial's joints and distances into point i's records, as _record_point does."""
-    for k in range(7):
-        rec_qfree[i, k] = tq[k]
-    for p in range(Df.shape[0]):
-        for w in range(Df.shape[1]):
-            trial_D[i, p, w] = Df[p, w]
-    rec_dfree[i] = Df[pair[0], pair[1]]
-
-
-@njit(cache=True, inline='always')
 def _refute(sync, i):
     """REFUTED = min(REFUTED, i), atomically."""
     while True:
@@ -926,13 +907,16 @@ def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_
                 continue
             _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
             _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
+            # _made_trial's body rather than a call with its 28 arguments: this thread is the
+            # slower of the two
             status, _, _, _ = _free_trial(q, B, 1, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax,
                                           kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt,
                                           tol, max_iter, ws, False)
             trial_ok[i] = status == OK
             if status == OK:
                 point_wall_distances(tB, body, xyz, normals, offsets, Df)
-                _record_trial(i, tq, Df, pair, rec_dfree, rec_qfree, trial_D)
+                _record_trial(i, tq, Df, rec_qfree, trial_D)
+                rec_dfree[i] = Df[pair[0], pair[1]]
                 if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
                     _refute(sync, i)
                     break
