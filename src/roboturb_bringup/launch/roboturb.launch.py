@@ -1,11 +1,14 @@
 """Start the Roboturb graph on a system ROS 2 Jazzy.
 
     ros2 launch roboturb_bringup roboturb.launch.py [namespace:=/cell_2] [time_scale:=5.0]
-
+        [scene_file:=/path/scene.yaml | scene_file:=none]
 
 The same four nodes as the main job, each with its installed parameter file. The arm does not
 move until told to: call `ros2 service call /ik/execute std_srvs/srv/Trigger` after a solve.
-Arguments: `namespace` (default none) moves the whole graph, `time_scale` the driver's speed.
+Arguments: `namespace` (default none) moves the whole graph, `time_scale` the driver's speed,
+`scene_file` the cell's walls, one value for the three nodes that use them (the markers shown,
+the IK's obstacles, the driver's guard): '' (default) the installed default scene, `none` no
+obstacles.
 """
 
 import os
@@ -17,6 +20,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 # (package, executable, node name, parameter file): as roboturb_bringup.launcher.NODES
+# (a test keeps them equal)
 GRAPH = (
     ('roboturb_sim', 'surface_measurement_node', 'surface_measurement',
      'surface_measurement.yaml'),
@@ -25,15 +29,20 @@ GRAPH = (
     ('roboturb_sim', 'joint_driver_node', 'joint_driver', 'joint_driver.yaml'),
 )
 
+SCENE_USERS = ('surface_measurement', 'ik', 'joint_driver')
+
 
 def generate_launch_description() -> LaunchDescription:
     namespace = LaunchConfiguration('namespace')
     actions = [DeclareLaunchArgument('namespace', default_value=''),
-               DeclareLaunchArgument('time_scale', default_value='1.0')]
+               DeclareLaunchArgument('time_scale', default_value='1.0'),
+               DeclareLaunchArgument('scene_file', default_value='')]
     for package, executable, name, config in GRAPH:
         params = [os.path.join(get_package_share_directory(package), 'config', config)]
         if name == 'joint_driver':
             params.append({'time_scale': LaunchConfiguration('time_scale')})
+        if name in SCENE_USERS:
+            params.append({'scene_file': LaunchConfiguration('scene_file')})
         actions.append(Node(package=package, executable=executable, name=name,
                             namespace=namespace, parameters=params, output='screen'))
     return LaunchDescription(actions)

@@ -103,16 +103,17 @@ def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, st
     from std_msgs.msg import Header
 
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
+    from .main_job import wait_accepted
     rec = job.recorder
     cols = [[traj[f'{k}_{j}'] for j in range(1, 8)] for k in ('q', 'qd', 'qdd')]
     q, qd, qdd = (np.stack(c, axis=1) for c in cols)
     published = time.time()
     stamp = published + lead
     header = Header(stamp=Time(sec=int(stamp), nanosec=int((stamp % 1.0) * 1e9)))
+    before = rec.value('joint_driver', 'last_error')
     rec.command.publish(arrays_to_trajectory(
         JointTrajectoryArrays(JOINT_NAMES, traj['t'], q, qd, qdd), header))
-    job.spin_until(lambda: rec.value('joint_driver', 'state') == 'executing', 30,
-                   'the driver to accept the contact pass')
+    wait_accepted(job, before, 'the contact pass')
     job.spin_until(lambda: rec.value('joint_driver', 'state') != 'executing',
                    float(traj['t'][-1]) / time_scale + 60, 'the contact pass')
     job.spin_for(0.3)

@@ -110,9 +110,10 @@ def stage_plan(job: Job) -> None:
     from roboturb_planner.planner import write_plan_csv
     L = job.launcher
     progress(0, f'launching surface_measurement, planner, ik (ROS_DOMAIN_ID={L.domain_id})')
-    L.start('surface_measurement')
+    L.start('surface_measurement', [f'scene_file:={job.scene_file}'])
     L.start('planner', list(job.config.planner))
-    L.start('ik', [f'output_dir:={job.work / "ik_free"}'])      # no scene: free mode
+    # first without obstacles (free mode, for comparison): an explicit choice
+    L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:=none'])
     progress(5, 'measuring and planning')
     job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
     job.plan = cloud_to_plan(job.recorder.plan)
@@ -151,26 +152,44 @@ def stage_ik_scene(job: Job) -> None:
             raise JobFailed(f'IK in the scene ({folder}) failed: {message}')
 
 
+def wait_accepted(job: Job, error_before: Optional[str], what: str) -> None:
+    """Wait until the driver executes a trajectory just sent; fail with its reason when it
+    refuses it (a new last_error).
+    """
+    rec = job.recorder
+
+    def accepted() -> bool:
+        error = rec.value('joint_driver', 'last_error')
+        if error != error_before and 'rejected' in str(error):
+            raise JobFailed(f'the driver refused {what}: {error}')
+        return rec.value('joint_driver', 'state') == 'executing'
+    job.spin_until(accepted, 30, f'the driver to accept {what}')
+
+
 def _move_to_start(job: Job, q_start: np.ndarray) -> None:
-    """Bring the arm to the layer's first point (a command of its own), and wait until idle."""
+    """Bring the arm to the layer's first point (a command of its own, clear of the scene's
+    walls: :func:`roboturb_bringup.moves.clear_move`), and wait until idle.
+    """
     from std_msgs.msg import Header
 
-    from roboturb_description.model import limit_arrays, roboturb_model
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
+
+    from .moves import NoClearMove, clear_move
     rec = job.recorder
     job.spin_until(lambda: rec.last_q is not None, 60, 'joint_states of the driver')
     job.spin_until(lambda: rec.command.get_subscription_count() > 0, 30,
                    'the driver to subscribe to its command topic')
-    vmax = limit_arrays(roboturb_model())['velocity']
-    duration = max(2.0, 2.5 * float(np.max(np.abs(q_start - rec.last_q) / vmax)))
-    z = np.zeros((1, 7))
-    msg = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, [duration], q_start[None], z,
-                                                     z), Header())
+    try:
+        t, q = clear_move(rec.last_q, q_start, job.scene_file)
+    except NoClearMove as e:
+        raise JobFailed(str(e)) from None
+    z = np.zeros_like(q)
+    msg = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, t, q, z, z), Header())
+    before = rec.value('joint_driver', 'last_error')
     rec.command.publish(msg)
-    job.spin_until(lambda: rec.value('joint_driver', 'state') == 'executing', 30,
-                   'the driver to accept the move to the start')
+    wait_accepted(job, before, 'the move to the start')
     job.spin_until(lambda: rec.value('joint_driver', 'state') != 'executing',
-                   duration / job.time_scale + 60, 'the move to the start')
+                   float(t[-1]) / job.time_scale + 60, 'the move to the start')
     if rec.value('joint_driver', 'state') != 'idle':
         raise JobFailed(f'move to the start: {rec.value("joint_driver", "_message")}')
 
@@ -181,7 +200,8 @@ def stage_execute(job: Job) -> None:
     rec = job.recorder
     coll = read_csv(job.work / 'ik_collision' / 'layer_1.csv')
     duration = float(coll['t'][-1])
-    job.launcher.start('joint_driver', [f'time_scale:={job.time_scale}'])
+    job.launcher.start('joint_driver', [f'time_scale:={job.time_scale}',
+                                        f'scene_file:={job.scene_file}'])
     _move_to_start(job, np.array([coll[f'q_{k}'][0] for k in range(1, 8)]))
     progress(55, f'executing layer 1 ({duration:.0f} s of motion at time scale '
                  f'{job.time_scale:g})')
@@ -189,11 +209,11 @@ def stage_execute(job: Job) -> None:
     rec.recording = True
     job.exec_start = time.monotonic()
     sim_start = rec.number('joint_driver', 'sim_time_s', 0.0)
+    before = rec.value('joint_driver', 'last_error')
     ok, message = rec.trigger('/ik/execute', job.spin_until, 30)
     if not ok:
         raise JobFailed(f'/ik/execute: {message}')
-    job.spin_until(lambda: rec.value('joint_driver', 'state') == 'executing', 30,
-                   'the driver to start executing')
+    wait_accepted(job, before, 'layer 1')
     last, wall_limit = -1.0, 3.0 * duration / job.time_scale + 120.0
     while rec.value('joint_driver', 'state') == 'executing':
         job.step()

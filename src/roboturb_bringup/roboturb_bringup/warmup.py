@@ -36,9 +36,13 @@ def warm_contract() -> None:
 def warm_driver() -> None:
     from roboturb_description.model import (encoder_counts, initial_configuration,
                                             limit_arrays, roboturb_model)
+    from roboturb_description.scene import load_scene
     from roboturb_sim.driver import DriverSettings, JointDriver, Limits
     from roboturb_sim.dynamics import roboturb_model as dynamics
+    from roboturb_sim.guard import guard_geometry
     kin = roboturb_model()
+    geometry = guard_geometry(load_scene(None), [j.child for j in kin.joints],
+                              kin.T_tool[:3, 3])
     lim = limit_arrays(kin)
     q0 = np.array(initial_configuration(kin))
     # the position loop (digital and continuous) and the contact loop in both modes
@@ -48,11 +52,13 @@ def warm_driver() -> None:
     variants.append(DriverSettings(surface=True, surface_shape='blade'))   # surfaces kernels
     for settings in variants:
         d = JointDriver(dynamics(), Limits(lim['lower'], lim['upper'], lim['velocity'],
-                                           lim['effort']), encoder_counts(kin), settings, q0,
-                        tool=kin.T_tool)
+                                           lim['effort'], lim['acceleration']),
+                        encoder_counts(kin), settings, q0, tool=kin.T_tool, geometry=geometry)
         d.accept(kin.joint_names, [0.1, 0.2], np.stack([q0, q0]), np.zeros((2, 7)),
                  np.zeros((2, 7)))
         d.advance(0.05)
+        d.advance(0.05)                                     # the brakes after the motion
+        d.clearance()
 
 
 def warm_ik() -> None:

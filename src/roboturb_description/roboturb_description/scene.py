@@ -12,10 +12,11 @@ A scene file::
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import yaml
@@ -66,6 +67,7 @@ class Scene:
     planes: list[Plane] = field(default_factory=list)
     monitored: list[MonitoredPoint] = field(default_factory=list)
     source: str = ''
+    digest: str = ''                  # sha256 of the file's bytes (first 12 hex digits)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.distmin) and self.distmin > 0):
@@ -121,15 +123,45 @@ def scene_from_dict(data: Any, where: str = 'scene') -> Scene:
     return Scene(distmin, planes, monitored, where)
 
 
+MAX_SCENE_BYTES = 1 << 20             # a scene file is a few kB; larger is not a scene
+
+# the value of a node's ``scene_file`` parameter that means "no obstacles" (contract v3); the
+# empty string means the installed default scene
+NO_SCENE = 'none'
+
+
 def load_scene(path: Union[str, Path, None] = None) -> Scene:
     """Load a scene file (default: the installed default scene)."""
     path = Path(path) if path else default_scene_path()
     try:
-        text = path.read_text()
+        size = path.stat().st_size
+        if size > MAX_SCENE_BYTES:
+            raise SceneError(f'scene file {str(path)!r} is {size} bytes, above the '
+                             f'{MAX_SCENE_BYTES} bytes a scene may have')
+        raw = path.read_bytes()
     except OSError as e:
         raise SceneError(f'scene file {str(path)!r} cannot be read: {e.strerror}') from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
+        data = yaml.safe_load(raw.decode('utf-8'))
+    except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise SceneError(f'scene file {str(path)!r} is not valid YAML: {e}') from None
-    return scene_from_dict(data, str(path))
+    scene = scene_from_dict(data, str(path))
+    scene.digest = hashlib.sha256(raw).hexdigest()[:12]
+    return scene
+
+
+def scene_parameter(value: str) -> Optional[Scene]:
+    """The scene a node's ``scene_file`` parameter names: '' the installed default scene,
+    ``none`` no obstacles (None), anything else a file (raises SceneError with the reason).
+    """
+    if value.strip().lower() == NO_SCENE:
+        return None
+    return load_scene(value or None)
+
+
+def describe_scene(scene: Optional[Scene]) -> str:
+    """One line for logs and /diagnostics: the file and its hash, or 'no obstacles'."""
+    if scene is None:
+        return f'no obstacles (scene_file:={NO_SCENE})'
+    return (f'scene {scene.source} (sha256 {scene.digest}): {len(scene.planes)} walls, '
+            f'{len(scene.monitored)} monitored points, distmin {scene.distmin:g} m')

@@ -10,7 +10,7 @@ ik:
     output_dir: out/ik
     # also write .dat files scaled to encoder counts
     encoder_scaling: true
-    # scene file with the obstacle planes, monitored points and Distmin ("" = no obstacles, free mode only)
+    # scene file with the obstacle planes, monitored points and Distmin ("" = the installed default scene, the channel; "none" = no obstacles, free mode only)
     scene_file: ""
     # closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16) [0.001 .. 1.999]
     ke_dt: 1.0

@@ -28,7 +28,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from roboturb_description.model import encoder_counts, initial_configuration, roboturb_model
-from roboturb_description.scene import SceneError, load_scene
+from roboturb_description.scene import NO_SCENE, SceneError, describe_scene, scene_parameter
 from roboturb_msgs_py import (
     JOINT_NAMES,
     ContractError,
@@ -77,10 +77,8 @@ def _check_output_dir(v: str) -> Optional[str]:
 
 
 def _check_scene(v: str) -> Optional[str]:
-    if not v:
-        return None
     try:
-        RoboturbIK(scene=load_scene(v))
+        RoboturbIK(scene=scene_parameter(v))
     except (SceneError, ValueError) as e:
         return str(e)
     return None
@@ -97,7 +95,8 @@ class IKSettings:
                             check=_check_output_dir)
     encoder_scaling: bool = param(True, 'also write .dat files scaled to encoder counts')
     scene_file: str = param('', 'scene file with the obstacle planes, monitored points and '
-                            'Distmin ("" = no obstacles, free mode only)', check=_check_scene)
+                            'Distmin ("" = the installed default scene, the channel; "none" = '
+                            'no obstacles, free mode only)', check=_check_scene)
     ke_dt: float = param(_DEFAULTS.closure.ke_dt,
                          'closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16)', 1e-3, 1.999)
     closure_tolerance: float = param(_DEFAULTS.closure.tol,
@@ -132,8 +131,7 @@ class IKSettings:
             closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
             long_direction=np.array(self.long_direction), cond_max=self.cond_max,
             smooth_activation=self.smooth_activation, activation_accel=self.activation_accel)
-        scene = load_scene(self.scene_file) if self.scene_file else None
-        return RoboturbIK(settings=settings, scene=scene)
+        return RoboturbIK(settings=settings, scene=scene_parameter(self.scene_file))
 
 
 def _check_all(s: IKSettings) -> Optional[str]:
@@ -147,7 +145,8 @@ class IKNode(Node):
         super().__init__(NODE_IK)
         load_compiled()     # the kernels from numba's cache now, not in the first job
         self.diag = DiagnosticsReporter(self)
-        self.params = NodeParameters(self, IKSettings, _check_all)
+        self.params = NodeParameters(self, IKSettings, _check_all,
+                                     on_change=self.on_params_changed)
         self.traj_pub = self.create_publisher(JointTrajectory, TOPIC_JOINT_TRAJECTORY,
                                               latched_qos())
         self.command_pub = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND,
@@ -165,8 +164,22 @@ class IKNode(Node):
         self.solved = 0
         self.last_qd: Optional[np.ndarray] = None
         self.fk = RoboturbIK()
+        self.scene_text = ''
+        self.on_params_changed(['scene_file'])
         self.create_timer(1.0, self.diag.publish)
-        self.diag.ok('waiting for a plan', state='waiting')
+        self.diag.ok(f'waiting for a plan; {self.scene_text}', state='waiting')
+
+    def on_params_changed(self, names: list[str]) -> None:
+        """Say which scene is in use (the log and /diagnostics), warn when it is none."""
+        if 'scene_file' not in names:
+            return
+        self.scene_text = describe_scene(scene_parameter(self.params['scene_file']))
+        if self.params['scene_file'].strip().lower() == NO_SCENE:
+            self.get_logger().warning(f'solving with {self.scene_text}: the walls of the cell '
+                                      'are ignored')
+        else:
+            self.get_logger().info(f'solving in the {self.scene_text}')
+        self.diag.keep('scene', self.scene_text)
 
     # --- solving -----------------------------------------------------------------------------
     def on_plan(self, msg: PointCloud2) -> None:
@@ -208,7 +221,8 @@ class IKNode(Node):
             counts = encoder_counts(self.fk.model) if settings.encoder_scaling else None
             for s in sols:
                 write_layer_files(Path(settings.output_dir), s, counts_per_unit=counts)
-        return sols, traj, settings, time.perf_counter() - t0
+        return (sols, traj, settings, time.perf_counter() - t0,
+                describe_scene(scene_parameter(settings.scene_file)))
 
     def on_solved(self, request: int, out, error: Optional[BaseException]) -> None:
         if error is not None:
@@ -217,14 +231,14 @@ class IKNode(Node):
             self.diag.error(f'IK failed, nothing published: {reason}',
                             state='idle' if self.solved else 'waiting')
             return
-        sols, traj, settings, seconds = out
+        sols, traj, settings, seconds, scene_text = out
         self.traj_pub.publish(traj)
         self.solution = traj
         self.solved += 1
         figures = _figures(sols)
         figures.update({'solve_s': seconds, 'solutions': self.solved,
                         'published_layer': settings.publish_layer,
-                        'published_points': len(traj.points)})
+                        'published_points': len(traj.points), 'solved_scene': scene_text})
         message = f'published layer {settings.publish_layer} ({len(traj.points)} points)'
         slowed = [f'layer {s.layer}: {s.stretched} segments slowed, +{s.delay:.2f} s'
                   for s in sols if s.stretched]

@@ -1,10 +1,11 @@
 """Time scaling of a solved joint path so that it respects the joint limits.
 
 The IK follows the plan's times; where the sampled joint velocities or accelerations would
-exceed a fraction ``margin`` of the limits (URDF velocity, description acceleration), the
-segments around those samples are stretched, as a time-optimal path parameterization would
-slow that stretch down: later times shift, never earlier, and the joint path is unchanged.
-No ROS imports.
+exceed a fraction ``margin`` of the limits (URDF velocity, description acceleration) anywhere
+along the motion the driver runs between the samples (its quintic segments,
+:mod:`roboturb_msgs_py.interpolation`), those segments are stretched, as a time-optimal path
+parameterization would slow that stretch down: later times shift, never earlier, and the joint
+path is unchanged. No ROS imports.
 """
 
 from __future__ import annotations
@@ -12,6 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
+
+from roboturb_msgs_py.interpolation import (
+    acceleration_peaks,
+    trajectory_segments,
+    velocity_peaks,
+)
 
 
 @dataclass
@@ -27,19 +35,40 @@ class Retimed:
 
 
 def derivatives(t: np.ndarray, q: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Velocities and accelerations (N, n) by central differences, then zero at the ``stop``
-    rows (where the torch stands still: the ends and every dwell).
+    """Velocities and accelerations (N, n) of the path through q that stands still at the
+    ``stop`` rows (the ends and every dwell): between two consecutive stops the C2 cubic
+    spline through the points with zero velocity at both ends (clamped); zero velocity and
+    acceleration at the stops. The driver's quintic segments through these values are that
+    spline itself away from the stops (a cubic's own end values give back the cubic).
     """
-    qd = np.gradient(q, t, axis=0)
-    qdd = np.gradient(qd, t, axis=0)
-    qd[stop] = 0.0
-    qdd[stop] = 0.0
+    qd = np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    stops = np.unique(np.asarray(stop, dtype=np.int64))
+    for a, b in zip(stops[:-1], stops[1:]):
+        if b - a < 2:
+            continue                      # one segment from rest to rest: the quintic alone
+        spline = CubicSpline(t[a:b + 1], q[a:b + 1], axis=0, bc_type='clamped')
+        qd[a + 1:b] = spline(t[a + 1:b], 1)
+        qdd[a + 1:b] = spline(t[a + 1:b], 2)
     return qd, qdd
+
+
+def segment_ratios(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                   vlim: np.ndarray, alim: np.ndarray) -> np.ndarray:
+    """How far each segment of the interpolated motion (S,) goes past the limits: the largest
+    |qd| / vlim and sqrt(|qdd| / alim) over the segment as the driver runs it (quintic).
+    """
+    T = np.diff(t)
+    coeffs = trajectory_segments(t, q, qd, qdd)
+    v = velocity_peaks(T, coeffs)
+    a, _ = acceleration_peaks(T, coeffs)
+    return np.maximum(np.max(v / vlim, axis=1), np.sqrt(np.max(a / alim, axis=1)))
 
 
 def retime(t: np.ndarray, q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, stop: np.ndarray,
            margin: float = 0.8, max_rounds: int = 200) -> Retimed:
-    """Stretch segments until |qd| <= margin vmax and |qdd| <= margin amax at every sample.
+    """Stretch segments until |qd| <= margin vmax and |qdd| <= margin amax everywhere along
+    the interpolated motion (:func:`segment_ratios`).
 
     t (N,) strictly increasing, q (N, n), vmax and amax (n,) > 0, stop: indices held still.
     Raises ValueError if the limits cannot be met within ``max_rounds`` rounds.
@@ -55,19 +84,14 @@ def retime(t: np.ndarray, q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, sto
     for rounds in range(max_rounds + 1):
         tn = np.concatenate([[t[0]], t[0] + np.cumsum(dt)])
         qd, qdd = derivatives(tn, q, stop)
-        ratio = np.maximum(np.max(np.abs(qd) / vlim, axis=1),
-                           np.sqrt(np.max(np.abs(qdd) / alim, axis=1)))
+        ratio = segment_ratios(tn, q, qd, qdd, vlim, alim)
         bad = np.flatnonzero(ratio > 1.0 + 1e-9)
         if bad.size == 0:
             return Retimed(tn, qd, qdd, int(longer.sum()), float(tn[-1] - t[-1]), rounds)
-        # stretch the two segments around each offending sample (velocity ~ 1/T, acc ~ 1/T^2)
+        # velocity ~ 1/T, acceleration ~ 1/T^2 (ratio holds its square root)
         f = np.ones(len(dt))
-        grow = np.minimum(ratio[bad], 2.0) * 1.02
-        left, right = bad - 1, bad
-        ok_l, ok_r = left >= 0, right < len(dt)
-        np.maximum.at(f, left[ok_l], grow[ok_l])
-        np.maximum.at(f, right[ok_r], grow[ok_r])
+        f[bad] = np.minimum(ratio[bad], 2.0) * 1.02
         longer |= f > 1.0
         dt = dt * f
     raise ValueError(f'joint limits not met after {max_rounds} rounds of time scaling '
-                     f'(worst ratio {ratio.max():.3f} at point {int(np.argmax(ratio))})')
+                     f'(worst ratio {ratio.max():.3f} on segment {int(np.argmax(ratio))})')

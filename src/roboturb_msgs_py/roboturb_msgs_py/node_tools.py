@@ -35,6 +35,15 @@ from .pools import shutdown_all
 from .qos import diagnostics_qos
 
 
+class StartupRefused(ValueError):
+    """A node cannot start as configured (a bad parameter, a posture it must not start in):
+    :func:`run_node` prints the reason as one line and exits with status 2.
+    """
+
+
+EXIT_REFUSED = 2
+
+
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """The ROS ParameterDescriptor of one parameter (description, range, read-only)."""
     d = ParameterDescriptor(name=spec.name, description=spec.description,
@@ -70,11 +79,11 @@ class NodeParameters:
             p = node.declare_parameter(s.name, s.ros_default(), descriptor(s))
             reason = s.validate(p.value)
             if reason:
-                raise ValueError(f'parameter {reason}')
+                raise StartupRefused(f'parameter {reason}')
             self.values[s.name] = p.value
         reason = self._combined(self.values)
         if reason:
-            raise ValueError(f'parameters: {reason}')
+            raise StartupRefused(f'parameters: {reason}')
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
 
@@ -132,6 +141,11 @@ class DiagnosticsReporter:
         self.state = 'starting'
         self.last_error = 'none'
         self.progress = 0.0
+        self.standing: dict = {}        # values published with every report (set by keep)
+
+    def keep(self, key: str, value: Any) -> None:
+        """A value published with every report until changed (e.g. the scene in use)."""
+        self.standing[key] = value
 
     def report(self, level: bytes, message: str, values: Optional[dict] = None,
                state: Optional[str] = None) -> None:
@@ -164,7 +178,7 @@ class DiagnosticsReporter:
 
     def publish(self) -> None:
         values = {'state': self.state, 'progress': self.progress, **self.values,
-                  'last_error': self.last_error}
+                  **self.standing, 'last_error': self.last_error}
         status = diagnostic_status(self.name, self.level, self.message, values)
         try:
             self.pub.publish(diagnostic_array(self.node.get_clock().now().to_msg(), [status]))
@@ -318,8 +332,13 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     node = None
     executor = None
     clean = False
+    refused: Optional[str] = None
     try:
-        node = node_class()
+        try:
+            node = node_class()
+        except StartupRefused as e:
+            refused = str(e)
+            return
         # the start-up's objects (rclpy, numpy, numba's compiler: ~130 000) leave the
         # collector's care: a full collection walked them in ~100 ms, a joint_states gap
         gc.collect()
@@ -353,5 +372,10 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
         # the algorithm modules' idle worker threads would keep the process alive
         shutdown_all()
         _shutdown(rclpy)
+        if refused is not None:
+            name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else 'node'
+            print(f'{name}: refused to start: {refused}', file=sys.stderr, flush=True)
+            sys.stdout.flush()
+            os._exit(EXIT_REFUSED)
     if clean and executor is not None:
         _join_or_exit(3.0)

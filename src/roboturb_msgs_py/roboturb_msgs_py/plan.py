@@ -15,7 +15,7 @@ from std_msgs.msg import Header
 from .errors import ContractError
 from .layout import PLAN_DTYPE, validate_plan
 from .layout import PLAN_FIELDS as LAYOUT_FIELDS
-from .pointcloud import create_cloud, read_points, require_fields
+from .pointcloud import create_cloud, read_points, require_fields, require_frame
 
 _POINTFIELD_TYPES = {'<f4': PointField.FLOAT32, '<u2': PointField.UINT16,
                      'u1': PointField.UINT8, '<f8': PointField.FLOAT64}
@@ -34,7 +34,10 @@ def plan_to_cloud(plan: np.ndarray, header: Header) -> PointCloud2:
 
 
 def cloud_to_plan(cloud: PointCloud2) -> np.ndarray:
-    """Decode a plan cloud into an array of dtype PLAN_DTYPE, shape (n,) (raises ContractError)."""
+    """Decode a plan cloud into an array of dtype PLAN_DTYPE, shape (n,) (raises ContractError);
+    the plan must be in ``roboturb_base`` (a plan in another frame is refused with its name).
+    """
+    require_frame(cloud, 'plan')
     require_fields(cloud, [(name, (dt,)) for name, _, dt in PLAN_FIELDS])
     if cloud.height != 1:
         raise ContractError(f'a plan cloud has height 1, got height {cloud.height}')

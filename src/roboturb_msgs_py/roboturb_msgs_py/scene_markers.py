@@ -30,10 +30,12 @@ def _quaternion_z_to(n: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def scene_markers(scene, header: Header) -> MarkerArray:
-    """One CUBE slab and one TEXT_VIEW_FACING label per plane of the scene."""
+    """One CUBE slab and one TEXT_VIEW_FACING label per plane of the scene (None: no
+    obstacles, only the DELETEALL that clears what was shown).
+    """
     out = MarkerArray()
     out.markers.append(Marker(header=header, action=Marker.DELETEALL))
-    for k, plane in enumerate(scene.planes):
+    for k, plane in enumerate(scene.planes if scene is not None else ()):
         n = np.asarray(plane.normal, float)
         centre = np.asarray(plane.point, float) - 0.5 * WALL_THICKNESS * n
         qx, qy, qz, qw = _quaternion_z_to(n)

@@ -151,6 +151,9 @@ def trajectory_from_serialized(raw: bytes, expected_names: Optional[Sequence[str
     stamp = (r.i32(), r.u32())
     r.string()                                   # frame_id
     names = [r.string() for _ in range(r.u32())]
+    if not names:
+        want = f': expected {", ".join(expected_names)}' if expected_names else ''
+        raise ContractError(f'joint_names is empty{want}')
     n = r.u32()
     if n > MAX_TRAJECTORY_POINTS:
         raise ContractError(f'trajectory of {n} points is above the limit of '

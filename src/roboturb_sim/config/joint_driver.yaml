@@ -58,6 +58,12 @@ joint_driver:
     sensor_bias: [0.0, 0.0, 0.0]
     # wrist sensor noise on the normal force, N (one sigma) [0 .. 10]
     sensor_noise: 0.05
+    # check every commanded motion against the scene's walls and stop the arm near one (false: no guard, for studies; said on /diagnostics)
+    guard: true
+    # protective stop where a monitored point comes closer than this to a wall while the arm moves, m (0: half the scene's distmin) [0 .. 1]
+    guard_margin: 0.0
+    # a commanded motion is refused where a monitored point comes closer than distmin less this to a wall, m (the IK holds a point at distmin at its samples; between them the interpolated motion cut up to 0.12 mm into it) [0 .. 0.01]
+    guard_tolerance: 0.0005
     # joint_states rate, Hz (wall clock) [1 .. 1000]
     publish_rate: 100.0
     # simulated seconds per wall second [0.01 .. 100]
@@ -66,3 +72,5 @@ joint_driver:
     command_process: true
     # joint positions at start-up (m, rad) [-10 .. 10]
     initial_positions: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
+    # scene the guard keeps the arm clear of ("" = the installed default scene, "none" = no obstacles)
+    scene_file: ""

@@ -34,7 +34,7 @@ surface_measurement:
     grid_file: ""
     # frame of the published grid (the contract requires roboturb_base)
     frame_id: roboturb_base
-    # scene shown on roboturb/scene/markers ("" = the installed default scene)
+    # scene shown on roboturb/scene/markers, the same the IK avoids and the driver guards ("" = the installed default scene, "none" = no obstacles)
     scene_file: ""
     # organize unorganized clouds (PointCloud2, height 1, in roboturb_base) from this topic into the grid ("" = none)
     raw_cloud_topic: ""

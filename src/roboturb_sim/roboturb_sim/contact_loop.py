@@ -41,6 +41,7 @@ from .loop_status import (
     RUNNING,
     command_status,
     commit_state,
+    guard_status,
 )
 from .reference import reference_at
 from .surfaces import field_depth
@@ -80,7 +81,7 @@ def _accel(P, q, qd, u, tool, geo, H, env, J6):
 
 
 @njit(cache=True)
-def _sense(P, q, qd, tool, geo, H, env, Jp, noise, bias):
+def sense_contact(P, q, qd, tool, geo, H, env, Jp, noise, bias):
     """The true contact now: (the wrist sensor's force on the tool (3,) with its noise and bias
     (3,), last-link frame), penetration, the true force against the torch axis, the sensor's
     reading of it).
@@ -134,7 +135,7 @@ def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
 @njit(cache=True)
 def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd,
                       lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, imp,
-                      out_u, out_err, out_F, out_state):
+                      out_u, out_err, out_F, out_state, guard):
     """Advance ``steps`` control steps in contact (state q, qd changed in place).
 
     tool = [tip (3), torch axis (3)] in the last link; (geo, H) the surface, env = [k, d, mu,
@@ -142,9 +143,12 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
     = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise, sensor bias in the last link
     (3)]; out_state = [integral,
     contact_seen (0/1), lost_since, depth, measured normal force] carried between calls; out_F:
-    the last force on the tool (3,). Returns (status, steps done, time).
+    the last force on the tool (3,); guard: the protective stop's walls
+    (:func:`loop_status.guard_status`). Returns (status, steps done, time).
     """
     n = q.shape[0]
+    Rg = np.empty((n, 3, 3))
+    pg = np.empty((n, 3))
     qr, vr, ar, qm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     Jp = np.empty((6, n))          # the plant's tip Jacobian (the true contact)
     J6 = np.empty((6, n))          # the controller's, at the measured joints
@@ -157,7 +161,7 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
         for j in range(n):
             qm[j] = quantize(q[j], counts[j])
             v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-        F_meas, depth, fn_true, f_meas = _sense(plant, q, qd, tool, geo, H, env, Jp,
+        F_meas, depth, fn_true, f_meas = sense_contact(plant, q, qd, tool, geo, H, env, Jp,
                                                 force[6], force[7:10])
         status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
         if status != RUNNING:
@@ -175,8 +179,11 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
             return status, s, t
         qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, geo, H, env, dt, Jp)
         out_F[:] = F1
-        t += dt
         status = commit_state(q, qd, qn, vn, lower, upper, vmax)
+        if status != RUNNING:
+            return status, s, t
+        t += dt
+        status = guard_status(plant, q, guard, Rg, pg)
         if status != RUNNING:
             return status, s + 1, t
         if done:

@@ -13,7 +13,7 @@ the arm (it holds its position) with a fault.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Optional, Sequence
 
@@ -22,11 +22,25 @@ from numba import njit
 
 from roboturb_description import encoders
 from roboturb_description.kernels import quantize
+from roboturb_msgs_py.interpolation import segment_coefficients, trajectory_segments
 from roboturb_msgs_py.params import param
 
 from .articulated import aba
-from .contact_loop import HYBRID, IMPEDANCE, POSITION, run_contact_steps
-from .loop_status import DONE, FAULT_TEXT, RUNNING, command_status, commit_state
+from .contact_loop import HYBRID, IMPEDANCE, POSITION, sense_contact, run_contact_steps
+from .guard import GuardGeometry, guard_geometry, min_clearance
+from .guard import check_motion as check_segments
+from .link_poses import link_poses
+from .loop_status import (
+    DONE,
+    F_DEPTH,
+    F_FORCE,
+    F_GUARD,
+    FAULT_TEXT,
+    RUNNING,
+    command_status,
+    commit_state,
+    guard_status,
+)
 from .reference import reference_at
 from .surfaces import HeightField, blade_field, plane_field
 from .dynamics import (
@@ -53,37 +67,19 @@ class TrajectoryRejected(ValueError):
 
 @dataclass
 class Limits:
+    """Joint limits (n,): positions, velocities, efforts, accelerations (m or rad, per s,
+    per s^2; N or N m).
+    """
+
     lower: np.ndarray
     upper: np.ndarray
     velocity: np.ndarray
     effort: np.ndarray
+    acceleration: Optional[np.ndarray] = None
 
-
-def segment_coefficients(t0, q0, v0, a0, t1, q1, v1, a1, order: int) -> np.ndarray:
-    """Polynomial coefficients (..., 6, n), ascending powers of (t - t0), of segments: quintic
-    (order 5) matching q, v, a at both ends, cubic (3) matching q, v, linear (1).
-
-    q0 ... a1 are (n,) for one segment, giving (6, n), or (S, n) for S segments (t0, t1 then
-    (S, 1)), giving (S, 6, n).
-    """
-    T = np.asarray(t1, float) - np.asarray(t0, float)
-    q0, v0, a0, q1, v1, a1 = (np.asarray(x, float) for x in (q0, v0, a0, q1, v1, a1))
-    shape = np.broadcast_shapes(q0.shape, np.shape(T))
-    c = np.zeros(shape[:-1] + (6,) + shape[-1:])
-    if order == 1:
-        c[..., 0, :], c[..., 1, :] = q0, (q1 - q0) / T
-    elif order == 3:
-        c[..., 0, :], c[..., 1, :] = q0, v0
-        c[..., 2, :] = (3 * (q1 - q0) - (2 * v0 + v1) * T) / T ** 2
-        c[..., 3, :] = (2 * (q0 - q1) + (v0 + v1) * T) / T ** 3
-    else:
-        c[..., 0, :], c[..., 1, :], c[..., 2, :] = q0, v0, a0 / 2
-        h = q1 - q0
-        c[..., 3, :] = (20 * h - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
-        c[..., 4, :] = (-30 * h + (14 * v1 + 16 * v0) * T
-                        + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
-        c[..., 5, :] = (12 * h - 6 * (v1 + v0) * T - (a0 - a1) * T ** 2) / (2 * T ** 5)
-    return c
+    def __post_init__(self) -> None:
+        if self.acceleration is None:
+            self.acceleration = np.full(len(self.lower), np.inf)
 
 
 @dataclass
@@ -114,6 +110,7 @@ class Prepared:
     v: np.ndarray
     a: np.ndarray
     order: int
+    start: float = 0.0          # absolute time of time_from_start = 0
 
 
 def prepare_plan(t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
@@ -127,9 +124,16 @@ def prepare_plan(t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
     n = q.shape[1]
     coeffs = np.empty((len(t), 6, n))
     if len(t) > 1:
-        coeffs[1:] = segment_coefficients(t[:-1, None], q[:-1], V[:-1], A[:-1], t[1:, None],
-                                          q[1:], V[1:], A[1:], order)
+        coeffs[1:] = trajectory_segments(t, q, qd, qdd)
     return Prepared(np.concatenate([[np.nan], t]), coeffs, q, V, A, order)
+
+
+def hold_plan(q: np.ndarray, t: float, duration: float) -> Plan:
+    """A plan that stays at q from t for ``duration`` s."""
+    q = np.asarray(q, float)
+    c = np.zeros((1, 6, len(q)))
+    c[0, 0] = q
+    return Plan(np.array([t, t + duration]), c, q.copy())
 
 
 def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
@@ -199,15 +203,18 @@ def _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, P, ctrl, mode, kp, kd
 
 @njit(cache=True)
 def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd, M0,
-              lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous):
+              lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous, guard):
     """Advance ``steps`` control steps from simulated time t (state q, qd changed in place).
 
     The digital controller (continuous = False) holds its torque over each step (zero-order
     hold) while RK4 integrates the plant; continuous = True evaluates the control law in every
     RK4 stage (an ideal continuous-time controller, for validation against the analytic error
-    dynamics). Returns (status, steps done, time); out_u: last torques; out_err: max |e|.
+    dynamics). guard: the protective stop's walls (:func:`loop_status.guard_status`), checked
+    after every step. Returns (status, steps done, time); out_u: last torques; out_err: max |e|.
     """
     n = q.shape[0]
+    Rg = np.empty((n, 3, 3))
+    pg = np.empty((n, 3))
     qr = np.empty(n)
     vr = np.empty(n)
     ar = np.empty(n)
@@ -225,8 +232,11 @@ def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, 
                                      kp, kd, M0, counts, qr, vr, ar, qm)
         else:
             qn, vn = rk4_step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u, dt)
-        t += dt
         status = commit_state(q, qd, qn, vn, lower, upper, vmax)
+        if status != RUNNING:
+            return status, s, t
+        t += dt
+        status = guard_status(P, q, guard, Rg, pg)
         if status != RUNNING:
             return status, s + 1, t
         if done:
@@ -325,6 +335,16 @@ class DriverSettings:
                                3)
     sensor_noise: float = param(0.05, 'wrist sensor noise on the normal force, N (one sigma)',
                                 0.0, 10.0)
+    guard: bool = param(True, "check every commanded motion against the scene's walls and "
+                        'stop the arm near one (false: no guard, for studies; said on '
+                        '/diagnostics)')
+    guard_margin: float = param(0.0, 'protective stop where a monitored point comes closer '
+                                'than this to a wall while the arm moves, m (0: half the '
+                                "scene's distmin)", 0.0, 1.0)
+    guard_tolerance: float = param(5e-4, 'a commanded motion is refused where a monitored point '
+                                   'comes closer than distmin less this to a wall, m (the IK '
+                                   'holds a point at distmin at its samples; between them the '
+                                   'interpolated motion cut up to 0.12 mm into it)', 0.0, 0.01)
     continuous: bool = False               # control law in every RK4 stage (validation only)
 
     def height_field(self) -> HeightField:
@@ -368,15 +388,34 @@ def surface_arrays(s: DriverSettings) -> tuple[np.ndarray, np.ndarray]:
                          tuple(map(float, s.surface_point)), tuple(map(float, s.surface_normal)))
 
 
+# the settings of the control law: they change only while the brakes hold the arm, and the
+# brakes release only for a law that has held the arm at rest (JointDriver.hold_test)
+CONTROLLER_FIELDS = ('controller', 'kp', 'kd', 'controller_mass_error', 'control_rate',
+                     'encoders', 'continuous')
+SURFACE_FIELDS = ('surface', 'surface_shape', 'surface_point', 'surface_normal',
+                  'surface_offset')
+HOLD_TEST_S = 0.2            # simulated s the control law holds the arm before a release
+HOLD_TEST_DRIFT = 1e-4       # m or rad it may move meanwhile
+
+
 class JointDriver:
-    """The driver's state machine around the compiled control loop (simulated time)."""
+    """The driver's state machine around the compiled control loop (simulated time).
+
+    The arm moves only while a commanded trajectory executes; idle, holding or in fault its
+    brakes hold it where it stopped (ideal brakes: the posture is kept exactly, whatever the
+    control settings). Every commanded motion is checked before it is accepted (limits of
+    position, velocity and acceleration along the interpolated motion; the guard's clearance:
+    :mod:`roboturb_sim.guard`), and the guard stops the arm near a wall while it moves.
+    """
 
     def __init__(self, plant: ArmModel, limits: Limits, counts: Optional[np.ndarray] = None,
                  settings: Optional[DriverSettings] = None,
                  q0: Optional[Sequence[float]] = None,
-                 tool: Optional[np.ndarray] = None) -> None:
+                 tool: Optional[np.ndarray] = None,
+                 geometry: Optional[GuardGeometry] = None) -> None:
         """``tool``: T_last_tool (4, 4), the torch tip frame in the last link's (z: the torch
-        axis, into the surface); contact needs it.
+        axis, into the surface); contact needs it. ``geometry``: the guard's walls and points
+        (None: nothing to guard).
         """
         self.plant = plant
         T = np.eye(4) if tool is None else np.asarray(tool, float)
@@ -387,6 +426,10 @@ class JointDriver:
         self.settings = settings or DriverSettings()
         self.limits = limits
         n = plant.n
+        self.arm = plant.arrays()[:4]
+        self.geometry = geometry or guard_geometry(None, (), self.tool[:3])
+        self.guard_state = np.array([0.0, np.inf, -1.0])
+        self.stop_below = 0.0
         self.counts = np.zeros(n) if counts is None else np.asarray(counts, float)
         self.q = np.zeros(n) if q0 is None else np.asarray(q0, float).copy()
         self.qd = np.zeros(n)
@@ -402,20 +445,101 @@ class JointDriver:
         self.contact_F = np.zeros(3)            # force of the surface on the tool, base frame
         self.sq_err = 0.0
         self.err_samples = 0
+        self._verified: Optional[tuple] = None   # the control law last seen holding the arm
         self.configure(self.settings)
         self._hold_here()
         self.state = IDLE
 
     def configure(self, settings: DriverSettings) -> None:
-        reason = check_driver_settings(settings)
+        reason = self.settings_refusal(settings)
         if reason:
             raise ValueError(reason)
+        guard_changed = any(getattr(settings, f) != getattr(self.settings, f)
+                            for f in ('guard', 'guard_margin', 'guard_tolerance'))
         self.settings = settings
+        if guard_changed:
+            self._arm_guard()
         ctrl = self.plant.scaled(np.full(self.plant.n, 1.0 + settings.controller_mass_error))
         self._plant = self.plant.arrays()
         self._ctrl = ctrl.arrays()
         self._M0 = np.diag(mass_matrix(ctrl, self.q)).copy()
         self._field = surface_arrays(settings) if settings.surface else None
+
+    def settings_refusal(self, new: DriverSettings) -> Optional[str]:
+        """Why ``new`` settings cannot be taken now, or None: a combination the driver cannot
+        honour, the control law or the contact changed while the arm moves, or a surface that
+        would press the tool beyond max_depth or max_force at the current posture.
+        """
+        reason = check_driver_settings(new)
+        if reason or self.plan is None:
+            return reason
+        old = self.settings
+        if self.state == EXECUTING:
+            changed = [f for f in (*CONTROLLER_FIELDS, 'control_mode', 'surface')
+                       if getattr(new, f) != getattr(old, f)]
+            if changed:
+                return (f'{", ".join(changed)} change only while the arm is held (idle, holding '
+                        'or fault), not while a trajectory executes')
+        if new.surface and any(getattr(new, f) != getattr(old, f) for f in SURFACE_FIELDS):
+            depth = self.tip_depth(surface_arrays(new))
+            force = depth * new.surface_stiffness
+            if depth > new.max_depth or force > new.max_force:
+                return (f'the surface would hold the tool tip {depth * 1e3:.2f} mm inside it '
+                        f'({force:.1f} N) at the current posture, beyond max_depth '
+                        f'{new.max_depth * 1e3:g} mm or max_force {new.max_force:g} N; move '
+                        'the arm clear of it first')
+        return None
+
+    def set_geometry(self, geometry: GuardGeometry) -> None:
+        """The guard's walls and points (the node's scene_file); a moving arm is guarded
+        against the new walls from the next control step.
+        """
+        self.geometry = geometry
+        self._arm_guard()
+
+    @property
+    def guarding(self) -> bool:
+        return bool(self.settings.guard) and not self.geometry.empty
+
+    @property
+    def guard_margin(self) -> float:
+        """Distance (m) below which a moving arm stops: guard_margin, or half of distmin."""
+        return float(self.settings.guard_margin or 0.5 * self.geometry.distmin)
+
+    def _guard(self) -> tuple:
+        """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
+        self.guard_state[0] = self.stop_below
+        if not self.guarding:
+            return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
+                    self.guard_state)
+        return (*self.geometry.arrays(), self.guard_state)
+
+    def _arm_guard(self) -> float:
+        """Set the protective stop for a motion starting now: guard_margin, or, for an arm
+        already inside it, guard_tolerance nearer than it is (it may move away, not in).
+        Returns the clearance now.
+        """
+        now = self.clearance()[0]
+        self.stop_below = min(self.guard_margin, now - self.settings.guard_tolerance)
+        return now
+
+    def clearance(self, q: Optional[np.ndarray] = None) -> tuple[float, str, str]:
+        """(smallest distance m, point, wall) of the monitored points at q (default: now)."""
+        if self.geometry.empty:
+            return np.inf, '', ''
+        R, p = np.empty((self.plant.n, 3, 3)), np.empty((self.plant.n, 3))
+        link_poses(*self.arm, np.asarray(self.q if q is None else q, float), R, p)
+        d, k = min_clearance(R, p, self.geometry.arrays())
+        return (float(d), *self.geometry.pair(int(k)))
+
+    def tip_depth(self, field: tuple[np.ndarray, np.ndarray]) -> float:
+        """Penetration (m, > 0 inside) of the tool tip into a surface (geo, H) at the current
+        posture.
+        """
+        _, depth, _, _ = sense_contact(self._plant, self.q, np.zeros(self.plant.n), self.tool,
+                                field[0], field[1], self.settings.contact_arrays()[0],
+                                np.empty((6, self.plant.n)), 0.0, np.zeros(3))
+        return float(depth)
 
     @property
     def names(self) -> list[str]:
@@ -455,16 +579,36 @@ class JointDriver:
                 raise TrajectoryRejected(f'{name} velocity {np.abs(qd[:, k]).max():.4f} above '
                                          f'its limit {L.velocity[k]}')
 
-    def accept(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None) -> None:
-        """Replace the current motion (joint_trajectory_controller semantics); ``start`` is the
-        absolute simulated time of time_from_start = 0 (None: now).
+    def check_motion(self, times: np.ndarray, coeffs: np.ndarray, origin: float,
+                     closest: float = np.inf) -> None:
+        """Raise TrajectoryRejected where the motion (segments) breaks a limit or, with the
+        guard on, comes closer than distmin - guard_tolerance to a wall (or, for a motion
+        that starts nearer, closer than ``closest``); times in the message from ``origin``.
         """
-        self.commit(self.prepare(names, t, q, qd, qdd, start))
+        if len(coeffs) == 0:
+            return
+        threshold = None
+        if self.guarding:
+            threshold = min(self.geometry.distmin - self.settings.guard_tolerance, closest)
+        L = self.limits
+        found, _ = check_segments(times, coeffs, self.arm, self.geometry,
+                                (L.lower, L.upper, L.velocity, L.acceleration), threshold,
+                                joint_names=self.names, origin=origin)
+        if found is not None:
+            raise TrajectoryRejected(found.reason)
+
+    def accept(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None) -> str:
+        """Replace the current motion (joint_trajectory_controller semantics); ``start`` is the
+        absolute simulated time of time_from_start = 0 (None: now). Returns what the
+        acceptance changed besides the motion ('' or e.g. the fault it lifted).
+        """
+        return self.commit(self.prepare(names, t, q, qd, qdd, start))
 
     def prepare(self, names, t, q, qd=None, qdd=None, start: Optional[float] = None
                 ) -> Prepared:
-        """Validate and compute a trajectory's segments (raises TrajectoryRejected); this
-        reads the state only for the checks, so it may run beside :meth:`advance`.
+        """Validate and compute a trajectory's segments, and check the motion between its
+        points (raises TrajectoryRejected); this reads the state only for the checks, so it may
+        run beside :meth:`advance`.
         """
         start = self.t if start is None else start
         t = np.asarray(t, float)
@@ -472,16 +616,65 @@ class JointDriver:
         qd = None if qd is None else np.asarray(qd, float)
         qdd = None if qdd is None else np.asarray(qdd, float)
         self.validate(names, t, q, qd, start)
-        return prepare_plan(start + t, q, qd, qdd)
+        prepared = prepare_plan(start + t, q, qd, qdd)
+        prepared.start = start
+        # an arm inside distmin (it starts there, or a protective stop left it there) may
+        # move away or along, never nearer than it is
+        self.check_motion(prepared.times[1:], prepared.coeffs[1:], start,
+                          self.clearance()[0] - 1e-6)
+        return prepared
 
-    def commit(self, prepared: Prepared) -> None:
-        """Make a prepared trajectory the current motion, from the reference state now."""
+    def commit(self, prepared: Prepared) -> str:
+        """Make a prepared trajectory the current motion, from the reference state now: the
+        segment from there to the first point ahead is checked here; a held arm's control law
+        must first hold it at rest (:meth:`hold_test`). Raises TrajectoryRejected; returns a
+        note on what the acceptance lifted ('' if nothing).
+        """
+        if self.state != EXECUTING:
+            reason = self.hold_test()
+            if reason:
+                raise TrajectoryRejected(reason)
         ref_q, ref_v, ref_a = self.reference()
-        self.plan = commit_plan(prepared, self.t, ref_q, ref_v, ref_a)
+        plan = commit_plan(prepared, self.t, ref_q, ref_v, ref_a)
+        now, _, _ = self.clearance(ref_q)
+        self.check_motion(plan.times[:2], plan.coeffs[:1], prepared.start, now - 1e-6)
+        note = f'a new trajectory lifted the fault ({self.last_error})' \
+            if self.state == FAULT else ''
+        self.plan = plan
+        self.held = None
         self.state = EXECUTING
         self.last_error = ''
+        self._arm_guard()
         self.max_err[:] = 0.0
         self.sq_err, self.err_samples = 0.0, 0
+        return note
+
+    def hold_test(self) -> Optional[str]:
+        """Why the brakes may not release, or None: the control law (as set) must hold the arm
+        at rest at the current posture for HOLD_TEST_S, moving it less than HOLD_TEST_DRIFT,
+        before it may move it (run on a copy, once per control-law setting).
+        """
+        s = self.settings
+        key = tuple(getattr(s, f) for f in CONTROLLER_FIELDS)
+        if key == self._verified:
+            return None
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R_last_tool, self.tool[:3]
+        probe = JointDriver(self.plant, self.limits, self.counts,
+                            replace(s, surface=False, control_mode='position', guard=False,
+                                    path_tolerance=HOLD_TEST_DRIFT), self.q, tool=T)
+        probe._hold_here(2.0 * HOLD_TEST_S)
+        probe.state = EXECUTING
+        probe.advance(HOLD_TEST_S)
+        drift = float(np.abs(probe.q - self.q).max())
+        if probe.state == FAULT or drift > HOLD_TEST_DRIFT:
+            what = probe.last_error.split(' at t =')[0] if probe.state == FAULT else \
+                f'it moves {drift:.2e} (m or rad)'
+            law = ', '.join(f'{f}={getattr(s, f)}' for f in CONTROLLER_FIELDS[:4])
+            return (f'the control law ({law}) does not hold the arm at rest ({what} within '
+                    f'{HOLD_TEST_S:g} s); the brakes stay on')
+        self._verified = key
+        return None
 
     def reference(self):
         qr, vr, ar = (np.zeros(self.plant.n) for _ in range(3))
@@ -490,11 +683,9 @@ class JointDriver:
         reference_at(self.plan.times, self.plan.coeffs, self.plan.final, self.t, qr, vr, ar)
         return qr, vr, ar
 
-    def _hold_here(self) -> None:
-        n = self.plant.n
-        q = self.measured()
-        self.plan = Plan(np.array([self.t, self.t + 1e-6]), np.zeros((1, 6, n)), q.copy())
-        self.plan.coeffs[0, 0] = q
+    def _hold_here(self, duration: float = 1e-6) -> None:
+        """A plan that stays at the measured posture (for ``duration`` s, then at its end)."""
+        self.plan = hold_plan(self.measured(), self.t, duration)
 
     def stop(self) -> str:
         if self.state == EXECUTING:
@@ -507,12 +698,18 @@ class JointDriver:
 
     def start(self) -> str:
         if self.state == FAULT:
-            raise TrajectoryRejected(f'in fault ({self.last_error}); send a new trajectory')
+            lifted = self.last_error
+            self.state, self.last_error, self.held = IDLE, '', None
+            self._hold_here()
+            return f'fault lifted ({lifted}); idle, the brakes hold the arm'
         if self.state == HOLDING and self.held is None:
             self.state = IDLE          # stopped while idle: nothing to resume, keep holding
             return 'nothing to resume; idle, holding position'
         if self.state != HOLDING:
             raise TrajectoryRejected(f'nothing to resume (state {self.state})')
+        reason = self.hold_test()
+        if reason:
+            raise TrajectoryRejected(reason)
         # resume: the held plan shifted by the time spent holding, from the current state
         shift = self.t - self.hold_since
         held = self.held
@@ -521,54 +718,86 @@ class JointDriver:
         plan = Plan(times, held.coeffs.copy(), held.final)
         self.plan = plan
         self.state = EXECUTING
+        self._arm_guard()
         return f'resumed, {plan.end - self.t:.3f} s left'
 
     # --- simulation --------------------------------------------------------------------------
     def advance(self, duration: float) -> None:
-        """Run the control loop for ``duration`` simulated seconds."""
+        """Run the control loop for ``duration`` simulated seconds (the brakes hold the arm
+        unless a trajectory executes).
+        """
         s = self.settings
         dt = 1.0 / s.control_rate
         steps = int(round(duration / dt))
         if steps <= 0:
             return
+        if self.state != EXECUTING:
+            self._braked(steps * dt)
+            return
         L = self.limits
         n = self.plant.n
         kp, kd = np.full(n, s.kp), np.full(n, s.kd)
-        tol = np.full(n, s.path_tolerance) if self.state == EXECUTING else np.full(n, np.inf)
+        tol = np.full(n, s.path_tolerance)
         counts = self.counts if s.encoders else np.zeros(n)
         err = self.max_err.copy()
+        guard = self._guard()
         if s.surface:
-            # force control only under a commanded trajectory: idle or holding, the arm holds
-            # its posture (contract v2: it moves only when told to)
-            mode = CONTROL_MODES[s.control_mode] if self.state == EXECUTING else POSITION
             env, force = s.contact_arrays()
             geo, H = self._field
             status, done, self.t = run_contact_steps(
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-                self.plan.final, self._plant, self._ctrl, mode, kp, kd,
+                self.plan.final, self._plant, self._ctrl, CONTROL_MODES[s.control_mode], kp, kd,
                 L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, geo, H, env,
                 np.concatenate([force, self.R_last_tool @ np.asarray(s.sensor_bias, float)]),
                 s.impedance_arrays(),
-                self.u, err, self.contact_F, self.contact_state)
+                self.u, err, self.contact_F, self.contact_state, guard)
         else:
             status, done, self.t = run_steps(
                 steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
                 self.plan.final, self._plant, self._ctrl, CONTROLLERS[s.controller], kp, kd,
                 self._M0, L.lower, L.upper, L.velocity, L.effort,
-                tol, counts, self.u, err, s.continuous)
-        if self.state == EXECUTING:
-            self.max_err = err
-            qr, _, _ = self.reference()
-            e = qr - self.measured()
-            self.sq_err += float(e @ e)
-            self.err_samples += 1
+                tol, counts, self.u, err, s.continuous, guard)
+        self.max_err = err
+        qr, _, _ = self.reference()
+        e = qr - self.measured()
+        self.sq_err += float(e @ e)
+        self.err_samples += 1
         if status in FAULT_TEXT:
-            self.last_error = (f'{FAULT_TEXT[status]} at t = {self.t:.3f} s; holding '
-                               f'(q = {np.round(self.q, 4).tolist()})')
-            self.state = FAULT
-            self._hold_here()
-        elif status == DONE and self.state == EXECUTING:
+            self._fault(status)
+            self._braked(steps * dt - (done * dt))
+        elif status == DONE:
             self.state = IDLE
+
+    def _fault(self, status: int) -> None:
+        what = FAULT_TEXT[status]
+        if status == F_GUARD:
+            point, wall = self.geometry.pair(int(self.guard_state[2]))
+            what = (f'protective stop: {point} {self.guard_state[1] * 1e3:.1f} mm from {wall}, '
+                    f'inside the guard\'s {self.guard_state[0] * 1e3:.1f} mm')
+        self.last_error = (f'{what} at t = {self.t:.3f} s; the brakes hold the arm '
+                           f'(q = {np.round(self.q, 4).tolist()})')
+        self.state = FAULT
+        self._hold_here()
+
+    def _braked(self, duration: float) -> None:
+        """The brakes hold the arm for ``duration`` s: the posture is kept, the drives give no
+        torque; a surface the tool rests on still pushes on it (and can fault on max_force).
+        """
+        self.t += duration
+        self.qd[:] = 0.0
+        self.u[:] = 0.0
+        s = self.settings
+        if not s.surface:
+            self.contact_F[:] = 0.0
+            return
+        geo, H = self._field
+        env, force = s.contact_arrays()
+        F, depth, fn, _ = sense_contact(self._plant, self.q, self.qd, self.tool, geo, H, env,
+                                 np.empty((6, self.plant.n)), 0.0, np.zeros(3))
+        self.contact_F[:] = F
+        self.contact_state[3], self.contact_state[4] = depth, fn
+        if self.state != FAULT and (fn > s.max_force or depth > s.max_depth):
+            self._fault(F_FORCE if fn > s.max_force else F_DEPTH)
 
     @property
     def rms_error(self) -> float:
@@ -585,9 +814,7 @@ def step_response(plant: ArmModel, q_ref: Sequence[float], settings: DriverSetti
     n = plant.n
     wide = Limits(np.full(n, -1e3), np.full(n, 1e3), np.full(n, 1e3), np.full(n, 1e6))
     d = JointDriver(plant, wide, settings=settings, q0=q0)
-    qr = np.asarray(q_ref, float)
-    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, n)), qr)
-    d.plan.coeffs[0, 0] = qr
+    d.plan = hold_plan(q_ref, 0.0, duration + 1.0)
     d.state = EXECUTING
     steps = int(round(duration / sample))
     t, q, qd, u = (np.empty(steps + 1), np.empty((steps + 1, n)), np.empty((steps + 1, n)),

@@ -32,9 +32,10 @@ from roboturb_description.model import (
     limit_arrays,
     roboturb_model,
 )
+from roboturb_description.scene import Scene, SceneError, describe_scene, scene_parameter
 from roboturb_description.urdf import urdf_from_model
 from roboturb_msgs_py import JOINT_NAMES, ContractError
-from roboturb_msgs_py.diagnostics import ERROR, OK
+from roboturb_msgs_py.diagnostics import ERROR, OK, WARN
 from roboturb_msgs_py.joint_state import make_joint_state
 from roboturb_msgs_py.names import (
     DRIVER_COMMAND_PRIVATE,
@@ -45,7 +46,13 @@ from roboturb_msgs_py.names import (
     TOPIC_ROBOT_DESCRIPTION,
     TOPIC_WRENCH,
 )
-from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
+from roboturb_msgs_py.node_tools import (
+    DiagnosticsReporter,
+    NodeParameters,
+    StartupRefused,
+    guarded,
+    run_node,
+)
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 from roboturb_msgs_py.trajectory import trajectory_from_serialized
@@ -64,7 +71,23 @@ from .driver import (
     surface_arrays,
 )
 from .dynamics import roboturb_model as roboturb_dynamics
+from .guard import GuardGeometry, guard_geometry
 from .operational import link_frames
+
+
+def _check_scene(path: str) -> Optional[str]:
+    try:
+        _guard_geometry(path)
+    except (SceneError, ValueError) as e:
+        return str(e)
+    return None
+
+
+def _guard_geometry(path: str) -> tuple[Optional[Scene], GuardGeometry]:
+    """The scene a scene_file value names and the guard's arrays for it."""
+    kin = roboturb_model()
+    scene = scene_parameter(path)
+    return scene, guard_geometry(scene, [j.child for j in kin.joints], kin.T_tool[:3, 3])
 
 
 @dataclass
@@ -78,6 +101,8 @@ class JointDriverSettings(DriverSettings):
                                   'at start-up)')
     initial_positions: tuple = param(tuple(initial_configuration(roboturb_model())),
                                      'joint positions at start-up (m, rad)', -10.0, 10.0, 7)
+    scene_file: str = param('', 'scene the guard keeps the arm clear of ("" = the installed '
+                            'default scene, "none" = no obstacles)', check=_check_scene)
 
     def driver(self) -> DriverSettings:
         return DriverSettings(**{k: getattr(self, k) for k in DriverSettings.__dataclass_fields__})
@@ -91,10 +116,14 @@ class JointDriverNode(Node):
                                      on_change=self.on_params_changed)
         kin = roboturb_model()
         lim = limit_arrays(kin)
-        limits = Limits(lim['lower'], lim['upper'], lim['velocity'], lim['effort'])
+        limits = Limits(lim['lower'], lim['upper'], lim['velocity'], lim['effort'],
+                        lim['acceleration'])
         s = self.params.settings()
+        self.scene, geometry = _guard_geometry(s.scene_file)
         self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin), s.driver(),
-                                  s.initial_positions, tool=kin.T_tool)
+                                  s.initial_positions, tool=kin.T_tool, geometry=geometry)
+        self._check_start_posture(s)
+        self.get_logger().info(self.guard_text())
         self.R_last_tool = kin.T_tool[:3, :3]
         self.sensor = WristSensor(noise=s.sensor_noise * WristSensor.gain, seed=None)
         self._set_bias(s)
@@ -128,6 +157,36 @@ class JointDriverNode(Node):
         self._load_contact_loop(limits)
         self.report()
 
+    def _check_start_posture(self, s: JointDriverSettings) -> None:
+        """Refuse to start with the tool inside the contact surface; say where the arm starts
+        nearer than distmin to a wall.
+        """
+        d = self.driver
+        if s.surface:
+            depth = d.tip_depth(surface_arrays(s))
+            if depth > 0.0:
+                raise StartupRefused(
+                    f'initial_positions put the tool tip {depth * 1e3:.2f} mm inside the '
+                    f'contact surface ({s.surface_shape}); start clear of it (initial_positions, '
+                    'surface_offset) and let a trajectory bring the tool to it')
+        if d.guarding:
+            clear, point, wall = d.clearance()
+            if clear < d.geometry.distmin:
+                self.get_logger().warning(
+                    f'the arm starts with {point} {clear * 1e3:.1f} mm from {wall}, inside '
+                    f'distmin: the guard accepts motion that leaves it or keeps its distance')
+
+    def guard_text(self) -> str:
+        """What the guard watches, for the log and /diagnostics."""
+        d = self.driver
+        if not d.settings.guard:
+            return 'guard off (guard:=false): commanded motion is not checked against walls'
+        if d.geometry.empty:
+            return f'guard: nothing to watch, {describe_scene(self.scene)}'
+        return (f'guard on: {describe_scene(self.scene)}; refuses motion closer than '
+                f'{(d.geometry.distmin - d.settings.guard_tolerance) * 1e3:.1f} mm, stops the '
+                f'arm inside {d.guard_margin * 1e3:.1f} mm')
+
     @staticmethod
     def _load_contact_loop(limits: Limits) -> None:
         """Load the compiled contact loop now (from numba's cache, ~50 ms), not when a surface
@@ -137,6 +196,7 @@ class JointDriverNode(Node):
         d = JointDriver(roboturb_dynamics(), limits, settings=DriverSettings(
             surface=True, surface_point=(0.0, 0.0, -5.0)), q0=initial_configuration(kin),
             tool=kin.T_tool)
+        d.state = EXECUTING
         d.advance(1e-3)
 
     def _subscribe_here(self) -> None:
@@ -159,15 +219,15 @@ class JointDriverNode(Node):
         super().destroy_node()
 
     def check_settings(self, s: JointDriverSettings) -> Optional[str]:
-        """Combinations (driver.check_driver_settings); the control mode and the surface
-        change only while no trajectory executes.
+        """Combinations (driver.check_driver_settings) and what the driver cannot take now
+        (:meth:`JointDriver.settings_refusal`: the control law and the contact change only while
+        the arm is held; no surface that holds the tool inside it).
         """
-        reason = check_driver_settings(s)
         d = getattr(self, 'driver', None)
-        if reason is None and d is not None and d.state == EXECUTING and (
-                s.control_mode != d.settings.control_mode or s.surface != d.settings.surface):
-            reason = 'control_mode and surface change only while no trajectory executes'
-        return reason
+        if d is None:
+            return check_driver_settings(s)
+        with self.lock:
+            return d.settings_refusal(s.driver())
 
     def on_params_changed(self, names: list[str]) -> None:
         s = self.params.settings()
@@ -175,8 +235,16 @@ class JointDriverNode(Node):
         self._set_bias(s)
         if s.surface:
             surface_arrays(s)                      # the blade is sampled outside the lock
+        geometry = None
+        if 'scene_file' in names:
+            self.scene, geometry = _guard_geometry(s.scene_file)
         with self.lock:
+            if geometry is not None:
+                self.driver.set_geometry(geometry)
             self.driver.configure(s.driver())
+        if set(names) & {'scene_file', 'guard', 'guard_margin', 'guard_tolerance'}:
+            self.get_logger().info(self.guard_text())
+            self.report()
         if 'publish_rate' in names:
             self.timer.cancel()
             self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
@@ -208,7 +276,7 @@ class JointDriverNode(Node):
                                            arr.accelerations, self.sim_time_of(stamp))
             t2 = time.monotonic()
             with self.lock:
-                self.driver.commit(prepared)
+                note = self.driver.commit(prepared)
             self.get_logger().debug(f'accepted in {(t1 - t0) * 1e3:.0f} ms (decode) + '
                                     f'{(t2 - t1) * 1e3:.0f} ms (segments) + '
                                     f'{(time.monotonic() - t2) * 1e3:.0f} ms (commit)')
@@ -217,6 +285,8 @@ class JointDriverNode(Node):
             self.report()
             self.get_logger().warning(f'trajectory rejected: {e}; the current motion continues')
             return
+        if note:
+            self.get_logger().warning(note)
         self.get_logger().info(f'executing {len(arr.t)} points, {arr.t[-1]:.2f} s')
         self.report()
 
@@ -262,9 +332,12 @@ class JointDriverNode(Node):
                   'tracking_error_rms': d.rms_error, 'max_publish_gap_ms': self.max_gap * 1e3,
                   'control_mode': d.settings.control_mode,
                   'contact_force_n': float(d.contact_state[4]) if d.settings.surface else 0.0,
-                  'penetration_m': float(d.contact_state[3]) if d.settings.surface else 0.0}
-        level = ERROR if d.state == FAULT else OK
-        self.diag.report(level, f'{d.state}' + (f': {d.last_error}' if d.last_error else ''),
+                  'penetration_m': float(d.contact_state[3]) if d.settings.surface else 0.0,
+                  'guard': self.guard_text(), 'clearance_m': d.clearance()[0],
+                  'scene': describe_scene(self.scene)}
+        level = ERROR if d.state == FAULT else (OK if d.settings.guard else WARN)
+        self.diag.report(level, f'{d.state}' + (f': {d.last_error}' if d.last_error else '')
+                         + ('' if d.settings.guard else '; guard off (guard:=false)'),
                          values, state=d.state)
 
     def on_stop(self, request, response):

@@ -4,13 +4,17 @@ checks both loops make every control step.
 
 from numba import njit
 
+from .guard import min_clearance
+from .link_poses import link_poses
+
 RUNNING, DONE, F_POSITION, F_VELOCITY, F_EFFORT, F_TRACKING = 0, 1, 2, 3, 4, 5
-F_FORCE, F_DEPTH, F_CONTACT_LOST = 6, 7, 8
+F_FORCE, F_DEPTH, F_CONTACT_LOST, F_GUARD = 6, 7, 8, 9
 FAULT_TEXT = {F_POSITION: 'position limit', F_VELOCITY: 'velocity limit',
               F_EFFORT: 'effort limit', F_TRACKING: 'path tolerance (tracking error)',
               F_FORCE: 'contact force above max_force',
               F_DEPTH: 'tool driven into the surface beyond max_depth',
-              F_CONTACT_LOST: 'contact lost for longer than contact_lost_time'}
+              F_CONTACT_LOST: 'contact lost for longer than contact_lost_time',
+              F_GUARD: 'protective stop (a monitored point inside guard_margin of a wall)'}
 
 
 @njit(cache=True, inline='always')
@@ -30,15 +34,34 @@ def command_status(qr, qm, u, tol, emax, out_err, out_u):
 
 @njit(cache=True, inline='always')
 def commit_state(q, qd, qn, vn, lower, upper, vmax):
-    """Take the step's new state (q, qd written in place) and check the position and
-    velocity limits.
+    """Take the step's new state (q, qd written in place) if it is within the position and
+    velocity limits; otherwise keep the state before the step (the limits are never crossed:
+    the brakes then hold the arm there) and return the fault.
     """
+    for j in range(q.shape[0]):
+        if qn[j] < lower[j] or qn[j] > upper[j]:
+            return F_POSITION
+        if abs(vn[j]) > vmax[j]:
+            return F_VELOCITY
     for j in range(q.shape[0]):
         q[j] = qn[j]
         qd[j] = vn[j]
-    for j in range(q.shape[0]):
-        if q[j] < lower[j] or q[j] > upper[j]:
-            return F_POSITION
-        if abs(qd[j]) > vmax[j]:
-            return F_VELOCITY
+    return RUNNING
+
+
+@njit(cache=True, inline='always')
+def guard_status(P, q, guard, R, p):
+    """F_GUARD when a monitored point of the arm at q is closer than the margin to a wall
+    (guard = (links, offsets, normals, w_off, state): state[0] the margin; the distance and
+    its pair are written to state[1:3] at the stop); RUNNING otherwise or with nothing to
+    watch. R (n, 3, 3), p (n, 3): scratch for the link frames.
+    """
+    links, offsets, normals, w_off, state = guard
+    if links.shape[0] == 0 or normals.shape[0] == 0:
+        return RUNNING
+    link_poses(P[0], P[1], P[2], P[3], q, R, p)
+    d, k = min_clearance(R, p, (links, offsets, normals, w_off))
+    if d < state[0]:
+        state[1], state[2] = d, k
+        return F_GUARD
     return RUNNING

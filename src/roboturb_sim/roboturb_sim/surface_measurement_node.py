@@ -21,7 +21,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from roboturb_description.scene import SceneError, load_scene
+from roboturb_description.scene import SceneError, describe_scene, scene_parameter
 from roboturb_msgs_py import ContractError, grid_to_cloud, read_points
 from roboturb_msgs_py.names import (
     FRAME_BASE,
@@ -42,7 +42,7 @@ from .organize import OrganizeError, OrganizeSettings, holes, load_scan, organiz
 
 def _check_scene(path: str) -> Optional[str]:
     try:
-        load_scene(path or None)
+        scene_parameter(path)
     except SceneError as e:
         return str(e)
     return None
@@ -58,8 +58,9 @@ class SurfaceMeasurementSettings(BladeSpec):
                            'blade ("" = the default blade)', check=check_grid_file)
     frame_id: str = param(FRAME_BASE, 'frame of the published grid (the contract requires '
                           f'{FRAME_BASE})')
-    scene_file: str = param('', 'scene shown on roboturb/scene/markers ("" = the installed '
-                            'default scene)', check=_check_scene)
+    scene_file: str = param('', 'scene shown on roboturb/scene/markers, the same the IK avoids '
+                            'and the driver guards ("" = the installed default scene, "none" = '
+                            'no obstacles)', check=_check_scene)
     raw_cloud_topic: str = param('', 'organize unorganized clouds (PointCloud2, height 1, in '
                                  'roboturb_base) from this topic into the grid ("" = none)')
     roi_min: tuple = param((0.0, 0.0, 0.0), 'region of interest of a cloud, lower corner in '
@@ -161,12 +162,14 @@ class SurfaceMeasurementNode(Node):
 
     def publish_scene(self) -> None:
         try:
-            scene = load_scene(self.params['scene_file'] or None)
+            scene = scene_parameter(self.params['scene_file'])
         except SceneError as e:
             self.diag.error(f'scene not shown: {e}')
             return
         header = Header(frame_id=FRAME_BASE, stamp=self.get_clock().now().to_msg())
         self.scene_pub.publish(scene_markers(scene, header))
+        self.diag.keep('scene', describe_scene(scene))
+        self.get_logger().info(f'showing {describe_scene(scene)}')
 
     def on_measure(self, request, response):
         self.scan += 1

@@ -15,8 +15,8 @@ from roboturb_sim.driver import (
     DriverSettings,
     JointDriver,
     Limits,
-    Plan,
     TrajectoryRejected,
+    hold_plan,
     step_response,
 )
 from roboturb_sim.dynamics import inverse_dynamics, janus_model, mass_matrix, roboturb_model
@@ -31,8 +31,7 @@ def _janus_step(ref_deg, settings, model=None, duration=50.0):
     if model is not None:
         d._ctrl = model.arrays()
     qr = np.radians(ref_deg)
-    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
-    d.plan.coeffs[0, 0] = qr
+    d.plan = hold_plan(qr, 0.0, duration + 1.0)      # the reference stays on (no brakes)
     d.state = EXECUTING
     w = math.sqrt(KP)
     z = KD / (2 * w)
@@ -86,8 +85,7 @@ def _janus_hold(qr, settings, duration):
     m = janus_model()
     L = Limits(np.full(2, -10.0), np.full(2, 10.0), np.full(2, 100.0), np.full(2, 1e4))
     d = JointDriver(m, L, settings=settings, q0=qr + np.radians([5.0, -5.0]))
-    d.plan = Plan(np.array([0.0, 1e-9]), np.zeros((1, 6, 2)), qr)
-    d.plan.coeffs[0, 0] = qr
+    d.plan = hold_plan(qr, 0.0, duration + 1.0)
     d.state = EXECUTING
     d.advance(duration)
     return d.q.copy()

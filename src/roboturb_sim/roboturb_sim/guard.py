@@ -1,0 +1,287 @@
+"""The driver's guard (ARCHITECTURE.md v3, "The driver's guard"; seed 001 §4.4, §7.3).
+
+The driver checks what it is told, as a real cell's executor does (MoveIt's trajectory
+execution monitoring, ISO 10218's protective stop): a commanded motion is accepted only if, by
+the driver's own forward kinematics of the scene's monitored points, no point comes closer than
+Distmin to a wall, at the trajectory's points and between them; while executing, a point closer
+than ``guard_margin`` stops the arm. No ROS.
+
+The motion is checked as the driver will run it: its polynomial segments (``driver.Plan``),
+sampled so that the tool and every monitored point move at most ``step`` (1 mm) between two
+samples (each segment split by its chord, then again wherever a sample-to-sample chord is still
+longer); at every sample the joint positions and velocities are checked against their limits,
+and the accelerations are checked exactly (the extremes of each segment's cubic acceleration).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+from numba import njit
+
+from roboturb_description.scene import Scene
+from roboturb_msgs_py.interpolation import acceleration_peaks
+
+from .link_poses import link_poses
+
+# what scan_motion found (out[0])
+CLEAR, POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE = 0, 1, 2, 3
+MAX_SPLIT = 4096                 # samples of one segment at most (a 4 m swing at 1 mm)
+
+
+@dataclass(frozen=True)
+class GuardGeometry:
+    """The scene as the guard reads it: monitored points on link frames and walls (m).
+
+    links (P,): index of the link frame (joint k's child) each point is fixed to; offsets (P, 3)
+    in that frame; normals (W, 3) towards the free side; w_off (W,) = n . (a point of the wall);
+    the tool point (tool_offset, on the last link) is watched for the sampling only.
+    """
+
+    point_names: tuple
+    wall_names: tuple
+    links: np.ndarray
+    offsets: np.ndarray
+    normals: np.ndarray
+    w_off: np.ndarray
+    tool_offset: np.ndarray
+    distmin: float
+
+    @property
+    def empty(self) -> bool:
+        return len(self.wall_names) == 0 or len(self.point_names) == 0
+
+    def arrays(self) -> tuple:
+        """(links, offsets, normals, w_off) for the compiled kernels."""
+        return self.links, self.offsets, self.normals, self.w_off
+
+    def pair(self, k: int) -> tuple[str, str]:
+        """(point, wall) names of pair index k = point * W + wall."""
+        W = len(self.wall_names)
+        return self.point_names[k // W], self.wall_names[k % W]
+
+
+def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
+                   tool_offset: np.ndarray) -> GuardGeometry:
+    """The guard's arrays from a scene (None: nothing to guard); ``link_names``: the link each
+    joint moves, in joint order (URDF child links); raises ValueError naming an unknown link.
+    """
+    tool = np.ascontiguousarray(tool_offset, dtype=float).reshape(3)
+    if scene is None:
+        return GuardGeometry((), (), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+                             np.zeros(0), tool, 0.0)
+    index = {name: k for k, name in enumerate(link_names)}
+    links = []
+    for m in scene.monitored:
+        if m.link not in index:
+            raise ValueError(f'{scene.source}: monitored point {m.name!r} is on link '
+                             f'{m.link!r}, which the arm does not have (links: '
+                             f'{", ".join(link_names)})')
+        links.append(index[m.link])
+    return GuardGeometry(
+        tuple(m.name for m in scene.monitored), tuple(p.name for p in scene.planes),
+        np.array(links, dtype=np.int64),
+        np.array([m.xyz for m in scene.monitored], dtype=float).reshape(-1, 3),
+        np.array([p.normal for p in scene.planes], dtype=float).reshape(-1, 3),
+        np.array([p.normal @ p.point for p in scene.planes], dtype=float), tool,
+        float(scene.distmin))
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _point(R, p, link, off, out):
+    for i in range(3):
+        out[i] = p[link, i] + R[link, i, 0] * off[0] + R[link, i, 1] * off[1] \
+            + R[link, i, 2] * off[2]
+
+
+@njit(cache=True, nogil=True)
+def min_clearance(R, p, geo):
+    """(smallest signed distance, its pair index point * W + wall) of the monitored points to
+    the walls, link frames (R (n, 3, 3), p (n, 3)) given; (inf, -1) with nothing to watch.
+    """
+    links, offsets, normals, w_off = geo
+    W = normals.shape[0]
+    best, where = np.inf, -1
+    x = np.empty(3)
+    for k in range(links.shape[0]):
+        _point(R, p, links[k], offsets[k], x)
+        for w in range(W):
+            d = normals[w, 0] * x[0] + normals[w, 1] * x[1] + normals[w, 2] * x[2] - w_off[w]
+            if d < best:
+                best, where = d, k * W + w
+    return best, where
+
+
+@njit(cache=True, nogil=True)
+def _evaluate(c, tau, q, v):
+    """Position and velocity (n,) of one polynomial segment c (6, n) at local time tau."""
+    for j in range(c.shape[1]):
+        a = c[5, j]
+        b = 5.0 * c[5, j]
+        for i in range(4, -1, -1):
+            a = a * tau + c[i, j]
+            if i > 0:
+                b = b * tau + i * c[i, j]
+        q[j] = a
+        v[j] = b
+
+
+@njit(cache=True, nogil=True)
+def _watched(arm, q, geo, tool, R, p, X):
+    """The tool point (row 0) and the monitored points (rows 1..) at q into X (P + 1, 3)."""
+    oR, op, ax, prism = arm
+    link_poses(oR, op, ax, prism, q, R, p)
+    n = q.shape[0]
+    _point(R, p, n - 1, tool, X[0])
+    links, offsets = geo[0], geo[1]
+    for k in range(links.shape[0]):
+        _point(R, p, links[k], offsets[k], X[k + 1])
+
+
+@njit(cache=True, nogil=True)
+def _largest_move(A, B):
+    m = 0.0
+    for k in range(A.shape[0]):
+        d = math.sqrt((A[k, 0] - B[k, 0]) ** 2 + (A[k, 1] - B[k, 1]) ** 2
+                      + (A[k, 2] - B[k, 2]) ** 2)
+        if d > m:
+            m = d
+    return m
+
+
+@njit(cache=True, nogil=True)
+def _check_sample(t, q, v, limits, R, p, geo, threshold, out):
+    """Limits and clearance of one sample; True (and out filled) at the first violation."""
+    lower, upper, vmax = limits
+    for j in range(q.shape[0]):
+        if q[j] < lower[j] or q[j] > upper[j]:
+            out[0], out[1], out[2], out[3] = POSITION_LIMIT, t, j, q[j]
+            return True
+        if abs(v[j]) > vmax[j] * (1.0 + 1e-9):
+            out[0], out[1], out[2], out[3] = VELOCITY_LIMIT, t, j, v[j]
+            return True
+    d, k = min_clearance(R, p, geo)
+    if d < out[4]:
+        out[4], out[5] = d, k
+    if d < threshold:
+        out[0], out[1], out[2], out[3] = TOO_CLOSE, t, k, d
+        return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def scan_motion(times, coeffs, arm, geo, limits, scan, out):
+    """Check a motion of S polynomial segments (times (S + 1,), coeffs (S, 6, n), ascending
+    powers of t - times[k]) sample by sample; returns the number of samples checked.
+
+    arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
+    normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax); scan = [step (m),
+    clearance threshold (m), tool point in the last link (3)]. out (6,) = [what (CLEAR,
+    POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE), time, joint or pair index, value, smallest
+    clearance seen, its pair] (the first violation in time order).
+    """
+    n = coeffs.shape[2]
+    S = coeffs.shape[0]
+    P = geo[0].shape[0] + 1
+    step, threshold = scan[0], scan[1]
+    tool = scan[2:5]
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    X0 = np.empty((P, 3))
+    X1 = np.empty((P, 3))
+    Xs = np.empty((P, 3))
+    q = np.empty(n)
+    v = np.empty(n)
+    out[0], out[4], out[5] = CLEAR, np.inf, -1
+    samples = 0
+    _evaluate(coeffs[0], 0.0, q, v)
+    _watched(arm, q, geo, tool, R, p, X0)
+    samples += 1
+    if _check_sample(times[0], q, v, limits, R, p, geo, threshold, out):
+        return samples
+    for s in range(S):
+        T = times[s + 1] - times[s]
+        c = coeffs[s]
+        _evaluate(c, T, q, v)
+        _watched(arm, q, geo, tool, R, p, X1)
+        parts = max(1, int(math.ceil(_largest_move(X0, X1) / step)))
+        while True:
+            # the segment in `parts` pieces, checked as they come; split finer (from its
+            # start) where a piece moves a watched point more than `step`
+            Xs[:] = X0
+            worst = 0.0
+            for i in range(1, parts + 1):
+                _evaluate(c, T * i / parts, q, v)
+                _watched(arm, q, geo, tool, R, p, X1)
+                worst = max(worst, _largest_move(Xs, X1))
+                if worst > step and parts < MAX_SPLIT:
+                    break
+                Xs[:] = X1
+                samples += 1
+                if _check_sample(times[s] + T * i / parts, q, v, limits, R, p, geo,
+                                 threshold, out):
+                    return samples
+            if worst <= step or parts >= MAX_SPLIT:
+                break
+            parts = min(MAX_SPLIT, int(math.ceil(parts * worst / step)) + 1)
+        X0[:] = X1
+    return samples
+
+
+@dataclass
+class Violation:
+    """What a check found: the reason in words and the numbers behind it."""
+
+    reason: str
+    time: float
+    value: float
+
+
+def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: GuardGeometry,
+                 limits: tuple, threshold: Optional[float], step: float = 1e-3,
+                 joint_names: Sequence[str] = (), origin: Optional[float] = None
+                 ) -> tuple[Optional[Violation], float]:
+    """Check a motion (segments as :func:`scan_motion` takes them) against the joint limits
+    (limits = (lower, upper, vmax, amax)) and, with a ``threshold``, the walls; times are
+    reported from ``origin`` (default times[0]). Returns (the first violation or None, the
+    smallest clearance).
+    """
+    lower, upper, vmax, amax = (np.ascontiguousarray(x, dtype=float) for x in limits)
+    names = list(joint_names) or [f'joint {j + 1}' for j in range(coeffs.shape[2])]
+    times = np.ascontiguousarray(times, dtype=float)
+    coeffs = np.ascontiguousarray(coeffs, dtype=float)
+    t0 = float(times[0] if origin is None else origin)
+    if len(coeffs):
+        peak, at = acceleration_peaks(np.diff(times), coeffs)
+        over = peak > amax * (1.0 + 1e-9)
+        if over.any():
+            first = np.flatnonzero(over.any(axis=1))[0]
+            j = int(np.argmax(np.where(over[first], peak[first] / amax, -1.0)))
+            s = int(first)
+            t = float(times[s] + at[s, j] - t0)
+            return Violation(f'{names[j]} acceleration {peak[s, j]:.4g} above its limit '
+                             f'{amax[j]:g} at t = {t:.3f} s (segment {s})', t,
+                             float(peak[s, j])), math.inf
+    geo = geometry.arrays() if (threshold is not None and not geometry.empty) else (
+        np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    scan = np.concatenate([[step, -math.inf if threshold is None else threshold],
+                           geometry.tool_offset])
+    out = np.zeros(6)
+    scan_motion(times, coeffs, arm, geo, (lower, upper, vmax), scan, out)
+    what, t, index, value, smallest = int(out[0]), float(out[1]) - t0, int(out[2]), \
+        float(out[3]), float(out[4])
+    if what == CLEAR:
+        return None, smallest
+    if what == POSITION_LIMIT:
+        return Violation(f'{names[index]} at {value:.4f} leaves its position limits '
+                         f'[{lower[index]:g}, {upper[index]:g}] at t = {t:.3f} s', t,
+                         value), smallest
+    if what == VELOCITY_LIMIT:
+        return Violation(f'{names[index]} velocity {value:.4g} above its limit '
+                         f'{vmax[index]:g} at t = {t:.3f} s', t, value), smallest
+    point, wall = geometry.pair(index)
+    return Violation(f'{point} at {value * 1e3:.1f} mm from {wall} at t = {t:.3f} s (below '
+                     f'{threshold * 1e3:.1f} mm)', t, value), smallest
