@@ -18,7 +18,7 @@ from roboturb_sim.dynamics import roboturb_model
 from roboturb_sim.operational import link_frames, tool_position
 
 KIN = kinematics()
-Q0 = np.array(KIN.data['initial'], float)
+Q0 = np.array(KIN.data['park'], float)             # where the driver starts
 
 
 def _surface_args(offset: float) -> list[str]:

@@ -134,9 +134,9 @@ def test_driver_holds_still_until_commanded_and_default_qos_commands_it(graph, p
                                    joint_states_qos())
     # a preview is latched before the driver starts: it must not move the arm
 
-    from roboturb_description.model import initial_configuration, roboturb_model
+    from roboturb_description.model import park_configuration, roboturb_model
     from roboturb_msgs_py import JointTrajectoryArrays, arrays_to_trajectory
-    q0 = np.array(initial_configuration(roboturb_model()))
+    q0 = np.array(park_configuration(roboturb_model()))
     goal = q0 + np.array([0.05, 0.0, 0.1, -0.1, 0.0, 0.0, 0.0])
     z = np.zeros((2, 7))
     traj = arrays_to_trajectory(JointTrajectoryArrays(JOINT_NAMES, [1.0, 2.0],

@@ -15,13 +15,13 @@ from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 
-from roboturb_description.model import initial_configuration, limit_arrays, roboturb_model
+from roboturb_description.model import limit_arrays, park_configuration, roboturb_model
 from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
 from roboturb_msgs_py.layout import PLAN_DTYPE
 from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 
-Q0 = np.array(initial_configuration(roboturb_model()))
+Q0 = np.array(park_configuration(roboturb_model()))      # where the driver starts
 
 
 def _value(v):

@@ -83,6 +83,6 @@ def _check(times, coeffs, arm, geometry, limits, threshold, q_from) -> Optional[
     R, p = np.empty((7, 3, 3)), np.empty((7, 3))
     link_poses(*arm, np.asarray(q_from, float), R, p)
     now, _ = min_clearance(R, p, geometry.arrays())
-    v, _ = check_motion(times, coeffs, arm, geometry, limits,
-                        min(threshold, float(now) - 1e-6))
+    v, _ = check_motion(times, coeffs, arm, geometry, limits, threshold,
+                        start_threshold=float(now) - 1e-6)
     return None if v is None else v.reason

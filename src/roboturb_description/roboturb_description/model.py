@@ -202,6 +202,13 @@ def initial_configuration(model: Model) -> list[float]:
     return [float(v) for v in model_q0(model)]
 
 
+def park_configuration(model: Model) -> list[float]:
+    """Where the arm rests when the driver starts (``park``; default: ``initial``), m, rad."""
+    if 'park' in model.data:
+        return [float(v) for v in vector(model.data['park'], len(model.joints), 'park')]
+    return initial_configuration(model)
+
+
 def encoder_counts(model: Model) -> np.ndarray:
     """Encoder counts per unit (n,) (count/m, count/rad) of the model, zeros when it has none."""
     counts = model.data.get('encoder_counts_per_unit')

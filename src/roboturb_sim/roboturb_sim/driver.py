@@ -42,6 +42,7 @@ from .loop_status import (
     guard_status,
 )
 from .reference import reference_at
+from .stability import control_law_refusal
 from .surfaces import HeightField, blade_field, plane_field
 from .dynamics import (
     ArmModel,
@@ -471,9 +472,19 @@ class JointDriver:
         would press the tool beyond max_depth or max_force at the current posture.
         """
         reason = check_driver_settings(new)
-        if reason or self.plan is None:
+        if reason:
             return reason
         old = self.settings
+        if self.plan is None or any(getattr(new, f) != getattr(old, f)
+                                    for f in CONTROLLER_FIELDS):
+            reason = control_law_refusal(new.controller, new.kp, new.kd,
+                                         new.controller_mass_error, new.control_rate,
+                                         new.continuous, mass_matrix(self.plant, self.q),
+                                         self.plant.names)
+            if reason:
+                return reason
+        if self.plan is None:
+            return None
         if self.state == EXECUTING:
             changed = [f for f in (*CONTROLLER_FIELDS, 'control_mode', 'surface')
                        if getattr(new, f) != getattr(old, f)]
@@ -582,18 +593,20 @@ class JointDriver:
     def check_motion(self, times: np.ndarray, coeffs: np.ndarray, origin: float,
                      closest: float = np.inf) -> None:
         """Raise TrajectoryRejected where the motion (segments) breaks a limit or, with the
-        guard on, comes closer than distmin - guard_tolerance to a wall (or, for a motion
-        that starts nearer, closer than ``closest``); times in the message from ``origin``.
+        guard on, comes closer than distmin - guard_tolerance to a wall (a motion that starts
+        nearer, at ``closest``, may not come nearer than that until it is clear); times in
+        the message from ``origin``.
         """
         if len(coeffs) == 0:
             return
         threshold = None
         if self.guarding:
-            threshold = min(self.geometry.distmin - self.settings.guard_tolerance, closest)
+            threshold = self.geometry.distmin - self.settings.guard_tolerance
         L = self.limits
         found, _ = check_segments(times, coeffs, self.arm, self.geometry,
-                                (L.lower, L.upper, L.velocity, L.acceleration), threshold,
-                                joint_names=self.names, origin=origin)
+                                  (L.lower, L.upper, L.velocity, L.acceleration), threshold,
+                                  joint_names=self.names, origin=origin,
+                                  start_threshold=closest)
         if found is not None:
             raise TrajectoryRejected(found.reason)
 

@@ -153,8 +153,11 @@ def _largest_move(A, B):
 
 
 @njit(cache=True, nogil=True)
-def _check_sample(t, q, v, limits, R, p, geo, threshold, out):
-    """Limits and clearance of one sample; True (and out filled) at the first violation."""
+def _check_sample(t, q, v, limits, R, p, geo, scan, out):
+    """Limits and clearance of one sample; True (and out filled) at the first violation.
+    Until a sample is clear of scan[1] (out[6] = 1 from then on), the motion is held to
+    scan[2] instead: an arm that starts nearer may move away or along, not nearer.
+    """
     lower, upper, vmax = limits
     for j in range(q.shape[0]):
         if q[j] < lower[j] or q[j] > upper[j]:
@@ -166,7 +169,9 @@ def _check_sample(t, q, v, limits, R, p, geo, threshold, out):
     d, k = min_clearance(R, p, geo)
     if d < out[4]:
         out[4], out[5] = d, k
-    if d < threshold:
+    if d >= scan[1]:
+        out[6] = 1.0
+    if d < (scan[1] if out[6] > 0.0 else min(scan[1], scan[2])):
         out[0], out[1], out[2], out[3] = TOO_CLOSE, t, k, d
         return True
     return False
@@ -179,15 +184,16 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
 
     arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
     normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax); scan = [step (m),
-    clearance threshold (m), tool point in the last link (3)]. out (6,) = [what (CLEAR,
-    POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE), time, joint or pair index, value, smallest
-    clearance seen, its pair] (the first violation in time order).
+    clearance threshold (m), the threshold until the motion first clears it (m), tool point
+    in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
+    TOO_CLOSE), time, joint or pair index, value, smallest clearance seen, its pair, cleared]
+    (the first violation in time order).
     """
     n = coeffs.shape[2]
     S = coeffs.shape[0]
     P = geo[0].shape[0] + 1
-    step, threshold = scan[0], scan[1]
-    tool = scan[2:5]
+    step = scan[0]
+    tool = scan[3:6]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
     X0 = np.empty((P, 3))
@@ -195,34 +201,32 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     Xs = np.empty((P, 3))
     q = np.empty(n)
     v = np.empty(n)
-    out[0], out[4], out[5] = CLEAR, np.inf, -1
+    out[0], out[4], out[5], out[6] = CLEAR, np.inf, -1, 0.0
     samples = 0
     _evaluate(coeffs[0], 0.0, q, v)
     _watched(arm, q, geo, tool, R, p, X0)
     samples += 1
-    if _check_sample(times[0], q, v, limits, R, p, geo, threshold, out):
+    if _check_sample(times[0], q, v, limits, R, p, geo, scan, out):
         return samples
     for s in range(S):
         T = times[s + 1] - times[s]
         c = coeffs[s]
         _evaluate(c, T, q, v)
         _watched(arm, q, geo, tool, R, p, X1)
-        parts = max(1, int(math.ceil(_largest_move(X0, X1) / step)))
+        # a piece per step of the chord (a quarter more: the speed varies along a segment);
+        # the whole segment again in more pieces where one moved a watched point over `step`
+        parts = int(math.ceil(1.25 * _largest_move(X0, X1) / step)) + 1
         while True:
-            # the segment in `parts` pieces, checked as they come; split finer (from its
-            # start) where a piece moves a watched point more than `step`
             Xs[:] = X0
             worst = 0.0
             for i in range(1, parts + 1):
                 _evaluate(c, T * i / parts, q, v)
                 _watched(arm, q, geo, tool, R, p, X1)
                 worst = max(worst, _largest_move(Xs, X1))
-                if worst > step and parts < MAX_SPLIT:
-                    break
                 Xs[:] = X1
                 samples += 1
-                if _check_sample(times[s] + T * i / parts, q, v, limits, R, p, geo,
-                                 threshold, out):
+                if _check_sample(times[s] + T * i / parts, q, v, limits, R, p, geo, scan,
+                                 out):
                     return samples
             if worst <= step or parts >= MAX_SPLIT:
                 break
@@ -242,12 +246,13 @@ class Violation:
 
 def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: GuardGeometry,
                  limits: tuple, threshold: Optional[float], step: float = 1e-3,
-                 joint_names: Sequence[str] = (), origin: Optional[float] = None
-                 ) -> tuple[Optional[Violation], float]:
+                 joint_names: Sequence[str] = (), origin: Optional[float] = None,
+                 start_threshold: float = math.inf) -> tuple[Optional[Violation], float]:
     """Check a motion (segments as :func:`scan_motion` takes them) against the joint limits
-    (limits = (lower, upper, vmax, amax)) and, with a ``threshold``, the walls; times are
-    reported from ``origin`` (default times[0]). Returns (the first violation or None, the
-    smallest clearance).
+    (limits = (lower, upper, vmax, amax)) and, with a ``threshold``, the walls (until the
+    motion is first clear of it, ``start_threshold`` where that is lower: the clearance of an
+    arm that starts nearer); times are reported from ``origin`` (default times[0]). Returns
+    (the first violation or None, the smallest clearance).
     """
     lower, upper, vmax, amax = (np.ascontiguousarray(x, dtype=float) for x in limits)
     names = list(joint_names) or [f'joint {j + 1}' for j in range(coeffs.shape[2])]
@@ -267,9 +272,9 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
                              float(peak[s, j])), math.inf
     geo = geometry.arrays() if (threshold is not None and not geometry.empty) else (
         np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
-    scan = np.concatenate([[step, -math.inf if threshold is None else threshold],
-                           geometry.tool_offset])
-    out = np.zeros(6)
+    scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
+                            start_threshold], geometry.tool_offset])
+    out = np.zeros(7)
     scan_motion(times, coeffs, arm, geo, (lower, upper, vmax), scan, out)
     what, t, index, value, smallest = int(out[0]), float(out[1]) - t0, int(out[2]), \
         float(out[3]), float(out[4])
@@ -283,5 +288,6 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
         return Violation(f'{names[index]} velocity {value:.4g} above its limit '
                          f'{vmax[index]:g} at t = {t:.3f} s', t, value), smallest
     point, wall = geometry.pair(index)
+    below = threshold if out[6] > 0 else min(threshold, start_threshold)
     return Violation(f'{point} at {value * 1e3:.1f} mm from {wall} at t = {t:.3f} s (below '
-                     f'{threshold * 1e3:.1f} mm)', t, value), smallest
+                     f'{below * 1e3:.1f} mm)', t, value), smallest

@@ -30,6 +30,7 @@ from roboturb_description.model import (
     encoder_counts,
     initial_configuration,
     limit_arrays,
+    park_configuration,
     roboturb_model,
 )
 from roboturb_description.scene import Scene, SceneError, describe_scene, scene_parameter
@@ -99,8 +100,10 @@ class JointDriverSettings(DriverSettings):
     command_process: bool = param(True, 'take ~/joint_trajectory off DDS in a child process, '
                                   'so that a large trajectory never stalls joint_states (read '
                                   'at start-up)')
-    initial_positions: tuple = param(tuple(initial_configuration(roboturb_model())),
-                                     'joint positions at start-up (m, rad)', -10.0, 10.0, 7)
+    initial_positions: tuple = param(tuple(park_configuration(roboturb_model())),
+                                     'joint positions at start-up (m, rad): the description\'s '
+                                     'park posture, clear of the default scene and blade',
+                                     -10.0, 10.0, 7)
     scene_file: str = param('', 'scene the guard keeps the arm clear of ("" = the installed '
                             'default scene, "none" = no obstacles)', check=_check_scene)
 
@@ -120,8 +123,12 @@ class JointDriverNode(Node):
                         lim['acceleration'])
         s = self.params.settings()
         self.scene, geometry = _guard_geometry(s.scene_file)
-        self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin), s.driver(),
-                                  s.initial_positions, tool=kin.T_tool, geometry=geometry)
+        try:
+            self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin),
+                                      s.driver(), s.initial_positions, tool=kin.T_tool,
+                                      geometry=geometry)
+        except ValueError as e:
+            raise StartupRefused(str(e)) from None
         self._check_start_posture(s)
         self.get_logger().info(self.guard_text())
         self.R_last_tool = kin.T_tool[:3, :3]

@@ -36,8 +36,14 @@ joints:
      limits: {lower: -3.00, upper: 3.00, velocity: 4.0, acceleration: 40.0, effort: 15.0}}
 tool: {name: torch_tip, parent: wrist_3, xyz: [0, 0, -0.300], rpy: [pi, 0, pi/2]}
 elbow: {body: arm, xyz: [0.150, 0, 0]}   # the default monitored point (config/scene.yaml)
-# A configuration away from singularities (elbow bent, wrist centred), torch pointing down.
+# A configuration away from singularities (elbow bent, wrist centred), torch pointing down:
+# where the IK starts each layer from (its elbow lies 7 mm from the default scene's band).
 initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
+# Where the arm rests when the driver starts: the same posture 50 mm further along the rail and
+# the arm raised 0.2 rad about it (the torch 75 mm above the default blade, every monitored
+# point at least 40 mm from the default scene's walls); straight joint-space moves from here to
+# the default plan's contour and layer 1 keep Distmin.
+park: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
 # Encoder counts per unit (count/m for joint_1, count/rad for the others) for the .dat scaling
 # of §7 ("scaled to the range of each joint's encoder") and the driver's quantization.
 encoder_counts_per_unit: [200000.0, 162974.66, 162974.66, 162974.66, 81487.33, 81487.33, 81487.33]

@@ -1,0 +1,286 @@
+"""The driver's guard, brakes and motion checks (ARCHITECTURE.md v3, "The driver's guard"),
+checked against an independent forward kinematics of the URDF (ElementTree + scipy)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from roboturb_description.model import encoder_counts, initial_configuration, limit_arrays
+from roboturb_description.model import roboturb_model as kinematics
+from roboturb_description.scene import load_scene
+from roboturb_description.urdf import urdf_chain, urdf_from_model
+from roboturb_msgs_py.interpolation import trajectory_segments
+from roboturb_msgs_py.params import specs_of
+from roboturb_sim.driver import (
+    EXECUTING,
+    FAULT,
+    IDLE,
+    DriverSettings,
+    JointDriver,
+    Limits,
+    TrajectoryRejected,
+    hold_plan,
+)
+from roboturb_sim.dynamics import mass_matrix, roboturb_model
+from roboturb_sim.guard import check_motion, guard_geometry, scan_motion
+
+KIN = kinematics()
+LIM = limit_arrays(KIN)
+SCENE = load_scene(None)
+GEOMETRY = guard_geometry(SCENE, [j.child for j in KIN.joints], KIN.T_tool[:3, 3])
+Q0 = np.array(initial_configuration(KIN))
+URDF = urdf_from_model(KIN)
+CHAINS = [(m.name, urdf_chain(URDF, m.link), m.xyz) for m in SCENE.monitored]
+TIP = urdf_chain(URDF, 'torch_tip')
+# both ends 60 mm clear of every wall; the straight joint-space move between them swings the
+# wrist 54 mm through the band (found by a search, checked below)
+QA = np.array([0.468, 0.0, -0.381, 0.263, 0.0, 0.0, -0.385])
+QB = np.array([0.468, 0.0, -1.794, -0.744, 0.0, 0.0, -0.385])
+
+
+def clearance(q):
+    """Smallest distance of a monitored point to a wall at q, by the URDF's own kinematics."""
+    return min(float(w.distance((T(q) @ np.r_[xyz, 1.0])[:3]))
+               for _, T, xyz in CHAINS for w in SCENE.planes)
+
+
+def driver(q0=Q0, geometry=GEOMETRY, **settings):
+    limits = Limits(LIM['lower'], LIM['upper'], LIM['velocity'], LIM['effort'],
+                    LIM['acceleration'])
+    return JointDriver(roboturb_model(), limits, encoder_counts(KIN), DriverSettings(**settings),
+                       q0, tool=KIN.T_tool, geometry=geometry)
+
+
+def rest_to_rest(q_from, q_to, T, t):
+    s = np.clip(t / T, 0.0, 1.0)
+    return q_from + (q_to - q_from) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)[:, None]
+
+
+def test_the_swing_is_clear_at_its_ends_and_crosses_a_wall_between_them():
+    path = rest_to_rest(QA, QB, 1.0, np.linspace(0, 1, 201))
+    d = np.array([clearance(q) for q in path])
+    assert d[0] > SCENE.distmin and d[-1] > SCENE.distmin and d.min() < -0.04
+
+
+@pytest.mark.parametrize('points', [1, 2])
+def test_a_motion_clear_at_its_points_is_refused_where_it_crosses_a_wall_between_them(points):
+    """One point (the segment from the posture now) or two (the segment between them)."""
+    d = driver(QA)
+    T = 2.0
+    t = [T] if points == 1 else [0.5, 0.5 + T]
+    q = [QB] if points == 1 else [QA, QB]
+    with pytest.raises(TrajectoryRejected) as e:
+        d.accept(d.names, t, np.array(q), np.zeros((points, 7)), np.zeros((points, 7)))
+    assert d.state == IDLE
+    reason = str(e.value)
+    assert 'from band' in reason and 'below 29.5 mm' in reason
+    # the first time the URDF kinematics of the same quintic comes below the threshold
+    tt = np.linspace(0.0, T, 4001)
+    dense = np.array([clearance(q) for q in rest_to_rest(QA, QB, T, tt)])
+    t_cross = tt[np.argmax(dense < SCENE.distmin - 5e-4)] + (t[0] if points == 2 else 0.0)
+    t_said = float(reason.split('at t = ')[1].split(' s')[0])
+    assert abs(t_said - t_cross) < 0.01, (t_said, t_cross)
+    # the point named is the one that crosses there
+    q_cross = rest_to_rest(QA, QB, T, np.array([t_said - (t[0] if points == 2 else 0.0)]))[0]
+    band = next(w for w in SCENE.planes if w.name == 'band')
+    by_point = {name: float(band.distance((F(q_cross) @ np.r_[xyz, 1.0])[:3]))
+                for name, F, xyz in CHAINS}
+    assert reason.split(' at ')[0] == min(by_point, key=by_point.get)
+
+
+def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
+    times = np.array([0.0, 2.0])
+    z = np.zeros((2, 7))
+    coeffs = trajectory_segments(times, np.stack([QA, QA + np.array([0.1, 0, 0.3, -0.2, 0.5,
+                                                                     0.4, 1.0])]), z, z)
+    out = np.zeros(7)
+    n = scan_motion(times, coeffs, roboturb_model().arrays()[:4], GEOMETRY.arrays(),
+                    (LIM['lower'], LIM['upper'], LIM['velocity']),
+                    np.concatenate([[1e-3, -np.inf, -np.inf], GEOMETRY.tool_offset]), out)
+    # the path length of the tool and of every monitored point, by the URDF, densely
+    tt = np.linspace(0.0, 2.0, 20001)
+    c = coeffs[0]
+    q = sum(c[i][None] * tt[:, None] ** i for i in range(6))
+    tips = np.array([TIP(x)[:3, 3] for x in q[::10]])
+    length = np.linalg.norm(np.diff(tips, axis=0), axis=1).sum()
+    assert length / 1e-3 <= n < 5 * length / 1e-3 + 10
+
+
+def test_acceleration_beyond_the_limit_is_refused_naming_joint_and_time():
+    d = driver(QA)
+    t = 0.1 * np.arange(1, 21)
+    q = np.tile(QA, (20, 1))
+    qd = np.zeros((20, 7))
+    qd[1:-1:2, 4], qd[2:-1:2, 4] = 3.5, -3.5          # alternating +-3.5 rad/s on joint_5
+    with pytest.raises(TrajectoryRejected, match=r'joint_5 acceleration [\d.]+ above its limit '
+                                                 r'40 at t = 0\.\d+ s'):
+        d.accept(d.names, t, q, qd, np.zeros((20, 7)))
+
+
+def _reach_stop(d, n_steps):
+    """Advance one control period at a time; (clearance by the URDF per step, states)."""
+    ds, states = [], []
+    for _ in range(n_steps):
+        d.advance(1.0 / d.settings.control_rate)
+        ds.append(clearance(d.q))
+        states.append(d.state)
+        if d.state == FAULT:
+            break
+    return np.array(ds), states
+
+
+def test_a_wall_moved_into_the_running_arm_s_path_stops_it_within_one_control_period():
+    q_from = Q0.copy()
+    q_from[0] = 0.35                                   # the elbow 0.16 m off the band
+    q_to = q_from.copy()
+    q_to[0] = 0.10                                     # the rail runs it through the band
+    d = driver(q_from, geometry=guard_geometry(None, (), KIN.T_tool[:3, 3]))
+    d.accept(d.names, [3.0], q_to[None], np.zeros((1, 7)), np.zeros((1, 7)))
+    d.advance(0.2)
+    assert d.state == EXECUTING
+    d.set_geometry(GEOMETRY)                           # the scene changes under the motion
+    ds, states = _reach_stop(d, 4000)
+    margin = SCENE.distmin / 2
+    assert states[-1] == FAULT and 'protective stop: elbow' in d.last_error
+    assert ds[-1] < margin <= ds[-2]                  # stopped in the period that crossed it
+    q_stop = d.q.copy()
+    d.advance(2.0)                                     # the brakes hold it there
+    assert np.array_equal(d.q, q_stop) and not d.qd.any()
+    # a new trajectory may take it away from the wall, not nearer
+    nearer = q_stop - np.array([0.01, 0, 0, 0, 0, 0, 0])
+    with pytest.raises(TrajectoryRejected, match='from band'):
+        d.accept(d.names, [2.0], nearer[None])
+    assert d.state == FAULT
+    note = d.accept(d.names, [2.0], q_from[None])
+    assert 'lifted the fault (protective stop' in note and d.state == EXECUTING
+
+
+def _ranges():
+    """(name, value) over every declared driver parameter's range: both ends and the middle
+    of numbers, every choice of strings, both booleans."""
+    out = []
+    for s in specs_of(DriverSettings):
+        if isinstance(s.default, bool):
+            out += [(s.name, True), (s.name, False)]
+        elif s.name == 'controller':
+            out += [(s.name, v) for v in ('eq_3_17', 'eq_3_20', 'pd', 'linearizing')]
+        elif s.name in ('control_mode', 'surface_shape'):
+            out += [(s.name, v) for v in (('position', 'hybrid', 'impedance')
+                                          if s.name == 'control_mode' else ('plane', 'blade'))]
+        elif isinstance(s.default, tuple):
+            out += [(s.name, tuple(float(v) for v in np.full(len(s.default), x)))
+                    for x in (s.low, s.high)]
+        elif s.low is not None:
+            out += [(s.name, type(s.default)(v)) for v in (s.low, s.high, (s.low + s.high) / 2)]
+    return out
+
+
+@pytest.mark.parametrize('faulted', [False, True])
+def test_no_parameter_value_moves_a_held_arm(faulted):
+    """Every value of every parameter, one at a time and accumulated, on an idle (or faulted)
+    driver: the brakes keep the posture to the bit, no joint leaves its limits."""
+    d = driver(Q0)
+    if faulted:
+        d.plan = hold_plan(LIM['upper'] + 0.1, d.t, 10.0)     # a reference past the limits
+        d.state = EXECUTING
+        d.advance(1.0)
+        assert d.state == FAULT
+    q_held = d.q.copy()
+    assert np.all(q_held >= LIM['lower']) and np.all(q_held <= LIM['upper'])
+    refused = accepted = 0
+    for name, value in _ranges():
+        for base in (DriverSettings(), d.settings):             # one at a time, in sequence
+            s = dataclasses.replace(base, **{name: value})
+            reason = d.settings_refusal(s)
+            if reason:
+                refused += 1
+                continue
+            d.configure(s)
+            accepted += 1
+            d.advance(0.05)
+            assert np.abs(d.q - q_held).max() < 1e-4, (name, value)
+    assert accepted > 100 and refused > 0
+    assert np.array_equal(d.q, q_held) and not d.qd.any()
+
+
+@pytest.mark.parametrize('setting, joint', [
+    ({'kp': 1e6}, 'joint_1'), ({'kd': 1e4}, 'joint_1'), ({'kp': 0.0}, 'joint_1'),
+    ({'controller': 'eq_3_20'}, 'joint_7'), ({'control_rate': 10.0}, 'joint_1')])
+def test_an_unstable_control_law_is_refused_with_its_reason(setting, joint):
+    """The sampled error dynamics' spectral radius, against a simulation of the sampled loop
+    on a double integrator (the law's error dynamics): it grows exactly where refused."""
+    d = driver(Q0)
+    s = dataclasses.replace(d.settings, **setting)
+    reason = d.settings_refusal(s)
+    assert reason and f'error dynamics of {joint} are not stable' in reason
+    with pytest.raises(ValueError, match='cannot hold the arm'):
+        d.configure(s)
+    a, b = s.kp, s.kd
+    if s.controller == 'eq_3_20':
+        D = mass_matrix(roboturb_model(), Q0)[6, 6]
+        a, b = a / D, b / D
+    e, v, dt = 1e-6, 0.0, 1.0 / s.control_rate
+    for _ in range(200):                   # zero-order hold: the acceleration held a period
+        acc = -a * e - b * v
+        e, v = e + v * dt + acc * dt * dt / 2, v + acc * dt
+        if abs(e) > 1.0:
+            break
+    assert abs(e) >= 1e-6 * 0.999          # the error does not die out
+
+
+def test_a_stable_law_that_does_not_hold_the_arm_at_rest_keeps_the_brakes_on():
+    """The controller's masses 10 % of the plant's: a stable loop that sags under gravity."""
+    d = driver(Q0)
+    d.configure(dataclasses.replace(d.settings, controller_mass_error=-0.9))
+    d.advance(1.0)
+    q_held = d.q.copy()
+    with pytest.raises(TrajectoryRejected, match='does not hold the arm at rest'):
+        d.accept(d.names, [3.0], (Q0 + 0.05)[None])
+    d.advance(1.0)
+    assert np.array_equal(d.q, q_held) and d.state == IDLE
+
+
+def test_the_default_control_law_releases_the_brakes_and_tracks():
+    d = driver(Q0)
+    d.accept(d.names, [3.0], (Q0 + np.array([0.02, 0.01, 0.05, -0.05, 0.1, 0.05, 0.1]))[None])
+    for _ in range(400):
+        d.advance(0.01)
+    assert d.state == IDLE, d.last_error
+
+
+def test_the_control_law_changes_only_while_the_arm_is_held():
+    d = driver(Q0)
+    d.accept(d.names, [3.0], (Q0 + 0.02)[None])
+    d.advance(0.5)
+    reason = d.settings_refusal(dataclasses.replace(d.settings, kp=100.0))
+    assert reason and 'kp change only while the arm is held' in reason
+
+
+def test_a_position_limit_is_never_crossed():
+    """A reference beyond the limits (set past the checks): the step that would cross is not
+    taken, the arm stops inside its limits."""
+    d = driver(Q0, guard=False)
+    d.plan = hold_plan(Q0, d.t, 10.0)
+    d.plan.coeffs[0, 1, 4] = 0.5                       # joint_5 ramps at 0.5 rad/s past +3
+    d.plan.final[4] = Q0[4] + 5.0
+    d.state = EXECUTING
+    peak = -np.inf
+    for _ in range(5000):
+        d.advance(0.002)
+        peak = max(peak, d.q[4])
+        if d.state == FAULT:
+            break
+    assert d.state == FAULT and 'position limit' in d.last_error
+    assert peak <= LIM['upper'][4]
+
+
+def test_check_motion_reports_velocity_and_position_limits_between_points():
+    times = np.array([0.0, 1.0])
+    q = np.stack([Q0, Q0 + np.array([0, 0, 3.0, 0, 0, 0, 0])])
+    z = np.zeros((2, 7))               # at rest at both points: 5.6 rad/s halfway (1.875 x 3)
+    coeffs = trajectory_segments(times, q, z, z)
+    found, _ = check_motion(times, coeffs, roboturb_model().arrays()[:4], GEOMETRY,
+                            (LIM['lower'], LIM['upper'], LIM['velocity'],
+                             np.full(7, np.inf)), None, joint_names=KIN.joint_names)
+    assert found is not None and 'joint_3 velocity' in found.reason
