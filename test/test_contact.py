@@ -90,5 +90,5 @@ def test_control_mode_changes_only_while_idle(graph, probe):
                                  for m in probe.diag_text('joint_driver')), 30, 'executing',
                      [drv])
     r = set_mode('position')
-    assert not r.successful and 'only while no trajectory executes' in r.reason
+    assert not r.successful and 'not while a trajectory executes' in r.reason
 

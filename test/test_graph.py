@@ -5,6 +5,7 @@ import json
 import subprocess
 
 import numpy as np
+import pytest
 from sensor_msgs.msg import JointState, PointCloud2, PointField
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
@@ -34,7 +35,9 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     probe.spin_until(lambda: probe.got['traj'], 240, 'the joint trajectory', procs)
     traj = trajectory_to_arrays(probe.got['traj'][-1], JOINT_NAMES)   # checks increasing times
     assert traj.names == JOINT_NAMES and len(traj.t) == int((plan['layer'] == 1).sum())
-    np.testing.assert_allclose(traj.t, plan['t'][plan['layer'] == 1], atol=1e-9)
+    # the plan's times, later where the IK slowed a stretch to the joint limits, never earlier
+    t_plan = plan['t'][plan['layer'] == 1]
+    assert traj.t[0] == pytest.approx(t_plan[0]) and np.all(np.diff(traj.t - t_plan) >= -1e-9)
     assert np.isfinite(traj.positions).all() and np.isfinite(traj.velocities).all()
     assert (tmp_path / 'ik' / 'layer_1_positions.dat').exists()
     # kill the IK node while the graph runs and start it again: it recovers the latched plan

@@ -225,8 +225,9 @@ def _plan_cloud(t):
 @pytest.mark.parametrize('case', ['negative t', 't beyond a Duration'])
 def test_bad_plans_are_reported_and_the_ik_stays_up(graph, probe, case):
     import array
+    # a plan of no cell (the checks of the plan, not the walls): no obstacles
     ik = graph.ros_run('roboturb_ik', 'ik_node', ['--ros-args', '-p', "output_dir:=''", '-p',
-                                                   'layers:=[1]'])
+                                                   'layers:=[1]', '-p', 'scene_file:=none'])
     pub = probe.node.create_publisher(PointCloud2, '/roboturb/plan', latched_qos())
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'the IK subscription', [ik])
     t = np.arange(10) * 1.0
@@ -307,7 +308,7 @@ def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, pr
     """A plan 1000 times too fast: the IK slows it down to the limits and says so."""
     lim = limit_arrays(roboturb_model())
     ik = graph.ros_run('roboturb_ik', 'ik_node', ['--ros-args', '-p', "output_dir:=''", '-p',
-                                                   'layers:=[1]'])
+                                                   'layers:=[1]', '-p', 'scene_file:=none'])
     pub = probe.node.create_publisher(PointCloud2, '/roboturb/plan', latched_qos())
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'the IK subscription', [ik])
     n = 200

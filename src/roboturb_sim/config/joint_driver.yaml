@@ -70,7 +70,7 @@ joint_driver:
     time_scale: 1.0
     # take ~/joint_trajectory off DDS in a child process, so that a large trajectory never stalls joint_states (read at start-up)
     command_process: true
-    # joint positions at start-up (m, rad) [-10 .. 10]
-    initial_positions: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
+    # joint positions at start-up (m, rad): the description's park posture, clear of the default scene and blade [-10 .. 10]
+    initial_positions: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
     # scene the guard keeps the arm clear of ("" = the installed default scene, "none" = no obstacles)
     scene_file: ""

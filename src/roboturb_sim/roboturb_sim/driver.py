@@ -112,6 +112,7 @@ class Prepared:
     a: np.ndarray
     order: int
     start: float = 0.0          # absolute time of time_from_start = 0
+    on_commit: bool = False     # start counts from the commit (a zero stamp: "now")
 
 
 def prepare_plan(t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
@@ -623,6 +624,7 @@ class JointDriver:
         points (raises TrajectoryRejected); this reads the state only for the checks, so it may
         run beside :meth:`advance`.
         """
+        on_commit = start is None
         start = self.t if start is None else start
         t = np.asarray(t, float)
         q = np.asarray(q, float)
@@ -630,7 +632,11 @@ class JointDriver:
         qdd = None if qdd is None else np.asarray(qdd, float)
         self.validate(names, t, q, qd, start)
         prepared = prepare_plan(start + t, q, qd, qdd)
-        prepared.start = start
+        prepared.start, prepared.on_commit = start, on_commit
+        if self.state != EXECUTING:
+            reason = self.hold_test()            # here, outside the control loop's lock
+            if reason:
+                raise TrajectoryRejected(reason)
         # an arm inside distmin (it starts there, or a protective stop left it there) may
         # move away or along, never nearer than it is
         self.check_motion(prepared.times[1:], prepared.coeffs[1:], start,
@@ -640,13 +646,19 @@ class JointDriver:
     def commit(self, prepared: Prepared) -> str:
         """Make a prepared trajectory the current motion, from the reference state now: the
         segment from there to the first point ahead is checked here; a held arm's control law
-        must first hold it at rest (:meth:`hold_test`). Raises TrajectoryRejected; returns a
-        note on what the acceptance lifted ('' if nothing).
+        must first hold it at rest (:meth:`hold_test`, made by :meth:`prepare` and only
+        repeated here if the arm stopped since). Raises TrajectoryRejected; returns a note on
+        what the acceptance lifted ('' if nothing).
         """
         if self.state != EXECUTING:
             reason = self.hold_test()
             if reason:
                 raise TrajectoryRejected(reason)
+        if prepared.on_commit and self.t > prepared.start:
+            # "now" is the acceptance: the time the checks took (and a large message's
+            # decoding) does not eat into the first segment
+            prepared.times += self.t - prepared.start
+            prepared.start = self.t
         ref_q, ref_v, ref_a = self.reference()
         plan = commit_plan(prepared, self.t, ref_q, ref_v, ref_a)
         now, _, _ = self.clearance(ref_q)

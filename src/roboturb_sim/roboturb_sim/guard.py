@@ -23,12 +23,11 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.scene import Scene
-from roboturb_msgs_py.interpolation import acceleration_peaks
 
 from .link_poses import link_poses
 
 # what scan_motion found (out[0])
-CLEAR, POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE = 0, 1, 2, 3
+CLEAR, POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE, ACCELERATION_LIMIT = 0, 1, 2, 3, 4
 MAX_SPLIT = 4096                 # samples of one segment at most (a 4 m swing at 1 mm)
 
 
@@ -130,6 +129,36 @@ def _evaluate(c, tau, q, v):
 
 
 @njit(cache=True, nogil=True)
+def acceleration_peak(c, T, j):
+    """(largest |acceleration|, its local time) of joint j along one quintic segment c (6, n)
+    of duration T, exactly: at an end or where the jerk 6 c3 + 24 c4 t + 60 c5 t^2 vanishes
+    (as :func:`roboturb_msgs_py.interpolation.acceleration_peaks`).
+    """
+    A, B, C = 60.0 * c[5, j], 24.0 * c[4, j], 6.0 * c[3, j]
+    best, at = abs(2.0 * c[2, j]), 0.0
+    roots = np.empty(3)
+    roots[0] = T
+    m = 1
+    if A != 0.0:
+        disc = B * B - 4.0 * A * C
+        if disc >= 0.0:
+            r = math.sqrt(disc)
+            roots[1], roots[2] = (-B - r) / (2.0 * A), (-B + r) / (2.0 * A)
+            m = 3
+    elif B != 0.0:
+        roots[1] = -C / B
+        m = 2
+    for k in range(m):
+        tau = roots[k]
+        if 0.0 < tau <= T:
+            a = abs(2.0 * c[2, j] + tau * (6.0 * c[3, j] + tau * (12.0 * c[4, j]
+                                                                  + tau * 20.0 * c[5, j])))
+            if a > best:
+                best, at = a, tau
+    return best, at
+
+
+@njit(cache=True, nogil=True)
 def _watched(arm, q, geo, tool, R, p, X):
     """The tool point (row 0) and the monitored points (rows 1..) at q into X (P + 1, 3)."""
     oR, op, ax, prism = arm
@@ -158,7 +187,7 @@ def _check_sample(t, q, v, limits, R, p, geo, scan, out):
     Until a sample is clear of scan[1] (out[6] = 1 from then on), the motion is held to
     scan[2] instead: an arm that starts nearer may move away or along, not nearer.
     """
-    lower, upper, vmax = limits
+    lower, upper, vmax = limits[0], limits[1], limits[2]
     for j in range(q.shape[0]):
         if q[j] < lower[j] or q[j] > upper[j]:
             out[0], out[1], out[2], out[3] = POSITION_LIMIT, t, j, q[j]
@@ -183,11 +212,12 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     powers of t - times[k]) sample by sample; returns the number of samples checked.
 
     arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
-    normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax); scan = [step (m),
-    clearance threshold (m), the threshold until the motion first clears it (m), tool point
+    normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax, amax); scan =
+    [step (m), clearance threshold (m), the threshold until the motion first clears it (m), tool point
     in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
-    TOO_CLOSE), time, joint or pair index, value, smallest clearance seen, its pair, cleared]
-    (the first violation in time order).
+    TOO_CLOSE, ACCELERATION_LIMIT), time, joint or pair index, value, smallest clearance
+    seen, its pair, cleared] (the first violation in time order; a segment's acceleration is
+    checked, exactly, before its samples).
     """
     n = coeffs.shape[2]
     S = coeffs.shape[0]
@@ -208,16 +238,24 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     samples += 1
     if _check_sample(times[0], q, v, limits, R, p, geo, scan, out):
         return samples
+    amax = limits[3]
     for s in range(S):
         T = times[s + 1] - times[s]
         c = coeffs[s]
+        for j in range(n):
+            a, tau = acceleration_peak(c, T, j)
+            if a > amax[j] * (1.0 + 1e-9):
+                out[0], out[1], out[2], out[3] = ACCELERATION_LIMIT, times[s] + tau, j, a
+                return samples
         _evaluate(c, T, q, v)
         _watched(arm, q, geo, tool, R, p, X1)
         # a piece per step of the chord (a quarter more: the speed varies along a segment);
         # the whole segment again in more pieces where one moved a watched point over `step`
-        parts = int(math.ceil(1.25 * _largest_move(X0, X1) / step)) + 1
+        parts = max(1, int(math.ceil(1.25 * _largest_move(X0, X1) / step)))
+        cleared = out[6]
         while True:
             Xs[:] = X0
+            out[6] = cleared              # a finer pass starts where the segment starts
             worst = 0.0
             for i in range(1, parts + 1):
                 _evaluate(c, T * i / parts, q, v)
@@ -259,23 +297,12 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
     times = np.ascontiguousarray(times, dtype=float)
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     t0 = float(times[0] if origin is None else origin)
-    if len(coeffs):
-        peak, at = acceleration_peaks(np.diff(times), coeffs)
-        over = peak > amax * (1.0 + 1e-9)
-        if over.any():
-            first = np.flatnonzero(over.any(axis=1))[0]
-            j = int(np.argmax(np.where(over[first], peak[first] / amax, -1.0)))
-            s = int(first)
-            t = float(times[s] + at[s, j] - t0)
-            return Violation(f'{names[j]} acceleration {peak[s, j]:.4g} above its limit '
-                             f'{amax[j]:g} at t = {t:.3f} s (segment {s})', t,
-                             float(peak[s, j])), math.inf
     geo = geometry.arrays() if (threshold is not None and not geometry.empty) else (
         np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
                             start_threshold], geometry.tool_offset])
     out = np.zeros(7)
-    scan_motion(times, coeffs, arm, geo, (lower, upper, vmax), scan, out)
+    scan_motion(times, coeffs, arm, geo, (lower, upper, vmax, amax), scan, out)
     what, t, index, value, smallest = int(out[0]), float(out[1]) - t0, int(out[2]), \
         float(out[3]), float(out[4])
     if what == CLEAR:
@@ -284,6 +311,9 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
         return Violation(f'{names[index]} at {value:.4f} leaves its position limits '
                          f'[{lower[index]:g}, {upper[index]:g}] at t = {t:.3f} s', t,
                          value), smallest
+    if what == ACCELERATION_LIMIT:
+        return Violation(f'{names[index]} acceleration {value:.4g} above its limit '
+                         f'{amax[index]:g} at t = {t:.3f} s', t, value), smallest
     if what == VELOCITY_LIMIT:
         return Violation(f'{names[index]} velocity {value:.4g} above its limit '
                          f'{vmax[index]:g} at t = {t:.3f} s', t, value), smallest

@@ -10,7 +10,7 @@ from roboturb_description.model import encoder_counts, initial_configuration, li
 from roboturb_description.model import roboturb_model as kinematics
 from roboturb_description.scene import load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
-from roboturb_msgs_py.interpolation import trajectory_segments
+from roboturb_msgs_py.interpolation import acceleration_peaks, trajectory_segments
 from roboturb_msgs_py.params import specs_of
 from roboturb_sim.driver import (
     EXECUTING,
@@ -23,7 +23,7 @@ from roboturb_sim.driver import (
     hold_plan,
 )
 from roboturb_sim.dynamics import mass_matrix, roboturb_model
-from roboturb_sim.guard import check_motion, guard_geometry, scan_motion
+from roboturb_sim.guard import acceleration_peak, check_motion, guard_geometry, scan_motion
 
 KIN = kinematics()
 LIM = limit_arrays(KIN)
@@ -96,7 +96,7 @@ def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
                                                                      0.4, 1.0])]), z, z)
     out = np.zeros(7)
     n = scan_motion(times, coeffs, roboturb_model().arrays()[:4], GEOMETRY.arrays(),
-                    (LIM['lower'], LIM['upper'], LIM['velocity']),
+                    (LIM['lower'], LIM['upper'], LIM['velocity'], LIM['acceleration']),
                     np.concatenate([[1e-3, -np.inf, -np.inf], GEOMETRY.tool_offset]), out)
     # the path length of the tool and of every monitored point, by the URDF, densely
     tt = np.linspace(0.0, 2.0, 20001)
@@ -105,6 +105,26 @@ def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
     tips = np.array([TIP(x)[:3, 3] for x in q[::10]])
     length = np.linalg.norm(np.diff(tips, axis=0), axis=1).sum()
     assert length / 1e-3 <= n < 5 * length / 1e-3 + 10
+
+
+def test_the_exact_acceleration_peak_of_a_quintic_matches_dense_sampling():
+    rng = np.random.default_rng(4)
+    S = 300
+    T = rng.uniform(0.01, 2.0, S)
+    times = np.concatenate([[0.0], np.cumsum(T)])
+    q, v, a = (rng.normal(0, s, (S + 1, 7)) for s in (0.3, 1.0, 10.0))
+    coeffs = trajectory_segments(times, q, v, a)
+    peak_np, _ = acceleration_peaks(T, coeffs)
+    u = np.linspace(0.0, 1.0, 20001)
+    for s in range(0, S, 7):
+        c = coeffs[s]
+        tau = T[s] * u[:, None]
+        dense = np.abs(2 * c[2] + tau * (6 * c[3] + tau * (12 * c[4] + tau * 20 * c[5])))
+        for j in range(7):
+            peak, _ = acceleration_peak(c, T[s], j)
+            assert peak == pytest.approx(peak_np[s, j], rel=1e-12)
+            assert dense[:, j].max() <= peak * (1 + 1e-12)
+            assert dense[:, j].max() >= peak * (1 - 1e-6)
 
 
 def test_acceleration_beyond_the_limit_is_refused_naming_joint_and_time():
