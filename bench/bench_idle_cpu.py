@@ -27,7 +27,7 @@ TICK = os.sysconf('SC_CLK_TCK')
 
 
 def _tree(pid: int) -> list[int]:
-    """pid and its descendants."""
+    """The process pid and its descendants."""
     kids: dict[int, list[int]] = {}
     for stat in Path('/proc').glob('[0-9]*/stat'):
         try:

@@ -213,8 +213,8 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
 
     arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
     normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax, amax); scan =
-    [step (m), clearance threshold (m), the threshold until the motion first clears it (m), tool point
-    in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
+    [step (m), clearance threshold (m), the threshold until the motion first clears it (m),
+    tool point in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
     TOO_CLOSE, ACCELERATION_LIMIT), time, joint or pair index, value, smallest clearance
     seen, its pair, cleared] (the first violation in time order; a segment's acceleration is
     checked, exactly, before its samples).
