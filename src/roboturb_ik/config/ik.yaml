@@ -32,3 +32,5 @@ ik:
     press_depth: 0.0
     # send each new solution to the driver (default: only on ~/execute)
     auto_execute: false
+    # rate of roboturb/tool_pose, from the latest joint_states, Hz [0.1 .. 100]
+    tool_pose_rate: 10.0

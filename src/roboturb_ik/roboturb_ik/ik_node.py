@@ -13,12 +13,14 @@ trajectory stays latched.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
+import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -52,6 +54,7 @@ from roboturb_msgs_py.names import (
 from roboturb_msgs_py.node_tools import (
     DiagnosticsReporter,
     NodeParameters,
+    Periodic,
     Worker,
     guarded,
     run_node,
@@ -125,6 +128,8 @@ class IKSettings:
                                -0.01, 0.01)
     auto_execute: bool = param(False, 'send each new solution to the driver (default: only '
                                'on ~/execute)')
+    tool_pose_rate: float = param(10.0, 'rate of roboturb/tool_pose, from the latest '
+                                  'joint_states, Hz', 0.1, 100.0)
 
     def solver(self) -> RoboturbIK:
         settings = SolverSettings(
@@ -153,8 +158,16 @@ class IKNode(Node):
                                                  command_qos())
         self.pose_pub = self.create_publisher(PoseStamped, TOPIC_TOOL_POSE, 10)
         self.create_subscription(PointCloud2, TOPIC_PLAN, self.on_plan, latched_qos())
-        self.create_subscription(JointState, TOPIC_JOINT_STATES, self.on_joint_states,
-                                 joint_states_qos())
+        # joint_states are taken when wanted (tool_pose_rate, arm_moving), not woken for: an
+        # executor's wake-up per 100 Hz message cost 10-20 % of a core in Python here
+        self.js_taker = rclpy.create_node('_ik_joint_states', context=self.context,
+                                          use_global_arguments=False,
+                                          start_parameter_services=False)
+        js_qos = joint_states_qos()
+        js_qos.depth = 1
+        self.js_lock = threading.Lock()
+        self.js_sub = self.js_taker.create_subscription(
+            JointState, self.resolve_topic_name(TOPIC_JOINT_STATES), lambda m: None, js_qos)
         services = ReentrantCallbackGroup()
         self.create_service(Trigger, SERVICE_SOLVE, self.on_solve, callback_group=services)
         self.create_service(Trigger, SERVICE_EXECUTE, self.on_execute, callback_group=services)
@@ -164,6 +177,9 @@ class IKNode(Node):
         self.solved = 0
         self.last_qd: Optional[np.ndarray] = None
         self.fk = RoboturbIK()
+        self.pose_loop = Periodic('tool_pose', lambda: self.params['tool_pose_rate'],
+                                  guarded(self.diag, 'tool pose')(self.publish_tool_pose),
+                                  self.context.ok)
         self.scene_text = ''
         self.on_params_changed(['scene_file'])
         self.create_timer(1.0, self.diag.publish)
@@ -288,8 +304,31 @@ class IKNode(Node):
         return response
 
     def arm_moving(self) -> bool:
-        """True when the last joint_states showed a joint moving."""
+        """True when the latest joint_states show a joint moving."""
+        self.latest_joint_states()
         return self.last_qd is not None and float(np.abs(self.last_qd).max()) > 1e-4
+
+    def latest_joint_states(self) -> Optional[JointState]:
+        """The newest joint_states message since the last call (None: none came)."""
+        latest = None
+        with self.js_lock:                       # the timer and the worker both ask
+            while True:
+                taken = self.js_sub.handle.take_message(JointState, False)  # as executors do
+                if taken is None:
+                    return latest
+                latest = taken[0]
+
+    def publish_tool_pose(self) -> None:
+        if self.pose_pub.get_subscription_count() == 0:
+            return                               # the newest message waits in its queue
+        msg = self.latest_joint_states()
+        if msg is not None:
+            self.on_joint_states(msg)
+
+    def destroy_node(self) -> None:
+        self.pose_loop.stop()
+        self.js_taker.destroy_node()
+        super().destroy_node()
 
     def on_joint_states(self, msg: JointState) -> None:
         try:

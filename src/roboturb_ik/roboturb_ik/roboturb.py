@@ -221,8 +221,10 @@ class RoboturbIK:
 
     # --- kinematics of the real robot --------------------------------------------------------
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
-        """T_base_torch_tip (4, 4) by forward kinematics."""
-        return self.robot.body_poses(np.asarray(q7, float))[self.tool_body] @ self.model.T_tool
+        """T_base_torch_tip (4, 4) by forward kinematics (the compiled step's)."""
+        B = np.empty((N_ROBOT + 1, 4, 4))
+        roboturb_kernel.serial_body_poses(np.asarray(q7, float), *self._kargs, B)
+        return B[self.tool_body] @ self.model.T_tool
 
     def elbow_point(self, q7: np.ndarray) -> np.ndarray:
         T = self.robot.body_poses(np.asarray(q7, float))[self.elbow_body] @ self.T_elbow

@@ -106,6 +106,16 @@ def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
         B[j + 1, 3, 0], B[j + 1, 3, 1], B[j + 1, 3, 2], B[j + 1, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
+@njit(cache=True)
+def serial_body_poses(q, Ro, o, ax, kind, pitch, B):
+    """Body poses B (n + 1, 4, 4) of the serial robot at joints q (n,): B[0] the root,
+    B[j + 1] the child of joint j (the forward kinematics of the solver's step, alone).
+    """
+    E = np.empty((3, 3))
+    L = np.empty((4, 4))
+    _forward(q, Ro, o, ax, kind, pitch, B, E, L)
+
+
 @njit(cache=True, inline='always')
 def _chain_frame(T_base, v, off, L, out):
     """End frame of a 3P3R chain, T_base Trans(v[off:off+3]) Rx Ry Rz(v[off+3:off+6]).

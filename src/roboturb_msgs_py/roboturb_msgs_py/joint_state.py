@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import array
 from typing import Optional, Sequence
 
 import numpy as np
@@ -20,13 +21,14 @@ def make_joint_state(names: Sequence[str], stamp: Time, position: np.ndarray,
     for label, value in (('position', position), ('velocity', velocity), ('effort', effort)):
         if value is None:
             continue
-        value = np.asarray(value, dtype=float).reshape(-1)
+        value = np.ascontiguousarray(value, dtype=float).reshape(-1)
         if value.size != len(names):
             raise ContractError(f'{label} has {value.size} values for {len(names)} joints')
-        if not np.all(np.isfinite(value)):
+        if not np.isfinite(value).all():
             raise ContractError(f'{label} is not finite for joint '
                                 f'{names[int(np.argmax(~np.isfinite(value)))]}')
-        setattr(msg, label, value.tolist())
+        # an array.array('d') is taken as it is; a list is checked element by element
+        setattr(msg, label, array.array('d', value.tobytes()))
     return msg
 
 

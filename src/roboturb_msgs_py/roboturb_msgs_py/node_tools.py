@@ -285,6 +285,40 @@ class Worker:
                 self._cv.notify_all()
 
 
+class Periodic:
+    """Call ``fn()`` every 1 / ``rate_hz()`` s of wall clock on a thread of its own, until
+    :meth:`stop` or ``ok()`` turns false; a late call is not caught up (the next period starts
+    from it). For a node's steady loops (the driver's control tick, the IK's tool pose): an
+    executor's timer woke Python for each period at ~1 ms of CPU here, this thread at ~0.05 ms.
+    ``fn`` must not raise (wrap it with :func:`guarded`).
+    """
+
+    def __init__(self, name: str, rate_hz: Callable[[], float], fn: Callable[[], None],
+                 ok: Callable[[], bool]) -> None:
+        self._rate, self._fn, self._ok = rate_hz, fn, ok
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        due = time.monotonic()
+        while not self._stop.is_set() and self._ok():
+            due += 1.0 / self._rate()
+            late = time.monotonic() - due
+            if late < 0.0:
+                self._stop.wait(-late)
+            else:
+                due = time.monotonic()
+            if self._stop.is_set():
+                return
+            self._fn()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+
+
 def _join_or_exit(timeout: float) -> None:
     """Wait up to ``timeout`` s for the threads that would keep the process alive; if one is
     still there, name it on stderr and end the process with code 0 (the node is shut down).

@@ -19,7 +19,6 @@ from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -50,6 +49,7 @@ from roboturb_msgs_py.names import (
 from roboturb_msgs_py.node_tools import (
     DiagnosticsReporter,
     NodeParameters,
+    Periodic,
     StartupRefused,
     guarded,
     run_node,
@@ -138,10 +138,9 @@ class JointDriverNode(Node):
         self.wrench_pub = self.create_publisher(WrenchStamped, TOPIC_WRENCH, joint_states_qos())
         description = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, latched_qos())
         description.publish(String(data=urdf_from_model(kin)))
-        # the control tick has its own callback group (and executor thread), so that decoding a
-        # large trajectory never stalls joint_states; the lock orders tick and acceptance
+        # the control tick runs on its own thread at publish_rate (node_tools.Periodic), as a
+        # real controller's loop; the lock orders tick, acceptance and parameter changes
         self.lock = threading.Lock()
-        self.tick_group = MutuallyExclusiveCallbackGroup()
         # raw: decoded by trajectory_from_serialized, which never holds the interpreter lock
         # for long; taken off DDS in a child process, since rclpy's take of a 100 000-point
         # message holds this process's lock for up to 0.5 s (command_receiver.py)
@@ -157,12 +156,12 @@ class JointDriverNode(Node):
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.wall0 = self.last_tick = time.monotonic()
         self.ticks, self.max_gap = 0, 0.0
-        self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
-                                       callback_group=self.tick_group)
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
         self._load_contact_loop(limits)
         self.report()
+        self.control = Periodic('control', lambda: self.params['publish_rate'], self.tick,
+                                self.context.ok)
 
     def _check_start_posture(self, s: JointDriverSettings) -> None:
         """Refuse to start with the tool inside the contact surface; say where the arm starts
@@ -221,6 +220,8 @@ class JointDriverNode(Node):
         self.report()
 
     def destroy_node(self) -> None:
+        if getattr(self, 'control', None) is not None:
+            self.control.stop()
         if self.receiver is not None:
             self.receiver.close()
         super().destroy_node()
@@ -252,10 +253,6 @@ class JointDriverNode(Node):
         if set(names) & {'scene_file', 'guard', 'guard_margin', 'guard_tolerance'}:
             self.get_logger().info(self.guard_text())
             self.report()
-        if 'publish_rate' in names:
-            self.timer.cancel()
-            self.timer = self.create_timer(1.0 / s.publish_rate, self.tick,
-                                           callback_group=self.tick_group)
 
     def _set_bias(self, s: JointDriverSettings) -> None:
         """The gauges' offset that reads ``sensor_bias`` with no load (the sensor is not tared)."""
@@ -317,8 +314,10 @@ class JointDriverNode(Node):
             self.pub.publish(make_joint_state(JOINT_NAMES, stamp, q, qd, u))
             # the wrist sensor: the surface's force on the tool, in torch_tip (point contact at
             # the tip: no torque about it), through the eight gauges with their noise
-            R, _ = link_frames(d.plant, q_true)
-            F_tool = (R[-1] @ self.R_last_tool).T @ F_base
+            F_tool = np.zeros(3)
+            if F_base.any():
+                R, _ = link_frames(d.plant, q_true)
+                F_tool = (R[-1] @ self.R_last_tool).T @ F_base
             w = self.sensor.measure(np.concatenate([F_tool, np.zeros(3)]))
             self.wrench_pub.publish(make_wrench(stamp, w[:3], w[3:]))
         except Exception as e:  # noqa: BLE001 - e.g. the context closing on SIGTERM
