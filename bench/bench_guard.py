@@ -15,6 +15,7 @@ import numpy as np
 from roboturb_description.model import limit_arrays, park_configuration, roboturb_model
 from roboturb_description.scene import load_scene
 from roboturb_msgs_py.interpolation import trajectory_segments
+from roboturb_sim.driver import DriverSettings
 from roboturb_sim.dynamics import roboturb_model as arm_model
 from roboturb_sim.guard import check_motion, guard_geometry
 
@@ -63,7 +64,7 @@ def main() -> int:
             coeffs = trajectory_segments(t, q, v, acc)
             t1 = time.perf_counter()
             found, smallest = check_motion(t, coeffs, arm, geometry, limits,
-                                           scene.distmin - 5e-4)
+                                           scene.distmin - DriverSettings().guard_tolerance)
             t2 = time.perf_counter()
             segs.append(t1 - t0)
             checks.append(t2 - t1)

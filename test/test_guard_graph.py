@@ -26,10 +26,12 @@ from roboturb_msgs_py import trajectory_to_arrays
 from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.processes import find_executable
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
+from roboturb_sim.driver import DriverSettings
 
 KIN = roboturb_model()
 Q0 = np.array(park_configuration(KIN))          # where the driver starts
 SCENE = load_scene(None)
+TOLERANCE = DriverSettings().guard_tolerance      # the guard's allowance below distmin
 URDF = urdf_from_model(KIN)
 
 
@@ -137,7 +139,7 @@ def test_the_launch_graph_avoids_the_default_scene_and_the_guard_refuses_the_fre
     wall = wall.split(' ')[0]
     # the driver's first violation lies before or at the first violating point of the layer
     # (it checks between the points too), after the last point clear by distmin
-    inside = np.flatnonzero((d_free < SCENE.distmin - 5e-4).any(axis=(1, 2)))
+    inside = np.flatnonzero((d_free < SCENE.distmin - TOLERANCE).any(axis=(1, 2)))
     assert inside.size and t_said <= free.t[inside[0]] + 1e-6
     assert inside[0] == 0 or t_said > free.t[inside[0] - 1] - 1e-6
     k = inside[0]

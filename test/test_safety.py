@@ -171,6 +171,7 @@ def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(grap
     t = np.array([s for s, _ in js[start:]])
     gaps = np.diff(t)
     assert len(t) > 500
+    print(f'largest gap {gaps.max() * 1e3:.1f} ms')       # bench/README.md (pytest -s)
     # the driver takes the 20 MB message off DDS in a child process (command_receiver.py):
     # measured 15-25 ms in 8 of 8 runs here (10 ms is one period), against 40-510 ms when rclpy
     # took it in the driver's process and 4.6 s at first; the contract allows 3 periods

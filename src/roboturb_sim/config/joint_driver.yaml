@@ -62,8 +62,8 @@ joint_driver:
     guard: true
     # protective stop where a monitored point comes closer than this to a wall while the arm moves, m (0: half the scene's distmin) [0 .. 1]
     guard_margin: 0.0
-    # a commanded motion is refused where a monitored point comes closer than distmin less this to a wall, m (the IK holds a point at distmin at its samples; between them the interpolated motion cut up to 0.12 mm into it) [0 .. 0.01]
-    guard_tolerance: 0.0005
+    # a commanded motion is refused where a monitored point comes closer than distmin less this to a wall, m (the IK holds a point at distmin at its samples; between them the interpolated motion of the default layer 1 cuts 0.47 mm into it) [0 .. 0.01]
+    guard_tolerance: 0.001
     # joint_states rate, Hz (wall clock) [1 .. 1000]
     publish_rate: 100.0
     # simulated seconds per wall second [0.01 .. 100]

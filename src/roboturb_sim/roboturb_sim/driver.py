@@ -343,10 +343,11 @@ class DriverSettings:
     guard_margin: float = param(0.0, 'protective stop where a monitored point comes closer '
                                 'than this to a wall while the arm moves, m (0: half the '
                                 "scene's distmin)", 0.0, 1.0)
-    guard_tolerance: float = param(5e-4, 'a commanded motion is refused where a monitored point '
+    guard_tolerance: float = param(1e-3, 'a commanded motion is refused where a monitored point '
                                    'comes closer than distmin less this to a wall, m (the IK '
                                    'holds a point at distmin at its samples; between them the '
-                                   'interpolated motion cut up to 0.12 mm into it)', 0.0, 0.01)
+                                   'interpolated motion of the default layer 1 cuts 0.47 mm into '
+                                   'it)', 0.0, 0.01)
     continuous: bool = False               # control law in every RK4 stage (validation only)
 
     def height_field(self) -> HeightField:

@@ -74,11 +74,12 @@ def test_a_motion_clear_at_its_points_is_refused_where_it_crosses_a_wall_between
         d.accept(d.names, t, np.array(q), np.zeros((points, 7)), np.zeros((points, 7)))
     assert d.state == IDLE
     reason = str(e.value)
-    assert 'from band' in reason and 'below 29.5 mm' in reason
+    assert 'from band' in reason and 'below 29.0 mm' in reason
     # the first time the URDF kinematics of the same quintic comes below the threshold
     tt = np.linspace(0.0, T, 4001)
     dense = np.array([clearance(q) for q in rest_to_rest(QA, QB, T, tt)])
-    t_cross = tt[np.argmax(dense < SCENE.distmin - 5e-4)] + (t[0] if points == 2 else 0.0)
+    below = dense < SCENE.distmin - DriverSettings().guard_tolerance
+    t_cross = tt[np.argmax(below)] + (t[0] if points == 2 else 0.0)
     t_said = float(reason.split('at t = ')[1].split(' s')[0])
     assert abs(t_said - t_cross) < 0.01, (t_said, t_cross)
     # the point named is the one that crosses there
