@@ -397,8 +397,8 @@ CONTROLLER_FIELDS = ('controller', 'kp', 'kd', 'controller_mass_error', 'control
                      'encoders', 'continuous')
 SURFACE_FIELDS = ('surface', 'surface_shape', 'surface_point', 'surface_normal',
                   'surface_offset')
-HOLD_TEST_S = 0.2            # simulated s the control law holds the arm before a release
-HOLD_TEST_DRIFT = 1e-4       # m or rad it may move meanwhile
+HOLD_TEST_S = 0.5            # simulated s the control law holds the arm before a release
+HOLD_TEST_REST = 1e-3        # m/s or rad/s: it must have come to rest by then
 
 
 class JointDriver:
@@ -677,8 +677,10 @@ class JointDriver:
 
     def hold_test(self) -> Optional[str]:
         """Why the brakes may not release, or None: the control law (as set) must hold the arm
-        at rest at the current posture for HOLD_TEST_S, moving it less than HOLD_TEST_DRIFT,
-        before it may move it (run on a copy, once per control-law setting).
+        at rest at the current posture, on a copy for HOLD_TEST_S, without a fault (the path
+        tolerance, the effort and velocity limits) and come to rest (every joint slower than
+        HOLD_TEST_REST at the end); once per control-law setting. A model error's steady sag
+        under gravity is a tracking error, allowed within the path tolerance.
         """
         s = self.settings
         key = tuple(getattr(s, f) for f in CONTROLLER_FIELDS)
@@ -687,17 +689,17 @@ class JointDriver:
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self.R_last_tool, self.tool[:3]
         probe = JointDriver(self.plant, self.limits, self.counts,
-                            replace(s, surface=False, control_mode='position', guard=False,
-                                    path_tolerance=HOLD_TEST_DRIFT), self.q, tool=T)
+                            replace(s, surface=False, control_mode='position', guard=False),
+                            self.q, tool=T)
         probe._hold_here(2.0 * HOLD_TEST_S)
         probe.state = EXECUTING
         probe.advance(HOLD_TEST_S)
-        drift = float(np.abs(probe.q - self.q).max())
-        if probe.state == FAULT or drift > HOLD_TEST_DRIFT:
+        speed = float(np.abs(probe.qd).max())
+        if probe.state == FAULT or speed > HOLD_TEST_REST:
             what = probe.last_error.split(' at t =')[0] if probe.state == FAULT else \
-                f'it moves {drift:.2e} (m or rad)'
+                f'a joint still moves at {speed:.2e} per s'
             law = ', '.join(f'{f}={getattr(s, f)}' for f in CONTROLLER_FIELDS[:4])
-            return (f'the control law ({law}) does not hold the arm at rest ({what} within '
+            return (f'the control law ({law}) does not hold the arm at rest ({what} after '
                     f'{HOLD_TEST_S:g} s); the brakes stay on')
         self._verified = key
         return None
