@@ -189,7 +189,11 @@ def load_grid(path: Path) -> np.ndarray:
     """A measured grid from .npy (rows, cols, 3) or CSV with header row,col,x,y,z (metres)."""
     path = Path(path)
     if path.suffix == '.npy':
-        P = np.load(path)
+        try:
+            P = np.load(path, allow_pickle=False)
+        except (EOFError, ValueError) as e:          # empty, truncated, not an .npy
+            raise ValueError(f'{path}: not a readable .npy grid '
+                             f'({"empty file" if path.stat().st_size == 0 else e})') from None
         if P.ndim != 3 or P.shape[2] != 3:
             raise ValueError(f'{path}: expected an array of shape (rows, cols, 3), got {P.shape}')
         _check_size(path, P.shape[0], P.shape[1])

@@ -129,3 +129,14 @@ def test_malformed_files_are_refused_with_where(tmp_path, name, content, message
     (tmp_path / name).write_bytes(content)
     with pytest.raises(ScanFileError, match=message):
         read_cloud(tmp_path / name)
+
+
+@pytest.mark.parametrize('content', [b'', b'\x93NUMPY\x01\x00v\x00{', b'not an npy file'])
+def test_an_empty_or_truncated_npy_grid_is_refused_with_its_name(tmp_path, content):
+    from roboturb_sim.blade import check_grid_file
+    path = tmp_path / 'grid.npy'
+    path.write_bytes(content)
+    reason = check_grid_file(str(path))
+    assert reason and str(path) in reason and 'not a readable .npy grid' in reason
+    if not content:
+        assert 'empty file' in reason
