@@ -209,7 +209,9 @@ class Worker:
     ``submit(fn)`` returns a request number; ``fn(request)`` runs on the worker thread and its
     result (or exception) goes to ``on_done(request, result, error)``, still on the worker
     thread, only while no newer request exists. ``wait(request, timeout)`` blocks a caller
-    (a service in a reentrant callback group) until that request is done or superseded.
+    (a service in a reentrant callback group) until that request is done or superseded. A job
+    learns that it was superseded (or that the node is ending) from ``is_current(request)``:
+    make it the ``cancelled`` of the job's :class:`~roboturb_msgs_py.budget.Budget`.
     """
 
     def __init__(self, on_done: Callable[[int, Any, Optional[BaseException]], None]) -> None:
@@ -221,14 +223,15 @@ class Worker:
         self._stop = False
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
+        _WORKERS.append(self)
 
     @property
     def latest(self) -> int:
         return self._latest
 
     def is_current(self, request: int) -> bool:
-        """True while no newer request has been submitted."""
-        return request == self._latest
+        """True while no newer request has been submitted and the worker is not stopped."""
+        return request == self._latest and not self._stop
 
     def submit(self, fn: Callable[[int], Any]) -> int:
         with self._cv:
@@ -285,6 +288,15 @@ class Worker:
                 self._cv.notify_all()
 
 
+_WORKERS: list[Worker] = []
+
+
+def stop_workers() -> None:
+    """Stop every Worker of this process (their jobs see is_current false; waits return)."""
+    for w in list(_WORKERS):
+        w.shutdown()
+
+
 class Periodic:
     """Call ``fn()`` every 1 / ``rate_hz()`` s of wall clock on a thread of its own, until
     :meth:`stop` or ``ok()`` turns false; a late call is not caught up (the next period starts
@@ -319,9 +331,12 @@ class Periodic:
             self._thread.join(timeout)
 
 
-def _join_or_exit(timeout: float) -> None:
-    """Wait up to ``timeout`` s for the threads that would keep the process alive; if one is
-    still there, name it on stderr and end the process with code 0 (the node is shut down).
+def _join_and_exit(timeout: float) -> None:
+    """Wait up to ``timeout`` s for the threads that would keep the process alive (a worker
+    finishing a compiled chunk: its work was asked to stop), name any still there on stderr,
+    and end the process with code 0. The node is shut down and its files were written
+    atomically; the interpreter's own finalization of a large heap (numba, rclpy, Fast DDS)
+    took 0.7-0.9 s after the node had ended.
     """
     deadline = time.monotonic() + timeout
     me = threading.current_thread()
@@ -331,10 +346,11 @@ def _join_or_exit(timeout: float) -> None:
     stuck = [t.name for t in threading.enumerate() if t is not me and not t.daemon
              and t.is_alive()]
     if stuck:
-        print(f'[run_node] threads {stuck} still alive {timeout:.0f} s after shutdown; '
-              'exiting', file=sys.stderr, flush=True)
-        sys.stdout.flush()
-        os._exit(0)
+        print(f'[run_node] threads {stuck} still busy {timeout:.1f} s after shutdown; '
+              'exiting', file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _shutdown(rclpy) -> None:
@@ -353,10 +369,10 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     """The demo_nodes_py main: init, spin until Ctrl-C, SIGTERM or external shutdown, clean up.
 
     rclpy's default signal handlers turn SIGINT and SIGTERM into a shutdown of the context, so
-    both end here with exit code 0. ``threads`` > 1 spins a multi-threaded executor, shut down
-    explicitly at the end: one of its pool threads was seen left waiting for work after the
-    interpreter's own clean-up (about 1 exit in 15 under load), which kept the process alive,
-    so after a clean shutdown a thread still alive 3 s later ends the process (code 0).
+    both end here with exit code 0, within a second whatever the node is doing: the running
+    work is asked to stop (budgets see :func:`pools.stopping`), worker threads get half a
+    second to finish a compiled chunk, and the process then ends. ``threads`` > 1 spins a
+    multi-threaded executor, shut down explicitly at the end.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -394,8 +410,9 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
             raise
         clean = True
     finally:
+        stop_workers()
         if executor is not None:
-            executor.shutdown(timeout_sec=2.0)
+            executor.shutdown(timeout_sec=0.3)
             # rclpy leaves its thread pool to the interpreter's exit; end it here (private
             # attribute of MultiThreadedExecutor, checked)
             pool = getattr(executor, '_executor', None)
@@ -403,13 +420,13 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
                 pool.shutdown(wait=False, cancel_futures=True)
         if node is not None:
             node.destroy_node()
-        # the algorithm modules' idle worker threads would keep the process alive
-        shutdown_all()
+        # the algorithm modules' worker threads would keep the process alive
+        shutdown_all(wait=False)
         _shutdown(rclpy)
         if refused is not None:
             name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else 'node'
             print(f'{name}: refused to start: {refused}', file=sys.stderr, flush=True)
             sys.stdout.flush()
             os._exit(EXIT_REFUSED)
-    if clean and executor is not None:
-        _join_or_exit(3.0)
+    if clean:
+        _join_and_exit(0.5)

@@ -16,6 +16,7 @@ import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
+from .cdr import CDRReader
 from .errors import ContractError
 
 # PointField.datatype -> numpy scalar type (native byte order applied later).
@@ -191,3 +192,41 @@ def require_frame(cloud: PointCloud2, what: str, frame: str = 'roboturb_base') -
     if cloud.header.frame_id != frame:
         raise ContractError(f"header.frame_id is '{cloud.header.frame_id}', the {what} must be "
                             f"in '{frame}'")
+
+
+def cloud_from_serialized(raw: bytes, max_points: int, what: str = 'cloud') -> PointCloud2:
+    """A serialized PointCloud2 (a raw subscription's bytes) as a message, its size checked
+    before its data is copied: a cloud of more than ``max_points`` points is refused from its
+    header (height, width) and data length, in microseconds, whatever its size on the wire.
+    The data is copied once into the message's array.array (no per-element decoding).
+    """
+    from builtin_interfaces.msg import Time
+    r = CDRReader(raw, f'serialized {what}')
+    stamp = Time(sec=r.i32(), nanosec=r.u32())
+    header = Header(stamp=stamp, frame_id=r.string())
+    height, width = r.u32(), r.u32()
+    if height * width > max_points:
+        raise ContractError(f'{what} of {height} x {width} = {height * width} points is above '
+                            f'the limit of {max_points} points')
+    fields = []
+    for _ in range(r.u32() if height * width else 0):
+        name, offset, datatype, count = r.string(), r.u32(), r.u8(), r.u32()
+        fields.append(PointField(name=name, offset=offset, datatype=datatype, count=count))
+        if len(fields) > 64:
+            raise ContractError(f'{what}: more than 64 point fields')
+    if not height * width:
+        r.u32()
+    is_bigendian = bool(r.u8())
+    point_step, row_step = r.u32(), r.u32()
+    length = r.peek_octets_length()
+    if length > max(row_step, 1) * height or length > max_points * max(point_step, 1):
+        raise ContractError(f'{what}: data of {length} bytes for {height} rows of {row_step} '
+                            'bytes')
+    data = array.array('B')
+    data.frombytes(r.octets())
+    is_dense = bool(r.u8())
+    cloud = PointCloud2(header=header, height=height, width=width, fields=fields,
+                        is_bigendian=is_bigendian, point_step=point_step, row_step=row_step,
+                        is_dense=is_dense, check_fields=True)
+    cloud.data = data
+    return cloud

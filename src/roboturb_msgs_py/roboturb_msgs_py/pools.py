@@ -2,9 +2,10 @@
 shutdown (ROS-free).
 
 A module-level ThreadPoolExecutor's idle threads are not daemons: left running after a node
-spins down, they keep its process alive (run_node then ended it after its 3 s deadline). Each
-pool here registers itself; :func:`shutdown_all` (run_node calls it) ends every one, and the
-next use starts it again.
+spins down, they keep its process alive. Each pool here registers itself; :func:`shutdown_all`
+(run_node calls it) asks the running work to stop (:func:`stopping`, which budgets check), drops
+the queued work and lets the threads end without waiting for them; the next use starts a pool
+again.
 """
 
 from __future__ import annotations
@@ -14,6 +15,12 @@ from concurrent.futures import ThreadPoolExecutor
 
 _REGISTRY: list['LazyPool'] = []
 _LOCK = threading.Lock()
+_STOPPING = threading.Event()
+
+
+def stopping() -> bool:
+    """True once shutdown_all was called, until a pool is used again."""
+    return _STOPPING.is_set()
 
 
 class LazyPool:
@@ -28,18 +35,22 @@ class LazyPool:
     def get(self) -> ThreadPoolExecutor:
         with _LOCK:
             if self._pool is None:
+                _STOPPING.clear()
                 self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix=self.name)
             return self._pool
 
-    def shutdown(self) -> None:
-        """End the threads once the work in hand is done."""
+    def shutdown(self, wait: bool = True) -> None:
+        """End the threads: queued work is dropped; ``wait`` for the work in hand."""
         with _LOCK:
             pool, self._pool = self._pool, None
         if pool is not None:
-            pool.shutdown(wait=True)
+            pool.shutdown(wait=wait, cancel_futures=True)
 
 
-def shutdown_all() -> None:
-    """End every registered pool's threads (a node's shutdown)."""
+def shutdown_all(wait: bool = True) -> None:
+    """Ask the running work to stop and end every registered pool's threads (a node's
+    shutdown; run_node does not ``wait``: a thread in a compiled kernel finishes its chunk).
+    """
+    _STOPPING.set()
     for pool in list(_REGISTRY):
-        pool.shutdown()
+        pool.shutdown(wait)

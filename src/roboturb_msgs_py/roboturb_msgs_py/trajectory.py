@@ -10,6 +10,7 @@ from builtin_interfaces.msg import Duration
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from .cdr import CDRReader
 from .errors import ContractError
 from .layout import MAX_TRAJECTORY_POINTS
 
@@ -88,58 +89,6 @@ def arrays_to_trajectory(traj: JointTrajectoryArrays, header: Header) -> JointTr
     return JointTrajectory(header=header, joint_names=list(traj.names), points=points)
 
 
-class _CDRReader:
-    """Little-endian CDR (XCDR1) as rmw serializes messages: alignment relative to the body,
-    which starts after the 4-byte encapsulation header.
-    """
-
-    def __init__(self, raw: bytes) -> None:
-        if len(raw) < 4 or raw[1] not in (0, 1):
-            raise ContractError('serialized trajectory: bad CDR encapsulation header')
-        if raw[1] != 1:
-            raise ContractError('serialized trajectory: big-endian CDR is not supported')
-        self.buf = memoryview(raw)
-        self.pos = 4
-
-    def _align(self, n: int) -> None:
-        self.pos += (-(self.pos - 4)) % n
-
-    def u32(self) -> int:
-        self._align(4)
-        if self.pos + 4 > len(self.buf):
-            raise ContractError(f'serialized trajectory truncated at byte {self.pos}')
-        v = int.from_bytes(self.buf[self.pos:self.pos + 4], 'little')
-        self.pos += 4
-        return v
-
-    def i32(self) -> int:
-        v = self.u32()
-        return v - (1 << 32) if v >= 1 << 31 else v
-
-    def string(self) -> str:
-        n = self.u32()
-        if self.pos + n > len(self.buf):
-            raise ContractError(f'serialized trajectory: string truncated at byte {self.pos}')
-        s = bytes(self.buf[self.pos:self.pos + n]).rstrip(b'\0').decode('utf-8', 'replace')
-        self.pos += n
-        return s
-
-    def doubles(self) -> tuple[np.ndarray, int, int]:
-        """A sequence<double>: (values, offset of its count, offset of its values)."""
-        n = self.u32()
-        count_at = self.pos - 4
-        if n == 0:
-            return np.empty(0), count_at, self.pos
-        self._align(8)
-        end = self.pos + 8 * n
-        if end > len(self.buf):
-            raise ContractError(f'serialized trajectory: array truncated at byte {self.pos}')
-        at = self.pos
-        v = np.frombuffer(self.buf[at:end], dtype='<f8')
-        self.pos = end
-        return v, count_at, at
-
-
 def trajectory_from_serialized(raw: bytes, expected_names: Optional[Sequence[str]] = None
                                ) -> tuple[tuple[int, int], JointTrajectoryArrays]:
     """Decode a serialized JointTrajectory (a raw subscription's bytes) without building the
@@ -147,7 +96,7 @@ def trajectory_from_serialized(raw: bytes, expected_names: Optional[Sequence[str
     :func:`trajectory_to_arrays`. Plain Python between array reads, so a large trajectory does
     not hold the interpreter lock for long (other threads keep running).
     """
-    r = _CDRReader(raw)
+    r = CDRReader(raw, 'serialized trajectory')
     stamp = (r.i32(), r.u32())
     r.string()                                   # frame_id
     names = [r.string() for _ in range(r.u32())]
@@ -166,7 +115,7 @@ def trajectory_from_serialized(raw: bytes, expected_names: Optional[Sequence[str
     return stamp, _arrays(names, points, expected_names, True)
 
 
-def _read_point(r: _CDRReader, points: '_Points', i: int) -> dict:
+def _read_point(r: CDRReader, points: '_Points', i: int) -> dict:
     """Read point i; its layout: start, (count offset, count) and value offsets, time offset."""
     start = r.pos
     layout = {'start': start, 'counts': [], 'values': []}
@@ -183,7 +132,7 @@ def _read_point(r: _CDRReader, points: '_Points', i: int) -> dict:
     return layout
 
 
-def _read_uniform(r: _CDRReader, points: '_Points', layout: dict, n: int) -> bool:
+def _read_uniform(r: CDRReader, points: '_Points', layout: dict, n: int) -> bool:
     """Read points 2.. at once when they repeat point 1's layout (the usual case: the same
     counts everywhere and, from point 1 on, the same alignment: a constant stride). True when
     done; False, with nothing consumed, when the bytes do not fit that layout.

@@ -16,6 +16,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from roboturb_msgs_py.budget import UNLIMITED, Budget
 from roboturb_msgs_py.pools import LazyPool
 
 from .bezier import BezierNetwork
@@ -110,11 +111,13 @@ _ROOM_PER_PAIR = 1024       # and per initial pair (the default plan: 34-127 at 
 _POOL = LazyPool(_WORKERS, 'planner')   # the kernels release the GIL
 
 
-def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
+def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, limits, budget):
     """subdivide_pairs over the initial pairs in chunks on every core (the kernel releases
     the interpreter lock); the chunks' points joined in the pairs' order, so the result is
-    the serial one exactly. Returns (xyz, uv_a, uv_b, n, examined), n = -1 past max_points.
+    the serial one exactly. ``limits`` = (max_points, max_levels); the budget is checked
+    before each chunk. Returns (xyz, uv_a, uv_b, n, examined), n = -1 past max_points.
     """
+    max_points, max_levels = limits
     if _WORKERS == 1 or len(ia) < 64:
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels)
     chunks = np.array_split(np.arange(len(ia)), 4 * _WORKERS)
@@ -123,6 +126,7 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
     room = max(_CHUNK_ROOM, _ROOM_PER_PAIR * max(len(c) for c in chunks))
 
     def run(c, limit):
+        budget.check('the intersection\'s subdivision')
         return subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia[c], ib[c], eps, limit, max_levels)
     parts = list(_POOL.get().map(lambda c: run(c, min(room, max_points)), chunks))
     parts = [p if p[3] >= 0 or room >= max_points else run(c, max_points)
@@ -135,10 +139,28 @@ def _subdivide(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_points, max_levels):
     return join[0], join[1], join[2], sum(counts), examined
 
 
+MAX_POINTS_PER_SPAN = 400     # intersection points per eps of A's bounding-box diagonal
+MAX_POINTS = 4_000_000
+
+
+def max_points_for(A: BezierNetwork, eps: float) -> int:
+    """The most intersection points a subdivision of A to ``eps`` may give: MAX_POINTS_PER_SPAN
+    per eps of A's diagonal (a curve across A in a band of boxes; the default crater's layers
+    give 120 000-150 000 at eps 0.1 mm, 40 per eps), between 100 000 and MAX_POINTS. Its
+    buffers (56 bytes a point) are bounded with it.
+    """
+    pts = A.nets.reshape(-1, 3)
+    span = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    return int(min(MAX_POINTS, max(100_000, MAX_POINTS_PER_SPAN * span / eps)))
+
+
 def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 24,
-              max_points: int = 4_000_000, refine: bool = True,
-              seed_eps: float | None = None) -> Intersection:
+              max_points: int | None = None, refine: bool = True,
+              seed_eps: float | None = None, budget: Budget = UNLIMITED) -> Intersection:
     """Intersection points of A and B to within eps (largest final box diagonal < eps).
+
+    ``max_points`` (default :func:`max_points_for`) bounds the work and memory: beyond it the
+    intersection fails; ``budget`` is checked between chunks of the subdivision.
 
     The box centres are then (``refine``) moved onto the intersection curve by a few
     minimum-norm Gauss-Newton steps on A(u1, v1) = B(u2, v2): where the surfaces meet at a
@@ -156,9 +178,12 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
     if seed_eps is not None and seed_eps > eps:
         if not np.isfinite(seed_eps):
             raise ValueError(f'seed_eps must be finite, got {seed_eps}')
-        seeds = intersect(A, B, seed_eps, max_levels, max_points, True)
+        seeds = intersect(A, B, seed_eps, max_levels, max_points, True, budget=budget)
+        budget.check('the intersection\'s loops')
         seeds.loops = densify_loops(A, B, seeds.loops, eps)
         return seeds
+    if max_points is None:
+        max_points = max_points_for(A, eps)
     ia, ib = _initial_pairs(A, B)
     na, nb = A.cols - 1, B.cols - 1
     idx_a = np.arange((A.rows - 1) * na)
@@ -168,12 +193,14 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
     xyz, ua, ub, n, examined = _subdivide(
         np.ascontiguousarray(A.nets.reshape(-1, 4, 4, 3)), uv_a,
         np.ascontiguousarray(B.nets.reshape(-1, 4, 4, 3)), uv_b, ia.astype(np.int64),
-        ib.astype(np.int64), float(eps), int(max_points), int(max_levels))
+        ib.astype(np.int64), float(eps), (int(max_points), int(max_levels)), budget)
     if n < 0:
-        raise RuntimeError(f'intersection: more than {max_points} points (eps {eps:g} too '
-                           'small for these surfaces?)')
+        raise RuntimeError(f'intersection: more than {max_points} points, the bound for '
+                           f'surfaces of this size at eps {eps:g} m (eps too small, or a grid '
+                           'too rough or noisy for it?)')
     xyz, ua, ub = xyz[:n].copy(), ua[:n].copy(), ub[:n].copy()
     raw = Intersection(xyz, ua, ub, levels=max_levels, pairs_examined=int(examined))
+    budget.check('the intersection\'s refinement')
     if refine and n:
         # one point per eps-sized cell is enough to follow the curve
         _, keep = np.unique(_cell_keys(xyz, eps), return_index=True)

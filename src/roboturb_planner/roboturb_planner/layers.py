@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from roboturb_msgs_py.budget import UNLIMITED, Budget
+
 from .bezier import BezierNetwork
 from .intersection import Intersection, Loop, intersect
 from .polygon_kernel import add_crossing_parity
@@ -54,11 +56,13 @@ def inside(loops: list[Loop], uv: np.ndarray) -> np.ndarray:
 
 
 def layer_boundary(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
-                   offset: float, eps: float, seed_eps: float | None = None) -> Intersection:
+                   offset: float, eps: float, seed_eps: float | None = None,
+                   budget: Budget = UNLIMITED) -> Intersection:
     """Intersection of the eroded surface moved by ``offset`` along z with the reference
-    (``seed_eps``: see :func:`roboturb_planner.intersection.intersect`).
+    (``seed_eps``, ``budget``: see :func:`roboturb_planner.intersection.intersect`).
     """
-    return intersect(eroded.translated(offset * z), reference, eps, seed_eps=seed_eps)
+    return intersect(eroded.translated(offset * z), reference, eps, seed_eps=seed_eps,
+                     budget=budget)
 
 
 def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],
@@ -117,18 +121,19 @@ def plan_layers(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
                 paths: list[np.ndarray], cd: float, threshold: float, eps: float,
                 max_layers: int, min_length_uv: float,
                 first_boundary: Intersection | None = None,
-                seed_eps: float | None = None) -> list[Layer]:
+                seed_eps: float | None = None, budget: Budget = UNLIMITED) -> list[Layer]:
     """Algorithm 1: layer boundaries and beads until the cavity is full or max_layers
-    (``seed_eps``: :func:`layer_boundary`).
+    (``seed_eps``, ``budget``: :func:`layer_boundary`).
     """
     layers = []
     for k in range(1, max_layers + 1):
+        budget.check(f'layer {k}')
         offset = (k - 1) * cd
         if k == 1 and first_boundary is not None:
             boundary = first_boundary
         else:
             boundary = layer_boundary(eroded, reference, z, max(offset, threshold), eps,
-                                      seed_eps)
+                                      seed_eps, budget)
         if not boundary.loops:
             break
         layer = Layer(k, offset, boundary)

@@ -15,6 +15,8 @@ from typing import Optional
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from roboturb_msgs_py.budget import UNLIMITED, Budget
+
 from .bezier import BezierNetwork
 from .geometry import chord_step, lateral_step, normal_curvature, parallel_offset
 
@@ -152,17 +154,19 @@ def offset_path(S: BezierNetwork, uv: np.ndarray, settings: PathSettings, outwar
 
 
 def parallel_paths(S: BezierNetwork, reference: np.ndarray, settings: PathSettings,
-                   outward: np.ndarray, side: float, removed: Optional[list] = None
-                   ) -> tuple[list[np.ndarray], int]:
+                   outward: np.ndarray, side: float, removed: Optional[list] = None,
+                   budget: Budget = UNLIMITED) -> tuple[list[np.ndarray], int]:
     """The reference and its successive parallel paths across the surface, each clipped to the
     parameter domain; stops when a path leaves the domain. Returns (paths, loops cut); the
-    points cut out of loops are appended to ``removed`` if given.
+    points cut out of loops are appended to ``removed`` if given; ``budget`` is checked before
+    each path.
     """
     umax, vmax = S.domain()
     paths = [reference]
     loops = 0
     cur = reference
-    for _ in range(settings.max_paths):
+    for k in range(settings.max_paths):
+        budget.check(f'path {k + 2}')
         nxt, _ = offset_path(S, cur, settings, outward, side)
         inside = (nxt[:, 0] >= 0) & (nxt[:, 0] <= umax) & (nxt[:, 1] >= 0) & (nxt[:, 1] <= vmax)
         nxt = _longest_run(nxt, inside)

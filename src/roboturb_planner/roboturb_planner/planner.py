@@ -12,6 +12,8 @@ from typing import Any, Callable, Optional
 import numpy as np
 from scipy.spatial import cKDTree
 
+from roboturb_msgs_py.budget import UNLIMITED, Budget
+from roboturb_msgs_py.cell_scale import scale_refusal
 from roboturb_msgs_py.files import write_text_atomic
 from roboturb_msgs_py.layout import KIND_WELD, PLAN_DTYPE
 from roboturb_msgs_py.params import param, specs_of, validate_values
@@ -93,6 +95,25 @@ class WeldParameters:
                               self.max_step)
 
 
+@dataclass(frozen=True)
+class PlanBudget:
+    """Time and memory a plan may take, derived from its grid's size: the default 31 x 61 grid
+    plans in 2-3 s and 151 x 301 in 8 s here, with the resident memory growing by a few
+    hundred MiB; a plan past its budget is stopped with the reason.
+    """
+
+    seconds: float = 120.0               # for any grid,
+    seconds_per_point: float = 5e-4      # and per grid point (1 000 000 points: 620 s)
+    memory_bytes: float = 768 * 2 ** 20
+    memory_per_point: float = 1024.0
+
+    def for_grid(self, rows: int, cols: int, cancelled=None) -> Budget:
+        points = rows * cols
+        return Budget(f'plan of a {rows} x {cols} grid', self.seconds
+                      + self.seconds_per_point * points,
+                      self.memory_bytes + self.memory_per_point * points, cancelled)
+
+
 @dataclass
 class PlanResult:
     plan: np.ndarray                  # PLAN_DTYPE, execution order, layer 0 first
@@ -109,8 +130,10 @@ class PlanResult:
 
 
 def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
-              progress: Optional[Callable[[float], None]] = None) -> PlanResult:
-    """Plan the weld of the erosion in a measured grid (rows, cols, 3) m. Raises PlanError.
+              progress: Optional[Callable[[float], None]] = None,
+              budget: Budget = UNLIMITED) -> PlanResult:
+    """Plan the weld of the erosion in a measured grid (rows, cols, 3) m. Raises PlanError, or
+    budget.Stopped when the ``budget`` (e.g. :meth:`PlanBudget.for_grid`) runs out or cancels.
 
     ``progress(percent)`` is called as the stages complete (surfaces, boundary, paths, layers,
     samples).
@@ -119,7 +142,11 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     p = params or WeldParameters()
     p.validate()
     t0 = time.perf_counter()
+    refusal = scale_refusal(grid, 'grid')
+    if refusal:
+        raise PlanError(refusal)
     P, warnings = check_and_fill(grid, p.max_hole_fraction, p.max_hole_points)
+    budget.check('the surfaces')
     edge = border_erosion(P, p.erosion_threshold)
     if edge:
         warnings.append(edge)
@@ -137,9 +164,10 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
          - P.reshape(-1, 3)) ** 2, axis=1))))
     report(10.0)
     t1 = time.perf_counter()
-    boundary = layer_boundary(S_e, S_r, z, p.erosion_threshold, p.eps, p.seed_eps)
+    boundary = layer_boundary(S_e, S_r, z, p.erosion_threshold, p.eps, p.seed_eps, budget)
     figures['boundary_s'] = time.perf_counter() - t1
     report(30.0)
+    budget.check('the paths')
     direction = p.path_direction
     if direction == 'auto':
         direction = _long_direction(S_e, boundary)
@@ -148,7 +176,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     ref = iso_path(S_e, direction, 0.0, p.dense_step)
     side = _side_into_domain(S_e, ref, direction, outward, p)
     settings = PathSettings(dc_path=p.dc / 2, w=p.w, dense_step=p.dense_step)
-    paths, loops_cut = parallel_paths(S_e, ref, settings, outward, side)
+    paths, loops_cut = parallel_paths(S_e, ref, settings, outward, side, budget=budget)
     figures['paths'] = len(paths)
     figures['path_loops_cut'] = loops_cut
     report(45.0)
@@ -157,10 +185,11 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     if boundary.loops:
         layers = plan_layers(S_e, S_r, z, paths, p.cd, p.erosion_threshold, p.eps,
                              int(p.max_layers), min_length_uv=p.dc / _mean_spacing(P),
-                             first_boundary=boundary, seed_eps=p.seed_eps)
+                             first_boundary=boundary, seed_eps=p.seed_eps, budget=budget)
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
     report(75.0)
+    budget.check('the samples')
     timing = p.timing()
     parts = []
     if boundary.loops:

@@ -1,7 +1,10 @@
 """planner node: measured grid -> weld plan (seed 001, chapter 2, Algorithm 1, §7.2).
 
-Subscribes ``roboturb/surface/grid`` (latched); plans on a worker thread (a newer grid or
-request supersedes the one being planned; parameters and services answer meanwhile); publishes
+Subscribes ``roboturb/surface/grid`` (latched; taken serialized, so a grid above the size limit
+is refused from its header before its data is copied); refuses a grid that does not fit the
+cell (e.g. in millimetres) at once; plans on a worker thread within a budget derived from the
+grid (a newer grid or request cancels the job being planned at its next step; parameters and
+services answer meanwhile); publishes
 ``roboturb/plan`` and ``roboturb/plan/markers`` (latched); ``~/plan`` re-plans, and so does a
 change of a weld parameter (config/planner.yaml); the plan can also be written as CSV
 (``csv_path``).
@@ -11,6 +14,7 @@ reported on /diagnostics; the last good plan stays latched and the node keeps ru
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, fields
 from typing import Optional
@@ -26,8 +30,10 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from roboturb_msgs_py import ContractError, cloud_to_grid, plan_to_cloud
+from roboturb_msgs_py.budget import Stopped
+from roboturb_msgs_py.cell_scale import scale_refusal
 from roboturb_msgs_py.files import check_writable_dir
-from roboturb_msgs_py.layout import KIND_CONTOUR, KIND_WELD
+from roboturb_msgs_py.layout import KIND_CONTOUR, KIND_WELD, MAX_GRID_POINTS
 from roboturb_msgs_py.names import (
     FRAME_BASE,
     NODE_PLANNER,
@@ -44,11 +50,11 @@ from roboturb_msgs_py.node_tools import (
     run_node,
 )
 from roboturb_msgs_py.params import param
-from roboturb_msgs_py.pointcloud import require_frame
+from roboturb_msgs_py.pointcloud import cloud_from_serialized, require_frame
 from roboturb_msgs_py.qos import latched_qos
 
 from .grid_check import PlanError
-from .planner import WeldParameters, load_compiled, plan_weld, write_plan_csv
+from .planner import PlanBudget, WeldParameters, load_compiled, plan_weld, write_plan_csv
 
 
 def _check_csv_path(v: str) -> Optional[str]:
@@ -90,10 +96,15 @@ class PlannerNode(Node):
                                      on_change=self.on_params_changed)
         self.plan_pub = self.create_publisher(PointCloud2, TOPIC_PLAN, latched_qos())
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
-        self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos())
+        self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos(),
+                                 raw=True)
         self.create_service(Trigger, SERVICE_PLAN, self.on_plan,
                             callback_group=ReentrantCallbackGroup())
         self.worker = Worker(self.on_planned)
+        self.budget = PlanBudget()
+        # the report of a started job and the publication of a finished one exclude each
+        # other: the diagnostics always name the job that runs
+        self.status_lock = threading.Lock()
         self.grid: Optional[np.ndarray] = None
         self.published = 0
         self.create_timer(1.0, self.diag.publish)
@@ -105,33 +116,45 @@ class PlannerNode(Node):
         if self.grid is not None and set(names) - {'csv_path'}:
             guarded(self.diag, 'replan')(self.start_plan)()
 
-    def on_grid(self, msg: PointCloud2) -> None:
-        guarded(self.diag, 'grid')(self._take_grid)(msg)
+    def on_grid(self, raw: bytes) -> None:
+        guarded(self.diag, 'grid')(self._take_grid)(raw)
 
-    def _take_grid(self, msg: PointCloud2) -> None:
+    def _take_grid(self, raw: bytes) -> None:
         try:
+            msg = cloud_from_serialized(raw, MAX_GRID_POINTS, 'grid')
             require_frame(msg, 'grid', FRAME_BASE)
             grid = cloud_to_grid(msg)
+            refusal = scale_refusal(grid, 'grid')
+            if refusal:
+                raise ContractError(refusal)
         except ContractError as e:
-            self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: {e}',
-                            state='idle' if self.published else 'waiting')
+            with self.status_lock:
+                self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: '
+                                f'{e}', state=self.diag.state if self.diag.state == 'planning'
+                                else 'idle' if self.published else 'waiting')
             return
         self.grid = grid
         self.start_plan()
 
     def start_plan(self) -> int:
         grid, settings = self.grid, self.params.settings()
-        self.diag.ok(f'planning a {grid.shape[0]} x {grid.shape[1]} grid', state='planning')
-        self.diag.set_progress(0.0)
-        return self.worker.submit(lambda request: self._plan(request, grid, settings))
+        with self.status_lock:
+            request = self.worker.submit(lambda request: self._plan(request, grid, settings))
+            self.diag.progress = 0.0
+            self.diag.ok(f'planning a {grid.shape[0]} x {grid.shape[1]} grid (request '
+                         f'{request})', state='planning')
+        return request
 
     def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
         t0 = time.perf_counter()
 
         def progress(percent: float) -> None:
-            if self.worker.is_current(request):
-                self.diag.set_progress(percent)
-        result = plan_weld(grid, settings.weld(), progress)
+            with self.status_lock:
+                if self.worker.is_current(request):
+                    self.diag.set_progress(percent)
+        budget = self.budget.for_grid(grid.shape[0], grid.shape[1],
+                                      lambda: not self.worker.is_current(request))
+        result = plan_weld(grid, settings.weld(), progress, budget)
         if len(result.plan) == 0 or not result.layers:
             raise PlanError('the plan is empty: ' + ('; '.join(result.warnings) or
                                                      'no eroded region deeper than '
@@ -139,8 +162,13 @@ class PlannerNode(Node):
         return result, settings, time.perf_counter() - t0
 
     def on_planned(self, request: int, out, error: Optional[BaseException]) -> None:
+        with self.status_lock:
+            if self.worker.is_current(request):        # else a newer job runs: say nothing
+                self._finish(out, error)
+
+    def _finish(self, out, error: Optional[BaseException]) -> None:
         if error is not None:
-            reason = str(error) if isinstance(error, PlanError) else \
+            reason = str(error) if isinstance(error, (PlanError, Stopped)) else \
                 f'{type(error).__name__}: {error}'
             self.diag.error(f'plan failed, the last plan stays latched: {reason}',
                             state='idle' if self.published else 'waiting')

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from roboturb_msgs_py.budget import UNLIMITED
 from roboturb_planner.bezier import BezierNetwork
 from roboturb_planner.geometry import lateral_step
 from roboturb_planner.grid_check import PlanError
@@ -215,12 +216,12 @@ def test_chunked_subdivision_is_the_serial_one(monkeypatch, room):
             np.ascontiguousarray(B.nets.reshape(-1, 4, 4, 3)), uv, ia.astype(np.int64),
             ib.astype(np.int64), 1e-4)
     serial = inter.subdivide_pairs(*args, 4_000_000, 24)
-    chunked = inter._subdivide(*args, 4_000_000, 24)
+    chunked = inter._subdivide(*args, (4_000_000, 24), UNLIMITED)
     n = serial[3]
     assert n > 1000 and chunked[3] == n and chunked[4] == serial[4]
     for k in range(3):
         np.testing.assert_array_equal(chunked[k][:n], serial[k][:n])
-    assert inter._subdivide(*args, n - 1, 24)[3] == -1
+    assert inter._subdivide(*args, (n - 1, 24), UNLIMITED)[3] == -1
 
 
 def _gauss_newton_numpy(A, B, ua, ub, steps):
@@ -312,3 +313,48 @@ def test_a_fine_eps_plan_is_seeded_and_matches_the_full_subdivision():
         ends_a = np.array([bead.uv[[0, -1]] for bead in a.beads])
         ends_b = np.array([bead.uv[[0, -1]] for bead in b.beads])
         assert ends_a.shape == ends_b.shape and np.abs(ends_a - ends_b).max() < 1e-4
+
+
+@pytest.mark.parametrize('factor, unit', [(1e3, 'millimetres'), (1e6, 'micrometres')])
+def test_a_grid_in_the_wrong_unit_is_refused_at_once_with_the_unit(factor, unit):
+    """The default grid x1000 planned for 190 s and 2.2 GB before a point count stopped it."""
+    import time
+    from roboturb_sim.blade import blade_grid
+    grid = blade_grid() * factor
+    t0 = time.perf_counter()
+    with pytest.raises(PlanError, match=f'is it in {unit}\\? grids are in metres'):
+        plan_weld(grid)
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_a_plan_stops_at_its_budget_and_when_cancelled_naming_where():
+    """Budgets are checked between stages, layers, paths and chunks of the subdivision."""
+    from roboturb_msgs_py.budget import Budget, Stopped
+    from roboturb_sim.blade import blade_grid
+    grid = blade_grid()
+    with pytest.raises(Stopped, match='plan stopped at .*above its budget of 0 s') as e:
+        plan_weld(grid, budget=Budget('plan', seconds=0.0))
+    assert not e.value.cancelled
+    calls = []
+
+    def cancel_at_the_third_check() -> bool:
+        calls.append(1)
+        return len(calls) >= 3
+    with pytest.raises(Stopped, match='plan cancelled at ') as e:
+        plan_weld(grid, budget=Budget('plan', cancelled=cancel_at_the_third_check))
+    assert e.value.cancelled and len(calls) >= 3        # (the pool's chunks check at once)
+    with pytest.raises(Stopped, match='memory grew by .* above its budget of 0 MiB'):
+        b = Budget('plan', memory_bytes=0)
+        b.resident_at_start -= 1 << 20          # as if 1 MiB had been allocated since
+        plan_weld(grid, budget=b)
+
+
+def test_the_intersection_bound_follows_the_surfaces_size():
+    from roboturb_planner.intersection import MAX_POINTS, max_points_for
+    from roboturb_sim.blade import blade_grid
+    S = BezierNetwork.from_grid(blade_grid())
+    n = max_points_for(S, 1e-4)
+    pts = S.nets.reshape(-1, 3)
+    span = np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))
+    assert n == int(400 * span / 1e-4) and 1e6 < n < 2e6     # 0.34 m: 1.3 M points
+    assert max_points_for(S, 1e-9) == MAX_POINTS

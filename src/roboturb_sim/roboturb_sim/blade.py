@@ -177,27 +177,61 @@ def check_grid_file(path: str) -> Optional[str]:
                 '.pcd, .xyz, .txt, .csv clouds')
     if not p.is_file():
         return f'grid_file {path!r} does not exist'
-    if p.suffix == '.npy':
-        try:
+    try:
+        if p.suffix == '.npy':
             load_grid(p)
-        except (ValueError, OSError) as e:
-            return str(e)
+        else:
+            from .scan_files import check_scan_file
+            check_scan_file(p)
+    except (ValueError, OSError) as e:
+        return str(e)
     return None
 
 
+def _npy_header(path: Path) -> tuple[tuple, np.dtype, int]:
+    """(shape, dtype, data offset) of an .npy file from its header alone (raises ValueError)."""
+    try:
+        with open(path, 'rb') as f:
+            version = np.lib.format.read_magic(f)
+            read = {(1, 0): np.lib.format.read_array_header_1_0,
+                    (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+            if read is None:
+                raise ValueError(f'version {version}')
+            shape, fortran, dtype = read(f)
+            return shape, dtype, f.tell()
+    except (EOFError, ValueError, SyntaxError) as e:       # empty, truncated, not an .npy
+        size = path.stat().st_size
+        raise ValueError(f'{path}: not a readable .npy grid '
+                         f'({"empty file" if size == 0 else e})') from None
+
+
 def load_grid(path: Path) -> np.ndarray:
-    """A measured grid from .npy (rows, cols, 3) or CSV with header row,col,x,y,z (metres)."""
+    """A measured grid from .npy (rows, cols, 3) or CSV with header row,col,x,y,z (metres).
+
+    The .npy header's shape and type and the file's length are checked before its data is
+    read; a CSV grid may have MAX_TEXT_BYTES.
+    """
     path = Path(path)
     if path.suffix == '.npy':
+        shape, dtype, offset = _npy_header(path)
+        if len(shape) != 3 or shape[2] != 3:
+            raise ValueError(f'{path}: expected an array of shape (rows, cols, 3), got {shape}')
+        if dtype.kind not in 'fiu':
+            raise ValueError(f'{path}: expected numbers, got the type {dtype}')
+        _check_size(path, shape[0], shape[1])
+        size = path.stat().st_size
+        if size - offset < int(np.prod(shape)) * dtype.itemsize:
+            raise ValueError(f'{path}: not a readable .npy grid (file ends at byte {size}, '
+                             f'inside the data of {shape[0]} x {shape[1]} points)')
         try:
             P = np.load(path, allow_pickle=False)
-        except (EOFError, ValueError) as e:          # empty, truncated, not an .npy
-            raise ValueError(f'{path}: not a readable .npy grid '
-                             f'({"empty file" if path.stat().st_size == 0 else e})') from None
-        if P.ndim != 3 or P.shape[2] != 3:
-            raise ValueError(f'{path}: expected an array of shape (rows, cols, 3), got {P.shape}')
-        _check_size(path, P.shape[0], P.shape[1])
+        except (EOFError, ValueError) as e:
+            raise ValueError(f'{path}: not a readable .npy grid ({e})') from None
         return P.astype(float)
+    from .scan_files import MAX_TEXT_BYTES
+    if path.stat().st_size > MAX_TEXT_BYTES:
+        raise ValueError(f'{path}: {path.stat().st_size} bytes, above the '
+                         f'{MAX_TEXT_BYTES // 2 ** 20} MiB a CSV grid may have (use .npy)')
     with open(path, newline='') as f:
         reader = csv.reader(f)
         header = [h.strip() for h in next(reader, [])]

@@ -339,8 +339,8 @@ def load_scan(path, settings: Optional[OrganizeSettings] = None) -> tuple[np.nda
 
 
 def _is_grid_csv(path) -> bool:
-    with open(path) as f:
-        head = f.readline().strip().replace(' ', '')
+    with open(path, 'rb') as f:
+        head = f.readline(256).decode('utf-8', 'replace').strip().replace(' ', '')
     return head == 'row,col,x,y,z'
 
 

@@ -2,14 +2,16 @@
 binary) and XYZ/CSV text; each returns the points (N, 3) in metres as float64.
 
 Only numpy: these formats are simple enough that a heavy dependency (open3d, pcl) would not
-earn its place. A malformed file raises :class:`ScanFileError` naming the file and the line,
-byte offset or field that is wrong. No ROS imports.
+earn its place. Sizes and counts are checked before the data is read (bounded time and
+memory). A malformed file raises :class:`ScanFileError` naming the file and the line, byte
+offset or field that is wrong. No ROS imports.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 
@@ -29,23 +31,87 @@ _PLY_TYPES = {'char': 'i1', 'int8': 'i1', 'uchar': 'u1', 'uint8': 'u1', 'short':
               'float64': 'f8'}
 
 
+MAX_TEXT_BYTES = 128 * 2 ** 20     # a text scan (ASCII PLY/PCD, XYZ, CSV): ~4 M points
+HEADER_BYTES = 64 * 1024          # a PLY or PCD header ends within this
+
+
 def read_cloud(path: PathLike) -> np.ndarray:
-    """Points (N, 3) of a PLY, PCD or XYZ/CSV file, chosen by its suffix."""
+    """Points (N, 3) of a PLY, PCD or XYZ/CSV file, chosen by its suffix.
+
+    Bounded before anything is read: the file's size (stat) and the header's point count are
+    checked first (at most MAX_CLOUD_POINTS points, MAX_TEXT_BYTES of text), a binary body is
+    read with its exact length, and text is parsed by numpy in one pass; an empty, truncated
+    or corrupt file is refused with its name and the reason.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in CLOUD_SUFFIXES:
         raise ScanFileError(f'{path}: unsupported cloud format {suffix!r} '
                             f'(supported: {", ".join(CLOUD_SUFFIXES)})')
     try:
-        data = path.read_bytes()
+        size = path.stat().st_size
+        with open(path, 'rb') as f:
+            head = f.read(HEADER_BYTES)
     except OSError as e:
         raise ScanFileError(f'{path}: cannot be read: {e.strerror}') from None
-    reader = {'.ply': _read_ply, '.pcd': _read_pcd}.get(suffix, _read_xyz)
-    points = reader(path, data)
-    if len(points) > MAX_CLOUD_POINTS:
-        raise ScanFileError(f'{path}: {len(points)} points, above the limit of '
+    if size == 0:
+        raise ScanFileError(f'{path}: empty file')
+    if suffix == '.ply':
+        return _read_ply(path, head, size)
+    if suffix == '.pcd':
+        return _read_pcd(path, head, size)
+    text = _read_text(path, 0, size)
+    return _read_xyz(path, text)
+
+
+def check_scan_file(path: PathLike) -> None:
+    """Raise ScanFileError if a scan file is empty, has no PLY/PCD header within HEADER_BYTES,
+    or is a text file above MAX_TEXT_BYTES: what can be checked without reading the points.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        with open(path, 'rb') as f:
+            head = f.read(HEADER_BYTES)
+    except OSError as e:
+        raise ScanFileError(f'{path}: cannot be read: {e.strerror}') from None
+    if size == 0:
+        raise ScanFileError(f'{path}: empty file')
+    suffix = path.suffix.lower()
+    if suffix == '.ply':
+        _header_lines(path, head, b'end_header', b'ply')
+    elif suffix == '.pcd':
+        _header_lines(path, head, b'DATA', b'#' if head.startswith(b'#') else b'VERSION')
+    elif size > MAX_TEXT_BYTES:
+        _read_text(path, 0, size)
+
+
+def _read_text(path: Path, offset: int, size: int) -> bytes:
+    """Bytes ``offset``.. of a text file of ``size`` bytes, refused above MAX_TEXT_BYTES."""
+    if size - offset > MAX_TEXT_BYTES:
+        raise ScanFileError(f'{path}: {size - offset} bytes of text, above the '
+                            f'{MAX_TEXT_BYTES // 2 ** 20} MiB a text scan may have (write '
+                            'large scans as binary PLY or PCD)')
+    with open(path, 'rb') as f:
+        f.seek(offset)
+        return f.read()
+
+
+def _read_binary(path: Path, dtype: np.dtype, count: int, body: int, size: int,
+                 what: str) -> np.ndarray:
+    """``count`` records of ``dtype`` from byte ``body`` (the length checked first)."""
+    _check_count(path, count)
+    need = count * dtype.itemsize
+    if size - body < need:
+        raise ScanFileError(f'{path}: byte {size}: file ends inside the {what} data '
+                            f'({count} {what}s of {dtype.itemsize} bytes from byte {body})')
+    return np.fromfile(path, dtype=dtype, count=count, offset=body)
+
+
+def _check_count(path: Path, count: int) -> None:
+    if count > MAX_CLOUD_POINTS:
+        raise ScanFileError(f'{path}: {count} points, above the limit of '
                             f'{MAX_CLOUD_POINTS}')
-    return points
 
 
 def _header_lines(path: Path, data: bytes, end_marker: bytes, first: bytes
@@ -57,7 +123,8 @@ def _header_lines(path: Path, data: bytes, end_marker: bytes, first: bytes
     while True:
         nl = data.find(b'\n', pos)
         if nl < 0:
-            raise ScanFileError(f'{path}: header has no {end_marker.decode()!r} line')
+            raise ScanFileError(f'{path}: header has no {end_marker.decode()!r} line in its '
+                                f'first {len(data)} bytes')
         line = data[pos:nl].decode('ascii', 'replace').strip()
         lines.append(line)
         pos = nl + 1
@@ -65,7 +132,7 @@ def _header_lines(path: Path, data: bytes, end_marker: bytes, first: bytes
             return lines, pos
 
 
-def _read_ply(path: Path, data: bytes) -> np.ndarray:
+def _read_ply(path: Path, data: bytes, size: int) -> np.ndarray:
     lines, body = _header_lines(path, data, b'end_header', b'ply')
     fmt, vertex_count, props, element = None, None, [], None
     elements: list[tuple[str, int, list]] = []
@@ -105,21 +172,17 @@ def _read_ply(path: Path, data: bytes) -> np.ndarray:
     missing = [c for c in 'xyz' if c not in names]
     if missing:
         raise ScanFileError(f'{path}: vertex element lacks properties {missing}')
+    _check_count(path, vertex_count)
     if fmt == 'ascii':
-        return _ascii_columns(path, data[body:], vertex_count, len(names),
+        return _ascii_columns(path, _read_text(path, body, size), vertex_count, len(names),
                               [names.index(c) for c in 'xyz'], first_line=len(lines) + 1)
     order = '<' if fmt == 'binary_little_endian' else '>'
     dtype = np.dtype([(n, order + t) for n, t in props])
-    need = vertex_count * dtype.itemsize
-    if len(data) - body < need:
-        raise ScanFileError(f'{path}: byte {len(data)}: file ends inside the vertex data '
-                            f'({vertex_count} vertices of {dtype.itemsize} bytes from byte '
-                            f'{body})')
-    v = np.frombuffer(data, dtype=dtype, count=vertex_count, offset=body)
+    v = _read_binary(path, dtype, vertex_count, body, size, 'vertex')
     return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
 
 
-def _read_pcd(path: Path, data: bytes) -> np.ndarray:
+def _read_pcd(path: Path, data: bytes, size: int) -> np.ndarray:
     lines, body = _header_lines(path, data, b'DATA', b'#') if data.startswith(b'#') else \
         _header_lines(path, data, b'DATA', b'VERSION')
     head: dict[str, list[str]] = {}
@@ -141,8 +204,11 @@ def _read_pcd(path: Path, data: bytes) -> np.ndarray:
         n = int(head['POINTS'][0])
         spec = [(f, {'F': 'f', 'I': 'i', 'U': 'u'}[t.upper()] + s, int(c))
                 for f, s, t, c in zip(fields, sizes, types, counts)]
+        if n < 0 or any(c < 1 or c > 1024 for _, _, c in spec):
+            raise ValueError
     except (ValueError, KeyError, IndexError):
         raise ScanFileError(f'{path}: bad PCD SIZE/TYPE/COUNT/POINTS values') from None
+    _check_count(path, n)
     kind = head['DATA'][0].lower() if head['DATA'] else ''
     if kind == 'ascii':
         columns = []
@@ -151,82 +217,110 @@ def _read_pcd(path: Path, data: bytes) -> np.ndarray:
             columns.append((f, col))
             col += c
         index = {f: i for f, i in columns}
-        return _ascii_columns(path, data[body:], n, col, [index[c] for c in 'xyz'],
-                              first_line=len(lines) + 1)
+        return _ascii_columns(path, _read_text(path, body, size), n, col,
+                              [index[c] for c in 'xyz'], first_line=len(lines) + 1)
     if kind != 'binary':
         raise ScanFileError(f'{path}: PCD DATA {kind!r} not supported (ascii or binary)')
-    dtype = np.dtype([(f, '<' + t, (c,)) if c > 1 else (f, '<' + t) for f, t, c in spec])
-    need = n * dtype.itemsize
-    if len(data) - body < need:
-        raise ScanFileError(f'{path}: byte {len(data)}: file ends inside the point data '
-                            f'({n} points of {dtype.itemsize} bytes from byte {body})')
-    v = np.frombuffer(data, dtype=dtype, count=n, offset=body)
+    try:
+        dtype = np.dtype([(f, '<' + t, (c,)) if c > 1 else (f, '<' + t) for f, t, c in spec])
+    except TypeError:
+        raise ScanFileError(f'{path}: bad PCD SIZE/TYPE values') from None
+    v = _read_binary(path, dtype, n, body, size, 'point')
     return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
+
+
+def _parse_numbers(text: bytes) -> Optional[np.ndarray]:
+    """Every whitespace-separated number of ``text`` (one pass in C), or None if some word is
+    not a number.
+    """
+    try:
+        return np.fromstring(text, dtype=np.float64, sep=' ')
+    except ValueError:
+        return None
 
 
 def _ascii_columns(path: Path, text: bytes, n: int, ncols: int, xyz: list[int],
                    first_line: int) -> np.ndarray:
-    rows = text.split(b'\n')
-    rows = [r for r in rows[:n + 1] if r.strip()][:n]
-    if len(rows) < n:
-        raise ScanFileError(f'{path}: line {first_line + len(rows)}: file ends after '
-                            f'{len(rows)} of {n} points')
-    try:
-        a = np.array(b' '.join(rows).split(), dtype=np.float64)
-    except ValueError:
-        for k, r in enumerate(rows):
-            try:
-                [float(w) for w in r.split()]
-            except ValueError:
-                raise ScanFileError(f'{path}: line {first_line + k}: not numbers: '
-                                    f'{r.decode(errors="replace")[:60]!r}') from None
-        raise
-    if a.size != n * ncols:
-        for k, r in enumerate(rows):
-            if len(r.split()) != ncols:
-                raise ScanFileError(f'{path}: line {first_line + k}: {len(r.split())} values, '
-                                    f'expected {ncols}')
+    """The x, y, z columns of the first ``n`` lines of ``ncols`` numbers (a PLY or PCD body;
+    other elements may follow).
+    """
+    ends = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == 10)
+    if len(ends) >= n and n > 0:
+        text = text[:ends[n - 1] + 1]
+    a = _parse_numbers(text)
+    if a is None or a.size != n * ncols:
+        _bad_line(path, text, ncols, first_line, n)
     return _finite(path, a.reshape(n, ncols)[:, xyz])
 
 
+def _bad_line(path: Path, text: bytes, ncols: Optional[int], first_line: int,
+              n: Optional[int] = None) -> None:
+    """Raise ScanFileError naming the first line that is not ``ncols`` numbers (or where the
+    file ends short of ``n`` points): the slow path, taken only for a file that is wrong.
+    """
+    rows = 0
+    for k, r in enumerate(text.split(b'\n')):
+        words = r.split()
+        if not words or words[0].startswith(b'#'):
+            continue
+        try:
+            [float(w) for w in words]
+        except ValueError:
+            raise ScanFileError(f'{path}: line {first_line + k}: not numbers: '
+                                f'{r.decode(errors="replace")[:60]!r}') from None
+        if ncols is not None and len(words) != ncols:
+            raise ScanFileError(f'{path}: line {first_line + k}: {len(words)} values, '
+                                f'expected {ncols}')
+        rows += 1
+    if n is not None and rows < n:
+        raise ScanFileError(f'{path}: line {first_line + rows}: file ends after {rows} of {n} '
+                            'points')
+    raise ScanFileError(f'{path}: the points could not be read')
+
+
 def _read_xyz(path: Path, data: bytes) -> np.ndarray:
-    """X y z per line (spaces, tabs or commas; '#' comments; an optional header line)."""
-    text = data.decode('utf-8', 'replace').replace(',', ' ').replace('\t', ' ')
-    lines = text.split('\n')
-    start = 0
-    first = next((k for k, ln in enumerate(lines) if ln.strip() and
-                  not ln.lstrip().startswith('#')), None)
-    if first is None:
+    """X y z per line (spaces, tabs or commas; '#' comments; an optional header line; further
+    columns ignored).
+    """
+    if b'#' in data:
+        data = re.sub(rb'(?m)^[ \t]*#[^\n]*$', b'', data)        # lines kept: numbers stay
+    text = data.replace(b',', b' ').replace(b'\t', b' ').replace(b'\r', b' ')
+    found = re.search(rb'(?m)^ *\S[^\n]*$', text)
+    if found is None:
         raise ScanFileError(f'{path}: no points')
-    words = lines[first].split()
-    try:
-        [float(w) for w in words[:3]]
-        start = first
-    except ValueError:
-        names = [w.lower() for w in words]
-        if names[:3] != ['x', 'y', 'z']:
-            raise ScanFileError(f'{path}: line {first + 1}: header must begin x y z, got '
-                                f'{lines[first].strip()[:60]!r}') from None
-        start = first + 1
-    body = [ln for ln in lines[start:] if ln.strip() and not ln.lstrip().startswith('#')]
-    try:
-        pts = np.array([ln.split()[:3] for ln in body], dtype=np.float64)
-    except ValueError:
-        for k, ln in enumerate(lines[start:], start=start + 1):
-            w = ln.split()
-            if not ln.strip() or ln.lstrip().startswith('#'):
-                continue
-            try:
-                if len(w) < 3:
-                    raise ValueError
-                [float(x) for x in w[:3]]
-            except ValueError:
-                raise ScanFileError(f'{path}: line {k}: expected x y z numbers, got '
-                                    f'{ln.strip()[:60]!r}') from None
-        raise
-    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
-        raise ScanFileError(f'{path}: no points')
-    return _finite(path, pts)
+    first_line = text.count(b'\n', 0, found.start()) + 1
+    words = found.group().split()
+    start = found.start()
+    if len(words) < 3 or _parse_numbers(b' '.join(words)) is None:
+        if [w.lower() for w in words[:3]] != [b'x', b'y', b'z']:
+            raise ScanFileError(f'{path}: line {first_line}: header must begin x y z, got '
+                                f'{found.group().strip()[:60].decode(errors="replace")!r}')
+        start, first_line = found.end() + 1, first_line + 1
+        found = re.search(rb'(?m)^ *\S[^\n]*$', text, start)
+        if found is None:
+            raise ScanFileError(f'{path}: no points')
+    ncols = len(found.group().split())
+    body = text[start:]
+    lines = body.count(b'\n') + 1 - len(re.findall(rb'(?m)^ *$', body))
+    a = _parse_numbers(body)
+    if a is None or ncols < 3 or a.size != ncols * lines:
+        _bad_xyz(path, body, first_line, ncols)
+    return _finite(path, np.ascontiguousarray(a.reshape(lines, ncols)[:, :3]))
+
+
+def _bad_xyz(path: Path, body: bytes, first_line: int, ncols: int) -> None:
+    """Raise ScanFileError naming the first line that is not ``ncols`` >= 3 numbers."""
+    for k, ln in enumerate(body.split(b'\n'), start=first_line):
+        w = ln.split()
+        if not w:
+            continue
+        if len(w) < 3 or _parse_numbers(b' '.join(w)) is None:
+            raise ScanFileError(f'{path}: line {k}: expected x y z numbers, got '
+                                f'{ln.strip()[:60].decode(errors="replace")!r}')
+        if len(w) != ncols:
+            raise ScanFileError(f'{path}: line {k}: {len(w)} values, the first line has '
+                                f'{ncols}')
+    raise ScanFileError(f'{path}: the points could not be read')
 
 
 def _finite(path: Path, pts: np.ndarray) -> np.ndarray:

@@ -140,3 +140,77 @@ def test_an_empty_or_truncated_npy_grid_is_refused_with_its_name(tmp_path, conte
     assert reason and str(path) in reason and 'not a readable .npy grid' in reason
     if not content:
         assert 'empty file' in reason
+
+
+def _sparse(path, size=1 << 30, head=b''):
+    with open(path, 'wb') as f:
+        f.write(head)
+        f.truncate(size)
+    return path
+
+
+@pytest.mark.parametrize('name, head, message', [
+    ('big.xyz', b'', 'above the 128 MiB a text scan may have'),
+    ('big.csv', b'x,y,z\n', 'above the 128 MiB a text scan may have'),
+    ('big.txt', b'0 0 0\n', 'above the 128 MiB a text scan may have'),
+    ('big.ply', b'', 'byte 0: not a ply file'),
+    ('count.ply', b'ply\nformat binary_little_endian 1.0\nelement vertex 80000000\n'
+     b'property float x\nproperty float y\nproperty float z\nend_header\n',
+     '80000000 points, above the limit'),
+    ('noend.ply', b'ply\nformat binary_little_endian 1.0\nelement vertex 3\n',
+     "no 'end_header' line in its first 65536 bytes"),
+    ('big.pcd', b'', 'byte 0: not a VERSION file'),
+    ('ascii.pcd', b'VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n'
+     b'POINTS 9000000\nDATA ascii\n', 'above the 128 MiB'),
+    ('short.pcd', b'VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n'
+     b'POINTS 100000000\nDATA binary\n', 'above the limit'),
+])
+def test_a_1_gb_file_is_refused_from_its_size_or_header_quickly_and_in_little_memory(
+        tmp_path, name, head, message):
+    """Size and header first (the readers read 1 GB sparse files whole before: 42-56 s and
+    10.4 GB for text, 7 s and 4.9 GB for an 80 M-point PLY)."""
+    import time
+    import tracemalloc
+    path = _sparse(tmp_path / name, head=head)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with pytest.raises(ScanFileError, match=message):
+        read_cloud(path)
+    seconds = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert seconds < 2.0 and peak < 1 << 20, (seconds, peak)
+    from roboturb_sim.blade import check_grid_file
+    assert message.split('(')[0] in (check_grid_file(str(path)) or '') or \
+        name in ('count.ply', 'ascii.pcd', 'short.pcd')      # the header's counts: at read
+
+
+@pytest.mark.parametrize('suffix', ['.ply', '.pcd', '.xyz', '.csv', '.npy'])
+def test_an_empty_file_is_refused_by_name(tmp_path, suffix):
+    from roboturb_sim.blade import check_grid_file
+    path = tmp_path / f'empty{suffix}'
+    path.write_bytes(b'')
+    reason = check_grid_file(str(path))
+    assert reason and str(path) in reason and 'empty file' in reason
+
+
+def test_a_1_gb_sparse_npy_or_grid_csv_is_refused_from_its_header_or_size(tmp_path):
+    import time
+    from roboturb_sim.blade import check_grid_file
+    npy = tmp_path / 'g.npy'
+    with open(npy, 'wb') as f:       # a true header for 10 000 x 10 000 points, no data
+        np.lib.format.write_array_header_1_0(f, {'descr': '<f8', 'fortran_order': False,
+                                                 'shape': (10000, 10000, 3)})
+    header_only = tmp_path / 'h.npy'
+    with open(header_only, 'wb') as f:
+        np.lib.format.write_array_header_1_0(f, {'descr': '<f8', 'fortran_order': False,
+                                                 'shape': (100, 100, 3)})
+        f.write(bytes(1000))
+    cases = {npy: 'above the limit of', _sparse(tmp_path / 's.npy'): 'not a readable .npy',
+             header_only: 'inside the data of 100 x 100 points',
+             _sparse(tmp_path / 'g.csv', head=b'row,col,x,y,z\n'): 'above the 128 MiB'}
+    for path, message in cases.items():
+        t0 = time.perf_counter()
+        reason = check_grid_file(str(path))
+        assert time.perf_counter() - t0 < 2.0
+        assert reason and message in reason and str(path) in reason, reason
