@@ -48,12 +48,21 @@ class Graph:
         for p in reversed(self.procs):
             p.stop()
 
+    def tracebacks(self) -> list[str]:
+        """The output of every process that printed a Python traceback, with its name."""
+        return [f'--- {p.name}:\n{p.output()[-4000:]}' for p in self.procs
+                if 'Traceback (most recent call last)' in p.output()]
+
 
 @pytest.fixture
 def graph(ros_domain, tmp_path):
+    """The test's processes; at the end, whatever the test did to them, none may have
+    printed a traceback (bad input ends in a reason, never in a stack a user sees)."""
     g = Graph(ros_domain, tmp_path)
     yield g
     g.stop_all()
+    found = g.tracebacks()
+    assert not found, 'a node printed a traceback:\n' + '\n'.join(found)
 
 
 class Probe:

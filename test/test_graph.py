@@ -172,6 +172,7 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
     r = subprocess.run([exe, '--out', str(out), '--time-scale', '10', '--domain',
                         str(ros_domain)], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert 'Traceback (most recent call last)' not in r.stdout + r.stderr   # any node's
     s = json.loads((out / 'summary.json').read_text())
     assert s['max_closure_error'] <= 1e-9
     assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
@@ -179,6 +180,11 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
     assert s['collision_points'] > 0 and s['collision_starts_at_bead'] is not None
     assert s['executed_samples'] > 0.9 * 100 * 175 / 10      # 100 Hz over the whole layer
     assert s['joint_2_max_change_with_plane_rad'] < 1e-9
+    # the planner's figures are numbers, not the diagnostics' strings
+    as_text = [k for k, v in s['planner'].items() if isinstance(v, str)
+               and k not in ('state', 'last_error', 'scene')]
+    assert not as_text and s['planner']['plan_points'] == len(
+        np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)), as_text
     for name in ('plan.csv', 'executed.csv', 'elbow_distance.csv', 'summary.json',
                  'ik_free/layer_1_positions.dat', 'ik_free/layer_1_velocities.dat',
                  'ik_free/layer_1_accelerations.dat', 'ik_collision/layer_1.csv',

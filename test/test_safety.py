@@ -121,8 +121,9 @@ def _alive(pid: int) -> bool:
 
 def test_command_receiver_process_dies_with_the_driver_and_is_replaced_if_it_dies(graph,
                                                                                  probe):
-    """The driver's receiver child (command_receiver.py): killed, the driver takes commands in
-    its own process and says so; the driver killed (SIGKILL), the child does not outlive it."""
+    """The driver's receiver child (roboturb_msgs_py/receiver.py): killed, the driver takes
+    commands in its own process and says so; the driver killed (SIGKILL), the child does not
+    outlive it."""
     js = _stamps(probe)
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
     probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
@@ -154,7 +155,8 @@ def test_command_receiver_process_dies_with_the_driver_and_is_replaced_if_it_die
     assert not _alive(kid), 'the receiver outlived its driver'
 
 
-def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(graph, probe):
+@pytest.mark.parametrize('points', [100_000, 200_000])
+def test_joint_states_never_stall_while_a_big_trajectory_is_accepted(graph, probe, points):
     js = _stamps(probe)
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
     probe.spin_until(lambda: len(js) > 5, 60, 'joint_states', [drv])
@@ -164,7 +166,7 @@ def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(grap
     # driver's publisher for up to ~0.3 s (Fast DDS matching): let it settle first
     probe.spin_for(2.0)
     goal = Q0 + np.array([0.05, 0.0, 0.1, -0.1, 0.1, 0.0, 0.1])
-    big = _move(goal, 1000.0, 100_000)
+    big = _move(goal, 10 * points / 1000.0, points)
     start = len(js)
     cmd.publish(big)
     probe.spin_for(8.0)
@@ -172,7 +174,7 @@ def test_joint_states_never_stall_while_a_100k_point_trajectory_is_accepted(grap
     gaps = np.diff(t)
     assert len(t) > 500
     print(f'largest gap {gaps.max() * 1e3:.1f} ms')       # bench/README.md (pytest -s)
-    # the driver takes the 20 MB message off DDS in a child process (command_receiver.py):
+    # the driver takes the 20 MB message off DDS in a child process (roboturb_msgs_py/receiver.py):
     # measured 15-25 ms in 8 of 8 runs here (10 ms is one period), against 40-510 ms when rclpy
     # took it in the driver's process and 4.6 s at first; the contract allows 3 periods
     # (30 ms); the bound leaves room for a slower machine

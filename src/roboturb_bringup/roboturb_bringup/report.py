@@ -163,7 +163,7 @@ def write_report(job) -> dict:
         'driver_tracking_error_max': rec.number('joint_driver', 'tracking_error_max'),
         'driver_real_time_factor': rec.number('joint_driver', 'real_time_factor'),
         'joint_2_max_change_with_plane_rad': float(np.abs(coll['q_2'] - free['q_2']).max()),
-        'planner': {k: v for k, v in sorted(rec.diag.get('planner', {}).items())
+        'planner': {k: _typed(v) for k, v in sorted(rec.diag.get('planner', {}).items())
                     if not k.startswith('_')},
         'stage_wall_s': dict(job.stage_s),
     }
@@ -172,6 +172,21 @@ def write_report(job) -> dict:
     _check(summary)
     print_table(summary)
     return summary
+
+
+def _typed(text: str):
+    """A diagnostics value (a string on the wire) as the JSON value it stands for: an integer,
+    a finite number, None for nan, else the text.
+    """
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        return text
+    return v if math.isfinite(v) else None
 
 
 def print_table(s: dict) -> None:

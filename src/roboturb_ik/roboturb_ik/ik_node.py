@@ -38,6 +38,7 @@ from roboturb_msgs_py import (
     arrays_to_trajectory,
     cloud_to_plan,
 )
+from roboturb_msgs_py.budget import Stopped
 from roboturb_msgs_py.files import check_writable_dir
 from roboturb_msgs_py.joint_state import joint_state_arrays
 from roboturb_msgs_py.names import (
@@ -172,6 +173,9 @@ class IKNode(Node):
         self.create_service(Trigger, SERVICE_SOLVE, self.on_solve, callback_group=services)
         self.create_service(Trigger, SERVICE_EXECUTE, self.on_execute, callback_group=services)
         self.worker = Worker(self.on_solved)
+        # the report of a started job and the publication of a finished one exclude each
+        # other: the diagnostics always name the job that runs
+        self.status_lock = threading.Lock()
         self.plan: Optional[np.ndarray] = None
         self.solution: Optional[JointTrajectory] = None
         self.solved = 0
@@ -213,15 +217,21 @@ class IKNode(Node):
 
     def start_solve(self) -> int:
         plan, settings = self.plan, self.params.settings()
-        self.diag.ok(f'solving layers {list(settings.layers)}', state='solving')
-        self.diag.set_progress(0.0)
-        return self.worker.submit(lambda request: self._solve(request, plan, settings))
+        with self.status_lock:
+            request = self.worker.submit(lambda request: self._solve(request, plan, settings))
+            self.diag.progress = 0.0
+            self.diag.ok(f'solving layers {list(settings.layers)} (request {request})',
+                         state='solving')
+        return request
 
     def _solve(self, request: int, plan: np.ndarray, settings: IKSettings):
         t0 = time.perf_counter()
 
         def progress(percent: float) -> None:
-            if self.worker.is_current(request):
+            # called after each layer: a newer request or the node's end stops the job here
+            with self.status_lock:
+                if not self.worker.is_current(request):
+                    raise Stopped(f'solve {request} cancelled', cancelled=True)
                 self.diag.set_progress(percent)
         sols = solve_layers(settings.solver(), plan, [int(v) for v in settings.layers],
                             np.array(settings.initial_configuration, dtype=float),
@@ -241,12 +251,21 @@ class IKNode(Node):
                 describe_scene(scene_parameter(settings.scene_file)))
 
     def on_solved(self, request: int, out, error: Optional[BaseException]) -> None:
+        with self.status_lock:
+            # else a newer job runs: say nothing
+            execute = self.worker.is_current(request) and self._finish(out, error)
+        if execute:
+            self.execute()
+
+    def _finish(self, out, error: Optional[BaseException]) -> bool:
+        """Publish and report a finished job; True when it is to be executed now."""
+        known = (IKError, ContractError, OSError, Stopped)
         if error is not None:
-            reason = str(error) if isinstance(error, (IKError, ContractError, OSError)) else \
+            reason = str(error) if isinstance(error, known) else \
                 f'{type(error).__name__}: {error}'
             self.diag.error(f'IK failed, nothing published: {reason}',
                             state='idle' if self.solved else 'waiting')
-            return
+            return False
         sols, traj, settings, seconds, scene_text = out
         self.traj_pub.publish(traj)
         self.solution = traj
@@ -265,11 +284,11 @@ class IKNode(Node):
             self.diag.ok(message, figures, state='solved')
         self.get_logger().info(message)
         if settings.auto_execute:
-            if self.arm_moving():
-                self.diag.warn('new solution while the arm moves: not sent (auto_execute); '
-                               'call ~/execute when it is idle', state='solved')
-            else:
-                self.execute()
+            if not self.arm_moving():
+                return True
+            self.diag.warn('new solution while the arm moves: not sent (auto_execute); '
+                           'call ~/execute when it is idle', state='solved')
+        return False
 
     def on_solve(self, request, response):
         if self.plan is None:

@@ -1,7 +1,8 @@
 """planner node: measured grid -> weld plan (seed 001, chapter 2, Algorithm 1, §7.2).
 
-Subscribes ``roboturb/surface/grid`` (latched; taken serialized, so a grid above the size limit
-is refused from its header before its data is copied); refuses a grid that does not fit the
+Subscribes ``roboturb/surface/grid`` (latched; taken off DDS in a child process and decoded
+here from the bytes, so a grid above the size limit is refused from its header and a large one
+never stalls the parameter services); refuses a grid that does not fit the
 cell (e.g. in millimetres) at once; plans on a worker thread within a budget derived from the
 grid (a newer grid or request cancels the job being planned at its next step; parameters and
 services answer meanwhile); publishes
@@ -52,6 +53,7 @@ from roboturb_msgs_py.node_tools import (
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.pointcloud import cloud_from_serialized, require_frame
 from roboturb_msgs_py.qos import latched_qos
+from roboturb_msgs_py.receiver import HEAD_BYTES, Receiver
 
 from .grid_check import PlanError
 from .planner import PlanBudget, WeldParameters, load_compiled, plan_weld, write_plan_csv
@@ -85,6 +87,8 @@ def _check_all(s: PlannerSettings) -> Optional[str]:
 LAYER_COLORS = [(1.0, 0.6, 0.0), (0.9, 0.1, 0.1), (0.1, 0.6, 0.9), (0.2, 0.8, 0.2),
                 (0.8, 0.2, 0.8), (0.9, 0.9, 0.1), (0.1, 0.9, 0.8)]
 PLAN_SERVICE_TIMEOUT = 600.0   # s
+# a grid's message: its points (a cloud from another tool may carry more fields) and header
+MAX_GRID_BYTES = 32 * MAX_GRID_POINTS + HEAD_BYTES
 
 
 class PlannerNode(Node):
@@ -96,8 +100,10 @@ class PlannerNode(Node):
                                      on_change=self.on_params_changed)
         self.plan_pub = self.create_publisher(PointCloud2, TOPIC_PLAN, latched_qos())
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
-        self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos(),
-                                 raw=True)
+        self.receiver = Receiver(self.resolve_topic_name(TOPIC_SURFACE_GRID),
+                                 'sensor_msgs/msg/PointCloud2', 'latched_qos',
+                                 f'{self.get_name()}_grid_receiver', self.get_namespace(),
+                                 self.on_raw_grid, self.on_receiver_exit, MAX_GRID_BYTES)
         self.create_service(Trigger, SERVICE_PLAN, self.on_plan,
                             callback_group=ReentrantCallbackGroup())
         self.worker = Worker(self.on_planned)
@@ -116,10 +122,26 @@ class PlannerNode(Node):
         if self.grid is not None and set(names) - {'csv_path'}:
             guarded(self.diag, 'replan')(self.start_plan)()
 
-    def on_grid(self, raw: bytes) -> None:
-        guarded(self.diag, 'grid')(self._take_grid)(raw)
+    def on_receiver_exit(self, code: int) -> None:
+        """The child process ended on its own: take the grids in this process from now."""
+        if not self.context.ok():
+            return
+        self.diag.error(f'the grid receiver process exited (code {code}); taking grids in the '
+                        'planner process from now on')
+        self.create_subscription(PointCloud2, TOPIC_SURFACE_GRID, self.on_grid, latched_qos(),
+                                 raw=True)
 
-    def _take_grid(self, raw: bytes) -> None:
+    def destroy_node(self) -> None:
+        self.receiver.close()
+        super().destroy_node()
+
+    def on_raw_grid(self, raw: np.ndarray, length: int) -> None:
+        guarded(self.diag, 'grid')(self._take_grid)(raw, length)
+
+    def on_grid(self, raw: bytes) -> None:
+        guarded(self.diag, 'grid')(self._take_grid)(raw, len(raw))
+
+    def _take_grid(self, raw: bytes, length: int) -> None:
         try:
             msg = cloud_from_serialized(raw, MAX_GRID_POINTS, 'grid')
             require_frame(msg, 'grid', FRAME_BASE)
@@ -128,6 +150,9 @@ class PlannerNode(Node):
             if refusal:
                 raise ContractError(refusal)
         except ContractError as e:
+            if length > len(raw) and 'above the limit' not in str(e):
+                e = ContractError(f'a grid message of {length} bytes is above the '
+                                  f'{MAX_GRID_BYTES} bytes a grid may have')
             with self.status_lock:
                 self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: '
                                 f'{e}', state=self.diag.state if self.diag.state == 'planning'

@@ -56,10 +56,10 @@ from roboturb_msgs_py.node_tools import (
 )
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
+from roboturb_msgs_py.receiver import Receiver
 from roboturb_msgs_py.trajectory import trajectory_from_serialized
 from roboturb_msgs_py.wrench import make_wrench
 
-from .command_receiver import CommandReceiver
 from .contact import WristSensor
 from .driver import (
     EXECUTING,
@@ -143,13 +143,14 @@ class JointDriverNode(Node):
         self.lock = threading.Lock()
         # raw: decoded by trajectory_from_serialized, which never holds the interpreter lock
         # for long; taken off DDS in a child process, since rclpy's take of a 100 000-point
-        # message holds this process's lock for up to 0.5 s (command_receiver.py)
-        self.receiver: Optional[CommandReceiver] = None
+        # message holds this process's lock for up to 0.5 s (roboturb_msgs_py.receiver)
+        self.receiver: Optional[Receiver] = None
         if s.command_process:
-            self.receiver = CommandReceiver(self.resolve_topic_name(DRIVER_COMMAND_PRIVATE),
-                                            f'{self.get_name()}_command_receiver',
-                                            self.get_namespace(), self.on_trajectory,
-                                            self.on_receiver_exit)
+            self.receiver = Receiver(self.resolve_topic_name(DRIVER_COMMAND_PRIVATE),
+                                     'trajectory_msgs/msg/JointTrajectory', 'command_qos',
+                                     f'{self.get_name()}_command_receiver',
+                                     self.get_namespace(), self.on_raw_command,
+                                     self.on_receiver_exit)
         else:
             self._subscribe_here()
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
@@ -269,6 +270,9 @@ class JointDriverNode(Node):
 
     def on_trajectory(self, raw: bytes) -> None:
         guarded(self.diag, 'trajectory')(self._accept)(raw)
+
+    def on_raw_command(self, raw: np.ndarray, length: int) -> None:
+        self.on_trajectory(raw)         # (no size cap: the decoder refuses by point count)
 
     def _accept(self, raw: bytes) -> None:
         try:

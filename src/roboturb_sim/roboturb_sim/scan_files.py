@@ -10,6 +10,7 @@ offset or field that is wrong. No ROS imports.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Union
 
@@ -57,16 +58,17 @@ def read_cloud(path: PathLike) -> np.ndarray:
     if size == 0:
         raise ScanFileError(f'{path}: empty file')
     if suffix == '.ply':
-        return _read_ply(path, head, size)
+        return _ply_layout(path, head).read(path, size)
     if suffix == '.pcd':
-        return _read_pcd(path, head, size)
+        return _pcd_layout(path, head).read(path, size)
     text = _read_text(path, 0, size)
     return _read_xyz(path, text)
 
 
 def check_scan_file(path: PathLike) -> None:
-    """Raise ScanFileError if a scan file is empty, has no PLY/PCD header within HEADER_BYTES,
-    or is a text file above MAX_TEXT_BYTES: what can be checked without reading the points.
+    """Raise ScanFileError if a scan file is empty, has a bad PLY/PCD header, too many points
+    or a body shorter than its header says, or is a text file above MAX_TEXT_BYTES: what can be
+    checked without reading the points.
     """
     path = Path(path)
     try:
@@ -79,9 +81,9 @@ def check_scan_file(path: PathLike) -> None:
         raise ScanFileError(f'{path}: empty file')
     suffix = path.suffix.lower()
     if suffix == '.ply':
-        _header_lines(path, head, b'end_header', b'ply')
+        _ply_layout(path, head).check(path, size)
     elif suffix == '.pcd':
-        _header_lines(path, head, b'DATA', b'#' if head.startswith(b'#') else b'VERSION')
+        _pcd_layout(path, head).check(path, size)
     elif size > MAX_TEXT_BYTES:
         _read_text(path, 0, size)
 
@@ -95,17 +97,6 @@ def _read_text(path: Path, offset: int, size: int) -> bytes:
     with open(path, 'rb') as f:
         f.seek(offset)
         return f.read()
-
-
-def _read_binary(path: Path, dtype: np.dtype, count: int, body: int, size: int,
-                 what: str) -> np.ndarray:
-    """``count`` records of ``dtype`` from byte ``body`` (the length checked first)."""
-    _check_count(path, count)
-    need = count * dtype.itemsize
-    if size - body < need:
-        raise ScanFileError(f'{path}: byte {size}: file ends inside the {what} data '
-                            f'({count} {what}s of {dtype.itemsize} bytes from byte {body})')
-    return np.fromfile(path, dtype=dtype, count=count, offset=body)
 
 
 def _check_count(path: Path, count: int) -> None:
@@ -132,7 +123,44 @@ def _header_lines(path: Path, data: bytes, end_marker: bytes, first: bytes
             return lines, pos
 
 
-def _read_ply(path: Path, data: bytes, size: int) -> np.ndarray:
+@dataclass
+class _Layout:
+    """Where a PLY or PCD file's points are: ``count`` points from byte ``body``, as binary
+    records of ``dtype`` or as text lines of ``columns`` numbers (x, y, z at ``xyz``).
+    """
+
+    count: int
+    body: int
+    dtype: Optional[np.dtype] = None
+    columns: int = 0
+    xyz: tuple = ()
+    first_line: int = 0
+
+    def check(self, path: Path, size: int) -> None:
+        """Raise ScanFileError for too many points, a binary body shorter than the header
+        says or a text body above MAX_TEXT_BYTES (from the header and the file's size).
+        """
+        _check_count(path, self.count)
+        if self.dtype is None:
+            if size - self.body > MAX_TEXT_BYTES:
+                _read_text(path, self.body, size)
+            return
+        need = self.count * self.dtype.itemsize
+        if size - self.body < need:
+            raise ScanFileError(f'{path}: byte {size}: file ends inside the point data '
+                                f'({self.count} points of {self.dtype.itemsize} bytes from byte '
+                                f'{self.body})')
+
+    def read(self, path: Path, size: int) -> np.ndarray:
+        self.check(path, size)
+        if self.dtype is None:
+            return _ascii_columns(path, _read_text(path, self.body, size), self.count,
+                                  self.columns, list(self.xyz), self.first_line)
+        v = np.fromfile(path, dtype=self.dtype, count=self.count, offset=self.body)
+        return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
+
+
+def _ply_layout(path: Path, data: bytes) -> _Layout:
     lines, body = _header_lines(path, data, b'end_header', b'ply')
     fmt, vertex_count, props, element = None, None, [], None
     elements: list[tuple[str, int, list]] = []
@@ -172,17 +200,14 @@ def _read_ply(path: Path, data: bytes, size: int) -> np.ndarray:
     missing = [c for c in 'xyz' if c not in names]
     if missing:
         raise ScanFileError(f'{path}: vertex element lacks properties {missing}')
-    _check_count(path, vertex_count)
     if fmt == 'ascii':
-        return _ascii_columns(path, _read_text(path, body, size), vertex_count, len(names),
-                              [names.index(c) for c in 'xyz'], first_line=len(lines) + 1)
+        return _Layout(vertex_count, body, columns=len(names),
+                       xyz=tuple(names.index(c) for c in 'xyz'), first_line=len(lines) + 1)
     order = '<' if fmt == 'binary_little_endian' else '>'
-    dtype = np.dtype([(n, order + t) for n, t in props])
-    v = _read_binary(path, dtype, vertex_count, body, size, 'vertex')
-    return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
+    return _Layout(vertex_count, body, np.dtype([(n, order + t) for n, t in props]))
 
 
-def _read_pcd(path: Path, data: bytes, size: int) -> np.ndarray:
+def _pcd_layout(path: Path, data: bytes) -> _Layout:
     lines, body = _header_lines(path, data, b'DATA', b'#') if data.startswith(b'#') else \
         _header_lines(path, data, b'DATA', b'VERSION')
     head: dict[str, list[str]] = {}
@@ -208,7 +233,6 @@ def _read_pcd(path: Path, data: bytes, size: int) -> np.ndarray:
             raise ValueError
     except (ValueError, KeyError, IndexError):
         raise ScanFileError(f'{path}: bad PCD SIZE/TYPE/COUNT/POINTS values') from None
-    _check_count(path, n)
     kind = head['DATA'][0].lower() if head['DATA'] else ''
     if kind == 'ascii':
         columns = []
@@ -217,16 +241,15 @@ def _read_pcd(path: Path, data: bytes, size: int) -> np.ndarray:
             columns.append((f, col))
             col += c
         index = {f: i for f, i in columns}
-        return _ascii_columns(path, _read_text(path, body, size), n, col,
-                              [index[c] for c in 'xyz'], first_line=len(lines) + 1)
+        return _Layout(n, body, columns=col, xyz=tuple(index[c] for c in 'xyz'),
+                       first_line=len(lines) + 1)
     if kind != 'binary':
         raise ScanFileError(f'{path}: PCD DATA {kind!r} not supported (ascii or binary)')
     try:
         dtype = np.dtype([(f, '<' + t, (c,)) if c > 1 else (f, '<' + t) for f, t, c in spec])
     except TypeError:
         raise ScanFileError(f'{path}: bad PCD SIZE/TYPE values') from None
-    v = _read_binary(path, dtype, n, body, size, 'point')
-    return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
+    return _Layout(n, body, dtype)
 
 
 def _parse_numbers(text: bytes) -> Optional[np.ndarray]:

@@ -111,7 +111,7 @@ def test_hand_written_big_endian_ply_with_extra_properties(tmp_path):
      b'end_header\n1 2\n', r"lacks properties \['z'\]"),
     ('c.ply', b'ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n'
      b'property float y\nproperty float z\nend_header\n' + bytes(20),
-     'file ends inside the vertex data'),
+     'file ends inside the point data'),
     ('d.ply', b'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n'
      b'property float z\nend_header\n1 2 3\n1 2 zz\n', 'line 9: not numbers'),
     ('e.ply', b'obj\n', 'byte 0: not a ply file'),
@@ -182,7 +182,7 @@ def test_a_1_gb_file_is_refused_from_its_size_or_header_quickly_and_in_little_me
     assert seconds < 2.0 and peak < 1 << 20, (seconds, peak)
     from roboturb_sim.blade import check_grid_file
     assert message.split('(')[0] in (check_grid_file(str(path)) or '') or \
-        name in ('count.ply', 'ascii.pcd', 'short.pcd')      # the header's counts: at read
+        name == 'ascii.pcd'                 # its size: the body is text
 
 
 @pytest.mark.parametrize('suffix', ['.ply', '.pcd', '.xyz', '.csv', '.npy'])
