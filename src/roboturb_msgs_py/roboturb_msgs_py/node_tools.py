@@ -365,6 +365,17 @@ def _shutdown(rclpy) -> None:
             raise
 
 
+def _quiet_unraisable(unraisable) -> None:
+    """sys.unraisablehook: an rclpy Executor whose __init__ a signal interrupted fails in its
+    __del__ (AttributeError '_sigint_gc'); that one is the signal's doing, not a fault to
+    print. Anything else goes to the default hook.
+    """
+    obj = getattr(unraisable.object, '__qualname__', '')
+    if isinstance(unraisable.exc_value, AttributeError) and obj == 'Executor.__del__':
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def run_node(node_class, args=None, threads: int = 1) -> None:
     """The demo_nodes_py main: init, spin until Ctrl-C, SIGTERM or external shutdown, clean up.
 
@@ -378,6 +389,7 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     # `kill -USR1 <pid>` prints every thread's stack to stderr (diagnosing a hang)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    sys.unraisablehook = _quiet_unraisable
     rclpy.init(args=args)
     node = None
     executor = None

@@ -23,7 +23,14 @@ LOCK_DIR = Path(tempfile.gettempdir()) / 'roboturb_domains'
 
 
 class DomainLease:
-    """Hold an exclusive lock on one ROS_DOMAIN_ID while the context is open."""
+    """Hold an exclusive lock on one ROS_DOMAIN_ID while the context is open.
+
+    Successive leases of a process take successive ids: a domain just released may still hold
+    the previous run's participants for their lease time (Fast DDS keeps a participant it has
+    not heard leave for up to its lease duration), and a new graph beside them saw pauses.
+    """
+
+    _leases = 0
 
     def __init__(self) -> None:
         self.domain_id: Optional[int] = None
@@ -31,7 +38,8 @@ class DomainLease:
 
     def __enter__(self) -> 'DomainLease':
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = os.getpid() % len(DOMAIN_RANGE)
+        start = (os.getpid() + DomainLease._leases) % len(DOMAIN_RANGE)
+        DomainLease._leases += 1
         for k in range(len(DOMAIN_RANGE)):
             candidate = DOMAIN_RANGE[(start + k) % len(DOMAIN_RANGE)]
             fd = os.open(LOCK_DIR / f'{candidate}.lock', os.O_CREAT | os.O_RDWR, 0o666)
@@ -138,7 +146,8 @@ class NodeProcess:
         return self.proc.poll()
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors='replace')
 
 

@@ -12,7 +12,9 @@ the decoder to refuse it by its header, with its true length.
 
 Frames on the pipe: 8-byte little-endian length of the message, 8-byte length of what follows
 (the same, or HEAD_BYTES for a message over ``max_bytes``), then those bytes. The child ends
-when its standard input closes (the parent exited, even killed) or on SIGTERM.
+when its standard input closes (the parent exited, even killed) or on SIGTERM. It runs in a
+session of its own, so a signal to the parent's process group (Ctrl-C, a launcher's SIGINT)
+reaches the parent only, which then ends the child by closing the pipe.
 
     python -m roboturb_msgs_py.receiver <topic> <package/msg/Type> <qos> <max bytes> <node>
         <namespace>
@@ -73,7 +75,7 @@ class Receiver:
         self.proc = subprocess.Popen(
             [sys.executable, '-m', 'roboturb_msgs_py.receiver', topic, msg_type, qos,
              str(max_bytes), node_name, namespace], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, bufsize=0)
+            stdout=subprocess.PIPE, bufsize=0, start_new_session=True)
         self.thread = threading.Thread(target=self._read, name=f'{node_name}', daemon=True)
         self.thread.start()
 
@@ -116,6 +118,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
 
     from roboturb_msgs_py import qos as profiles
 
@@ -125,7 +128,8 @@ def main(argv: Optional[list[str]] = None) -> None:
         os._exit(0)
     threading.Thread(target=watch_parent, daemon=True).start()
     os.nice(5)            # below the parent's own work when the two cores are busy
-    rclpy.init(args=['--ros-args'])
+    # SIGTERM (close()) ends the process as its default action: nothing to clean up here
+    rclpy.init(args=['--ros-args'], signal_handler_options=SignalHandlerOptions.NO)
     node = Node(node_name, namespace=namespace or '/')
 
     def forward(raw: bytes) -> None:

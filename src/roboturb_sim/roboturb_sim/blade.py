@@ -227,7 +227,7 @@ def load_grid(path: Path) -> np.ndarray:
             P = np.load(path, allow_pickle=False)
         except (EOFError, ValueError) as e:
             raise ValueError(f'{path}: not a readable .npy grid ({e})') from None
-        return P.astype(float)
+        return _in_the_cell(path, P.astype(float))
     from .scan_files import MAX_TEXT_BYTES
     if path.stat().st_size > MAX_TEXT_BYTES:
         raise ValueError(f'{path}: {path.stat().st_size} bytes, above the '
@@ -257,4 +257,13 @@ def load_grid(path: Path) -> np.ndarray:
     _check_size(path, r.max() + 1, c.max() + 1)
     P = np.full((r.max() + 1, c.max() + 1, 3), np.nan)
     P[r, c] = a[:, 2:]
+    return _in_the_cell(path, P)
+
+
+def _in_the_cell(path: Path, P: np.ndarray) -> np.ndarray:
+    """P, unless it does not fit the cell (e.g. in millimetres): ValueError with the reason."""
+    from roboturb_msgs_py.cell_scale import scale_refusal
+    refusal = scale_refusal(P, 'grid')
+    if refusal:
+        raise ValueError(f'{path}: {refusal}')
     return P

@@ -330,10 +330,15 @@ def load_scan(path, settings: Optional[OrganizeSettings] = None) -> tuple[np.nda
 
     from .blade import load_grid
     from .scan_files import read_cloud
+    from roboturb_msgs_py.cell_scale import scale_refusal
     path = Path(path)
     if path.suffix == '.npy' or (path.suffix == '.csv' and _is_grid_csv(path)):
         return load_grid(path), f'grid file {path}'
-    o = organize(read_cloud(path), settings)
+    points = read_cloud(path)
+    refusal = scale_refusal(points, 'scan')
+    if refusal:
+        raise ValueError(f'{path}: {refusal}')
+    o = organize(points, settings)
     return o.grid, (f'cloud {path}: {o.points_in} points, {o.outliers_removed} outliers '
                     f'removed, {holes(o.grid)} nodes without support; ' + '; '.join(o.notes))
 

@@ -214,3 +214,15 @@ def test_a_1_gb_sparse_npy_or_grid_csv_is_refused_from_its_header_or_size(tmp_pa
         reason = check_grid_file(str(path))
         assert time.perf_counter() - t0 < 2.0
         assert reason and message in reason and str(path) in reason, reason
+
+
+def test_a_scan_or_grid_file_in_millimetres_is_refused_with_the_unit(tmp_path):
+    from roboturb_sim.blade import blade_grid, check_grid_file
+    from roboturb_sim.organize import load_scan
+    grid = blade_grid() * 1000.0
+    np.save(tmp_path / 'mm.npy', grid)
+    reason = check_grid_file(str(tmp_path / 'mm.npy'))
+    assert reason and 'is it in millimetres? grids are in metres' in reason
+    write_ply(tmp_path / 'mm.ply', grid.reshape(-1, 3))
+    with pytest.raises(ValueError, match='is it in millimetres\\? scans are in metres'):
+        load_scan(tmp_path / 'mm.ply')
