@@ -49,14 +49,7 @@ def read_cloud(path: PathLike) -> np.ndarray:
     if suffix not in CLOUD_SUFFIXES:
         raise ScanFileError(f'{path}: unsupported cloud format {suffix!r} '
                             f'(supported: {", ".join(CLOUD_SUFFIXES)})')
-    try:
-        size = path.stat().st_size
-        with open(path, 'rb') as f:
-            head = f.read(HEADER_BYTES)
-    except OSError as e:
-        raise ScanFileError(f'{path}: cannot be read: {e.strerror}') from None
-    if size == 0:
-        raise ScanFileError(f'{path}: empty file')
+    size, head = _size_and_head(path)
     if suffix == '.ply':
         return _ply_layout(path, head).read(path, size)
     if suffix == '.pcd':
@@ -65,12 +58,8 @@ def read_cloud(path: PathLike) -> np.ndarray:
     return _read_xyz(path, text)
 
 
-def check_scan_file(path: PathLike) -> None:
-    """Raise ScanFileError if a scan file is empty, has a bad PLY/PCD header, too many points
-    or a body shorter than its header says, or is a text file above MAX_TEXT_BYTES: what can be
-    checked without reading the points.
-    """
-    path = Path(path)
+def _size_and_head(path: Path) -> tuple[int, bytes]:
+    """The file's size and its first HEADER_BYTES (ScanFileError if unreadable or empty)."""
     try:
         size = path.stat().st_size
         with open(path, 'rb') as f:
@@ -79,6 +68,16 @@ def check_scan_file(path: PathLike) -> None:
         raise ScanFileError(f'{path}: cannot be read: {e.strerror}') from None
     if size == 0:
         raise ScanFileError(f'{path}: empty file')
+    return size, head
+
+
+def check_scan_file(path: PathLike) -> None:
+    """Raise ScanFileError if a scan file is empty, has a bad PLY/PCD header, too many points
+    or a body shorter than its header says, or is a text file above MAX_TEXT_BYTES: what can be
+    checked without reading the points.
+    """
+    path = Path(path)
+    size, head = _size_and_head(path)
     suffix = path.suffix.lower()
     if suffix == '.ply':
         _ply_layout(path, head).check(path, size)
