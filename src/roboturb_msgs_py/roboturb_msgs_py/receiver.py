@@ -11,7 +11,11 @@ message longer than ``max_bytes`` is not forwarded whole: only its first HEAD_BY
 the decoder to refuse it by its header, with its true length.
 
 Frames on the pipe: 8-byte little-endian length of the message, 8-byte length of what follows
-(the same, or HEAD_BYTES for a message over ``max_bytes``), then those bytes. The child ends
+(the same, or HEAD_BYTES for a message over ``max_bytes``), then those bytes; a first frame of
+two zeros says the child's subscription exists. The parent waits for it and for its own node to
+see that subscription before it serves: a DDS participant joining pauses the writers of the
+others for up to ~0.3 s (Fast DDS's matching; a parameter answer took 330 ms when the child
+joined mid-plan), and that now happens during the parent's start-up. The child ends
 when its standard input closes (the parent exited, even killed) or on SIGTERM. It runs in a
 session of its own, so a signal to the parent's process group (Ctrl-C, a launcher's SIGINT)
 reaches the parent only, which then ends the child by closing the pipe.
@@ -28,6 +32,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from typing import Callable, Optional
 
 import numpy as np
@@ -72,6 +77,8 @@ class Receiver:
                  max_bytes: int = 1 << 62) -> None:
         self.on_raw, self.on_exit = on_raw, on_exit
         self.closing = False
+        self.ready = threading.Event()
+        self.topic = topic
         self.proc = subprocess.Popen(
             [sys.executable, '-m', 'roboturb_msgs_py.receiver', topic, msg_type, qos,
              str(max_bytes), node_name, namespace], stdin=subprocess.PIPE,
@@ -86,6 +93,9 @@ class Receiver:
             if head is None:
                 break
             length, sent = _HEADER.unpack(head)
+            if length == 0 and sent == 0:
+                self.ready.set()
+                continue
             body = _read_exact(out, sent)
             if body is None:
                 break
@@ -93,6 +103,19 @@ class Receiver:
         code = self.proc.wait()
         if not self.closing:
             self.on_exit(code)
+
+    def wait_ready(self, node, timeout: float = 15.0) -> bool:
+        """Wait until the child's subscription exists and ``node`` (the parent's node) sees
+        it; False if that took longer than ``timeout`` s (the node then serves anyway).
+        """
+        deadline = time.monotonic() + timeout
+        if not self.ready.wait(timeout):
+            return False
+        while node.count_subscribers(self.topic) < 1:
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                return False
+            time.sleep(0.02)
+        return True
 
     def close(self) -> None:
         self.closing = True
@@ -141,6 +164,7 @@ def main(argv: Optional[list[str]] = None) -> None:
             os._exit(0)
     node.create_subscription(_message_class(msg_type), topic, forward, getattr(profiles, qos)(),
                              raw=True)
+    _write_all(out, _HEADER.pack(0, 0))         # ready
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -100,10 +100,6 @@ class PlannerNode(Node):
                                      on_change=self.on_params_changed)
         self.plan_pub = self.create_publisher(PointCloud2, TOPIC_PLAN, latched_qos())
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
-        self.receiver = Receiver(self.resolve_topic_name(TOPIC_SURFACE_GRID),
-                                 'sensor_msgs/msg/PointCloud2', 'latched_qos',
-                                 f'{self.get_name()}_grid_receiver', self.get_namespace(),
-                                 self.on_raw_grid, self.on_receiver_exit, MAX_GRID_BYTES)
         self.create_service(Trigger, SERVICE_PLAN, self.on_plan,
                             callback_group=ReentrantCallbackGroup())
         self.worker = Worker(self.on_planned)
@@ -115,6 +111,13 @@ class PlannerNode(Node):
         self.published = 0
         self.create_timer(1.0, self.diag.publish)
         self.diag.ok('waiting for a grid', state='waiting')
+        # last: a grid may arrive as soon as the receiver is up
+        self.receiver = Receiver(self.resolve_topic_name(TOPIC_SURFACE_GRID),
+                                 'sensor_msgs/msg/PointCloud2', 'latched_qos',
+                                 f'{self.get_name()}_grid_receiver', self.get_namespace(),
+                                 self.on_raw_grid, self.on_receiver_exit, MAX_GRID_BYTES)
+        if not self.receiver.wait_ready(self):
+            self.get_logger().warning('the grid receiver process was not up within 15 s')
 
     def on_params_changed(self, names: list[str]) -> None:
         # a changed weld parameter replans the current grid (on the worker: the parameter

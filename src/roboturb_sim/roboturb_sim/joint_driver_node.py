@@ -151,6 +151,9 @@ class JointDriverNode(Node):
                                      f'{self.get_name()}_command_receiver',
                                      self.get_namespace(), self.on_raw_command,
                                      self.on_receiver_exit)
+            if not self.receiver.wait_ready(self):
+                self.get_logger().warning('the command receiver process was not up within '
+                                          '15 s')
         else:
             self._subscribe_here()
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
