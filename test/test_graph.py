@@ -166,6 +166,28 @@ def test_driver_holds_still_until_commanded_and_default_qos_commands_it(graph, p
                      'the commanded motion', [drv])
 
 
+def _check_the_bag(out):
+    """out/roboturb.mcap: every topic with its schema, log times monotonic per channel, the
+    executed joint states among the recorded ones, /tf equal to the URDF's kinematics."""
+    from scipy.spatial import cKDTree
+
+    from roboturb_ik.joint_files import read_csv
+    from test_recording import TYPES, check_tf_against_the_urdf, read_bag
+    bag = read_bag(out / 'roboturb.mcap')
+    msgs = bag['messages']
+    assert set(TYPES) <= set(msgs), sorted(set(TYPES) - set(msgs))
+    for topic, type_name in TYPES.items():
+        assert bag['schemas'][topic] == type_name
+        times = [t for t, _ in msgs[topic]]
+        assert times == sorted(times), topic
+    recorded = np.array([m.position for _, m in msgs['/joint_states']])
+    executed = read_csv(out / 'executed.csv')
+    q = np.column_stack([executed[f'q_{k}'] for k in range(1, 8)])
+    assert len(q) > 100 and cKDTree(recorded).query(q)[0].max() < 1e-8
+    assert len(msgs['/tf']) == len(msgs['/joint_states'])     # (closed between samples)
+    assert check_tf_against_the_urdf(bag, 200) > 100
+
+
 def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_path):
     out = tmp_path / 'out'
     exe = find_executable('roboturb_bringup', 'main_job')
@@ -185,6 +207,7 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
                and k not in ('state', 'last_error', 'scene')]
     assert not as_text and s['planner']['plan_points'] == len(
         np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)), as_text
+    _check_the_bag(out)
     for name in ('plan.csv', 'executed.csv', 'elbow_distance.csv', 'summary.json',
                  'ik_free/layer_1_positions.dat', 'ik_free/layer_1_velocities.dat',
                  'ik_free/layer_1_accelerations.dat', 'ik_collision/layer_1.csv',

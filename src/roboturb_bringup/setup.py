@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -22,6 +23,8 @@ setup(
     tests_require=['pytest'],
     entry_points={'console_scripts': [
         'main_job = roboturb_bringup.main_job:main',
+        'record = roboturb_bringup.graph_tap:main',
+        'foxglove_bridge = roboturb_bringup.foxglove_bridge:main',
         'studies = roboturb_bringup.studies:main',
     ]},
 )

@@ -8,7 +8,9 @@ move until told to: call `ros2 service call /ik/execute std_srvs/srv/Trigger` af
 Arguments: `namespace` (default none) moves the whole graph, `time_scale` the driver's speed,
 `scene_file` the cell's walls, one value for the three nodes that use them (the markers shown,
 the IK's obstacles, the driver's guard): '' (default) the installed default scene, `none` no
-obstacles.
+obstacles; `rviz:=true` starts RViz with `share/roboturb_bringup/rviz/roboturb.rviz`. Where
+robot_state_publisher is installed it publishes /tf from /joint_states and the installed URDF
+(the wheels have none: the bridge and the recorder compute /tf themselves).
 """
 
 import os
@@ -16,6 +18,7 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -32,11 +35,20 @@ GRAPH = (
 SCENE_USERS = ('surface_measurement', 'ik', 'joint_driver')
 
 
+def _installed(package: str) -> bool:
+    try:
+        get_package_share_directory(package)
+    except LookupError:          # PackageNotFoundError
+        return False
+    return True
+
+
 def generate_launch_description() -> LaunchDescription:
     namespace = LaunchConfiguration('namespace')
     actions = [DeclareLaunchArgument('namespace', default_value=''),
                DeclareLaunchArgument('time_scale', default_value='1.0'),
-               DeclareLaunchArgument('scene_file', default_value='')]
+               DeclareLaunchArgument('scene_file', default_value=''),
+               DeclareLaunchArgument('rviz', default_value='false')]
     for package, executable, name, config in GRAPH:
         params = [os.path.join(get_package_share_directory(package), 'config', config)]
         if name == 'joint_driver':
@@ -45,4 +57,17 @@ def generate_launch_description() -> LaunchDescription:
             params.append({'scene_file': LaunchConfiguration('scene_file')})
         actions.append(Node(package=package, executable=executable, name=name,
                             namespace=namespace, parameters=params, output='screen'))
+    share = get_package_share_directory('roboturb_bringup')
+    if _installed('robot_state_publisher'):
+        urdf = os.path.join(get_package_share_directory('roboturb_description'), 'urdf',
+                            'roboturb.urdf')
+        with open(urdf) as f:
+            description = f.read()
+        actions.append(Node(package='robot_state_publisher', executable='robot_state_publisher',
+                            namespace=namespace, output='screen',
+                            parameters=[{'robot_description': description}]))
+    if _installed('rviz2'):
+        actions.append(Node(package='rviz2', executable='rviz2', output='screen',
+                            arguments=['-d', os.path.join(share, 'rviz', 'roboturb.rviz')],
+                            condition=IfCondition(LaunchConfiguration('rviz'))))
     return LaunchDescription(actions)

@@ -100,12 +100,13 @@ def _joints(out: Path, free: dict, coll: dict, name: str, title: str) -> None:
             ax.plot(coll['t'], coll[f'{key}_{j + 1}'], lw=0.8, label='with collision control')
             if row == 0:
                 ax.set_title(f'joint {j + 1}')
-            if j == 0:
-                ax.set_ylabel({'q': 'position', 'qd': 'velocity', 'qdd': 'acceleration'}[key])
+            unit = ('m', 'm/s', 'm/s²') if j == 0 else ('rad', 'rad/s', 'rad/s²')
+            ax.set_ylabel(f"{('position', 'velocity', 'acceleration')[row]} ({unit[row]})",
+                          fontsize=7)
             if row == 2:
                 ax.set_xlabel('t (s)')
     axs[0][0].legend(fontsize=7)
-    fig.suptitle(f'{title} joint trajectories (joint_1 in m, m/s, m/s^2; others rad)')
+    fig.suptitle(f'{title} joint trajectories (joint 1: the rail)')
     fig.tight_layout()
     _save(fig, out / name)
 
@@ -219,10 +220,12 @@ def activation(out: Path, free: dict, abrupt: dict, smooth: dict, k: Optional[in
             qd = np.gradient(sol[f'q_{j + 1}'][window], t)
             ax.plot(t, qd, lw=1, label=label)
         ax.set_title(f'joint {j + 1} velocity', fontsize=9)
+        ax.set_ylabel('velocity (m/s)' if j == 0 else 'velocity (rad/s)', fontsize=8)
     ax = axs.ravel()[7]
     for sol, label in labels:
         ax.plot(sol['t'][window], sol['elbow_distance'][window] * 1e3, lw=1, label=label)
-    ax.set_title('elbow to its nearest wall, mm', fontsize=9)
+    ax.set_title('elbow to its nearest wall', fontsize=9)
+    ax.set_ylabel('distance (mm)', fontsize=8)
     ax = axs.ravel()[8]
     ax.plot([], [])                      # keep the colours of the other panels
     for sol, label in labels[1:]:
@@ -230,9 +233,12 @@ def activation(out: Path, free: dict, abrupt: dict, smooth: dict, k: Optional[in
         added = (sol['q_1'][1:] - sol['q_free_step_1'][1:]) / np.diff(t)
         ax.plot(t[1:][window], added[window.start - 1:window.stop - 1], lw=1,
                 label=label)
-    ax.set_title('rail velocity the collision chain adds, m/s', fontsize=9)
+    ax.set_title('rail velocity the collision chain adds', fontsize=9)
+    ax.set_ylabel('velocity (m/s)', fontsize=8)
     for ax in axs.ravel():
         ax.axvline(abrupt['t'][k], color='k', lw=0.6, ls=':')
+    for ax in axs[-1]:
+        ax.set_xlabel('t (s)')
     axs[0, 0].legend(fontsize=7)
     fig.suptitle('Layer 1: where the abrupt switch jumps most at an activation of collision '
                  'control (dotted)')

@@ -244,6 +244,8 @@ def run(out: Path, time_scale: float, domain: Optional[int],
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from .bag import BagWriter
+    from .graph_tap import GraphTap
     from .recorder import Recorder
     from .report import write_report
     parent = out.parent if out.parent.exists() else None
@@ -253,6 +255,8 @@ def run(out: Path, time_scale: float, domain: Optional[int],
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=launcher.domain_id)
         rec = Recorder(context=ctx)
+        bag = BagWriter(work / 'roboturb.mcap')
+        GraphTap(rec, bag)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(rec)
         try:
@@ -272,6 +276,7 @@ def run(out: Path, time_scale: float, domain: Optional[int],
             (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
         finally:
             ex.shutdown()
+            bag.close()
             rec.destroy_node()
             rclpy.try_shutdown(context=ctx)
     replace_dir_atomic(work, out)

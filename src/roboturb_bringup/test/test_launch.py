@@ -36,3 +36,19 @@ def test_named_executables_and_config_files_are_installed(package, executable, n
     assert Path(find_executable(package, executable)).is_file()
     path = Path(get_package_share_directory(package)) / 'config' / config
     assert path.is_file() and path.read_text().startswith(f'# {name} node')
+
+
+def test_the_rviz_config_is_installed_and_shows_the_graph():
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+    path = Path(get_package_share_directory('roboturb_bringup')) / 'rviz' / 'roboturb.rviz'
+    config = yaml.safe_load(path.read_text())['Visualization Manager']
+    assert config['Global Options']['Fixed Frame'] == 'roboturb_base'
+    topics = {d['Class'].split('/')[-1]: [] for d in config['Displays']}
+    for d in config['Displays']:
+        value = d.get('Topic', d.get('Description Topic', {})).get('Value')
+        topics[d['Class'].split('/')[-1]].append(value)
+    assert topics['RobotModel'] == ['/robot_description'] and 'TF' in topics
+    assert sorted(topics['PointCloud2']) == ['/roboturb/plan', '/roboturb/surface/grid']
+    assert sorted(topics['MarkerArray']) == ['/roboturb/plan/markers', '/roboturb/scene/markers']
+    assert topics['Pose'] == ['/roboturb/tool_pose']

@@ -144,3 +144,21 @@ def test_bad_scenes_are_refused_with_the_field(data, message):
 def test_missing_scene_file_is_named(tmp_path):
     with pytest.raises(SceneError, match='cannot be read'):
         load_scene(tmp_path / 'nope.yaml')
+
+
+def test_the_transform_tree_composes_to_the_urdf_kinematics():
+    """tf_tree (what /tf carries) against the URDF read by ElementTree + scipy, random q."""
+    from roboturb_description.model import roboturb_model
+    from roboturb_description.tf_tree import link_poses, link_transforms, static_transforms
+    from roboturb_description.urdf import installed_urdf_path, urdf_chain
+    model = roboturb_model()
+    urdf = installed_urdf_path().read_text()
+    rng = np.random.default_rng(3)
+    links = [j.child for j in model.joints] + [model.tool_name]
+    chains = {link: urdf_chain(urdf, link) for link in links}
+    for q in rng.uniform(-1.0, 1.0, (20, 7)):
+        poses = link_poses(model, q)
+        for link in links:      # (the URDF text carries 12 significant digits)
+            np.testing.assert_allclose(poses[link], chains[link](q), atol=1e-10, rtol=0)
+    assert [c for _, c, _ in link_transforms(model, np.zeros(7))] == links[:-1]
+    assert [(p, c) for p, c, _ in static_transforms(model)] == [('wrist_3', 'torch_tip')]
