@@ -22,8 +22,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _session(port: int, seconds: float, abort: bool) -> tuple[dict, dict, int]:
-    """(serverInfo, {topic: channel}, messages received on /joint_states in ``seconds``)."""
+async def _session(port: int, seconds: float, abort: bool) -> tuple[dict, dict, list]:
+    """(serverInfo, {topic: channel}, the header stamps (s) of the /joint_states messages
+    received in ``seconds``)."""
     from websockets.asyncio.client import connect
     async with connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL],
                        max_size=None) as ws:
@@ -41,18 +42,31 @@ async def _session(port: int, seconds: float, abort: bool) -> tuple[dict, dict, 
         await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
             {'id': 1, 'channelId': channels['/joint_states']['id']},
             {'id': 2, 'channelId': channels['/tf']['id']}]}))
-        count, end = 0, time.monotonic() + seconds
+        stamps, end = [], time.monotonic() + seconds
         while time.monotonic() < end:
             try:
                 frame = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
             except asyncio.TimeoutError:
                 break
+            # messageData: op 1, subscription id u32, log time u64, then the CDR (4 bytes of
+            # encapsulation, then std_msgs/Header's stamp: sec i32, nanosec u32)
             if isinstance(frame, bytes) and frame[0] == 1:
                 if struct.unpack_from('<I', frame, 1)[0] == 1:
-                    count += 1
+                    sec, nanosec = struct.unpack_from('<iI', frame, 13 + 4)
+                    stamps.append(sec + nanosec * 1e-9)
         if abort:
             ws.transport.abort()              # no close handshake: the client vanishes
-        return info, channels, count
+        return info, channels, stamps
+
+
+def _forwarded(received: list, published: list) -> tuple[int, int, float]:
+    """(messages received, messages the driver published between the first and the last
+    received, seconds spanned): the bridge's rate against the driver's own, measured on the
+    same stamps, so a slow machine changes the span, not the verdict."""
+    got = np.array(sorted(received))
+    pub = np.array([s for s, _ in published])
+    inside = pub[(pub >= got[0] - 1e-6) & (pub <= got[-1] + 1e-6)]
+    return len(got), len(inside), float(got[-1] - got[0])
 
 
 def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph, probe):
@@ -66,7 +80,7 @@ def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph,
     procs.append(bridge)
     probe.spin_until(lambda: 'serving' in ' '.join(probe.diag_text('foxglove_bridge')), 60,
                      'the bridge', procs)
-    info, channels, count = asyncio.run(_session(port, 2.0, abort=True))
+    info, channels, received = asyncio.run(_session(port, 3.0, abort=True))
     assert SUBPROTOCOL and info['name'] == 'roboturb'
     for topic, schema in (('/joint_states', 'sensor_msgs/msg/JointState'),
                           ('/tf', 'tf2_msgs/msg/TFMessage'),
@@ -78,12 +92,15 @@ def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph,
         c = channels[topic]
         assert c['schemaName'] == schema and c['encoding'] == 'cdr', c
         assert c['schemaEncoding'] == 'ros2msg'
-    assert count >= 150, f'{count} joint states in 2 s (the driver publishes at 100 Hz)'
     # after the abrupt disconnect the graph runs on: joint_states as before, a new client served
-    start = len(js)
     probe.spin_for(3.0)
-    t = np.array([s for s, _ in js[start:]])
-    assert len(t) > 250 and np.diff(t).max() < 0.050
-    _, _, again = asyncio.run(_session(port, 1.0, abort=False))
-    assert again >= 70
+    got, published, span = _forwarded(received, js)
+    assert span >= 1.0 and got == published, \
+        f'{got} of the driver\'s {published} joint states in {span:.2f} s'
+    t = np.array([s for s, _ in js if s > max(received)])
+    assert len(t) > 200 and np.diff(t).max() < 0.050
+    _, _, again = asyncio.run(_session(port, 1.5, abort=False))
+    probe.spin_for(1.0)
+    got, published, span = _forwarded(again, js)
+    assert span >= 0.5 and got == published, (got, published, span)
     assert bridge.alive()

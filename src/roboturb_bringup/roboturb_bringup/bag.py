@@ -124,6 +124,10 @@ class BagWriter:
         self.channels[topic], self.counts[topic] = cid, 0
         return cid
 
+    def wants(self, topic: str) -> bool:
+        """A file keeps every message."""
+        return True
+
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: Optional[int] = None) -> None:
         self._writer.add_message(self.channels[topic], log_time_ns, bytes(data),

@@ -69,6 +69,10 @@ class FoxgloveSink:
                 self.latched[topic] = (data, log_time_ns)
         self.channels[topic].log(data, log_time=log_time_ns)
 
+    def wants(self, topic: str) -> bool:
+        """A latched topic always (a later subscriber gets it); others while subscribed."""
+        return topic in self.latched or self.channels[topic].has_sinks()
+
     def on_subscribe(self, client, channel) -> None:
         """A new subscriber of a latched topic gets its last message (as transient local)."""
         with self.lock:

@@ -80,6 +80,12 @@ class Sink(Protocol):
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None: ...
 
+    def wants(self, topic: str) -> bool:
+        """Whether a message of ``topic`` would go anywhere now (derived topics are computed
+        only then).
+        """
+        ...
+
 
 class GraphTap:
     """``node``'s raw subscriptions to ``topics`` (default: all of TOPICS), written to
@@ -121,12 +127,20 @@ class GraphTap:
             self.node.get_logger().error(f'recording {topic} failed: {type(e).__name__}: {e}')
 
     def _tf(self, raw: bytes) -> list[tuple[str, bytes]]:
-        """[(topic, CDR)] of /tf (and /tf_static the first time) for a serialized joint state."""
+        """[(topic, CDR)] of /tf (and /tf_static the first time) for a serialized joint state,
+        each only if the writer wants it now.
+        """
+        want_tf = self.writer.wants('/tf')
+        want_static = not self.tf_static_written and self.writer.wants('/tf_static')
+        if not (want_tf or want_static):
+            return []
         msg = deserialize_message(raw, JointState)
-        q = joint_state_arrays(msg, JOINT_NAMES)[0]
         sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
-        out = [('/tf', self.tf.tf(q, sec, nanosec))]
-        if not self.tf_static_written:
+        out = []
+        if want_tf:
+            q = joint_state_arrays(msg, JOINT_NAMES)[0]
+            out.append(('/tf', self.tf.tf(q, sec, nanosec)))
+        if want_static:
             out.append(('/tf_static', self.tf.tf_static(sec, nanosec)))
             self.tf_static_written = True
         return out
