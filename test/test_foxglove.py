@@ -87,6 +87,7 @@ def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph,
                           ('/tf_static', 'tf2_msgs/msg/TFMessage'),
                           ('/roboturb/surface/grid', 'sensor_msgs/msg/PointCloud2'),
                           ('/roboturb/scene/markers', 'visualization_msgs/msg/MarkerArray'),
+                          ('/roboturb/surface/markers', 'visualization_msgs/msg/MarkerArray'),
                           ('/robot_description', 'std_msgs/msg/String'),
                           ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')):
         c = channels[topic]

@@ -15,6 +15,7 @@ TYPES = {'/roboturb/surface/grid': 'sensor_msgs/msg/PointCloud2',
          '/roboturb/plan': 'sensor_msgs/msg/PointCloud2',
          '/roboturb/plan/markers': 'visualization_msgs/msg/MarkerArray',
          '/roboturb/scene/markers': 'visualization_msgs/msg/MarkerArray',
+         '/roboturb/surface/markers': 'visualization_msgs/msg/MarkerArray',
          '/roboturb/joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
          '/joint_states': 'sensor_msgs/msg/JointState',
          '/roboturb/wrench': 'geometry_msgs/msg/WrenchStamped',
@@ -93,8 +94,8 @@ def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph
     bag = read_bag(bag_path)
     msgs = bag['messages']
     for topic in ('/roboturb/surface/grid', '/roboturb/plan', '/roboturb/plan/markers',
-                  '/roboturb/scene/markers', '/joint_states', '/roboturb/wrench',
-                  '/diagnostics', '/robot_description', '/tf', '/tf_static'):
+                  '/roboturb/scene/markers', '/roboturb/surface/markers', '/joint_states',
+                  '/roboturb/wrench', '/diagnostics', '/robot_description', '/tf', '/tf_static'):
         assert msgs.get(topic), f'{topic} not recorded: {sorted(msgs)}'
         assert bag['schemas'][topic] == TYPES[topic]
         times = [t for t, _ in msgs[topic]]
@@ -109,4 +110,7 @@ def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph
     assert check_tf_against_the_urdf(bag) > 50
     grid = msgs['/roboturb/surface/grid'][-1][1]
     assert (grid.height, grid.width) == (31, 61)
+    # the same grid as a mesh: two triangles a cell, three points a triangle
+    mesh = msgs['/roboturb/surface/markers'][-1][1].markers[-1]
+    assert mesh.type == 11 and len(mesh.points) == 3 * 2 * 30 * 60     # TRIANGLE_LIST
     assert '<robot name="roboturb">' in msgs['/robot_description'][-1][1].data

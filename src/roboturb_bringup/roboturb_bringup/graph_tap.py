@@ -37,6 +37,7 @@ from roboturb_msgs_py.names import (
     TOPIC_ROBOT_DESCRIPTION,
     TOPIC_SCENE_MARKERS,
     TOPIC_SURFACE_GRID,
+    TOPIC_SURFACE_MARKERS,
     TOPIC_TOOL_POSE,
     TOPIC_WRENCH,
 )
@@ -52,6 +53,7 @@ def _volatile(depth: int) -> Callable[[], QoSProfile]:
 # topic (relative), message type, the type's class, the subscription's QoS
 TOPICS: list[tuple[str, str, type, Callable[[], QoSProfile]]] = [
     (TOPIC_SURFACE_GRID, 'sensor_msgs/msg/PointCloud2', PointCloud2, latched_qos),
+    (TOPIC_SURFACE_MARKERS, 'visualization_msgs/msg/MarkerArray', MarkerArray, latched_qos),
     (TOPIC_PLAN, 'sensor_msgs/msg/PointCloud2', PointCloud2, latched_qos),
     (TOPIC_PLAN_MARKERS, 'visualization_msgs/msg/MarkerArray', MarkerArray, latched_qos),
     (TOPIC_SCENE_MARKERS, 'visualization_msgs/msg/MarkerArray', MarkerArray, latched_qos),

@@ -50,5 +50,6 @@ def test_the_rviz_config_is_installed_and_shows_the_graph():
         topics[d['Class'].split('/')[-1]].append(value)
     assert topics['RobotModel'] == ['/robot_description'] and 'TF' in topics
     assert sorted(topics['PointCloud2']) == ['/roboturb/plan', '/roboturb/surface/grid']
-    assert sorted(topics['MarkerArray']) == ['/roboturb/plan/markers', '/roboturb/scene/markers']
+    assert sorted(topics['MarkerArray']) == ['/roboturb/plan/markers', '/roboturb/scene/markers',
+                                             '/roboturb/surface/markers']
     assert topics['Pose'] == ['/roboturb/tool_pose']

@@ -22,6 +22,7 @@ NODE_JOINT_DRIVER: Final = 'joint_driver'
 # Topics (relative).
 TOPIC_SURFACE_GRID: Final = 'roboturb/surface/grid'
 TOPIC_SCENE_MARKERS: Final = 'roboturb/scene/markers'
+TOPIC_SURFACE_MARKERS: Final = 'roboturb/surface/markers'     # the grid as a triangle mesh
 TOPIC_PLAN: Final = 'roboturb/plan'
 TOPIC_PLAN_MARKERS: Final = 'roboturb/plan/markers'
 TOPIC_JOINT_TRAJECTORY: Final = 'roboturb/joint_trajectory'     # the IK's latched preview

@@ -28,6 +28,7 @@ from roboturb_msgs_py.names import (
     NODE_SURFACE_MEASUREMENT,
     SERVICE_MEASURE,
     TOPIC_SCENE_MARKERS,
+    TOPIC_SURFACE_MARKERS,
     TOPIC_SURFACE_GRID,
 )
 from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
@@ -35,6 +36,7 @@ from roboturb_msgs_py.params import param
 from roboturb_msgs_py.pointcloud import require_frame
 from roboturb_msgs_py.qos import latched_qos
 from roboturb_msgs_py.scene_markers import scene_markers
+from roboturb_msgs_py.surface_markers import surface_markers
 
 from .blade import BladeSpec, blade_grid, check_grid_file
 from .organize import OrganizeError, OrganizeSettings, holes, load_scan, organize
@@ -103,6 +105,8 @@ class SurfaceMeasurementNode(Node):
                                      on_change=self.on_params_changed)
         self.pub = self.create_publisher(PointCloud2, TOPIC_SURFACE_GRID, latched_qos())
         self.scene_pub = self.create_publisher(MarkerArray, TOPIC_SCENE_MARKERS, latched_qos())
+        self.mesh_pub = self.create_publisher(MarkerArray, TOPIC_SURFACE_MARKERS,
+                                              latched_qos())
         self.create_service(Trigger, SERVICE_MEASURE, self.on_measure)
         self.scan = 0
         self.cloud_grid: Optional[tuple[np.ndarray, str]] = None
@@ -127,7 +131,9 @@ class SurfaceMeasurementNode(Node):
         if len(source) > 200:
             self.get_logger().info(source)
         header = Header(frame_id=s.frame_id, stamp=self.get_clock().now().to_msg())
-        self.pub.publish(grid_to_cloud(grid, header))
+        cloud, mesh = grid_to_cloud(grid, header), surface_markers(grid, header)
+        self.pub.publish(cloud)
+        self.mesh_pub.publish(mesh)
         missing = int((~np.isfinite(grid).all(axis=2)).sum())
         message = f'published {grid.shape[0]} x {grid.shape[1]} grid ({source}, scan {self.scan})'
         self.diag.ok(message, {'rows': grid.shape[0], 'cols': grid.shape[1],
