@@ -38,7 +38,8 @@ def grid_triangles(grid: np.ndarray, max_cells: int = MAX_CELLS) -> np.ndarray:
 
 def surface_markers(grid: np.ndarray, header: Header) -> MarkerArray:
     """DELETEALL, then the grid's TRIANGLE_LIST (namespace ``surface``, id 0) in
-    ``header.frame_id``."""
+    ``header.frame_id``.
+    """
     out = MarkerArray()
     out.markers.append(Marker(header=header, action=Marker.DELETEALL))
     tri = grid_triangles(grid).reshape(-1, 3)
