@@ -219,6 +219,10 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
         im = Image.open(out / png)
         assert im.size[0] > 300 and im.size[1] > 200
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
+    from roboturb_msgs_py.figure_files import read_axes_labels, unlabelled
+    faults = [f'{png.name}: {f}' for png in sorted(out.glob('*.png'))
+              for f in unlabelled(read_axes_labels(png))]
+    assert not faults, '\n'.join(faults)
     # the data behind the plots is the data in the CSVs
     from roboturb_ik.joint_files import read_csv
     plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)

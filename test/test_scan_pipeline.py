@@ -61,6 +61,7 @@ def test_raw_cloud_topic_becomes_the_grid(graph, probe):
 
 def test_scan_file_in_any_format_to_grid_and_figures(tmp_path):
     """A scan saved as PLY and PCD: the same grid from both, and the density/residual maps."""
+    from roboturb_msgs_py.figure_files import read_axes_labels, unlabelled
     from roboturb_sim.organize import load_scan, write_figures
     from roboturb_sim.scan_files import read_cloud, write_pcd, write_ply
     P, _ = scan(n=30000)
@@ -76,3 +77,4 @@ def test_scan_file_in_any_format_to_grid_and_figures(tmp_path):
     for png in write_figures(o, tmp_path / 'figs'):
         im = Image.open(png)
         assert im.size[0] > 300 and len(np.unique(np.asarray(im.convert('L')))) > 20
+        assert not unlabelled(read_axes_labels(png))

@@ -15,14 +15,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from roboturb_ik.joint_files import write_csv  # noqa: E402
-from roboturb_msgs_py.files import atomic_path  # noqa: E402
+from roboturb_msgs_py.figure_files import write_figure_png  # noqa: E402
 from roboturb_msgs_py.layout import KIND_WELD  # noqa: E402
 
 
 def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format='png')
-    plt.close(fig)
+    write_figure_png(fig, path, dpi=110)
 
 
 def _surfaces(out: Path, plan) -> None:
@@ -80,6 +78,8 @@ def _layers(out: Path, plan) -> None:
     for k, ring in outlines.items():
         ax.plot(ring[:, 0], ring[:, 1], '-', lw=1, label=f'layer {k}')
     ax.set_title('outlines through bead ends (Fig. 2.23: studies layers)')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
     ax.set_aspect('equal')
     ax.legend(fontsize=6, loc='upper left', bbox_to_anchor=(1.02, 1.0))
     for k in range(n + 1, rows_ * cols):
@@ -141,7 +141,8 @@ def _clearance(out: Path, free: dict, coll: dict, ik) -> None:
     """
     D_free, D_coll = clearances(ik, free), clearances(ik, coll)
     names = [p[0] for p in ik.points]
-    fig, axs = plt.subplots(len(names), 1, figsize=(9, 2.6 * len(names)), squeeze=False)
+    fig, axs = plt.subplots(len(names), 1, figsize=(9, 2.6 * len(names)), squeeze=False,
+                            sharex=True)
     for k, (ax, name) in enumerate(zip(axs[:, 0], names)):
         ax.plot(free['t'], D_free[:, k].min(axis=1), lw=1, label='without collision control')
         ax.plot(coll['t'], D_coll[:, k].min(axis=1), lw=1, label='with collision control')
@@ -195,6 +196,7 @@ def contact_figures(out: Path, runs) -> None:
             ax.set_title(f'{r.name} ({r.mode}, {r.setpoint_n:g} N)'
                          + (f' - fault: {r.fault}' if r.fault else ''), fontsize=9)
             ax.set_ylabel(ylabel, fontsize=8)
+            ax.set_xlabel('t (s, simulated)', fontsize=8)     # each pass has its own span
         axs[-1, 0].set_xlabel('t (s, simulated; grey: the approach to the first point)')
         fig.suptitle(title)
         fig.tight_layout()

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from roboturb_msgs_py.figure_files import read_axes_labels, unlabelled
 from roboturb_msgs_py.processes import find_executable
 
 EXPECTED = {
@@ -59,6 +60,15 @@ def test_every_figure_is_written_in_under_five_minutes(studies):
         assert not missing, f'{name}: {missing}'
         assert all((out / name / f).stat().st_size > 1000 for f in files if f.endswith('.png'))
     assert set(summary) == set(EXPECTED)
+
+
+def test_every_axis_of_every_figure_says_its_quantity_and_unit(studies):
+    out, _, _ = studies
+    pngs = sorted(out.rglob('*.png'))
+    assert len(pngs) >= 40
+    faults = [f'{png.relative_to(out)}: {f}' for png in pngs
+              for f in unlabelled(read_axes_labels(png))]
+    assert not faults, '\n'.join(faults)
 
 
 def test_janus_results_are_the_seeds(studies):

@@ -67,3 +67,4 @@ def check_writable_dir(path: PathLike, what: str) -> str | None:
     if not os.access(p, os.W_OK | os.X_OK):
         return f'{what} {str(path)!r} is not writable'
     return None
+

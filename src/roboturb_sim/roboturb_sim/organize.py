@@ -357,23 +357,21 @@ def write_figures(o: Organized, folder) -> list:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from roboturb_msgs_py.files import atomic_path
+    from roboturb_msgs_py.figure_files import write_figure_png
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     out = []
-    for name, data, label in (('scan_density.png', o.density, 'points per node neighbourhood'),
+    for name, data, label in (('scan_density.png', o.density,
+                               'points per node neighbourhood (count)'),
                               ('scan_residuals.png', o.residual_rms * 1e3,
                                'fit residual RMS per node (mm)')):
         fig, ax = plt.subplots(figsize=(8, 4))
         im = ax.imshow(data, origin='lower', aspect='auto')
         fig.colorbar(im, ax=ax, label=label)
-        ax.set_xlabel('column')
-        ax.set_ylabel('row')
+        ax.set_xlabel('column (grid index)')
+        ax.set_ylabel('row (grid index)')
         ax.set_title(f'{label}: {o.points_in} points, {o.outliers_removed} outliers removed')
-        with atomic_path(folder / name) as tmp:
-            fig.savefig(tmp, dpi=100, format='png')
-        plt.close(fig)
-        out.append(folder / name)
+        out.append(write_figure_png(fig, folder / name, dpi=100))
     return out
 
 

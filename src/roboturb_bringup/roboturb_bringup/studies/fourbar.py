@@ -48,7 +48,7 @@ def run(out: Path) -> dict:
         summary[f'{name}_best_K_2_iterations'] = float(min(stable, key=lambda K: e[(K, 2)]))
         summary[f'{name}_max_closure_at_1_over_dt'] = float(e[(int(round(1 / dt)), 2)])
         summary[f'{name}_stable_up_to_K'] = bound
-    axes[0].set_ylabel('largest closure error over the path')
+    axes[0].set_ylabel('largest closure error over the path (m)')
     axes[1].legend(fontsize=8)
     fig.suptitle('Fig. 6.4: closure error against the gain K (dotted: K = 1/dt; dashed: '
                  'measured bound, 2 iterations).\nThe error update is e <- (1 - K dt) e, so it '

@@ -92,7 +92,7 @@ def run(out: Path) -> dict:
                 r['u'][:, 1])
         units = ('rad', 'rad', 'rad/s', 'rad/s', 'N m', 'N m')
         for k, (name, y, unit) in enumerate(zip(names, data, units)):
-            save_png(_panel(r['t'], {name: y}, unit,
+            save_png(_panel(r['t'], {name: y}, f'{name.split(" of ")[0]} ({unit})',
                             f'Fig. 5.{first + k}: {name}, gravity only, {duration:g} s'),
                      out / f'fig_5_{first + k:02d}_gravity_{duration:g}s.png')
         xy = end_points(r['q'])
@@ -127,7 +127,7 @@ def run(out: Path) -> dict:
                           runs[law][key][:, j] for law in LAWS}
                 if key == 'q':
                     series['reference'] = np.full(len(cols['t']), runs[LAWS[0]]['ref'][j])
-                save_png(_panel(cols['t'], series, unit,
+                save_png(_panel(cols['t'], series, f'{what} ({unit})',
                                 f'Fig. 5.{first + k}: {what} of joint {j + 1}, reference '
                                 f'({ref[0]}°, {ref[1]}°)'),
                          out / f'fig_5_{first + k}_step_{tag}_{key}{j + 1}.png')

@@ -20,6 +20,8 @@ from roboturb_sim.blade import blade_grid
 
 from .output import save_png, write_table
 
+U_LABEL, V_LABEL = 'u (patch parameter, 1)', 'v (patch parameter, 1)'
+
 SEED_LAYERS = 6
 LOOP_CASES = (('no removal, no smoothing', False, 0.0),
               ('removal of §2.5, no smoothing', True, 0.0),
@@ -127,8 +129,8 @@ def _loop_figures(out: Path, summary: dict) -> None:
         lo, hi = seg.min(axis=0), seg.max(axis=0)
         pad = 2.5 * (hi - lo).max() + 0.5
         ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad))
-    ax.set(xlabel='u', ylabel='v', title='Fig. 2.24: a loop appears where the bend is tighter '
-                                         'than the offset')
+    ax.set(xlabel=U_LABEL, ylabel=V_LABEL,
+           title='Fig. 2.24: a loop appears where the bend is tighter than the offset')
     ax.legend(fontsize=7)
     save_png(fig, out / 'fig_2_24_loop_appears.png')
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), sharey=True)
@@ -136,9 +138,9 @@ def _loop_figures(out: Path, summary: dict) -> None:
         for k, p in enumerate(case['paths']):
             ax.plot(p[:, 0], p[:, 1], color='tab:red' if k in case['looped'] else 'tab:blue',
                     lw=0.7)
-        ax.set(xlabel='u', title=f'{case["label"]}\n{len(case["looped"])} paths with loops, '
-                                 f'{case["cut"]} loops cut')
-    axes[0].set_ylabel('v')
+        ax.set(xlabel=U_LABEL, title=f'{case["label"]}\n{len(case["looped"])} paths with '
+                                     f'loops, {case["cut"]} loops cut')
+    axes[0].set_ylabel(V_LABEL)
     fig.suptitle('Fig. 2.25: the set of paths (red: paths with a loop)', fontsize=10)
     fig.tight_layout()
     save_png(fig, out / 'fig_2_25_paths_with_and_without_removal.png')
@@ -149,7 +151,7 @@ def _loop_figures(out: Path, summary: dict) -> None:
     for k, pts in enumerate(case['removed']):
         ax.plot(pts[:, 0], pts[:, 1], 'r.', ms=2, label='points eliminated' if k == 0 else None)
     n_removed = sum(len(x) for x in case['removed'])
-    ax.set(xlabel='u', ylabel='v', title=f'Fig. 2.26: points eliminated to cut the loops '
+    ax.set(xlabel=U_LABEL, ylabel=V_LABEL, title=f'Fig. 2.26: points eliminated to cut the loops '
                                          f'({case["cut"]} loops, {n_removed} points)')
     ax.legend(fontsize=7)
     save_png(fig, out / 'fig_2_26_points_eliminated.png')

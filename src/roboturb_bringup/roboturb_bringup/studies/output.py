@@ -8,19 +8,16 @@ from typing import Sequence
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from roboturb_ik.joint_files import write_csv  # noqa: E402
-from roboturb_msgs_py.files import atomic_path, write_text_atomic  # noqa: E402
+from roboturb_msgs_py.figure_files import write_figure_png  # noqa: E402
+from roboturb_msgs_py.files import write_text_atomic  # noqa: E402
 
 
 def save_png(fig, path: Path) -> Path:
-    """Save and close a matplotlib figure as PNG (atomically)."""
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format='png')
-    plt.close(fig)
-    return path
+    """Save and close a matplotlib figure as PNG (atomically, its axes' labels inside)."""
+    return write_figure_png(fig, path, dpi=100)
 
 
 def finish_figure(fig, axes, title: str, path: Path, legend_size: int = 8) -> Path:

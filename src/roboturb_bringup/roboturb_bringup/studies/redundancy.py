@@ -38,7 +38,8 @@ def run(out: Path) -> dict:
     for ax, j in zip(axes[:2], (1, 3)):
         for lap in range(1, LAPS):
             ax.axvline(lap * POINTS, color='k', lw=0.5, ls=':')
-        ax.set(xlabel='path point (3 laps)', ylabel=f'joint_{j} ({"m" if j == 1 else "rad"})',
+        ax.set(xlabel='path point (index over 3 laps)',
+               ylabel=f'joint_{j} ({"m" if j == 1 else "rad"})',
                title=f'joint_{j} over three closed laps')
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -52,6 +53,7 @@ def run(out: Path) -> dict:
             axes[2].text(1e-15, b.get_y() + 0.3, f'fails at point {r["failed_at"]}',
                          fontsize=7)
     axes[2].set(xlabel='largest joint drift from lap to lap (m or rad)',
+                ylabel='method (name)',
                 title='drift per lap (green: repeatable, < 1e-9)')
     axes[2].invert_yaxis()
     fig.suptitle('Seed 001, ch. 3 (eq. 3.25-3.40) vs the Davies solver (ch. 4, 6, eq. 7.1): '

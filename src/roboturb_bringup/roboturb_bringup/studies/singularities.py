@@ -68,7 +68,7 @@ def _draw(ax, net: KinematicNetwork, q: np.ndarray, title: str) -> None:
     T = net.body_poses(q, net.local_transforms(q))
     p = T[:, :3, 3]
     ax.plot(p[:, 0], p[:, 1], p[:, 2], 'o-', lw=2, ms=3)
-    ax.set(title=title, xlabel='x', ylabel='y', zlabel='z')
+    ax.set(title=title, xlabel='x (m)', ylabel='y (m)', zlabel='z (m)')
     ax.set_box_aspect((1, 1, 1))
 
 
@@ -123,7 +123,7 @@ def run(out: Path) -> dict:
                                                          and r[2] == 'point')
         ax.axhline(NOISE, color='k', lw=0.5)
         ax.set(xlabel='joint value on the family (m or rad)',
-               ylabel='|W_recip . $_rail| (solid), sigma_min(J) (dotted)',
+               ylabel='|W_recip . $_rail| (solid), sigma_min(J) (dotted) (1, unit screws)',
                title=f'{family}: {meaning}')
     finish_figure(fig, axes, 'Appendix B on the Roboturb (rail redundant): where J_sub is '
                   'singular, the rail helps unless W_recip . $_rail = 0 (eq. B.2)',
