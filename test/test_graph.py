@@ -186,6 +186,13 @@ def _check_the_bag(out):
     assert len(q) > 100 and cKDTree(recorded).query(q)[0].max() < 1e-8
     assert len(msgs['/tf']) == len(msgs['/joint_states'])     # (closed between samples)
     assert check_tf_against_the_urdf(bag, 200) > 100
+    # recording costs the driver nothing visible: its largest gap over the whole job, the
+    # switches into and out of contact included, measured 28-32 ms here (contract: 30 ms;
+    # 66-231 ms while the first contact tick loaded its kernel); the bound leaves room for a
+    # slower machine
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for _, m in msgs['/joint_states']])
+    assert np.diff(stamps).max() < 0.060, f'joint_states gap {np.diff(stamps).max() * 1e3:.0f} ms'
 
 
 def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_path):

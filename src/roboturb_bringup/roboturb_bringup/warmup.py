@@ -37,7 +37,7 @@ def warm_driver() -> None:
     from roboturb_description.model import (encoder_counts, initial_configuration,
                                             limit_arrays, roboturb_model)
     from roboturb_description.scene import load_scene
-    from roboturb_sim.driver import DriverSettings, JointDriver, Limits
+    from roboturb_sim.driver import DriverSettings, JointDriver, Limits, surface_arrays
     from roboturb_sim.dynamics import roboturb_model as dynamics
     from roboturb_sim.guard import guard_geometry
     kin = roboturb_model()
@@ -59,6 +59,8 @@ def warm_driver() -> None:
         d.advance(0.05)
         d.advance(0.05)                                     # the brakes after the motion
         d.clearance()
+        if settings.surface:
+            d.tip_depth(surface_arrays(settings))           # the check before a surface
 
 
 def warm_ik() -> None:

@@ -80,7 +80,7 @@ def _accel(P, q, qd, u, tool, geo, H, env, J6):
     return aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u + J.T @ F), F, depth
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sense_contact(P, q, qd, tool, geo, H, env, Jp, noise, bias):
     """The true contact now: (the wrist sensor's force on the tool (3,) with its noise and bias
     (3,), last-link frame), penetration, the true force against the torch axis, the sensor's
@@ -132,7 +132,7 @@ def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
     return qn, vn, F1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd,
                       lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, imp,
                       out_u, out_err, out_F, out_state, guard):

@@ -203,7 +203,8 @@ def _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, P, ctrl, mode, kp, kd
     return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
 
 
-@njit(cache=True)
+# nogil: the hold test runs it on a copy in another thread than the control loop's
+@njit(cache=True, nogil=True)
 def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd, M0,
               lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous, guard):
     """Advance ``steps`` control steps from simulated time t (state q, qd changed in place).

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -27,7 +27,6 @@ from trajectory_msgs.msg import JointTrajectory
 
 from roboturb_description.model import (
     encoder_counts,
-    initial_configuration,
     limit_arrays,
     park_configuration,
     roboturb_model,
@@ -76,6 +75,10 @@ from .guard import GuardGeometry, guard_geometry
 from .operational import link_frames
 
 
+# share of a publish period a tick may spend simulating (the rest: publishing, callbacks)
+TICK_BUDGET = 0.8
+
+
 def _check_scene(path: str) -> Optional[str]:
     try:
         _guard_geometry(path)
@@ -96,7 +99,9 @@ class JointDriverSettings(DriverSettings):
     """The joint_driver node's parameters: the driver's control settings and the node's rates."""
 
     publish_rate: float = param(100.0, 'joint_states rate, Hz (wall clock)', 1.0, 1000.0)
-    time_scale: float = param(1.0, 'simulated seconds per wall second', 0.01, 100.0)
+    time_scale: float = param(1.0, 'simulated seconds per wall second, at most: a tick '
+                              'simulates what it can afford in 80 % of its period '
+                              '(real_time_factor in /diagnostics)', 0.01, 100.0)
     command_process: bool = param(True, 'take ~/joint_trajectory off DDS in a child process, '
                                   'so that a large trajectory never stalls joint_states (read '
                                   'at start-up)')
@@ -160,9 +165,10 @@ class JointDriverNode(Node):
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.wall0 = self.last_tick = time.monotonic()
         self.ticks, self.max_gap = 0, 0.0
+        self.owed, self.cost = 0.0, 0.0    # simulated s owed; wall s per simulated s
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
-        self._load_contact_loop(limits)
+        self._load_kernels(limits)
         self.report()
         self.control = Periodic('control', lambda: self.params['publish_rate'], self.tick,
                                 self.context.ok)
@@ -197,17 +203,29 @@ class JointDriverNode(Node):
                 f'{(d.geometry.distmin - d.settings.guard_tolerance) * 1e3:.1f} mm, stops the '
                 f'arm inside {d.guard_margin * 1e3:.1f} mm')
 
-    @staticmethod
-    def _load_contact_loop(limits: Limits) -> None:
-        """Load the compiled contact loop now (from numba's cache, ~50 ms), not when a surface
-        is first switched on during operation.
+    def _load_kernels(self, limits: Limits) -> None:
+        """Load every compiled function an operation calls (from numba's cache, 30-50 ms each)
+        now, on a copy of the driver: a trajectory prepared and committed (the guard's checks
+        at both), the control loop, the contact check and the contact loop; not inside the
+        control loop's lock at the first trajectory or the first surface.
         """
-        kin = roboturb_model()
-        d = JointDriver(roboturb_dynamics(), limits, settings=DriverSettings(
-            surface=True, surface_point=(0.0, 0.0, -5.0)), q0=initial_configuration(kin),
-            tool=kin.T_tool)
-        d.state = EXECUTING
-        d.advance(1e-3)
+        kin, d = roboturb_model(), self.driver
+        far = replace(d.settings, surface=True, surface_shape='plane',
+                      surface_point=(0.0, 0.0, -5.0), surface_normal=(0.0, 0.0, 1.0))
+        n = len(d.names)
+        try:
+            for settings in (d.settings, far):
+                probe = JointDriver(d.plant, limits, d.counts, settings, d.q.copy(),
+                                    tool=kin.T_tool, geometry=d.geometry)
+                if settings.surface:
+                    probe.tip_depth(surface_arrays(settings))
+                prepared = probe.prepare(d.names, np.array([1.0]), d.q[None].copy(),
+                                         np.zeros((1, n)), np.zeros((1, n)), None)
+                probe.commit(prepared)
+                probe.advance(1e-2)
+        except (TrajectoryRejected, ValueError) as e:
+            # the real operation will say the same to whoever asks; here only the loading
+            self.get_logger().warning(f'kernel loading stopped early: {e}')
 
     def _subscribe_here(self) -> None:
         self.create_subscription(JointTrajectory, DRIVER_COMMAND_PRIVATE, self.on_trajectory,
@@ -238,6 +256,8 @@ class JointDriverNode(Node):
         d = getattr(self, 'driver', None)
         if d is None:
             return check_driver_settings(s)
+        if s.surface and check_driver_settings(s) is None:
+            surface_arrays(s)          # sampled (50-75 ms) before the control loop's lock
         with self.lock:
             return d.settings_refusal(s.driver())
 
@@ -312,8 +332,8 @@ class JointDriverNode(Node):
             self.get_logger().warning(f'joint_states gap of {gap * 1e3:.0f} ms')
         self.ticks += 1
         try:
+            self._simulate()
             with self.lock:
-                d.advance(self.params['time_scale'] / self.params['publish_rate'])
                 q, qd, u = d.measured(), d.qd.copy(), d.u.copy()
                 F_base = d.contact_F.copy() if d.settings.surface else np.zeros(3)
                 q_true = d.q.copy()
@@ -336,6 +356,30 @@ class JointDriverNode(Node):
                 self.diag.last_error = d.last_error
                 self.get_logger().error(d.last_error)
             self.report()
+
+    def _simulate(self) -> None:
+        """Advance the simulation by this tick's share of ``time_scale``, in whole control
+        steps (a fraction of a step is owed to the next tick), as far as the tick's compute
+        budget (TICK_BUDGET of the period) allows at the cost per simulated second measured so
+        far; the rest is dropped: the simulation then runs slower than ``time_scale``
+        (real_time_factor says by how much) and joint_states keep their rate.
+        """
+        d, rate = self.driver, self.params['publish_rate']
+        dt = 1.0 / d.settings.control_rate
+        self.owed += self.params['time_scale'] / rate
+        if self.owed < dt:
+            return
+        affordable = TICK_BUDGET / rate / self.cost if self.cost > 0 else self.owed
+        steps = max(1, int(min(self.owed, affordable) / dt + 1e-9))
+        with self.lock:
+            executing = d.state == EXECUTING
+            start = time.monotonic()
+            d.advance(steps * dt)
+            spent = time.monotonic() - start
+        if executing:
+            # quick to rise (contact begins), slow to fall (one cheap tick proves little)
+            self.cost = max(spent / (steps * dt), 0.7 * self.cost)
+        self.owed = self.owed - steps * dt if steps * dt >= self.owed - dt else self.owed % dt
 
     def report(self) -> None:
         d = self.driver
