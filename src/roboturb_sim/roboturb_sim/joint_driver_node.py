@@ -165,7 +165,8 @@ class JointDriverNode(Node):
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.wall0 = self.last_tick = time.monotonic()
         self.ticks, self.max_gap = 0, 0.0
-        self.owed, self.cost = 0.0, 0.0    # simulated s owed; wall s per simulated s
+        self.owed = 0.0                        # simulated s owed to the next tick
+        self.cost: dict[bool, float] = {}      # wall s per simulated s, by loop (surface)
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
         self._load_kernels(limits)
@@ -369,7 +370,11 @@ class JointDriverNode(Node):
         self.owed += self.params['time_scale'] / rate
         if self.owed < dt:
             return
-        affordable = TICK_BUDGET / rate / self.cost if self.cost > 0 else self.owed
+        # the position and the contact loops cost differently; untried, a loop is given one
+        # period of simulated time (real time) to measure it
+        loop = d.settings.surface
+        cost = self.cost.get(loop, 0.0)
+        affordable = TICK_BUDGET / rate / cost if cost > 0 else 1.0 / rate
         steps = max(1, int(min(self.owed, affordable) / dt + 1e-9))
         with self.lock:
             executing = d.state == EXECUTING
@@ -378,7 +383,7 @@ class JointDriverNode(Node):
             spent = time.monotonic() - start
         if executing:
             # quick to rise (contact begins), slow to fall (one cheap tick proves little)
-            self.cost = max(spent / (steps * dt), 0.7 * self.cost)
+            self.cost[loop] = max(spent / (steps * dt), 0.7 * cost)
         self.owed = self.owed - steps * dt if steps * dt >= self.owed - dt else self.owed % dt
 
     def report(self) -> None:
