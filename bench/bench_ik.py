@@ -12,8 +12,8 @@ and the results.
 import time
 
 import numpy as np
-
 from peers_ik import pinocchio_clik, pinocchio_clik_cpp
+
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model

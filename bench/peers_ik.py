@@ -56,7 +56,7 @@ def pinocchio_clik(model, poses: np.ndarray, rail: np.ndarray, q_start: np.ndarr
     clock = time.perf_counter_ns
     for i, target in enumerate(targets):
         t0 = clock()
-        for it in range(max_iter + 1):
+        for it in range(max_iter + 1):  # noqa: B007 - the count is read after the loop
             pin.framesForwardKinematics(pm, data, q)
             err[:6] = pin.log6(target.actInv(data.oMf[tip])).vector
             err[6] = q[0] - rail[i]

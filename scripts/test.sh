@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's test command: set up (idempotent), then every test: `colcon test` for the four
+# The README's test command: set up (idempotent), then every test: `colcon test` for the six
 # packages, `colcon test-result --verbose`, and pytest on the cross-package tests in test/.
 # Exits non-zero on any failure; ends with one line "total: N passed, N failed, N skipped".
 set -uo pipefail

@@ -12,8 +12,13 @@ from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from roboturb_msgs_py.names import (TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_JOINT_TRAJECTORY,
-                                    TOPIC_PLAN, TOPIC_PLAN_MARKERS)
+from roboturb_msgs_py.names import (
+    TOPIC_DIAGNOSTICS,
+    TOPIC_JOINT_STATES,
+    TOPIC_JOINT_TRAJECTORY,
+    TOPIC_PLAN,
+    TOPIC_PLAN_MARKERS,
+)
 from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env
 from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
 

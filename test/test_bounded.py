@@ -13,12 +13,12 @@ import pytest
 from rcl_interfaces.srv import GetParameters
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from test_safety import _set
 
 from roboturb_msgs_py import grid_to_cloud
 from roboturb_msgs_py.names import FRAME_BASE, TOPIC_SURFACE_GRID
 from roboturb_msgs_py.qos import latched_qos
 from roboturb_sim.blade import BladeSpec, blade_grid
-from test_safety import _set
 
 TOOLS = Path(__file__).parent / 'tools'
 GIB = 1 << 30

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from roboturb_msgs_py.layout import KIND_RETURN, KIND_WELD
 from roboturb_planner.layers import inside
 from roboturb_planner.planner import WeldParameters, plan_weld
-from roboturb_msgs_py.layout import KIND_RETURN, KIND_WELD
 from roboturb_sim.blade import BladeSpec, blade_grid
 
 

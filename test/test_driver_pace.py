@@ -6,7 +6,6 @@ clock and the commanded motion."""
 import time
 
 import numpy as np
-
 from test_safety import Q0, _move, _stamps
 
 

@@ -5,8 +5,12 @@ to the end without a fault (seed 001, §7; ARCHITECTURE.md, /roboturb/joint_traj
 import numpy as np
 import pytest
 
-from roboturb_description.model import (encoder_counts, initial_configuration, limit_arrays,
-                                        roboturb_model)
+from roboturb_description.model import (
+    encoder_counts,
+    initial_configuration,
+    limit_arrays,
+    roboturb_model,
+)
 from roboturb_ik.plan_ik import solve_layers
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_planner.planner import WeldParameters, plan_weld

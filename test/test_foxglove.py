@@ -10,7 +10,6 @@ import struct
 import time
 
 import numpy as np
-
 from test_safety import _stamps
 
 SUBPROTOCOL = 'foxglove.sdk.v1'

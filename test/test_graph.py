@@ -170,9 +170,9 @@ def _check_the_bag(out):
     """out/roboturb.mcap: every topic with its schema, log times monotonic per channel, the
     executed joint states among the recorded ones, /tf equal to the URDF's kinematics."""
     from scipy.spatial import cKDTree
+    from test_recording import TYPES, check_tf_against_the_urdf, read_bag
 
     from roboturb_ik.joint_files import read_csv
-    from test_recording import TYPES, check_tf_against_the_urdf, read_bag
     bag = read_bag(out / 'roboturb.mcap')
     msgs = bag['messages']
     assert set(TYPES) <= set(msgs), sorted(set(TYPES) - set(msgs))
@@ -350,7 +350,7 @@ def test_main_job_twice_at_once_then_three_times_in_a_row(tmp_path):
                                  '--no-contact'],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     runs = [start(0), start(1)]
-    for k, p in enumerate(runs):
+    for p in runs:
         out, _ = p.communicate(timeout=900)
         assert p.returncode == 0, out[-3000:]
     for k in range(2, 5):

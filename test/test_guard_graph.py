@@ -21,8 +21,12 @@ from trajectory_msgs.msg import JointTrajectory
 from roboturb_description.model import park_configuration, roboturb_model
 from roboturb_description.scene import load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
-from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
-from roboturb_msgs_py import trajectory_to_arrays
+from roboturb_msgs_py import (
+    JOINT_NAMES,
+    JointTrajectoryArrays,
+    arrays_to_trajectory,
+    trajectory_to_arrays,
+)
 from roboturb_msgs_py.plan import plan_to_cloud
 from roboturb_msgs_py.processes import find_executable
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos

@@ -303,7 +303,8 @@ def test_nodes_exit_0_on_sigint_and_sigterm(graph, probe, exe, sig):
     except subprocess.TimeoutExpired:
         p.proc.send_signal(signal.SIGUSR1)          # run_node: every thread's stack to stderr
         time.sleep(1.0)
-        raise AssertionError(f'no exit 15 s after {sig.name}; stacks:\n{p.output()[-8000:]}')
+        raise AssertionError(f'no exit 15 s after {sig.name}; stacks:\n'
+                             f'{p.output()[-8000:]}') from None
     assert rc == 0, p.output()[-2000:]
 
 

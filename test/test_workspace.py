@@ -65,3 +65,61 @@ def test_parameter_files_are_generated_from_the_settings():
     r = subprocess.run([sys.executable, '-m', 'roboturb_bringup.config_files', '--check'],
                        cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+# import name -> rosdep key; PyPI-only libraries (no rosdep key) are pinned in
+# requirements.txt and named in a package.xml comment "PyPI: <distribution> ..."
+ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
+          'llvmlite': 'python3-llvmlite', 'matplotlib': 'python3-matplotlib',
+          'PIL': 'python3-pil', 'yaml': 'python3-yaml', 'pytest': 'python3-pytest',
+          'hypothesis': 'python3-hypothesis'}
+PYPI = {'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'foxglove': 'foxglove-sdk'}
+# declared for what they run, not import: the nodes bringup starts, ament's build type
+RUN_ONLY = {'roboturb_bringup': {'roboturb_planner', 'roboturb_ik', 'roboturb_sim'}}
+
+
+def _imports(files) -> set[str]:
+    import ast
+    out = set()
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                out |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                out.add(node.module.split('.')[0])
+    return out - set(sys.stdlib_module_names) - {'setuptools'}
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_every_import_is_declared_and_every_declaration_used(package):
+    """package.xml tells the truth: each module imported by the package's code is an
+    exec_depend (by its rosdep key, or named as a PyPI library), each one imported only by its
+    tests a test_depend, and nothing is declared that nothing imports or runs."""
+    folder = ROOT / 'src' / package
+    pkg = parse_package(str(folder / 'package.xml'))
+    text = (folder / 'package.xml').read_text()
+    requirements = (ROOT / 'requirements.txt').read_text()
+    code = [f for f in folder.rglob('*.py') if 'test' not in f.relative_to(folder).parts]
+    tests = [f for f in folder.rglob('*.py') if 'test' in f.relative_to(folder).parts]
+    runtime = {d.name for d in pkg.exec_depends}
+    testing = {d.name for d in pkg.test_depends} | runtime
+
+    def key(module):
+        return ROSDEP.get(module, module)
+
+    faults = []
+    used = set()
+    for modules, declared, what in ((_imports(code) - {package}, runtime, 'exec_depend'),
+                                    (_imports(tests) - {package}, testing, 'test_depend')):
+        for m in sorted(modules):
+            if m in PYPI:
+                if 'PyPI: ' not in text or PYPI[m] not in text or \
+                        f'{PYPI[m]}==' not in requirements:
+                    faults.append(f'{m}: a PyPI library not named in package.xml / pinned')
+                continue
+            used.add(key(m))
+            if key(m) not in declared:
+                faults.append(f'{m}: imported, no {what} {key(m)}')
+    unused = (runtime | {d.name for d in pkg.test_depends}) - used - RUN_ONLY.get(package, set())
+    faults += [f'{k}: declared, never imported' for k in sorted(unused)]
+    assert not faults, faults

@@ -27,10 +27,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbag2-compatible MCAP: mcap and mcap-ros2-support from PyPI (requirements.txt; no
-       rosdep key) -->
+  <exec_depend>builtin_interfaces</exec_depend>
+  <!-- PyPI: mcap mcap-ros2-support (rosbag2-compatible MCAP), foxglove-sdk (the live bridge):
+       pinned in requirements.txt; no rosdep key -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -103,6 +103,7 @@ def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, st
     from std_msgs.msg import Header
 
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
+
     from .main_job import wait_accepted
     rec = job.recorder
     cols = [[traj[f'{k}_{j}'] for j in range(1, 8)] for k in ('q', 'qd', 'qdd')]

@@ -34,8 +34,12 @@ def warm_contract() -> None:
 
 
 def warm_driver() -> None:
-    from roboturb_description.model import (encoder_counts, initial_configuration,
-                                            limit_arrays, roboturb_model)
+    from roboturb_description.model import (
+        encoder_counts,
+        initial_configuration,
+        limit_arrays,
+        roboturb_model,
+    )
     from roboturb_description.scene import load_scene
     from roboturb_sim.driver import DriverSettings, JointDriver, Limits, surface_arrays
     from roboturb_sim.dynamics import roboturb_model as dynamics

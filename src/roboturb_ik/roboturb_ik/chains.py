@@ -9,7 +9,7 @@ body) to an end body, and a function giving the joint values that close it onto 
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -23,13 +23,14 @@ def _names(prefix: str, labels: list[str]) -> list[str]:
     return [f'{prefix}{label}' for label in labels]
 
 
-def ppr(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
+def ppr(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
         ) -> tuple[list[Joint], Callable[[np.ndarray], np.ndarray]]:
     """Planar PPR chain (§4.3.2, Fig. 4.7): px, py along the base frame's x, y; rz about z.
 
     Closing values for a target T_b_end (pose of the end frame in the base body): (x, y, theta)
     of the end frame in the chain's base frame.
     """
+    T_base = np.eye(4) if T_base is None else T_base
     n = _names(prefix, ['px', 'py', 'rz'])
     b1, b2 = f'{prefix}c1', f'{prefix}c2'
     joints = [Joint(n[0], PRISMATIC, base, b1, T_base, X, virtual=True),
@@ -43,13 +44,14 @@ def ppr(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
     return joints, closing
 
 
-def rpr(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
+def rpr(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
         ) -> tuple[list[Joint], Callable[[np.ndarray], np.ndarray]]:
     """Planar RPR chain (§4.3.3, Fig. 4.8): rz1 at the base point, pr along the rotated x, rz2.
 
     Closing values for a target end frame: (angle of the line to the end point, its length,
     the end frame's angle relative to that line).
     """
+    T_base = np.eye(4) if T_base is None else T_base
     n = _names(prefix, ['rz1', 'pr', 'rz2'])
     b1, b2 = f'{prefix}c1', f'{prefix}c2'
     joints = [Joint(n[0], REVOLUTE, base, b1, T_base, Z, virtual=True),
@@ -64,7 +66,7 @@ def rpr(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
     return joints, closing
 
 
-def p3r3(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
+def p3r3(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
          ) -> tuple[list[Joint], Callable[[np.ndarray], np.ndarray]]:
     """Spatial 3P3R chain (§4.3.4, Fig. 4.9): px, py, pz, then rx, ry, rz at the end point.
 
@@ -72,6 +74,7 @@ def p3r3(prefix: str, base: str, end: str, T_base: np.ndarray = np.eye(4)
     for a target end frame; the XYZ angles are singular at ry = +-pi/2, so place ``T_base`` with
     the nominal end orientation near its own (angles near 0).
     """
+    T_base = np.eye(4) if T_base is None else T_base
     n = _names(prefix, ['px', 'py', 'pz', 'rx', 'ry', 'rz'])
     bodies = [f'{prefix}c{k}' for k in range(1, 6)]
     chain = [base, *bodies, end]

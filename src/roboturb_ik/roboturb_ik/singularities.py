@@ -21,7 +21,6 @@ import numpy as np
 from .network import KinematicNetwork
 from .screws import cross
 
-
 NOISE = 1e-9     # |W . $_r| below this is zero (the products of unit screws are O(1))
 
 

@@ -17,8 +17,8 @@ from std_msgs.msg import Header
 from .errors import ContractError
 from .finite_kernel import copy_missing_nan, count_missing, set_missing_nan
 from .layout import MAX_GRID_POINTS
-from .pools import LazyPool
 from .pointcloud import cloud_with_data, is_packed_xyz32, read_points, require_fields
+from .pools import LazyPool
 
 GRID_DTYPE = np.dtype({'names': ['x', 'y', 'z'], 'formats': ['<f4'] * 3,
                        'offsets': [0, 4, 8], 'itemsize': 12})

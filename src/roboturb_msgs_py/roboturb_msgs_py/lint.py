@@ -23,7 +23,8 @@ def lint(package_dir: Path) -> tuple[int, str]:
     """Run ruff on a package with the workspace configuration: (exit code, findings)."""
     config = workspace_config(package_dir)
     if config is None:
-        return 0, f'no ruff.toml above {package_dir}'
+        # a lint without its rules would pass anything
+        return 1, f'no ruff.toml above {package_dir}: the lint has no configuration'
     ruff = shutil.which('ruff')
     cmd = [ruff] if ruff else [sys.executable, '-m', 'ruff']
     r = subprocess.run([*cmd, 'check', '--config', str(config), '--no-cache', str(package_dir)],

@@ -124,7 +124,8 @@ class NodeProcess:
         try:
             return self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            raise TimeoutError(f'{self.name} still running after {timeout} s:\n{self.output()}')
+            raise TimeoutError(f'{self.name} still running after {timeout} s:\n'
+                               f'{self.output()}') from None
 
     def stop(self, timeout: float = 5.0) -> Optional[int]:
         """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""

@@ -319,6 +319,7 @@ def test_a_fine_eps_plan_is_seeded_and_matches_the_full_subdivision():
 def test_a_grid_in_the_wrong_unit_is_refused_at_once_with_the_unit(factor, unit):
     """The default grid x1000 planned for 190 s and 2.2 GB before a point count stopped it."""
     import time
+
     from roboturb_sim.blade import blade_grid
     grid = blade_grid() * factor
     t0 = time.perf_counter()

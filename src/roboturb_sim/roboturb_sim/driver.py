@@ -26,7 +26,15 @@ from roboturb_msgs_py.interpolation import segment_coefficients, trajectory_segm
 from roboturb_msgs_py.params import param
 
 from .articulated import aba
-from .contact_loop import HYBRID, IMPEDANCE, POSITION, sense_contact, run_contact_steps
+from .contact_loop import HYBRID, IMPEDANCE, POSITION, run_contact_steps, sense_contact
+from .dynamics import (
+    ArmModel,
+    mass_matrix,
+    rk4_combine,
+    rk4_stage,
+    rk4_step,
+    rnea,
+)
 from .guard import GuardGeometry, guard_geometry, min_clearance
 from .guard import check_motion as check_segments
 from .link_poses import link_poses
@@ -44,14 +52,6 @@ from .loop_status import (
 from .reference import reference_at
 from .stability import control_law_refusal
 from .surfaces import HeightField, blade_field, plane_field
-from .dynamics import (
-    ArmModel,
-    mass_matrix,
-    rk4_combine,
-    rk4_stage,
-    rk4_step,
-    rnea,
-)
 
 IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
 # status codes of the compiled loop

@@ -74,7 +74,6 @@ from .dynamics import roboturb_model as roboturb_dynamics
 from .guard import GuardGeometry, guard_geometry
 from .operational import link_frames
 
-
 # share of a publish period a tick may spend simulating (the rest: publishing, callbacks)
 TICK_BUDGET = 0.8
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
+
 from roboturb_msgs_py.layout import MAX_GRID_POINTS
 
 
@@ -328,9 +329,10 @@ def load_scan(path, settings: Optional[OrganizeSettings] = None) -> tuple[np.nda
     """
     from pathlib import Path
 
+    from roboturb_msgs_py.cell_scale import scale_refusal
+
     from .blade import load_grid
     from .scan_files import read_cloud
-    from roboturb_msgs_py.cell_scale import scale_refusal
     path = Path(path)
     if path.suffix == '.npy' or (path.suffix == '.csv' and _is_grid_csv(path)):
         return load_grid(path), f'grid file {path}'

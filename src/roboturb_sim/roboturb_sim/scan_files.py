@@ -159,7 +159,7 @@ class _Layout:
         return _finite(path, np.column_stack([v[c].astype(np.float64) for c in 'xyz']))
 
 
-def _ply_layout(path: Path, data: bytes) -> _Layout:
+def _ply_layout(path: Path, data: bytes) -> _Layout:  # noqa: C901 - one case per header line
     lines, body = _header_lines(path, data, b'end_header', b'ply')
     fmt, vertex_count, props, element = None, None, [], None
     elements: list[tuple[str, int, list]] = []
@@ -210,7 +210,7 @@ def _pcd_layout(path: Path, data: bytes) -> _Layout:
     lines, body = _header_lines(path, data, b'DATA', b'#') if data.startswith(b'#') else \
         _header_lines(path, data, b'DATA', b'VERSION')
     head: dict[str, list[str]] = {}
-    for k, line in enumerate(lines, start=1):
+    for line in lines:
         words = line.split()
         if words and not words[0].startswith('#'):
             head[words[0].upper()] = words[1:]

@@ -28,8 +28,8 @@ from roboturb_msgs_py.names import (
     NODE_SURFACE_MEASUREMENT,
     SERVICE_MEASURE,
     TOPIC_SCENE_MARKERS,
-    TOPIC_SURFACE_MARKERS,
     TOPIC_SURFACE_GRID,
+    TOPIC_SURFACE_MARKERS,
 )
 from roboturb_msgs_py.node_tools import DiagnosticsReporter, NodeParameters, guarded, run_node
 from roboturb_msgs_py.params import param

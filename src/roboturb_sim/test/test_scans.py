@@ -196,6 +196,7 @@ def test_an_empty_file_is_refused_by_name(tmp_path, suffix):
 
 def test_a_1_gb_sparse_npy_or_grid_csv_is_refused_from_its_header_or_size(tmp_path):
     import time
+
     from roboturb_sim.blade import check_grid_file
     npy = tmp_path / 'g.npy'
     with open(npy, 'wb') as f:       # a true header for 10 000 x 10 000 points, no data
