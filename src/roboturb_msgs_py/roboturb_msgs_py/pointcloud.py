@@ -209,13 +209,11 @@ def cloud_from_serialized(raw: bytes, max_points: int, what: str = 'cloud') -> P
         raise ContractError(f'{what} of {height} x {width} = {height * width} points is above '
                             f'the limit of {max_points} points')
     fields = []
-    for _ in range(r.u32() if height * width else 0):
+    for _ in range(r.u32()):
+        if len(fields) == 64:
+            raise ContractError(f'{what}: more than 64 point fields')
         name, offset, datatype, count = r.string(), r.u32(), r.u8(), r.u32()
         fields.append(PointField(name=name, offset=offset, datatype=datatype, count=count))
-        if len(fields) > 64:
-            raise ContractError(f'{what}: more than 64 point fields')
-    if not height * width:
-        r.u32()
     is_bigendian = bool(r.u8())
     point_step, row_step = r.u32(), r.u32()
     length = r.peek_octets_length()

@@ -14,7 +14,7 @@ from roboturb_msgs_py import ContractError, cloud_to_grid, cloud_to_plan, grid_t
 from roboturb_msgs_py.finite_kernel import copy_missing_nan, count_missing, set_missing_nan
 from roboturb_msgs_py.layout import PLAN_DTYPE, empty_plan
 from roboturb_msgs_py.plan import plan_to_cloud
-from roboturb_msgs_py.pointcloud import read_points
+from roboturb_msgs_py.pointcloud import cloud_from_serialized, read_points
 
 HEADER = Header(frame_id='roboturb_base')
 finite_f32 = st.floats(width=32, allow_nan=False, allow_infinity=False)
@@ -289,3 +289,31 @@ def test_large_grids_checked_in_two_halves_as_in_one():
         raw.data = array.array('B', g.tobytes())
         fixed = cloud_to_grid(raw)
         assert np.isnan(fixed.reshape(-1, 3)[flat_index]).all() and fixed.flags.owndata
+
+
+def _serialized(cloud) -> bytes:
+    from rclpy.serialization import serialize_message
+    return serialize_message(cloud)
+
+
+def test_a_serialized_cloud_reads_back_as_the_message_rclpy_would_give():
+    from rclpy.serialization import deserialize_message
+    rng = np.random.default_rng(3)
+    grid = rng.normal(size=(4, 5, 3)).astype(np.float32)
+    grid[1, 2] = np.nan
+    raw = _serialized(grid_to_cloud(grid, Header(frame_id='roboturb_base')))
+    ours, theirs = cloud_from_serialized(raw, 100), deserialize_message(raw, PointCloud2)
+    assert ours == theirs
+    # an empty cloud keeps its fields (the reader reads them whatever the point count)
+    empty = PointCloud2(header=Header(frame_id='roboturb_base'), fields=theirs.fields,
+                        point_step=theirs.point_step)
+    raw = _serialized(empty)
+    assert cloud_from_serialized(raw, 100) == deserialize_message(raw, PointCloud2)
+
+
+def test_a_serialized_cloud_above_the_limit_or_cut_short_is_refused_by_its_header():
+    raw = _serialized(grid_to_cloud(np.zeros((10, 10, 3), np.float32), Header()))
+    with pytest.raises(ContractError, match='10 x 10 = 100 points is above the limit of 99'):
+        cloud_from_serialized(raw, 99)
+    with pytest.raises(ContractError):
+        cloud_from_serialized(raw[:len(raw) // 2], 100)
