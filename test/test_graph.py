@@ -324,8 +324,11 @@ def test_main_job_reproduces_the_chapter_7_experiment(ros_domain, tmp_path):
     assert s['joint_2_max_change_with_plane_rad'] < 1e-9
     assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
     assert s['max_closure_error'] <= 1e-9
-    assert s['thesis_points'] == {'contour': 92, 'layer_1': 2295}
-    assert s['ik_points']['layer_1'] > 0 and s['ik_points']['contour'] > 0
+    # the IK solved every point the planner wrote (plan.csv, read here on its own), beside the
+    # thesis's counts from its own sampling (92 / 2295) for the reader
+    plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)
+    assert s['ik_points'] == {'contour': int((plan['layer'] == 0).sum()),
+                              'layer_1': int((plan['layer'] == 1).sum())}, s['ik_points']
     from PIL import Image
     for png in ('contour_joints.png', 'layer1_joints.png'):
         assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png

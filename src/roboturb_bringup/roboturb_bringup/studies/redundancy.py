@@ -45,16 +45,18 @@ def run(out: Path) -> dict:
     axes[0].legend(fontsize=7)
     names = [r['method'] for r in rows]
     drift = [r['drift_per_lap'] if math.isfinite(r['drift_per_lap']) else np.nan for r in rows]
+    # a method that fails has no drift to draw: a stub in red beside its failure, never green
     y = np.maximum(np.nan_to_num(drift, nan=0.0), 1e-16)
-    bars = axes[2].barh(names, y, log=True, color=['tab:green' if d < 1e-9 else 'tab:orange'
-                                                   for d in y])
+    colors = ['tab:red' if not np.isfinite(d) else 'tab:green' if d < 1e-9 else 'tab:orange'
+              for d in drift]
+    bars = axes[2].barh(names, y, log=True, color=colors)
     for b, r in zip(bars, rows):
         if r['failed_at'] >= 0:
             axes[2].text(1e-15, b.get_y() + 0.3, f'fails at point {r["failed_at"]}',
                          fontsize=7)
     axes[2].set(xlabel='largest joint drift from lap to lap (m or rad)',
                 ylabel='method (name)',
-                title='drift per lap (green: repeatable, < 1e-9)')
+                title='drift per lap (green: repeatable, < 1e-9; red: fails)')
     axes[2].invert_yaxis()
     fig.suptitle('Seed 001, ch. 3 (eq. 3.25-3.40) vs the Davies solver (ch. 4, 6, eq. 7.1): '
                  'the same closed path, three laps', fontsize=10)
