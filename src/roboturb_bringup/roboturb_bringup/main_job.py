@@ -77,7 +77,7 @@ class Job:
     scene_file: str = ''
     plan: Optional[np.ndarray] = None
     stage_s: dict = field(default_factory=dict)
-    exec_start: float = 0.0
+    exec_start: float = 0.0       # wall stamps (s) of the execution of layer 1
     exec_end: float = 0.0
     contact: ContactSettings = field(default_factory=ContactSettings)
     contact_runs: list = field(default_factory=list)
@@ -206,8 +206,9 @@ def stage_execute(job: Job) -> None:
     progress(55, f'executing layer 1 ({duration:.0f} s of motion at time scale '
                  f'{job.time_scale:g})')
     rec.joint_states.clear()
+    job.exec_start = rec.record_from = time.time()
     rec.recording = True
-    job.exec_start = time.monotonic()
+    started = time.monotonic()
     sim_start = rec.number('joint_driver', 'sim_time_s', 0.0)
     before = rec.value('joint_driver', 'last_error')
     ok, message = rec.trigger('/ik/execute', job.spin_until, 30)
@@ -223,11 +224,11 @@ def stage_execute(job: Job) -> None:
             progress(pct, f'executing layer 1: {min(done, duration):.0f} / {duration:.0f} s '
                           f'(real-time factor {rec.value("joint_driver", "real_time_factor")})')
             last = pct
-        if time.monotonic() - job.exec_start > wall_limit:
+        if time.monotonic() - started > wall_limit:
             raise JobFailed(f'the driver did not finish the trajectory in {wall_limit:.0f} s')
     job.spin_for(0.5)
     rec.recording = False
-    job.exec_end = time.monotonic()
+    job.exec_end = time.time()
     if rec.value('joint_driver', 'state') != 'idle':
         raise JobFailed(f'the driver faulted: {rec.value("joint_driver", "_message")}')
 

@@ -57,8 +57,11 @@ class Recorder(Node):
         self.last_q: Optional[np.ndarray] = None
         self.plan: Optional[PointCloud2] = None
         self.diag: dict[str, dict[str, str]] = {}
-        self.joint_states: list[tuple[float, np.ndarray]] = []
+        self.joint_states: list[tuple[float, np.ndarray]] = []    # (stamp, positions)
         self.recording = False
+        # a sample stamped before this (wall s) is the tail of the motion before: a queued
+        # message can arrive after the diagnostics that said the motion had ended
+        self.record_from = 0.0
         self.poses: list[tuple[float, list[float]]] = []
         self.create_subscription(PointCloud2, TOPIC_PLAN, self._on_plan, latched_qos())
         self.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diag,
@@ -96,8 +99,8 @@ class Recorder(Node):
     def _on_js(self, msg: JointState) -> None:
         self.seen_joint_states += 1
         self.last_q = joint_state_arrays(msg, JOINT_NAMES)[0]
-        if self.recording:
-            self.joint_states.append((time.monotonic(), self.last_q))
+        if self.recording and _stamp(msg) >= self.record_from:
+            self.joint_states.append((_stamp(msg), self.last_q))
         if self.recording_contact:
             self.contact_js.append((_stamp(msg), self.last_q))
 
