@@ -123,3 +123,32 @@ def test_every_import_is_declared_and_every_declaration_used(package):
     unused = (runtime | {d.name for d in pkg.test_depends}) - used - RUN_ONLY.get(package, set())
     faults += [f'{k}: declared, never imported' for k in sorted(unused)]
     assert not faults, faults
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_the_readme_module_table_matches_the_tree(package):
+    """The README's row for a package names each of its modules (a newcomer's map), and every
+    .py file it names exists in the package."""
+    import re
+    rows = [line for line in (ROOT / 'README.md').read_text().splitlines()
+            if line.startswith(f'| `{package}` |')]
+    assert len(rows) == 1, f'{package}: {len(rows)} rows in the module table'
+    named = {n.split('/')[-1] for n in re.findall(r'([\w/.]+\.py)\b', rows[0])}
+    folder = ROOT / 'src' / package
+    modules = {f.name for f in (folder / package).rglob('*.py')
+               if f.name not in ('__init__.py', '__main__.py')}
+    present = {f.name for f in folder.rglob('*.py')}
+    assert not modules - named, f'{package}: not in the README: {sorted(modules - named)}'
+    assert not named - present, f'{package}: named but absent: {sorted(named - present)}'
+
+
+def test_the_clone_carries_the_contract_and_the_seeds_index():
+    """docs/ holds the contract and the seeds' index; beside ../shared they are its copies."""
+    copies = {'ARCHITECTURE.md': ('ARCHITECTURE.md', 'message contract'),
+              'seeds_index.md': ('seeds/README.md', 'eq.')}
+    for name, (source, mark) in copies.items():
+        text = (ROOT / 'docs' / name).read_text()
+        assert mark in text and len(text) > 2000, name
+        shared = ROOT.parent / 'shared' / source
+        if shared.is_file():
+            assert text == shared.read_text(), f'docs/{name} differs from ../shared/{source}'
