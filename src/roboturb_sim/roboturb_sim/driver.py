@@ -270,6 +270,13 @@ def check_driver_settings(s: 'DriverSettings') -> Optional[str]:
                 'acts on)')
     if s.surface and np.linalg.norm(s.surface_normal) < 1e-9:
         return 'surface_normal must be a non-zero 3-vector'
+    if s.surface and CONTROLLERS[s.controller] != EQ_3_17:
+        return (f'controller {s.controller} is not available with surface:=true: the contact '
+                'loop applies the linearizing law (eq. 3.17) in every control mode; set '
+                'controller:=linearizing')
+    if s.surface and s.continuous:
+        return ('continuous (the control law in every RK4 stage) is not available with '
+                'surface:=true: the contact loop holds the law over each control step')
     if s.contact_force >= s.max_force:
         return f'contact_force ({s.contact_force}) must be below max_force ({s.max_force})'
     return None

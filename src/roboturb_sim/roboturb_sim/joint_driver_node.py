@@ -211,7 +211,8 @@ class JointDriverNode(Node):
         """
         kin, d = roboturb_model(), self.driver
         far = replace(d.settings, surface=True, surface_shape='plane',
-                      surface_point=(0.0, 0.0, -5.0), surface_normal=(0.0, 0.0, 1.0))
+                      surface_point=(0.0, 0.0, -5.0), surface_normal=(0.0, 0.0, 1.0),
+                      controller='linearizing', continuous=False)
         n = len(d.names)
         try:
             for settings in (d.settings, far):

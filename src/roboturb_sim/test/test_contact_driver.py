@@ -202,3 +202,13 @@ def test_an_untared_sensor_biases_the_hybrid_force_by_its_offset():
     F_tool = (R[-1] @ KIN.T_tool[:3, :3]).T @ d.contact_F
     assert d.contact_state[4] == pytest.approx(5.0, abs=0.01)      # the reading
     assert -F_tool[2] == pytest.approx(4.0, abs=0.01)              # the true force
+
+
+@pytest.mark.parametrize('controller', ['pd', 'eq_3_20'])
+def test_a_control_law_the_contact_loop_does_not_apply_is_refused_not_ignored(controller):
+    from roboturb_sim.driver import check_driver_settings
+    assert check_driver_settings(DriverSettings(controller=controller)) is None
+    reason = check_driver_settings(DriverSettings(surface=True, controller=controller))
+    assert f'controller {controller} is not available with surface:=true' in reason
+    assert check_driver_settings(DriverSettings(surface=True, controller='eq_3_17')) is None
+    assert 'continuous' in check_driver_settings(DriverSettings(surface=True, continuous=True))
