@@ -82,12 +82,55 @@ def warm_planner() -> None:
     load_compiled()
 
 
-def main() -> int:
-    for name, fn in (('contract', warm_contract), ('driver', warm_driver), ('ik', warm_ik),
-                     ('planner', warm_planner)):
+GROUPS = {'driver': warm_driver, 'ik': warm_ik, 'planner': warm_planner,
+          'contract': warm_contract}          # the longest first
+
+
+def _warm(names) -> None:
+    for name in names:
         t0 = time.perf_counter()
-        fn()
+        GROUPS[name]()
         print(f'[warmup] {name} kernels ready in {time.perf_counter() - t0:.1f} s', flush=True)
+
+
+def _in_parallel(workers: int) -> int:
+    """Each group in a process of its own, ``workers`` at a time (exit status of the worst)."""
+    import subprocess
+    pending, running, status = list(GROUPS), [], 0
+    while pending or running:
+        while pending and len(running) < workers:
+            running.append(subprocess.Popen([sys.executable, '-m', 'roboturb_bringup.warmup',
+                                             pending.pop(0)]))
+        time.sleep(0.2)
+        for p in [p for p in running if p.poll() is not None]:
+            running.remove(p)
+            status = max(status, p.returncode)
+    return status
+
+
+def main(argv=None) -> int:
+    """``warmup``: every group, in parallel processes (one per core), then all of them once
+    more in this process: two processes that compiled two signatures of a shared kernel may
+    each have written the cache index with its own only; the second pass loads what is cached
+    (seconds) and compiles what such a race lost. ``warmup NAME ...``: those groups here.
+    """
+    import os
+    names = sys.argv[1:] if argv is None else argv
+    unknown = [n for n in names if n not in GROUPS]
+    if unknown:
+        print(f'[warmup] unknown groups {unknown} (known: {list(GROUPS)})', file=sys.stderr)
+        return 2
+    if names:
+        _warm(names)
+        return 0
+    t0 = time.perf_counter()
+    status = _in_parallel(max(1, min(len(GROUPS), os.cpu_count() or 1)))
+    if status:
+        return status
+    print(f'[warmup] compiled in parallel in {time.perf_counter() - t0:.1f} s; checking',
+          flush=True)
+    _warm(GROUPS)
+    print(f'[warmup] done in {time.perf_counter() - t0:.1f} s', flush=True)
     return 0
 
 
