@@ -54,6 +54,11 @@ def test_a_time_scale_beyond_the_machine_keeps_joint_states_at_their_rate(graph,
     js = _stamps(probe)
     drv, cmd = _start(graph, probe, js, 100.0)
     goal = Q0 + np.array([0.02, 0.0, 0.05, -0.05, 0.05, 0.0, 0.05])
+    probe.spin_for(2.0)
+    # held by its brakes the driver simulates nothing: its clock keeps time_scale exactly
+    idle = _sim_clock(probe)[-3:]
+    rate = (idle[-1][1] - idle[0][1]) / (idle[-1][0] - idle[0][0])
+    assert abs(rate - 100.0) < 5.0, rate
     start = len(js)
     clock0 = _sim_clock(probe)[-1]
     cmd.publish(_move(goal, t_end=120.0))

@@ -375,16 +375,20 @@ class JointDriverNode(Node):
         loop = d.settings.surface
         cost = self.cost.get(loop, 0.0)
         affordable = TICK_BUDGET / rate / cost if cost > 0 else 1.0 / rate
-        steps = max(1, int(min(self.owed, affordable) / dt + 1e-9))
         with self.lock:
             executing = d.state == EXECUTING
+            # held by the brakes, nothing is simulated: the clock takes the whole share
+            wanted = min(self.owed, affordable) if executing else self.owed
+            steps = max(1, int(wanted / dt + 1e-9))
             start = time.monotonic()
             d.advance(steps * dt)
             spent = time.monotonic() - start
         if executing:
             # quick to rise (contact begins), slow to fall (one cheap tick proves little)
             self.cost[loop] = max(spent / (steps * dt), 0.7 * cost)
-        self.owed = self.owed - steps * dt if steps * dt >= self.owed - dt else self.owed % dt
+        self.owed -= steps * dt
+        if self.owed >= dt:
+            self.owed %= dt            # what the budget could not afford is dropped
 
     def report(self) -> None:
         d = self.driver
