@@ -51,18 +51,16 @@ def free_mode(ik, poses, t, q0, bead):
 
 
 def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
-    """A plane from bead 7 on: smooth activation (its free trials on a second thread, and on
-    one thread) and the abrupt switch, in turn with free-mode solves (this VM's speed drifts
-    and bursts within a run): each round, the fastest of ``repeats`` solves of each (by the
-    median per point), and their ratio, collision points over free points; the process's CPU
-    time of a whole layer beside the free layer's.
+    """A plane from bead 7 on: smooth activation and the abrupt switch, in turn with free-mode
+    solves (this VM's speed drifts and bursts within a run): each round, the fastest of
+    ``repeats`` solves of each (by the median per point), and their ratio, collision points
+    over free points; the process's CPU time of a whole layer beside the free layer's.
     """
     elbow = np.array([ik.elbow_point(q) for q in free.q])
     plane = plane_for_bead(elbow, bead, 7, [-1.0, 0.0, 0.0], ik.settings.distmin)
     solvers = {name: RoboturbIK(plane=plane,
                                 settings=SolverSettings(smooth_activation=name != 'abrupt'))
-               for name in ('smooth', 'smooth, one thread', 'abrupt')}
-    solvers['smooth, one thread'].trial_pool = None
+               for name in ('smooth', 'abrupt')}
     ratios = {name: [] for name in solvers}
     cpu = {name: [] for name in ('free', *solvers)}
     runs = {}
@@ -91,8 +89,6 @@ def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
           f'{coll.max_closure:.1e}  min elbow distance {np.nanmin(coll.elbow_distance):.6f} m '
           f'(Distmin {ik.settings.distmin}); collision from point {coll.switches[0][0]} '
           f'(bead {bead[coll.switches[0][0]]})')
-    same = all(np.array_equal(getattr(runs['smooth, one thread'], f), getattr(coll, f),
-                              equal_nan=True) for f in ('q', 'q_free_step', 'free_distance'))
     for name, r in ratios.items():
         r = np.array(r)
         held = runs[name].step_ns[1:][runs[name].mode[1:] == MODE_COLLISION]
@@ -100,8 +96,7 @@ def collision_mode(ik, poses, t, bead, free, rounds: int = 5, repeats: int = 5):
               f'free mode (median {np.median(r):.2f}x; {rounds} rounds in turn with free '
               f'solves, each the fastest of {repeats}); layer CPU {np.median(cpu[name]):.0f} '
               f'ms (free layer {np.median(cpu["free"]):.0f} ms)')
-    print(f'  smooth activation with and without the trials\' thread: the same joints and free '
-          f'trials to the bit: {same}')
+
 
 def channel(ik, poses, t, free, layer):
     """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a

@@ -72,7 +72,7 @@ def warm_ik() -> None:
     from roboturb_ik.roboturb import load_compiled
     load_compiled()
     for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
-                   roboturb_kernel.lookahead_run, roboturb_kernel.claim_trials):
+                   roboturb_kernel.lookahead_run):
         if not kernel.signatures:
             raise RuntimeError(f'warm-up did not compile {kernel.__name__}')
 

@@ -183,10 +183,6 @@ class RoboturbIK:
                            + np.linalg.norm(m.T_tool[:3, 3]))
         self.shoulder = m.joints[1].origin[:3, 3]
         self._kargs = self._kernel_args()
-        # the thread that makes the free trials held runs leave (None: after each run, on the
-        # calling thread; the same results either way)
-        self.trial_pool: Optional[LazyPool] = _TRIAL_POOL
-        self._trial_model: Optional[tuple] = None     # that thread's copies (_HeldTrials)
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -389,10 +385,6 @@ class RoboturbIK:
         """Points i, i + 1, ... of a path with walls in one compiled call while the mode stays
         (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
         ``rec``; returns the point it stopped before (the state is as before it) or N.
-
-        Held under smooth activation, the free trials the run leaves are made by
-        :class:`_HeldTrials`, on a second thread as the run goes; a guess one of them refutes
-        voids the run from that point.
         """
         c, s = self.settings.closure, self.settings
         body, xyz, normals, offsets = self._geometry()
@@ -401,23 +393,16 @@ class RoboturbIK:
         floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target])
         empty = np.zeros((0, 0, 0))
         coll = st.kind == MODE_COLLISION
-        trials = _HeldTrials(self, st, goals, rec, i) if smooth and coll else None
-        j = i
-        try:
-            j, _ = roboturb_kernel.wall_run(
-                i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
-                floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
-                self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE],
-                self.carriage_body, self._EYE4, self._PRIM[MODE_COLLISION],
-                self._SEC[MODE_COLLISION], st.T_cb if coll else self._EYE4, st.end2,
-                st.T_c2 if coll else self._EYE4, body, xyz, normals, offsets, s.distmin,
-                smooth, st.schedule if smooth else empty, st.scheduled_to,
-                st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter, *rec.arrays(),
-                trials.following if trials is not None else _NO_SYNC)
-            j = int(j)
-        finally:
-            if trials is not None:
-                j = trials.finish(i, j, st, ints, floats)
+        j, _ = roboturb_kernel.wall_run(
+            i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
+            floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
+            self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE],
+            self.carriage_body, self._EYE4, self._PRIM[MODE_COLLISION],
+            self._SEC[MODE_COLLISION], st.T_cb if coll else self._EYE4, st.end2,
+            st.T_c2 if coll else self._EYE4, body, xyz, normals, offsets, s.distmin,
+            smooth, st.schedule if smooth else empty, st.scheduled_to,
+            st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter, *rec.arrays())
+        j = int(j)
         st.skip_free = int(ints[0])
         st.last_d_free = None if math.isnan(floats[0]) else float(floats[0])
         st.target = float(floats[1])
@@ -1009,14 +994,14 @@ class _Records:
 
 class _WallRecords:
     """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
-    before each point (hist_*: smooth activation's rewind targets), each point's free trial
-    (its distances, whether it converged) and which trials the run left (deferred).
+    before each point (hist_*: smooth activation's rewind targets) and each point's free
+    trial (its distances, whether it converged).
     """
 
     def __init__(self, n: int, rec: '_Records') -> None:
         self.records = (rec.q, rec.cp, rec.cr, rec.it, rec.mode, rec.Ns, rec.D, rec.d,
                         rec.pair, rec.dfree, rec.qfree)
-        self.pair, self.dfree, self.qfree = rec.pair, rec.dfree, rec.qfree
+        self.qfree = rec.qfree
         P, W = rec.D.shape[1:]
         self.hist_q = np.empty((n, N_STATE))
         self.hist_B = np.empty((n, 8, 4, 4))
@@ -1025,20 +1010,10 @@ class _WallRecords:
         self.hist_floats = np.empty((n, 2))
         self.trial_D = np.empty((n, P, W))
         self.trial_ok = np.zeros(n, dtype=np.bool_)
-        self.deferred = np.zeros(n, dtype=np.int8)   # roboturb_kernel.TRIAL_*
-        self.kept_pair = np.empty_like(rec.pair)
-        self.kept_dfree = np.empty_like(rec.dfree)
-        self.kept_qfree = np.empty_like(rec.qfree)
 
     def arrays(self) -> tuple:
         return (*self.records, self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
-                self.hist_floats, self.trial_D, self.trial_ok, self.deferred, self.kept_pair,
-                self.kept_dfree, self.kept_qfree)
-
-    def restore(self, k: int, st: '_State', ints: np.ndarray, floats: np.ndarray) -> None:
-        """The state before point k (wall_run's, ints and floats included) into st."""
-        st.q[:], st.B[:], st.Ns[:] = self.hist_q[k], self.hist_B[k], self.hist_Ns[k]
-        ints[:], floats[:] = self.hist_ints[k], self.hist_floats[k]
+                self.hist_floats, self.trial_D, self.trial_ok)
 
     def run_state(self, st: '_State') -> tuple['_WallRecords', dict]:
         """What stays over a run (the mode, its chain, the rail offset), for :meth:`snapshot`."""
@@ -1053,78 +1028,6 @@ class _WallRecords:
                 'skip_free': int(self.hist_ints[k, 0]),
                 'last_d_free': None if math.isnan(last) else float(last),
                 'target': float(self.hist_floats[k, 1]), 'frac': 1.0, 'D_free': None}
-
-
-# A second thread follows held runs under smooth activation (where there is a second core).
-_TRIAL_POOL = LazyPool(1, 'ik-trials') if (os.cpu_count() or 1) > 1 else None
-_NO_SYNC = np.zeros(0, dtype=np.int64)
-_BEHIND_BATCH = 8        # points the second thread claims at a time (one atomic exchange)
-
-
-class _HeldTrials:
-    """The free trials of Fig. 7.7 that :func:`roboturb_kernel.wall_run` leaves at held
-    points under smooth activation: inside the schedule, where they decide nothing, and (with
-    a second thread) where the run guesses they stay inside Distmin. On ik.trial_pool,
-    :func:`roboturb_kernel.claim_trials` makes them as the run records its points (and the
-    calling thread what is left when the run ends) and refutes a guess where a trial comes out
-    clear of Distmin; without one, the calling thread makes the deferred ones after the run.
-    """
-
-    def __init__(self, ik: 'RoboturbIK', st: '_State', goals: np.ndarray,
-                 rec: _WallRecords, i: int) -> None:
-        c, s = ik.settings.closure, ik.settings
-        body, xyz, normals, offsets = ik._geometry()
-        k = roboturb_kernel
-        self.rec, self.n = rec, len(goals)
-        self.sync = np.zeros(k.SYNC_SIZE, dtype=np.int64)
-        self.sync[[k.PROGRESS, k.STOP, k.NEXT, k.REFUTED]] = i, -1, i, self.n
-        # the second thread's own copies of the arrays both threads only read: numba takes and
-        # drops a reference to an array at each call it is passed to, and two cores doing so
-        # on one array's count halve each other's speed
-        if ik._trial_model is None:
-            ik._trial_model = tuple(a.copy() for a in (
-                *ik._kargs, ik.model.T_tool, ik._PRIM[MODE_FREE], ik._SEC[MODE_FREE]))
-        *robot, T_tool, prim, sec = ik._trial_model
-        own = [a.copy() for a in (st.T_tb, s.long_direction, body, xyz, normals, offsets)]
-        self.args = (self.sync, rec.deferred, s.distmin, goals, rec.hist_q, rec.hist_B,
-                     np.array(st.pair, dtype=np.int64), own[0], own[1], s.rail_return,
-                     st.rail_offset, *robot, T_tool, prim, sec, ik.carriage_body,
-                     ik._EYE4.copy(), c.ke_dt, c.tol, c.max_iter, *own[2:], rec.dfree, rec.qfree,
-                     rec.trial_D, rec.trial_ok)
-        self.future = None
-        if ik.trial_pool is not None:
-            try:
-                self.future = ik.trial_pool.get().submit(k.claim_trials, _BEHIND_BATCH,
-                                                         *self.args)
-            except RuntimeError:             # the pool was shut down (a node ending): no thread
-                self.future = None
-
-    @property
-    def following(self) -> np.ndarray:
-        """wall_run's ``sync``: the run's counters where a thread follows it, else none."""
-        return self.sync if self.future is not None else _NO_SYNC
-
-    def finish(self, i: int, j: int, st: '_State', ints: np.ndarray,
-               floats: np.ndarray) -> int:
-        """After the run of points i..j-1: every trial it left made and recorded; returns
-        where the run ends (j, or the refuted point, the state and records put back there).
-        """
-        k, r = roboturb_kernel, self.rec
-        if self.future is None:
-            self.sync[[k.PROGRESS, k.STOP]] = j, j        # all on this thread, after the run
-        elif self.sync[k.STOP] < 0:          # the run raised: the other thread ends all the same
-            self.sync[k.STOP] = self.sync[k.PROGRESS]
-        k.claim_trials(1, *self.args)        # what the other thread has not yet claimed
-        if self.future is not None:
-            self.future.result()
-        refuted = int(self.sync[k.REFUTED])
-        if refuted < j:
-            r.pair[refuted:j] = r.kept_pair[refuted:j]
-            r.dfree[refuted:j] = r.kept_dfree[refuted:j]
-            r.qfree[refuted:j] = r.kept_qfree[refuted:j]
-            r.restore(refuted, st, ints, floats)
-            return refuted
-        return j
 
 
 class _LookAhead(Exception):

@@ -17,8 +17,6 @@ from numba import njit
 
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
-from .atomics import compare_exchange, load_acquire, spin_pause, store_release
-
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
@@ -585,15 +583,10 @@ def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smoo
                   scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
                   rec_d, rec_pair, rec_dfree, rec_qfree, trials):
     """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step);
-    trials = (trial_D, trial_ok: the free trial's distances and whether it converged, kept_pair,
-    kept_dfree, kept_qfree: the records written only sometimes, as they were before).
+    trials = (trial_D, trial_ok): the free trial's distances and whether it converged.
     """
     P, W = D.shape
-    trial_D, trial_ok, kept_pair, kept_dfree, kept_qfree = trials
-    kept_pair[i, 0], kept_pair[i, 1] = rec_pair[i, 0], rec_pair[i, 1]
-    kept_dfree[i] = rec_dfree[i]
-    for k in range(7):
-        kept_qfree[i, k] = rec_qfree[i, k]
+    trial_D, trial_ok = trials
     trial_ok[i] = have_free
     if have_free:
         _record_trial(i, tq, Df, rec_qfree, trial_D)
@@ -682,49 +675,10 @@ def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pit
     return status, it, pos, rot
 
 
-# wall_run's deferred[i]: the point's free trial was made in the run (TRIAL_MADE), or left to
-# claim_trials (another thread, or after the run) where it decides nothing: inside smooth
-# activation's schedule (TRIAL_DEFERRED; the schedule holds the pair whatever the trial says,
-# but for the in-band check of the held pair, which a converged step passes unless the pair
-# ends below Distmin: there it is made at once, _late_trial), or, with a second thread, where
-# the run guesses it stays inside Distmin (TRIAL_GUESSED: it must, else the run is void from
-# there; RoboturbIK._wall_run rolls it back).
-TRIAL_MADE, TRIAL_DEFERRED, TRIAL_GUESSED = 0, 1, 2
-# sync (int64, SYNC_SIZE) of a run and the threads making its trials (claim_trials): the
-# points the run has recorded (below PROGRESS), where it ended (STOP; -1 while it runs), the
-# next point to claim (NEXT), the first refuted guess (REFUTED; N: none); each on a cache line
-# of its own, so that one thread's stores do not take the line another reads.
-PROGRESS, STOP, NEXT, REFUTED = 0, 8, 16, 24
-SYNC_SIZE = 32
-
-
-# wall_run tells its progress every PUBLISH_EVERY points: the second thread then works on
-# points that many behind the ones the run writes, not on the same cache lines of the records.
-PUBLISH_EVERY = 16
-
-
 @njit(cache=True, inline='always')
-def _ended(sync, i, how):
-    """wall_run's return (i, how), its end told to the trials' threads (all before i
-    recorded).
-    """
-    if sync.shape[0] > 0:
-        store_release(sync, PROGRESS, i)
-        store_release(sync, STOP, i)
-    return i, how
-
-
-@njit(cache=True, inline='always')
-def _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints, deferred):
-    """(skipping, made): whether point i's free trial is skipped (the abrupt switch's rule) and
-    whether the run makes it (else deferred[i] says why it is left).
-    """
-    held_smooth = smooth and mode == 1 and i < scheduled_to
-    defer = held_smooth and any_above
-    guessed = held_smooth and not defer and following
-    deferred[i] = TRIAL_DEFERRED if defer else TRIAL_GUESSED if guessed else TRIAL_MADE
-    skipping = mode == 1 and ints[0] > 0 and not smooth
-    return skipping, not (skipping or defer or guessed)
+def _skipping(mode, smooth, ints):
+    """Whether this point's free trial is skipped (the abrupt switch's rule, _skip_rule)."""
+    return mode == 1 and ints[0] > 0 and not smooth
 
 
 @njit(cache=True)
@@ -742,69 +696,36 @@ def _made_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, 
     return status, it, pos, rot, Df.min()
 
 
-# A compiled call with more than 30 arguments is made through a tuple of them (CPython's
-# bytecode for such calls), which costs more than the call: the helpers here take fewer.
-
-@njit(cache=True)
-def _late_trial(i, goals, hist_q, hist_B, mode, pair, B, D, T_tb, long_dir, rail_return,
-                rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool, carriage, eye4, closure,
-                ws, walls, bufs, distmin, deferred):
-    """A deferred point's free trial where the held step left the held pair below Distmin
-    (B: after it): the in-band check reads the trial, so it is made now (deferred[i] then
-    says so), from the state before the step (the same inputs as before it). Returns
-    (converged, dmin) (False, inf where it is not made). closure = (ke_dt, tol, max_iter),
-    walls = (body, xyz, normals, offsets), bufs = (tq, tB, tNs, dq, Df).
-    """
-    body, xyz, normals, offsets = walls
-    tq, tB, tNs, dq, Df = bufs
-    point_wall_distances(B, body, xyz, normals, offsets, D)
-    if not D[pair[0], pair[1]] < distmin - 1e-9:
-        return False, np.inf
-    deferred[i] = TRIAL_MADE
-    _free_step(goals[i], hist_q[i], T_tb, long_dir, rail_return, rail_offset, dq)
-    ke_dt, tol, max_iter = closure
-    status, _, _, _, dmin = _made_trial(hist_q[i], hist_B[i], mode, tq, tB, tNs, dq, prim, sec,
-                                        Ro, o, ax, kind, pitch, T_tool, T_tb, carriage, eye4,
-                                        ke_dt, tol, max_iter, ws, False, body, xyz, normals,
-                                        offsets, Df)
-    return status == OK, dmin
-
-
 @njit(cache=True, nogil=True)
 def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail_return,
              rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
              prim_c, sec_c, T_cb, end2, T_c2, body, xyz, normals, offsets, distmin, smooth,
              schedule, scheduled_to, d_free, ke_dt, tol, max_iter, rec_q, rec_cp, rec_cr,
              rec_it, rec_mode, Ns_stack, rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, hist_q,
-             hist_B, hist_Ns, hist_ints, hist_floats, trial_D, trial_ok, deferred, kept_pair,
-             kept_dfree, kept_qfree, sync):
+             hist_B, hist_Ns, hist_ints, hist_floats, trial_D, trial_ok):
     """Points i0, i0 + 1, ... of a path with walls in one call, decided as
     RoboturbIK._advance_mode does (Fig. 7.7) while the mode stays: free steps kept where every
     (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
     its target while every other pair stays at Distmin. Stops, the state as before it, at the
     first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
-    another pair inside, a refuted guess): returns (that point or N, HANDBACK or OK). ints,
-    floats = [skip_free], [last_d_free (NaN: none), target], in/out; hist_*: the state before
-    each point; trial_D, trial_ok, deferred: each point's free trial or why it was left; kept_*:
-    see _record_point; sync: see PROGRESS (size 0: no second thread).
+    another pair inside): returns (that point or N, HANDBACK or OK). ints, floats =
+    [skip_free], [last_d_free (NaN: none), target], in/out; hist_*: the state before each
+    point; trial_D, trial_ok: each point's free trial.
     """
-    m, PW, following = q.shape[0], (body.shape[0], offsets.shape[0]), sync.shape[0] > 0
+    m, PW = q.shape[0], (body.shape[0], offsets.shape[0])
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
     trial_at_q, held_at_q = False, False    # ws / ws_h at the state q (a kept free / held step)
     tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
     Df, D, allowed = np.empty(PW), np.empty(PW), np.empty(PW)
-    trials = (trial_D, trial_ok, kept_pair, kept_dfree, kept_qfree)   # one argument below
+    trials = (trial_D, trial_ok)             # one argument below
     for i in range(i0, goals.shape[0]):
-        if following and load_acquire(sync, REFUTED) < goals.shape[0]:
-            return _ended(sync, i, HANDBACK)                 # void from the refuted point
         _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
                     True)
         _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
         any_above = _allowed_at(i, smooth, schedule, distmin, allowed)
-        skipping, made = _trial_here(i, mode, smooth, scheduled_to, any_above, following, ints,
-                                     deferred)
+        skipping = _skipping(mode, smooth, ints)
         status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf
-        if made:
+        if not skipping:
             status, it, pos, rot, dmin = _made_trial(
                 q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool, T_tb,
                 carriage, eye4, ke_dt, tol, max_iter, ws, trial_at_q, body, xyz, normals,
@@ -812,17 +733,17 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
         have_free = status == OK
         hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above)
         if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
-            return _ended(sync, i, HANDBACK)                 # a look-ahead
+            return i, HANDBACK                 # a look-ahead
         if have_free and hp < 0:
             if mode != 0:
-                return _ended(sync, i, HANDBACK)             # back to free mode: a switch
+                return i, HANDBACK             # back to free mode: a switch
             _copy_state(tq, tB, tNs, q, B, Ns)
             floats[0] = np.nan
             trial_at_q = True
             point_wall_distances(B, body, xyz, normals, offsets, D)
         else:
             if mode == 0:
-                return _ended(sync, i, HANDBACK)             # activation, or an error
+                return i, HANDBACK             # activation, or an error
             if skipping:
                 ints[0] -= 1
             if have_free and not smooth:
@@ -833,100 +754,13 @@ def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail
                                               T_cb, end2, T_c2, ke_dt, tol, max_iter, ws_h,
                                               held_at_q, hist_q, hist_B, hist_Ns)
             held_at_q = status == OK
-            if held_at_q and deferred[i] == TRIAL_DEFERRED:
-                have_free, dmin = _late_trial(
-                    i, goals, hist_q, hist_B, mode, pair, B, D, T_tb, long_dir, rail_return,
-                    rail_offset, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool, carriage, eye4,
-                    (ke_dt, tol, max_iter), ws, (body, xyz, normals, offsets),
-                    (tq, tB, tNs, dq, Df), distmin, deferred)
             in_band = have_free and smooth and dmin >= distmin
             if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
                                                 distmin, D)):
                 _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
                             hist_floats, False)
-                return _ended(sync, i, HANDBACK)             # another pair, or no solution
+                return i, HANDBACK             # another pair, or no solution
         _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
                       scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
                       rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trials)
-        if following and (i + 1 - i0) % PUBLISH_EVERY == 0:
-            store_release(sync, PROGRESS, i + 1)
-    return _ended(sync, goals.shape[0], OK)
-
-
-# The trials wall_run leaves are made from copies of the state before their points, not from
-# views of it, and recorded element by element: passing an array to a compiled call takes and
-# drops a reference to it, and two cores doing so on one array's count slow each other down.
-
-@njit(cache=True, inline='always')
-def _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal):
-    """Point i's goal and the state before it into q, B[carriage], goal (copies: the trial
-    reads no other body pose, and each is a cache line the run's core wrote).
-    """
-    for k in range(q.shape[0]):
-        q[k] = hist_q[i, k]
-    for r in range(4):
-        for c in range(4):
-            B[carriage, r, c] = hist_B[i, carriage, r, c]
-    for k in range(6):
-        goal[k] = goals[i, k]
-
-
-@njit(cache=True, inline='always')
-def _refute(sync, i):
-    """REFUTED = min(REFUTED, i), atomically."""
-    while True:
-        current = load_acquire(sync, REFUTED)
-        if i >= current or compare_exchange(sync, REFUTED, current, i):
-            return
-
-
-@njit(cache=True, nogil=True)
-def claim_trials(batch, sync, deferred, distmin, goals, hist_q, hist_B, pair, T_tb, long_dir,
-                 rail_return, rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f,
-                 carriage, eye4, ke_dt, tol, max_iter, body, xyz, normals, offsets, rec_dfree,
-                 rec_qfree, trial_D, trial_ok):
-    """The free trials wall_run leaves, as it records their points (``sync``: see PROGRESS):
-    up to ``batch`` points at a time claimed (NEXT; one once the run has ended, so that two
-    threads share what is left), their trials made from the state before
-    them (the same inputs and arithmetic as wall_run's, so the same values to the bit) and
-    recorded; a guessed one that comes out clear of Distmin refutes the guess (the run then
-    stops; the points after the first refuted one are void). A second thread runs this behind
-    the run, and the run's own thread once it has ended, to share what is left (or alone,
-    after it: PROGRESS = STOP = the run's end). Returns when every point below the run's end
-    (or the first refuted one) is claimed.
-    """
-    m = hist_q.shape[1]
-    ws = workspace(m)
-    q, B, goal = np.empty(m), np.empty_like(hist_B[0]), np.empty(6)
-    tq, tB, tNs, dq = np.empty(m), np.empty_like(hist_B[0]), np.empty((12, 12)), np.empty(7)
-    Df = np.empty((body.shape[0], offsets.shape[0]))
-    while True:
-        stop = load_acquire(sync, STOP)              # before PROGRESS: final once >= 0
-        progress = load_acquire(sync, PROGRESS)
-        first = load_acquire(sync, NEXT)
-        if first >= load_acquire(sync, REFUTED) or (first >= progress and stop >= 0):
-            return
-        end = min(first + (batch if stop < 0 else 1), progress)   # ended: share point by point
-        if first >= progress:
-            spin_pause()                             # the run is ahead: wait for it
-            continue
-        if not compare_exchange(sync, NEXT, first, end):
-            continue                                 # another thread claimed them
-        for i in range(first, end):
-            if deferred[i] == TRIAL_MADE:
-                continue
-            _trial_inputs(i, goals, hist_q, hist_B, carriage, q, B, goal)
-            _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
-            # _made_trial's body rather than a call with its 28 arguments: this thread is the
-            # slower of the two
-            status, _, _, _ = _free_trial(q, B, 1, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax,
-                                          kind, pitch, T_tool, T_tb, carriage, eye4, ke_dt,
-                                          tol, max_iter, ws, False)
-            trial_ok[i] = status == OK
-            if status == OK:
-                point_wall_distances(tB, body, xyz, normals, offsets, Df)
-                _record_trial(i, tq, Df, rec_qfree, trial_D)
-                rec_dfree[i] = Df[pair[0], pair[1]]
-                if deferred[i] == TRIAL_GUESSED and Df.min() >= distmin:
-                    _refute(sync, i)
-                    break
+    return goals.shape[0], OK

@@ -427,28 +427,6 @@ def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
 
 
 
-def test_a_shut_down_trial_pool_leaves_the_trials_to_the_calling_thread(free):
-    """A node's shutdown ends the trials' pool (pools.shutdown_all); a solve that asks it for
-    a thread then makes its held points' trials itself, with the same results."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    class ShutDown:
-        def get(self):
-            pool = ThreadPoolExecutor(1)
-            pool.shutdown()
-            return pool
-    elbow = np.array([IK.elbow_point(q) for q in free.q])
-    plane = plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)
-    solved = []
-    for pool in (ShutDown(), None):
-        ik = RoboturbIK(plane=plane)
-        ik.trial_pool = pool
-        solved.append(ik.solve(POSES, TIMES, free.q[0]))
-    assert np.mean(solved[0].active[:, 0] >= 0) > 0.02
-    for name in ('q', 'q_free_step', 'free_distance', 'active', 'switches'):
-        a, b = getattr(solved[0], name), getattr(solved[1], name)
-        assert (a == b if name == 'switches' else np.array_equal(a, b, equal_nan=True)), name
-
 def _channel_scene(free):
     """Two walls (a band across the rail 2 cm inside the free elbow's lowest rail position, a
     ceiling 0.1 m over its highest point) and three monitored points, as bench_ik.py's."""
@@ -464,42 +442,34 @@ def _channel_scene(free):
 
 
 @pytest.mark.parametrize('where', ['channel', 'plane'])
-@pytest.mark.parametrize('smooth,follower', [(True, True), (True, False), (False, True)])
-def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, follower, monkeypatch):
+@pytest.mark.parametrize('smooth', [True, False])
+def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch):
     """With walls, the compiled runs (free stretches, held stretches, smooth activation's
     look-ahead) decide every point as the Python loop does: the same joints, distances, held
-    pairs, free trials and switches, to the bit; under smooth activation with the free trials
-    made on a second thread behind the held runs (guessed, and rolled back where a trial
-    refutes a guess: at the switches back to free mode) and without one."""
-    from roboturb_ik import roboturb, roboturb_kernel
+    pairs, free trials and switches, to the bit."""
     if where == 'channel':
         walls = {'scene': _channel_scene(free)}
     else:
         elbow = np.array([IK.elbow_point(q) for q in free.q])
         walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
-    ends = []                                  # (where a held run ended, the refuted point)
-    finish = roboturb._HeldTrials.finish
+    held_runs = []                             # (first point, point it stopped before)
+    wall_run = roboturb_kernel.wall_run
 
-    def spy(trials, i, j, *rest):
-        end = finish(trials, i, j, *rest)
-        refuted = int(trials.sync[roboturb_kernel.REFUTED])
-        ends.append((end, refuted if refuted < trials.n else None))
-        return end
-    monkeypatch.setattr(roboturb._HeldTrials, 'finish', spy)
+    def spy(i0, goals, q, B, Ns, mode, *rest):
+        j, how = wall_run(i0, goals, q, B, Ns, mode, *rest)
+        if mode == MODE_COLLISION:
+            held_runs.append((i0, int(j)))
+        return j, how
+    monkeypatch.setattr(roboturb_kernel, 'wall_run', spy)
     solved = []
     for c in (True, False):
         ik = RoboturbIK(settings=SolverSettings(smooth_activation=smooth, compiled_layer=c),
                         **walls)
-        if not follower:
-            ik.trial_pool = None
         solved.append(ik.solve(POSES, TIMES, free.q[0]))
     a, b = solved
     assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
+    assert sum(j - i for i, j in held_runs) > 10               # held stretches went compiled
     assert a.switches == b.switches
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    if smooth:
-        assert ends                                            # held runs went compiled
-        refuted = [end for end, r in ends if r is not None and r == end]
-        assert bool(refuted) == follower, ends                 # guesses were rolled back
