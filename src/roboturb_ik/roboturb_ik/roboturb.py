@@ -182,7 +182,7 @@ class RoboturbIK:
                                     float(lengths.get('d4', 0.0)))
                            + np.linalg.norm(m.T_tool[:3, 3]))
         self.shoulder = m.joints[1].origin[:3, 3]
-        self._kargs = self._kernel_args()
+        self._robot = self._kernel_robot()
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -219,7 +219,7 @@ class RoboturbIK:
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
         """T_base_torch_tip (4, 4) by forward kinematics (the compiled step's)."""
         B = np.empty((N_ROBOT + 1, 4, 4))
-        roboturb_kernel.serial_body_poses(np.asarray(q7, float), *self._kargs, B)
+        roboturb_kernel.serial_body_poses(np.asarray(q7, float), self._robot, B)
         return B[self.tool_body] @ self.model.T_tool
 
     def elbow_point(self, q7: np.ndarray) -> np.ndarray:
@@ -312,13 +312,33 @@ class RoboturbIK:
         return T
 
     # --- the compiled state -------------------------------------------------------------------
-    def _kernel_args(self):
+    def _kernel_robot(self) -> roboturb_kernel.Robot:
         m = self.model
         kinds = np.array([{'R': 0, 'P': 1, 'H': 2}[j.kind] for j in m.joints], dtype=np.int64)
-        return (np.ascontiguousarray(self.robot.origins[:, :3, :3]),
-                np.ascontiguousarray(self.robot.origins[:, :3, 3]),
-                np.ascontiguousarray(self.robot.axes), kinds,
-                np.array([j.pitch for j in m.joints], dtype=float))
+        return roboturb_kernel.Robot(np.ascontiguousarray(self.robot.origins[:, :3, :3]),
+                                     np.ascontiguousarray(self.robot.origins[:, :3, 3]),
+                                     np.ascontiguousarray(self.robot.axes), kinds,
+                                     np.array([j.pitch for j in m.joints], dtype=float),
+                                     np.ascontiguousarray(m.T_tool, dtype=float))
+
+    def _kernel_net(self, st: '_State', kind: Optional[int] = None) -> roboturb_kernel.Net:
+        """The network of circuit 2 in mode ``kind`` (default: the state's) as arrays."""
+        kind = st.kind if kind is None else kind
+        if kind == MODE_FREE:
+            return roboturb_kernel.Net(st.T_tb, self._EYE4, int(self.carriage_body), self._EYE4,
+                                       self._PRIM[MODE_FREE], self._SEC[MODE_FREE])
+        return roboturb_kernel.Net(st.T_tb, st.T_cb, int(st.end2), st.T_c2,
+                                   self._PRIM[MODE_COLLISION], self._SEC[MODE_COLLISION])
+
+    def _kernel_step(self, st: '_State') -> roboturb_kernel.Step:
+        c, s = self.settings.closure, self.settings
+        return roboturb_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
+                                    np.asarray(s.long_direction, dtype=float),
+                                    float(s.rail_return), float(st.rail_offset))
+
+    def _kernel_solver(self, st: '_State') -> roboturb_kernel.Solver:
+        walls = roboturb_kernel.Walls(*self._geometry(), float(self.settings.distmin))
+        return roboturb_kernel.Solver(self._robot, self._kernel_step(st), walls)
 
     # primary joints: the trajectory chain's six and circuit 2's carriage p_y or distance p_z
     _PRIM = {kind: np.array([*range(Q_TRAJ.start, Q_TRAJ.stop), extra], dtype=np.int64)
@@ -353,18 +373,13 @@ class RoboturbIK:
         st.q[Q_ROBOT] = q7
         st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
 
-    def _free_run(self, st: '_State', goals: np.ndarray, i: int, rec_q: np.ndarray,
-                  rec_cp: np.ndarray, rec_cr: np.ndarray, rec_it: np.ndarray,
-                  Ns_stack: np.ndarray) -> int:
+    def _free_run(self, st: '_State', goals: np.ndarray, i: int, rec: '_Records') -> int:
         """Free-mode points i, i + 1, ... in one compiled call (roboturb_kernel.free_run, the
         steps of :meth:`_advance_mode` without walls), recorded in place; returns the point it
         stopped before (its step did not converge; the state is as before it) or N.
         """
-        c, s = self.settings.closure, self.settings
-        j, _ = roboturb_kernel.free_run(
-            st.q, st.B, st.Ns, goals, i, st.T_tb, s.long_direction, s.rail_return,
-            st.rail_offset, st.prim, st.sec, *self._kargs, self.model.T_tool, st.T_cb, st.end2,
-            st.T_c2, c.ke_dt, c.tol, c.max_iter, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+        j, _ = roboturb_kernel.free_run((st.q, st.B, st.Ns), goals, i, self._kernel_solver(st),
+                                        self._kernel_net(st), rec.kernel_records)
         return int(j)
 
     def _lookahead_run(self, la: '_State', d_free: np.ndarray, goals: np.ndarray,
@@ -372,13 +387,9 @@ class RoboturbIK:
         """The look-ahead's free-mode points from k in one compiled call
         (roboturb_kernel.lookahead_run), their distances into d_free (N, P, W).
         """
-        c, s = self.settings.closure, self.settings
-        body, xyz, normals, offsets = self._geometry()
         j, how = roboturb_kernel.lookahead_run(
-            k, goals, t, la.q, la.B, la.Ns, la.T_tb, s.long_direction, s.rail_return,
-            la.rail_offset, la.prim, la.sec, *self._kargs, self.model.T_tool, la.T_cb, la.end2,
-            la.T_c2, c.ke_dt, c.tol, c.max_iter, body, xyz, normals, offsets, s.distmin,
-            s.activation_accel, d_free, track)
+            k, goals, t, (la.q, la.B, la.Ns), self._kernel_solver(la), self._kernel_net(la),
+            float(self.settings.activation_accel), (d_free, track))
         return int(j), int(how)
 
     def _wall_run(self, st: '_State', goals: np.ndarray, i: int, rec: '_WallRecords') -> int:
@@ -386,22 +397,17 @@ class RoboturbIK:
         (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
         ``rec``; returns the point it stopped before (the state is as before it) or N.
         """
-        c, s = self.settings.closure, self.settings
-        body, xyz, normals, offsets = self._geometry()
+        k = roboturb_kernel
         smooth = st.schedule is not None
         ints = np.array([st.skip_free], dtype=np.int64)
         floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target])
         empty = np.zeros((0, 0, 0))
-        coll = st.kind == MODE_COLLISION
-        j, _ = roboturb_kernel.wall_run(
-            i, goals, st.q, st.B, st.Ns, st.kind, np.array(st.pair, dtype=np.int64), ints,
-            floats, st.T_tb, s.long_direction, s.rail_return, st.rail_offset, *self._kargs,
-            self.model.T_tool, self._PRIM[MODE_FREE], self._SEC[MODE_FREE],
-            self.carriage_body, self._EYE4, self._PRIM[MODE_COLLISION],
-            self._SEC[MODE_COLLISION], st.T_cb if coll else self._EYE4, st.end2,
-            st.T_c2 if coll else self._EYE4, body, xyz, normals, offsets, s.distmin,
-            smooth, st.schedule if smooth else empty, st.scheduled_to,
-            st.d_free if smooth else empty, c.ke_dt, c.tol, c.max_iter, *rec.arrays())
+        schedule = k.Schedule(smooth, st.schedule if smooth else empty, int(st.scheduled_to),
+                              st.d_free if smooth else empty)
+        nets = (self._kernel_net(st, MODE_FREE), self._kernel_net(st, MODE_COLLISION))
+        j, _ = k.wall_run(i, goals, (st.q, st.B, st.Ns),
+                          (int(st.kind), np.array(st.pair, dtype=np.int64), ints, floats),
+                          self._kernel_solver(st), nets, schedule, rec.kernel_out)
         j = int(j)
         st.skip_free = int(ints[0])
         st.last_d_free = None if math.isnan(floats[0]) else float(floats[0])
@@ -414,10 +420,8 @@ class RoboturbIK:
         return j
 
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
-        c = self.settings.closure
-        return roboturb_kernel.integrate(
-            st.q, dq_p, st.prim, st.sec, *self._kargs, self.model.T_tool, st.T_tb, st.T_cb,
-            st.end2, st.T_c2, c.ke_dt, c.tol, c.max_iter, st.Ns, st.B)
+        return roboturb_kernel.integrate(st.q, dq_p, self._robot, self._kernel_net(st),
+                                         self._kernel_step(st), st.Ns, st.B)
 
     def pair_name(self, pair: tuple[int, int]) -> str:
         return f'{self.points[pair[0]][0]} / wall {self.walls[pair[1]].name!r}'
@@ -482,7 +486,7 @@ class RoboturbIK:
                 run = wall_rec.run_state(st)
                 snaps[i:j] = [(run, k) for k in range(i, j)]
         else:
-            j = self._free_run(st, goals, i, rec.q, rec.cp, rec.cr, rec.it, rec.Ns)
+            j = self._free_run(st, goals, i, rec)
             rec.mode[i:j] = MODE_FREE
         rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
         return j
@@ -873,11 +877,8 @@ class RoboturbIK:
             Tc = st.B[self.carriage_body]
             q[Q_CHAIN_POS] = Tc[:3, 3]
             q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
-        c = self.settings.closure
-        return roboturb_kernel.integrate(
-            q, dq_p, self._PRIM[MODE_FREE], self._SEC[MODE_FREE], *self._kargs,
-            self.model.T_tool, st.T_tb, self._EYE4, self.carriage_body, self._EYE4, c.ke_dt,
-            c.tol, c.max_iter, st.trial_Ns, st.trial_B)
+        return roboturb_kernel.integrate(q, dq_p, self._robot, self._kernel_net(st, MODE_FREE),
+                                         self._kernel_step(st), st.trial_Ns, st.trial_B)
 
     def _approach_steps(self, T0: np.ndarray, T1: np.ndarray) -> int:
         dp = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
@@ -972,6 +973,9 @@ class _Records:
         self.qfree = np.full((n, 7), np.nan)
         self.Ns = np.empty((n, 12, 12))
         self.ns = np.zeros(n, dtype=np.int64)
+        self.kernel_records = roboturb_kernel.Records(
+            self.q, self.cp, self.cr, self.it, self.mode, self.Ns, self.D, self.d, self.pair,
+            self.dfree, self.qfree)
 
     def point(self, ik: 'RoboturbIK', st: '_State', i: int, pos: float, rot: float) -> None:
         """Point i's records from the state after its step."""
@@ -999,8 +1003,6 @@ class _WallRecords:
     """
 
     def __init__(self, n: int, rec: '_Records') -> None:
-        self.records = (rec.q, rec.cp, rec.cr, rec.it, rec.mode, rec.Ns, rec.D, rec.d,
-                        rec.pair, rec.dfree, rec.qfree)
         self.qfree = rec.qfree
         P, W = rec.D.shape[1:]
         self.hist_q = np.empty((n, N_STATE))
@@ -1010,10 +1012,11 @@ class _WallRecords:
         self.hist_floats = np.empty((n, 2))
         self.trial_D = np.empty((n, P, W))
         self.trial_ok = np.zeros(n, dtype=np.bool_)
-
-    def arrays(self) -> tuple:
-        return (*self.records, self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
-                self.hist_floats, self.trial_D, self.trial_ok)
+        k = roboturb_kernel
+        self.kernel_out = (rec.kernel_records,
+                           k.History(self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
+                                     self.hist_floats),
+                           k.Trials(self.trial_D, self.trial_ok))
 
     def run_state(self, st: '_State') -> tuple['_WallRecords', dict]:
         """What stays over a run (the mode, its chain, the rail offset), for :meth:`snapshot`."""

@@ -6,11 +6,17 @@ from a fixed base frame to a frame on one robot body), with the same joint order
 ``[robot (n), traj px..rz (6), chain px..rz (6)]`` and the same N, q_e, N_e (eq. 4.22, 6.19,
 7.1); the tests check both agree. The loop of Algorithm 2 (eq. 6.16, then 6.17 until closed) runs
 here without Python overhead: one LAPACK solve per iteration.
+
+What travels together travels as one named tuple (numba compiles each as a struct): the robot
+(:class:`Robot`), a network's circuits and split (:class:`Net`), how a point's step is made
+(:class:`Step`), the walls (:class:`Walls`), a solver's constants (:class:`Solver`), and a
+layer's per-point arrays (:class:`Records`, :class:`History`, :class:`Trials`).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -20,6 +26,31 @@ from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rx
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
+
+# The serial robot: joint origins' rotations (n, 3, 3) and positions (n, 3), axes (n, 3) in the
+# joint frames, kinds (n,) (0 R, 1 P, 2 H), pitches (n,), T_tool (4, 4) on the last body.
+Robot = namedtuple('Robot', 'Ro o ax kind pitch T_tool')
+# A two-circuit network (eq. 4.22, 7.1): the trajectory chain's base T_tb (4, 4); circuit 2's
+# chain base T_cb (4, 4), the body end2 it closes on and the frame T_c2 (4, 4) there; the
+# primary (7,) and secondary (12,) joints of the state (Q_ROBOT, Q_TRAJ, Q_CHAIN).
+Net = namedtuple('Net', 'T_tb T_cb end2 T_c2 prim sec')
+# How a point's step is made: Algorithm 2's gain K_e dt, tolerance and iteration cap (eq.
+# 6.16-6.17); the carriage's rate along long_dir (3,) with the rail's return gain and offset
+# (eq. 7.1).
+Step = namedtuple('Step', 'ke_dt tol max_iter long_dir rail_return rail_offset')
+# The monitored points (body indices (P,), offsets (P, 3)), the walls (normals (W, 3), n . point
+# (W,)) and Distmin (m).
+Walls = namedtuple('Walls', 'body xyz normals offsets distmin')
+Solver = namedtuple('Solver', 'robot step walls')
+# A solved layer's per-point records (RoboturbIK.solve's), N points.
+Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')
+# The state before each point (q, B, Ns and the run's counters): smooth activation's rewind.
+History = namedtuple('History', 'q B Ns ints floats')
+# Each point's free trial of Fig. 7.7: its distances (N, P, W) and whether it converged (N,).
+Trials = namedtuple('Trials', 'D ok')
+# Smooth activation's schedule: on or off, the held distance d + W per point (N, P, W; -inf
+# none), the first point it does not cover, the free distances known (N, P, W).
+Schedule = namedtuple('Schedule', 'smooth target to d_free')
 
 
 # The helpers index whole arrays (B[j, r, c], q[off + k]) rather than taking views (B[j],
@@ -74,8 +105,9 @@ def _inv_mul44(A, B, out):
 
 
 @njit(cache=True, inline='always')
-def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
+def _forward(q, robot, B, E, L):
     """Body poses B[j + 1] = B[j] origin_j exp(axis_j q_j) (kind 0 R, 1 P, 2 H); E, L: scratch."""
+    Ro, o, ax, kind, pitch = robot.Ro, robot.o, robot.ax, robot.kind, robot.pitch
     for r in range(4):
         for c in range(4):
             B[0, r, c] = 1.0 if r == c else 0.0
@@ -105,13 +137,13 @@ def _forward(q, Ro, o, ax, kind, pitch, B, E, L):
 
 
 @njit(cache=True)
-def serial_body_poses(q, Ro, o, ax, kind, pitch, B):
+def serial_body_poses(q, robot, B):
     """Body poses B (n + 1, 4, 4) of the serial robot at joints q (n,): B[0] the root,
     B[j + 1] the child of joint j (the forward kinematics of the solver's step, alone).
     """
     E = np.empty((3, 3))
     L = np.empty((4, 4))
-    _forward(q, Ro, o, ax, kind, pitch, B, E, L)
+    _forward(q, robot, B, E, L)
 
 
 @njit(cache=True, inline='always')
@@ -186,18 +218,24 @@ def _error_vector(E, qe, off):
 
 
 @njit(cache=True)
-def evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B):
+def evaluate(q, robot, net, N, qe, Ne, B):
     """Fill N (12, n+12), q_e (12,), N_e (12, 12) and body poses B (n+1, 4, 4) at q."""
-    _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
-              np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)))
+    ws = workspace(q.shape[0])
+    _evaluate(q, robot, net, B, ws)
+    N[:, :] = ws[0]
+    qe[:] = ws[1]
+    Ne[:, :] = ws[2]
 
 
 @njit(cache=True)
-def _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
-              L, C, F, E):
-    """:func:`evaluate` on the scratch 4x4 matrices L, C, F, E: no allocation, no view."""
+def _evaluate(q, robot, net, B, ws):
+    """N, q_e, N_e into ws (:func:`workspace`) and the body poses into B at q, on ws's scratch
+    4x4 matrices: no allocation, no view.
+    """
+    N, qe, Ne, L, C, F, E = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
+    ax, kind, pitch, end2 = robot.ax, robot.kind, robot.pitch, net.end2
     n = kind.shape[0]
-    _forward(q, Ro, o, ax, kind, pitch, B, E, L)
+    _forward(q, robot, B, E, L)
     for r in range(12):
         for c in range(N.shape[1]):
             N[r, c] = 0.0
@@ -217,20 +255,20 @@ def _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, 
             N[r, j] = xi[r]
             if j < end2:
                 N[6 + r, j] = xi[r]
-    _screws_3p3r(T_tb, q, n, N, n, -1.0, 0, True)
-    _screws_3p3r(T_cb, q, n + 6, N, n + 6, -1.0, 6, True)
+    _screws_3p3r(net.T_tb, q, n, N, n, -1.0, 0, True)
+    _screws_3p3r(net.T_cb, q, n + 6, N, n + 6, -1.0, 6, True)
     for r in range(12):
         for c in range(12):
             Ne[r, c] = 0.0
     # Circuit 1: the tool frame through the robot, seen from the trajectory chain's end.
-    _chain_frame(T_tb, q, n, L, C)
-    _body_mul44(B, n, T_tool, F)
+    _chain_frame(net.T_tb, q, n, L, C)
+    _body_mul44(B, n, robot.T_tool, F)
     _inv_mul44(C, F, E)
     _error_vector(E, qe, 0)
     _screws_3p3r(C, qe, 0, Ne, 0, 1.0, 0, False)
     # Circuit 2: the chain's end frame on body end2, through the robot, seen from the chain.
-    _chain_frame(T_cb, q, n + 6, L, C)
-    _body_mul44(B, end2, T_c2, F)
+    _chain_frame(net.T_cb, q, n + 6, L, C)
+    _body_mul44(B, end2, net.T_c2, F)
     _inv_mul44(C, F, E)
     _error_vector(E, qe, 6)
     _screws_3p3r(C, qe, 6, Ne, 6, 1.0, 6, False)
@@ -295,37 +333,37 @@ def lu_solve(A, b, LU, piv, x):
 
 @njit(cache=True)
 def workspace(m):
-    """Scratch arrays of :func:`integrate_ws` for a state of m joints."""
+    """Scratch arrays of :func:`integrate_ws` for a state of m joints: N, q_e, N_e, four 4x4
+    matrices, the elimination's buffer and pivots, the right-hand side and the secondary step.
+    """
     return (np.empty((12, m)), np.empty(12), np.empty((12, 12)), np.empty((4, 4)),
             np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty(144),
             np.empty(12, dtype=np.int64), np.empty(12), np.empty(12))
 
 
 @njit(cache=True)
-def integrate(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2,
-              ke_dt, tol, max_iter, Ns_out, B):
-    """Algorithm 2 for one primary displacement, in place on q.
+def integrate(q, dq_p, robot, net, step, Ns_out, B):
+    """Algorithm 2 for one primary displacement dq_p (7,), in place on q.
 
-    Eq. 6.16 from the current state, then eq. 6.17 until max closure error <= tol. Returns
-    (status, iterations, closure position error m, closure orientation error rad); on return N_s
-    of the final state is in Ns_out and the body poses in B.
+    Eq. 6.16 from the current state, then eq. 6.17 until max closure error <= step.tol.
+    Returns (status, iterations, closure position error m, closure orientation error rad); on
+    return N_s of the final state is in Ns_out and the body poses in B.
     """
-    return integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2,
-                        T_c2, ke_dt, tol, max_iter, Ns_out, B, workspace(q.shape[0]), False)
+    return integrate_ws(q, dq_p, robot, net, step, Ns_out, B, workspace(q.shape[0]), False)
 
 
 @njit(cache=True)
-def integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2,
-                 ke_dt, tol, max_iter, Ns_out, B, ws, evaluated):
+def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
     """:func:`integrate` on the scratch arrays ``ws`` of :func:`workspace`: no allocation.
 
     ``evaluated``: ws (N, q_e, N_e) and B already hold this network at q (the last call ended
     here with OK): the first evaluation is skipped, as it would give the same values.
     """
-    N, qe, Ne, L, C, F, E, LU, piv, rhs, dq_s = ws
+    N, qe, Ne = ws[0], ws[1], ws[2]
+    LU, piv, rhs, dq_s = ws[7], ws[8], ws[9], ws[10]
+    prim, sec, ke_dt = net.prim, net.sec, step.ke_dt
     if not evaluated:
-        _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
-                  L, C, F, E)
+        _evaluate(q, robot, net, B, ws)
     it = 0
     while True:
         for r in range(12):
@@ -350,17 +388,16 @@ def integrate_ws(q, dq_p, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb,
         for k in range(12):
             q[sec[k]] -= dq_s[k]
         it += 1
-        _evaluate(q, Ro, o, ax, kind, pitch, T_tool, T_tb, T_cb, end2, T_c2, N, qe, Ne, B,
-                  L, C, F, E)
+        _evaluate(q, robot, net, B, ws)
         pos, rot = _closure(qe)
         if not (math.isfinite(pos) and math.isfinite(rot)):
             return NONFINITE, it, pos, rot
-        if max(pos, rot) <= tol:
+        if max(pos, rot) <= step.tol:
             for r in range(12):
                 for k in range(12):
                     Ns_out[r, k] = N[r, sec[k]]
             return OK, it, pos, rot
-        if it >= max_iter:
+        if it >= step.max_iter:
             return CAP, it, pos, rot
 
 
@@ -380,19 +417,22 @@ def point_wall_distances(B, body, xyz, normals, offsets, out):
             out[p, w] = normals[w, 0] * x + normals[w, 1] * y + normals[w, 2] * z - offsets[w]
 
 
+@njit(cache=True, inline='always')
+def _distances(B, walls, out):
+    point_wall_distances(B, walls.body, walls.xyz, walls.normals, walls.offsets, out)
+
+
 @njit(cache=True)
-def _free_point(goal, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, sec, Ro, o,
-                ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved,
-                evaluated):
+def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     """One free-mode point (RoboturbIK._advance_mode without walls): the step of
     :func:`_free_step`, then Algorithm 2; where it does not converge, the state (q, B, Ns) is
-    put back from before. Returns integrate's (status, iterations, closure errors).
+    put back from ``saved``'s copy. Returns integrate's (status, iterations, closure errors).
     """
+    q, B, Ns = state
     sq, sB, sNs = saved
     _copy_state(q, B, Ns, sq, sB, sNs)
-    _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq)
-    status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws,
+    _free_step(goal, q, net.T_tb, solver.step, dq)
+    status, it, pos, rot = integrate_ws(q, dq, solver.robot, net, solver.step, Ns, B, ws,
                                         evaluated)
     if status != OK:
         _copy_state(sq, sB, sNs, q, B, Ns)
@@ -400,71 +440,67 @@ def _free_point(goal, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, 
 
 
 @njit(cache=True)
-def free_run(q, B, Ns, goals, i0, T_tb, long_dir, rail_return, rail_offset, prim, sec,
-             Ro, o, ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter,
-             rec_q, rec_cp, rec_cr, rec_it, Ns_stack):
+def free_run(state, goals, i0, solver, net, rec):
     """Free-mode points i0, i0 + 1, ... of a path in one call (Fig. 7.7 out of collision).
 
     Each point: the trajectory chain's step to goals[i] (its six joint values; angle steps
     wrapped to [-pi, pi)), the carriage's p_y step = the tool's step along long_dir plus
     rail_return times the rail's gap to its offset (eq. 7.1), then Algorithm 2 (integrate).
-    The state (q, B, Ns) and the records (rec_q (N, 7), closure errors, iterations, N_s) are
-    written in place. Stops before the first point whose step does not converge, with the state
-    as it was before that point: returns (that point or N, its status).
+    The state (q, B, Ns) and the records (:class:`Records`: joints, closure errors,
+    iterations, N_s) are written in place. Stops before the first point whose step does not
+    converge, with the state as it was before that point: returns (that point or N, its
+    status).
     """
+    q, B, Ns = state
     ws = workspace(q.shape[0])
     saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
     for i in range(i0, goals.shape[0]):
-        status, it, pos, rot = _free_point(goals[i], q, B, Ns, T_tb, long_dir, rail_return,
-                                           rail_offset, prim, sec, Ro, o, ax, kind, pitch,
-                                           T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws,
-                                           dq, saved, i > i0)
+        status, it, pos, rot = _free_point(goals[i], state, solver, net, ws, dq, saved, i > i0)
         if status != OK:
             return i, status
-        _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+        _record_step(i, q, Ns, (pos, rot, it), rec)
     return goals.shape[0], OK
 
 
 @njit(cache=True, inline='always')
-def _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack):
-    """Point i's joints, closure errors, iterations and N_s."""
+def _record_step(i, q, Ns, errors, rec):
+    """Point i's joints, closure errors and iterations (errors = (pos, rot, it)) and N_s."""
     for k in range(7):
-        rec_q[i, k] = q[k]
-    rec_cp[i] = pos
-    rec_cr[i] = rot
-    rec_it[i] = it
+        rec.q[i, k] = q[k]
+    rec.cp[i] = errors[0]
+    rec.cr[i] = errors[1]
+    rec.it[i] = errors[2]
     for r in range(12):
         for c in range(12):
-            Ns_stack[i, r, c] = Ns[r, c]
+            rec.Ns[i, r, c] = Ns[r, c]
 
 
 LOOKAHEAD_STOPPED, LOOKAHEAD_END, LOOKAHEAD_FAILED = 0, 1, 2
 
 
 @njit(cache=True)
-def lookahead_run(k0, goals, t, q, B, Ns, T_tb, long_dir, rail_return, rail_offset, prim, sec,
-                  Ro, o, ax, kind, pitch, T_tool, T_cb, end2, T_c2, ke_dt, tol, max_iter, body,
-                  xyz, normals, offsets, distmin, accel, d_free, track):
+def lookahead_run(k0, goals, t, state, solver, net, accel, out):
     """Smooth activation's look-ahead (RoboturbIK._schedule_episode) from point k0: free-mode
-    points, walls ignored, each one's distances (P, W) into d_free[k]; track = [last point
-    with a push, the cover's reach (s)], in/out. The push R = max(Distmin - d) > 0 moves the
-    reach to sqrt(2 R / accel); the run stops at the first point without a push more than
-    twice the reach after the last push. Returns (k, LOOKAHEAD_STOPPED at k / END (k = N) /
-    FAILED: k's step did not converge, the state as before it).
+    points, walls ignored, each one's distances (P, W) into d_free[k]; out = (d_free, track),
+    track = [last point with a push, the cover's reach (s)], in/out. The push R =
+    max(Distmin - d) > 0 moves the reach to sqrt(2 R / accel); the run stops at the first point
+    without a push more than twice the reach after the last push. Returns (k, LOOKAHEAD_STOPPED
+    at k / END (k = N) / FAILED: k's step did not converge, the state as before it).
     """
+    q, B, Ns = state
+    d_free, track = out
+    walls = solver.walls
+    distmin = walls.distmin
     ws = workspace(q.shape[0])
     saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
-    D = np.empty((body.shape[0], offsets.shape[0]))
+    D = np.empty((walls.body.shape[0], walls.offsets.shape[0]))
     for k in range(k0, goals.shape[0]):
-        status, _, _, _ = _free_point(goals[k], q, B, Ns, T_tb, long_dir, rail_return,
-                                      rail_offset, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                                      T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, dq, saved,
-                                      k > k0)
+        status, _, _, _ = _free_point(goals[k], state, solver, net, ws, dq, saved, k > k0)
         if status != OK:
             return k, LOOKAHEAD_FAILED
-        point_wall_distances(B, body, xyz, normals, offsets, D)
+        _distances(B, walls, D)
         push = -np.inf
         for p in range(D.shape[0]):
             for w in range(D.shape[1]):
@@ -495,10 +531,11 @@ def _copy_state(q, B, Ns, q_to, B_to, Ns_to):
 
 
 @njit(cache=True, inline='always')
-def _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq):
+def _free_step(goal, q, T_tb, step, dq):
     """Into dq (7,): the trajectory chain's step to ``goal`` (angles wrapped to [-pi, pi)) and the
     carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1).
     """
+    long_dir = step.long_dir
     for k in range(6):
         d = goal[k] - q[7 + k]
         dq[k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
@@ -509,33 +546,35 @@ def _free_step(goal, q, T_tb, long_dir, rail_return, rail_offset, dq):
         p = T_tb[r, 0] * q[7] + T_tb[r, 1] * q[8] + T_tb[r, 2] * q[9]
         step_long += long_dir[r] * dp
         tool_long += long_dir[r] * p
-    dq[6] = step_long + rail_return * (tool_long - rail_offset - q[0])
+    dq[6] = step_long + step.rail_return * (tool_long - step.rail_offset - q[0])
 
 
 @njit(cache=True)
-def _allowed_at(i, smooth, schedule, distmin, allowed):
+def _allowed_at(i, schedule, distmin, allowed):
     """Fill allowed (P, W) with each pair's distance to keep at point i (Distmin, or smooth
     activation's schedule where higher); whether any pair's is above Distmin.
     """
     P, W = allowed.shape
+    smooth, target = schedule.smooth, schedule.target
     any_above = False
     for p in range(P):
         for w in range(W):
             a = distmin
-            if smooth and schedule[i, p, w] > distmin:
-                a = schedule[i, p, w]
+            if smooth and target[i, p, w] > distmin:
+                a = target[i, p, w]
             allowed[p, w] = a
             any_above = any_above or a > distmin
     return any_above
 
 
 @njit(cache=True)
-def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above):
+def _hold_choice(i, have_free, Df, dmin, distmin, schedule, any_above):
     """The pair RoboturbIK._pair_to_hold picks after a free trial with distances Df (P, W)
     (-1, -1: none; the deepest pair inside Distmin, else with smooth activation the pair whose
     schedule at point i is farthest above Df); any_above: :func:`_allowed_at`'s.
     """
     P, W = Df.shape
+    target = schedule.target
     hp, hw = -1, -1
     if have_free and dmin < distmin:
         best = np.inf
@@ -543,27 +582,27 @@ def _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above):
             for w in range(W):
                 if Df[p, w] < best:
                     best, hp, hw = Df[p, w], p, w
-    elif have_free and smooth and any_above:
+    elif have_free and schedule.smooth and any_above:
         best = -np.inf
         hp, hw = 0, 0
         for p in range(P):
             for w in range(W):
-                v = schedule[i, p, w] - Df[p, w] if math.isfinite(schedule[i, p, w]) else -np.inf
+                v = target[i, p, w] - Df[p, w] if math.isfinite(target[i, p, w]) else -np.inf
                 if v > best:
                     best, hp, hw = v, p, w
     return hp, hw
 
 
 @njit(cache=True)
-def _others_clear(B, body, xyz, normals, offsets, pair, with_held, distmin, D):
+def _others_clear(B, walls, pair, with_held, D):
     """Whether every (point, wall) pair is at Distmin - 1e-9 or more at body poses B (the held
     pair too when ``with_held``); the distances in D.
     """
-    point_wall_distances(B, body, xyz, normals, offsets, D)
+    _distances(B, walls, D)
     for p in range(D.shape[0]):
         for w in range(D.shape[1]):
             held = p == pair[0] and w == pair[1]
-            if (with_held or not held) and D[p, w] < distmin - 1e-9:
+            if (with_held or not held) and D[p, w] < walls.distmin - 1e-9:
                 return False
     return True
 
@@ -579,35 +618,35 @@ def _record_trial(i, tq, Df, rec_qfree, trial_D):
 
 
 @njit(cache=True)
-def _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
-                  scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack, rec_D,
-                  rec_d, rec_pair, rec_dfree, rec_qfree, trials):
-    """Point i's records, as RoboturbIK.solve keeps them (D: the distances after the step);
-    trials = (trial_D, trial_ok): the free trial's distances and whether it converged.
+def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec, trials):
+    """Point i's records, as RoboturbIK.solve keeps them: mode = (kind, pair); the free trial
+    (tq, tB, tNs, Df) and whether it converged; the state after the step and its distances D;
+    errors = (pos, rot, it); into rec (:class:`Records`) and trials (:class:`Trials`).
     """
     P, W = D.shape
-    trial_D, trial_ok = trials
-    trial_ok[i] = have_free
+    kind, pair = mode
+    tq, Df = trial[0], trial[3]
+    trials.ok[i] = have_free
     if have_free:
-        _record_trial(i, tq, Df, rec_qfree, trial_D)
+        _record_trial(i, tq, Df, rec.qfree, trials.D)
     d0 = np.inf
     for p in range(P):
         for w in range(W):
-            rec_D[i, p, w] = D[p, w]
+            rec.D[i, p, w] = D[p, w]
     for w in range(W):
         d0 = min(d0, D[0, w])
-    rec_d[i] = d0
-    if mode == 1:
-        rec_pair[i, 0] = pair[0]
-        rec_pair[i, 1] = pair[1]
+    rec.d[i] = d0
+    if kind == 1:
+        rec.pair[i, 0] = pair[0]
+        rec.pair[i, 1] = pair[1]
         if have_free:
-            rec_dfree[i] = Df[pair[0], pair[1]]
-    elif smooth and i >= scheduled_to:
+            rec.dfree[i] = Df[pair[0], pair[1]]
+    elif schedule.smooth and i >= schedule.to:
         for p in range(P):
             for w in range(W):
-                d_free[i, p, w] = D[p, w]
-    rec_mode[i] = mode
-    _record_step(i, q, Ns, pos, rot, it, rec_q, rec_cp, rec_cr, rec_it, Ns_stack)
+                schedule.d_free[i, p, w] = D[p, w]
+    rec.mode[i] = kind
+    _record_step(i, state[0], state[2], errors, rec)
 
 
 @njit(cache=True)
@@ -623,144 +662,138 @@ def _skip_rule(Df, pair, distmin, ints, floats):
 
 
 @njit(cache=True)
-def _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
-                save):
+def _keep_point(i, state, ints, floats, hist, save):
     """The state (q, B, Ns, ints, floats) into the history of point i (save), or back."""
+    q, B, Ns = state
     if save:
-        _copy_state(q, B, Ns, hist_q[i], hist_B[i], hist_Ns[i])
-        hist_ints[i, 0] = ints[0]
-        hist_floats[i, :] = floats
+        _copy_state(q, B, Ns, hist.q[i], hist.B[i], hist.Ns[i])
+        hist.ints[i, 0] = ints[0]
+        hist.floats[i, :] = floats
     else:
-        _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)
-        ints[0] = hist_ints[i, 0]
-        floats[:] = hist_floats[i]
+        _copy_state(hist.q[i], hist.B[i], hist.Ns[i], q, B, Ns)
+        ints[0] = hist.ints[i, 0]
+        floats[:] = hist.floats[i]
 
 
 @njit(cache=True)
-def _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                carriage, eye4, ke_dt, tol, max_iter, ws, at_q):
-    """Fig. 7.7's free-mode trial of the step dq from the state (q, B) into (tq, tB, tNs); in
-    collision mode the carriage chain is first closed on the carriage (a translation along
-    the rail). Returns integrate's (status, iterations, closure errors).
+def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
+    """Fig. 7.7's free-mode trial of the step dq from the state (q, B) into trial (tq, tB,
+    tNs); in collision mode the carriage chain is first closed on the carriage (a translation
+    along the rail). Returns integrate's (status, iterations, closure errors).
     """
+    q, B = state[0], state[1]
+    tq, tB, tNs = trial[0], trial[1], trial[2]
+    carriage = net_f.end2
     for k in range(q.shape[0]):
         tq[k] = q[k]
-    if mode == 1:
+    if kind == 1:
         for k in range(3):
             tq[13 + k] = B[carriage, k, 3]
         rxyz_angles_into(B[carriage], tq, 16)
-    return integrate_ws(tq, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb, eye4, carriage,
-                        eye4, ke_dt, tol, max_iter, tNs, tB, ws, at_q)
+    return integrate_ws(tq, dq, solver.robot, net_f, solver.step, tNs, tB, ws, at_q)
 
 
 @njit(cache=True)
-def _held_step(i, q, B, Ns, dq, floats, distmin, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-               T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, ws, at_q, hist_q, hist_B,
-               hist_Ns):
+def _held_step(i, state, dq, floats, solver, net_c, ws, at_q, hist):
     """Point i's collision-mode step (RoboturbIK._hold): the trajectory chain's dq[:6] with the
     held distance p_z driven to floats[1]; where that target above Distmin is out of reach,
-    Distmin (floats[1] then says so), from the state before the point again (hist_*).
+    Distmin (floats[1] then says so), from the state before the point again (hist).
     Returns integrate's (status, iterations, errors).
     """
+    q, B, Ns = state
+    distmin = solver.walls.distmin
     dq[6] = floats[1] - q[15]
-    status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                                        T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B, ws, at_q)
+    status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B, ws,
+                                        at_q)
     if status != OK and floats[1] > distmin:
-        _copy_state(hist_q[i], hist_B[i], hist_Ns[i], q, B, Ns)   # rare: views will do
+        _copy_state(hist.q[i], hist.B[i], hist.Ns[i], q, B, Ns)   # rare: views will do
         floats[1] = distmin
         dq[6] = floats[1] - q[15]
-        status, it, pos, rot = integrate_ws(q, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool,
-                                            T_tb, T_cb, end2, T_c2, ke_dt, tol, max_iter, Ns, B,
-                                            ws, False)
+        status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B, ws,
+                                            False)
     return status, it, pos, rot
 
 
-@njit(cache=True, inline='always')
-def _skipping(mode, smooth, ints):
-    """Whether this point's free trial is skipped (the abrupt switch's rule, _skip_rule)."""
-    return mode == 1 and ints[0] > 0 and not smooth
-
-
 @njit(cache=True)
-def _made_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                carriage, eye4, ke_dt, tol, max_iter, ws, at_q, body, xyz, normals, offsets, Df):
-    """:func:`_free_trial`, and the trial's least distance (its distances in Df; inf: it did
-    not converge): integrate's (status, iterations, closure errors) and that distance.
+def _made_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
+    """:func:`_free_trial`, and the trial's least distance (its distances in trial's Df; inf:
+    it did not converge): integrate's (status, iterations, closure errors) and that distance.
     """
-    status, it, pos, rot = _free_trial(q, B, mode, tq, tB, tNs, dq, prim, sec, Ro, o, ax, kind,
-                                       pitch, T_tool, T_tb, carriage, eye4, ke_dt, tol,
-                                       max_iter, ws, at_q)
+    status, it, pos, rot = _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q)
     if status != OK:
         return status, it, pos, rot, np.inf
-    point_wall_distances(tB, body, xyz, normals, offsets, Df)
+    Df = trial[3]
+    _distances(trial[1], solver.walls, Df)
     return status, it, pos, rot, Df.min()
 
 
 @njit(cache=True, nogil=True)
-def wall_run(i0, goals, q, B, Ns, mode, pair, ints, floats, T_tb, long_dir, rail_return,
-             rail_offset, Ro, o, ax, kind, pitch, T_tool, prim_f, sec_f, carriage, eye4,
-             prim_c, sec_c, T_cb, end2, T_c2, body, xyz, normals, offsets, distmin, smooth,
-             schedule, scheduled_to, d_free, ke_dt, tol, max_iter, rec_q, rec_cp, rec_cr,
-             rec_it, rec_mode, Ns_stack, rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, hist_q,
-             hist_B, hist_Ns, hist_ints, hist_floats, trial_D, trial_ok):
+def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     """Points i0, i0 + 1, ... of a path with walls in one call, decided as
     RoboturbIK._advance_mode does (Fig. 7.7) while the mode stays: free steps kept where every
     (point, wall) pair stays at Distmin (and no schedule holds one), or the held pair held at
     its target while every other pair stays at Distmin. Stops, the state as before it, at the
     first point it cannot decide alone (a switch, a look-ahead, a step that does not converge,
-    another pair inside): returns (that point or N, HANDBACK or OK). ints, floats =
-    [skip_free], [last_d_free (NaN: none), target], in/out; hist_*: the state before each
-    point; trial_D, trial_ok: each point's free trial.
+    another pair inside): returns (that point or N, HANDBACK or OK).
+
+    state = (q, B, Ns), in/out; mode = (kind, pair (2,), ints, floats): ints, floats =
+    [skip_free], [last_d_free (NaN: none), target], in/out; nets = (free, collision)
+    (:class:`Net`); out = (:class:`Records`, :class:`History`: the state before each point,
+    :class:`Trials`: each point's free trial).
     """
-    m, PW = q.shape[0], (body.shape[0], offsets.shape[0])
+    q, B, Ns = state
+    kind, pair, ints, floats = mode
+    net_f, net_c = nets
+    rec, hist, trials = out
+    walls = solver.walls
+    distmin = walls.distmin
+    m, PW = q.shape[0], (walls.body.shape[0], walls.offsets.shape[0])
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
     trial_at_q, held_at_q = False, False    # ws / ws_h at the state q (a kept free / held step)
     tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
     Df, D, allowed = np.empty(PW), np.empty(PW), np.empty(PW)
-    trials = (trial_D, trial_ok)             # one argument below
+    trial = (tq, tB, tNs, Df)
     for i in range(i0, goals.shape[0]):
-        _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints, hist_floats,
-                    True)
-        _free_step(goals[i], q, T_tb, long_dir, rail_return, rail_offset, dq)
-        any_above = _allowed_at(i, smooth, schedule, distmin, allowed)
-        skipping = _skipping(mode, smooth, ints)
+        _keep_point(i, state, ints, floats, hist, True)
+        _free_step(goals[i], q, net_f.T_tb, solver.step, dq)
+        any_above = _allowed_at(i, schedule, distmin, allowed)
+        skipping = _skipping(kind, schedule.smooth, ints)
         status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf
         if not skipping:
-            status, it, pos, rot, dmin = _made_trial(
-                q, B, mode, tq, tB, tNs, dq, prim_f, sec_f, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                carriage, eye4, ke_dt, tol, max_iter, ws, trial_at_q, body, xyz, normals,
-                offsets, Df)
+            status, it, pos, rot, dmin = _made_trial(state, kind, trial, dq, solver, net_f, ws,
+                                                     trial_at_q)
         have_free = status == OK
-        hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, smooth, schedule, any_above)
-        if smooth and hp >= 0 and i >= scheduled_to and Df[hp, hw] < distmin:
+        hp, hw = _hold_choice(i, have_free, Df, dmin, distmin, schedule, any_above)
+        if schedule.smooth and hp >= 0 and i >= schedule.to and Df[hp, hw] < distmin:
             return i, HANDBACK                 # a look-ahead
         if have_free and hp < 0:
-            if mode != 0:
+            if kind != 0:
                 return i, HANDBACK             # back to free mode: a switch
             _copy_state(tq, tB, tNs, q, B, Ns)
             floats[0] = np.nan
             trial_at_q = True
-            point_wall_distances(B, body, xyz, normals, offsets, D)
+            _distances(B, walls, D)
         else:
-            if mode == 0:
+            if kind == 0:
                 return i, HANDBACK             # activation, or an error
             if skipping:
                 ints[0] -= 1
-            if have_free and not smooth:
+            if have_free and not schedule.smooth:
                 _skip_rule(Df, pair, distmin, ints, floats)
             floats[1] = allowed[pair[0], pair[1]]
-            status, it, pos, rot = _held_step(i, q, B, Ns, dq, floats, distmin, prim_c,
-                                              sec_c, Ro, o, ax, kind, pitch, T_tool, T_tb,
-                                              T_cb, end2, T_c2, ke_dt, tol, max_iter, ws_h,
-                                              held_at_q, hist_q, hist_B, hist_Ns)
+            status, it, pos, rot = _held_step(i, state, dq, floats, solver, net_c, ws_h,
+                                              held_at_q, hist)
             held_at_q = status == OK
-            in_band = have_free and smooth and dmin >= distmin
-            if not (held_at_q and _others_clear(B, body, xyz, normals, offsets, pair, in_band,
-                                                distmin, D)):
-                _keep_point(i, q, B, Ns, ints, floats, hist_q, hist_B, hist_Ns, hist_ints,
-                            hist_floats, False)
+            in_band = have_free and schedule.smooth and dmin >= distmin
+            if not (held_at_q and _others_clear(B, walls, pair, in_band, D)):
+                _keep_point(i, state, ints, floats, hist, False)
                 return i, HANDBACK             # another pair, or no solution
-        _record_point(i, mode, pair, have_free, Df, tq, q, Ns, D, pos, rot, it, smooth,
-                      scheduled_to, d_free, rec_q, rec_cp, rec_cr, rec_it, rec_mode, Ns_stack,
-                      rec_D, rec_d, rec_pair, rec_dfree, rec_qfree, trials)
+        _record_point(i, (kind, pair), have_free, trial, state, D, (pos, rot, it), schedule,
+                      rec, trials)
     return goals.shape[0], OK
+
+
+@njit(cache=True, inline='always')
+def _skipping(kind, smooth, ints):
+    """Whether this point's free trial is skipped (the abrupt switch's rule, _skip_rule)."""
+    return kind == 1 and ints[0] > 0 and not smooth

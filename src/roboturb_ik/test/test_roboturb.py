@@ -78,8 +78,7 @@ def test_compiled_network_equals_the_generic_network():
             ev = net.evaluate(q)
             N, qe, Ne = np.empty((12, N_STATE)), np.empty(12), np.empty((12, 12))
             B = np.empty((8, 4, 4))
-            roboturb_kernel.evaluate(q, *IK._kargs, IK.model.T_tool, st.T_tb, st.T_cb, st.end2,
-                                     st.T_c2, N, qe, Ne, B)
+            roboturb_kernel.evaluate(q, IK._robot, IK._kernel_net(st), N, qe, Ne, B)
             np.testing.assert_allclose(N, ev.N, atol=1e-13)
             np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
             np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
@@ -455,9 +454,9 @@ def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch
     held_runs = []                             # (first point, point it stopped before)
     wall_run = roboturb_kernel.wall_run
 
-    def spy(i0, goals, q, B, Ns, mode, *rest):
-        j, how = wall_run(i0, goals, q, B, Ns, mode, *rest)
-        if mode == MODE_COLLISION:
+    def spy(i0, goals, state, mode, *rest):
+        j, how = wall_run(i0, goals, state, mode, *rest)
+        if mode[0] == MODE_COLLISION:
             held_runs.append((i0, int(j)))
         return j, how
     monkeypatch.setattr(roboturb_kernel, 'wall_run', spy)
