@@ -255,23 +255,22 @@ def _evaluate(q, robot, net, B, ws):
             N[r, j] = xi[r]
             if j < end2:
                 N[6 + r, j] = xi[r]
-    _screws_3p3r(net.T_tb, q, n, N, n, -1.0, 0, True)
-    _screws_3p3r(net.T_cb, q, n + 6, N, n + 6, -1.0, 6, True)
+    # Circuit 1 closes the trajectory chain (base T_tb) on the tool frame of the last body;
+    # circuit 2 the carriage or collision chain (base T_cb) on the frame T_c2 of body end2.
+    for c in range(2):
+        off = 6 * c
+        _screws_3p3r(net.T_tb if c == 0 else net.T_cb, q, n + off, N, n + off, -1.0, off, True)
     for r in range(12):
         for c in range(12):
             Ne[r, c] = 0.0
-    # Circuit 1: the tool frame through the robot, seen from the trajectory chain's end.
-    _chain_frame(net.T_tb, q, n, L, C)
-    _body_mul44(B, n, robot.T_tool, F)
-    _inv_mul44(C, F, E)
-    _error_vector(E, qe, 0)
-    _screws_3p3r(C, qe, 0, Ne, 0, 1.0, 0, False)
-    # Circuit 2: the chain's end frame on body end2, through the robot, seen from the chain.
-    _chain_frame(net.T_cb, q, n + 6, L, C)
-    _body_mul44(B, end2, net.T_c2, F)
-    _inv_mul44(C, F, E)
-    _error_vector(E, qe, 6)
-    _screws_3p3r(C, qe, 6, Ne, 6, 1.0, 6, False)
+    for c in range(2):
+        # the chain's end frame, through the robot, seen from the chain's end
+        off = 6 * c
+        _chain_frame(net.T_tb if c == 0 else net.T_cb, q, n + off, L, C)
+        _body_mul44(B, n if c == 0 else end2, robot.T_tool if c == 0 else net.T_c2, F)
+        _inv_mul44(C, F, E)
+        _error_vector(E, qe, off)
+        _screws_3p3r(C, qe, off, Ne, off, 1.0, off, False)
 
 
 @njit(cache=True)
@@ -332,6 +331,14 @@ def lu_solve(A, b, LU, piv, x):
 
 
 @njit(cache=True)
+def _runtime_false(q):
+    """False, known only at run time: a literal False argument makes numba compile the callee
+    once more, for that literal (a callee's types come from its first call's arguments).
+    """
+    return q.shape[0] < 0
+
+
+@njit(cache=True)
 def workspace(m):
     """Scratch arrays of :func:`integrate_ws` for a state of m joints: N, q_e, N_e, four 4x4
     matrices, the elimination's buffer and pivots, the right-hand side and the secondary step.
@@ -349,7 +356,8 @@ def integrate(q, dq_p, robot, net, step, Ns_out, B):
     Returns (status, iterations, closure position error m, closure orientation error rad); on
     return N_s of the final state is in Ns_out and the body poses in B.
     """
-    return integrate_ws(q, dq_p, robot, net, step, Ns_out, B, workspace(q.shape[0]), False)
+    return integrate_ws(q, dq_p, robot, net, step, Ns_out, B, workspace(q.shape[0]),
+                        _runtime_false(q))
 
 
 @njit(cache=True)
@@ -662,17 +670,23 @@ def _skip_rule(Df, pair, distmin, ints, floats):
 
 
 @njit(cache=True)
-def _keep_point(i, state, ints, floats, hist, save):
-    """The state (q, B, Ns, ints, floats) into the history of point i (save), or back."""
+def _save_point(i, state, ints, floats, hist):
+    """The state (q, B, Ns, ints, floats) into the history of point i."""
     q, B, Ns = state
-    if save:
-        _copy_state(q, B, Ns, hist.q[i], hist.B[i], hist.Ns[i])
-        hist.ints[i, 0] = ints[0]
-        hist.floats[i, :] = floats
-    else:
-        _copy_state(hist.q[i], hist.B[i], hist.Ns[i], q, B, Ns)
-        ints[0] = hist.ints[i, 0]
-        floats[:] = hist.floats[i]
+    _copy_state(q, B, Ns, hist.q[i], hist.B[i], hist.Ns[i])
+    hist.ints[i, 0] = ints[0]
+    for k in range(floats.shape[0]):
+        hist.floats[i, k] = floats[k]
+
+
+@njit(cache=True)
+def _restore_point(i, state, ints, floats, hist):
+    """The state (q, B, Ns, ints, floats) back from the history of point i."""
+    q, B, Ns = state
+    _copy_state(hist.q[i], hist.B[i], hist.Ns[i], q, B, Ns)
+    ints[0] = hist.ints[i, 0]
+    for k in range(floats.shape[0]):
+        floats[k] = hist.floats[i, k]
 
 
 @njit(cache=True)
@@ -710,7 +724,7 @@ def _held_step(i, state, dq, floats, solver, net_c, ws, at_q, hist):
         floats[1] = distmin
         dq[6] = floats[1] - q[15]
         status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B, ws,
-                                            False)
+                                            _runtime_false(q))
     return status, it, pos, rot
 
 
@@ -749,12 +763,13 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     distmin = walls.distmin
     m, PW = q.shape[0], (walls.body.shape[0], walls.offsets.shape[0])
     ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
-    trial_at_q, held_at_q = False, False    # ws / ws_h at the state q (a kept free / held step)
+    # ws / ws_h at the state q (after a kept free / held step)
+    trial_at_q = held_at_q = _runtime_false(q)
     tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
     Df, D, allowed = np.empty(PW), np.empty(PW), np.empty(PW)
     trial = (tq, tB, tNs, Df)
     for i in range(i0, goals.shape[0]):
-        _keep_point(i, state, ints, floats, hist, True)
+        _save_point(i, state, ints, floats, hist)
         _free_step(goals[i], q, net_f.T_tb, solver.step, dq)
         any_above = _allowed_at(i, schedule, distmin, allowed)
         skipping = _skipping(kind, schedule.smooth, ints)
@@ -786,7 +801,7 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
             held_at_q = status == OK
             in_band = have_free and schedule.smooth and dmin >= distmin
             if not (held_at_q and _others_clear(B, walls, pair, in_band, D)):
-                _keep_point(i, state, ints, floats, hist, False)
+                _restore_point(i, state, ints, floats, hist)
                 return i, HANDBACK             # another pair, or no solution
         _record_point(i, (kind, pair), have_free, trial, state, D, (pos, rot, it), schedule,
                       rec, trials)
