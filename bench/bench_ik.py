@@ -17,13 +17,8 @@ from peers_ik import pinocchio_clik, pinocchio_clik_cpp
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.models import load_study_model
-from roboturb_ik.roboturb import (
-    MODE_COLLISION,
-    RoboturbIK,
-    SolverSettings,
-    plane_for_bead,
-)
-from roboturb_ik.studies import fourbar_sweep, serpentine_poses
+from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK, SolverSettings
+from roboturb_ik.studies import fourbar_sweep, plane_for_bead, serpentine_poses
 
 
 def stats(ns: np.ndarray) -> str:

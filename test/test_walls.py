@@ -17,7 +17,8 @@ from scipy.spatial.transform import Rotation
 from roboturb_description.model import initial_configuration, roboturb_model
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.plan_ik import plan_poses
-from roboturb_ik.roboturb import IKError, RoboturbIK, plane_for_bead
+from roboturb_ik.roboturb import IKError, RoboturbIK
+from roboturb_ik.studies import plane_for_bead
 from roboturb_planner.planner import WeldParameters, plan_weld
 from roboturb_sim.blade import blade_grid
 
@@ -146,7 +147,8 @@ def test_smooth_activation_quarters_the_jump_on_the_main_jobs_layer_1():
     (0.427 -> 0.039 rad/s); both keep the guarantees by FK and hold a point at a wall over
     20 % of the layer or more."""
     from roboturb_description.scene import load_scene
-    from roboturb_ik.roboturb import SolverSettings, activation_jump, switch_velocity_change
+    from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
+    from roboturb_ik.roboturb import SolverSettings
     rows, poses = layer_1()
     free = RoboturbIK().solve(poses, rows['t'], Q0, layer=1)
     jump, raw = {}, {}

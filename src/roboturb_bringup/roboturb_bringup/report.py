@@ -11,14 +11,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from roboturb_description.scene import load_scene
-from roboturb_ik.joint_files import read_csv, write_csv
-from roboturb_ik.roboturb import (
-    MODE_COLLISION,
-    RoboturbIK,
+from roboturb_ik.activation_metrics import (
     activation_jumps,
     engaged_velocity_change,
     switch_velocity_change,
 )
+from roboturb_ik.joint_files import read_csv, write_csv
+from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK
 from roboturb_msgs_py.layout import LAYER_CONTOUR
 
 from . import figures

@@ -36,6 +36,7 @@ from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batc
 from roboturb_msgs_py.pools import LazyPool
 
 from . import roboturb_kernel
+from .activation import activation_schedule
 from .chains import p3r3
 from .closure import ClosureSettings
 from .network import KinematicNetwork, Partition
@@ -1095,143 +1096,34 @@ class _State:
             setattr(self, k, v.copy() if k in self._COPIED else v)
 
 
-def _dilate(t: np.ndarray, f: np.ndarray, a: float) -> np.ndarray:
-    """max_j f[j] - a/2 (t - t_j)^2 along axis 0 (f (N, ...), t (N,) increasing)."""
-    out = f.copy()
-    reach = math.sqrt(2.0 * max(float(f.max(initial=0.0)) - float(f.min(initial=0.0)), 0.0) / a)
-    span = int(np.max(np.searchsorted(t, t + reach) - np.arange(len(t)), initial=0))
-    for off in range(1, span + 1):
-        dt2 = (t[off:] - t[:-off]) ** 2
-        dt2 = dt2.reshape((-1,) + (1,) * (f.ndim - 1))
-        np.maximum(out[:-off], f[off:] - 0.5 * a * dt2, out=out[:-off])
-        np.maximum(out[off:], f[:-off] - 0.5 * a * dt2, out=out[off:])
-    return out
-
-
-def activation_schedule(t: np.ndarray, R: np.ndarray, accel: float) -> np.ndarray:
-    """A smooth cover W of the push R (N, ...) each pair needs along the path (m, times t
-    (N,) s): R's closing by parabolas, dilated with curvature ``accel`` then eroded with
-    2 accel (erosion(dilation(R)) >= R when the second curvature is the larger), so W rises
-    before R does and its second derivative stays within about 2 accel (m/s^2) instead of
-    the abrupt switch's kink: the velocity collision control adds changes by at most about
-    2 accel dt per point. From the path's start W rises as accel t^2 / 2 at most, so there
-    it can be below R (Distmin then holds).
-    """
-    R = np.asarray(R, dtype=float)
-    if not np.any(R > 0):
-        return np.zeros_like(R)
-    up = _dilate(t, R, accel)
-    W = -_dilate(t, -up, 2.0 * accel)
-    # the path starts with no push: W may rise from there no faster (where R does, Distmin
-    # is held as the abrupt switch holds it, as the approach to the first pose left it)
-    start = 0.5 * accel * (t - t[0]) ** 2
-    return np.minimum(W, start.reshape((-1,) + (1,) * (R.ndim - 1)))
-
-
-def collision_velocity(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray) -> np.ndarray:
-    """The joint velocity the collision chain added on each step (N-1, 7), rad/s (m/s for the
-    rail): the step's end q less the free-mode trial's from the same state (Fig. 7.7), over
-    the step's time; 0 where the free step was kept, NaN where no free trial was made.
-    """
-    return (q[1:] - q_free_step[1:]) / np.diff(t)[:, None]
-
-
-def _episodes(active: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) held point of each stretch of collision control (active (N, 2))."""
-    held = np.asarray(active)[:, 0] >= 0
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], held.astype(int), [0]])))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
-
-
-def activation_jumps(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
-                     active: np.ndarray) -> list[tuple[int, float]]:
-    """(first held point, jump) of each collision activation (rad/s, m/s for the rail): the
-    joint velocity the collision chain adds on the step into its first point
-    (:func:`collision_velocity`; on the step before, it added none). The abrupt switch adds
-    at once what cancels the free approach; smooth activation starts from a schedule that
-    rises from zero.
-    """
-    c = collision_velocity(t, q, q_free_step)
-    out = []
-    for k, _ in _episodes(active):
-        if k > 0 and np.all(np.isfinite(c[k - 1])):
-            out.append((k, float(np.abs(c[k - 1]).max())))
-    return out
-
-
-def activation_jump(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
-                    active: np.ndarray) -> float:
-    """The largest joint-velocity jump at a collision activation (:func:`activation_jumps`)."""
-    return max((j for _, j in activation_jumps(t, q, q_free_step, active)), default=0.0)
-
-
-def engaged_velocity_change(t: np.ndarray, q: np.ndarray, q_free_step: np.ndarray,
-                            active: np.ndarray) -> float:
-    """The largest change, from one step to the next while collision control stays on, of
-    the joint velocity the collision chain adds (rad/s, m/s for the rail). Holding a point
-    at a wall, the chain cancels what the path asks of it, so this follows the path (a
-    bead's turn-around) as much as the activation law.
-    """
-    c = collision_velocity(t, q, q_free_step)
-    worst = 0.0
-    for a, b in _episodes(active):
-        if b > a:
-            d = np.abs(np.diff(c[a - 1 if a > 0 else 0:b], axis=0)).max(axis=1)
-            d = d[np.isfinite(d)]
-            worst = max(worst, float(d.max(initial=0.0)))
-    return worst
-
-
-def switch_velocity_change(t: np.ndarray, q: np.ndarray, switches: Sequence[int],
-                           t_free: np.ndarray, q_free: np.ndarray) -> float:
-    """The largest change of a joint velocity across a switch into collision mode (points
-    ``switches``), less the free solution's change there (rad/s, m/s for the rail): the raw
-    measure, which also counts what the path itself asks at that point (a turn-around).
-    """
-    def velocity(tt, qq):
-        return np.diff(qq, axis=0) / np.diff(tt)[:, None]
-    qd, qd_free = velocity(t, q), velocity(t_free, q_free)
-    points = [k for k in switches if 0 < k < len(qd)]
-    return max((float(np.max(np.abs(qd[k] - qd[k - 1]) - np.abs(qd_free[k] - qd_free[k - 1])))
-                for k in points), default=0.0)
-
-
-def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,
-                   distmin: float) -> Plane:
-    """A collision plane with the given normal placed so that a free-mode solution's elbow
-    points (N, 3), on beads numbered ``bead`` (N,), keep more than Distmin from it on every bead
-    before ``first_bead`` and come closer than Distmin on ``first_bead`` (the seed's §7.3 set-up,
-    collision control from the 7th bead).
-    """
-    n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
-    h = elbow @ n
-    beads = np.unique(bead)
-    before = beads[beads < first_bead]
-    if before.size == 0 or first_bead not in beads:
-        raise ValueError(f'need beads before and at bead {first_bead}, have {beads.tolist()}')
-    h_before = min(h[bead == b].min() for b in before)
-    h_at = h[bead == first_bead].min()
-    if not h_at < h_before:
-        raise ValueError(f'the elbow does not come closer along {n.tolist()} on bead '
-                         f'{first_bead} than before it')
-    threshold = 0.5 * (h_before + h_at)
-    return Plane('plane', (threshold - distmin) * n, n)
-
-
 def load_compiled() -> None:
-    """Load the solver's compiled kernels (numba's cache; compiled where it has none) with
-    short solves: without walls, and against a plane with smooth activation and with the
-    abrupt switch (the free, wall and look-ahead runs). A node calls this before it spins, so
-    that its first solve does not hold the interpreter lock loading them.
+    """Load the solver's compiled kernels (numba's cache; compiled where it has none) for the
+    argument types a solve passes them, built by the solver's own helpers; nothing is solved.
+    A node calls this before it spins, so that its first solve does not hold the interpreter
+    lock loading them.
     """
-    from .studies import serpentine_poses
-    free_ik = RoboturbIK()
-    q0 = np.array(free_ik.model.data['initial'])
-    poses, t, bead = serpentine_poses(free_ik.tool_pose(q0), beads=4, length=0.03)
-    free = free_ik.solve(poses, t, q0)
-    elbow = np.array([free_ik.elbow_point(q) for q in free.q])
-    plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], free_ik.settings.distmin)
-    for smooth in (True, False):
-        RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
-            poses, t, free.q[0])
+    from numba import typeof
+    k = roboturb_kernel
+    ik = RoboturbIK(plane=collision_plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]))
+    st = _State(np.eye(4))
+    ik._set_mode(st, MODE_FREE, np.array(ik.model.data['initial'], dtype=float), None)
+    n, (P, W) = 2, ik.distances(st.B).shape
+    rec = _Records(n, P, W)
+    wall_rec = _WallRecords(n, rec)
+    goals, state = np.zeros((n, 6)), (st.q, st.B, st.Ns)
+    solver, net = ik._kernel_solver(st), ik._kernel_net(st)
+    mode = (int(st.kind), np.zeros(2, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(2))
+    schedule = k.Schedule(True, np.zeros((n, P, W)), 0, np.zeros((n, P, W)))
+    body, xyz, normals, offsets = ik._geometry()
+    calls = [
+        (k.free_run, (state, goals, 0, solver, net, rec.kernel_records)),
+        (k.wall_run, (0, goals, state, mode, solver,
+                      (net, ik._kernel_net(st, MODE_COLLISION)), schedule, wall_rec.kernel_out)),
+        (k.lookahead_run, (0, goals, np.zeros(n), state, solver, net, 1.0,
+                           (schedule.d_free, np.zeros(2)))),
+        (k.integrate, (st.q, np.zeros(7), ik._robot, net, solver.step, st.Ns, st.B)),
+        (k.serial_body_poses, (np.zeros(N_ROBOT), ik._robot, np.empty((N_ROBOT + 1, 4, 4)))),
+        (k.point_wall_distances, (st.B, body, xyz, normals, offsets, np.empty((P, W)))),
+    ]
+    for kernel, args in calls:
+        kernel.compile(tuple(typeof(a) for a in args))

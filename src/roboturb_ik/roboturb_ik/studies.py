@@ -1,6 +1,7 @@
 """Numerical studies of the seed's examples (seed 001): the four-bar gain sweep of Fig. 6.4
 and its stability bound (§6.3.1); the chapter-3 methods against the Davies solver on a closed
-path repeated (§3.5-3.6); a synthetic serpentine layer for benchmarks.
+path repeated (§3.5-3.6); a synthetic serpentine layer for benchmarks and a collision plane
+placed on it as the seed's §7.3 set-up.
 """
 
 from __future__ import annotations
@@ -8,6 +9,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from roboturb_description.scene import Plane
 
 from .closure import ClosureError, ClosureSettings, closure_norm, integrate_step
 from .models import Model, model_q0
@@ -163,3 +166,26 @@ def compare_on_closed_laps(ik, methods, points: int = 200, laps: int = 3,
                         'repeatability': math.nan, 'from_davies': math.nan})
         rows.append(row)
     return rows
+
+
+def plane_for_bead(elbow: np.ndarray, bead: np.ndarray, first_bead: int, normal: np.ndarray,
+                   distmin: float) -> Plane:
+    """A collision plane with the given normal placed so that a free-mode solution's elbow
+    points (N, 3), on beads numbered ``bead`` (N,), keep more than Distmin from it on every bead
+    before ``first_bead`` and come closer than Distmin on ``first_bead`` (the seed's §7.3 set-up,
+    collision control from the 7th bead).
+    """
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    h = elbow @ n
+    beads = np.unique(bead)
+    before = beads[beads < first_bead]
+    if before.size == 0 or first_bead not in beads:
+        raise ValueError(f'need beads before and at bead {first_bead}, have {beads.tolist()}')
+    h_before = min(h[bead == b].min() for b in before)
+    h_at = h[bead == first_bead].min()
+    if not h_at < h_before:
+        raise ValueError(f'the elbow does not come closer along {n.tolist()} on bead '
+                         f'{first_bead} than before it')
+    threshold = 0.5 * (h_before + h_at)
+    return Plane('plane', (threshold - distmin) * n, n)

@@ -11,6 +11,8 @@ from scipy.spatial.transform import Rotation
 from roboturb_description.model import initial_configuration
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik import roboturb_kernel
+from roboturb_ik.activation import activation_schedule
+from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
 from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.network import Partition
 from roboturb_ik.roboturb import (
@@ -23,13 +25,9 @@ from roboturb_ik.roboturb import (
     SolverSettings,
     _close_3p3r,
     _State,
-    activation_jump,
-    activation_schedule,
     collision_plane,
-    plane_for_bead,
-    switch_velocity_change,
 )
-from roboturb_ik.studies import closed_lap_poses, serpentine_poses
+from roboturb_ik.studies import closed_lap_poses, plane_for_bead, serpentine_poses
 
 IK = RoboturbIK()
 Q0 = np.array(initial_configuration(IK.model))
@@ -472,3 +470,40 @@ def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+_AFTER_LOAD = '''
+import numpy as np
+from roboturb_ik import roboturb_kernel as k
+from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
+from roboturb_ik.studies import plane_for_bead, serpentine_poses
+load_compiled()
+kernels = [k.free_run, k.wall_run, k.lookahead_run, k.integrate, k.serial_body_poses,
+           k.point_wall_distances]
+before = [len(f.signatures) for f in kernels]
+ik = RoboturbIK()
+q0 = np.array(ik.model.data['initial'])
+poses, t, bead = serpentine_poses(ik.tool_pose(q0), beads=4, length=0.03)
+free = ik.solve(poses, t, q0)
+elbow = np.array([ik.elbow_point(q) for q in free.q])
+plane = plane_for_bead(elbow, bead, 2, [-1.0, 0.0, 0.0], ik.settings.distmin)
+held = 0
+for smooth in (True, False):
+    r = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth)).solve(
+        poses, t, free.q[0])
+    held += int((r.active[:, 0] >= 0).sum())
+print(held, before == [len(f.signatures) for f in kernels], min(before))
+'''
+
+
+def test_load_compiled_leaves_nothing_to_compile_at_the_first_solve():
+    """The node's start-up (load_compiled) loads every kernel a solve calls from Python for
+    the argument types a solve passes it: a fresh process's solves afterwards (free, a plane
+    with both activation laws) add no specialization."""
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', _AFTER_LOAD], capture_output=True, text=True,
+                         timeout=600, check=True).stdout.split()
+    held, same, loaded = int(out[0]), out[1] == 'True', int(out[2])
+    assert held > 10 and loaded >= 1             # the wall runs ran; every kernel was loaded
+    assert same
