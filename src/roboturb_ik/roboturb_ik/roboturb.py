@@ -184,6 +184,7 @@ class RoboturbIK:
                            + np.linalg.norm(m.T_tool[:3, 3]))
         self.shoulder = m.joints[1].origin[:3, 3]
         self._robot = self._kernel_robot()
+        self._T_tool = np.ascontiguousarray(self.model.T_tool, dtype=float)
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -319,17 +320,19 @@ class RoboturbIK:
         return roboturb_kernel.Robot(np.ascontiguousarray(self.robot.origins[:, :3, :3]),
                                      np.ascontiguousarray(self.robot.origins[:, :3, 3]),
                                      np.ascontiguousarray(self.robot.axes), kinds,
-                                     np.array([j.pitch for j in m.joints], dtype=float),
-                                     np.ascontiguousarray(m.T_tool, dtype=float))
+                                     np.array([j.pitch for j in m.joints], dtype=float))
 
     def _kernel_net(self, st: '_State', kind: Optional[int] = None) -> roboturb_kernel.Net:
-        """The network of circuit 2 in mode ``kind`` (default: the state's) as arrays."""
+        """The two circuits as arrays (circuit 2 in mode ``kind``, default: the state's)."""
         kind = st.kind if kind is None else kind
         if kind == MODE_FREE:
-            return roboturb_kernel.Net(st.T_tb, self._EYE4, int(self.carriage_body), self._EYE4,
-                                       self._PRIM[MODE_FREE], self._SEC[MODE_FREE])
-        return roboturb_kernel.Net(st.T_tb, st.T_cb, int(st.end2), st.T_c2,
-                                   self._PRIM[MODE_COLLISION], self._SEC[MODE_COLLISION])
+            T_cb, end2, T_c2 = self._EYE4, self.carriage_body, self._EYE4
+        else:
+            T_cb, end2, T_c2 = st.T_cb, st.end2, st.T_c2
+        return roboturb_kernel.Net(np.stack((st.T_tb, T_cb)),
+                                   np.array([N_ROBOT, end2], dtype=np.int64),
+                                   np.stack((self._T_tool, T_c2)), self._PRIM[kind],
+                                   self._SEC[kind])
 
     def _kernel_step(self, st: '_State') -> roboturb_kernel.Step:
         c, s = self.settings.closure, self.settings

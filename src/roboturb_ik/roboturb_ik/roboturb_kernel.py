@@ -1,11 +1,12 @@
-"""The Roboturb's two-circuit network, evaluated and integrated in compiled code (numba).
+"""The Roboturb's network of virtual chains, evaluated and integrated in compiled code (numba).
 
-Same mathematics as :class:`roboturb_ik.network.KinematicNetwork` for the network the solver
-builds (a serial robot, a 3P3R trajectory chain from the base to the tool frame, a 3P3R chain
-from a fixed base frame to a frame on one robot body), with the same joint order
-``[robot (n), traj px..rz (6), chain px..rz (6)]`` and the same N, q_e, N_e (eq. 4.22, 6.19,
-7.1); the tests check both agree. The loop of Algorithm 2 (eq. 6.16, then 6.17 until closed) runs
-here without Python overhead: one LAPACK solve per iteration.
+Same mathematics as :class:`roboturb_ik.network.KinematicNetwork` for the networks the solver
+builds: a serial robot and C circuits, each closed by a 3P3R virtual chain from a fixed base
+frame to a frame on one robot body (circuit 1: the trajectory chain on the tool frame; then the
+carriage or collision chains), with the joint order ``[robot (n), chain 1 px..rz (6), ...,
+chain C px..rz (6)]`` and the same N, q_e, N_e (eq. 4.22, 6.19, 7.1); the tests check both
+agree, with two circuits and with three. The loop of Algorithm 2 (eq. 6.16, then 6.17 until
+closed) runs here without Python overhead: one Gaussian elimination per iteration.
 
 What travels together travels as one named tuple (numba compiles each as a struct): the robot
 (:class:`Robot`), a network's circuits and split (:class:`Net`), how a point's step is made
@@ -28,12 +29,13 @@ STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singula
                NONFINITE: 'closure error is not finite (diverged)'}
 
 # The serial robot: joint origins' rotations (n, 3, 3) and positions (n, 3), axes (n, 3) in the
-# joint frames, kinds (n,) (0 R, 1 P, 2 H), pitches (n,), T_tool (4, 4) on the last body.
-Robot = namedtuple('Robot', 'Ro o ax kind pitch T_tool')
-# A two-circuit network (eq. 4.22, 7.1): the trajectory chain's base T_tb (4, 4); circuit 2's
-# chain base T_cb (4, 4), the body end2 it closes on and the frame T_c2 (4, 4) there; the
-# primary (7,) and secondary (12,) joints of the state (Q_ROBOT, Q_TRAJ, Q_CHAIN).
-Net = namedtuple('Net', 'T_tb T_cb end2 T_c2 prim sec')
+# joint frames, kinds (n,) (0 R, 1 P, 2 H), pitches (n,).
+Robot = namedtuple('Robot', 'Ro o ax kind pitch')
+# A network of C circuits (eq. 4.22, 7.1): circuit c's virtual chain from the fixed frame
+# T_base[c] (C, 4, 4) to the frame T_end[c] (C, 4, 4) on robot body end[c] (C,) (body j + 1 is
+# joint j's child; circuit 0 is the trajectory chain, on the tool frame of the last body); the
+# primary and secondary (6 C) joints of the state.
+Net = namedtuple('Net', 'T_base end T_end prim sec')
 # How a point's step is made: Algorithm 2's gain K_e dt, tolerance and iteration cap (eq.
 # 6.16-6.17); the carriage's rate along long_dir (3,) with the rail's return gain and offset
 # (eq. 7.1).
@@ -60,19 +62,6 @@ Schedule = namedtuple('Schedule', 'smooth target to d_free')
 # Homogeneous products skip the bottom row [0 0 0 1]: its terms add an exact 0 (or the
 # translation times 1), so the sums below, in the same order, are the full products' (to the
 # bit, but for the sign of an exact zero).
-
-@njit(cache=True, inline='always')
-def _mul44(A, B, out):
-    """Out = A B for homogeneous A, B (4, 4)."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-        out[i, 3] = A[i, 0] * B[0, 3] + A[i, 1] * B[1, 3] + A[i, 2] * B[2, 3] + A[i, 3]
-    out[3, 0] = 0.0
-    out[3, 1] = 0.0
-    out[3, 2] = 0.0
-    out[3, 3] = 1.0
-
 
 @njit(cache=True, inline='always')
 def _body_mul44(B, j, A, out):
@@ -147,8 +136,17 @@ def serial_body_poses(q, robot, B):
 
 
 @njit(cache=True, inline='always')
-def _chain_frame(T_base, v, off, L, out):
-    """End frame of a 3P3R chain, T_base Trans(v[off:off+3]) Rx Ry Rz(v[off+3:off+6]).
+def _copy44(T, c, out):
+    """Out = T[c] (T (C, 4, 4)), element by element: no view."""
+    for r in range(4):
+        for k in range(4):
+            out[r, k] = T[c, r, k]
+
+
+@njit(cache=True, inline='always')
+def _chain_frame(T_base, c, v, off, L, out):
+    """End frame of circuit c's 3P3R chain, T_base[c] Trans(v[off:off+3]) Rx Ry Rz(v[off+3:
+    off+6]) (T_base (C, 4, 4)).
 
     L: 4x4 scratch.
     """
@@ -160,7 +158,7 @@ def _chain_frame(T_base, v, off, L, out):
     L[3, 1] = 0.0
     L[3, 2] = 0.0
     L[3, 3] = 1.0
-    _mul44(T_base, L, out)
+    _body_mul44(T_base, c, L, out)
 
 
 @njit(cache=True, inline='always')
@@ -219,8 +217,8 @@ def _error_vector(E, qe, off):
 
 @njit(cache=True)
 def evaluate(q, robot, net, N, qe, Ne, B):
-    """Fill N (12, n+12), q_e (12,), N_e (12, 12) and body poses B (n+1, 4, 4) at q."""
-    ws = workspace(q.shape[0])
+    """Fill N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) and body poses B (n + 1, 4, 4) at q."""
+    ws = workspace(q.shape[0], 6 * net.end.shape[0])
     _evaluate(q, robot, net, B, ws)
     N[:, :] = ws[0]
     qe[:] = ws[1]
@@ -229,14 +227,15 @@ def evaluate(q, robot, net, N, qe, Ne, B):
 
 @njit(cache=True)
 def _evaluate(q, robot, net, B, ws):
-    """N, q_e, N_e into ws (:func:`workspace`) and the body poses into B at q, on ws's scratch
-    4x4 matrices: no allocation, no view.
+    """N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) into ws (:func:`workspace`) and the body poses
+    into B at q, on ws's scratch 4x4 matrices: no allocation, no view.
     """
     N, qe, Ne, L, C, F, E = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
-    ax, kind, pitch, end2 = robot.ax, robot.kind, robot.pitch, net.end2
-    n = kind.shape[0]
+    ax, kind, pitch, end = robot.ax, robot.kind, robot.pitch, net.end
+    n, circuits = kind.shape[0], end.shape[0]
+    M = 6 * circuits
     _forward(q, robot, B, E, L)
-    for r in range(12):
+    for r in range(M):
         for c in range(N.shape[1]):
             N[r, c] = 0.0
     for j in range(n):
@@ -252,22 +251,24 @@ def _evaluate(q, robot, net, B, ws):
             xi = (w0, w1, w2, p1 * w2 - p2 * w1 + h * w0, p2 * w0 - p0 * w2 + h * w1,
                   p0 * w1 - p1 * w0 + h * w2)
         for r in range(6):
-            N[r, j] = xi[r]
-            if j < end2:
-                N[6 + r, j] = xi[r]
-    # Circuit 1 closes the trajectory chain (base T_tb) on the tool frame of the last body;
-    # circuit 2 the carriage or collision chain (base T_cb) on the frame T_c2 of body end2.
-    for c in range(2):
+            N[r, j] = xi[r]           # circuit 1 (the tool) passes every joint
+        for c in range(1, circuits):
+            if j < end[c]:            # joint j is on the path from the root to body end[c]
+                for r in range(6):
+                    N[6 * c + r, j] = xi[r]
+    for c in range(circuits):
         off = 6 * c
-        _screws_3p3r(net.T_tb if c == 0 else net.T_cb, q, n + off, N, n + off, -1.0, off, True)
-    for r in range(12):
-        for c in range(12):
+        _copy44(net.T_base, c, F)
+        _screws_3p3r(F, q, n + off, N, n + off, -1.0, off, True)
+    for r in range(M):
+        for c in range(M):
             Ne[r, c] = 0.0
-    for c in range(2):
-        # the chain's end frame, through the robot, seen from the chain's end
+    for c in range(circuits):
+        # the end frame through the robot, seen from the chain's end
         off = 6 * c
-        _chain_frame(net.T_tb if c == 0 else net.T_cb, q, n + off, L, C)
-        _body_mul44(B, n if c == 0 else end2, robot.T_tool if c == 0 else net.T_c2, F)
+        _chain_frame(net.T_base, c, q, n + off, L, C)
+        _copy44(net.T_end, c, E)
+        _body_mul44(B, end[c], E, F)
         _inv_mul44(C, F, E)
         _error_vector(E, qe, off)
         _screws_3p3r(C, qe, off, Ne, off, 1.0, off, False)
@@ -275,9 +276,10 @@ def _evaluate(q, robot, net, B, ws):
 
 @njit(cache=True)
 def _closure(qe):
+    """The largest closure position (m) and orientation (rad) error over the circuits."""
     pos = 0.0
     rot = 0.0
-    for c in range(2):
+    for c in range(qe.shape[0] // 6):
         a = math.sqrt(qe[6 * c] ** 2 + qe[6 * c + 1] ** 2 + qe[6 * c + 2] ** 2)
         b = math.sqrt(qe[6 * c + 3] ** 2 + qe[6 * c + 4] ** 2 + qe[6 * c + 5] ** 2)
         rot = max(rot, a)
@@ -287,16 +289,23 @@ def _closure(qe):
 
 @njit(cache=True)
 def lu_solve(A, b, LU, piv, x):
-    """Solve A x = b, A (12, 12) (N_s), by Gaussian elimination with partial pivoting (LAPACK
-    dgesv's pivots) on LU (144,), A's copy row by row; False when a pivot is 0 (A singular) or
-    not finite, or A is not 12 x 12.
-
-    The size is a literal and the copy flat, so the compiler knows every stride (0.41 -> 0.33
-    us a solve here).
+    """Solve A x = b, A (M, M) (N_s), by Gaussian elimination with partial pivoting (LAPACK
+    dgesv's pivots) on LU (M * M,), A's copy row by row; False when a pivot is 0 (A singular) or
+    not finite, or the sizes do not match.
     """
-    M = 12
-    if A.shape[0] != M or A.shape[1] != M:
+    M = A.shape[0]
+    if A.shape[1] != M or b.shape[0] != M or LU.shape[0] < M * M or x.shape[0] < M:
         return False
+    if M == 12:
+        # the Roboturb's two circuits: with the size a literal the compiler unrolls the loops
+        # over a flat copy whose strides it knows (0.6 us a point of free mode)
+        return _eliminate(A, b, LU, piv, x, 12)
+    return _eliminate(A, b, LU, piv, x, M)
+
+
+@njit(cache=True, inline='always')
+def _eliminate(A, b, LU, piv, x, M):
+    """:func:`lu_solve`'s elimination and back substitution for A (M, M)."""
     for r in range(M):
         x[r] = b[r]
         for c in range(M):
@@ -339,13 +348,14 @@ def _runtime_false(q):
 
 
 @njit(cache=True)
-def workspace(m):
-    """Scratch arrays of :func:`integrate_ws` for a state of m joints: N, q_e, N_e, four 4x4
-    matrices, the elimination's buffer and pivots, the right-hand side and the secondary step.
+def workspace(m, rows):
+    """Scratch arrays of :func:`integrate_ws` for a state of m joints and ``rows`` = 6 C
+    constraint rows: N, q_e, N_e, four 4x4 matrices, the elimination's buffer and pivots, the
+    right-hand side and the secondary step.
     """
-    return (np.empty((12, m)), np.empty(12), np.empty((12, 12)), np.empty((4, 4)),
-            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty(144),
-            np.empty(12, dtype=np.int64), np.empty(12), np.empty(12))
+    return (np.empty((rows, m)), np.empty(rows), np.empty((rows, rows)), np.empty((4, 4)),
+            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty(rows * rows),
+            np.empty(rows, dtype=np.int64), np.empty(rows), np.empty(rows))
 
 
 @njit(cache=True)
@@ -356,8 +366,8 @@ def integrate(q, dq_p, robot, net, step, Ns_out, B):
     Returns (status, iterations, closure position error m, closure orientation error rad); on
     return N_s of the final state is in Ns_out and the body poses in B.
     """
-    return integrate_ws(q, dq_p, robot, net, step, Ns_out, B, workspace(q.shape[0]),
-                        _runtime_false(q))
+    return integrate_ws(q, dq_p, robot, net, step, Ns_out, B,
+                        workspace(q.shape[0], net.sec.shape[0]), _runtime_false(q))
 
 
 @njit(cache=True)
@@ -370,30 +380,31 @@ def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
     N, qe, Ne = ws[0], ws[1], ws[2]
     LU, piv, rhs, dq_s = ws[7], ws[8], ws[9], ws[10]
     prim, sec, ke_dt = net.prim, net.sec, step.ke_dt
+    M = sec.shape[0]                        # 6 C rows, as many secondary joints
     if not evaluated:
         _evaluate(q, robot, net, B, ws)
     it = 0
     while True:
-        for r in range(12):
+        for r in range(M):
             s = 0.0
-            for k in range(12):
+            for k in range(M):
                 s += Ne[r, k] * (ke_dt * qe[k])
             rhs[r] = s
         if it == 0:
-            for r in range(12):
+            for r in range(M):
                 s = 0.0
                 for k in range(prim.shape[0]):
                     s += N[r, prim[k]] * dq_p[k]
                 rhs[r] += s
-        for r in range(12):
-            for k in range(12):
+        for r in range(M):
+            for k in range(M):
                 Ns_out[r, k] = N[r, sec[k]]
         if not lu_solve(Ns_out, rhs, LU, piv, dq_s):
             return SINGULAR, it, np.inf, np.inf
         if it == 0:
             for k in range(prim.shape[0]):
                 q[prim[k]] += dq_p[k]
-        for k in range(12):
+        for k in range(M):
             q[sec[k]] -= dq_s[k]
         it += 1
         _evaluate(q, robot, net, B, ws)
@@ -401,8 +412,8 @@ def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
         if not (math.isfinite(pos) and math.isfinite(rot)):
             return NONFINITE, it, pos, rot
         if max(pos, rot) <= step.tol:
-            for r in range(12):
-                for k in range(12):
+            for r in range(M):
+                for k in range(M):
                     Ns_out[r, k] = N[r, sec[k]]
             return OK, it, pos, rot
         if it >= step.max_iter:
@@ -439,7 +450,7 @@ def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     q, B, Ns = state
     sq, sB, sNs = saved
     _copy_state(q, B, Ns, sq, sB, sNs)
-    _free_step(goal, q, net.T_tb, solver.step, dq)
+    _free_step(goal, q, net.T_base, solver.step, dq)
     status, it, pos, rot = integrate_ws(q, dq, solver.robot, net, solver.step, Ns, B, ws,
                                         evaluated)
     if status != OK:
@@ -460,7 +471,7 @@ def free_run(state, goals, i0, solver, net, rec):
     status).
     """
     q, B, Ns = state
-    ws = workspace(q.shape[0])
+    ws = workspace(q.shape[0], net.sec.shape[0])
     saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
     for i in range(i0, goals.shape[0]):
@@ -479,8 +490,8 @@ def _record_step(i, q, Ns, errors, rec):
     rec.cp[i] = errors[0]
     rec.cr[i] = errors[1]
     rec.it[i] = errors[2]
-    for r in range(12):
-        for c in range(12):
+    for r in range(Ns.shape[0]):
+        for c in range(Ns.shape[1]):
             rec.Ns[i, r, c] = Ns[r, c]
 
 
@@ -500,7 +511,7 @@ def lookahead_run(k0, goals, t, state, solver, net, accel, out):
     d_free, track = out
     walls = solver.walls
     distmin = walls.distmin
-    ws = workspace(q.shape[0])
+    ws = workspace(q.shape[0], net.sec.shape[0])
     saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
     D = np.empty((walls.body.shape[0], walls.offsets.shape[0]))
@@ -533,15 +544,16 @@ def _copy_state(q, B, Ns, q_to, B_to, Ns_to):
         for r in range(4):
             for c in range(4):
                 B_to[b, r, c] = B[b, r, c]
-    for r in range(12):
-        for c in range(12):
+    for r in range(Ns.shape[0]):
+        for c in range(Ns.shape[1]):
             Ns_to[r, c] = Ns[r, c]
 
 
 @njit(cache=True, inline='always')
-def _free_step(goal, q, T_tb, step, dq):
+def _free_step(goal, q, T_base, step, dq):
     """Into dq (7,): the trajectory chain's step to ``goal`` (angles wrapped to [-pi, pi)) and the
-    carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1).
+    carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1);
+    T_base[0]: the trajectory chain's base.
     """
     long_dir = step.long_dir
     for k in range(6):
@@ -550,8 +562,8 @@ def _free_step(goal, q, T_tb, step, dq):
     step_long = 0.0
     tool_long = 0.0
     for r in range(3):
-        dp = T_tb[r, 0] * dq[0] + T_tb[r, 1] * dq[1] + T_tb[r, 2] * dq[2]
-        p = T_tb[r, 0] * q[7] + T_tb[r, 1] * q[8] + T_tb[r, 2] * q[9]
+        dp = T_base[0, r, 0] * dq[0] + T_base[0, r, 1] * dq[1] + T_base[0, r, 2] * dq[2]
+        p = T_base[0, r, 0] * q[7] + T_base[0, r, 1] * q[8] + T_base[0, r, 2] * q[9]
         step_long += long_dir[r] * dp
         tool_long += long_dir[r] * p
     dq[6] = step_long + step.rail_return * (tool_long - step.rail_offset - q[0])
@@ -697,7 +709,7 @@ def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
     """
     q, B = state[0], state[1]
     tq, tB, tNs = trial[0], trial[1], trial[2]
-    carriage = net_f.end2
+    carriage = net_f.end[1]
     for k in range(q.shape[0]):
         tq[k] = q[k]
     if kind == 1:
@@ -762,7 +774,8 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     walls = solver.walls
     distmin = walls.distmin
     m, PW = q.shape[0], (walls.body.shape[0], walls.offsets.shape[0])
-    ws, ws_h = workspace(m), workspace(m)   # the free trials', the held steps'
+    # the free trials', the held steps'
+    ws, ws_h = workspace(m, net_f.sec.shape[0]), workspace(m, net_c.sec.shape[0])
     # ws / ws_h at the state q (after a kept free / held step)
     trial_at_q = held_at_q = _runtime_false(q)
     tq, tB, tNs, dq = np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty(7)
@@ -770,7 +783,7 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     trial = (tq, tB, tNs, Df)
     for i in range(i0, goals.shape[0]):
         _save_point(i, state, ints, floats, hist)
-        _free_step(goals[i], q, net_f.T_tb, solver.step, dq)
+        _free_step(goals[i], q, net_f.T_base, solver.step, dq)
         any_above = _allowed_at(i, schedule, distmin, allowed)
         skipping = _skipping(kind, schedule.smooth, ints)
         status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf

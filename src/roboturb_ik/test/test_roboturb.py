@@ -85,8 +85,9 @@ def test_compiled_network_equals_the_generic_network():
 
 
 def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
-    """The kernel's 12x12 Gaussian elimination against numpy's LAPACK solve on well and badly
-    conditioned matrices; an exactly singular matrix is reported, not solved."""
+    """The kernel's Gaussian elimination against numpy's LAPACK solve on well and badly
+    conditioned 12x12 matrices; an exactly singular matrix or mismatched sizes are reported,
+    not solved."""
     rng = np.random.default_rng(11)
     LU, piv, x = np.empty(144), np.empty(12, dtype=np.int64), np.empty(12)
     for scale in (1.0, 1e-4, 1e4):
@@ -104,7 +105,10 @@ def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
     A = rng.normal(size=(12, 12))
     A[5] = 0.0
     assert not roboturb_kernel.lu_solve(A, rng.normal(size=12), LU, piv, x)
-    assert not roboturb_kernel.lu_solve(np.eye(11), np.ones(11), LU, piv, x)   # not N_s
+    assert not roboturb_kernel.lu_solve(np.ones((11, 12)), np.ones(11), LU, piv, x)  # not square
+    assert not roboturb_kernel.lu_solve(np.eye(12), np.ones(11), LU, piv, x)       # b too short
+    assert roboturb_kernel.lu_solve(np.eye(6) * 2.0, np.ones(6), LU, piv, x)       # any size
+    np.testing.assert_array_equal(x[:6], 0.5)
 
 
 def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
@@ -507,3 +511,75 @@ def test_load_compiled_leaves_nothing_to_compile_at_the_first_solve():
     held, same, loaded = int(out[0]), out[1] == 'True', int(out[2])
     assert held > 10 and loaded >= 1             # the wall runs ran; every kernel was loaded
     assert same
+
+
+def _three_circuits(q7: np.ndarray):
+    """The Roboturb with two chains beside the trajectory chain, closed at q7: the carriage on
+    the rail (its p_y primary, eq. 7.1) and a collision chain from a wall to the elbow that
+    only watches (all six joints secondary: its p_z follows the elbow's distance). Returns the
+    compiled network (Net), its state q (25,), the generic network and its partition.
+
+    (With the torch free about its axis instead, N_s is singular here: the Roboturb's torch
+    axis passes through the wrist centre, so its roll cannot move the elbow.)
+    """
+    from roboturb_ik.chains import p3r3
+    from roboturb_ik.network import KinematicNetwork
+    m = IK.model
+    B = IK.robot.body_poses(q7)
+    T_tb = np.eye(4)
+    T_tb[:3, :3] = IK.tool_pose(Q0)[:3, :3]
+    T_elbow = B[IK.elbow_body] @ IK.T_elbow
+    T_wall = IK._plane_frame(T_elbow[:3, 3] + np.array([0.05, 0.0, 0.0]),
+                             np.array([-1.0, 0.0, 0.0]), T_elbow[:3, :3])
+    carriage = IK.carriage_body
+    q = np.concatenate([q7, _close_3p3r(T_tb, IK.tool_pose(q7)),
+                        _close_3p3r(np.eye(4), B[carriage]), _close_3p3r(T_wall, T_elbow)])
+    net = roboturb_kernel.Net(np.stack([T_tb, np.eye(4), T_wall]),
+                              np.array([7, carriage, IK.elbow_body], dtype=np.int64),
+                              np.stack([m.T_tool, np.eye(4), IK.T_elbow]),
+                              np.array([7, 8, 9, 10, 11, 12, 14], dtype=np.int64),
+                              np.array([i for i in range(25)
+                                        if i not in (7, 8, 9, 10, 11, 12, 14)], dtype=np.int64))
+    joints = (m.joints + p3r3('traj_', m.root, m.tool_parent, T_tb)[0]
+              + p3r3('cart_', m.root, m.joints[0].child, np.eye(4))[0]
+              + p3r3('coll_', m.root, m.elbow_body, T_wall)[0])
+    ref = KinematicNetwork(joints, m.root, q, cuts=['traj_rz', 'cart_rz', 'coll_rz'])
+    part = Partition(ref, [f'traj_{j}' for j in ('px', 'py', 'pz', 'rx', 'ry', 'rz')]
+                     + ['cart_py'])
+    return net, q, ref, part, T_wall
+
+
+def test_a_three_circuit_network_steps_through_the_same_compiled_code():
+    """Three circuits (trajectory, carriage, a watching collision chain) through the solver's
+    compiled evaluation and Algorithm 2: N, q_e, N_e against the generic KinematicNetwork,
+    then one primary displacement integrated to closure by both, to 1e-12; the watching
+    chain's p_z is then the elbow's distance to its wall by forward kinematics."""
+    from roboturb_ik.closure import ClosureSettings, integrate_step
+    rng = np.random.default_rng(17)
+    q7 = Q0 + rng.normal(scale=0.2, size=7)
+    net, q_closed, ref, part, T_wall = _three_circuits(q7)
+    assert list(part.p) == list(net.prim) and list(part.s) == list(net.sec)
+    assert ref.cuts == [7 + 6 * c - 1 for c in range(1, 4)]      # each chain's rz closes one
+    for _ in range(5):
+        q = q_closed + rng.normal(scale=1e-3, size=25)            # open every circuit a little
+        ev = ref.evaluate(q)
+        N, qe, Ne, B = np.empty((18, 25)), np.empty(18), np.empty((18, 18)), np.empty((8, 4, 4))
+        roboturb_kernel.evaluate(q, IK._robot, net, N, qe, Ne, B)
+        np.testing.assert_allclose(N, ev.N, atol=1e-13)
+        np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
+        np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
+    step = roboturb_kernel.Step(1.0, 1e-12, 20, np.array([0.0, 1.0, 0.0]), 0.0, 0.0)
+    dq_p = np.array([0.004, -0.003, 0.002, 0.01, -0.02, 0.001, -0.002])
+    q = q_closed.copy()
+    Ns, B = np.empty((18, 18)), np.empty((8, 4, 4))
+    status, it, pos, rot = roboturb_kernel.integrate(q, dq_p, IK._robot, net, step, Ns, B)
+    q_ref, ev, it_ref = integrate_step(ref, part, q_closed, dq_p, ref.evaluate(q_closed),
+                                       ClosureSettings(ke_dt=1.0, tol=1e-12, max_iter=20))
+    assert status == roboturb_kernel.OK and it == it_ref and max(pos, rot) <= 1e-12
+    np.testing.assert_allclose(q, q_ref, atol=1e-12)
+    np.testing.assert_allclose(Ns, ev.N[:, part.s], atol=1e-12)
+    np.testing.assert_allclose(q[net.prim] - q_closed[net.prim], dq_p, atol=1e-15)
+    elbow = (IK.robot.body_poses(q[:7])[IK.elbow_body] @ IK.T_elbow)[:3, 3]
+    distance = (elbow - T_wall[:3, 3]) @ T_wall[:3, 2]
+    assert abs(q[21] - q_closed[21]) > 1e-4                   # the elbow moved off the wall
+    assert abs(q[21] - distance) < 1e-12
