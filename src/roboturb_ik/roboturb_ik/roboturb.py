@@ -35,7 +35,7 @@ from roboturb_description.scene import Plane, Scene
 from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batch
 from roboturb_msgs_py.pools import LazyPool
 
-from . import roboturb_kernel
+from . import network_kernel, roboturb_kernel
 from .activation import activation_schedule
 from .chains import p3r3
 from .closure import ClosureSettings
@@ -221,7 +221,7 @@ class RoboturbIK:
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
         """T_base_torch_tip (4, 4) by forward kinematics (the compiled step's)."""
         B = np.empty((N_ROBOT + 1, 4, 4))
-        roboturb_kernel.serial_body_poses(np.asarray(q7, float), self._robot, B)
+        network_kernel.serial_body_poses(np.asarray(q7, float), self._robot, B)
         return B[self.tool_body] @ self.model.T_tool
 
     def elbow_point(self, q7: np.ndarray) -> np.ndarray:
@@ -237,7 +237,7 @@ class RoboturbIK:
         """Signed distances (P, W) of every monitored point to every wall, body poses B."""
         body, xyz, normals, offsets = self._geometry()
         out = np.empty((len(body), len(offsets)))
-        roboturb_kernel.point_wall_distances(B, body, xyz, normals, offsets, out)
+        network_kernel.point_wall_distances(B, body, xyz, normals, offsets, out)
         return out
 
     def _geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -314,29 +314,29 @@ class RoboturbIK:
         return T
 
     # --- the compiled state -------------------------------------------------------------------
-    def _kernel_robot(self) -> roboturb_kernel.Robot:
+    def _kernel_robot(self) -> network_kernel.Robot:
         m = self.model
         kinds = np.array([{'R': 0, 'P': 1, 'H': 2}[j.kind] for j in m.joints], dtype=np.int64)
-        return roboturb_kernel.Robot(np.ascontiguousarray(self.robot.origins[:, :3, :3]),
+        return network_kernel.Robot(np.ascontiguousarray(self.robot.origins[:, :3, :3]),
                                      np.ascontiguousarray(self.robot.origins[:, :3, 3]),
                                      np.ascontiguousarray(self.robot.axes), kinds,
                                      np.array([j.pitch for j in m.joints], dtype=float))
 
-    def _kernel_net(self, st: '_State', kind: Optional[int] = None) -> roboturb_kernel.Net:
+    def _kernel_net(self, st: '_State', kind: Optional[int] = None) -> network_kernel.Net:
         """The two circuits as arrays (circuit 2 in mode ``kind``, default: the state's)."""
         kind = st.kind if kind is None else kind
         if kind == MODE_FREE:
             T_cb, end2, T_c2 = self._EYE4, self.carriage_body, self._EYE4
         else:
             T_cb, end2, T_c2 = st.T_cb, st.end2, st.T_c2
-        return roboturb_kernel.Net(np.stack((st.T_tb, T_cb)),
+        return network_kernel.Net(np.stack((st.T_tb, T_cb)),
                                    np.array([N_ROBOT, end2], dtype=np.int64),
                                    np.stack((self._T_tool, T_c2)), self._PRIM[kind],
                                    self._SEC[kind])
 
-    def _kernel_step(self, st: '_State') -> roboturb_kernel.Step:
+    def _kernel_step(self, st: '_State') -> network_kernel.Step:
         c, s = self.settings.closure, self.settings
-        return roboturb_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
+        return network_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
                                     np.asarray(s.long_direction, dtype=float),
                                     float(s.rail_return), float(st.rail_offset))
 
@@ -424,7 +424,7 @@ class RoboturbIK:
         return j
 
     def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
-        return roboturb_kernel.integrate(st.q, dq_p, self._robot, self._kernel_net(st),
+        return network_kernel.integrate(st.q, dq_p, self._robot, self._kernel_net(st),
                                          self._kernel_step(st), st.Ns, st.B)
 
     def pair_name(self, pair: tuple[int, int]) -> str:
@@ -625,7 +625,7 @@ class RoboturbIK:
             try:
                 return self._advance_mode(st, goal, i, layer, switches)
             except IKError as e:
-                if not e.reason.startswith(roboturb_kernel.STATUS_TEXT[roboturb_kernel.CAP]):
+                if not e.reason.startswith(network_kernel.STATUS_TEXT[network_kernel.CAP]):
                     raise
                 return self._substeps(st, goal, i, layer, switches, e)
         except IKError as e:
@@ -655,7 +655,7 @@ class RoboturbIK:
                 st.frac = 1.0
                 return total, pos, rot
             except IKError as e:
-                if not e.reason.startswith(roboturb_kernel.STATUS_TEXT[roboturb_kernel.CAP]):
+                if not e.reason.startswith(network_kernel.STATUS_TEXT[network_kernel.CAP]):
                     raise
                 error = e
         raise IKError(f'{error.reason}; also in 8 sub-steps', i, layer)
@@ -669,8 +669,8 @@ class RoboturbIK:
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
         if not self.walls or not st.use_walls:
             status, it, pos, rot = self._integrate(st, dq_free)
-            if status != roboturb_kernel.OK:
-                raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
+            if status != network_kernel.OK:
+                raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
                               f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
             return it, pos, rot
         # Fig. 7.7: the free solution first (on scratch buffers), kept if every monitored point
@@ -684,7 +684,7 @@ class RoboturbIK:
             status = -1
         else:
             status, it, pos, rot = self._try_free(st, dq_free)
-        D_free = self.distances(st.trial_B) if status == roboturb_kernel.OK else None
+        D_free = self.distances(st.trial_B) if status == network_kernel.OK else None
         st.D_free = D_free
         if D_free is not None:
             st.q_free = st.trial_q[Q_ROBOT].copy()
@@ -705,8 +705,8 @@ class RoboturbIK:
         if D_free is not None and hold is None:
             self._keep_free_step(st, i, switches)
             return it, pos, rot
-        if status not in (roboturb_kernel.OK, -1) and st.kind == MODE_FREE:
-            raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
+        if status not in (network_kernel.OK, -1) and st.kind == MODE_FREE:
+            raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
         if D_free is not None and st.kind == MODE_COLLISION and not smooth:
             d_free = D_free[st.pair]
@@ -861,13 +861,13 @@ class RoboturbIK:
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
             st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
-        if status != roboturb_kernel.OK and st.target > self.settings.distmin:
+        if status != network_kernel.OK and st.target > self.settings.distmin:
             st.q[:], st.B[:], st.Ns[:] = before
             st.target = self.settings.distmin
             status, it, pos, rot = self._integrate(
                 st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
-        if status != roboturb_kernel.OK:
-            raise IKError(f'{roboturb_kernel.STATUS_TEXT[status]} after {it} iterations '
+        if status != network_kernel.OK:
+            raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
                           f'(closure {max(pos, rot):.3e}, collision mode, '
                           f'{self.pair_name(st.pair)})', i, layer)
         return it, pos, rot
@@ -881,7 +881,7 @@ class RoboturbIK:
             Tc = st.B[self.carriage_body]
             q[Q_CHAIN_POS] = Tc[:3, 3]
             q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
-        return roboturb_kernel.integrate(q, dq_p, self._robot, self._kernel_net(st, MODE_FREE),
+        return network_kernel.integrate(q, dq_p, self._robot, self._kernel_net(st, MODE_FREE),
                                          self._kernel_step(st), st.trial_Ns, st.trial_B)
 
     def _approach_steps(self, T0: np.ndarray, T1: np.ndarray) -> int:
@@ -1124,9 +1124,11 @@ def load_compiled() -> None:
                       (net, ik._kernel_net(st, MODE_COLLISION)), schedule, wall_rec.kernel_out)),
         (k.lookahead_run, (0, goals, np.zeros(n), state, solver, net, 1.0,
                            (schedule.d_free, np.zeros(2)))),
-        (k.integrate, (st.q, np.zeros(7), ik._robot, net, solver.step, st.Ns, st.B)),
-        (k.serial_body_poses, (np.zeros(N_ROBOT), ik._robot, np.empty((N_ROBOT + 1, 4, 4)))),
-        (k.point_wall_distances, (st.B, body, xyz, normals, offsets, np.empty((P, W)))),
+        (network_kernel.integrate, (st.q, np.zeros(7), ik._robot, net, solver.step, st.Ns, st.B)),
+        (network_kernel.serial_body_poses, (np.zeros(N_ROBOT), ik._robot,
+                                            np.empty((N_ROBOT + 1, 4, 4)))),
+        (network_kernel.point_wall_distances, (st.B, body, xyz, normals, offsets,
+                                               np.empty((P, W)))),
     ]
     for kernel, args in calls:
         kernel.compile(tuple(typeof(a) for a in args))

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from roboturb_description.model import initial_configuration
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
-from roboturb_ik import roboturb_kernel
+from roboturb_ik import network_kernel, roboturb_kernel
 from roboturb_ik.activation import activation_schedule
 from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
 from roboturb_ik.baselines import ClassicIK
@@ -76,7 +76,7 @@ def test_compiled_network_equals_the_generic_network():
             ev = net.evaluate(q)
             N, qe, Ne = np.empty((12, N_STATE)), np.empty(12), np.empty((12, 12))
             B = np.empty((8, 4, 4))
-            roboturb_kernel.evaluate(q, IK._robot, IK._kernel_net(st), N, qe, Ne, B)
+            network_kernel.evaluate(q, IK._robot, IK._kernel_net(st), N, qe, Ne, B)
             np.testing.assert_allclose(N, ev.N, atol=1e-13)
             np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
             np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
@@ -95,7 +95,7 @@ def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
             U, _, Vt = np.linalg.svd(rng.normal(size=(12, 12)))
             A = U @ np.diag(np.geomspace(1.0, scale * 1e-6, 12)) @ Vt
             b = rng.normal(size=12)
-            assert roboturb_kernel.lu_solve(A, b, LU, piv, x)
+            assert network_kernel.lu_solve(A, b, LU, piv, x)
             ref = np.linalg.solve(A, b)
             # backward stable as LAPACK: the residual at round-off of |A| |x|, and x as close
             # to LAPACK's as the condition number allows
@@ -104,10 +104,10 @@ def test_compiled_solve_equals_lapack_and_reports_singular_matrices():
             assert np.linalg.norm(x - ref) <= 1e-14 * cond * np.linalg.norm(ref)
     A = rng.normal(size=(12, 12))
     A[5] = 0.0
-    assert not roboturb_kernel.lu_solve(A, rng.normal(size=12), LU, piv, x)
-    assert not roboturb_kernel.lu_solve(np.ones((11, 12)), np.ones(11), LU, piv, x)  # not square
-    assert not roboturb_kernel.lu_solve(np.eye(12), np.ones(11), LU, piv, x)       # b too short
-    assert roboturb_kernel.lu_solve(np.eye(6) * 2.0, np.ones(6), LU, piv, x)       # any size
+    assert not network_kernel.lu_solve(A, rng.normal(size=12), LU, piv, x)
+    assert not network_kernel.lu_solve(np.ones((11, 12)), np.ones(11), LU, piv, x)  # not square
+    assert not network_kernel.lu_solve(np.eye(12), np.ones(11), LU, piv, x)       # b too short
+    assert network_kernel.lu_solve(np.eye(6) * 2.0, np.ones(6), LU, piv, x)       # any size
     np.testing.assert_array_equal(x[:6], 0.5)
 
 
@@ -478,12 +478,12 @@ def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch
 
 _AFTER_LOAD = '''
 import numpy as np
-from roboturb_ik import roboturb_kernel as k
+from roboturb_ik import network_kernel as n, roboturb_kernel as k
 from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
 from roboturb_ik.studies import plane_for_bead, serpentine_poses
 load_compiled()
-kernels = [k.free_run, k.wall_run, k.lookahead_run, k.integrate, k.serial_body_poses,
-           k.point_wall_distances]
+kernels = [k.free_run, k.wall_run, k.lookahead_run, n.integrate, n.serial_body_poses,
+           n.point_wall_distances]
 before = [len(f.signatures) for f in kernels]
 ik = RoboturbIK()
 q0 = np.array(ik.model.data['initial'])
@@ -534,7 +534,7 @@ def _three_circuits(q7: np.ndarray):
     carriage = IK.carriage_body
     q = np.concatenate([q7, _close_3p3r(T_tb, IK.tool_pose(q7)),
                         _close_3p3r(np.eye(4), B[carriage]), _close_3p3r(T_wall, T_elbow)])
-    net = roboturb_kernel.Net(np.stack([T_tb, np.eye(4), T_wall]),
+    net = network_kernel.Net(np.stack([T_tb, np.eye(4), T_wall]),
                               np.array([7, carriage, IK.elbow_body], dtype=np.int64),
                               np.stack([m.T_tool, np.eye(4), IK.T_elbow]),
                               np.array([7, 8, 9, 10, 11, 12, 14], dtype=np.int64),
@@ -564,18 +564,18 @@ def test_a_three_circuit_network_steps_through_the_same_compiled_code():
         q = q_closed + rng.normal(scale=1e-3, size=25)            # open every circuit a little
         ev = ref.evaluate(q)
         N, qe, Ne, B = np.empty((18, 25)), np.empty(18), np.empty((18, 18)), np.empty((8, 4, 4))
-        roboturb_kernel.evaluate(q, IK._robot, net, N, qe, Ne, B)
+        network_kernel.evaluate(q, IK._robot, net, N, qe, Ne, B)
         np.testing.assert_allclose(N, ev.N, atol=1e-13)
         np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
         np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
-    step = roboturb_kernel.Step(1.0, 1e-12, 20, np.array([0.0, 1.0, 0.0]), 0.0, 0.0)
+    step = network_kernel.Step(1.0, 1e-12, 20, np.array([0.0, 1.0, 0.0]), 0.0, 0.0)
     dq_p = np.array([0.004, -0.003, 0.002, 0.01, -0.02, 0.001, -0.002])
     q = q_closed.copy()
     Ns, B = np.empty((18, 18)), np.empty((8, 4, 4))
-    status, it, pos, rot = roboturb_kernel.integrate(q, dq_p, IK._robot, net, step, Ns, B)
+    status, it, pos, rot = network_kernel.integrate(q, dq_p, IK._robot, net, step, Ns, B)
     q_ref, ev, it_ref = integrate_step(ref, part, q_closed, dq_p, ref.evaluate(q_closed),
                                        ClosureSettings(ke_dt=1.0, tol=1e-12, max_iter=20))
-    assert status == roboturb_kernel.OK and it == it_ref and max(pos, rot) <= 1e-12
+    assert status == network_kernel.OK and it == it_ref and max(pos, rot) <= 1e-12
     np.testing.assert_allclose(q, q_ref, atol=1e-12)
     np.testing.assert_allclose(Ns, ev.N[:, part.s], atol=1e-12)
     np.testing.assert_allclose(q[net.prim] - q_closed[net.prim], dq_p, atol=1e-15)
