@@ -22,134 +22,43 @@ until every circuit is closed (Algorithm 2).
 from __future__ import annotations
 
 import math
-import operator
 import os
 import time
-from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
 
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import Plane, Scene
-from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batch
+from roboturb_description.transforms import rxyz_angles
 from roboturb_msgs_py.pools import LazyPool
 
 from . import network_kernel, roboturb_kernel
 from .activation import activation_schedule
 from .chains import p3r3
-from .closure import ClosureSettings
 from .network import KinematicNetwork, Partition
-
-MODE_FREE, MODE_COLLISION = 0, 1
-MODE_NAMES = {MODE_FREE: 'free', MODE_COLLISION: 'collision'}
-CHAIN_JOINTS = ('px', 'py', 'pz', 'rx', 'ry', 'rz')
-
-# Layout of the solver state q (19,): the robot's joints 1-7, the trajectory 3P3R chain
-# (px, py, pz, rx, ry, rz) and circuit 2's 3P3R chain (carriage or collision, same order).
-N_ROBOT = 7
-N_STATE = 19
-Q_ROBOT = slice(0, 7)
-Q_TRAJ = slice(7, 13)
-Q_CHAIN = slice(13, 19)
-Q_CHAIN_POS = slice(13, 16)
-Q_CHAIN_ROT = slice(16, 19)
-I_TRAJ_RY = 11              # the trajectory chain's ry (its representation singularity)
-I_CARRIAGE_PY = 14          # circuit 2, free mode: the carriage chain's p_y (eq. 7.1)
-I_COLLISION_PZ = 15         # circuit 2, collision mode: the distance p_z (eq. 4.22)
-
-
-class IKError(RuntimeError):
-    """A layer cannot be solved; the message names the layer, the point index and the reason."""
-
-    def __init__(self, reason: str, point: Optional[int] = None, layer: Optional[int] = None):
-        self.reason, self.point, self.layer = reason, point, layer
-        where = []
-        if layer is not None:
-            where.append(f'layer {layer}')
-        if point is not None:
-            where.append(f'point {point}')
-        super().__init__(f"{', '.join(where) + ': ' if where else ''}{reason}")
-
-
-def collision_plane(point, normal, name: str = 'plane') -> Plane:
-    """An obstacle plane (a point on it, its normal towards the free side) for the solver."""
-    return Plane(name, point, normal)
-
-
-@dataclass
-class SolverSettings:
-    """Settings of the Roboturb solver (defaults: seed 001, §6.3.1 and §7)."""
-
-    closure: ClosureSettings = field(default_factory=lambda: ClosureSettings(1.0, 1e-10, 10))
-    distmin: float = 0.03           # m, elbow-plane distance that activates the collision chain
-    long_direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
-    cond_max: float = 1e7           # condition number of N_s above which a point is singular
-    approach_step: float = 0.002    # m (and 0.002 rad x 10) per step from the start pose
-    singularity_cos: float = 0.2    # warn when a 3P3R chain's cos(ry) drops below this
-    # out of collision the rail follows the tool (eq. 7.1) and, after collision control moved
-    # it, returns to the tool's offset at the path start by this fraction per point
-    rail_return: float = 0.05
-    # smooth activation (§8.3's remedy; False: the thesis's abrupt switch). The path is known
-    # before it is welded, so the activation looks ahead: a free-mode pass gives each (point,
-    # wall) pair's free distance d and the push it needs, R = max(0, Distmin - d); a smooth
-    # cover W >= R (activation_schedule: its second derivative within about
-    # 2 activation_accel) starts before R does, and the collision chain holds the pair at
-    # d + W, so its contribution grows and fades without a jump. Distmin is held as the
-    # abrupt switch does wherever the solution still reaches it.
-    smooth_activation: bool = True
-    activation_accel: float = 0.05  # m/s^2
-    # the path in compiled runs (free_run, wall_run, lookahead_run in roboturb_kernel), Python
-    # only where the mode switches, a step needs sub-steps or an error is raised; False: point
-    # by point in Python, the reference the runs are tested against (to the bit)
-    compiled_layer: bool = True
-
-    def __post_init__(self) -> None:
-        d = np.asarray(self.long_direction, dtype=float).reshape(3)
-        if not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
-            raise ValueError('long_direction must be a finite non-zero 3-vector')
-        self.long_direction = d / np.linalg.norm(d)
-        if not (np.isfinite(self.distmin) and self.distmin > 0):
-            raise ValueError(f'distmin must be positive, got {self.distmin}')
-        if not (np.isfinite(self.activation_accel) and self.activation_accel > 0):
-            raise ValueError(f'activation_accel must be positive, got {self.activation_accel}')
-        if not (np.isfinite(self.cond_max) and self.cond_max > 1):
-            raise ValueError(f'cond_max must be > 1, got {self.cond_max}')
-
-
-@dataclass
-class IKResult:
-    """A solved path: per point (N) joint positions, velocities and accelerations (N, 7), times,
-    closure errors (m and rad, worst circuit), condition number of N_s, mode, elbow distance,
-    iterations; plus the mode switches and the warnings.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    closure_pos: np.ndarray
-    closure_rot: np.ndarray
-    cond: np.ndarray
-    mode: np.ndarray
-    elbow_distance: np.ndarray
-    iterations: np.ndarray
-    switches: list[tuple[int, str]]
-    warnings: list[str]
-    step_ns: np.ndarray            # wall time of each point's solve (ns; 0 for the first)
-    distances: Optional[np.ndarray] = None   # (N, P, W) monitored point to wall, m
-    active: Optional[np.ndarray] = None      # (N, 2) (point, wall) held in collision mode; -1
-    # (N,) in collision mode, the held pair's distance after the free-mode trial of the step
-    # into the point (Fig. 7.7): what the collision chain changed is the distance less this;
-    # NaN elsewhere (free mode, skipped trials, sub-steps)
-    free_distance: Optional[np.ndarray] = None
-    # (N, 7) the joints the free-mode trial of the step into each point reached (Fig. 7.7),
-    # where one was made: q less this is what the collision chain added; NaN elsewhere
-    q_free_step: Optional[np.ndarray] = None
-
-    @property
-    def max_closure(self) -> float:
-        return float(max(self.closure_pos.max(initial=0.0), self.closure_rot.max(initial=0.0)))
+from .solver_state import (
+    CHAIN_JOINTS,
+    I_CARRIAGE_PY,
+    I_COLLISION_PZ,
+    I_TRAJ_RY,
+    MODE_COLLISION,
+    MODE_FREE,
+    N_ROBOT,
+    N_STATE,
+    Q_CHAIN,
+    Q_CHAIN_POS,
+    Q_CHAIN_ROT,
+    Q_ROBOT,
+    Q_TRAJ,
+    PathRecords,
+    SolverState,
+    WallRecords,
+    close_3p3r,
+    close_3p3r_batch,
+    wrap_delta,
+)
+from .solver_types import IKError, IKResult, SolverSettings, collision_plane
 
 
 class RoboturbIK:
@@ -322,7 +231,7 @@ class RoboturbIK:
                                      np.ascontiguousarray(self.robot.axes), kinds,
                                      np.array([j.pitch for j in m.joints], dtype=float))
 
-    def _kernel_net(self, st: '_State', kind: Optional[int] = None) -> network_kernel.Net:
+    def _kernel_net(self, st: 'SolverState', kind: Optional[int] = None) -> network_kernel.Net:
         """The two circuits as arrays (circuit 2 in mode ``kind``, default: the state's)."""
         kind = st.kind if kind is None else kind
         if kind == MODE_FREE:
@@ -334,13 +243,13 @@ class RoboturbIK:
                                    np.stack((self._T_tool, T_c2)), self._PRIM[kind],
                                    self._SEC[kind])
 
-    def _kernel_step(self, st: '_State') -> network_kernel.Step:
+    def _kernel_step(self, st: 'SolverState') -> network_kernel.Step:
         c, s = self.settings.closure, self.settings
         return network_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
                                     np.asarray(s.long_direction, dtype=float),
                                     float(s.rail_return), float(st.rail_offset))
 
-    def _kernel_solver(self, st: '_State') -> roboturb_kernel.Solver:
+    def _kernel_solver(self, st: 'SolverState') -> roboturb_kernel.Solver:
         walls = roboturb_kernel.Walls(*self._geometry(), float(self.settings.distmin))
         return roboturb_kernel.Solver(self._robot, self._kernel_step(st), walls)
 
@@ -351,7 +260,7 @@ class RoboturbIK:
             for k, v in _PRIM.items()}
     _EYE4 = np.eye(4)
 
-    def _set_mode(self, st: '_State', kind: int, q7: np.ndarray, B: Optional[np.ndarray],
+    def _set_mode(self, st: 'SolverState', kind: int, q7: np.ndarray, B: Optional[np.ndarray],
                   pair: tuple[int, int] = (0, 0)) -> None:
         """Switch circuit 2 to the carriage (free) or the collision chain of ``pair``
         (monitored point, wall), closed at posture q7.
@@ -371,13 +280,13 @@ class RoboturbIK:
             n = wall.normal
             c = T_end[:3, 3] - wall.distance(T_end[:3, 3]) * n
             st.T_cb, st.end2, st.T_c2 = self._plane_frame(c, n, T_end[:3, :3]), body, T_point
-            st.q[Q_CHAIN] = _close_3p3r(st.T_cb, T_end)
+            st.q[Q_CHAIN] = close_3p3r(st.T_cb, T_end)
             st.pair = pair
         st.kind = kind
         st.q[Q_ROBOT] = q7
         st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
 
-    def _free_run(self, st: '_State', goals: np.ndarray, i: int, rec: '_Records') -> int:
+    def _free_run(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords') -> int:
         """Free-mode points i, i + 1, ... in one compiled call (roboturb_kernel.free_run, the
         steps of :meth:`_advance_mode` without walls), recorded in place; returns the point it
         stopped before (its step did not converge; the state is as before it) or N.
@@ -386,7 +295,7 @@ class RoboturbIK:
                                         self._kernel_net(st), rec.kernel_records)
         return int(j)
 
-    def _lookahead_run(self, la: '_State', d_free: np.ndarray, goals: np.ndarray,
+    def _lookahead_run(self, la: 'SolverState', d_free: np.ndarray, goals: np.ndarray,
                        t: np.ndarray, k: int, track: np.ndarray) -> tuple[int, int]:
         """The look-ahead's free-mode points from k in one compiled call
         (roboturb_kernel.lookahead_run), their distances into d_free (N, P, W).
@@ -396,7 +305,7 @@ class RoboturbIK:
             float(self.settings.activation_accel), (d_free, track))
         return int(j), int(how)
 
-    def _wall_run(self, st: '_State', goals: np.ndarray, i: int, rec: '_WallRecords') -> int:
+    def _wall_run(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'WallRecords') -> int:
         """Points i, i + 1, ... of a path with walls in one compiled call while the mode stays
         (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
         ``rec``; returns the point it stopped before (the state is as before it) or N.
@@ -423,7 +332,7 @@ class RoboturbIK:
                 st.q_free = rec.qfree[j - 1].copy()
         return j
 
-    def _integrate(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
+    def _integrate(self, st: 'SolverState', dq_p: np.ndarray) -> tuple[int, int, float, float]:
         return network_kernel.integrate(st.q, dq_p, self._robot, self._kernel_net(st),
                                          self._kernel_step(st), st.Ns, st.B)
 
@@ -440,8 +349,8 @@ class RoboturbIK:
         """
         targets, t, q7 = self._checked_inputs(targets, t, q_init, layer)
         n = len(targets)
-        st = _State(targets[0])
-        goals = _close_3p3r_batch(st.T_tb, targets)
+        st = SolverState(targets[0])
+        goals = close_3p3r_batch(st.T_tb, targets)
         warnings: list[str] = []
         switches: list[tuple[int, str]] = []
         self._approach(st, q7, targets[0], goals[0], layer, switches)
@@ -450,8 +359,8 @@ class RoboturbIK:
             st.schedule = np.full((n, len(self.points), len(self.walls)), -np.inf)
             st.d_free = np.full_like(st.schedule, np.inf)   # free distances known, m
         snaps: list = [None] * n         # the state before each point's step (a rewind target)
-        rec = _Records(n, len(self.points), len(self.walls))
-        wall_rec = _WallRecords(n, rec) if self.walls and self.settings.compiled_layer else None
+        rec = PathRecords(n, len(self.points), len(self.walls))
+        wall_rec = WallRecords(n, rec) if self.walls and self.settings.compiled_layer else None
         pos = rot = 0.0
         clock = time.perf_counter_ns
         stop = -1                        # where the compiled run stopped: point by point
@@ -477,8 +386,8 @@ class RoboturbIK:
             i += 1
         return self._result(st, t, rec, switches, warnings, layer)
 
-    def _compiled_stretch(self, st: '_State', goals: np.ndarray, i: int, rec: '_Records',
-                          wall_rec: Optional['_WallRecords'], snaps: list) -> int:
+    def _compiled_stretch(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords',
+                          wall_rec: Optional['WallRecords'], snaps: list) -> int:
         """Points i, i + 1, ... in one compiled call (with walls or without); each one's
         wall time is the run's mean. Returns the point the run stopped before, or N.
         """
@@ -495,7 +404,7 @@ class RoboturbIK:
         rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
         return j
 
-    def _result(self, st: '_State', t: np.ndarray, rec: '_Records', switches: list,
+    def _result(self, st: 'SolverState', t: np.ndarray, rec: 'PathRecords', switches: list,
                 warnings: list, layer) -> IKResult:
         """The solved path's IKResult, after the checks of the whole path (joint limits, the
         trajectory chain's representation, the condition number of every N_s).
@@ -515,7 +424,7 @@ class RoboturbIK:
                         step_ns=rec.ns, distances=rec.D, active=rec.pair,
                         free_distance=rec.dfree, q_free_step=rec.qfree)
 
-    def _schedule_episode(self, st: '_State', snaps: list, i: int, t: np.ndarray,
+    def _schedule_episode(self, st: 'SolverState', snaps: list, i: int, t: np.ndarray,
                           goals: np.ndarray, layer, switches: list) -> int:
         """Smooth activation at a point ``i`` whose free step goes inside Distmin: look ahead
         in free mode from the state before it (walls ignored) until the push the pairs need,
@@ -526,7 +435,7 @@ class RoboturbIK:
         no schedule: Distmin is held as the abrupt switch holds it.
         """
         s = self.settings
-        la = _State(np.eye(4))
+        la = SolverState(np.eye(4))
         la.restore(snaps[i])
         la.T_tb = st.T_tb
         la.rail_offset, la.fixed = st.rail_offset, st.fixed
@@ -593,17 +502,17 @@ class RoboturbIK:
                           layer=layer)
         return targets, t, q7
 
-    def _approach(self, st: '_State', q7: np.ndarray, T_first: np.ndarray,
+    def _approach(self, st: 'SolverState', q7: np.ndarray, T_first: np.ndarray,
                   goal_first: np.ndarray, layer, switches) -> None:
         """From q7 to the path's first pose in small steps (not recorded); the start must keep
         every monitored point at Distmin from every wall.
         """
-        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, self.tool_pose(q7))
+        st.q[Q_TRAJ] = close_3p3r(st.T_tb, self.tool_pose(q7))
         self._set_mode(st, MODE_FREE, q7, None)
         st.rail_offset = self._rail_gap(st, 0.0)
         steps = self._approach_steps(self.tool_pose(q7), T_first)
         start = st.q[Q_TRAJ].copy()
-        delta0 = _wrap_delta(goal_first - start)
+        delta0 = wrap_delta(goal_first - start)
         for k in range(1, steps + 1):
             self._advance(st, start + delta0 * k / steps, None, layer, switches)
         if self.walls:
@@ -614,7 +523,7 @@ class RoboturbIK:
                               f'closer than Distmin ({self.settings.distmin} m)', 0, layer)
         switches.clear()
 
-    def _advance(self, st: '_State', goal: np.ndarray, i, layer, switches
+    def _advance(self, st: 'SolverState', goal: np.ndarray, i, layer, switches
                  ) -> tuple[int, float, float]:
         """Move the trajectory chain to ``goal`` (its 6 joint values) following Fig. 7.7.
 
@@ -633,7 +542,7 @@ class RoboturbIK:
                 raise IKError(f'{e.reason} while approaching the first pose', 0, layer) from None
             raise
 
-    def _substeps(self, st: '_State', goal: np.ndarray, i, layer, switches,
+    def _substeps(self, st: 'SolverState', goal: np.ndarray, i, layer, switches,
                   error: IKError) -> tuple[int, float, float]:
         """The step again from where it started, in 2, 4, then 8 equal parts of the
         trajectory chain's motion: Algorithm 2 converges within its cap on smaller steps (a
@@ -642,7 +551,7 @@ class RoboturbIK:
         start = st.snapshot
         for parts in (2, 4, 8):
             st.restore(start)
-            delta = _wrap_delta(goal - st.q[Q_TRAJ])
+            delta = wrap_delta(goal - st.q[Q_TRAJ])
             origin = st.q[Q_TRAJ].copy()
             try:
                 total = 0
@@ -660,10 +569,10 @@ class RoboturbIK:
                 error = e
         raise IKError(f'{error.reason}; also in 8 sub-steps', i, layer)
 
-    def _advance_mode(self, st: '_State', goal: np.ndarray, i, layer, switches
+    def _advance_mode(self, st: 'SolverState', goal: np.ndarray, i, layer, switches
                       ) -> tuple[int, float, float]:
         s = self.settings
-        dtraj = _wrap_delta(goal - st.q[Q_TRAJ])
+        dtraj = wrap_delta(goal - st.q[Q_TRAJ])
         dp = st.T_tb[:3, :3] @ dtraj[:3]            # tool displacement in the base frame
         dq_free = np.concatenate([dtraj, [s.long_direction @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
@@ -722,7 +631,7 @@ class RoboturbIK:
             return it, pos, rot
         return self._hold_other(st, dtraj, D, saved, i, layer, switches)
 
-    def _keep_free_step(self, st: '_State', i, switches) -> None:
+    def _keep_free_step(self, st: 'SolverState', i, switches) -> None:
         """The free trial becomes the state (circuit 2 back to the carriage chain)."""
         st.last_d_free = None
         if st.kind != MODE_FREE:
@@ -734,8 +643,9 @@ class RoboturbIK:
         st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
         st.B, st.trial_B = st.trial_B, st.B
 
-    def _activate_and_hold(self, st: '_State', dtraj: np.ndarray, D_free: Optional[np.ndarray],
-                           hold, i, layer, switches) -> tuple[int, float, float]:
+    def _activate_and_hold(self, st: 'SolverState', dtraj: np.ndarray,
+                           D_free: Optional[np.ndarray], hold, i, layer,
+                           switches) -> tuple[int, float, float]:
         """Out of free mode onto ``hold``'s collision chain if needed, then one held step."""
         if st.kind == MODE_FREE:
             self._activate(st, hold, D_free, i, layer)
@@ -744,7 +654,7 @@ class RoboturbIK:
         st.target = float(st.allowed[st.pair])
         return self._hold(st, dtraj, i, layer)
 
-    def _hold_other(self, st: '_State', dtraj: np.ndarray, D: np.ndarray, saved: tuple, i,
+    def _hold_other(self, st: 'SolverState', dtraj: np.ndarray, D: np.ndarray, saved: tuple, i,
                     layer, switches) -> tuple[int, float, float]:
         """Another pair is inside Distmin after the held step (distances D, the held pair at
         inf): the step again from ``saved`` holding that one, if that keeps the first.
@@ -768,7 +678,7 @@ class RoboturbIK:
         switches.append((i, f'collision {self.pair_name(other)}'))
         return it, pos, rot
 
-    def _hold_in_band(self, st: '_State', dtraj: np.ndarray, D_free: np.ndarray,
+    def _hold_in_band(self, st: 'SolverState', dtraj: np.ndarray, D_free: np.ndarray,
                       hold: tuple[int, int], i, layer, switches) -> tuple[int, float, float]:
         """The smooth hold of ``hold`` while the free step is still outside Distmin."""
         it, pos, rot = self._activate_and_hold(st, dtraj, D_free, hold, i, layer, switches)
@@ -777,7 +687,7 @@ class RoboturbIK:
             raise IKError('another pair inside Distmin', i, layer)
         return it, pos, rot
 
-    def _rail_gap(self, st: '_State', offset: float) -> float:
+    def _rail_gap(self, st: 'SolverState', offset: float) -> float:
         """Where the rail should be minus where it is, m: the tool's position along the long
         direction less ``offset``, less the rail (joint 1).
         """
@@ -792,7 +702,7 @@ class RoboturbIK:
         n = self.walls[pair[1]].normal
         return abs(n @ v) >= 0.02 * max(1.0, float(np.linalg.norm(v))), v
 
-    def _pair_to_hold(self, st: '_State', D: np.ndarray, i, layer
+    def _pair_to_hold(self, st: 'SolverState', D: np.ndarray, i, layer
                       ) -> Optional[tuple[int, int]]:
         """The (point, wall) pair the collision chain should hold after the free step with
         distances D (P, W), or None when the free step stands: the deepest pair inside
@@ -814,7 +724,7 @@ class RoboturbIK:
                                 D.shape)
         return int(pair[0]), int(pair[1])
 
-    def _allowed(self, st: '_State', i: Optional[int]) -> np.ndarray:
+    def _allowed(self, st: 'SolverState', i: Optional[int]) -> np.ndarray:
         """The distance (P, W) each (point, wall) pair is to keep after this step, m: Distmin,
         or with smooth activation the schedule's d + W at point ``i`` (in a sub-step, its
         share of the way from the last point's).
@@ -827,7 +737,7 @@ class RoboturbIK:
             target = st.schedule[i - 1] + st.frac * (target - st.schedule[i - 1])
         return np.maximum(target, s.distmin)
 
-    def _fixed_point(self, st: '_State', point: int) -> bool:
+    def _fixed_point(self, st: 'SolverState', point: int) -> bool:
         """Whether the self-motion leaves monitored point ``point`` where it is (a point of the
         spherical wrist or the torch: fixed by the torch pose), found once per path.
         """
@@ -836,7 +746,7 @@ class RoboturbIK:
             st.fixed[point] = bool(np.linalg.norm(v) < 1e-6)
         return st.fixed[point]
 
-    def _activate(self, st: '_State', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
+    def _activate(self, st: 'SolverState', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
         """Circuit 2 becomes the collision chain of ``pair``, after checking that the arm's
         self-motion can move that point along the wall's normal at all.
         """
@@ -853,7 +763,7 @@ class RoboturbIK:
                           'along the rail, not vertically)', i, layer)
         self._set_mode(st, MODE_COLLISION, q7, st.B.copy(), pair)
 
-    def _hold(self, st: '_State', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
+    def _hold(self, st: 'SolverState', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
         """One collision-mode step: the held point's distance p_z driven to st.target; where the
         smooth target above Distmin cannot be reached (a thin margin: the self-motion near its
         end), Distmin itself, as the abrupt switch holds.
@@ -872,7 +782,7 @@ class RoboturbIK:
                           f'{self.pair_name(st.pair)})', i, layer)
         return it, pos, rot
 
-    def _try_free(self, st: '_State', dq_p: np.ndarray) -> tuple[int, int, float, float]:
+    def _try_free(self, st: 'SolverState', dq_p: np.ndarray) -> tuple[int, int, float, float]:
         """One free-mode step from the current state into st.trial_* (the state is kept)."""
         q = st.trial_q
         q[:] = st.q
@@ -919,7 +829,7 @@ class RoboturbIK:
                 raise IKError(f'{j.name} = {q[i, k]:.4f} outside its limits '
                               f'[{lim.lower}, {lim.upper}]', i, layer)
 
-    def _check_representation(self, st: '_State', warnings: list[str]) -> None:
+    def _check_representation(self, st: 'SolverState', warnings: list[str]) -> None:
         c = math.cos(st.q[I_TRAJ_RY])
         if c < self.settings.singularity_cos:
             warnings.append(f'trajectory 3P3R chain near its representation singularity '
@@ -942,161 +852,8 @@ def condition_numbers(Ns: np.ndarray) -> np.ndarray:
     return np.concatenate(list(_COND_POOL.get().map(np.linalg.cond, parts)))
 
 
-def _wrap_delta(d: np.ndarray) -> np.ndarray:
-    d = d.copy()
-    d[3:] = (d[3:] + np.pi) % (2 * np.pi) - np.pi
-    return d
-
-
-def _close_3p3r(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
-    """3P3R joint values (px, py, pz, rx, ry, rz) putting the chain's end frame on T_end."""
-    T = inv_h(T_base) @ T_end
-    return np.array([T[0, 3], T[1, 3], T[2, 3], *rxyz_angles(T[:3, :3])])
-
-
-def _close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
-    """Vectorized :func:`_close_3p3r` for (N, 4, 4) end frames -> (N, 6)."""
-    T = inv_h(T_base)[None] @ T_end
-    return np.column_stack([T[:, :3, 3], rxyz_angles_batch(T[:, :3, :3])])
-
-
-class _Records:
-    """Per point of a path (N): the joints, closure errors, mode, distances (P, W) and the
-    elbow's, the held pair, iterations, the free trial's distance and joints, N_s, wall time.
-    """
-
-    def __init__(self, n: int, P: int, W: int) -> None:
-        self.q = np.empty((n, 7))
-        self.cp, self.cr = np.empty(n), np.empty(n)
-        self.mode = np.empty(n, dtype=np.uint8)
-        self.d = np.full(n, np.nan)
-        self.D = np.full((n, P, W), np.nan)
-        self.pair = np.full((n, 2), -1, dtype=np.int16)
-        self.it = np.zeros(n, dtype=np.int32)
-        self.dfree = np.full(n, np.nan)
-        self.qfree = np.full((n, 7), np.nan)
-        self.Ns = np.empty((n, 12, 12))
-        self.ns = np.zeros(n, dtype=np.int64)
-        self.kernel_records = roboturb_kernel.Records(
-            self.q, self.cp, self.cr, self.it, self.mode, self.Ns, self.D, self.d, self.pair,
-            self.dfree, self.qfree)
-
-    def point(self, ik: 'RoboturbIK', st: '_State', i: int, pos: float, rot: float) -> None:
-        """Point i's records from the state after its step."""
-        self.q[i] = st.q[Q_ROBOT]
-        self.cp[i], self.cr[i] = pos, rot
-        self.mode[i] = st.kind
-        if ik.walls:
-            self.D[i] = ik.distances(st.B)
-            self.d[i] = self.D[i, 0].min()
-            if st.kind == MODE_COLLISION:
-                self.pair[i] = st.pair
-                if st.D_free is not None:
-                    self.dfree[i] = st.D_free[st.pair]
-            if st.D_free is not None:
-                self.qfree[i] = st.q_free
-            if st.schedule is not None and i >= st.scheduled_to and st.kind == MODE_FREE:
-                st.d_free[i] = self.D[i]
-        self.Ns[i] = st.Ns
-
-
-class _WallRecords:
-    """What :func:`roboturb_kernel.wall_run` writes: the solve's per-point records, the state
-    before each point (hist_*: smooth activation's rewind targets) and each point's free
-    trial (its distances, whether it converged).
-    """
-
-    def __init__(self, n: int, rec: '_Records') -> None:
-        self.qfree = rec.qfree
-        P, W = rec.D.shape[1:]
-        self.hist_q = np.empty((n, N_STATE))
-        self.hist_B = np.empty((n, 8, 4, 4))
-        self.hist_Ns = np.empty((n, 12, 12))
-        self.hist_ints = np.empty((n, 1), dtype=np.int64)
-        self.hist_floats = np.empty((n, 2))
-        self.trial_D = np.empty((n, P, W))
-        self.trial_ok = np.zeros(n, dtype=np.bool_)
-        k = roboturb_kernel
-        self.kernel_out = (rec.kernel_records,
-                           k.History(self.hist_q, self.hist_B, self.hist_Ns, self.hist_ints,
-                                     self.hist_floats),
-                           k.Trials(self.trial_D, self.trial_ok))
-
-    def run_state(self, st: '_State') -> tuple['_WallRecords', dict]:
-        """What stays over a run (the mode, its chain, the rail offset), for :meth:`snapshot`."""
-        return self, dict(zip(st._KEPT, st._get_kept(st)))
-
-    def snapshot(self, kept: dict, k: int) -> dict:
-        """The state before point k of a run, as :meth:`_State.save` gives it (the last free
-        trial's distances are left out: the step recomputes them).
-        """
-        last = self.hist_floats[k, 0]
-        return {**kept, 'q': self.hist_q[k], 'B': self.hist_B[k], 'Ns': self.hist_Ns[k],
-                'skip_free': int(self.hist_ints[k, 0]),
-                'last_d_free': None if math.isnan(last) else float(last),
-                'target': float(self.hist_floats[k, 1]), 'frac': 1.0, 'D_free': None}
-
-
 class _LookAhead(Exception):
     """A free step goes inside Distmin where smooth activation has no schedule yet."""
-
-
-class _State:
-    """The solver's state: joint values q (N_STATE,) laid out as Q_ROBOT, Q_TRAJ, Q_CHAIN."""
-
-    def __init__(self, T_nominal: np.ndarray) -> None:
-        self.q = np.zeros(N_STATE)
-        self.T_tb = np.eye(4)
-        self.T_tb[:3, :3] = T_nominal[:3, :3]    # angles near 0: far from ry = +-pi/2
-        self.kind = MODE_FREE
-        self.Ns = np.zeros((12, 12))
-        self.B = np.zeros((8, 4, 4))
-        # scratch buffers of the free-mode trial (Fig. 7.7), swapped in when it is kept
-        self.trial_q = np.zeros(N_STATE)
-        self.trial_Ns = np.zeros((12, 12))
-        self.trial_B = np.zeros((8, 4, 4))
-        self.skip_free = 0                       # collision points before the next free trial
-        self.pair = (0, 0)                       # (monitored point, wall) of the collision chain
-        self.snapshot: dict = {}
-        self.rail_offset = 0.0                   # tool along the long direction minus rail
-        self.target = 0.03                       # distance the collision chain holds, m
-        self.allowed = np.zeros((0, 0))          # closest each pair may come this step, m
-        self.use_walls = True                    # False: free mode only (a look-ahead pass)
-        # (N, P, W) smooth activation's distance to keep per point, m (None: abrupt switch)
-        self.schedule: Optional[np.ndarray] = None
-        self.scheduled_to = 0                    # points before this have their schedule
-        self.d_free = np.zeros((0, 0, 0))        # (N, P, W) free distances known, m
-        self.frac = 1.0                          # share of the point's step (sub-steps)
-        self.D_free: Optional[np.ndarray] = None  # distances after the step's free trial
-        self.q_free = np.zeros(7)                # the robot joints of that trial
-        self.fixed: dict[int, bool] = {}         # monitored points the self-motion cannot move
-        # circuit 2 (set by RoboturbIK._set_mode): base frame, end body and its frame, partition
-        self.T_cb, self.end2, self.T_c2 = np.eye(4), 0, np.eye(4)
-        self.prim: Optional[np.ndarray] = None
-        self.sec: Optional[np.ndarray] = None
-        self.last_d_free: Optional[float] = None
-
-    # what :meth:`save` keeps: the arrays the steps change in place (copied), and the rest
-    # by reference (replaced, never changed in place); the trial buffers are scratch
-    _COPIED = ('q', 'B', 'Ns')
-    _KEPT = ('kind', 'pair', 'T_cb', 'end2', 'T_c2', 'prim', 'sec', 'skip_free', 'rail_offset',
-             'target', 'last_d_free', 'frac', 'allowed', 'D_free', 'q_free')
-
-    _get_kept = operator.attrgetter(*_KEPT)
-
-    def save(self) -> dict:
-        """A copy of the state, for :meth:`restore`."""
-        saved = dict(zip(self._KEPT, self._get_kept(self)))
-        saved['q'], saved['B'], saved['Ns'] = self.q.copy(), self.B.copy(), self.Ns.copy()
-        return saved
-
-    def restore(self, saved) -> None:
-        """Back to a :meth:`save`, or to ((records, kept), point) of a compiled run."""
-        if isinstance(saved, tuple):
-            (rec, kept), point = saved
-            saved = rec.snapshot(kept, point)
-        for k, v in saved.items():
-            setattr(self, k, v.copy() if k in self._COPIED else v)
 
 
 def load_compiled() -> None:
@@ -1108,11 +865,11 @@ def load_compiled() -> None:
     from numba import typeof
     k = roboturb_kernel
     ik = RoboturbIK(plane=collision_plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]))
-    st = _State(np.eye(4))
+    st = SolverState(np.eye(4))
     ik._set_mode(st, MODE_FREE, np.array(ik.model.data['initial'], dtype=float), None)
     n, (P, W) = 2, ik.distances(st.B).shape
-    rec = _Records(n, P, W)
-    wall_rec = _WallRecords(n, rec)
+    rec = PathRecords(n, P, W)
+    wall_rec = WallRecords(n, rec)
     goals, state = np.zeros((n, 6)), (st.q, st.B, st.Ns)
     solver, net = ik._kernel_solver(st), ik._kernel_net(st)
     mode = (int(st.kind), np.zeros(2, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(2))

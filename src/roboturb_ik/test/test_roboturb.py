@@ -23,10 +23,9 @@ from roboturb_ik.roboturb import (
     IKError,
     RoboturbIK,
     SolverSettings,
-    _close_3p3r,
-    _State,
     collision_plane,
 )
+from roboturb_ik.solver_state import SolverState, close_3p3r
 from roboturb_ik.studies import closed_lap_poses, plane_for_bead, serpentine_poses
 
 IK = RoboturbIK()
@@ -67,10 +66,10 @@ def test_compiled_network_equals_the_generic_network():
     for kind in (MODE_FREE, MODE_COLLISION):
         for _ in range(5):
             q7 = Q0 + rng.normal(scale=0.3, size=7)
-            st = _State(IK.tool_pose(Q0))
+            st = SolverState(IK.tool_pose(Q0))
             IK.plane = collision_plane([0.2, 0, 0], [-1, 0, 0])
             IK._set_mode(st, kind, q7, None)
-            st.q[Q_TRAJ] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+            st.q[Q_TRAJ] = close_3p3r(st.T_tb, IK.tool_pose(q7))
             net, part = IK.reference_network(st.q.copy(), kind, st.T_tb, st.T_cb)
             q = st.q + rng.normal(scale=1e-3, size=N_STATE)     # open the circuits a little
             ev = net.evaluate(q)
@@ -115,9 +114,9 @@ def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
     rng = np.random.default_rng(8)
     for _ in range(10):
         q7 = Q0 + rng.normal(scale=0.4, size=7)
-        st = _State(IK.tool_pose(q7))
+        st = SolverState(IK.tool_pose(q7))
         IK._set_mode(st, MODE_FREE, q7, None)
-        st.q[Q_TRAJ] = _close_3p3r(st.T_tb, IK.tool_pose(q7))
+        st.q[Q_TRAJ] = close_3p3r(st.T_tb, IK.tool_pose(q7))
         net, _ = IK.reference_network(st.q.copy(), MODE_FREE, st.T_tb, st.T_cb)
         net.cuts = net.cuts[:1]                     # the trajectory circuit alone: J (6 x 7)
         net.sigma = net.sigma[:1]
@@ -128,8 +127,8 @@ def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
         for k in range(7):
             d = np.zeros(7)
             d[k] = 1e-6
-            fd[:, k] = (_close_3p3r(st.T_tb, IK.tool_pose(q7 + d))
-                        - _close_3p3r(st.T_tb, IK.tool_pose(q7 - d))) / 2e-6
+            fd[:, k] = (close_3p3r(st.T_tb, IK.tool_pose(q7 + d))
+                        - close_3p3r(st.T_tb, IK.tool_pose(q7 - d))) / 2e-6
         np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
@@ -532,8 +531,8 @@ def _three_circuits(q7: np.ndarray):
     T_wall = IK._plane_frame(T_elbow[:3, 3] + np.array([0.05, 0.0, 0.0]),
                              np.array([-1.0, 0.0, 0.0]), T_elbow[:3, :3])
     carriage = IK.carriage_body
-    q = np.concatenate([q7, _close_3p3r(T_tb, IK.tool_pose(q7)),
-                        _close_3p3r(np.eye(4), B[carriage]), _close_3p3r(T_wall, T_elbow)])
+    q = np.concatenate([q7, close_3p3r(T_tb, IK.tool_pose(q7)),
+                        close_3p3r(np.eye(4), B[carriage]), close_3p3r(T_wall, T_elbow)])
     net = network_kernel.Net(np.stack([T_tb, np.eye(4), T_wall]),
                               np.array([7, carriage, IK.elbow_body], dtype=np.int64),
                               np.stack([m.T_tool, np.eye(4), IK.T_elbow]),

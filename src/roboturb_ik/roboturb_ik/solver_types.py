@@ -1,0 +1,107 @@
+"""What the Roboturb solver takes and gives: its settings, a solved path, the error that names
+where a path cannot be solved (seed 001, §6.3.1, §7).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from roboturb_description.scene import Plane
+
+from .closure import ClosureSettings
+
+
+class IKError(RuntimeError):
+    """A layer cannot be solved; the message names the layer, the point index and the reason."""
+
+    def __init__(self, reason: str, point: Optional[int] = None, layer: Optional[int] = None):
+        self.reason, self.point, self.layer = reason, point, layer
+        where = []
+        if layer is not None:
+            where.append(f'layer {layer}')
+        if point is not None:
+            where.append(f'point {point}')
+        super().__init__(f"{', '.join(where) + ': ' if where else ''}{reason}")
+
+
+def collision_plane(point, normal, name: str = 'plane') -> Plane:
+    """An obstacle plane (a point on it, its normal towards the free side) for the solver."""
+    return Plane(name, point, normal)
+
+
+@dataclass
+class SolverSettings:
+    """Settings of the Roboturb solver (defaults: seed 001, §6.3.1 and §7)."""
+
+    closure: ClosureSettings = field(default_factory=lambda: ClosureSettings(1.0, 1e-10, 10))
+    distmin: float = 0.03           # m, elbow-plane distance that activates the collision chain
+    long_direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
+    cond_max: float = 1e7           # condition number of N_s above which a point is singular
+    approach_step: float = 0.002    # m (and 0.002 rad x 10) per step from the start pose
+    singularity_cos: float = 0.2    # warn when a 3P3R chain's cos(ry) drops below this
+    # out of collision the rail follows the tool (eq. 7.1) and, after collision control moved
+    # it, returns to the tool's offset at the path start by this fraction per point
+    rail_return: float = 0.05
+    # smooth activation (§8.3's remedy; False: the thesis's abrupt switch). The path is known
+    # before it is welded, so the activation looks ahead: a free-mode pass gives each (point,
+    # wall) pair's free distance d and the push it needs, R = max(0, Distmin - d); a smooth
+    # cover W >= R (activation_schedule: its second derivative within about
+    # 2 activation_accel) starts before R does, and the collision chain holds the pair at
+    # d + W, so its contribution grows and fades without a jump. Distmin is held as the
+    # abrupt switch does wherever the solution still reaches it.
+    smooth_activation: bool = True
+    activation_accel: float = 0.05  # m/s^2
+    # the path in compiled runs (free_run, wall_run, lookahead_run in roboturb_kernel), Python
+    # only where the mode switches, a step needs sub-steps or an error is raised; False: point
+    # by point in Python, the reference the runs are tested against (to the bit)
+    compiled_layer: bool = True
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.long_direction, dtype=float).reshape(3)
+        if not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+            raise ValueError('long_direction must be a finite non-zero 3-vector')
+        self.long_direction = d / np.linalg.norm(d)
+        if not (np.isfinite(self.distmin) and self.distmin > 0):
+            raise ValueError(f'distmin must be positive, got {self.distmin}')
+        if not (np.isfinite(self.activation_accel) and self.activation_accel > 0):
+            raise ValueError(f'activation_accel must be positive, got {self.activation_accel}')
+        if not (np.isfinite(self.cond_max) and self.cond_max > 1):
+            raise ValueError(f'cond_max must be > 1, got {self.cond_max}')
+
+
+@dataclass
+class IKResult:
+    """A solved path: per point (N) joint positions, velocities and accelerations (N, 7), times,
+    closure errors (m and rad, worst circuit), condition number of N_s, mode, elbow distance,
+    iterations; plus the mode switches and the warnings.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    closure_pos: np.ndarray
+    closure_rot: np.ndarray
+    cond: np.ndarray
+    mode: np.ndarray
+    elbow_distance: np.ndarray
+    iterations: np.ndarray
+    switches: list[tuple[int, str]]
+    warnings: list[str]
+    step_ns: np.ndarray            # wall time of each point's solve (ns; 0 for the first)
+    distances: Optional[np.ndarray] = None   # (N, P, W) monitored point to wall, m
+    active: Optional[np.ndarray] = None      # (N, 2) (point, wall) held in collision mode; -1
+    # (N,) in collision mode, the held pair's distance after the free-mode trial of the step
+    # into the point (Fig. 7.7): what the collision chain changed is the distance less this;
+    # NaN elsewhere (free mode, skipped trials, sub-steps)
+    free_distance: Optional[np.ndarray] = None
+    # (N, 7) the joints the free-mode trial of the step into each point reached (Fig. 7.7),
+    # where one was made: q less this is what the collision chain added; NaN elsewhere
+    q_free_step: Optional[np.ndarray] = None
+
+    @property
+    def max_closure(self) -> float:
+        return float(max(self.closure_pos.max(initial=0.0), self.closure_rot.max(initial=0.0)))
