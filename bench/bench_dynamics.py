@@ -53,10 +53,10 @@ def main() -> None:
     rng = np.random.default_rng(0)
     q, qd, tau = rng.uniform(-1, 1, 7), rng.normal(0, 1, 7), rng.normal(0, 10, 7)
     rows = [
-        ('mass matrix, Newton-Euler columns', lambda: mass_and_bias(*a, q, qd)),
-        ('mass matrix, CRBA', lambda: crba(*a[:7], q)),
-        ('forward dynamics, NE + solve', lambda: forward_dynamics(*a, q, qd, tau)),
-        ('forward dynamics, ABA', lambda: aba(*a, q, qd, tau)),
+        ('mass matrix, Newton-Euler columns', lambda: mass_and_bias(a, q, qd)),
+        ('mass matrix, CRBA', lambda: crba(a, q)),
+        ('forward dynamics, NE + solve', lambda: forward_dynamics(a, q, qd, tau)),
+        ('forward dynamics, ABA', lambda: aba(a, q, qd, tau)),
     ]
     peer = pinocchio_model(m)
     if peer is not None:
@@ -73,8 +73,8 @@ def main() -> None:
                  ('Pinocchio aba', lambda: pin.aba(model, data, q, qd, tau)),
                  ('Pinocchio step: rnea + 4 aba (Python calls)', pin_step)]
         np.testing.assert_allclose(np.triu(pin.crba(model, data, q)),
-                                   np.triu(crba(*a[:7], q)), atol=1e-10)
-        np.testing.assert_allclose(pin.aba(model, data, q, qd, tau), aba(*a, q, qd, tau),
+                                   np.triu(crba(a, q)), atol=1e-10)
+        np.testing.assert_allclose(pin.aba(model, data, q, qd, tau), aba(a, q, qd, tau),
                                    rtol=1e-9, atol=1e-9)
     t_le = per_call_us(lambda: lagrange_euler(m, q, qd), reps=20, rounds=3)
     print(f'{"Lagrange-Euler reference (numpy)":40s} {t_le:9.1f} us')

@@ -142,6 +142,22 @@ def test_the_readme_module_table_matches_the_tree(package):
     assert not named - present, f'{package}: named but absent: {sorted(named - present)}'
 
 
+def test_no_function_in_the_packages_is_longer_than_80_lines():
+    """A function a reviewer reads at once: at most 80 lines from its def to its last line
+    (the lint's PLR0913 keeps its parameters to 10)."""
+    import ast
+    long = []
+    for package in PACKAGES:
+        for path in sorted((ROOT / 'src' / package / package).rglob('*.py')):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    lines = node.end_lineno - node.lineno + 1
+                    if lines > 80:
+                        long.append(f'{path.relative_to(ROOT)}:{node.lineno} {node.name} '
+                                    f'({lines} lines)')
+    assert not long, long
+
+
 def test_the_clone_carries_the_contract_and_the_seeds_index():
     """docs/ holds the contract and the seeds' index; beside ../shared they are its copies."""
     copies = {'ARCHITECTURE.md': ('ARCHITECTURE.md', 'message contract'),

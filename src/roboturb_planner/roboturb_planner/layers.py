@@ -117,28 +117,43 @@ def clip_beads(paths: list[np.ndarray], indices: list[int], loops: list[Loop],
     return beads
 
 
-def plan_layers(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
-                paths: list[np.ndarray], cd: float, threshold: float, eps: float,
-                max_layers: int, min_length_uv: float,
-                first_boundary: Intersection | None = None,
-                seed_eps: float | None = None, budget: Budget = UNLIMITED) -> list[Layer]:
-    """Algorithm 1: layer boundaries and beads until the cavity is full or max_layers
-    (``seed_eps``, ``budget``: :func:`layer_boundary`).
+@dataclass
+class LayerSettings:
+    """How Algorithm 1 stacks the layers: the layer thickness cd (m), the smallest offset
+    threshold (m), the intersection's eps and seed_eps (:func:`layer_boundary`), at most
+    max_layers layers, beads shorter than min_length_uv (parameter units) dropped.
     """
+
+    cd: float
+    threshold: float
+    eps: float
+    max_layers: int
+    min_length_uv: float
+    seed_eps: float | None = None
+
+
+def plan_layers(eroded: BezierNetwork, reference: BezierNetwork, z: np.ndarray,
+                paths: list[np.ndarray], settings: LayerSettings,
+                first_boundary: Intersection | None = None,
+                budget: Budget = UNLIMITED) -> list[Layer]:
+    """Algorithm 1: layer boundaries and beads until the cavity is full or max_layers
+    (``budget``: :func:`layer_boundary`).
+    """
+    s = settings
     layers = []
-    for k in range(1, max_layers + 1):
+    for k in range(1, s.max_layers + 1):
         budget.check(f'layer {k}')
-        offset = (k - 1) * cd
+        offset = (k - 1) * s.cd
         if k == 1 and first_boundary is not None:
             boundary = first_boundary
         else:
-            boundary = layer_boundary(eroded, reference, z, max(offset, threshold), eps,
-                                      seed_eps, budget)
+            boundary = layer_boundary(eroded, reference, z, max(offset, s.threshold), s.eps,
+                                      s.seed_eps, budget)
         if not boundary.loops:
             break
         layer = Layer(k, offset, boundary)
         parity = 0 if k % 2 == 1 else 1            # odd layers: 1st, 3rd, ... paths
         layer.beads = clip_beads(paths, list(range(parity, len(paths), 2)), boundary.loops,
-                                 min_length_uv)
+                                 s.min_length_uv)
         layers.append(layer)
     return layers

@@ -22,7 +22,7 @@ from .bezier import BezierNetwork
 from .coons import reference_surface
 from .grid_check import PlanError, border_erosion, check_and_fill
 from .intersection import Intersection
-from .layers import Layer, inside, layer_boundary, plan_layers
+from .layers import Layer, LayerSettings, inside, layer_boundary, plan_layers
 from .paths import PathSettings, iso_path, oriented_normals, parallel_paths
 from .weld_plan import TimingSettings, contour_samples, layer_samples
 
@@ -183,9 +183,10 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     step_uv = p.dense_step / _mean_spacing(P)
     layers = []
     if boundary.loops:
-        layers = plan_layers(S_e, S_r, z, paths, p.cd, p.erosion_threshold, p.eps,
-                             int(p.max_layers), min_length_uv=p.dc / _mean_spacing(P),
-                             first_boundary=boundary, seed_eps=p.seed_eps, budget=budget)
+        stacking = LayerSettings(p.cd, p.erosion_threshold, p.eps, int(p.max_layers),
+                                 p.dc / _mean_spacing(P), p.seed_eps)
+        layers = plan_layers(S_e, S_r, z, paths, stacking, first_boundary=boundary,
+                             budget=budget)
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
     report(75.0)

@@ -80,11 +80,14 @@ def _quarters(net, out, ul, uh):
 
 
 @njit(cache=True, nogil=True)
-def _push_quarters(top, s_split, box_split, uv_split, s_other, box_other, uv_other, q, ul, uh,
-                   other, olo, ohi, ouv, lo, hi):
-    """Replace stack entry ``top`` by the children of its ``split`` patch that still overlap
-    the ``other`` patch (kept as it is). Returns (new top, children examined).
+def _push_quarters(top, split, kept, scratch):
+    """Replace stack entry ``top`` by the children of its patch in ``split`` that still overlap
+    the patch in ``kept`` (copied as it is). split, kept = (nets, boxes, (u, v, size)) stacks;
+    scratch = (q, ul, uh, other, olo, ohi, ouv, lo, hi). Returns (new top, children examined).
     """
+    s_split, box_split, uv_split = split
+    s_other, box_other, uv_other = kept
+    q, ul, uh, other, olo, ohi, ouv, lo, hi = scratch
     _quarters(s_split[top], q, ul, uh)
     u0, v0, z0 = uv_split[top, 0], uv_split[top, 1], uv_split[top, 2]
     other[:] = s_other[top]
@@ -144,6 +147,8 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
     ouv = np.empty(3)
     lo = np.empty(3)
     hi = np.empty(3)
+    scratch = (q, ul, uh, other, olo, ohi, ouv, lo, hi)
+    stack_a, stack_b = (sa, box_a, sua), (sb, box_b, sub)
     min_size = 0.5 ** max_depth
     for p in range(ia.shape[0]):
         sa[0] = nets_a[ia[p]]
@@ -174,10 +179,8 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
                 continue
             # split the larger box of the pair (the one still above eps)
             if da >= eps and (da >= db or db < eps):
-                top, k = _push_quarters(top, sa, box_a, sua, sb, box_b, sub, q, ul, uh, other,
-                                        olo, ohi, ouv, lo, hi)
+                top, k = _push_quarters(top, stack_a, stack_b, scratch)
             else:
-                top, k = _push_quarters(top, sb, box_b, sub, sa, box_a, sua, q, ul, uh, other,
-                                        olo, ohi, ouv, lo, hi)
+                top, k = _push_quarters(top, stack_b, stack_a, scratch)
             examined += k
     return out_x, out_ua, out_ub, n, examined

@@ -19,10 +19,11 @@ from .link_poses import link_poses
 
 
 @njit(cache=True)
-def _links(oR, op, ax, prism, mass, com, inertia, q, S, I):
-    """Joint screws S (n, 6) and link spatial inertias I (n, 6, 6) at q (loops: no small-matrix
-    calls, no allocation per link).
+def _links(arm, q, S, I):
+    """Joint screws S (n, 6) and link spatial inertias I (n, 6, 6) of ``arm`` (ArmArrays) at q
+    (loops: no small-matrix calls, no allocation per link).
     """
+    oR, op, ax, prism, mass, com, inertia = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6]
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
@@ -106,14 +107,14 @@ def _cross_force(V, f, out):
 
 
 @njit(cache=True)
-def crba(oR, op, ax, prism, mass, com, inertia, q):
+def crba(arm, q):
     """Mass matrix H (n, n): H_ij = S_i^T Ic_max(i,j) S_j, Ic_k the composite inertia of links
     k..n-1 (RBDA eq. 6.12, serial chain).
     """
     n = q.shape[0]
     S = np.empty((n, 6))
     I = np.empty((n, 6, 6))
-    _links(oR, op, ax, prism, mass, com, inertia, q, S, I)
+    _links(arm, q, S, I)
     H = np.empty((n, n))
     Ic = np.zeros((6, 6))
     F = np.empty(6)
@@ -129,14 +130,15 @@ def crba(oR, op, ax, prism, mass, com, inertia, q):
 
 
 @njit(cache=True)
-def aba(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau):
-    """Joint accelerations (n,) by the articulated-body algorithm (RBDA Table 7.1) in ground
-    coordinates: O(n), no mass matrix.
+def aba(arm, q, qd, tau):
+    """Joint accelerations (n,) of ``arm`` (ArmArrays) by the articulated-body algorithm (RBDA
+    Table 7.1) in ground coordinates: O(n), no mass matrix.
     """
+    g = arm[7]
     n = q.shape[0]
     S = np.empty((n, 6))
     IA = np.empty((n, 6, 6))
-    _links(oR, op, ax, prism, mass, com, inertia, q, S, IA)
+    _links(arm, q, S, IA)
     V = np.zeros(6)
     c = np.empty((n, 6))
     pA = np.empty((n, 6))

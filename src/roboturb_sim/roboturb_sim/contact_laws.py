@@ -57,7 +57,7 @@ def tip_jacobian6(P, q, tool, J6):
 
 
 @njit(cache=True)
-def hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
+def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
     along the torch axis (the force direction, at the measured joints) removed (S_p), back to
     joints by the inertia-weighted inverse J# = D^-1 J^T (J D^-1 J^T)^-1, so that the torque D
@@ -67,11 +67,12 @@ def hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
     the axis (friction) is compensated, -J^T F_t, as the impedance law's -J^T F (eq. 18):
     uncompensated, 6 N of friction at 20 N acts on the light wrist joints through the 0.3 m
     torch and breaks the path tolerance. Advances the force integral state[0] once contact was
-    made (state[1]).
+    made (state[1]). sensed = (F_meas (3,), f_meas): the sensor's force and its normal part.
     """
+    F_meas, f_meas = sensed
     _, axis = tip_jacobian6(ctrl, qm, tool, J6)
     nrm = -axis
-    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+    D = crba(ctrl, qm)
     DiJt = np.linalg.solve(D, J6.T)
     y = J6 @ v
     vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
@@ -79,7 +80,7 @@ def hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, state, dt, J6):
     for i in range(3):
         ys[i] -= vn_cmd * nrm[i]
     v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
-    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, v)
+    u = rnea(ctrl, qm, qd, v)
     if state[1] > 0.0:
         state[0] += (force[0] - f_meas) * dt
     f_cmd = force[0] + force[1] * state[0]
@@ -110,15 +111,19 @@ def rotation_error(R, R_d):
 
 
 @njit(cache=True)
-def impedance_torque(ctrl, qm, qd, qr, vr, ar, v, tool, F_meas, imp, J6, Jr):
+def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     """Operational-space active impedance (seed 002 eq. 18, corrected: the desired acceleration
     enters, M_y = J^-T H J^-1 of eq. 16 is never formed): the tip's target is the reference
     posture's, y_d = FK(q_r), y_d' = J(q_r) q_r', y_d'' = J(q_r) q_r'' + J'(q_r) q_r';
     y'' = y_d'' - M_d^-1 (D_d y_e' + K_d y_e - F) with y_e = (p - p_d; rotation error) and
     F = (F_meas; 0) the sensor's force on the tip; qdd = J# (y'' - J' qd) + (I - J# J) v (v: the
     joint law's acceleration, kept in the null space); tau = D qdd + h - J^T F (the plant is
-    D qdd + h = tau + J^T F). imp = [M_d (6), D_d (6), K_d (6)] diagonals.
+    D qdd + h = tau + J^T F). ref = (q_r, q_r', q_r''); imp = [M_d (6), D_d (6), K_d (6)]
+    diagonals; jac = (J6, Jr): scratch for the Jacobians at the measured and the reference
+    joints.
     """
+    qr, vr, ar = ref
+    J6, Jr = jac
     n = qm.shape[0]
     p_d, R_d = tip_state(ctrl, qr, tool, Jr)
     yd_d = Jr @ vr
@@ -133,11 +138,11 @@ def impedance_torque(ctrl, qm, qd, qr, vr, ar, v, tool, F_meas, imp, J6, Jr):
     for i in range(6):
         f = F_meas[i] if i < 3 else 0.0
         a[i] = ydd_d[i] - (imp[6 + i] * ed[i] + imp[12 + i] * e[i] - f) / imp[i] - jdq[i]
-    D = crba(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], qm)
+    D = crba(ctrl, qm)
     DiJt = np.linalg.solve(D, J6.T)
     L = J6 @ DiJt
     qdd = v + DiJt @ np.linalg.solve(L, a - J6 @ v)      # J# a + (I - J# J) v
-    u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7], qm, qd, qdd)
+    u = rnea(ctrl, qm, qd, qdd)
     F6 = np.zeros(n)
     for k in range(n):
         F6[k] = J6[0, k] * F_meas[0] + J6[1, k] * F_meas[1] + J6[2, k] * F_meas[2]

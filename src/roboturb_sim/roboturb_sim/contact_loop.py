@@ -77,7 +77,7 @@ def _accel(P, q, qd, u, tool, geo, H, env, J6):
     tip, _ = tip_jacobian6(P, q, tool, J6)
     J = J6[:3]
     F, depth = contact_force(tip, J @ qd, geo, H, env)
-    return aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u + J.T @ F), F, depth
+    return aba(P, q, qd, u + J.T @ F), F, depth
 
 
 @njit(cache=True, nogil=True)
@@ -128,24 +128,32 @@ def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
     a3, _, _ = _accel(P, q3, v3, u, tool, geo, H, env, Jp)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
     a4, _, _ = _accel(P, q4, v4, u, tool, geo, H, env, Jp)
-    qn, vn = rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+    qn, vn = rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
     return qn, vn, F1
 
 
 @njit(cache=True, nogil=True)
-def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd,
-                      lower, upper, vmax, emax, tol, counts, tool, geo, H, env, force, imp,
-                      out_u, out_err, out_F, out_state, guard):
-    """Advance ``steps`` control steps in contact (state q, qd changed in place).
+def run_contact_steps(clock, state, plan, models, law, limits, out, contact, guard):
+    """Advance clock = (steps, dt, t) control steps in contact (state = (q, qd), changed in
+    place).
 
-    tool = [tip (3), torch axis (3)] in the last link; (geo, H) the surface, env = [k, d, mu,
-    v_slip]; mode: POSITION, HYBRID or IMPEDANCE (imp = [M_d, D_d, K_d] diagonals (18,)); force
-    = [f_d, k_fi, d_n, f_max, depth_max, lost_max, sensor_noise, sensor bias in the last link
-    (3)]; out_state = [integral,
-    contact_seen (0/1), lost_since, depth, measured normal force] carried between calls; out_F:
-    the last force on the tool (3,); guard: the protective stop's walls
-    (:func:`loop_status.guard_status`). Returns (status, steps done, time).
+    plan = (times, coeffs, final) of the reference; models = (plant, controller) (ArmArrays);
+    law = (mode: POSITION, HYBRID or IMPEDANCE, kp, kd, counts); limits = (lower, upper, vmax,
+    emax, tol); out = (u: last torques, err: max |e|, F: the last force on the tool (3,),
+    state = [integral, contact_seen (0/1), lost_since, depth, measured normal force] carried
+    between calls); contact = (tool = [tip (3), torch axis (3)] in the last link, (geo, H) the
+    surface, env = [k, d, mu, v_slip], force = [f_d, k_fi, d_n, f_max, depth_max, lost_max,
+    sensor_noise, sensor bias in the last link (3)], imp = [M_d, D_d, K_d] diagonals (18,));
+    guard: the protective stop's walls (:func:`loop_status.guard_status`). Returns (status,
+    steps done, time).
     """
+    steps, dt, t = clock
+    q, qd = state
+    plant, ctrl = models
+    mode, kp, kd, counts = law
+    lower, upper, vmax, emax, tol = limits
+    out_u, out_err, out_F, out_state = out
+    tool, geo, H, env, force, imp = contact
     n = q.shape[0]
     Rg = np.empty((n, 3, 3))
     pg = np.empty((n, 3))
@@ -156,7 +164,7 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
     hybrid = mode == HYBRID
     reached = False
     for s in range(steps):
-        done = reference_at(times, coeffs, final, t, qr, vr, ar)
+        done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
         v = np.empty(n)
         for j in range(n):
             qm[j] = quantize(q[j], counts[j])
@@ -168,12 +176,12 @@ def run_contact_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mo
             return status, s, t
         out_state[3], out_state[4] = depth, f_meas
         if hybrid:
-            u = hybrid_torque(ctrl, qm, qd, v, tool, F_meas, f_meas, force, out_state, dt, J6)
+            u = hybrid_torque(ctrl, qm, qd, v, tool, (F_meas, f_meas), force, out_state, dt,
+                              J6)
         elif mode == IMPEDANCE:
-            u = impedance_torque(ctrl, qm, qd, qr, vr, ar, v, tool, F_meas, imp, J6, Jr)
+            u = impedance_torque(ctrl, qm, qd, (qr, vr, ar), v, tool, F_meas, imp, (J6, Jr))
         else:
-            u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
-                     qm, qd, v)
+            u = rnea(ctrl, qm, qd, v)
         status = command_status(qr, qm, u, tol, emax, out_err, out_u)
         if status != RUNNING:
             return status, s, t

@@ -71,9 +71,9 @@ def janus_on_floor(duration: float, f_ref: float, x_path: Callable[[float], floa
         p = tool_position(m, q, JANUS_TOOL)
         F_tool, depth = floor.force_on_tool(p, np.concatenate([J @ qd, [0.0]]))
         y_ref = np.array([x_path(t), 0.0])
-        g = mass_and_bias(*a, q, np.zeros(2))[1]
+        g = mass_and_bias(a, q, np.zeros(2))[1]
         tau = g + ctrl.torque(J, p[:2], J @ qd, y_ref, np.zeros(2), -F_tool[:2], f_goal, dt)
-        qd = qd + dt * forward_dynamics(*a, q, qd, tau + J.T @ F_tool[:2])
+        qd = qd + dt * forward_dynamics(a, q, qd, tau + J.T @ F_tool[:2])
         q = q + dt * qd
         out[k] = (t, p[0], y_ref[0], F_tool[1], depth)
     return {'t': out[:, 0], 'x': out[:, 1], 'x_ref': out[:, 2], 'normal_force': out[:, 3],

@@ -156,85 +156,91 @@ def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
 
 
 @njit(cache=True)
-def _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts, qr, vr, ar, qm):
-    """Control torque at time t for state (q, qd) (measured through the encoders)."""
+def _control(t, q, qd, plan, ctrl, law, scratch):
+    """Control torque at time t for state (q, qd) (measured through the encoders): plan =
+    (times, coeffs, final) of the reference; ctrl: the controller's model (ArmArrays); law =
+    (mode, kp, kd, M0, counts); scratch = (qr, vr, ar, qm), the reference and the measured
+    joints written. Returns (torque, whether the reference has ended).
+    """
+    mode, kp, kd, M0, counts = law
+    qr, vr, ar, qm = scratch
     n = q.shape[0]
-    done = reference_at(times, coeffs, final, t, qr, vr, ar)
+    done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
     v = np.empty(n)
     for j in range(n):
         qm[j] = quantize(q[j], counts[j])
         v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
     if mode == EQ_3_17:
-        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
-                 qm, qd, v)
+        u = rnea(ctrl, qm, qd, v)
     elif mode == EQ_3_20:
-        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
-                 qm, qd, ar)                          # tau(q), eq. 3.19
+        u = rnea(ctrl, qm, qd, ar)                          # tau(q), eq. 3.19
         for j in range(n):
             u[j] += kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
     else:
         zero = np.zeros(n)
-        u = rnea(ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], ctrl[6], ctrl[7],
-                 qm, zero, zero)                      # gravity compensation
+        u = rnea(ctrl, qm, zero, zero)                      # gravity compensation
         for j in range(n):
             u[j] += M0[j] * (kp[j] * (qr[j] - qm[j]) + kd[j] * (vr[j] - qd[j]))
     return u, done
 
 
 @njit(cache=True)
-def _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, P, ctrl, mode, kp, kd, M0, counts,
-                    qr, vr, ar, qm):
+def _rk4_continuous(clock, state, u, plan, models, law, scratch):
     """One RK4 step with the control law evaluated in every stage (an ideal continuous-time
-    controller); u is the torque at the step's start.
+    controller); clock = (dt, t), state = (q, qd), u the torque at the step's start, models =
+    (plant, controller) (ArmArrays); the rest as :func:`_control`'s.
     """
-    a1 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u)
+    dt, t = clock
+    q, qd = state
+    P, ctrl = models
+    a1 = aba(P, q, qd, u)
     q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    u2, _ = _control(t + 0.5 * dt, q2, v2, times, coeffs, final, ctrl, mode, kp, kd, M0,
-                     counts, qr, vr, ar, qm)
-    a2 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q2, v2, u2)
+    u2, _ = _control(t + 0.5 * dt, q2, v2, plan, ctrl, law, scratch)
+    a2 = aba(P, q2, v2, u2)
     q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    u3, _ = _control(t + 0.5 * dt, q3, v3, times, coeffs, final, ctrl, mode, kp, kd, M0,
-                     counts, qr, vr, ar, qm)
-    a3 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q3, v3, u3)
+    u3, _ = _control(t + 0.5 * dt, q3, v3, plan, ctrl, law, scratch)
+    a3 = aba(P, q3, v3, u3)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    u4, _ = _control(t + dt, q4, v4, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
-                     qr, vr, ar, qm)
-    a4 = aba(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q4, v4, u4)
-    return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+    u4, _ = _control(t + dt, q4, v4, plan, ctrl, law, scratch)
+    a4 = aba(P, q4, v4, u4)
+    return rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
 
 
 # nogil: the hold test runs it on a copy in another thread than the control loop's
 @njit(cache=True, nogil=True)
-def run_steps(steps, dt, t, q, qd, times, coeffs, final, plant, ctrl, mode, kp, kd, M0,
-              lower, upper, vmax, emax, tol, counts, out_u, out_err, continuous, guard):
-    """Advance ``steps`` control steps from simulated time t (state q, qd changed in place).
+def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
+    """Advance clock = (steps, dt, t) control steps from simulated time t (state = (q, qd),
+    changed in place).
 
-    The digital controller (continuous = False) holds its torque over each step (zero-order
-    hold) while RK4 integrates the plant; continuous = True evaluates the control law in every
-    RK4 stage (an ideal continuous-time controller, for validation against the analytic error
-    dynamics). guard: the protective stop's walls (:func:`loop_status.guard_status`), checked
-    after every step. Returns (status, steps done, time); out_u: last torques; out_err: max |e|.
+    plan = (times, coeffs, final) of the reference; models = (plant, controller) (ArmArrays);
+    law = (mode, kp, kd, M0, counts); limits = (lower, upper, vmax, emax, tol); out = (u: last
+    torques, err: max |e|). The digital controller (continuous = False) holds its torque over
+    each step (zero-order hold) while RK4 integrates the plant; continuous = True evaluates the
+    control law in every RK4 stage (an ideal continuous-time controller, for validation
+    against the analytic error dynamics). guard: the protective stop's walls
+    (:func:`loop_status.guard_status`), checked after every step. Returns (status, steps done,
+    time).
     """
+    steps, dt, t = clock
+    q, qd = state
+    P = models[0]
+    lower, upper, vmax, emax, tol = limits
+    out_u, out_err = out
     n = q.shape[0]
     Rg = np.empty((n, 3, 3))
     pg = np.empty((n, 3))
-    qr = np.empty(n)
-    vr = np.empty(n)
-    ar = np.empty(n)
-    qm = np.empty(n)
+    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))     # qr, vr, ar, qm
+    qr, qm = scratch[0], scratch[3]
     reached = False
-    P = plant
     for s in range(steps):
-        u, done = _control(t, q, qd, times, coeffs, final, ctrl, mode, kp, kd, M0, counts,
-                           qr, vr, ar, qm)
+        u, done = _control(t, q, qd, plan, models[1], law, scratch)
         status = command_status(qr, qm, u, tol, emax, out_err, out_u)
         if status != RUNNING:
             return status, s, t
         if continuous:
-            qn, vn = _rk4_continuous(dt, t, q, qd, u, times, coeffs, final, plant, ctrl, mode,
-                                     kp, kd, M0, counts, qr, vr, ar, qm)
+            qn, vn = _rk4_continuous((dt, t), state, u, plan, models, law, scratch)
         else:
-            qn, vn = rk4_step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], q, qd, u, dt)
+            qn, vn = rk4_step(P, q, qd, u, dt)
         status = commit_state(q, qd, qn, vn, lower, upper, vmax)
         if status != RUNNING:
             return status, s, t
@@ -777,22 +783,24 @@ class JointDriver:
         counts = self.counts if s.encoders else np.zeros(n)
         err = self.max_err.copy()
         guard = self._guard()
+        plan = (self.plan.times, self.plan.coeffs, self.plan.final)
+        limits = (L.lower, L.upper, L.velocity, L.effort, tol)
         if s.surface:
             env, force = s.contact_arrays()
             geo, H = self._field
+            contact = (self.tool, geo, H, env,
+                       np.concatenate([force,
+                                       self.R_last_tool @ np.asarray(s.sensor_bias, float)]),
+                       s.impedance_arrays())
             status, done, self.t = run_contact_steps(
-                steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-                self.plan.final, self._plant, self._ctrl, CONTROL_MODES[s.control_mode], kp, kd,
-                L.lower, L.upper, L.velocity, L.effort, tol, counts, self.tool, geo, H, env,
-                np.concatenate([force, self.R_last_tool @ np.asarray(s.sensor_bias, float)]),
-                s.impedance_arrays(),
-                self.u, err, self.contact_F, self.contact_state, guard)
+                (steps, dt, self.t), (self.q, self.qd), plan, (self._plant, self._ctrl),
+                (CONTROL_MODES[s.control_mode], kp, kd, counts), limits,
+                (self.u, err, self.contact_F, self.contact_state), contact, guard)
         else:
             status, done, self.t = run_steps(
-                steps, dt, self.t, self.q, self.qd, self.plan.times, self.plan.coeffs,
-                self.plan.final, self._plant, self._ctrl, CONTROLLERS[s.controller], kp, kd,
-                self._M0, L.lower, L.upper, L.velocity, L.effort,
-                tol, counts, self.u, err, s.continuous, guard)
+                (steps, dt, self.t), (self.q, self.qd), plan, (self._plant, self._ctrl),
+                (CONTROLLERS[s.controller], kp, kd, self._M0, counts), limits, (self.u, err),
+                s.continuous, guard)
         self.max_err = err
         qr, _, _ = self.reference()
         e = qr - self.measured()

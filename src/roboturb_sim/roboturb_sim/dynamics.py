@@ -14,6 +14,7 @@ type, and each link's mass, centre of mass and inertia (at the centre of mass, l
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -58,11 +59,19 @@ class ArmModel:
         return ArmModel(self.names, self.origin_R, self.origin_p, self.axis, self.prismatic,
                         self.mass * f, self.com, self.inertia * f[:, None, None], self.gravity)
 
-    def arrays(self):
-        return (np.ascontiguousarray(self.origin_R), np.ascontiguousarray(self.origin_p),
-                np.ascontiguousarray(self.axis), self.prismatic.astype(np.int64),
-                np.ascontiguousarray(self.mass), np.ascontiguousarray(self.com),
-                np.ascontiguousarray(self.inertia), np.ascontiguousarray(self.gravity))
+    def arrays(self) -> 'ArmArrays':
+        """The model as the compiled functions take it."""
+        return ArmArrays(np.ascontiguousarray(self.origin_R), np.ascontiguousarray(self.origin_p),
+                         np.ascontiguousarray(self.axis), self.prismatic.astype(np.int64),
+                         np.ascontiguousarray(self.mass), np.ascontiguousarray(self.com),
+                         np.ascontiguousarray(self.inertia), np.ascontiguousarray(self.gravity))
+
+
+# An ArmModel as the compiled functions take it: joint origins' rotations (n, 3, 3) and
+# positions (n, 3), axes (n, 3), prismatic flags (n,), link masses (n,), centres of mass (n, 3)
+# and inertias (n, 3, 3) in the link frames, gravity (3,) in the base frame. The first four
+# are the kinematics (link_poses, the guard).
+ArmArrays = namedtuple('ArmArrays', 'oR op ax prism mass com inertia g')
 
 
 def janus_model(g: float = G0) -> ArmModel:
@@ -214,8 +223,9 @@ def _cx(a, b, out):
 
 
 @njit(cache=True)
-def _rnea_kin(R, p, ax, prism, mass, com, inertia, qd, qdd, g, W, tau):
-    """Newton-Euler on precomputed link poses; W: (n, 6, 3) scratch; tau written."""
+def _rnea_kin(R, p, arm, qd, qdd, g, W, tau):
+    """Newton-Euler on precomputed link poses, gravity g; W: (n, 6, 3) scratch; tau written."""
+    ax, prism, mass, com, inertia = arm[2], arm[3], arm[4], arm[5], arm[6]
     n = qd.shape[0]
     w = np.zeros(3)
     dw = np.zeros(3)
@@ -300,21 +310,23 @@ def _mv_t(M, v, out):
 
 
 @njit(cache=True)
-def rnea(oR, op, ax, prism, mass, com, inertia, g, q, qd, qdd):
-    """Inverse dynamics tau = D qdd + h + c (recursive Newton-Euler)."""
+def rnea(arm, q, qd, qdd):
+    """Inverse dynamics tau = D qdd + h + c (recursive Newton-Euler) of ``arm`` (ArmArrays)."""
+    oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
     W = np.empty((n, 4, 3))
     tau = np.empty(n)
     link_poses(oR, op, ax, prism, q, R, p)
-    _rnea_kin(R, p, ax, prism, mass, com, inertia, qd, qdd, g, W, tau)
+    _rnea_kin(R, p, arm, qd, qdd, g, W, tau)
     return tau
 
 
 @njit(cache=True)
-def mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd):
+def mass_and_bias(arm, q, qd):
     """(D (n, n), h + c (n,)): D column by column from Newton-Euler with qd = 0, g = 0."""
+    oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
@@ -328,17 +340,17 @@ def mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd):
     for k in range(n):
         e[:] = 0.0
         e[k] = 1.0
-        _rnea_kin(R, p, ax, prism, mass, com, inertia, zero, e, g0, W, col)
+        _rnea_kin(R, p, arm, zero, e, g0, W, col)
         D[:, k] = col
     bias = np.empty(n)
-    _rnea_kin(R, p, ax, prism, mass, com, inertia, qd, zero, g, W, bias)
+    _rnea_kin(R, p, arm, qd, zero, g, W, bias)
     return D, bias
 
 
 @njit(cache=True)
-def forward_dynamics(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau):
+def forward_dynamics(arm, q, qd, tau):
     """Qdd = D^-1 (tau - h - c) (seed 000, eq. 3.13), by solving D qdd = tau - bias."""
-    D, bias = mass_and_bias(oR, op, ax, prism, mass, com, inertia, g, q, qd)
+    D, bias = mass_and_bias(arm, q, qd)
     return np.linalg.solve(D, tau - bias)
 
 
@@ -349,35 +361,39 @@ def rk4_stage(q, qd, v, a, h):
 
 
 @njit(cache=True, inline='always')
-def rk4_combine(q, qd, dt, v1, v2, v3, v4, a1, a2, a3, a4):
-    """The classical RK4 update from the four stages' velocities v and accelerations a."""
+def rk4_combine(q, qd, dt, v, a):
+    """The classical RK4 update from the four stages' velocities v = (v1, v2, v3, v4) and
+    accelerations a = (a1, a2, a3, a4).
+    """
+    v1, v2, v3, v4 = v
+    a1, a2, a3, a4 = a
     return (q + dt / 6.0 * (v1 + 2 * v2 + 2 * v3 + v4),
             qd + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
 
 
 @njit(cache=True)
-def rk4_step(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau, dt):
+def rk4_step(arm, q, qd, tau, dt):
     """One classical Runge-Kutta 4 step of the arm under a torque held over the step (the
     accelerations by the articulated-body algorithm, equal to D^-1 (tau - h - c)).
     """
-    a1 = aba(oR, op, ax, prism, mass, com, inertia, g, q, qd, tau)
+    a1 = aba(arm, q, qd, tau)
     q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    a2 = aba(oR, op, ax, prism, mass, com, inertia, g, q2, v2, tau)
+    a2 = aba(arm, q2, v2, tau)
     q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    a3 = aba(oR, op, ax, prism, mass, com, inertia, g, q3, v3, tau)
+    a3 = aba(arm, q3, v3, tau)
     q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    a4 = aba(oR, op, ax, prism, mass, com, inertia, g, q4, v4, tau)
-    return rk4_combine(q, qd, dt, qd, v2, v3, v4, a1, a2, a3, a4)
+    a4 = aba(arm, q4, v4, tau)
+    return rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
 
 
 def inverse_dynamics(model: ArmModel, q, qd, qdd) -> np.ndarray:
-    return rnea(*model.arrays(), np.asarray(q, float), np.asarray(qd, float),
+    return rnea(model.arrays(), np.asarray(q, float), np.asarray(qd, float),
                 np.asarray(qdd, float))
 
 
 def mass_matrix(model: ArmModel, q) -> np.ndarray:
     a = model.arrays()
-    return mass_and_bias(*a, np.asarray(q, float), np.zeros(model.n))[0]
+    return mass_and_bias(a, np.asarray(q, float), np.zeros(model.n))[0]
 
 
 def simulate_free(model: ArmModel, q0, qd0, duration: float, dt: float):
@@ -389,6 +405,6 @@ def simulate_free(model: ArmModel, q0, qd0, duration: float, dt: float):
     Q[0], QD[0] = q, qd
     tau = np.zeros(model.n)
     for k in range(steps):
-        q, qd = rk4_step(*a, q, qd, tau, dt)
+        q, qd = rk4_step(a, q, qd, tau, dt)
         Q[k + 1], QD[k + 1] = q, qd
     return np.arange(steps + 1) * dt, Q, QD

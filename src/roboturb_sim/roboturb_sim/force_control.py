@@ -110,14 +110,15 @@ def task_inertia(H: np.ndarray, J: np.ndarray) -> np.ndarray:
     return Ji.T @ H @ Ji
 
 
-def impedance_torque(H, c_N, J, Jdqd, F, y_e, yd_e, ydd_d, M_d, D_d, K_d, null=None):
+def impedance_torque(H, c_N, J, Jdqd, F, y_e, yd_e, ydd_d, target, null=None):
     """Active impedance in operational space (eq. 18): tau such that the closed loop is
     M_d y_e'' + D_d y_e' + K_d y_e = F (eq. 7), for the plant H qdd + c_N = tau + J^T F (eq. 14).
 
     tau = c_N + H J^-1 (y_d'' - J' qd - M_d^-1 (D_d y_e' + K_d y_e - F)) - J^T F, which is the
-    seed's eq. 18 with y_d'' = 0; ``null`` (n,) is a joint acceleration projected on J's null
-    space (redundant arms).
+    seed's eq. 18 with y_d'' = 0; target = (M_d, D_d, K_d), the target impedance (6, 6) each;
+    ``null`` (n,) is a joint acceleration projected on J's null space (redundant arms).
     """
+    M_d, D_d, K_d = target
     Ji = right_inverse(J)
     a_task = ydd_d - Jdqd - np.linalg.solve(M_d, D_d @ yd_e + K_d @ y_e - F)
     qdd = Ji @ a_task

@@ -23,13 +23,13 @@ def test_crba_equals_the_newton_euler_and_lagrange_euler_mass_matrix(name):
     a = m.arrays()
     for _ in range(10):
         q = RNG.uniform(-1.5, 1.5, m.n)
-        H = crba(*a[:7], q)
-        D_ne = mass_and_bias(*a, q, np.zeros(m.n))[0]
+        H = crba(a, q)
+        D_ne = mass_and_bias(a, q, np.zeros(m.n))[0]
         np.testing.assert_allclose(H, D_ne, atol=1e-12)
         np.testing.assert_allclose(H, H.T, atol=0)
     q = RNG.uniform(-1.5, 1.5, m.n)
     D_le = lagrange_euler(m, q, np.zeros(m.n))[0]
-    np.testing.assert_allclose(crba(*a[:7], q), D_le, atol=1e-12)
+    np.testing.assert_allclose(crba(a, q), D_le, atol=1e-12)
 
 
 @pytest.mark.parametrize('name', MODELS)
@@ -39,8 +39,8 @@ def test_aba_equals_the_mass_matrix_solve(name):
     for _ in range(10):
         q, qd = RNG.uniform(-1.5, 1.5, m.n), RNG.normal(0, 1.0, m.n)
         tau = RNG.normal(0, 20.0, m.n)
-        ref = forward_dynamics(*a, q, qd, tau)
-        np.testing.assert_allclose(aba(*a, q, qd, tau), ref, rtol=1e-10, atol=1e-10)
+        ref = forward_dynamics(a, q, qd, tau)
+        np.testing.assert_allclose(aba(a, q, qd, tau), ref, rtol=1e-10, atol=1e-10)
 
 
 def test_aba_free_fall_along_the_rail():
@@ -50,6 +50,6 @@ def test_aba_free_fall_along_the_rail():
     m.gravity = np.array([0.0, -9.81, 0.0])
     a = m.arrays()
     q = RNG.uniform(-1.0, 1.0, m.n)
-    qdd = aba(*a, q, np.zeros(m.n), np.zeros(m.n))
+    qdd = aba(a, q, np.zeros(m.n), np.zeros(m.n))
     assert qdd[0] == pytest.approx(-9.81, rel=1e-12)
     np.testing.assert_allclose(qdd[1:], 0.0, atol=1e-12)

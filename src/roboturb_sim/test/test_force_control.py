@@ -75,7 +75,7 @@ def test_1dof_step_overshoot_at_zeta_0_7_is_4_6_percent():
 
 def _arm_terms(q, qd, model=ROBOT):
     a = model.arrays()
-    H, cN = mass_and_bias(*a, q, qd)
+    H, cN = mass_and_bias(a, q, qd)
     J = jacobian(model, q, TOOL)
     return a, H, cN, J, jacobian_dot_qdot(model, q, qd, TOOL)
 
@@ -89,8 +89,8 @@ def test_operational_impedance_eq_18_closes_on_eq_7(trial):
                      np.diag(RNG.uniform(100, 1e3, 6)))
     F, y_e, yd_e, ydd_d = (RNG.normal(size=6) for _ in range(4))
     for null in (None, RNG.normal(size=7)):
-        tau = impedance_torque(H, cN, J, Jdqd, F, y_e, yd_e, ydd_d, M_d, D_d, K_d, null)
-        qdd = forward_dynamics(*a, q, qd, tau + J.T @ F)             # eq. 14
+        tau = impedance_torque(H, cN, J, Jdqd, F, y_e, yd_e, ydd_d, (M_d, D_d, K_d), null)
+        qdd = forward_dynamics(a, q, qd, tau + J.T @ F)             # eq. 14
         ydd = J @ qdd + Jdqd
         residual = M_d @ (ydd - ydd_d) + D_d @ yd_e + K_d @ y_e - F
         assert np.abs(residual).max() < 1e-9 * max(1.0, np.abs(K_d @ y_e).max())
@@ -121,7 +121,7 @@ def test_stiffness_control_eq_23_gives_k_d_as_the_static_stiffness():
         for _ in range(30):                      # static equilibrium by Newton (min-norm)
             def r(qq):
                 J = jacobian(ROBOT, qq, TOOL)
-                g = mass_and_bias(*a, qq, np.zeros(7))[1]
+                g = mass_and_bias(a, qq, np.zeros(7))[1]
                 return stiffness_torque(g, J, K_d, qq - q_d) + J.T @ F - g
             R0 = r(q)
             Jn = np.column_stack([(r(q + 1e-7 * e) - R0) / 1e-7 for e in np.eye(7)])
