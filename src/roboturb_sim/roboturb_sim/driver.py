@@ -13,27 +13,26 @@ the arm (it holds its position) with a fault.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from functools import lru_cache
+from dataclasses import replace
 from typing import Optional, Sequence
 
 import numpy as np
-from numba import njit
 
 from roboturb_description import encoders
-from roboturb_description.kernels import quantize
-from roboturb_msgs_py.interpolation import segment_coefficients, trajectory_segments
-from roboturb_msgs_py.params import param
 
-from .articulated import aba
-from .contact_loop import HYBRID, IMPEDANCE, POSITION, run_contact_steps, sense_contact
+from .contact_loop import run_contact_steps, sense_contact
+from .control_loop import CONTROLLERS, run_steps
+from .driver_settings import (
+    CONTROL_MODES,
+    CONTROLLER_FIELDS,
+    SURFACE_FIELDS,
+    DriverSettings,
+    check_driver_settings,
+    surface_arrays,
+)
 from .dynamics import (
     ArmModel,
     mass_matrix,
-    rk4_combine,
-    rk4_stage,
-    rk4_step,
-    rnea,
 )
 from .guard import GuardGeometry, guard_geometry, min_clearance
 from .guard import check_motion as check_segments
@@ -44,373 +43,21 @@ from .loop_status import (
     F_FORCE,
     F_GUARD,
     FAULT_TEXT,
-    RUNNING,
-    command_status,
-    commit_state,
-    guard_status,
 )
 from .reference import reference_at
 from .stability import control_law_refusal
-from .surfaces import HeightField, blade_field, plane_field
+from .trajectory_plan import (
+    Limits,
+    Plan,
+    Prepared,
+    TrajectoryRejected,
+    commit_plan,
+    hold_plan,
+    prepare_plan,
+)
 
 IDLE, EXECUTING, HOLDING, FAULT = 'idle', 'executing', 'holding', 'fault'
 # status codes of the compiled loop
-# control laws (seed 000): eq. 3.17, the PD inside D (error dynamics e'' + Kd e' + Kp e = 0);
-# eq. 3.20, computed torque tau = D qdd_r + h + c plus a joint PD outside D (D e'' + Kd e' +
-# Kp e = 0: gains in N m/rad); PD with gravity compensation
-EQ_3_17, EQ_3_20, PD = 0, 2, 1
-CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, 'pd': PD}
-
-
-class TrajectoryRejected(ValueError):
-    """A trajectory the driver refuses; the message gives the reason."""
-
-
-@dataclass
-class Limits:
-    """Joint limits (n,): positions, velocities, efforts, accelerations (m or rad, per s,
-    per s^2; N or N m).
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-    acceleration: Optional[np.ndarray] = None
-
-    def __post_init__(self) -> None:
-        if self.acceleration is None:
-            self.acceleration = np.full(len(self.lower), np.inf)
-
-
-@dataclass
-class Plan:
-    """An accepted trajectory as polynomial segments: start times (S + 1,), coefficients
-    (S, 6, n); times in simulated seconds.
-    """
-
-    times: np.ndarray
-    coeffs: np.ndarray
-    final: np.ndarray
-
-    @property
-    def end(self) -> float:
-        return float(self.times[-1])
-
-
-@dataclass
-class Prepared:
-    """A validated trajectory whose segments between its points are computed (absolute times):
-    times (N + 1,), coeffs (N, 6, n); slot k of both is filled in by :func:`commit_plan` with
-    the segment from the state at acceptance to point k.
-    """
-
-    times: np.ndarray
-    coeffs: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    order: int
-    start: float = 0.0          # absolute time of time_from_start = 0
-    on_commit: bool = False     # start counts from the commit (a zero stamp: "now")
-
-
-def prepare_plan(t: np.ndarray, q: np.ndarray, qd: Optional[np.ndarray],
-                 qdd: Optional[np.ndarray]) -> Prepared:
-    """The segments between consecutive points (absolute times t), vectorized; the work of
-    acceptance that does not depend on the current state.
-    """
-    order = 5 if (qd is not None and qdd is not None) else (3 if qd is not None else 1)
-    V = qd if qd is not None else np.zeros_like(q)
-    A = qdd if qdd is not None else np.zeros_like(q)
-    n = q.shape[1]
-    coeffs = np.empty((len(t), 6, n))
-    if len(t) > 1:
-        coeffs[1:] = trajectory_segments(t, q, qd, qdd)
-    return Prepared(np.concatenate([[np.nan], t]), coeffs, q, V, A, order)
-
-
-def hold_plan(q: np.ndarray, t: float, duration: float) -> Plan:
-    """A plan that stays at q from t for ``duration`` s."""
-    q = np.asarray(q, float)
-    c = np.zeros((1, 6, len(q)))
-    c[0, 0] = q
-    return Plan(np.array([t, t + duration]), c, q.copy())
-
-
-def commit_plan(p: Prepared, t_now: float, q_now, qd_now, qdd_now) -> Plan:
-    """The plan from the state at t_now: a segment from it to the first point after t_now,
-    then the prepared segments (views, no copy). Points at or before t_now are passed.
-    """
-    t = p.times[1:]
-    k = int(np.searchsorted(t, t_now + 1e-12, side='right'))
-    n = p.q.shape[1]
-    if k == len(t):
-        c = segment_coefficients(t_now, q_now, np.zeros(n), np.zeros(n), t_now + 1e-3,
-                                 p.q[-1], np.zeros(n), np.zeros(n), 5)
-        return Plan(np.array([t_now, t_now + 1e-3]), c[None], p.q[-1].copy())
-    p.times[k] = t_now
-    p.coeffs[k] = segment_coefficients(t_now, q_now, qd_now, qdd_now, t[k], p.q[k], p.v[k],
-                                       p.a[k], p.order)
-    return Plan(p.times[k:], p.coeffs[k:], p.q[-1].copy())
-
-
-@njit(cache=True)
-def _control(t, q, qd, plan, ctrl, law, scratch):
-    """Control torque at time t for state (q, qd) (measured through the encoders): plan =
-    (times, coeffs, final) of the reference; ctrl: the controller's model (ArmArrays); law =
-    (mode, kp, kd, M0, counts); scratch = (qr, vr, ar, qm), the reference and the measured
-    joints written. Returns (torque, whether the reference has ended).
-    """
-    mode, kp, kd, M0, counts = law
-    qr, vr, ar, qm = scratch
-    n = q.shape[0]
-    done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
-    v = np.empty(n)
-    for j in range(n):
-        qm[j] = quantize(q[j], counts[j])
-        v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-    if mode == EQ_3_17:
-        u = rnea(ctrl, qm, qd, v)
-    elif mode == EQ_3_20:
-        u = rnea(ctrl, qm, qd, ar)                          # tau(q), eq. 3.19
-        for j in range(n):
-            u[j] += kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-    else:
-        zero = np.zeros(n)
-        u = rnea(ctrl, qm, zero, zero)                      # gravity compensation
-        for j in range(n):
-            u[j] += M0[j] * (kp[j] * (qr[j] - qm[j]) + kd[j] * (vr[j] - qd[j]))
-    return u, done
-
-
-@njit(cache=True)
-def _rk4_continuous(clock, state, u, plan, models, law, scratch):
-    """One RK4 step with the control law evaluated in every stage (an ideal continuous-time
-    controller); clock = (dt, t), state = (q, qd), u the torque at the step's start, models =
-    (plant, controller) (ArmArrays); the rest as :func:`_control`'s.
-    """
-    dt, t = clock
-    q, qd = state
-    P, ctrl = models
-    a1 = aba(P, q, qd, u)
-    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    u2, _ = _control(t + 0.5 * dt, q2, v2, plan, ctrl, law, scratch)
-    a2 = aba(P, q2, v2, u2)
-    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    u3, _ = _control(t + 0.5 * dt, q3, v3, plan, ctrl, law, scratch)
-    a3 = aba(P, q3, v3, u3)
-    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    u4, _ = _control(t + dt, q4, v4, plan, ctrl, law, scratch)
-    a4 = aba(P, q4, v4, u4)
-    return rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
-
-
-# nogil: the hold test runs it on a copy in another thread than the control loop's
-@njit(cache=True, nogil=True)
-def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
-    """Advance clock = (steps, dt, t) control steps from simulated time t (state = (q, qd),
-    changed in place).
-
-    plan = (times, coeffs, final) of the reference; models = (plant, controller) (ArmArrays);
-    law = (mode, kp, kd, M0, counts); limits = (lower, upper, vmax, emax, tol); out = (u: last
-    torques, err: max |e|). The digital controller (continuous = False) holds its torque over
-    each step (zero-order hold) while RK4 integrates the plant; continuous = True evaluates the
-    control law in every RK4 stage (an ideal continuous-time controller, for validation
-    against the analytic error dynamics). guard: the protective stop's walls
-    (:func:`loop_status.guard_status`), checked after every step. Returns (status, steps done,
-    time).
-    """
-    steps, dt, t = clock
-    q, qd = state
-    P = models[0]
-    lower, upper, vmax, emax, tol = limits
-    out_u, out_err = out
-    n = q.shape[0]
-    Rg = np.empty((n, 3, 3))
-    pg = np.empty((n, 3))
-    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))     # qr, vr, ar, qm
-    qr, qm = scratch[0], scratch[3]
-    reached = False
-    for s in range(steps):
-        u, done = _control(t, q, qd, plan, models[1], law, scratch)
-        status = command_status(qr, qm, u, tol, emax, out_err, out_u)
-        if status != RUNNING:
-            return status, s, t
-        if continuous:
-            qn, vn = _rk4_continuous((dt, t), state, u, plan, models, law, scratch)
-        else:
-            qn, vn = rk4_step(P, q, qd, u, dt)
-        status = commit_state(q, qd, qn, vn, lower, upper, vmax)
-        if status != RUNNING:
-            return status, s, t
-        t += dt
-        status = guard_status(P, q, guard, Rg, pg)
-        if status != RUNNING:
-            return status, s + 1, t
-        if done:
-            reached = True
-    return (DONE if reached else RUNNING), steps, t
-
-
-def _check_controller(v) -> Optional[str]:
-    return None if v in CONTROLLERS else f'must be one of {sorted(CONTROLLERS)}'
-
-
-CONTROL_MODES = {'position': POSITION, 'hybrid': HYBRID, 'impedance': IMPEDANCE}
-SURFACE_SHAPES = ('plane', 'blade')
-
-
-def _check_mode(v) -> Optional[str]:
-    return None if v in CONTROL_MODES else f'must be one of {list(CONTROL_MODES)}'
-
-
-def _check_shape(v) -> Optional[str]:
-    return None if v in SURFACE_SHAPES else f'must be one of {list(SURFACE_SHAPES)}'
-
-
-def check_driver_settings(s: 'DriverSettings') -> Optional[str]:
-    """The reason a combination of settings is refused, or None."""
-    if s.control_mode != 'position' and not s.surface:
-        return (f'control_mode {s.control_mode} needs surface:=true (the contact surface it '
-                'acts on)')
-    if s.surface and np.linalg.norm(s.surface_normal) < 1e-9:
-        return 'surface_normal must be a non-zero 3-vector'
-    if s.surface and CONTROLLERS[s.controller] != EQ_3_17:
-        return (f'controller {s.controller} is not available with surface:=true: the contact '
-                'loop applies the linearizing law (eq. 3.17) in every control mode; set '
-                'controller:=linearizing')
-    if s.surface and s.continuous:
-        return ('continuous (the control law in every RK4 stage) is not available with '
-                'surface:=true: the contact loop holds the law over each control step')
-    if s.contact_force >= s.max_force:
-        return f'contact_force ({s.contact_force}) must be below max_force ({s.max_force})'
-    return None
-
-
-@dataclass
-class DriverSettings:
-    """Control and safety settings of the driver (parameters of the joint_driver node)."""
-
-    control_rate: float = param(1000.0, 'control and integration rate, Hz (simulated time)',
-                                10.0, 20000.0)
-    controller: str = param('linearizing', "'linearizing' = 'eq_3_17' (seed 000, PD inside D), "
-                            "'eq_3_20' (computed torque, PD outside D: kp, kd in N m/rad) or "
-                            "'pd' (PD with gravity compensation)", check=_check_controller)
-    kp: float = param(400.0, 'position gain of the error dynamics e" + kd e\' + kp e = 0, 1/s^2',
-                      0.0, 1e6)
-    kd: float = param(40.0, 'velocity gain of the error dynamics, 1/s', 0.0, 1e4)
-    path_tolerance: float = param(0.05, 'tracking error that aborts, m or rad per joint',
-                                  1e-6, 10.0)
-    encoders: bool = param(True, 'quantize measured positions to the encoder counts')
-    controller_mass_error: float = param(0.0, "relative error of the controller model's masses "
-                                         "(the controller's masses = plant's x (1 + this))",
-                                         -0.9, 10.0)
-    control_mode: str = param('position', "'position' (the trajectory, whatever the surface "
-                              "does), 'hybrid' (seed 002 eq. 24-29: position on the surface "
-                              "tangents and orientation, contact_force along the torch axis) or "
-                              "'impedance' (eq. 18: the tip a mass-spring-damper about the "
-                              "trajectory's, impedance_* parameters)", check=_check_mode)
-    surface: bool = param(False, 'simulate the true surface the tool tip can touch (compliant)')
-    surface_shape: str = param('plane', "'plane' (surface_point, surface_normal) or 'blade' "
-                               "(the surface_measurement node's default blade and crater, "
-                               "noiseless, moved surface_offset along its normal)",
-                               check=_check_shape)
-    surface_point: tuple = param((0.0, 0.0, -1.0), 'plane: a point of the true surface, m '
-                                 '(roboturb_base)', -10.0, 10.0, 3)
-    surface_normal: tuple = param((0.0, 0.0, 1.0), 'plane: its normal, out of the material',
-                                  -1.0, 1.0, 3)
-    surface_offset: float = param(0.0, 'the true surface moved along its normal (out of the '
-                                  'material: towards the tool), m', -0.05, 0.05)
-    surface_stiffness: float = param(3e4, 'normal stiffness of the surface, N/m', 1.0, 1e7)
-    surface_damping: float = param(100.0, 'normal damping of the surface, N s/m', 0.0, 1e5)
-    surface_friction: float = param(0.3, 'Coulomb friction coefficient tool/surface', 0.0, 2.0)
-    surface_slip_speed: float = param(5e-3, 'below this sliding speed friction is viscous '
-                                      '(mu F_n / slip speed, N s/m), m/s; the 1 kHz RK4 needs it '
-                                      'above about mu F_n dt / (2.8 m_tip)', 1e-5, 1.0)
-    contact_force: float = param(5.0, 'hybrid mode: force setpoint along the torch axis (into '
-                                 'the surface), N', 0.0, 500.0)
-    force_gain: float = param(20.0, 'hybrid mode: integral gain of the force law, 1/s',
-                              0.0, 1000.0)
-    normal_damping: float = param(200.0, 'hybrid mode: damping along the normal, N s/m',
-                                  0.0, 1e5)
-    impedance_mass: tuple = param((2.0, 2.0, 2.0, 0.02, 0.02, 0.02),
-                                  'impedance mode: M_d diagonal (x, y, z in kg; rotations in '
-                                  'kg m^2)', 1e-4, 1e3, 6)
-    impedance_stiffness: tuple = param((4000.0, 4000.0, 4000.0, 20.0, 20.0, 20.0),
-                                       'impedance mode: K_d diagonal (N/m; N m/rad)',
-                                       0.0, 1e7, 6)
-    impedance_damping_ratio: float = param(0.8, 'impedance mode: zeta of every axis, D_d = '
-                                           '2 zeta sqrt(M_d K_d)', 0.0, 5.0)
-    max_force: float = param(60.0, 'a normal force above this is a fault, N', 0.1, 1e4)
-    max_depth: float = param(0.005, 'a penetration beyond this is a fault, m', 1e-5, 0.1)
-    contact_lost_time: float = param(0.05, 'out of contact this long after contact: a fault, s',
-                                     1e-3, 10.0)
-    sensor_bias: tuple = param((0.0, 0.0, 0.0), 'wrist sensor bias (an untared sensor): the '
-                               'force it reads with no load, N, torch_tip frame', -100.0, 100.0,
-                               3)
-    sensor_noise: float = param(0.05, 'wrist sensor noise on the normal force, N (one sigma)',
-                                0.0, 10.0)
-    guard: bool = param(True, "check every commanded motion against the scene's walls and "
-                        'stop the arm near one (false: no guard, for studies; said on '
-                        '/diagnostics)')
-    guard_margin: float = param(0.0, 'protective stop where a monitored point comes closer '
-                                'than this to a wall while the arm moves, m (0: half the '
-                                "scene's distmin)", 0.0, 1.0)
-    guard_tolerance: float = param(1e-3, 'a commanded motion is refused where a monitored point '
-                                   'comes closer than distmin less this to a wall, m (the IK '
-                                   'holds a point at distmin at its samples; between them the '
-                                   'interpolated motion of the default layer 1 cuts 0.47 mm into '
-                                   'it)', 0.0, 0.01)
-    continuous: bool = False               # control law in every RK4 stage (validation only)
-
-    def height_field(self) -> HeightField:
-        """The true surface (:mod:`roboturb_sim.surfaces`)."""
-        if self.surface_shape == 'blade':
-            return blade_field(offset=self.surface_offset)
-        n = np.asarray(self.surface_normal, float)
-        n = n / np.linalg.norm(n)
-        return plane_field(np.asarray(self.surface_point, float) + self.surface_offset * n, n)
-
-    def impedance_arrays(self) -> np.ndarray:
-        """[M_d, D_d, K_d] diagonals (18,) of the impedance mode."""
-        M = np.asarray(self.impedance_mass, float)
-        K = np.asarray(self.impedance_stiffness, float)
-        return np.concatenate([M, 2.0 * self.impedance_damping_ratio * np.sqrt(M * K), K])
-
-    def contact_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(env [k, d, mu, v_slip], force [f_d, k_fi, d_n, f_max, depth_max, lost_max,
-        noise]) for the compiled contact loop.
-        """
-        env = np.array([self.surface_stiffness, self.surface_damping, self.surface_friction,
-                        self.surface_slip_speed])
-        force = np.array([self.contact_force, self.force_gain, self.normal_damping,
-                          self.max_force, self.max_depth, self.contact_lost_time,
-                          self.sensor_noise])
-        return env, force
-
-
-@lru_cache(maxsize=8)
-def _field_arrays(shape: str, offset: float, point: tuple, normal: tuple
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    return DriverSettings(surface_shape=shape, surface_offset=offset, surface_point=point,
-                          surface_normal=normal).height_field().arrays()
-
-
-def surface_arrays(s: DriverSettings) -> tuple[np.ndarray, np.ndarray]:
-    """The true surface's (geo, H) for the contact loop, cached (the blade takes ~50 ms: a
-    node builds it before it takes the control loop's lock).
-    """
-    return _field_arrays(s.surface_shape, float(s.surface_offset),
-                         tuple(map(float, s.surface_point)), tuple(map(float, s.surface_normal)))
-
-
-# the settings of the control law: they change only while the brakes hold the arm, and the
-# brakes release only for a law that has held the arm at rest (JointDriver.hold_test)
-CONTROLLER_FIELDS = ('controller', 'kp', 'kd', 'controller_mass_error', 'control_rate',
-                     'encoders', 'continuous')
-SURFACE_FIELDS = ('surface', 'surface_shape', 'surface_point', 'surface_normal',
-                  'surface_offset')
 HOLD_TEST_S = 0.5            # simulated s the control law holds the arm before a release
 HOLD_TEST_REST = 1e-3        # m/s or rad/s: it must have come to rest by then
 
