@@ -221,8 +221,13 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
                  'ik_free/layer_0.csv'):
         assert (out / name).is_file(), name
     from PIL import Image
-    for png in ('surfaces_boundary.png', 'layers_paths.png', 'layer1_joints.png',
-                'contour_joints.png', 'activation.png', 'tool_path.png', 'elbow_distance.png'):
+
+    from roboturb_bringup.figures import joint_figure_names
+    thesis = joint_figure_names('contour', 8) + joint_figure_names('layer1', 14)
+    assert len(set(thesis)) == 12 and thesis[0].startswith('fig_7_08_contour_positions')
+    assert thesis[-1] == 'fig_7_19_layer1_accelerations_joints_5-7.png'
+    for png in ('surfaces_boundary.png', 'layers_paths.png', 'activation.png', 'tool_path.png',
+                'elbow_distance.png', *thesis):
         im = Image.open(out / png)
         assert im.size[0] > 300 and im.size[1] > 200
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
@@ -330,7 +335,9 @@ def test_main_job_reproduces_the_chapter_7_experiment(ros_domain, tmp_path):
     assert s['ik_points'] == {'contour': int((plan['layer'] == 0).sum()),
                               'layer_1': int((plan['layer'] == 1).sum())}, s['ik_points']
     from PIL import Image
-    for png in ('contour_joints.png', 'layer1_joints.png'):
+
+    from roboturb_bringup.figures import joint_figure_names
+    for png in joint_figure_names('contour', 8) + joint_figure_names('layer1', 14):
         assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png
 
 

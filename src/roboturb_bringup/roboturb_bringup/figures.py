@@ -1,6 +1,7 @@
 """The main job's figures (matplotlib, no display): surfaces and boundary, layers and nested
-boundaries (Figs. 2.17-2.23), layer-1 joint trajectories with and without collision control
-(Figs. 7.8-7.19), planned versus executed tool path, elbow distance to the plane.
+boundaries (Figs. 2.17-2.23), the contour's and layer 1's joint trajectories with and without
+collision control (Figs. 7.8-7.19, one file each), planned versus executed tool path, elbow
+distance to the plane.
 """
 
 from __future__ import annotations
@@ -88,27 +89,43 @@ def _layers(out: Path, plan) -> None:
     _save(fig, out / 'layers_paths.png')
 
 
-def _joints(out: Path, free: dict, coll: dict, name: str, title: str) -> None:
-    """Joint positions, velocities, accelerations of a layer with and without collision
-    control (the thesis's Figs. 7.8-7.13 for the contour, 7.14-7.19 for layer 1).
+# the thesis's joint figures: positions, velocities, accelerations, each of joints 1-4 then 5-7
+JOINT_GROUPS = ((0, 4), (4, 7))
+JOINT_QUANTITIES = (('q', 'positions', 'm', 'rad'), ('qd', 'velocities', 'm/s', 'rad/s'),
+                    ('qdd', 'accelerations', 'm/s²', 'rad/s²'))
+
+
+def joint_figure_names(part: str, first: int) -> list[str]:
+    """The files of Figs. 7.{first}-7.{first + 5}: part 'contour' (first 8) or 'layer1' (14)."""
+    return [f'fig_7_{first + 2 * k + g:02d}_{part}_{quantity}_joints_{lo + 1}-{hi}.png'
+            for k, (_, quantity, _, _) in enumerate(JOINT_QUANTITIES)
+            for g, (lo, hi) in enumerate(JOINT_GROUPS)]
+
+
+def _joints(out: Path, runs: tuple[dict, dict], part: str, first: int, what: str) -> None:
+    """Joint positions, velocities, accelerations of a path without and with collision
+    control (runs), as the thesis draws them: joints 1-4 in one figure and 5-7 in the next,
+    one axis per joint (Figs. 7.8-7.13 for the contour, 7.14-7.19 for layer 1).
     """
-    fig, axs = plt.subplots(3, 7, figsize=(20, 8), sharex=True)
-    for j in range(7):
-        for row, key in enumerate(('q', 'qd', 'qdd')):
-            ax = axs[row][j]
-            ax.plot(free['t'], free[f'{key}_{j + 1}'], lw=0.8, label='without collision control')
-            ax.plot(coll['t'], coll[f'{key}_{j + 1}'], lw=0.8, label='with collision control')
-            if row == 0:
-                ax.set_title(f'joint {j + 1}')
-            unit = ('m', 'm/s', 'm/s²') if j == 0 else ('rad', 'rad/s', 'rad/s²')
-            ax.set_ylabel(f"{('position', 'velocity', 'acceleration')[row]} ({unit[row]})",
-                          fontsize=7)
-            if row == 2:
-                ax.set_xlabel('t (s)')
-    axs[0][0].legend(fontsize=7)
-    fig.suptitle(f'{title} joint trajectories (joint 1: the rail)')
-    fig.tight_layout()
-    _save(fig, out / name)
+    names = iter(joint_figure_names(part, first))
+    number = first
+    for key, quantity, unit_rail, unit in JOINT_QUANTITIES:
+        for lo, hi in JOINT_GROUPS:
+            fig, axs = plt.subplots(hi - lo, 1, figsize=(7.5, 1.7 * (hi - lo) + 1.0),
+                                    sharex=True)
+            for ax, j in zip(axs, range(lo, hi)):
+                for run, label in zip(runs, ('without collision control',
+                                             'with collision control')):
+                    ax.plot(run['t'], run[f'{key}_{j + 1}'], lw=0.8, label=label)
+                ax.set_ylabel(f'joint {j + 1} ({unit_rail if j == 0 else unit})', fontsize=8)
+            axs[-1].set_xlabel('t (s)')
+            axs[0].legend(fontsize=7)
+            rail = ' (joint 1: the rail)' if lo == 0 else ''
+            fig.suptitle(f'Fig. 7.{number}: {what}, {quantity} of joints {lo + 1} to {hi}{rail}',
+                         fontsize=10)
+            fig.tight_layout()
+            _save(fig, out / next(names))
+            number += 1
 
 
 def _tool_path(out: Path, plan, tool_exec) -> None:
@@ -169,8 +186,8 @@ def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik,
     """Every figure of the report; ``ik``: the solver of the scene (walls, monitored points)."""
     _surfaces(out, plan)
     _layers(out, plan)
-    _joints(out, free, coll, 'layer1_joints.png', 'Layer 1 (Figs. 7.14-7.19)')
-    _joints(out, contour_free, contour_coll, 'contour_joints.png', 'Contour (Figs. 7.8-7.13)')
+    _joints(out, (contour_free, contour_coll), 'contour', 8, 'the contour of the eroded region')
+    _joints(out, (free, coll), 'layer1', 14, 'welding layer 1')
     _tool_path(out, plan, tool_exec)
     _clearance(out, free, coll, ik)
 
