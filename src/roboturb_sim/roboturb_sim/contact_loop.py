@@ -40,8 +40,7 @@ from .loop_status import (
     F_FORCE,
     RUNNING,
     command_status,
-    commit_state,
-    guard_status,
+    step_status,
 )
 from .reference import reference_at
 from .surfaces import field_depth
@@ -151,7 +150,7 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
     q, qd = state
     plant, ctrl = models
     mode, kp, kd, counts = law
-    lower, upper, vmax, emax, tol = limits
+    emax, tol = limits[3], limits[4]
     out_u, out_err, out_F, out_state = out
     tool, geo, H, env, force, imp = contact
     n = q.shape[0]
@@ -187,13 +186,11 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
             return status, s, t
         qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, geo, H, env, dt, Jp)
         out_F[:] = F1
-        status = commit_state(q, qd, qn, vn, lower, upper, vmax)
+        status, taken = step_status(state, (qn, vn), limits, plant, guard, (Rg, pg))
+        if taken:
+            t += dt
         if status != RUNNING:
-            return status, s, t
-        t += dt
-        status = guard_status(plant, q, guard, Rg, pg)
-        if status != RUNNING:
-            return status, s + 1, t
+            return status, s + 1 if taken else s, t
         if done:
             reached = True
     return (DONE if reached else RUNNING), steps, t

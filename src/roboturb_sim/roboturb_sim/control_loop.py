@@ -12,7 +12,7 @@ from roboturb_description.kernels import quantize
 
 from .articulated import aba
 from .dynamics import rk4_combine, rk4_stage, rk4_step, rnea
-from .loop_status import DONE, RUNNING, command_status, commit_state, guard_status
+from .loop_status import DONE, RUNNING, command_status, step_status
 from .reference import reference_at
 
 # control laws (seed 000): eq. 3.17, the PD inside D (error dynamics e'' + Kd e' + Kp e = 0);
@@ -91,7 +91,7 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
     steps, dt, t = clock
     q, qd = state
     P = models[0]
-    lower, upper, vmax, emax, tol = limits
+    emax, tol = limits[3], limits[4]
     out_u, out_err = out
     n = q.shape[0]
     Rg = np.empty((n, 3, 3))
@@ -108,13 +108,11 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
             qn, vn = _rk4_continuous((dt, t), state, u, plan, models, law, scratch)
         else:
             qn, vn = rk4_step(P, q, qd, u, dt)
-        status = commit_state(q, qd, qn, vn, lower, upper, vmax)
+        status, taken = step_status(state, (qn, vn), limits, P, guard, (Rg, pg))
+        if taken:
+            t += dt
         if status != RUNNING:
-            return status, s, t
-        t += dt
-        status = guard_status(P, q, guard, Rg, pg)
-        if status != RUNNING:
-            return status, s + 1, t
+            return status, s + 1 if taken else s, t
         if done:
             reached = True
     return (DONE if reached else RUNNING), steps, t

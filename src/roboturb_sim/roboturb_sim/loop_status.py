@@ -65,3 +65,17 @@ def guard_status(P, q, guard, R, p):
         state[1], state[2] = d, k
         return F_GUARD
     return RUNNING
+
+
+@njit(cache=True, inline='always')
+def step_status(state, new, limits, P, guard, scratch):
+    """The end of a control step: the new state new = (qn, vn) taken into state = (q, qd) if
+    within the limits (lower, upper, vmax = limits[:3]; :func:`commit_state`), then the
+    protective stop at it (:func:`guard_status`; scratch = (R, p)). Returns (status, whether
+    the step was taken).
+    """
+    q, qd = state
+    status = commit_state(q, qd, new[0], new[1], limits[0], limits[1], limits[2])
+    if status != RUNNING:
+        return status, False
+    return guard_status(P, q, guard, scratch[0], scratch[1]), True
