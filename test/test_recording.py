@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from test_safety import _stamps
 
 from roboturb_description.urdf import installed_urdf_path, urdf_chain
 
@@ -81,6 +82,7 @@ def check_tf_against_the_urdf(bag: dict, samples: int = 100) -> int:
 def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph, probe,
                                                                           tmp_path):
     bag_path = tmp_path / 'run.mcap'
+    driver_js = _stamps(probe)
     procs = [graph.ros_run('roboturb_sim', 'surface_measurement_node'),
              graph.ros_run('roboturb_planner', 'planner_node'),
              graph.ros_run('roboturb_sim', 'joint_driver_node')]
@@ -88,7 +90,7 @@ def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph
                      'the plan and joint states', procs)
     rec = graph.ros_run('roboturb_bringup', 'record', ['-o', str(bag_path)])
     probe.spin_until(lambda: 'channels into' in rec.output(), 60, 'the recorder', [rec])
-    probe.spin_for(5.0)
+    probe.spin_for(6.0)
     rec.proc.send_signal(signal.SIGINT)
     assert rec.wait(15) == 0, rec.output()
     bag = read_bag(bag_path)
@@ -104,7 +106,13 @@ def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph
     assert 'durability: 1' in bag['metadata']['/roboturb/plan']['offered_qos_profiles']
     # about 5 s at 100 Hz, none lost between the first and the last
     js = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in msgs['/joint_states']]
-    assert len(js) > 300 and len(js) >= 0.99 * ((js[-1] - js[0]) / 0.01 + 1)
+    # none lost: every joint state the driver published (as the probe saw it) between the
+    # bag's first and last one is in the bag, over at least 2 s of a 6 s recording (a busy
+    # machine starts the recorder's subscriptions later: the span shrinks, not the verdict)
+    published = np.array([t for t, _ in driver_js])
+    inside = published[(published >= js[0] - 1e-6) & (published <= js[-1] + 1e-6)]
+    assert js[-1] - js[0] >= 2.0 and len(js) == len(inside), \
+        f'{len(js)} of the driver\'s {len(inside)} joint states in {js[-1] - js[0]:.2f} s'
     # one /tf per joint state (the SIGINT may land between the last one's two writes)
     assert len(msgs['/joint_states']) - 1 <= len(msgs['/tf']) <= len(msgs['/joint_states'])
     assert check_tf_against_the_urdf(bag) > 50
