@@ -284,7 +284,6 @@ class RoboturbIK:
             st.pair = pair
         st.kind = kind
         st.q[Q_ROBOT] = q7
-        st.prim, st.sec = self._PRIM[kind], self._SEC[kind]
 
     def _free_run(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords') -> int:
         """Free-mode points i, i + 1, ... in one compiled call (roboturb_kernel.free_run, the
@@ -638,7 +637,6 @@ class RoboturbIK:
             switches.append((i, 'free'))
             st.kind = MODE_FREE
             st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
-            st.prim, st.sec = self._PRIM[MODE_FREE], self._SEC[MODE_FREE]
         st.q, st.trial_q = st.trial_q, st.q
         st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
         st.B, st.trial_B = st.trial_B, st.B

@@ -159,17 +159,16 @@ class SolverState:
         self.D_free: Optional[np.ndarray] = None  # distances after the step's free trial
         self.q_free = np.zeros(7)                # the robot joints of that trial
         self.fixed: dict[int, bool] = {}         # monitored points the self-motion cannot move
-        # circuit 2 (set by RoboturbIK._set_mode): base frame, end body and its frame, partition
+        # circuit 2 (set by RoboturbIK._set_mode): base frame, end body and its frame (the
+        # primary/secondary split follows from kind: RoboturbIK._kernel_net)
         self.T_cb, self.end2, self.T_c2 = np.eye(4), 0, np.eye(4)
-        self.prim: Optional[np.ndarray] = None
-        self.sec: Optional[np.ndarray] = None
         self.last_d_free: Optional[float] = None
 
     # what :meth:`save` keeps: the arrays the steps change in place (copied), and the rest
     # by reference (replaced, never changed in place); the trial buffers are scratch
     _COPIED = ('q', 'B', 'Ns')
-    _KEPT = ('kind', 'pair', 'T_cb', 'end2', 'T_c2', 'prim', 'sec', 'skip_free', 'rail_offset',
-             'target', 'last_d_free', 'frac', 'allowed', 'D_free', 'q_free')
+    _KEPT = ('kind', 'pair', 'T_cb', 'end2', 'T_c2', 'skip_free', 'rail_offset', 'target',
+             'last_d_free', 'frac', 'allowed', 'D_free', 'q_free')
 
     _get_kept = operator.attrgetter(*_KEPT)
 

@@ -75,11 +75,12 @@ def test_compiled_network_equals_the_generic_network():
             ev = net.evaluate(q)
             N, qe, Ne = np.empty((12, N_STATE)), np.empty(12), np.empty((12, 12))
             B = np.empty((8, 4, 4))
-            network_kernel.evaluate(q, IK._robot, IK._kernel_net(st), N, qe, Ne, B)
+            net_k = IK._kernel_net(st)
+            network_kernel.evaluate(q, IK._robot, net_k, N, qe, Ne, B)
             np.testing.assert_allclose(N, ev.N, atol=1e-13)
             np.testing.assert_allclose(qe, ev.qe.reshape(-1), atol=1e-13)
             np.testing.assert_allclose(Ne, ev.Ne, atol=1e-13)
-            assert list(part.p) == list(st.prim) and list(part.s) == list(st.sec)
+            assert list(part.p) == list(net_k.prim) and list(part.s) == list(net_k.sec)
     IK.plane = None
 
 
