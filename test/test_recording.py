@@ -106,13 +106,16 @@ def test_record_of_a_running_graph_interrupted_by_sigint_opens_and_decodes(graph
     assert 'durability: 1' in bag['metadata']['/roboturb/plan']['offered_qos_profiles']
     # about 5 s at 100 Hz, none lost between the first and the last
     js = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in msgs['/joint_states']]
-    # none lost: every joint state the driver published (as the probe saw it) between the
-    # bag's first and last one is in the bag, over at least 2 s of a 6 s recording (a busy
-    # machine starts the recorder's subscriptions later: the span shrinks, not the verdict)
+    # none lost: every joint state the driver published (as the probe, subscribed first, saw
+    # it) from the bag's first one to the last one both saw is in the bag, over at least 2 s
+    # of a 6 s recording (a busy machine starts the recorder's subscriptions later: the span
+    # shrinks, not the verdict; the recorder may also get a message after the probe stopped)
     published = np.array([t for t, _ in driver_js])
-    inside = published[(published >= js[0] - 1e-6) & (published <= js[-1] + 1e-6)]
-    assert js[-1] - js[0] >= 2.0 and len(js) == len(inside), \
-        f'{len(js)} of the driver\'s {len(inside)} joint states in {js[-1] - js[0]:.2f} s'
+    lo, hi = js[0], min(js[-1], published[-1])
+    recorded = [t for t in js if t <= hi + 1e-6]
+    inside = published[(published >= lo - 1e-6) & (published <= hi + 1e-6)]
+    assert hi - lo >= 2.0 and len(recorded) == len(inside), \
+        f'{len(recorded)} of the driver\'s {len(inside)} joint states in {hi - lo:.2f} s'
     # one /tf per joint state (the SIGINT may land between the last one's two writes)
     assert len(msgs['/joint_states']) - 1 <= len(msgs['/tf']) <= len(msgs['/joint_states'])
     assert check_tf_against_the_urdf(bag) > 50
