@@ -228,4 +228,8 @@ def test_a_fine_grid_within_the_limits_is_planned(graph, probe):
     publish(_cloud(blade_grid(BladeSpec(spacing=0.001))))
     probe.spin_until(lambda: _status(probe, 'planner')[1].get('state') == 'idle', 120,
                      'the plan', [pl])
-    assert probe.got['plan'] and _status(probe, 'planner')[1]['grid_rows'] == '151'
+    # idle follows a published plan (a failed first plan stays 'waiting'); the plan is a
+    # large message on another topic and may reach the probe after the status
+    probe.spin_until(lambda: probe.got['plan'], 10, 'the plan message', [pl])
+    message, values = _status(probe, 'planner')
+    assert values['grid_rows'] == '151', (message, values)

@@ -50,7 +50,7 @@ def test_a_time_scale_below_one_step_per_tick_still_moves_the_arm(graph, probe):
 
 def test_a_time_scale_beyond_the_machine_keeps_joint_states_at_their_rate(graph, probe):
     # 100 x real time asks 1 s of simulation a tick: about 13 ms of compute here, more than
-    # the 10 ms period; the driver simulates what it can afford and publishes at 100 Hz
+    # the 10 ms period; the driver simulates what half a period affords and publishes at 100 Hz
     js = _stamps(probe)
     drv, cmd = _start(graph, probe, js, 100.0)
     goal = Q0 + np.array([0.02, 0.0, 0.05, -0.05, 0.05, 0.0, 0.05])
@@ -69,5 +69,5 @@ def test_a_time_scale_beyond_the_machine_keeps_joint_states_at_their_rate(graph,
     clock1 = _sim_clock(probe)[-1]
     rate = (clock1[1] - clock0[1]) / (clock1[0] - clock0[0])
     # slower than asked, yet far faster than real time; the motion follows its own clock
-    assert 20.0 < rate <= 101.0, rate
+    assert 10.0 < rate <= 101.0, rate
     probe.spin_until(lambda: np.abs(js[-1][1] - goal).max() < 1e-4, 60, 'the goal', [drv])

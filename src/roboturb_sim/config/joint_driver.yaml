@@ -66,7 +66,7 @@ joint_driver:
     guard_tolerance: 0.001
     # joint_states rate, Hz (wall clock) [1 .. 1000]
     publish_rate: 100.0
-    # simulated seconds per wall second, at most: a tick simulates what it can afford in 80 % of its period (real_time_factor in /diagnostics) [0.01 .. 100]
+    # simulated seconds per wall second, at most: a tick simulates what it can afford in 50% of its period (real_time_factor in /diagnostics) [0.01 .. 100]
     time_scale: 1.0
     # take ~/joint_trajectory off DDS in a child process, so that a large trajectory never stalls joint_states (read at start-up)
     command_process: true

@@ -74,8 +74,10 @@ from .dynamics import roboturb_model as roboturb_dynamics
 from .guard import GuardGeometry, guard_geometry
 from .operational import link_frames
 
-# share of a publish period a tick may spend simulating (the rest: publishing, callbacks)
-TICK_BUDGET = 0.8
+# share of a publish period a tick may spend simulating: the rest is for publishing, the
+# command callbacks and the other processes of a loaded two-core machine, so that
+# joint_states keep their rate
+TICK_BUDGET = 0.5
 
 
 def _check_scene(path: str) -> Optional[str]:
@@ -99,7 +101,7 @@ class JointDriverSettings(DriverSettings):
 
     publish_rate: float = param(100.0, 'joint_states rate, Hz (wall clock)', 1.0, 1000.0)
     time_scale: float = param(1.0, 'simulated seconds per wall second, at most: a tick '
-                              'simulates what it can afford in 80 % of its period '
+                              f'simulates what it can afford in {TICK_BUDGET:.0%} of its period '
                               '(real_time_factor in /diagnostics)', 0.01, 100.0)
     command_process: bool = param(True, 'take ~/joint_trajectory off DDS in a child process, '
                                   'so that a large trajectory never stalls joint_states (read '
