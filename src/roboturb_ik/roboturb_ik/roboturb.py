@@ -10,10 +10,10 @@ Two circuits, each closed by a 3P3R virtual chain and watched by a 3P3R error ch
   primary, so the rail follows the projection of the tool velocity on the region's long direction;
   when the elbow comes closer than Distmin to the collision plane (Fig. 7.7), circuit 2 becomes a
   3P3R collision chain from the plane's closest point to the elbow, with p_z (the distance) primary
-  and held at Distmin (eq. 4.22). In collision mode the free solution is tried again at each
-  point (Fig. 7.7), except while the last trial left the elbow so far inside Distmin that, at
-  the rate it was changing, it cannot be out yet (at most 4 points are skipped): the exit from
-  collision mode may come up to 4 points late, never early.
+  and held at Distmin (eq. 4.22). Each point's decision is :func:`decision_kernel.advance`,
+  compiled; the layer runs of :mod:`roboturb_kernel` make a path's points in few calls, and
+  this class drives them: the approach, smooth activation's look-ahead and its rewinds, the
+  records and the checks of the whole path.
 
 Joint values are integrated with Euler's update and closure-error control (eq. 6.16), iterated
 until every circuit is closed (Algorithm 2).
@@ -22,7 +22,6 @@ until every circuit is closed (Algorithm 2).
 from __future__ import annotations
 
 import math
-import os
 import time
 from typing import Optional, Sequence
 
@@ -31,9 +30,9 @@ import numpy as np
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import Plane, Scene
 from roboturb_description.transforms import rxyz_angles
-from roboturb_msgs_py.pools import LazyPool
 
-from . import network_kernel, roboturb_kernel
+from . import collision_kernel, network_kernel, roboturb_kernel
+from . import decision_kernel as dk
 from .activation import activation_schedule
 from .chains import p3r3
 from .network import KinematicNetwork, Partition
@@ -46,19 +45,18 @@ from .solver_state import (
     MODE_FREE,
     N_ROBOT,
     N_STATE,
-    Q_CHAIN,
     Q_CHAIN_POS,
     Q_CHAIN_ROT,
     Q_ROBOT,
     Q_TRAJ,
     PathRecords,
     SolverState,
-    WallRecords,
     close_3p3r,
     close_3p3r_batch,
+    new_snaps,
     wrap_delta,
 )
-from .solver_types import IKError, IKResult, SolverSettings, collision_plane
+from .solver_types import IKError, IKResult, SolverSettings, collision_plane, condition_numbers
 
 
 class RoboturbIK:
@@ -94,6 +92,7 @@ class RoboturbIK:
         self.shoulder = m.joints[1].origin[:3, 3]
         self._robot = self._kernel_robot()
         self._T_tool = np.ascontiguousarray(self.model.T_tool, dtype=float)
+        self._tool_net = self.new_state(np.eye(4)).net_f     # the tool frame, for FK
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -163,26 +162,15 @@ class RoboturbIK:
                 np.array([w.normal @ w.point for w in self.walls], dtype=float))
         return self._geometry_arrays
 
-    def self_motion(self, q7: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    def self_motion(self, q7: np.ndarray) -> np.ndarray:
         """Velocities (P, 3) of the monitored points along the arm's self-motion (the null
-        space of the 6 x 7 tool Jacobian), per unit rail velocity (finite differences).
+        space of the 6 x 7 tool Jacobian), per unit rail velocity (finite differences;
+        :func:`decision_kernel.self_motion`).
         """
-        q7 = np.asarray(q7, float)
-        T0 = self.tool_pose(q7)
-        P0 = self.monitored_points(q7)
-
-        def task(q):
-            T = self.tool_pose(q)
-            dR = T0[:3, :3].T @ T[:3, :3]
-            return np.concatenate([T[:3, 3], 0.5 * np.array([dR[2, 1] - dR[1, 2],
-                                                             dR[0, 2] - dR[2, 0],
-                                                             dR[1, 0] - dR[0, 1]])])
-        e0 = task(q7)
-        J = np.stack([(task(q7 + h * e) - e0) / h for e in np.eye(7)], axis=1)
-        nul = np.linalg.svd(J)[2][-1]
-        nul = nul / nul[0] if abs(nul[0]) > 1e-9 else nul
-        Jp = np.stack([(self.monitored_points(q7 + h * e) - P0) / h for e in np.eye(7)], axis=2)
-        return Jp @ nul
+        out = np.empty((len(self.points), 3))
+        collision_kernel.self_motion(np.asarray(q7, float), self._kernel_solver(0.0),
+                                     self._tool_net, out)
+        return out
 
     def reference_network(self, q19: np.ndarray, kind: int, T_tb: np.ndarray,
                           T_cb: np.ndarray) -> tuple[KinematicNetwork, Partition]:
@@ -201,27 +189,6 @@ class RoboturbIK:
         net = KinematicNetwork(m.joints + tj + cj, m.root, q19, cuts=cuts)
         return net, Partition(net, [f'traj_{j}' for j in CHAIN_JOINTS] + [prim])
 
-    @staticmethod
-    def _plane_frame(c: np.ndarray, n: np.ndarray, R_elbow: np.ndarray) -> np.ndarray:
-        """Collision chain base at c, z = n, x in the plane chosen so that the elbow frame's XYZ
-        angles in it keep |cos ry| largest (far from the representation singularity).
-        """
-        best, T_best = -1.0, None
-        for k in range(3):
-            for sgn in (1.0, -1.0):
-                v = sgn * R_elbow[:, k]
-                x = v - (v @ n) * n
-                if np.linalg.norm(x) < 1e-6:
-                    continue
-                x /= np.linalg.norm(x)
-                R = np.column_stack([x, np.cross(n, x), n])
-                ry = rxyz_angles(R.T @ R_elbow)[1]
-                if math.cos(ry) > best:
-                    best, T_best = math.cos(ry), R
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = T_best, c
-        return T
-
     # --- the compiled state -------------------------------------------------------------------
     def _kernel_robot(self) -> network_kernel.Robot:
         m = self.model
@@ -231,27 +198,47 @@ class RoboturbIK:
                                      np.ascontiguousarray(self.robot.axes), kinds,
                                      np.array([j.pitch for j in m.joints], dtype=float))
 
-    def _kernel_net(self, st: 'SolverState', kind: Optional[int] = None) -> network_kernel.Net:
-        """The two circuits as arrays (circuit 2 in mode ``kind``, default: the state's)."""
-        kind = st.kind if kind is None else kind
-        if kind == MODE_FREE:
-            T_cb, end2, T_c2 = self._EYE4, self.carriage_body, self._EYE4
-        else:
-            T_cb, end2, T_c2 = st.T_cb, st.end2, st.T_c2
-        return network_kernel.Net(np.stack((st.T_tb, T_cb)),
-                                   np.array([N_ROBOT, end2], dtype=np.int64),
-                                   np.stack((self._T_tool, T_c2)), self._PRIM[kind],
-                                   self._SEC[kind])
+    def attach(self, st: 'SolverState') -> None:
+        """Give ``st`` its two networks (:class:`network_kernel.Net`): the trajectory chain on
+        the tool, and circuit 2 as the carriage chain (free) or a collision chain, whose slot
+        the decision fills on activation.
+        """
+        for kind, end in ((MODE_FREE, self.carriage_body), (MODE_COLLISION, self.elbow_body)):
+            net = network_kernel.Net(np.stack((st.T_tb, self._EYE4)),
+                                     np.array([N_ROBOT, end], dtype=np.int64),
+                                     np.stack((self._T_tool, self._EYE4)), self._PRIM[kind],
+                                     self._SEC[kind])
+            if kind == MODE_FREE:
+                st.net_f = net
+            else:
+                st.net_c = net
 
-    def _kernel_step(self, st: 'SolverState') -> network_kernel.Step:
+    def new_state(self, T_nominal: np.ndarray) -> 'SolverState':
+        """A solver state for this robot and its monitored points, with its networks."""
+        st = SolverState(T_nominal, len(self.points))
+        self.attach(st)
+        return st
+
+    def _kernel_net(self, st: 'SolverState', kind: Optional[int] = None) -> network_kernel.Net:
+        """Circuit 2 in mode ``kind`` (default: the state's)."""
+        kind = st.kind if kind is None else kind
+        return st.net_f if kind == MODE_FREE else st.net_c
+
+    def _kernel_step(self, rail_offset: float) -> network_kernel.Step:
         c, s = self.settings.closure, self.settings
         return network_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
                                     np.asarray(s.long_direction, dtype=float),
-                                    float(s.rail_return), float(st.rail_offset))
+                                    float(s.rail_return), float(rail_offset))
 
-    def _kernel_solver(self, st: 'SolverState') -> roboturb_kernel.Solver:
+    def _kernel_solver(self, rail_offset: float) -> roboturb_kernel.Solver:
         walls = roboturb_kernel.Walls(*self._geometry(), float(self.settings.distmin))
-        return roboturb_kernel.Solver(self._robot, self._kernel_step(st), walls)
+        return roboturb_kernel.Solver(self._robot, self._kernel_step(rail_offset), walls)
+
+    def _schedule(self, st: Optional['SolverState']) -> roboturb_kernel.Schedule:
+        """Smooth activation's schedule of ``st`` for the kernels (None or no schedule: off)."""
+        if st is None or st.schedule is None:
+            return roboturb_kernel.Schedule(False, self._NONE3, 0, self._NONE3)
+        return roboturb_kernel.Schedule(True, st.schedule, int(st.scheduled_to), st.d_free)
 
     # primary joints: the trajectory chain's six and circuit 2's carriage p_y or distance p_z
     _PRIM = {kind: np.array([*range(Q_TRAJ.start, Q_TRAJ.stop), extra], dtype=np.int64)
@@ -259,81 +246,26 @@ class RoboturbIK:
     _SEC = {k: np.array([i for i in range(N_STATE) if i not in set(v)], dtype=np.int64)
             for k, v in _PRIM.items()}
     _EYE4 = np.eye(4)
+    _NONE3 = np.zeros((0, 0, 0))
 
     def _set_mode(self, st: 'SolverState', kind: int, q7: np.ndarray, B: Optional[np.ndarray],
                   pair: tuple[int, int] = (0, 0)) -> None:
         """Switch circuit 2 to the carriage (free) or the collision chain of ``pair``
-        (monitored point, wall), closed at posture q7.
+        (monitored point, wall), closed at posture q7 (body poses B, default by FK).
         """
-        if B is None:
-            B = self.robot.body_poses(q7)
-            st.B[:] = B
+        if st.net_c is None:
+            self.attach(st)
+        st.q[Q_ROBOT] = q7
+        st.B[:] = self.robot.body_poses(q7) if B is None else B
         if kind == MODE_FREE:
-            st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
-            T_end = B[self.carriage_body]
+            T_end = st.B[self.carriage_body]
             st.q[Q_CHAIN_POS] = T_end[:3, 3]
             st.q[Q_CHAIN_ROT] = rxyz_angles(T_end[:3, :3])
+            st.mode.ints[dk.KIND] = MODE_FREE
         else:
-            _, body, T_point = self.points[pair[0]]
-            wall = self.walls[pair[1]]
-            T_end = B[body] @ T_point
-            n = wall.normal
-            c = T_end[:3, 3] - wall.distance(T_end[:3, 3]) * n
-            st.T_cb, st.end2, st.T_c2 = self._plane_frame(c, n, T_end[:3, :3]), body, T_point
-            st.q[Q_CHAIN] = close_3p3r(st.T_cb, T_end)
-            st.pair = pair
-        st.kind = kind
-        st.q[Q_ROBOT] = q7
-
-    def _free_run(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords') -> int:
-        """Free-mode points i, i + 1, ... in one compiled call (roboturb_kernel.free_run, the
-        steps of :meth:`_advance_mode` without walls), recorded in place; returns the point it
-        stopped before (its step did not converge; the state is as before it) or N.
-        """
-        j, _ = roboturb_kernel.free_run((st.q, st.B, st.Ns), goals, i, self._kernel_solver(st),
-                                        self._kernel_net(st), rec.kernel_records)
-        return int(j)
-
-    def _lookahead_run(self, la: 'SolverState', d_free: np.ndarray, goals: np.ndarray,
-                       t: np.ndarray, k: int, track: np.ndarray) -> tuple[int, int]:
-        """The look-ahead's free-mode points from k in one compiled call
-        (roboturb_kernel.lookahead_run), their distances into d_free (N, P, W).
-        """
-        j, how = roboturb_kernel.lookahead_run(
-            k, goals, t, (la.q, la.B, la.Ns), self._kernel_solver(la), self._kernel_net(la),
-            float(self.settings.activation_accel), (d_free, track))
-        return int(j), int(how)
-
-    def _wall_run(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'WallRecords') -> int:
-        """Points i, i + 1, ... of a path with walls in one compiled call while the mode stays
-        (roboturb_kernel.wall_run: the decisions of :meth:`_advance_mode`), recorded in
-        ``rec``; returns the point it stopped before (the state is as before it) or N.
-        """
-        k = roboturb_kernel
-        smooth = st.schedule is not None
-        ints = np.array([st.skip_free], dtype=np.int64)
-        floats = np.array([np.nan if st.last_d_free is None else st.last_d_free, st.target])
-        empty = np.zeros((0, 0, 0))
-        schedule = k.Schedule(smooth, st.schedule if smooth else empty, int(st.scheduled_to),
-                              st.d_free if smooth else empty)
-        nets = (self._kernel_net(st, MODE_FREE), self._kernel_net(st, MODE_COLLISION))
-        j, _ = k.wall_run(i, goals, (st.q, st.B, st.Ns),
-                          (int(st.kind), np.array(st.pair, dtype=np.int64), ints, floats),
-                          self._kernel_solver(st), nets, schedule, rec.kernel_out)
-        j = int(j)
-        st.skip_free = int(ints[0])
-        st.last_d_free = None if math.isnan(floats[0]) else float(floats[0])
-        st.target = float(floats[1])
-        if j > i:
-            # the last point's free trial (Fig. 7.7's D_free), as _advance_mode leaves it
-            st.D_free = rec.trial_D[j - 1].copy() if rec.trial_ok[j - 1] else None
-            if st.D_free is not None:
-                st.q_free = rec.qfree[j - 1].copy()
-        return j
-
-    def _integrate(self, st: 'SolverState', dq_p: np.ndarray) -> tuple[int, int, float, float]:
-        return network_kernel.integrate(st.q, dq_p, self._robot, self._kernel_net(st),
-                                         self._kernel_step(st), st.Ns, st.B)
+            collision_kernel.set_collision(st.state, pair[0], pair[1],
+                                           self._kernel_solver(st.rail_offset), st.net_c)
+            st.hold(pair)
 
     def pair_name(self, pair: tuple[int, int]) -> str:
         return f'{self.points[pair[0]][0]} / wall {self.walls[pair[1]].name!r}'
@@ -348,60 +280,105 @@ class RoboturbIK:
         """
         targets, t, q7 = self._checked_inputs(targets, t, q_init, layer)
         n = len(targets)
-        st = SolverState(targets[0])
+        st = self.new_state(targets[0])
         goals = close_3p3r_batch(st.T_tb, targets)
-        warnings: list[str] = []
-        switches: list[tuple[int, str]] = []
-        self._approach(st, q7, targets[0], goals[0], layer, switches)
-        smooth = bool(self.walls) and self.settings.smooth_activation
-        if smooth:
+        rec = PathRecords(n, len(self.points), len(self.walls))
+        self._approach(st, q7, targets[0], goals[0], rec, layer)
+        if bool(self.walls) and self.settings.smooth_activation:
             st.schedule = np.full((n, len(self.points), len(self.walls)), -np.inf)
             st.d_free = np.full_like(st.schedule, np.inf)   # free distances known, m
-        snaps: list = [None] * n         # the state before each point's step (a rewind target)
-        rec = PathRecords(n, len(self.points), len(self.walls))
-        wall_rec = WallRecords(n, rec) if self.walls and self.settings.compiled_layer else None
-        pos = rot = 0.0
-        clock = time.perf_counter_ns
-        stop = -1                        # where the compiled run stopped: point by point
-        i = 0
+            if st.kind == MODE_FREE:
+                st.d_free[0] = rec.D[0]
+        snaps: list = [None] * n         # the state before each point (a rewind target)
+        hist = new_snaps(n) if self.walls else None
+        switches: list[tuple[int, str]] = []
+        i = 1
         while i < n:
-            if self.settings.compiled_layer and i > 0 and i != stop:
-                # the stretch in one call; the point it stops before (a mode switch, a
-                # look-ahead, a step that did not converge) goes point by point below
-                i = stop = self._compiled_stretch(st, goals, i, rec, wall_rec, snaps)
-                if i >= n:
-                    break
-            if i > 0:
-                t0 = clock()
-                try:
-                    rec.it[i], pos, rot = self._advance(st, goals[i], i, layer, switches)
-                except _LookAhead:
-                    snaps[i] = st.snapshot
-                    i = self._schedule_episode(st, snaps, i, t, goals, layer, switches)
-                    continue
-                rec.ns[i] = clock() - t0
-                snaps[i] = st.snapshot
-            rec.point(self, st, i, pos, rot)
-            i += 1
-        return self._result(st, t, rec, switches, warnings, layer)
+            j, code, log = self._run(st, goals, i, (rec, hist), self._schedule(st))
+            switches += self._switches(log)
+            if hist is not None:
+                snaps[i:j + 1] = [(hist, k) for k in range(i, min(j + 1, n))]
+            if code == dk.LOOKAHEAD:
+                i = self._schedule_episode(st, snaps, j, t, goals, switches)
+            elif code != dk.DONE:
+                raise self._fault_error(code, log, j, layer)
+            else:
+                i = j
+        return self._result(st, t, rec, switches, [], layer)
 
-    def _compiled_stretch(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords',
-                          wall_rec: Optional['WallRecords'], snaps: list) -> int:
-        """Points i, i + 1, ... in one compiled call (with walls or without); each one's
-        wall time is the run's mean. Returns the point the run stopped before, or N.
+    def _run(self, st: 'SolverState', goals: np.ndarray, i: int, out: tuple,
+             schedule: roboturb_kernel.Schedule) -> tuple[int, int, dk.Log]:
+        """Points i, i + 1, ... in few compiled calls, recorded in out = (PathRecords,
+        history: a Snap per point, or None: no walls); each point's wall time is its run's
+        mean. Without walls, free_run makes the points and a point it cannot (Algorithm 2's
+        cap) goes through wall_run (sub-steps). Returns (the point it stopped before or N,
+        DONE, LOOKAHEAD or a fault code, the log of the switches and the fault).
         """
+        rec, hist = out
+        n = len(goals)
+        log = dk.new_log(16 * (n - i) + 16)
+        solver = self._kernel_solver(st.rail_offset)
         t0 = time.perf_counter_ns()
-        if wall_rec is not None:
-            j = self._wall_run(st, goals, i, wall_rec)
-            if st.schedule is not None:
-                # (run, point): made into a state only where a rewind needs it
-                run = wall_rec.run_state(st)
-                snaps[i:j] = [(run, k) for k in range(i, j)]
-        else:
-            j = self._free_run(st, goals, i, rec)
+        if hist is not None:
+            j, code = roboturb_kernel.wall_run(i, goals, st.state, st.mode, solver,
+                                               (st.net_f, st.net_c), schedule,
+                                               (rec.kernel_records, hist, log))
+            rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
+            return int(j), int(code), log
+        code = dk.DONE
+        while i < n and code == dk.DONE:
+            j, _ = roboturb_kernel.free_run(st.state, goals, i, solver, st.net_f,
+                                            rec.kernel_records)
+            if j < n:
+                j, code = self._one_point(st, goals, j, rec, log)
             rec.mode[i:j] = MODE_FREE
-        rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
-        return j
+            rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
+            t0, i = time.perf_counter_ns(), j
+        return int(i), int(code), log
+
+    def _one_point(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords',
+                   log: dk.Log) -> tuple[int, int]:
+        """Point i alone through wall_run (the decision, its sub-steps): (i + 1 or i, code)."""
+        j, code = roboturb_kernel.wall_run(
+            i, goals[:i + 1], st.state, st.mode, self._kernel_solver(st.rail_offset),
+            (st.net_f, st.net_c), self._schedule(None), (rec.kernel_records, new_snaps(i + 1),
+                                                         log))
+        return int(j), int(code)
+
+    def _switches(self, log: dk.Log) -> list[tuple[int, str]]:
+        """The log's switches as (point, 'free' / 'collision' / 'collision <pair>')."""
+        names = {dk.EV_FREE: 'free', dk.EV_COLLISION: 'collision'}
+        return [(int(i), names.get(int(kind)) or f'collision {self.pair_name((int(p), int(w)))}')
+                for i, kind, p, w in log.events[:int(log.count[0])]]
+
+    def _fault_error(self, code: int, log: dk.Log, i: int, layer) -> IKError:
+        """The IKError of a decision's fault (:data:`decision_kernel.FAULT_TEXT`) at point i."""
+        f = log.fault
+        s = self.settings
+        first = (int(f[dk.F_P1]), int(f[dk.F_W1]))
+        if code in (dk.FREE_FAILED, dk.HELD_FAILED):
+            where = ('free mode' if code == dk.FREE_FAILED
+                     else f'collision mode, {self.pair_name(first)}')
+            reason = (f'{network_kernel.STATUS_TEXT[int(f[dk.F_STATUS])]} after '
+                      f'{int(f[dk.F_IT])} iterations (closure '
+                      f'{max(f[dk.F_POS], f[dk.F_ROT]):.3e}, {where})')
+            if f[dk.F_SUBSTEPS]:
+                reason += '; also in 8 sub-steps'
+        elif code == dk.UNCONTROLLABLE:
+            v, n = f[dk.F_V:dk.F_V + 3], self.walls[first[1]].normal
+            reason = (f'{self.pair_name(first)}: {f[dk.F_VALUE]:.4f} m, closer than Distmin '
+                      f'({s.distmin} m), and the arm\'s self-motion moves this point by '
+                      f'{np.round(v, 3).tolist()} m per m of rail, {n @ v:.3g} along the wall '
+                      f'normal {np.round(n, 3).tolist()}: the redundancy cannot hold it there '
+                      '(a point on the spherical wrist or the torch is fixed by the torch '
+                      'pose; the elbow moves along the rail, not vertically)')
+        else:
+            other = (int(f[dk.F_P2]), int(f[dk.F_W2]))
+            reason = (f'{self.pair_name(first)} and {self.pair_name(other)} both need the '
+                      f'collision chain (holding one leaves the other at {f[dk.F_VALUE]:.4f} m '
+                      f'< Distmin {s.distmin} m): the arm has one redundant joint, so one '
+                      'point can be held at a wall at a time')
+        return IKError(reason, i, layer)
 
     def _result(self, st: 'SolverState', t: np.ndarray, rec: 'PathRecords', switches: list,
                 warnings: list, layer) -> IKResult:
@@ -424,7 +401,7 @@ class RoboturbIK:
                         free_distance=rec.dfree, q_free_step=rec.qfree)
 
     def _schedule_episode(self, st: 'SolverState', snaps: list, i: int, t: np.ndarray,
-                          goals: np.ndarray, layer, switches: list) -> int:
+                          goals: np.ndarray, switches: list) -> int:
         """Smooth activation at a point ``i`` whose free step goes inside Distmin: look ahead
         in free mode from the state before it (walls ignored) until the push the pairs need,
         R = max(0, Distmin - d), has been 0 for twice as long as its cover reaches; cover R
@@ -434,35 +411,29 @@ class RoboturbIK:
         no schedule: Distmin is held as the abrupt switch holds it.
         """
         s = self.settings
-        la = SolverState(np.eye(4))
+        la = self.new_state(st.T_tb)
         la.restore(snaps[i])
-        la.T_tb = st.T_tb
-        la.rail_offset, la.fixed = st.rail_offset, st.fixed
+        la.rail_offset = st.rail_offset
+        la.mode.fixed[:] = st.mode.fixed
         if la.kind != MODE_FREE:
             self._set_mode(la, MODE_FREE, la.q[Q_ROBOT].copy(), la.B.copy())
         la.use_walls = False
-        n = len(t)
         track = np.array([float(i), 0.0])      # the last point with a push, the reach (s)
-        k = i
-        try:
-            while k < n:
-                if s.compiled_layer:
-                    k, how = self._lookahead_run(la, st.d_free, goals, t, k, track)
-                    if how != roboturb_kernel.LOOKAHEAD_FAILED:
-                        break
-                self._advance(la, goals[k], k, layer, [])     # sub-steps, or the error
-                st.d_free[k] = self.distances(la.B)
-                push = float(np.max(s.distmin - st.d_free[k]))
-                if push > 0:
-                    track[:] = k, max(track[1], math.sqrt(2.0 * push / s.activation_accel))
-                elif t[k] - t[int(track[0])] > 2.0 * track[1]:
-                    break
-                k += 1
-        except IKError:
-            st.scheduled_to = i + 1          # this point goes on with Distmin alone
-            st.restore(snaps[i])
-            return i
-        end = min(k + 1, n)
+        k, made = i, False
+        while True:
+            k, how = roboturb_kernel.lookahead_run(
+                k, goals, (t, float(s.activation_accel), made), la.state,
+                self._kernel_solver(la.rail_offset), la.net_f, (st.d_free, track))
+            if how != roboturb_kernel.LOOKAHEAD_FAILED:
+                break
+            _, code = self._one_point(la, goals, k, PathRecords(len(t), *st.d_free.shape[1:]),
+                                      dk.new_log(16))
+            if code != dk.DONE:
+                st.scheduled_to = i + 1          # this point goes on with Distmin alone
+                st.restore(snaps[i])
+                return i
+            made = True
+        end = min(k + 1, len(t))
         R = np.maximum(s.distmin - st.d_free[:end], 0.0)
         for p in range(len(self.points)):
             if self._fixed_point(st, p):
@@ -473,9 +444,7 @@ class RoboturbIK:
         st.schedule[:end] = new
         st.scheduled_to = end
         first = max(min(int(changed[0]) if changed.size else i, i), 1)
-        scheduled_to = st.scheduled_to
         st.restore(snaps[first])
-        st.scheduled_to = scheduled_to
         switches[:] = [sw for sw in switches if sw[0] < first]
         return first
 
@@ -502,9 +471,10 @@ class RoboturbIK:
         return targets, t, q7
 
     def _approach(self, st: 'SolverState', q7: np.ndarray, T_first: np.ndarray,
-                  goal_first: np.ndarray, layer, switches) -> None:
-        """From q7 to the path's first pose in small steps (not recorded); the start must keep
-        every monitored point at Distmin from every wall.
+                  goal_first: np.ndarray, rec: 'PathRecords', layer) -> None:
+        """From q7 to the path's first pose in small steps (their records apart), point 0's
+        records from the last; the start must keep every monitored point at Distmin from
+        every wall.
         """
         st.q[Q_TRAJ] = close_3p3r(st.T_tb, self.tool_pose(q7))
         self._set_mode(st, MODE_FREE, q7, None)
@@ -512,178 +482,20 @@ class RoboturbIK:
         steps = self._approach_steps(self.tool_pose(q7), T_first)
         start = st.q[Q_TRAJ].copy()
         delta0 = wrap_delta(goal_first - start)
-        for k in range(1, steps + 1):
-            self._advance(st, start + delta0 * k / steps, None, layer, switches)
+        goals = start + delta0 * np.arange(1, steps + 1)[:, None] / steps
+        steps_rec = PathRecords(steps, len(self.points), len(self.walls))
+        hist = new_snaps(steps) if self.walls else None
+        j, code, log = self._run(st, goals, 0, (steps_rec, hist), self._schedule(None))
+        if code != dk.DONE:
+            e = self._fault_error(code, log, 0, layer)
+            raise IKError(f'{e.reason} while approaching the first pose', 0, layer)
+        rec.copy_point(steps_rec, 0, steps - 1)
         if self.walls:
             D = self.distances(st.B)
             if D.min() < self.settings.distmin - 1e-9:
                 pair = np.unravel_index(int(np.argmin(D)), D.shape)
                 raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m at the path start, '
                               f'closer than Distmin ({self.settings.distmin} m)', 0, layer)
-        switches.clear()
-
-    def _advance(self, st: 'SolverState', goal: np.ndarray, i, layer, switches
-                 ) -> tuple[int, float, float]:
-        """Move the trajectory chain to ``goal`` (its 6 joint values) following Fig. 7.7.
-
-        ``i`` is None while approaching the first pose (errors then name point 0).
-        """
-        st.snapshot = st.save()
-        try:
-            try:
-                return self._advance_mode(st, goal, i, layer, switches)
-            except IKError as e:
-                if not e.reason.startswith(network_kernel.STATUS_TEXT[network_kernel.CAP]):
-                    raise
-                return self._substeps(st, goal, i, layer, switches, e)
-        except IKError as e:
-            if i is None:
-                raise IKError(f'{e.reason} while approaching the first pose', 0, layer) from None
-            raise
-
-    def _substeps(self, st: 'SolverState', goal: np.ndarray, i, layer, switches,
-                  error: IKError) -> tuple[int, float, float]:
-        """The step again from where it started, in 2, 4, then 8 equal parts of the
-        trajectory chain's motion: Algorithm 2 converges within its cap on smaller steps (a
-        transit, or the first free step out of collision mode, can be too large for 10).
-        """
-        start = st.snapshot
-        for parts in (2, 4, 8):
-            st.restore(start)
-            delta = wrap_delta(goal - st.q[Q_TRAJ])
-            origin = st.q[Q_TRAJ].copy()
-            try:
-                total = 0
-                for k in range(1, parts + 1):
-                    st.frac = k / parts
-                    it, pos, rot = self._advance_mode(st, origin + delta * k / parts, i, layer,
-                                                      switches)
-                    total += it
-                st.D_free = None          # no free trial of the whole step
-                st.frac = 1.0
-                return total, pos, rot
-            except IKError as e:
-                if not e.reason.startswith(network_kernel.STATUS_TEXT[network_kernel.CAP]):
-                    raise
-                error = e
-        raise IKError(f'{error.reason}; also in 8 sub-steps', i, layer)
-
-    def _advance_mode(self, st: 'SolverState', goal: np.ndarray, i, layer, switches
-                      ) -> tuple[int, float, float]:
-        s = self.settings
-        dtraj = wrap_delta(goal - st.q[Q_TRAJ])
-        dp = st.T_tb[:3, :3] @ dtraj[:3]            # tool displacement in the base frame
-        dq_free = np.concatenate([dtraj, [s.long_direction @ dp
-                                          + s.rail_return * self._rail_gap(st, st.rail_offset)]])
-        if not self.walls or not st.use_walls:
-            status, it, pos, rot = self._integrate(st, dq_free)
-            if status != network_kernel.OK:
-                raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
-                              f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-            return it, pos, rot
-        # Fig. 7.7: the free solution first (on scratch buffers), kept if every monitored point
-        # stays at Distmin or more from every wall; otherwise circuit 2 becomes the collision
-        # chain of the pair the free step drove deepest (one redundant joint: one chain)
-        smooth = st.schedule is not None
-        if st.kind == MODE_COLLISION and st.skip_free > 0 and not smooth:
-            # the last free trial left the point so far inside Distmin that, at the rate it
-            # was changing, it cannot be out again yet: go on with the collision chain
-            st.skip_free -= 1
-            status = -1
-        else:
-            status, it, pos, rot = self._try_free(st, dq_free)
-        D_free = self.distances(st.trial_B) if status == network_kernel.OK else None
-        st.D_free = D_free
-        if D_free is not None:
-            st.q_free = st.trial_q[Q_ROBOT].copy()
-        st.allowed = self._allowed(st, i)
-        hold = self._pair_to_hold(st, D_free, i, layer) if D_free is not None else None
-        if (smooth and hold is not None and i is not None and i >= st.scheduled_to
-                and D_free[hold] < s.distmin and not self._fixed_point(st, hold[0])):
-            raise _LookAhead()
-        if D_free is not None and hold is not None and smooth and D_free.min() >= s.distmin:
-            # smooth activation is a refinement: where its hold does not converge and the free
-            # step keeps every point at Distmin, the free step stands
-            trial = st.save()
-            try:
-                return self._hold_in_band(st, dtraj, D_free, hold, i, layer, switches)
-            except IKError:
-                st.restore(trial)
-                hold = None
-        if D_free is not None and hold is None:
-            self._keep_free_step(st, i, switches)
-            return it, pos, rot
-        if status not in (network_kernel.OK, -1) and st.kind == MODE_FREE:
-            raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
-                          f'(closure {max(pos, rot):.3e}, free mode)', i, layer)
-        if D_free is not None and st.kind == MODE_COLLISION and not smooth:
-            d_free = D_free[st.pair]
-            if st.last_d_free is not None:
-                rate = abs(d_free - st.last_d_free)
-                st.skip_free = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
-            st.last_d_free = d_free
-        saved = (st.q.copy(), st.B.copy(), st.Ns.copy())
-        it, pos, rot = self._activate_and_hold(st, dtraj, D_free, hold, i, layer, switches)
-        D = self.distances(st.B)
-        D[st.pair] = np.inf
-        if D.min() >= s.distmin - 1e-9:
-            return it, pos, rot
-        return self._hold_other(st, dtraj, D, saved, i, layer, switches)
-
-    def _keep_free_step(self, st: 'SolverState', i, switches) -> None:
-        """The free trial becomes the state (circuit 2 back to the carriage chain)."""
-        st.last_d_free = None
-        if st.kind != MODE_FREE:
-            switches.append((i, 'free'))
-            st.kind = MODE_FREE
-            st.T_cb, st.end2, st.T_c2 = self._EYE4, self.carriage_body, self._EYE4
-        st.q, st.trial_q = st.trial_q, st.q
-        st.Ns, st.trial_Ns = st.trial_Ns, st.Ns
-        st.B, st.trial_B = st.trial_B, st.B
-
-    def _activate_and_hold(self, st: 'SolverState', dtraj: np.ndarray,
-                           D_free: Optional[np.ndarray], hold, i, layer,
-                           switches) -> tuple[int, float, float]:
-        """Out of free mode onto ``hold``'s collision chain if needed, then one held step."""
-        if st.kind == MODE_FREE:
-            self._activate(st, hold, D_free, i, layer)
-            switches.append((i, 'collision'))
-            st.skip_free, st.last_d_free = 0, None
-        st.target = float(st.allowed[st.pair])
-        return self._hold(st, dtraj, i, layer)
-
-    def _hold_other(self, st: 'SolverState', dtraj: np.ndarray, D: np.ndarray, saved: tuple, i,
-                    layer, switches) -> tuple[int, float, float]:
-        """Another pair is inside Distmin after the held step (distances D, the held pair at
-        inf): the step again from ``saved`` holding that one, if that keeps the first.
-        """
-        s = self.settings
-        first = st.pair
-        other = np.unravel_index(int(np.argmin(D)), D.shape)
-        other = (int(other[0]), int(other[1]))
-        D_after = self.distances(st.B)
-        st.q[:], st.B[:], st.Ns[:] = saved[0], saved[1], saved[2]
-        self._activate(st, other, D_after, i, layer)
-        st.target = self.settings.distmin
-        it, pos, rot = self._hold(st, dtraj, i, layer)
-        D2 = self.distances(st.B)
-        if D2[first] < s.distmin - 1e-9:
-            raise IKError(f'{self.pair_name(first)} and {self.pair_name(other)} both need the '
-                          f'collision chain (holding one leaves the other at '
-                          f'{min(D[other], D2[first]):.4f} m < Distmin {s.distmin} m): the arm '
-                          'has one redundant joint, so one point can be held at a wall at a time',
-                          i, layer)
-        switches.append((i, f'collision {self.pair_name(other)}'))
-        return it, pos, rot
-
-    def _hold_in_band(self, st: 'SolverState', dtraj: np.ndarray, D_free: np.ndarray,
-                      hold: tuple[int, int], i, layer, switches) -> tuple[int, float, float]:
-        """The smooth hold of ``hold`` while the free step is still outside Distmin."""
-        it, pos, rot = self._activate_and_hold(st, dtraj, D_free, hold, i, layer, switches)
-        D = self.distances(st.B)
-        if D.min() < self.settings.distmin - 1e-9:
-            raise IKError('another pair inside Distmin', i, layer)
-        return it, pos, rot
 
     def _rail_gap(self, st: 'SolverState', offset: float) -> float:
         """Where the rail should be minus where it is, m: the tool's position along the long
@@ -692,105 +504,12 @@ class RoboturbIK:
         p_tool = st.T_tb[:3, :3] @ st.q[Q_TRAJ][:3]
         return float(self.settings.long_direction @ p_tool - offset - st.q[0])
 
-    def _controllable(self, q7: np.ndarray, pair: tuple[int, int]) -> tuple[bool, np.ndarray]:
-        """Whether the self-motion moves the pair's point along the wall's normal; (yes or no,
-        the point's self-motion velocity per unit rail).
-        """
-        v = self.self_motion(q7)[pair[0]]
-        n = self.walls[pair[1]].normal
-        return abs(n @ v) >= 0.02 * max(1.0, float(np.linalg.norm(v))), v
-
-    def _pair_to_hold(self, st: 'SolverState', D: np.ndarray, i, layer
-                      ) -> Optional[tuple[int, int]]:
-        """The (point, wall) pair the collision chain should hold after the free step with
-        distances D (P, W), or None when the free step stands: the deepest pair inside
-        Distmin; else, with smooth activation, the pair its schedule holds at point ``i``
-        (the largest W), whether the free step would come closer or stay farther, so that
-        the chain's share grows and fades as the schedule does.
-        """
-        s = self.settings
-        if D.min() < s.distmin:
-            pair = np.unravel_index(int(np.argmin(D)), D.shape)
-            return int(pair[0]), int(pair[1])
-        if st.schedule is None or i is None:
-            return None
-        target = st.allowed
-        if not np.any(target > s.distmin):
-            return None
-        pair = np.unravel_index(int(np.argmax(np.where(np.isfinite(st.schedule[i]),
-                                                        st.schedule[i] - D, -np.inf))),
-                                D.shape)
-        return int(pair[0]), int(pair[1])
-
-    def _allowed(self, st: 'SolverState', i: Optional[int]) -> np.ndarray:
-        """The distance (P, W) each (point, wall) pair is to keep after this step, m: Distmin,
-        or with smooth activation the schedule's d + W at point ``i`` (in a sub-step, its
-        share of the way from the last point's).
-        """
-        s = self.settings
-        if st.schedule is None or i is None:
-            return np.full((len(self.points), len(self.walls)), s.distmin)
-        target = st.schedule[i]
-        if st.frac < 1.0:
-            target = st.schedule[i - 1] + st.frac * (target - st.schedule[i - 1])
-        return np.maximum(target, s.distmin)
-
     def _fixed_point(self, st: 'SolverState', point: int) -> bool:
         """Whether the self-motion leaves monitored point ``point`` where it is (a point of the
         spherical wrist or the torch: fixed by the torch pose), found once per path.
         """
-        if point not in st.fixed:
-            v = self.self_motion(st.q[:7])[point]
-            st.fixed[point] = bool(np.linalg.norm(v) < 1e-6)
-        return st.fixed[point]
-
-    def _activate(self, st: 'SolverState', pair: tuple[int, int], D: np.ndarray, i, layer) -> None:
-        """Circuit 2 becomes the collision chain of ``pair``, after checking that the arm's
-        self-motion can move that point along the wall's normal at all.
-        """
-        q7 = st.q[:7].copy()
-        ok, v = self._controllable(q7, pair)
-        n = self.walls[pair[1]].normal
-        if not ok:
-            raise IKError(f'{self.pair_name(pair)}: {D[pair]:.4f} m, closer than Distmin '
-                          f'({self.settings.distmin} m), and the arm\'s self-motion moves '
-                          f'this point by {np.round(v, 3).tolist()} m per m of rail, '
-                          f'{n @ v:.3g} along the wall normal {np.round(n, 3).tolist()}: '
-                          'the redundancy cannot hold it there (a point on the spherical '
-                          'wrist or the torch is fixed by the torch pose; the elbow moves '
-                          'along the rail, not vertically)', i, layer)
-        self._set_mode(st, MODE_COLLISION, q7, st.B.copy(), pair)
-
-    def _hold(self, st: 'SolverState', dtraj: np.ndarray, i, layer) -> tuple[int, float, float]:
-        """One collision-mode step: the held point's distance p_z driven to st.target; where the
-        smooth target above Distmin cannot be reached (a thin margin: the self-motion near its
-        end), Distmin itself, as the abrupt switch holds.
-        """
-        before = (st.q.copy(), st.B.copy(), st.Ns.copy())
-        status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
-        if status != network_kernel.OK and st.target > self.settings.distmin:
-            st.q[:], st.B[:], st.Ns[:] = before
-            st.target = self.settings.distmin
-            status, it, pos, rot = self._integrate(
-                st, np.concatenate([dtraj, [st.target - st.q[I_COLLISION_PZ]]]))
-        if status != network_kernel.OK:
-            raise IKError(f'{network_kernel.STATUS_TEXT[status]} after {it} iterations '
-                          f'(closure {max(pos, rot):.3e}, collision mode, '
-                          f'{self.pair_name(st.pair)})', i, layer)
-        return it, pos, rot
-
-    def _try_free(self, st: 'SolverState', dq_p: np.ndarray) -> tuple[int, int, float, float]:
-        """One free-mode step from the current state into st.trial_* (the state is kept)."""
-        q = st.trial_q
-        q[:] = st.q
-        if st.kind != MODE_FREE:
-            # the carriage chain closes on the carriage (a translation along the rail)
-            Tc = st.B[self.carriage_body]
-            q[Q_CHAIN_POS] = Tc[:3, 3]
-            q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
-        return network_kernel.integrate(q, dq_p, self._robot, self._kernel_net(st, MODE_FREE),
-                                         self._kernel_step(st), st.trial_Ns, st.trial_B)
+        return bool(collision_kernel.is_fixed(point, st.q, st.mode,
+                                              self._kernel_solver(st.rail_offset), st.net_f))
 
     def _approach_steps(self, T0: np.ndarray, T1: np.ndarray) -> int:
         dp = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
@@ -834,26 +553,6 @@ class RoboturbIK:
                             f'(cos ry = {c:.3f})')
 
 
-_COND_WORKERS = max(1, min(os.cpu_count() or 1, 4))
-_COND_POOL = LazyPool(_COND_WORKERS, 'ik-cond')
-
-
-def condition_numbers(Ns: np.ndarray) -> np.ndarray:
-    """2-norm condition numbers of the matrices N_s (N, 12, 12), as np.linalg.cond.
-
-    LAPACK's SVD takes ~13 us a 12x12 matrix here, more than the step that made it; numpy
-    releases the interpreter lock inside it, so the stack is split over the cores.
-    """
-    if _COND_WORKERS == 1 or len(Ns) < 256:
-        return np.linalg.cond(Ns)
-    parts = np.array_split(Ns, _COND_WORKERS)
-    return np.concatenate(list(_COND_POOL.get().map(np.linalg.cond, parts)))
-
-
-class _LookAhead(Exception):
-    """A free step goes inside Distmin where smooth activation has no schedule yet."""
-
-
 def load_compiled() -> None:
     """Load the solver's compiled kernels (numba's cache; compiled where it has none) for the
     argument types a solve passes them, built by the solver's own helpers; nothing is solved.
@@ -863,23 +562,25 @@ def load_compiled() -> None:
     from numba import typeof
     k = roboturb_kernel
     ik = RoboturbIK(plane=collision_plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]))
-    st = SolverState(np.eye(4))
+    st = ik.new_state(np.eye(4))
     ik._set_mode(st, MODE_FREE, np.array(ik.model.data['initial'], dtype=float), None)
     n, (P, W) = 2, ik.distances(st.B).shape
-    rec = PathRecords(n, P, W)
-    wall_rec = WallRecords(n, rec)
-    goals, state = np.zeros((n, 6)), (st.q, st.B, st.Ns)
-    solver, net = ik._kernel_solver(st), ik._kernel_net(st)
-    mode = (int(st.kind), np.zeros(2, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(2))
-    schedule = k.Schedule(True, np.zeros((n, P, W)), 0, np.zeros((n, P, W)))
+    rec = PathRecords(n, P, W).kernel_records
+    goals, log = np.zeros((n, 6)), dk.new_log(4)
+    solver, nets = ik._kernel_solver(0.0), (st.net_f, st.net_c)
+    schedule = ik._schedule(None)
     body, xyz, normals, offsets = ik._geometry()
     calls = [
-        (k.free_run, (state, goals, 0, solver, net, rec.kernel_records)),
-        (k.wall_run, (0, goals, state, mode, solver,
-                      (net, ik._kernel_net(st, MODE_COLLISION)), schedule, wall_rec.kernel_out)),
-        (k.lookahead_run, (0, goals, np.zeros(n), state, solver, net, 1.0,
-                           (schedule.d_free, np.zeros(2)))),
-        (network_kernel.integrate, (st.q, np.zeros(7), ik._robot, net, solver.step, st.Ns, st.B)),
+        (k.free_run, (st.state, goals, 0, solver, st.net_f, rec)),
+        (k.wall_run, (0, goals, st.state, st.mode, solver, nets, schedule,
+                      (rec, new_snaps(n), log))),
+        (k.lookahead_run, (0, goals, (np.zeros(n), 1.0, False), st.state, solver, st.net_f,
+                           (np.zeros((n, P, W)), np.zeros(2)))),
+        (dk.save, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
+        (dk.restore, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
+        (collision_kernel.set_collision, (st.state, 0, 0, solver, st.net_c)),
+        (collision_kernel.self_motion, (st.q, solver, st.net_f, np.empty((P, 3)))),
+        (collision_kernel.is_fixed, (0, st.q, st.mode, solver, st.net_f)),
         (network_kernel.serial_body_poses, (np.zeros(N_ROBOT), ik._robot,
                                             np.empty((N_ROBOT + 1, 4, 4)))),
         (network_kernel.point_wall_distances, (st.B, body, xyz, normals, offsets,

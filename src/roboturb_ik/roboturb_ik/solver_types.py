@@ -4,12 +4,14 @@ where a path cannot be solved (seed 001, §6.3.1, §7).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 
 from roboturb_description.scene import Plane
+from roboturb_msgs_py.pools import LazyPool
 
 from .closure import ClosureSettings
 
@@ -54,10 +56,6 @@ class SolverSettings:
     # abrupt switch does wherever the solution still reaches it.
     smooth_activation: bool = True
     activation_accel: float = 0.05  # m/s^2
-    # the path in compiled runs (free_run, wall_run, lookahead_run in roboturb_kernel), Python
-    # only where the mode switches, a step needs sub-steps or an error is raised; False: point
-    # by point in Python, the reference the runs are tested against (to the bit)
-    compiled_layer: bool = True
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)
@@ -105,3 +103,19 @@ class IKResult:
     @property
     def max_closure(self) -> float:
         return float(max(self.closure_pos.max(initial=0.0), self.closure_rot.max(initial=0.0)))
+
+
+_COND_WORKERS = max(1, min(os.cpu_count() or 1, 4))
+_COND_POOL = LazyPool(_COND_WORKERS, 'ik-cond')
+
+
+def condition_numbers(Ns: np.ndarray) -> np.ndarray:
+    """2-norm condition numbers of the matrices N_s (N, 12, 12), as np.linalg.cond.
+
+    LAPACK's SVD takes ~13 us a 12x12 matrix here, more than the step that made it; numpy
+    releases the interpreter lock inside it, so the stack is split over the cores.
+    """
+    if _COND_WORKERS == 1 or len(Ns) < 256:
+        return np.linalg.cond(Ns)
+    parts = np.array_split(Ns, _COND_WORKERS)
+    return np.concatenate(list(_COND_POOL.get().map(np.linalg.cond, parts)))

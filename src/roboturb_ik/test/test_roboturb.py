@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from roboturb_description.model import initial_configuration
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
-from roboturb_ik import network_kernel, roboturb_kernel
+from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik.activation import activation_schedule
 from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
 from roboturb_ik.baselines import ClassicIK
@@ -401,31 +401,23 @@ def test_smooth_activation_follows_its_schedule_and_quarters_the_jump(free):
     assert raw[True] <= 0.25 * raw[False], raw
 
 
-def test_compiled_layer_is_the_python_loop_also_where_it_hands_a_point_back():
-    """The free-mode stretches in one compiled call give the Python loop's result to the bit,
-    also across a 10 cm transit that Algorithm 2 closes only in sub-steps (iteration cap 3):
-    the compiled run stops before it, the point goes point by point, the run resumes."""
+def test_the_compiled_decision_makes_sub_steps_as_the_python_oracle():
+    """A 10 cm transit that Algorithm 2 closes only in sub-steps (iteration cap 3): the free
+    run stops before it, the compiled decision makes it in sub-steps, the run resumes; the
+    joints, closure errors, iterations and modes are the Python oracle's to the bit."""
+    from python_decision import PythonIK
+
     from roboturb_ik.closure import ClosureSettings
     poses, t, _ = serpentine_poses(IK.tool_pose(Q0), beads=3, dx=0.004, length=0.05)
     poses[len(poses) // 2:, 0, 3] += 0.1
     capped = ClosureSettings(1.0, 1e-10, 3)
-    fast = RoboturbIK(settings=SolverSettings(closure=capped))
-    runs = []
-    run = fast._free_run
-
-    def spy(st, goals, i, *records):
-        runs.append((i, run(st, goals, i, *records)))
-        return runs[-1][1]
-    fast._free_run = spy
-    a = fast.solve(poses, t, Q0)
-    b = RoboturbIK(settings=SolverSettings(closure=capped, compiled_layer=False)).solve(
-        poses, t, Q0)
+    a = RoboturbIK(settings=SolverSettings(closure=capped)).solve(poses, t, Q0)
+    b = PythonIK(settings=SolverSettings(closure=capped)).solve(poses, t, Q0)
     half = len(poses) // 2
-    assert runs == [(1, half), (half + 1, len(poses))]
     assert a.iterations[half] > 3                      # sub-steps: more than one cap's worth
+    assert a.iterations.max() <= 3 * 8
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-
 
 
 def _channel_scene(free):
@@ -444,32 +436,20 @@ def _channel_scene(free):
 
 @pytest.mark.parametrize('where', ['channel', 'plane'])
 @pytest.mark.parametrize('smooth', [True, False])
-def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch):
-    """With walls, the compiled runs (free stretches, held stretches, smooth activation's
-    look-ahead) decide every point as the Python loop does: the same joints, distances, held
-    pairs, free trials and switches, to the bit."""
+def test_the_compiled_decision_is_the_python_oracle(free, where, smooth):
+    """With walls, the compiled decision (decision_kernel.advance, Fig. 7.7) decides every
+    point as the Python oracle (test/python_decision.py) does: the same joints, distances,
+    held pairs, free trials and switches, to the bit."""
+    from python_decision import PythonIK
     if where == 'channel':
         walls = {'scene': _channel_scene(free)}
     else:
         elbow = np.array([IK.elbow_point(q) for q in free.q])
         walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
-    held_runs = []                             # (first point, point it stopped before)
-    wall_run = roboturb_kernel.wall_run
-
-    def spy(i0, goals, state, mode, *rest):
-        j, how = wall_run(i0, goals, state, mode, *rest)
-        if mode[0] == MODE_COLLISION:
-            held_runs.append((i0, int(j)))
-        return j, how
-    monkeypatch.setattr(roboturb_kernel, 'wall_run', spy)
-    solved = []
-    for c in (True, False):
-        ik = RoboturbIK(settings=SolverSettings(smooth_activation=smooth, compiled_layer=c),
-                        **walls)
-        solved.append(ik.solve(POSES, TIMES, free.q[0]))
+    solved = [kind(settings=SolverSettings(smooth_activation=smooth), **walls).solve(
+        POSES, TIMES, free.q[0]) for kind in (RoboturbIK, PythonIK)]
     a, b = solved
     assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
-    assert sum(j - i for i, j in held_runs) > 10               # held stretches went compiled
     assert a.switches == b.switches
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):
@@ -478,12 +458,13 @@ def test_compiled_wall_runs_are_the_python_loop(free, where, smooth, monkeypatch
 
 _AFTER_LOAD = '''
 import numpy as np
-from roboturb_ik import network_kernel as n, roboturb_kernel as k
+from roboturb_ik import collision_kernel as c, decision_kernel as d, network_kernel as n
+from roboturb_ik import roboturb_kernel as k
 from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
 from roboturb_ik.studies import plane_for_bead, serpentine_poses
 load_compiled()
-kernels = [k.free_run, k.wall_run, k.lookahead_run, n.integrate, n.serial_body_poses,
-           n.point_wall_distances]
+kernels = [k.free_run, k.wall_run, k.lookahead_run, d.save, d.restore, c.set_collision,
+           c.self_motion, c.is_fixed, n.serial_body_poses, n.point_wall_distances]
 before = [len(f.signatures) for f in kernels]
 ik = RoboturbIK()
 q0 = np.array(ik.model.data['initial'])
@@ -529,8 +510,10 @@ def _three_circuits(q7: np.ndarray):
     T_tb = np.eye(4)
     T_tb[:3, :3] = IK.tool_pose(Q0)[:3, :3]
     T_elbow = B[IK.elbow_body] @ IK.T_elbow
-    T_wall = IK._plane_frame(T_elbow[:3, 3] + np.array([0.05, 0.0, 0.0]),
-                             np.array([-1.0, 0.0, 0.0]), T_elbow[:3, :3])
+    T_wall = np.empty((4, 4))
+    collision_kernel.plane_frame(T_elbow[:3, 3] + np.array([0.05, 0.0, 0.0]),
+                                 np.array([-1.0, 0.0, 0.0]), np.ascontiguousarray(T_elbow),
+                                 T_wall)
     carriage = IK.carriage_body
     q = np.concatenate([q7, close_3p3r(T_tb, IK.tool_pose(q7)),
                         close_3p3r(np.eye(4), B[carriage]), close_3p3r(T_wall, T_elbow)])

@@ -1,0 +1,177 @@
+"""The collision chain's geometry, compiled (numba; seed 001, §4.4, §7.1, eq. 4.22): the
+monitored points' distances to the walls, the arm's self-motion (which points the redundancy
+can move), the chain's base frame on a wall and its closure on a point.
+
+The points and walls travel as ``solver.walls`` (:class:`roboturb_kernel.Walls`): body indices
+(P,) and offsets (P, 3) of the points, normals (W, 3) and n . point (W,) of the walls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from roboturb_description.kernels import rxyz_angles_into
+
+from .network_kernel import _body_mul44, _inv_mul44, point_wall_distances, serial_body_poses
+
+
+@njit(cache=True, inline='always')
+def copy44(A, out):
+    """Out = A (4, 4), element by element."""
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = A[r, c]
+
+
+@njit(cache=True, inline='always')
+def distances(B, walls, out):
+    """Signed distances (P, W) of the monitored points to the walls at body poses B."""
+    point_wall_distances(B, walls.body, walls.xyz, walls.normals, walls.offsets, out)
+
+
+@njit(cache=True, inline='always')
+def _point(B, walls, p, out):
+    """Monitored point p's position (3,) at body poses B."""
+    T, x = B[walls.body[p]], walls.xyz[p]
+    for r in range(3):
+        out[r] = T[r, 0] * x[0] + T[r, 1] * x[1] + T[r, 2] * x[2] + T[r, 3]
+
+
+@njit(cache=True, inline='always')
+def _task(R0, T, e):
+    """The tool task (6,): T's position and its rotation from R0 (the skew part of R0^T R)."""
+    for r in range(3):
+        e[r] = T[r, 3]
+    d = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            d[r, c] = R0[0, r] * T[0, c] + R0[1, r] * T[1, c] + R0[2, r] * T[2, c]
+    e[3] = 0.5 * (d[2, 1] - d[1, 2])
+    e[4] = 0.5 * (d[0, 2] - d[2, 0])
+    e[5] = 0.5 * (d[1, 0] - d[0, 1])
+
+
+@njit(cache=True)
+def self_motion(q, solver, net, out):
+    """Velocities (P, 3) of the monitored points along the arm's self-motion (the null space
+    of the 6 x 7 tool Jacobian), per unit rail velocity: forward differences of h = 1e-6 at
+    the robot joints q[:7]; net: the trajectory circuit's tool (end[0], T_end[0]).
+    """
+    h = 1e-6
+    robot, walls = solver.robot, solver.walls
+    P = walls.body.shape[0]
+    B = np.empty((robot.kind.shape[0] + 1, 4, 4))
+    T0, T = np.empty((4, 4)), np.empty((4, 4))
+    e0, e, x0, x = np.empty(6), np.empty(6), np.empty((P, 3)), np.empty(3)
+    J, Jp = np.empty((6, 7)), np.empty((P, 3, 7))
+    qk = np.empty(7)
+    for k in range(-1, 7):
+        for j in range(7):
+            qk[j] = q[j]
+        if k >= 0:
+            qk[k] += h
+        serial_body_poses(qk, robot, B)
+        _body_mul44(B, net.end[0], net.T_end[0], T)
+        if k < 0:
+            copy44(T, T0)
+            _task(T0, T0, e0)
+            for p in range(P):
+                _point(B, walls, p, x0[p])
+            continue
+        _task(T0, T, e)
+        for r in range(6):
+            J[r, k] = (e[r] - e0[r]) / h
+        for p in range(P):
+            _point(B, walls, p, x)
+            for r in range(3):
+                Jp[p, r, k] = (x[r] - x0[p, r]) / h
+    null = np.linalg.svd(J)[2][6].copy()
+    if abs(null[0]) > 1e-9:
+        null /= null[0]
+    for p in range(P):
+        for r in range(3):
+            s = 0.0
+            for k in range(7):
+                s += Jp[p, r, k] * null[k]
+            out[p, r] = s
+
+
+@njit(cache=True)
+def is_fixed(p, q, mode, solver, net):
+    """Whether the self-motion leaves monitored point p where it is (a point of the spherical
+    wrist or the torch: fixed by the torch pose), found at q once per path (mode.fixed).
+    """
+    if mode.fixed[p] < 0:
+        v = np.empty((solver.walls.body.shape[0], 3))
+        self_motion(q, solver, net, v)
+        mode.fixed[p] = 1 if math.sqrt(v[p, 0] ** 2 + v[p, 1] ** 2 + v[p, 2] ** 2) < 1e-6 else 0
+    return mode.fixed[p] == 1
+
+
+@njit(cache=True)
+def plane_frame(c, n, R_point, T):
+    """Into T (4, 4): the collision chain's base at c (3,) with z = n (3,) and x in the plane,
+    chosen among the point frame's axes R_point (3, 3) (either sign, projected) so that the
+    point frame's XYZ angles in it keep |cos ry| largest (far from ry = +-pi/2, eq. 6.15).
+    """
+    best = -1.0
+    x = np.empty(3)
+    for k in range(3):
+        for sgn in (1.0, -1.0):
+            vn = sgn * (R_point[0, k] * n[0] + R_point[1, k] * n[1] + R_point[2, k] * n[2])
+            for r in range(3):
+                x[r] = sgn * R_point[r, k] - vn * n[r]
+            norm = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2)
+            if norm < 1e-6:
+                continue
+            for r in range(3):
+                x[r] /= norm
+            # ry of R^T R_point, R = [x, n x x, n]: asin of row 0 (x) . column 2
+            s = x[0] * R_point[0, 2] + x[1] * R_point[1, 2] + x[2] * R_point[2, 2]
+            cy = math.cos(math.asin(max(-1.0, min(1.0, s))))
+            if cy > best:
+                best = cy
+                T[0, 0], T[1, 0], T[2, 0] = x[0], x[1], x[2]
+                T[0, 1] = n[1] * x[2] - n[2] * x[1]
+                T[1, 1] = n[2] * x[0] - n[0] * x[2]
+                T[2, 1] = n[0] * x[1] - n[1] * x[0]
+                T[0, 2], T[1, 2], T[2, 2] = n[0], n[1], n[2]
+    for r in range(3):
+        T[r, 3] = c[r]
+        T[3, r] = 0.0
+    T[3, 3] = 1.0
+
+
+@njit(cache=True)
+def set_collision(state, p, w, solver, net_c):
+    """Circuit 2 becomes the 3P3R collision chain from wall w's point closest to monitored
+    point p to that point (eq. 4.22), closed at the state: its base (plane_frame), end body
+    and end frame into net_c's slot 1, its joints into q[13:19].
+    """
+    q, B = state[0], state[1]
+    walls = solver.walls
+    T_end, Tr = np.empty((4, 4)), np.empty((4, 4))
+    for r in range(4):
+        for c in range(4):
+            Tr[r, c] = 1.0 if r == c else 0.0
+    for r in range(3):
+        Tr[r, 3] = walls.xyz[p, r]
+    _body_mul44(B, walls.body[p], Tr, T_end)
+    n = walls.normals[w]
+    d = n[0] * T_end[0, 3] + n[1] * T_end[1, 3] + n[2] * T_end[2, 3] - walls.offsets[w]
+    c = np.empty(3)
+    for r in range(3):
+        c[r] = T_end[r, 3] - d * n[r]
+    plane_frame(c, n, T_end, net_c.T_base[1])
+    net_c.end[1] = walls.body[p]
+    copy44(Tr, net_c.T_end[1])
+    T = np.empty((4, 4))
+    _inv_mul44(net_c.T_base[1], T_end, T)
+    for r in range(3):
+        q[13 + r] = T[r, 3]
+    rxyz_angles_into(T, q, 16)
+
+

@@ -1,0 +1,536 @@
+"""Fig. 7.7's per-point decision (seed 001, §7.1, §7.3), compiled (numba): the one place the
+solver decides, for a point or a sub-step, between the free step and a collision chain.
+
+At each point the free solution is tried first (circuit 2: the carriage chain, eq. 7.1); it
+stands where every (monitored point, wall) pair stays at Distmin or more. Otherwise circuit 2
+becomes the collision chain of the pair the free step drove deepest (eq. 4.22: its distance
+p_z is primary and held at Distmin, or at smooth activation's d + W); where that leaves
+another pair inside Distmin, the step is made again holding that one (the arm has one
+redundant joint: one pair at a time). In collision mode the abrupt switch skips the free trial
+while the last one left the point so far inside Distmin that, at the rate it was changing, it
+cannot be out yet (at most 4 points). A step whose Algorithm 2 reaches its iteration cap is
+made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision; the layer runs of
+:mod:`roboturb_kernel` call it point by point.
+
+The mode travels as :class:`Mode`: ``ints`` (KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS),
+``floats`` (LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion
+leaves each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives
+in the collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in
+place on activation. A decision that fails returns a code (:data:`FAULT_TEXT`) with its
+figures in ``log.fault`` (F_*); the switches it makes go to ``log.events`` (point, EV_*, pair).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from roboturb_description.kernels import rxyz_angles_into
+
+from .collision_kernel import copy44, distances, is_fixed, self_motion, set_collision
+from .network_kernel import CAP, OK, _runtime_false, integrate_ws, workspace
+
+# Mode.ints, Mode.floats
+KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS = 0, 1, 2, 3, 4
+N_INTS = 5
+LAST_D_FREE, TARGET, FRAC = 0, 1, 2
+N_FLOATS = 3
+Mode = namedtuple('Mode', 'ints floats fixed')
+
+# Work.flags: the free / held workspace holds its network at the state q (the last step ended
+# there: Algorithm 2's first evaluation is skipped), and whether the step's free trial stands
+# in the records (converged, and not replaced by sub-steps)
+TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE = 0, 1, 2
+# Work.snaps' slots: a point's start (sub-steps), the state before a held step's activation
+# (another pair, the in-band refinement), before the held integration (Distmin instead)
+START, SAVED, BEFORE = 0, 1, 2
+# The scratch of one decision: the workspaces of the free and the held network, the free
+# trial (q, B, Ns, its distances (P, W)), the step dq (7,), distances D and allowed (P, W),
+# the sub-steps' goal, origin and delta (3, 6), the flags, three :class:`Snap` slots and
+# their indices as an array (a literal index would compile save and restore once more).
+Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot')
+# K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
+# end body, end frame) and the mode's ints and floats.
+Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')
+# The decision's switches (E, 4): (point, EV_*, monitored point, wall), count (1,); and the
+# figures of a fault (F_*).
+Log = namedtuple('Log', 'events count fault')
+EV_FREE, EV_COLLISION, EV_OTHER = 0, 1, 2
+
+DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS = 0, 1, 2, 3, 4, 5
+FAULT_TEXT = {DONE: 'done', LOOKAHEAD: 'smooth activation needs a look-ahead',
+              FREE_FAILED: 'free-mode step did not converge',
+              HELD_FAILED: 'collision-mode step did not converge',
+              UNCONTROLLABLE: 'the self-motion cannot move the point off the wall',
+              TWO_PAIRS: 'two pairs need the collision chain'}
+# log.fault: integrate's status, iterations and closure errors; the pair(s); a distance (m);
+# the point's self-motion velocity (3,); whether sub-steps were tried
+F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12)
+N_FAULT = 13
+
+
+@njit(cache=True)
+def new_snaps(k, m, bodies, rows):
+    """K empty :class:`Snap` slots for a state of m joints, ``bodies`` body poses and N_s of
+    rows x rows (k, m, bodies, rows: run-time integers, never literals).
+    """
+    return Snap(np.zeros((k, m)), np.zeros((k, bodies, 4, 4)), np.zeros((k, rows, rows)),
+                np.zeros((k, 4, 4)), np.zeros(k, dtype=np.int64), np.zeros((k, 4, 4)),
+                np.zeros((k, N_INTS), dtype=np.int64), np.zeros((k, N_FLOATS)))
+
+
+def new_log(events: int) -> Log:
+    """A :class:`Log` with room for ``events`` switches."""
+    return Log(np.zeros((events, 4), dtype=np.int64), np.zeros(1, dtype=np.int64),
+               np.zeros(N_FAULT))
+
+
+@njit(cache=True)
+def new_work(state, nets, P, W):
+    """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision)."""
+    q, B, Ns = state
+    m = q.shape[0]
+    rows = Ns.shape[0]
+    snaps = new_snaps(np.int64(3), m, B.shape[0], rows)    # (np.int64: not a literal)
+    trial = (np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty((P, W)))
+    return Work(workspace(m, nets[0].sec.shape[0]), workspace(m, nets[1].sec.shape[0]), trial,
+                np.empty(7), np.empty((P, W)), np.empty((P, W)), np.empty((3, 6)),
+                np.zeros(3, dtype=np.int64), snaps, np.arange(3))
+
+
+# --- the state's copies ----------------------------------------------------------------------
+@njit(cache=True, inline='always')
+def copy_qbn(q, B, Ns, q_to, B_to, Ns_to):
+    """q, B, Ns into q_to, B_to, Ns_to, element by element."""
+    for k in range(q.shape[0]):
+        q_to[k] = q[k]
+    for b in range(B.shape[0]):
+        for r in range(4):
+            for c in range(4):
+                B_to[b, r, c] = B[b, r, c]
+    for r in range(Ns.shape[0]):
+        for c in range(Ns.shape[1]):
+            Ns_to[r, c] = Ns[r, c]
+
+
+@njit(cache=True)
+def save(snaps, k, state, mode, net_c):
+    """The state, the mode and circuit 2's collision chain into slot k of ``snaps``."""
+    q, B, Ns = state
+    copy_qbn(q, B, Ns, snaps.q[k], snaps.B[k], snaps.Ns[k])
+    copy44(net_c.T_base[1], snaps.T_cb[k])
+    copy44(net_c.T_end[1], snaps.T_end[k])
+    snaps.end[k] = net_c.end[1]
+    for j in range(N_INTS):
+        snaps.ints[k, j] = mode.ints[j]
+    for j in range(N_FLOATS):
+        snaps.floats[k, j] = mode.floats[j]
+
+
+@njit(cache=True)
+def restore(snaps, k, state, mode, net_c):
+    """Back to slot k of ``snaps`` (:func:`save`)."""
+    q, B, Ns = state
+    copy_qbn(snaps.q[k], snaps.B[k], snaps.Ns[k], q, B, Ns)
+    copy44(snaps.T_cb[k], net_c.T_base[1])
+    copy44(snaps.T_end[k], net_c.T_end[1])
+    net_c.end[1] = snaps.end[k]
+    for j in range(N_INTS):
+        mode.ints[j] = snaps.ints[k, j]
+    for j in range(N_FLOATS):
+        mode.floats[j] = snaps.floats[k, j]
+
+
+# --- the steps ---------------------------------------------------------------------------------
+@njit(cache=True, inline='always')
+def free_step(goal, q, T_base, step, dq):
+    """Into dq (7,): the trajectory chain's step to ``goal`` (angles wrapped to [-pi, pi)) and
+    the carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1);
+    T_base[0]: the trajectory chain's base.
+    """
+    long_dir = step.long_dir
+    for k in range(6):
+        d = goal[k] - q[7 + k]
+        dq[k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
+    step_long = 0.0
+    tool_long = 0.0
+    for r in range(3):
+        dp = T_base[0, r, 0] * dq[0] + T_base[0, r, 1] * dq[1] + T_base[0, r, 2] * dq[2]
+        p = T_base[0, r, 0] * q[7] + T_base[0, r, 1] * q[8] + T_base[0, r, 2] * q[9]
+        step_long += long_dir[r] * dp
+        tool_long += long_dir[r] * p
+    dq[6] = step_long + step.rail_return * (tool_long - step.rail_offset - q[0])
+
+
+@njit(cache=True, inline='always')
+def _fault(log, code, status, it, pos, rot):
+    """A fault's integrate figures (status, iterations, closure errors) into the log; code."""
+    log.fault[F_STATUS] = status
+    log.fault[F_IT] = it
+    log.fault[F_POS] = pos
+    log.fault[F_ROT] = rot
+    return code
+
+
+@njit(cache=True, inline='always')
+def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
+    """The free-mode trial of the step dq from the state (q, B) into trial (tq, tB, tNs, Df):
+    in collision mode the carriage chain is first closed on the carriage (a translation along
+    the rail). Returns integrate's (status, iterations, closure errors) and the trial's least
+    distance (its distances in Df; inf: it did not converge).
+    """
+    q, B = state[0], state[1]
+    tq, tB, tNs, Df = trial
+    carriage = net_f.end[1]
+    for k in range(q.shape[0]):
+        tq[k] = q[k]
+    if kind == 1:
+        for k in range(3):
+            tq[13 + k] = B[carriage, k, 3]
+        rxyz_angles_into(B[carriage], tq, 16)
+    status, it, pos, rot = integrate_ws(tq, dq, solver.robot, net_f, solver.step, tNs, tB, ws,
+                                        at_q)
+    if status != OK:
+        return status, it, pos, rot, np.inf
+    distances(tB, solver.walls, Df)
+    return status, it, pos, rot, Df.min()
+
+
+@njit(cache=True, inline='always')
+def _allowed_at(i, smooth, schedule, frac, distmin, allowed):
+    """Fill allowed (P, W) with each pair's distance to keep at point i: Distmin, or smooth
+    activation's schedule where higher (in a sub-step, frac of the way from point i - 1's);
+    whether any pair's is above Distmin.
+    """
+    P, W = allowed.shape
+    target = schedule.target
+    any_above = False
+    for p in range(P):
+        for w in range(W):
+            a = distmin
+            if smooth:
+                a = max(target[i, p, w], distmin)
+                if frac < 1.0:
+                    before = max(target[i - 1, p, w], distmin)
+                    a = before + frac * (a - before)
+            allowed[p, w] = a
+            any_above = any_above or a > distmin
+    return any_above
+
+
+@njit(cache=True, inline='always')
+def _hold_choice(i, Df, dmin, distmin, target, smooth_above):
+    """The pair to hold after a converged free trial with distances Df (P, W) and least dmin:
+    (-1, -1) for none; the deepest pair inside Distmin, else with a smooth schedule above
+    Distmin at point i (``smooth_above``) the pair whose target (N, P, W) is farthest above Df.
+    """
+    P, W = Df.shape
+    hp, hw = -1, -1
+    if dmin < distmin:
+        best = np.inf
+        for p in range(P):
+            for w in range(W):
+                if Df[p, w] < best:
+                    best, hp, hw = Df[p, w], p, w
+    elif smooth_above:
+        best = -np.inf
+        hp, hw = 0, 0
+        for p in range(P):
+            for w in range(W):
+                v = target[i, p, w] - Df[p, w] if math.isfinite(target[i, p, w]) else -np.inf
+                if v > best:
+                    best, hp, hw = v, p, w
+    return hp, hw
+
+
+@njit(cache=True, inline='always')
+def _clear(D, walls, p_held, w_held):
+    """Whether every pair but (p_held, w_held) (none: -1) is at Distmin - 1e-9 or more."""
+    for p in range(D.shape[0]):
+        for w in range(D.shape[1]):
+            if (p != p_held or w != w_held) and D[p, w] < walls.distmin - 1e-9:
+                return False
+    return True
+
+
+@njit(cache=True, inline='always')
+def _event(log, i, kind, p, w):
+    n = log.count[0]
+    if n < log.events.shape[0]:
+        log.events[n, 0] = i
+        log.events[n, 1] = kind
+        log.events[n, 2] = p
+        log.events[n, 3] = w
+        log.count[0] = n + 1
+
+
+@njit(cache=True, inline='always')
+def _keep_free(i, state, mode, work, log):
+    """The free trial becomes the state (circuit 2 back to the carriage chain)."""
+    tq, tB, tNs = work.trial[0], work.trial[1], work.trial[2]
+    mode.floats[LAST_D_FREE] = np.nan
+    if mode.ints[KIND] != 0:
+        _event(log, i, EV_FREE, -1, -1)
+        mode.ints[KIND] = 0
+    copy_qbn(tq, tB, tNs, state[0], state[1], state[2])
+    work.flags[TRIAL_AT_Q] = 1
+    work.flags[HELD_AT_Q] = 0
+
+
+@njit(cache=True, inline='always')
+def _hold(state, mode, solver, net_c, work, log):
+    """One collision-mode step: the trajectory chain's work.dq[:6] with the held distance p_z
+    driven to the mode's TARGET; where a target above Distmin cannot be reached (a thin
+    margin: the self-motion near its end), Distmin itself, as the abrupt switch holds.
+    """
+    q, B, Ns = state
+    dq, floats, distmin = work.dq, mode.floats, solver.walls.distmin
+    save(work.snaps, work.slot[BEFORE], state, mode, net_c)
+    dq[6] = floats[TARGET] - q[15]
+    status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
+                                        work.ws_h, work.flags[HELD_AT_Q] == 1)
+    if status != OK and floats[TARGET] > distmin:
+        restore(work.snaps, work.slot[BEFORE], state, mode, net_c)
+        floats[TARGET] = distmin
+        dq[6] = floats[TARGET] - q[15]
+        status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
+                                            work.ws_h, _runtime_false(q))
+    work.flags[HELD_AT_Q] = 1 if status == OK else 0
+    if status != OK:
+        log.fault[F_P1] = mode.ints[PAIR_P]
+        log.fault[F_W1] = mode.ints[PAIR_W]
+        return _fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
+    return DONE, it, pos, rot
+
+
+@njit(cache=True, inline='always')
+def _activate(pw, d, state, mode, solver, nets, work, log):
+    """Circuit 2 becomes the collision chain of the pair pw = (p, w) at distance d, after
+    checking that the arm's self-motion moves that point along the wall's normal at all.
+    """
+    p, w = pw
+    v = np.empty((solver.walls.body.shape[0], 3))
+    self_motion(state[0], solver, nets[0], v)
+    n = solver.walls.normals[w]
+    along = n[0] * v[p, 0] + n[1] * v[p, 1] + n[2] * v[p, 2]
+    speed = math.sqrt(v[p, 0] ** 2 + v[p, 1] ** 2 + v[p, 2] ** 2)
+    if abs(along) < 0.02 * max(1.0, speed):
+        log.fault[F_P1] = p
+        log.fault[F_W1] = w
+        log.fault[F_VALUE] = d
+        for r in range(3):
+            log.fault[F_V + r] = v[p, r]
+        return UNCONTROLLABLE
+    set_collision(state, p, w, solver, nets[1])
+    mode.ints[KIND] = 1
+    mode.ints[PAIR_P] = p
+    mode.ints[PAIR_W] = w
+    work.flags[HELD_AT_Q] = 0
+    return DONE
+
+
+@njit(cache=True, inline='always')
+def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
+    """Out of free mode onto pair pw's collision chain if needed, then one held step toward
+    the pair's allowed distance.
+    """
+    if mode.ints[KIND] == 0:
+        code = _activate(pw, work.trial[3][pw[0], pw[1]], state, mode, solver, nets, work, log)
+        if code != DONE:
+            return code, 0, 0.0, 0.0
+        _event(log, i, EV_COLLISION, pw[0], pw[1])
+        mode.ints[SKIP] = 0
+        mode.floats[LAST_D_FREE] = np.nan
+    mode.floats[TARGET] = work.allowed[mode.ints[PAIR_P], mode.ints[PAIR_W]]
+    return _hold(state, mode, solver, nets[1], work, log)
+
+
+@njit(cache=True, inline='always')
+def _hold_other(i, state, mode, solver, nets, work, log):
+    """Another pair is inside Distmin after the held step (work.D, the held pair's not
+    counted): the step again from before it holding that pair at Distmin, if that keeps the
+    first pair at Distmin too.
+    """
+    D, walls = work.D, solver.walls
+    first = (mode.ints[PAIR_P], mode.ints[PAIR_W])
+    best, other = np.inf, (np.int64(0), np.int64(0))
+    for p in range(D.shape[0]):
+        for w in range(D.shape[1]):
+            if (p != first[0] or w != first[1]) and D[p, w] < best:
+                best, other = D[p, w], (p, w)
+    snaps = work.snaps
+    copy_qbn(snaps.q[work.slot[SAVED]], snaps.B[work.slot[SAVED]],
+             snaps.Ns[work.slot[SAVED]], state[0], state[1], state[2])
+    code = _activate(other, best, state, mode, solver, nets, work, log)
+    if code != DONE:
+        return code, 0, 0.0, 0.0
+    mode.floats[TARGET] = walls.distmin
+    code, it, pos, rot = _hold(state, mode, solver, nets[1], work, log)
+    if code != DONE:
+        return code, it, pos, rot
+    distances(state[1], walls, D)
+    if D[first[0], first[1]] < walls.distmin - 1e-9:
+        log.fault[F_P1] = first[0]
+        log.fault[F_W1] = first[1]
+        log.fault[F_P2] = other[0]
+        log.fault[F_W2] = other[1]
+        log.fault[F_VALUE] = min(best, D[first[0], first[1]])
+        return TWO_PAIRS, it, pos, rot
+    _event(log, i, EV_OTHER, other[0], other[1])
+    return DONE, it, pos, rot
+
+
+@njit(cache=True, inline='always')
+def _in_band(i, pw, state, mode, solver, nets, work, log):
+    """Smooth activation's hold of pair pw while the free step is still outside Distmin; a
+    refinement: where it does not converge or leaves a pair inside Distmin, everything is as
+    before it and False is returned (the free step stands).
+    """
+    save(work.snaps, work.slot[SAVED], state, mode, nets[1])
+    events = log.count[0]
+    code, it, pos, rot = _activate_and_hold(i, pw, state, mode, solver, nets, work, log)
+    if code == DONE:
+        distances(state[1], solver.walls, work.D)
+        if _clear(work.D, solver.walls, -1, -1):
+            return True, it, pos, rot
+    restore(work.snaps, work.slot[SAVED], state, mode, nets[1])
+    log.count[0] = events
+    work.flags[HELD_AT_Q] = 0
+    return False, it, pos, rot
+
+
+@njit(cache=True)
+def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
+    """One step with walls (Fig. 7.7), point i (-1: approaching the path, no schedule):
+    returns (code, iterations, closure errors).
+    """
+    ints, floats, walls = mode.ints, mode.floats, solver.walls
+    distmin, Df, flags = walls.distmin, work.trial[3], work.flags
+    free_step(goal, state[0], nets[0].T_base, solver.step, work.dq)
+    smooth = schedule.smooth and i >= 0
+    above = _allowed_at(i, smooth, schedule, floats[FRAC], distmin, work.allowed)
+    kind = ints[KIND]
+    status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf
+    if kind == 1 and ints[SKIP] > 0 and not smooth:
+        ints[SKIP] -= 1                    # the abrupt switch: it cannot be out yet
+    else:
+        status, it, pos, rot, dmin = _free_trial(state, kind, work.trial, work.dq, solver,
+                                                 nets[0], work.ws, flags[TRIAL_AT_Q] == 1)
+    have_free = status == OK
+    flags[TRIAL_AT_Q] = 0
+    flags[HAVE_FREE] = 1 if have_free else 0
+    hp, hw = -1, -1
+    if have_free:
+        hp, hw = _hold_choice(i, Df, dmin, distmin, schedule.target, smooth and above)
+    if (smooth and hp >= 0 and i >= schedule.to and Df[hp, hw] < distmin
+            and not is_fixed(hp, state[0], mode, solver, nets[0])):
+        return LOOKAHEAD, 0, 0.0, 0.0
+    if hp >= 0 and smooth and dmin >= distmin:
+        held, it_h, pos_h, rot_h = _in_band(i, (hp, hw), state, mode, solver, nets, work, log)
+        if held:
+            return DONE, it_h, pos_h, rot_h
+        hp = -1
+    if have_free and hp < 0:
+        _keep_free(i, state, mode, work, log)
+        return DONE, it, pos, rot
+    if status != OK and status != -1 and kind == 0:
+        return _fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
+    if have_free and kind == 1 and not smooth:
+        _skip_rule(Df, (ints[PAIR_P], ints[PAIR_W]), distmin, ints, floats)
+    save(work.snaps, work.slot[SAVED], state, mode, nets[1])
+    code, it, pos, rot = _activate_and_hold(i, (hp, hw), state, mode, solver, nets, work, log)
+    if code != DONE:
+        return code, it, pos, rot
+    distances(state[1], walls, work.D)
+    if _clear(work.D, walls, ints[PAIR_P], ints[PAIR_W]):
+        return DONE, it, pos, rot
+    return _hold_other(i, state, mode, solver, nets, work, log)
+
+
+@njit(cache=True, inline='always')
+def _skip_rule(Df, pair, distmin, ints, floats):
+    """The abrupt switch's skipped free trials: after a trial that left the held pair at d,
+    skip as many points (at most 4) as, at the rate d changed, it cannot be out yet.
+    """
+    d = Df[pair[0], pair[1]]
+    if math.isfinite(floats[LAST_D_FREE]):
+        rate = abs(d - floats[LAST_D_FREE])
+        ints[SKIP] = int(min(4.0, 0.5 * (distmin - d) / max(rate, 1e-12)))
+    floats[LAST_D_FREE] = d
+
+
+@njit(cache=True, inline='always')
+def _free_only_step(goal, state, solver, net_f, work, log):
+    """One free-mode step, walls ignored (no walls, or smooth activation's look-ahead)."""
+    q, B, Ns = state
+    free_step(goal, q, net_f.T_base, solver.step, work.dq)
+    status, it, pos, rot = integrate_ws(q, work.dq, solver.robot, net_f, solver.step, Ns, B,
+                                        work.ws, work.flags[TRIAL_AT_Q] == 1)
+    work.flags[TRIAL_AT_Q] = 1 if status == OK else 0
+    work.flags[HAVE_FREE] = 0
+    if status != OK:
+        return _fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
+    return DONE, it, pos, rot
+
+
+@njit(cache=True, inline='always')
+def _step(i, goal, state, mode, solver, nets, schedule, work, log):
+    """One step to ``goal``: Fig. 7.7 with walls, else the free step."""
+    if mode.ints[USE_WALLS] == 1 and solver.walls.offsets.shape[0] > 0:
+        return _wall_step(i, goal, state, mode, solver, nets, schedule, work, log)
+    return _free_only_step(goal, state, solver, nets[0], work, log)
+
+
+@njit(cache=True, inline='always')
+def _capped(code, log):
+    """Whether a step failed only on Algorithm 2's iteration cap (sub-steps may close it)."""
+    return (code == FREE_FAILED or code == HELD_FAILED) and log.fault[F_STATUS] == CAP
+
+
+@njit(cache=True, inline='always')
+def advance(i, goal, state, mode, solver, nets, schedule, work, log):
+    """Point i's step to ``goal`` (the trajectory chain's six joint values; i = -1 while
+    approaching the path): :func:`_step`, and where it reaches Algorithm 2's iteration cap
+    the step again from where it started in 2, 4, then 8 equal parts of the trajectory
+    chain's motion (a transit, or the first free step out of collision mode, can be too large
+    for the cap). Returns (DONE or a fault code, iterations, closure errors m, rad); after a
+    fault the state is undefined (the caller goes back to its copy).
+    """
+    snaps, sub, flags = work.snaps, work.sub, work.flags
+    mode.floats[FRAC] = 1.0
+    save(snaps, work.slot[START], state, mode, nets[1])
+    events = log.count[0]
+    log.fault[F_SUBSTEPS] = 0.0
+    code, it, pos, rot = _step(i, goal, state, mode, solver, nets, schedule, work, log)
+    if not _capped(code, log):
+        return code, it, pos, rot
+    for parts in (2, 4, 8):
+        restore(snaps, work.slot[START], state, mode, nets[1])
+        log.count[0] = events
+        flags[TRIAL_AT_Q], flags[HELD_AT_Q] = 0, 0
+        for k in range(6):
+            d = goal[k] - state[0][7 + k]
+            sub[1, k] = state[0][7 + k]
+            sub[2, k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
+        total = 0
+        for k in range(1, parts + 1):
+            mode.floats[FRAC] = k / parts
+            for j in range(6):
+                sub[0, j] = sub[1, j] + sub[2, j] * k / parts
+            code, it, pos, rot = _step(i, sub[0], state, mode, solver, nets, schedule, work,
+                                       log)
+            if code != DONE:
+                break
+            total += it
+        if code == DONE:
+            flags[HAVE_FREE] = 0           # no free trial of the whole step
+            mode.floats[FRAC] = 1.0
+            return DONE, total, pos, rot
+        if not _capped(code, log):
+            return code, it, pos, rot
+    log.fault[F_SUBSTEPS] = 1.0
+    return code, it, pos, rot

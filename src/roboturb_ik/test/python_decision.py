@@ -1,0 +1,283 @@
+"""The oracle of the compiled decision (decision_kernel.advance): Fig. 7.7 written again in
+plain Python, point by point, over the same primitives (Algorithm 2, the distances, the
+collision chain's frame, the self-motion). The tests solve the same paths with both and ask
+for the same joints, records and switches to the bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from roboturb_description.transforms import rxyz_angles
+from roboturb_ik import collision_kernel, network_kernel
+from roboturb_ik import decision_kernel as dk
+from roboturb_ik.roboturb import RoboturbIK
+from roboturb_ik.solver_state import (
+    I_COLLISION_PZ,
+    MODE_COLLISION,
+    MODE_FREE,
+    Q_CHAIN_POS,
+    Q_CHAIN_ROT,
+    Q_ROBOT,
+    Q_TRAJ,
+    wrap_delta,
+)
+
+
+class _LookAhead(Exception):
+    """A free step goes inside Distmin where smooth activation has no schedule yet."""
+
+
+class _Fault(Exception):
+    """A decision that fails: its code and figures as decision_kernel's log holds them."""
+
+    def __init__(self, code: int, figures: dict) -> None:
+        super().__init__(dk.FAULT_TEXT[code])
+        self.code, self.figures = code, figures
+
+    @property
+    def capped(self) -> bool:
+        return (self.code in (dk.FREE_FAILED, dk.HELD_FAILED)
+                and self.figures.get(dk.F_STATUS) == network_kernel.CAP)
+
+
+def _failed(code, status, it, pos, rot, **more) -> _Fault:
+    figures = {dk.F_STATUS: status, dk.F_IT: it, dk.F_POS: pos, dk.F_ROT: rot}
+    figures.update({getattr(dk, k): v for k, v in more.items()})
+    return _Fault(code, figures)
+
+
+class PythonIK(RoboturbIK):
+    """RoboturbIK with every point decided here, in Python, instead of in the kernels."""
+
+    def _run(self, st, goals, i, out, schedule):
+        rec, hist = out
+        log = dk.new_log(16 * (len(goals) - i) + 16)
+        events: list = []
+        code = dk.DONE
+        for k in range(i, len(goals)):
+            if hist is not None:
+                dk.save(hist, k, st.state, st.mode, st.net_c)
+            start, n_events = st.save(), len(events)
+            try:
+                it, pos, rot, have_free = self._advance(st, goals[k], k, schedule, events)
+            except (_LookAhead, _Fault) as e:
+                st.restore(start)
+                del events[n_events:]
+                code = dk.LOOKAHEAD if isinstance(e, _LookAhead) else e.code
+                if isinstance(e, _Fault):
+                    for key, v in e.figures.items():
+                        log.fault[key:key + np.size(v)] = v
+                i = k
+                break
+            self._record(st, rec, k, (it, pos, rot, have_free), schedule)
+            i = k + 1
+        for n, ev in enumerate(events):
+            log.events[n] = ev
+        log.count[0] = len(events)
+        return i, code, log
+
+    def _one_point(self, st, goals, i, rec, log):
+        j, code, one = self._run(st, goals[:i + 1], i, (rec, None), self._schedule(None))
+        log.fault[:] = one.fault
+        return j, code
+
+    def _record(self, st, rec, k, step, schedule) -> None:
+        it, pos, rot, have_free = step
+        rec.q[k], rec.cp[k], rec.cr[k], rec.it[k] = st.q[Q_ROBOT], pos, rot, it
+        rec.mode[k], rec.Ns[k] = st.kind, st.Ns
+        if not self.walls:
+            return
+        rec.D[k] = self.distances(st.B)
+        rec.d[k] = rec.D[k, 0].min()
+        if have_free:
+            rec.qfree[k] = self._trial_q[Q_ROBOT]
+        if st.kind == MODE_COLLISION:
+            rec.pair[k] = st.pair
+            if have_free:
+                rec.dfree[k] = self._trial_D[st.pair]
+        elif schedule.smooth and k >= schedule.to:
+            schedule.d_free[k] = rec.D[k]
+
+    # --- Fig. 7.7 ------------------------------------------------------------------------
+    def _advance(self, st, goal, i, schedule, events):
+        start, n_events = st.save(), len(events)
+        st.mode.floats[dk.FRAC] = 1.0
+        try:
+            return self._step(st, goal, i, schedule, events)
+        except _Fault as e:
+            if not e.capped:
+                raise
+            error = e
+        for parts in (2, 4, 8):
+            st.restore(start)
+            del events[n_events:]
+            delta = wrap_delta(goal - st.q[Q_TRAJ])
+            origin = st.q[Q_TRAJ].copy()
+            try:
+                total = 0
+                for k in range(1, parts + 1):
+                    st.mode.floats[dk.FRAC] = k / parts
+                    it, pos, rot, _ = self._step(st, origin + delta * k / parts, i, schedule,
+                                                 events)
+                    total += it
+                st.mode.floats[dk.FRAC] = 1.0
+                return total, pos, rot, False
+            except _Fault as e:
+                if not e.capped:
+                    raise
+                error = e
+        error.figures[dk.F_SUBSTEPS] = 1.0
+        raise error
+
+    def _step(self, st, goal, i, schedule, events):
+        s = self.settings
+        ints, floats = st.mode.ints, st.mode.floats
+        dtraj = wrap_delta(goal - st.q[Q_TRAJ])
+        dp = st.T_tb[:3, :3] @ dtraj[:3]
+        dq_free = np.concatenate([dtraj, [s.long_direction @ dp
+                                          + s.rail_return * self._rail_gap(st, st.rail_offset)]])
+        if not (self.walls and st.use_walls):
+            status, it, pos, rot = self._integrate(st, dq_free, st.net_f)
+            if status != network_kernel.OK:
+                raise _failed(dk.FREE_FAILED, status, it, pos, rot)
+            return it, pos, rot, False
+        smooth = schedule.smooth and i >= 0
+        kind = st.kind
+        if kind == MODE_COLLISION and ints[dk.SKIP] > 0 and not smooth:
+            ints[dk.SKIP] -= 1
+            status = -1
+        else:
+            status, it, pos, rot = self._try_free(st, dq_free)
+        D_free = self.distances(self._trial_B) if status == network_kernel.OK else None
+        self._trial_D = D_free
+        allowed = self._allowed(st, i, schedule, smooth)
+        hold = None if D_free is None else self._pair_to_hold(D_free, i, schedule, smooth,
+                                                                  allowed)
+        if (smooth and hold is not None and i >= schedule.to and D_free[hold] < s.distmin
+                and not self._fixed_point(st, hold[0])):
+            raise _LookAhead()
+        if hold is not None and smooth and D_free.min() >= s.distmin:
+            saved, n_events = st.save(), len(events)
+            try:
+                held = self._activate_and_hold(st, dtraj, hold, i, allowed, events)
+                if self.distances(st.B).min() < s.distmin - 1e-9:
+                    raise _Fault(dk.TWO_PAIRS, {})
+                return (*held, True)
+            except _Fault:
+                st.restore(saved)
+                del events[n_events:]
+                hold = None
+        if D_free is not None and hold is None:
+            self._keep_free(st, i, events)
+            return it, pos, rot, True
+        if status not in (network_kernel.OK, -1) and kind == MODE_FREE:
+            raise _failed(dk.FREE_FAILED, status, it, pos, rot)
+        if D_free is not None and kind == MODE_COLLISION and not smooth:
+            d_free = D_free[st.pair]
+            if np.isfinite(floats[dk.LAST_D_FREE]):
+                rate = abs(d_free - floats[dk.LAST_D_FREE])
+                ints[dk.SKIP] = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
+            floats[dk.LAST_D_FREE] = d_free
+        saved = (st.q.copy(), st.B.copy(), st.Ns.copy())
+        it, pos, rot = self._activate_and_hold(st, dtraj, hold, i, allowed, events)
+        D = self.distances(st.B)
+        D[st.pair] = np.inf
+        if D.min() >= s.distmin - 1e-9:
+            return it, pos, rot, D_free is not None
+        return (*self._hold_other(st, dtraj, D, saved, i, events), D_free is not None)
+
+    def _integrate(self, st, dq_p, net):
+        return network_kernel.integrate(st.q, dq_p, self._robot, net,
+                                        self._kernel_step(st.rail_offset), st.Ns, st.B)
+
+    def _try_free(self, st, dq_p):
+        """One free-mode step from the state into the trial buffers (the state is kept)."""
+        q = st.q.copy()
+        if st.kind != MODE_FREE:
+            Tc = st.B[self.carriage_body]
+            q[Q_CHAIN_POS] = Tc[:3, 3]
+            q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
+        self._trial_q, self._trial_Ns, self._trial_B = q, np.empty((12, 12)), np.empty_like(st.B)
+        return network_kernel.integrate(q, dq_p, self._robot, st.net_f,
+                                        self._kernel_step(st.rail_offset), self._trial_Ns,
+                                        self._trial_B)
+
+    def _keep_free(self, st, i, events):
+        st.mode.floats[dk.LAST_D_FREE] = np.nan
+        if st.kind != MODE_FREE:
+            events.append((i, dk.EV_FREE, -1, -1))
+            st.mode.ints[dk.KIND] = MODE_FREE
+        st.q[:], st.B[:], st.Ns[:] = self._trial_q, self._trial_B, self._trial_Ns
+
+    def _allowed(self, st, i, schedule, smooth):
+        distmin = self.settings.distmin
+        if not smooth:
+            return np.full((len(self.points), len(self.walls)), distmin)
+        a = np.maximum(schedule.target[i], distmin)
+        frac = st.mode.floats[dk.FRAC]
+        if frac < 1.0:
+            before = np.maximum(schedule.target[i - 1], distmin)
+            a = before + frac * (a - before)
+        return a
+
+    def _pair_to_hold(self, D, i, schedule, smooth, allowed):
+        s = self.settings
+        if D.min() < s.distmin:
+            pair = np.unravel_index(int(np.argmin(D)), D.shape)
+            return int(pair[0]), int(pair[1])
+        if not smooth or not np.any(allowed > s.distmin):
+            return None
+        target = schedule.target[i]
+        pair = np.unravel_index(int(np.argmax(np.where(np.isfinite(target), target - D,
+                                                        -np.inf))), D.shape)
+        return int(pair[0]), int(pair[1])
+
+    def _activate_and_hold(self, st, dtraj, hold, i, allowed, events):
+        if st.kind == MODE_FREE:
+            self._activate(st, hold, self._trial_D[hold])
+            events.append((i, dk.EV_COLLISION, *hold))
+            st.mode.ints[dk.SKIP] = 0
+            st.mode.floats[dk.LAST_D_FREE] = np.nan
+        st.mode.floats[dk.TARGET] = allowed[st.pair]
+        return self._hold(st, dtraj)
+
+    def _activate(self, st, pair, d):
+        v = self.self_motion(st.q[:7])[pair[0]]
+        n = self.walls[pair[1]].normal
+        if abs(n @ v) < 0.02 * max(1.0, float(np.linalg.norm(v))):
+            raise _failed(dk.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
+                          F_VALUE=d, F_V=v)
+        collision_kernel.set_collision(st.state, pair[0], pair[1],
+                                       self._kernel_solver(st.rail_offset), st.net_c)
+        st.hold(pair)
+
+    def _hold(self, st, dtraj):
+        floats, distmin = st.mode.floats, self.settings.distmin
+        before = (st.q.copy(), st.B.copy(), st.Ns.copy())
+        status, it, pos, rot = self._integrate(
+            st, np.concatenate([dtraj, [floats[dk.TARGET] - st.q[I_COLLISION_PZ]]]), st.net_c)
+        if status != network_kernel.OK and floats[dk.TARGET] > distmin:
+            st.q[:], st.B[:], st.Ns[:] = before
+            floats[dk.TARGET] = distmin
+            status, it, pos, rot = self._integrate(
+                st, np.concatenate([dtraj, [distmin - st.q[I_COLLISION_PZ]]]), st.net_c)
+        if status != network_kernel.OK:
+            raise _failed(dk.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
+                          F_W1=st.pair[1])
+        return it, pos, rot
+
+    def _hold_other(self, st, dtraj, D, saved, i, events):
+        first = st.pair
+        other = np.unravel_index(int(np.argmin(D)), D.shape)
+        other = (int(other[0]), int(other[1]))
+        st.q[:], st.B[:], st.Ns[:] = saved
+        self._activate(st, other, D[other])
+        st.mode.floats[dk.TARGET] = self.settings.distmin
+        it, pos, rot = self._hold(st, dtraj)
+        D2 = self.distances(st.B)
+        if D2[first] < self.settings.distmin - 1e-9:
+            raise _failed(dk.TWO_PAIRS, 0, it, pos, rot, F_P1=first[0], F_W1=first[1],
+                          F_P2=other[0], F_W2=other[1], F_VALUE=min(D[other], D2[first]))
+        events.append((i, dk.EV_OTHER, *other))
+        return it, pos, rot
