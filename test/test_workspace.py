@@ -109,8 +109,10 @@ def test_every_import_is_declared_and_every_declaration_used(package):
 
     faults = []
     used = set()
+    helpers = {f.stem for f in tests}          # the tests' own modules (an oracle, a fixture)
     for modules, declared, what in ((_imports(code) - {package}, runtime, 'exec_depend'),
-                                    (_imports(tests) - {package}, testing, 'test_depend')):
+                                    (_imports(tests) - {package} - helpers, testing,
+                                     'test_depend')):
         for m in sorted(modules):
             if m in PYPI:
                 if 'PyPI: ' not in text or PYPI[m] not in text or \
