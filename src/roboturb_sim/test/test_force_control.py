@@ -23,6 +23,8 @@ from roboturb_sim.force_control import (
     dynamic_hybrid_torque,
     dynamic_hybrid_torque_simplified,
     impedance_torque,
+    impedance_torque_low_speed,
+    impedance_torque_natural_inertia,
     law_3a,
     law_3b,
     law_4,
@@ -94,6 +96,54 @@ def test_operational_impedance_eq_18_closes_on_eq_7(trial):
         ydd = J @ qdd + Jdqd
         residual = M_d @ (ydd - ydd_d) + D_d @ yd_e + K_d @ y_e - F
         assert np.abs(residual).max() < 1e-9 * max(1.0, np.abs(K_d @ y_e).max())
+
+
+def _eq_19_residual(H, J, ydd, yd_e, y_e, F, gains):
+    """M_y y'' + D_d y_e' + K_d y_e - K_Fd F (eq. 19) with the arm's own task inertia
+    M_y = (J H^-1 J^T)^-1 (for the redundant arm: the operational-space inertia)."""
+    D_d, K_d, K_Fd = gains
+    M_y = np.linalg.inv(J @ np.linalg.solve(H, J.T))
+    return M_y @ ydd + D_d @ yd_e + K_d @ y_e - K_Fd @ F
+
+
+def _eq_19_gains():
+    return (np.diag(RNG.uniform(10, 50, 6)), np.diag(RNG.uniform(100, 1e3, 6)),
+            np.diag(RNG.uniform(0.2, 3.0, 6)))
+
+
+@pytest.mark.parametrize('trial', range(5))
+def test_natural_inertia_impedance_eq_20_closes_on_eq_19(trial):
+    """Eq. 20 on the Roboturb's dynamics (eq. 14: H qdd + c_N = tau + J^T F) gives the
+    target of eq. 19, M_y(q) y'' + D_d y_e' + K_d y_e = K_Fd F, at any posture and speed."""
+    q, qd = Q0 + RNG.normal(0, 0.2, 7), RNG.normal(0, 0.3, 7)
+    a, H, cN, J, Jdqd = _arm_terms(q, qd)
+    D_d, K_d, K_Fd = gains = _eq_19_gains()
+    F, y_e, yd_e = (RNG.normal(size=6) for _ in range(3))
+    tau = impedance_torque_natural_inertia(cN, H, J, Jdqd, F, y_e, yd_e, D_d, K_d, K_Fd)
+    ydd = J @ forward_dynamics(a, q, qd, tau + J.T @ F) + Jdqd
+    residual = _eq_19_residual(H, J, ydd, yd_e, y_e, F, gains)
+    assert np.abs(residual).max() < 1e-9 * max(1.0, np.abs(K_d @ y_e).max())
+
+
+def test_low_speed_impedance_eq_22_is_eq_20_at_rest_and_errs_by_the_square_of_the_speed():
+    """Eq. 22 (eq. 21 with gravity) drops eq. 20's velocity terms: at rest it is eq. 20
+    (c_N = g, J' qd = 0) and closes on eq. 19; moving, its error on eq. 19 is the centrifugal
+    and Coriolis terms and J' qd, quadratic in qd: twice the speed, four times the error."""
+    q, direction = Q0 + RNG.normal(0, 0.2, 7), RNG.normal(0, 0.3, 7)
+    D_d, K_d, K_Fd = gains = _eq_19_gains()
+    F, y_e, yd_e = (RNG.normal(size=6) for _ in range(3))
+    a, H, g, J, _ = _arm_terms(q, np.zeros(7))
+    tau = impedance_torque_low_speed(g, J, F, y_e, yd_e, D_d, K_d, K_Fd)
+    np.testing.assert_allclose(tau, impedance_torque_natural_inertia(
+        g, H, J, np.zeros(6), F, y_e, yd_e, D_d, K_d, K_Fd), rtol=1e-12, atol=1e-9)
+    errors = []
+    for speed in (0.0, 0.5, 1.0):
+        qd = speed * direction
+        ydd = J @ forward_dynamics(a, q, qd, tau + J.T @ F) + jacobian_dot_qdot(ROBOT, q, qd,
+                                                                                TOOL)
+        errors.append(np.linalg.norm(_eq_19_residual(H, J, ydd, yd_e, y_e, F, gains)))
+    assert errors[0] < 1e-9 * np.abs(K_d @ y_e).max()
+    assert errors[1] > 1e-6 and errors[2] / errors[1] == pytest.approx(4.0, rel=1e-6)
 
 
 def test_jacobian_matches_finite_differences_of_the_tool_point():
