@@ -120,7 +120,10 @@ def channel(ik, poses, t, free, layer):
           f'{wall / layer:.2f}x free mode')
 
 
-def peers(ik, poses, free):
+def peers(ik, poses, free, layer):
+    """Pinocchio's CLIK beside the Davies free mode: per waypoint, and the whole layer as
+    ``solve`` returns it (``layer``: its best wall time, s) against the Python CLIK's total.
+    """
     peer = None
     for _ in range(3):
         run = pinocchio_clik(ik.model, poses, free.q[:, 0], free.q[0])
@@ -137,6 +140,10 @@ def peers(ik, poses, free):
               f'max |q - Davies q| {np.abs(peer["q"] - free.q).max():.1e} rad/m')
         print(f'  Davies free mode per waypoint / Pinocchio CLIK from Python: {ratio:.2f}x '
               '(issue 13\'s bound where the C++ path is not reachable: <= 0.15x)')
+        total = peer['ns'].sum() / 1e9
+        print(f'  the whole Davies layer (solve: approach, records, condition numbers) '
+              f'{layer * 1e3:.0f} ms / the Python CLIK\'s {total * 1e3:.0f} ms: '
+              f'{layer / total:.2f}x (issue 24\'s bound: <= 0.2x)')
     cpp_vs_davies(ik, poses, free)
     for method in ('pinv', 'dls'):
         base = ClassicIK(ik, method)
@@ -192,7 +199,7 @@ def main() -> None:
     free, layer = free_mode(ik, poses, t, q0, bead)
     collision_mode(ik, poses, t, bead, free)
     channel(ik, poses, t, free, layer)
-    peers(ik, poses, free)
+    peers(ik, poses, free, layer)
     fourbar()
 
 
