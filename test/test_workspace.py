@@ -72,8 +72,9 @@ def test_parameter_files_are_generated_from_the_settings():
 ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
           'llvmlite': 'python3-llvmlite', 'matplotlib': 'python3-matplotlib',
           'PIL': 'python3-pil', 'yaml': 'python3-yaml', 'pytest': 'python3-pytest',
-          'hypothesis': 'python3-hypothesis'}
-PYPI = {'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'foxglove': 'foxglove-sdk'}
+          'hypothesis': 'python3-hypothesis', 'trimesh': 'python3-trimesh'}
+PYPI = {'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support', 'foxglove': 'foxglove-sdk',
+        'coal': 'coal', 'stl': 'numpy-stl'}
 # declared for what they run, not import: the nodes bringup starts, ament's build type
 RUN_ONLY = {'roboturb_bringup': {'roboturb_planner', 'roboturb_ik', 'roboturb_sim'}}
 

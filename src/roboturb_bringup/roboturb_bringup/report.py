@@ -22,6 +22,7 @@ from roboturb_msgs_py.layout import LAYER_CONTOUR
 
 from . import figures
 from .contact_pass import write_contact_report
+from .link_clearance import link_clearance_report
 
 THESIS_POINTS = {'contour': 92, 'layer_1': 2295}   # seed 001, §7.2.1-7.2.2
 
@@ -83,13 +84,18 @@ def _activation_summary(jumps: dict, smooth: bool, accel: float) -> dict:
             'activation_accel_m_s2': accel}
 
 
+def _executed_joints(job) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded joint states: t (M,) s from the execution's start, q (M, 7)."""
+    js = job.recorder.joint_states
+    return (np.array([(t - job.exec_start) * job.time_scale for t, _ in js]),
+            np.array([q for _, q in js]).reshape(-1, 7))
+
+
 def _executed_tool(job, ik: RoboturbIK) -> tuple[np.ndarray, np.ndarray]:
     """executed.csv from the recorded joint states; (tool tip positions (M, 3), their
     distances to the planned layer-1 path (M,), inf if nothing was recorded).
     """
-    js = job.recorder.joint_states
-    t_js = np.array([(t - job.exec_start) * job.time_scale for t, _ in js])
-    q_js = np.array([q for _, q in js]).reshape(-1, 7)
+    t_js, q_js = _executed_joints(job)
     tool = np.array([ik.tool_pose(q)[:3, 3] for q in q_js]).reshape(-1, 3)
     write_csv(job.work / 'executed.csv', {'t': t_js, 'q': q_js, 'tool': tool})
     dev = (cKDTree(planned_polyline(job.plan, 1)).query(tool)[0] if len(tool)
@@ -166,6 +172,10 @@ def write_report(job) -> dict:
                     if not k.startswith('_')},
         'stage_wall_s': dict(job.stage_s),
     }
+    summary['link_clearance_m'] = link_clearance_report(work, load_scene(job.scene_file), {
+        'layer_1': (coll['t'], _solution(coll).q), 'contour': (contour_coll['t'],
+                                                                _solution(contour_coll).q),
+        'executed': _executed_joints(job)})
     if job.contact_runs:
         summary['contact'] = write_contact_report(job)
     _check(summary)

@@ -1,13 +1,21 @@
-"""The scene as data: obstacle planes the arm must keep away from and the monitored points of
-the arm (ARCHITECTURE.md, "The robot and the cell as data"; seed 001, §4.4, §7.3). No ROS.
+"""The scene as data: the obstacles the arm must keep away from (planes, cylinders, triangle
+meshes), the arm's volumes kept away from them and its monitored points (ARCHITECTURE.md, "The
+robot and the cell as data", scene v3; seed 001, §4.4, §7.3). No ROS.
 
 A scene file::
 
     distmin: 0.03                 # m, distance below which a collision chain holds a point
     planes:                       # a point on the plane and its unit normal to the free side
       - {name: wall, point: [0.0, 0.0, 0.0], normal: [0.0, 1.0, 0.0]}
+    cylinders:                    # axis point, axis direction, radius; free: inside | outside
+      - {name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1.2, free: inside}
+    meshes:                       # binary/ASCII STL or PLY, path relative to the scene file;
+      - {name: next_blade, file: next_blade.stl}     # free side: where the normals point
+    links: [arm, forearm]         # capsules of roboturb_description's volumes kept Distmin away
     monitored:                    # points of the arm: URDF link + offset in the link frame
       - {name: elbow, link: forearm, xyz: [0.0, 0.0, 0.0]}
+
+A mesh's triangle normals follow its vertex order (right-hand rule, as STL's normals must).
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from typing import Any, Optional, Union
 import numpy as np
 import yaml
 
+from .mesh_file import MeshError, read_mesh
 from .model import number, unit, vector
 
 
@@ -50,6 +59,67 @@ class Plane:
         return (np.asarray(p, dtype=float) - self.point) @ self.normal
 
 
+FREE_SIDES = ('inside', 'outside')
+
+
+@dataclass
+class Cylinder:
+    """An obstacle cylinder (infinite): a point on its axis, the unit axis, the radius (m) and
+    the side the arm lives on (``inside``: a band around the arm; ``outside``: a post).
+    """
+
+    name: str
+    point: np.ndarray
+    axis: np.ndarray
+    radius: float
+    free: str = 'inside'
+
+    def __post_init__(self) -> None:
+        self.point = np.asarray(self.point, dtype=float).reshape(3)
+        if not np.all(np.isfinite(self.point)):
+            raise SceneError(f'cylinder {self.name!r}: point must be finite')
+        try:
+            self.axis = unit(self.axis, f'cylinder {self.name!r} axis')
+        except ValueError as e:
+            raise SceneError(str(e)) from None
+        if not (np.isfinite(self.radius) and self.radius > 0):
+            raise SceneError(f'cylinder {self.name!r}: radius must be positive, '
+                             f'got {self.radius}')
+        if self.free not in FREE_SIDES:
+            raise SceneError(f'cylinder {self.name!r}: free must be one of {FREE_SIDES}, '
+                             f'got {self.free!r}')
+
+    def distance(self, p: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of points p (..., 3) to the surface: positive on the free side."""
+        v = np.asarray(p, dtype=float) - self.point
+        rho = np.linalg.norm(v - (v @ self.axis)[..., None] * self.axis, axis=-1)
+        return self.radius - rho if self.free == 'inside' else rho - self.radius
+
+
+@dataclass
+class Mesh:
+    """An obstacle surface of triangles: vertices (V, 3) m in roboturb_base, faces (F, 3)
+    vertex indices; the free side is where the face normals (right-hand rule) point.
+    """
+
+    name: str
+    file: str
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(F, 3, 3): the corners of each face, m."""
+        return self.vertices[self.faces]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(F, 3) unit face normals by the vertex order."""
+        t = self.triangles
+        n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        return n / np.linalg.norm(n, axis=1)[:, None]
+
+
 @dataclass
 class MonitoredPoint:
     """A point of the arm kept Distmin away from every plane: a URDF link and an offset (m)."""
@@ -61,11 +131,14 @@ class MonitoredPoint:
 
 @dataclass
 class Scene:
-    """Obstacle planes, monitored points and Distmin."""
+    """Obstacles (planes, cylinders, meshes), the arm's volumes and points kept away, Distmin."""
 
     distmin: float = 0.03
     planes: list[Plane] = field(default_factory=list)
     monitored: list[MonitoredPoint] = field(default_factory=list)
+    cylinders: list[Cylinder] = field(default_factory=list)
+    meshes: list[Mesh] = field(default_factory=list)
+    links: list[str] = field(default_factory=list)
     source: str = ''
     digest: str = ''                  # sha256 of the file's bytes (first 12 hex digits)
 
@@ -73,6 +146,23 @@ class Scene:
         if not (np.isfinite(self.distmin) and self.distmin > 0):
             raise SceneError(f'{self.source or "scene"}: distmin must be positive, '
                              f'got {self.distmin}')
+
+    @property
+    def obstacles(self) -> list:
+        """Every obstacle: planes, then cylinders, then meshes."""
+        return [*self.planes, *self.cylinders, *self.meshes]
+
+    def require_planes(self, who: str) -> None:
+        """Raise SceneError when the scene holds what ``who`` cannot yet keep the arm away from
+        (cylinders, meshes, link volumes): a scene is avoided whole or refused, never in part.
+        """
+        extra = [f'{kind} {[x if isinstance(x, str) else x.name for x in items]}'
+                 for kind, items in (('cylinders', self.cylinders), ('meshes', self.meshes),
+                                     ('links', self.links)) if items]
+        if extra:
+            raise SceneError(f'{self.source or "scene"}: {who} keeps monitored points away '
+                             f'from planes only; this scene also has {", ".join(extra)} '
+                             '(refused, not partly avoided)')
 
 
 def default_scene_path() -> Path:
@@ -94,33 +184,81 @@ def _entries(data: dict, key: str, where: str) -> list[dict]:
     return items
 
 
-def scene_from_dict(data: Any, where: str = 'scene') -> Scene:
-    """Build and validate a Scene from parsed YAML (raises SceneError naming entry and field)."""
+def _planes(data: dict, where: str) -> list[Plane]:
+    out = []
+    for k, p in enumerate(_entries(data, 'planes', where)):
+        w = f'{where}: planes[{k}]'
+        out.append(Plane(str(p.get('name', f'plane_{k}')), vector(p.get('point'), 3, f'{w}.point'),
+                         vector(p.get('normal'), 3, f'{w}.normal')))
+    return out
+
+
+def _cylinders(data: dict, where: str) -> list[Cylinder]:
+    out = []
+    for k, c in enumerate(_entries(data, 'cylinders', where)):
+        w = f'{where}: cylinders[{k}]'
+        out.append(Cylinder(str(c.get('name', f'cylinder_{k}')),
+                            vector(c.get('point'), 3, f'{w}.point'),
+                            vector(c.get('axis'), 3, f'{w}.axis'),
+                            number(c.get('radius'), f'{w}.radius'),
+                            str(c.get('free', 'inside'))))
+    return out
+
+
+def _meshes(data: dict, where: str, folder: Path) -> list[Mesh]:
+    out = []
+    for k, m in enumerate(_entries(data, 'meshes', where)):
+        w = f'{where}: meshes[{k}]'
+        if not isinstance(m.get('file'), str) or not m['file'].strip():
+            raise SceneError(f'{w}: missing key \'file\' (a path relative to the scene file)')
+        name = str(m.get('name', f'mesh_{k}'))
+        try:
+            vertices, faces = read_mesh(folder / m['file'])
+        except MeshError as e:
+            raise SceneError(f'{w} ({name}): {e}') from None
+        out.append(Mesh(name, m['file'], vertices, faces))
+    return out
+
+
+def _monitored(data: dict, where: str) -> list[MonitoredPoint]:
+    out = []
+    for k, m in enumerate(_entries(data, 'monitored', where)):
+        w = f'{where}: monitored[{k}]'
+        if 'link' not in m:
+            raise SceneError(f'{w}: missing key \'link\'')
+        out.append(MonitoredPoint(str(m.get('name', f'point_{k}')), str(m['link']),
+                                  vector(m.get('xyz', [0, 0, 0]), 3, f'{w}.xyz')))
+    return out
+
+
+def _links(data: dict, where: str) -> list[str]:
+    links = data.get('links') or []
+    if not isinstance(links, list) or not all(isinstance(x, str) for x in links):
+        raise SceneError(f'{where}: links must be a list of volume names, got {links!r}')
+    return list(links)
+
+
+def scene_from_dict(data: Any, where: str = 'scene', folder: Optional[Path] = None) -> Scene:
+    """Build and validate a Scene from parsed YAML (raises SceneError naming entry and field).
+
+    folder: where mesh files are looked up (the scene file's folder; default the working one).
+    """
     if not isinstance(data, dict):
-        raise SceneError(f'{where}: expected a mapping with distmin, planes, monitored')
+        raise SceneError(f'{where}: expected a mapping with distmin, planes, cylinders, meshes, '
+                         'links, monitored')
     try:
         distmin = number(data.get('distmin', 0.03), f'{where}: distmin')
-        planes = []
-        for k, p in enumerate(_entries(data, 'planes', where)):
-            w = f'{where}: planes[{k}]'
-            planes.append(Plane(str(p.get('name', f'plane_{k}')),
-                                vector(p.get('point'), 3, f'{w}.point'),
-                                vector(p.get('normal'), 3, f'{w}.normal')))
-        monitored = []
-        for k, m in enumerate(_entries(data, 'monitored', where)):
-            w = f'{where}: monitored[{k}]'
-            if 'link' not in m:
-                raise SceneError(f'{w}: missing key \'link\'')
-            monitored.append(MonitoredPoint(str(m.get('name', f'point_{k}')), str(m['link']),
-                                            vector(m.get('xyz', [0, 0, 0]), 3, f'{w}.xyz')))
+        planes, cylinders = _planes(data, where), _cylinders(data, where)
+        meshes = _meshes(data, where, folder or Path.cwd())
+        monitored, links = _monitored(data, where), _links(data, where)
     except SceneError:
         raise
     except ValueError as e:
         raise SceneError(str(e)) from None
-    names = [p.name for p in planes]
+    names = [o.name for o in (*planes, *cylinders, *meshes)]
     if len(set(names)) != len(names):
-        raise SceneError(f'{where}: plane names must be unique, got {names}')
-    return Scene(distmin, planes, monitored, where)
+        raise SceneError(f'{where}: obstacle names must be unique, got {names}')
+    return Scene(distmin, planes, monitored, cylinders, meshes, links, where)
 
 
 MAX_SCENE_BYTES = 1 << 20             # a scene file is a few kB; larger is not a scene
@@ -145,7 +283,7 @@ def load_scene(path: Union[str, Path, None] = None) -> Scene:
         data = yaml.safe_load(raw.decode('utf-8'))
     except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise SceneError(f'scene file {str(path)!r} is not valid YAML: {e}') from None
-    scene = scene_from_dict(data, str(path))
+    scene = scene_from_dict(data, str(path), path.parent)
     scene.digest = hashlib.sha256(raw).hexdigest()[:12]
     return scene
 
@@ -163,5 +301,9 @@ def describe_scene(scene: Optional[Scene]) -> str:
     """One line for logs and /diagnostics: the file and its hash, or 'no obstacles'."""
     if scene is None:
         return f'no obstacles (scene_file:={NO_SCENE})'
-    return (f'scene {scene.source} (sha256 {scene.digest}): {len(scene.planes)} walls, '
+    parts = [f'{len(scene.planes)} walls']
+    parts += [f'{len(items)} {kind}' for kind, items in
+              (('cylinders', scene.cylinders), ('meshes', scene.meshes),
+               ('link volumes', scene.links)) if items]
+    return (f'scene {scene.source} (sha256 {scene.digest}): {", ".join(parts)}, '
             f'{len(scene.monitored)} monitored points, distmin {scene.distmin:g} m')

@@ -113,6 +113,7 @@ class RoboturbIK:
 
     def _use_scene(self, scene: Scene) -> None:
         """Every wall of the scene against every monitored point (seed 001 §4.4, §8.2)."""
+        scene.require_planes('the IK')
         self.settings.distmin = scene.distmin
         self.walls = list(scene.planes)
         if scene.monitored:

@@ -72,6 +72,7 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
     if scene is None:
         return GuardGeometry((), (), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
                              np.zeros(0), tool, 0.0)
+    scene.require_planes("the driver's guard")
     index = {name: k for k, name in enumerate(link_names)}
     links = []
     for m in scene.monitored:

@@ -44,6 +44,21 @@ initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
 # point at least 40 mm from the default scene's walls); straight joint-space moves from here to
 # the default plan's contour and layer 1 keep Distmin.
 park: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
+# The arm's volumes (ARCHITECTURE.md, "The robot and the cell as data"): a capsule per link and
+# for the torch body, a segment a-b in the link's frame and a radius, m. ESTIMATES of the
+# prototype's housings (the seeds give no dimensions beyond the lengths above): tubes of 60 mm
+# along a1 and from the elbow to the wrist centre, a 70 mm wrist housing, a 60 mm torch mount
+# and a 24 mm torch body that stops 30 mm short of the tip (the contact tube and the arc touch
+# the work by design). The URDF's <collision> elements are generated from these.
+volumes:
+  - {name: carriage, link: carriage, a: [0, -0.10, 0.04], b: [0, 0.10, 0.04], radius: 0.05}
+  - {name: shoulder, link: shoulder, a: [0, -0.04, 0], b: [0, 0.04, 0], radius: 0.05}
+  - {name: arm, link: arm, a: [0, 0, 0], b: [0.150, 0, 0], radius: 0.03}
+  - {name: forearm, link: forearm, a: [0, 0, 0], b: [0.300, 0, -0.089], radius: 0.03}
+  - {name: wrist_1, link: wrist_1, a: [-0.03, 0, 0], b: [0, 0, 0], radius: 0.035}
+  - {name: wrist_2, link: wrist_2, a: [0, 0, 0], b: [0, 0, 0], radius: 0.035}
+  - {name: wrist_3, link: wrist_3, a: [0, 0, 0], b: [0, 0, -0.06], radius: 0.03}
+  - {name: torch, link: wrist_3, a: [0, 0, -0.06], b: [0, 0, -0.27], radius: 0.012}
 # Encoder counts per unit (count/m for joint_1, count/rad for the others) for the .dat scaling
 # of §7 ("scaled to the range of each joint's encoder") and the driver's quantization.
 encoder_counts_per_unit: [200000.0, 162974.66, 162974.66, 162974.66, 81487.33, 81487.33, 81487.33]

@@ -1,0 +1,73 @@
+"""The arm's volumes as capsules: a segment a-b fixed in a link's frame and a radius
+(ARCHITECTURE.md, "The robot and the cell as data"; data in ``data/roboturb.yaml``, ``volumes``).
+No ROS imports.
+
+A capsule is the set of points within ``radius`` of its segment, so its clearance to an
+obstacle is the segment's distance minus the radius (:mod:`roboturb_description.distance`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Model, number, vector
+from .tf_tree import link_poses
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A link's volume: segment ends ``a``, ``b`` (3,) in the frame of ``link``, radius (m)."""
+
+    name: str
+    link: str
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.b - self.a))
+
+
+def arm_volumes(model: Model) -> list[Capsule]:
+    """The model's capsules (``volumes`` of its data file), validated: known link, finite ends,
+    positive radius, unique names. A model without volumes has none.
+    """
+    links = {model.root} | {j.child for j in model.joints}
+    out: list[Capsule] = []
+    for k, v in enumerate(model.data.get('volumes') or []):
+        where = f'{model.name}: volumes[{k}]'
+        if not isinstance(v, dict) or 'link' not in v or 'name' not in v:
+            raise ValueError(f'{where}: expected a mapping with name, link, a, b, radius')
+        if v['link'] not in links:
+            raise ValueError(f'{where}: unknown link {v["link"]!r} (links: {sorted(links)})')
+        radius = number(v.get('radius'), f'{where}.radius')
+        if not radius > 0:
+            raise ValueError(f'{where}.radius must be positive, got {radius}')
+        out.append(Capsule(str(v['name']), str(v['link']), vector(v.get('a'), 3, f'{where}.a'),
+                           vector(v.get('b'), 3, f'{where}.b'), radius))
+    names = [c.name for c in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f'{model.name}: volume names must be unique, got {names}')
+    return out
+
+
+def capsule_segments(model: Model, capsules: list[Capsule], Q: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The capsules' segment ends in the root frame at each joint sample.
+
+    Q: (m, n) joint positions (m, rad) in the model's joint order. Returns A, B (m, k, 3), m:
+    A[i, c] = T_root_link(Q[i]) @ a of capsule c, by the same transform tree as /tf and the URDF.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    A = np.empty((len(Q), len(capsules), 3))
+    B = np.empty_like(A)
+    for i, q in enumerate(Q):
+        poses = link_poses(model, q)
+        for c, cap in enumerate(capsules):
+            T = poses[cap.link]
+            A[i, c] = T[:3, :3] @ cap.a + T[:3, 3]
+            B[i, c] = T[:3, :3] @ cap.b + T[:3, 3]
+    return A, B

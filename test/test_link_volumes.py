@@ -1,0 +1,96 @@
+"""The arm's link volumes against the cell, checked by coal on what the IK solves (issue: the
+real cell's geometry; ARCHITECTURE.md scene v3). Today the IK keeps three monitored points
+Distmin from the walls; these tests measure what that means for the arm's body.
+"""
+
+import numpy as np
+import pytest
+from test_walls import Q0, layer_1
+
+from roboturb_bringup.link_clearance import coal_link_clearances, own_link_clearances
+from roboturb_description.distance import clearance
+from roboturb_description.model import roboturb_model
+from roboturb_description.scene import load_scene
+from roboturb_description.volumes import arm_volumes, capsule_segments
+from roboturb_ik.roboturb import RoboturbIK
+
+coal = pytest.importorskip('coal')
+stl = pytest.importorskip('stl')
+
+
+@pytest.fixture(scope='module')
+def solved():
+    rows, poses = layer_1()
+    ik = RoboturbIK(scene=load_scene(None))
+    return ik, ik.solve(poses, rows['t'], Q0, layer=1)
+
+
+def test_coal_and_the_own_distance_agree_on_every_solved_sample(solved):
+    """Layer 1 in the default scene, with collision control: every capsule to every wall, by
+    coal and by roboturb_description.distance, to 1e-9 m (signed: the carriage rides on the
+    rail through the band). The point model's elbow held at Distmin leaves the 30 mm arm and
+    forearm tubes touching the band (clearance 0 to 1e-6 m), never clear of it by Distmin.
+    """
+    ik, r = solved
+    model = roboturb_model()
+    caps = arm_volumes(model)
+    scene = load_scene(None)
+    theirs = coal_link_clearances(model, caps, scene, r.q)
+    ours = own_link_clearances(model, caps, scene, r.q)
+    np.testing.assert_allclose(ours, theirs, atol=1e-9)
+    band = [o.name for o in scene.obstacles].index('band')
+    names = [c.name for c in caps]
+    for link in ('arm', 'forearm'):
+        d = theirs[:, names.index(link), band]
+        assert abs(d.min()) < 1e-6 and d.min() < scene.distmin
+
+
+def cube(centre, half):
+    """A closed cube's 12 triangles (12, 3, 3), wound so the normals point out."""
+    c = np.array(centre, dtype=float)
+    V = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    V = c + half * V
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    T = V[F]
+    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    assert np.all(np.sum(n * (T.mean(axis=1) - c), axis=1) > 0)
+    return T
+
+
+def test_a_bracket_across_the_forearm_passes_the_points_and_coal_sees_the_body_cross(
+        solved, tmp_path):
+    """A 40 mm cube (a bracket, an STL written with numpy-stl, read through a v3 scene) where
+    the forearm's middle is at the layer's first point: the three monitored points keep more
+    than Distmin from it over the whole layer, so the point model would pass; coal finds the
+    forearm's capsule through it (in collision, distance <= 0) at that point.
+    """
+    from stl import mesh as stl_mesh
+    ik, r = solved
+    model = roboturb_model()
+    caps = arm_volumes(model)
+    forearm = [c.name for c in caps].index('forearm')
+    A, B = capsule_segments(model, caps, r.q[:1])
+    middle = 0.5 * (A[0, forearm] + B[0, forearm])
+    m = stl_mesh.Mesh(np.zeros(12, dtype=stl_mesh.Mesh.dtype))
+    m.vectors[:] = cube(middle, 0.02)
+    m.save(str(tmp_path / 'bracket.stl'))
+    (tmp_path / 'scene.yaml').write_text('meshes:\n  - {name: bracket, file: bracket.stl}\n')
+    scene = load_scene(tmp_path / 'scene.yaml')
+    (bracket,) = scene.meshes
+    P = np.array([ik.monitored_points(q) for q in r.q]).reshape(-1, 3)
+    points = clearance(P, P, 0.0, bracket).distance
+    assert points.min() > scene.distmin
+    theirs = coal_link_clearances(model, caps, scene, r.q[:1])
+    assert theirs[0, forearm, 0] <= 0.0
+    shape = coal.BVHModelOBBRSS()
+    shape.beginModel(12, 8)
+    shape.addVertices(bracket.vertices)
+    shape.addTriangles(bracket.faces)
+    shape.endModel()
+    from roboturb_bringup.link_clearance import _coal_capsule_pose
+    result = coal.CollisionResult()
+    coal.collide(coal.Capsule(caps[forearm].radius, caps[forearm].length),
+                 _coal_capsule_pose(A[0, forearm], B[0, forearm]), shape, coal.Transform3s(),
+                 coal.CollisionRequest(), result)
+    assert result.isCollision()
