@@ -274,6 +274,20 @@ def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, exe, n
     assert p.alive()
 
 
+@pytest.mark.parametrize('node, exe', [('ik', ('roboturb_ik', 'ik_node')),
+                                       ('joint_driver', ('roboturb_sim', 'joint_driver_node'))])
+def test_a_scene_they_cannot_avoid_is_refused_whole(graph, probe, node, exe, tmp_path):
+    """Scene v3's cylinders are shown but not yet avoided by the IK or the guard: a scene with
+    one is refused with that reason (never partly avoided), the node keeps running."""
+    path = tmp_path / 'band.yaml'
+    path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1.2, '
+                    'free: inside}]\n')
+    p = graph.ros_run(*exe)
+    r = _set(probe, node, 'scene_file', str(path), [p])
+    assert not r.successful and 'planes only' in r.reason and "cylinders ['band']" in r.reason
+    assert p.alive()
+
+
 def test_stop_while_idle_then_start_returns_to_idle(graph, probe):
     from std_srvs.srv import Trigger
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
