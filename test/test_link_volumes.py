@@ -1,11 +1,13 @@
 """The arm's link volumes against the cell, checked by coal on what the IK solves (issue: the
-real cell's geometry; ARCHITECTURE.md scene v3). Today the IK keeps three monitored points
-Distmin from the walls; these tests measure what that means for the arm's body.
+real cell's geometry; ARCHITECTURE.md scene v3): the capsules the scene names against the
+monitored points alone.
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
-from test_walls import Q0, layer_1
+from test_walls import Q0, layer
 
 from roboturb_bringup.link_clearance import coal_link_clearances, own_link_clearances
 from roboturb_description.distance import clearance
@@ -18,31 +20,48 @@ coal = pytest.importorskip('coal')
 stl = pytest.importorskip('stl')
 
 
+def _solve(links, k):
+    """Layer k of the default plan solved in the default scene with those link volumes."""
+    rows, poses = layer(k)
+    scene = dataclasses.replace(load_scene(None), links=links)
+    ik = RoboturbIK(scene=scene)
+    return scene, ik, ik.solve(poses, rows['t'], Q0, layer=k)
+
+
 @pytest.fixture(scope='module')
 def solved():
-    rows, poses = layer_1()
-    ik = RoboturbIK(scene=load_scene(None))
-    return ik, ik.solve(poses, rows['t'], Q0, layer=1)
+    """Layer 1 with the three monitored points only (no link volumes)."""
+    _, ik, r = _solve([], 1)
+    return ik, r
 
 
-def test_coal_and_the_own_distance_agree_on_every_solved_sample(solved):
-    """Layer 1 in the default scene, with collision control: every capsule to every wall, by
-    coal and by roboturb_description.distance, to 1e-9 m (signed: the carriage rides on the
-    rail through the band). The point model's elbow held at Distmin leaves the 30 mm arm and
-    forearm tubes touching the band (clearance 0 to 1e-6 m), never clear of it by Distmin.
+@pytest.mark.parametrize('k', [1, 0])
+def test_the_capsules_keep_distmin_where_the_points_alone_do_not(k):
+    """Layer 1 and the contour in the default scene. With its link volumes (each capsule's ends
+    held at Distmin plus the radius, exact for planes) every capsule it names keeps Distmin
+    from both walls by coal (the one held touches it: 0 to 1e-9 m). With the monitored points
+    alone the elbow is held at Distmin and the 40 mm arm and forearm tubes come 20 mm nearer.
+    coal and roboturb_description.distance agree on every sample to 1e-9 m (signed: the
+    carriage rides the rail through the band's plane).
     """
-    ik, r = solved
     model = roboturb_model()
     caps = arm_volumes(model)
-    scene = load_scene(None)
-    theirs = coal_link_clearances(model, caps, scene, r.q)
-    ours = own_link_clearances(model, caps, scene, r.q)
-    np.testing.assert_allclose(ours, theirs, atol=1e-9)
-    band = [o.name for o in scene.obstacles].index('band')
     names = [c.name for c in caps]
+    scene, _, with_volumes = _solve(load_scene(None).links, k)
+    assert set(scene.links) >= {'arm', 'forearm', 'wrist_1', 'torch'}
+    theirs = coal_link_clearances(model, caps, scene, with_volumes.q)
+    np.testing.assert_allclose(own_link_clearances(model, caps, scene, with_volumes.q), theirs,
+                               atol=1e-9)
+    for link in scene.links:
+        assert theirs[:, names.index(link)].min() >= scene.distmin - 1e-9, link
     for link in ('arm', 'forearm'):
-        d = theirs[:, names.index(link), band]
-        assert abs(d.min()) < 1e-6 and d.min() < scene.distmin
+        assert theirs[:, names.index(link)].min() == pytest.approx(scene.distmin, abs=1e-9)
+    _, _, points_only = _solve([], k)
+    theirs = coal_link_clearances(model, caps, scene, points_only.q)
+    for link in ('arm', 'forearm'):
+        radius = caps[names.index(link)].radius
+        assert theirs[:, names.index(link)].min() == pytest.approx(scene.distmin - radius,
+                                                                   abs=1e-9)
 
 
 def cube(centre, half):

@@ -50,12 +50,13 @@ def _solve(walls, points):
 
 
 def _check_guarantees(ik, r, poses):
-    """Every monitored point at Distmin or more from every wall by FK, the torch on the plan
-    (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
+    """Every watched point at Distmin (plus its capsule's radius) or more from every wall by
+    FK, the torch on the plan (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
+    radius = np.array(ik.radii)                    # a capsule's end: its clearance
     for q in r.q[::5]:
         P = ik.monitored_points(q)
         for w in ik.walls:
-            assert w.distance(P).min() >= ik.settings.distmin - 1e-6
+            assert (w.distance(P) - radius).min() >= ik.settings.distmin - 1e-6
     for i in range(0, len(r.q), 7):
         T = ik.tool_pose(r.q[i])
         assert np.linalg.norm(T[:3, 3] - poses[i][:3, 3]) <= 1e-6
@@ -169,9 +170,9 @@ def test_smooth_activation_quarters_the_jump_on_the_main_jobs_layer_1():
 @pytest.mark.parametrize('smooth', [False, True])
 def test_the_default_channel_holds_on_the_contour(smooth):
     """The contour of the default plan in the default channel scene (both walls, the three
-    monitored points), abrupt and smooth: every point at Distmin or more from both walls by
-    forward kinematics, the torch on the plan (1e-6 m, 1e-5 rad), the circuits closed, and
-    collision control acting (the elbow meets the band)."""
+    monitored points and the arm's capsules), abrupt and smooth: every point at Distmin or more
+    from both walls by forward kinematics, the torch on the plan (1e-6 m, 1e-5 rad), the
+    circuits closed, and collision control acting (the elbow meets the band)."""
     from roboturb_description.scene import load_scene
     from roboturb_ik.roboturb import SolverSettings
     rows, poses = layer(0)

@@ -15,6 +15,11 @@ distmin: 0.03
 planes:
   - {name: next_blade, point: [0.0, 0.0, 0.16], normal: [0.0, 0.0, -1.0]}
   - {name: band, point: [0.0, 0.08, 0.0], normal: [0.0, 1.0, 0.0]}
+# the link volumes kept Distmin away (roboturb_description volumes: capsules; each end watched,
+# exact for planes): the arm from the shoulder out. The carriage and the shoulder housing ride
+# the rail through the band's plane and 10 mm under the next blade; the redundancy cannot move
+# them, so they are the cell's layout, not the IK's to avoid.
+links: [arm, forearm, wrist_1, wrist_2, wrist_3, torch]
 monitored:
   # the elbow: joint_4's centre, fixed on the upper arm (seed 001, §4.4, Fig. 4.17)
   - {name: elbow, link: arm, xyz: [0.150, 0.0, 0.0]}

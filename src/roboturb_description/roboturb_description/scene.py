@@ -154,15 +154,15 @@ class Scene:
 
     def require_planes(self, who: str) -> None:
         """Raise SceneError when the scene holds what ``who`` cannot yet keep the arm away from
-        (cylinders, meshes, link volumes): a scene is avoided whole or refused, never in part.
+        (cylinders, meshes): a scene is avoided whole or refused, never in part.
         """
-        extra = [f'{kind} {[x if isinstance(x, str) else x.name for x in items]}'
-                 for kind, items in (('cylinders', self.cylinders), ('meshes', self.meshes),
-                                     ('links', self.links)) if items]
+        extra = [f'{kind} {[x.name for x in items]}'
+                 for kind, items in (('cylinders', self.cylinders), ('meshes', self.meshes))
+                 if items]
         if extra:
-            raise SceneError(f'{self.source or "scene"}: {who} keeps monitored points away '
-                             f'from planes only; this scene also has {", ".join(extra)} '
-                             '(refused, not partly avoided)')
+            raise SceneError(f'{self.source or "scene"}: {who} keeps the arm away from planes '
+                             f'only; this scene also has {", ".join(extra)} (refused, not '
+                             'partly avoided)')
 
 
 def default_scene_path() -> Path:

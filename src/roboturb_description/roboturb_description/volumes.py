@@ -71,3 +71,35 @@ def capsule_segments(model: Model, capsules: list[Capsule], Q: np.ndarray
             A[i, c] = T[:3, :3] @ cap.a + T[:3, 3]
             B[i, c] = T[:3, :3] @ cap.b + T[:3, 3]
     return A, B
+
+
+@dataclass(frozen=True)
+class WatchedPoint:
+    """A point of the arm kept Distmin + radius from every plane: a link, an offset in its
+    frame (m) and the radius of the volume it stands for (0 for a monitored point).
+    """
+
+    name: str
+    link: str
+    xyz: np.ndarray
+    radius: float = 0.0
+
+
+def watched_points(scene, model: Model) -> list[WatchedPoint]:
+    """What a planes-only avoider keeps away from the walls: the scene's monitored points,
+    then both ends of each capsule the scene's ``links`` names (one point for a sphere).
+
+    Exact for planes: a capsule's clearance to a plane is its nearer end's distance less the
+    radius (the distance is affine along the segment). Raises ValueError naming an unknown
+    volume.
+    """
+    volumes = {c.name: c for c in arm_volumes(model)}
+    out = [WatchedPoint(m.name, m.link, np.asarray(m.xyz, dtype=float)) for m in scene.monitored]
+    for name in scene.links:
+        if name not in volumes:
+            raise ValueError(f'{scene.source or "scene"}: links names {name!r}, not a volume of '
+                             f'the {model.name} (volumes: {", ".join(volumes)})')
+        c = volumes[name]
+        ends = (('a', c.a), ('b', c.b)) if c.length > 0 else (('centre', c.a),)
+        out += [WatchedPoint(f'{name}:{end}', c.link, x, c.radius) for end, x in ends]
+    return out

@@ -261,7 +261,7 @@ def test_the_ik_and_the_guard_refuse_what_they_cannot_avoid(tmp_path):
     path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1}]\n'
                     'links: [arm]\n')
     with pytest.raises(SceneError, match=r"the IK keeps .* planes only; .* cylinders \['band'\]"
-                                         r", links \['arm'\]"):
+                                         r" \(refused"):
         load_scene(path).require_planes('the IK')
     load_scene(None).require_planes('the IK')          # the default scene: planes and points
 

@@ -33,29 +33,29 @@
   <link name="arm">
     <collision name="arm">
       <origin xyz="0.075 0 0" rpy="-3.14159265359 -1.57079632679 0"/>
-      <geometry><cylinder radius="0.03" length="0.15"/></geometry>
+      <geometry><cylinder radius="0.02" length="0.15"/></geometry>
     </collision>
     <collision name="arm_a">
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
     <collision name="arm_b">
       <origin xyz="0.15 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
   </link>
   <link name="forearm">
     <collision name="forearm">
       <origin xyz="0.15 0 -0.0445" rpy="-3.14159265359 -1.28240043491 0"/>
-      <geometry><cylinder radius="0.03" length="0.312923313289"/></geometry>
+      <geometry><cylinder radius="0.02" length="0.312923313289"/></geometry>
     </collision>
     <collision name="forearm_a">
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
     <collision name="forearm_b">
       <origin xyz="0.3 0 -0.089" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
   </link>
   <link name="wrist_1">

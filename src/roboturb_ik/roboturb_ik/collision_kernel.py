@@ -3,7 +3,8 @@ monitored points' distances to the walls, the arm's self-motion (which points th
 can move), the chain's base frame on a wall and its closure on a point.
 
 The points and walls travel as ``solver.walls`` (:class:`roboturb_kernel.Walls`): body indices
-(P,) and offsets (P, 3) of the points, normals (W, 3) and n . point (W,) of the walls.
+(P,), offsets (P, 3) and radii (P,) of the points, normals (W, 3) and n . point (W,) of the
+walls. A point's distance is its clearance: less its radius (a capsule's end, exact for planes).
 """
 
 from __future__ import annotations
@@ -28,8 +29,9 @@ def copy44(A, out):
 
 @njit(cache=True, inline='always')
 def distances(B, walls, out):
-    """Signed distances (P, W) of the monitored points to the walls at body poses B."""
-    point_wall_distances(B, walls.body, walls.xyz, walls.normals, walls.offsets, out)
+    """Signed clearances (P, W) of the watched points to the walls at body poses B."""
+    point_wall_distances(B, walls.body, walls.xyz, walls.radius, walls.normals, walls.offsets,
+                         out)
 
 
 @njit(cache=True, inline='always')

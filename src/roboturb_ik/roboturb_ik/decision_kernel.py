@@ -290,13 +290,15 @@ def _hold(state, mode, solver, net_c, work, log):
     q, B, Ns = state
     dq, floats, distmin = work.dq, mode.floats, solver.walls.distmin
     save(work.snaps, work.slot[BEFORE], state, mode, net_c)
-    dq[6] = floats[TARGET] - q[15]
+    # the chain's p_z is the point's distance: its clearance plus the point's radius
+    radius = solver.walls.radius[mode.ints[PAIR_P]]
+    dq[6] = floats[TARGET] + radius - q[15]
     status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
                                         work.ws_h, work.flags[HELD_AT_Q] == 1)
     if status != OK and floats[TARGET] > distmin:
         restore(work.snaps, work.slot[BEFORE], state, mode, net_c)
         floats[TARGET] = distmin
-        dq[6] = floats[TARGET] - q[15]
+        dq[6] = floats[TARGET] + radius - q[15]
         status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
                                             work.ws_h, _runtime_false(q))
     work.flags[HELD_AT_Q] = 1 if status == OK else 0

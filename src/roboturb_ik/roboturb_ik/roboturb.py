@@ -30,6 +30,7 @@ import numpy as np
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import Plane, Scene
 from roboturb_description.transforms import rxyz_angles
+from roboturb_description.volumes import watched_points
 
 from . import collision_kernel, network_kernel, roboturb_kernel
 from . import decision_kernel as dk
@@ -80,6 +81,7 @@ class RoboturbIK:
         # model's elbow against ``plane``
         self.points: list[tuple[str, int, np.ndarray]] = [('elbow', self.bi[m.elbow_body],
                                                             m.T_elbow)]
+        self.radii: list[float] = [0.0]         # per point: the volume it stands for (m)
         self.walls: list[Plane] = []
         self.plane = plane
         if scene is not None:
@@ -112,19 +114,24 @@ class RoboturbIK:
         return self.points[0][2]
 
     def _use_scene(self, scene: Scene) -> None:
-        """Every wall of the scene against every monitored point (seed 001 §4.4, §8.2)."""
+        """Every wall of the scene against every watched point: the monitored points and the
+        ends of the link capsules the scene names, each held at Distmin plus its radius (seed
+        001 §4.4, §8.2; :func:`roboturb_description.volumes.watched_points`).
+        """
         scene.require_planes('the IK')
         self.settings.distmin = scene.distmin
         self.walls = list(scene.planes)
-        if scene.monitored:
-            self.points = []
-            for point in scene.monitored:
+        points = watched_points(scene, self.model)
+        if points:
+            self.points, self.radii = [], []
+            for point in points:
                 if point.link not in self.bi:
                     raise ValueError(f'{scene.source}: monitored point {point.name!r} is on '
                                      f'link {point.link!r}, which the model does not have')
                 T = np.eye(4)
                 T[:3, 3] = point.xyz
                 self.points.append((point.name, self.bi[point.link], T))
+                self.radii.append(point.radius)
 
     # --- kinematics of the real robot --------------------------------------------------------
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
@@ -144,21 +151,22 @@ class RoboturbIK:
 
     def distances(self, B: np.ndarray) -> np.ndarray:
         """Signed distances (P, W) of every monitored point to every wall, body poses B."""
-        body, xyz, normals, offsets = self._geometry()
+        body, xyz, radius, normals, offsets = self._geometry()
         out = np.empty((len(body), len(offsets)))
-        network_kernel.point_wall_distances(B, body, xyz, normals, offsets, out)
+        network_kernel.point_wall_distances(B, body, xyz, radius, normals, offsets, out)
         return out
 
-    def _geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The points and walls as arrays: body indices (P,), offsets (P, 3), wall normals
-        (W, 3) and n . point (W,); rebuilt when the points or walls change.
+    def _geometry(self) -> tuple[np.ndarray, ...]:
+        """The points and walls as arrays: body indices (P,), offsets (P, 3), radii (P,), wall
+        normals (W, 3) and n . point (W,); rebuilt when the points or walls change.
         """
-        key = (tuple(map(id, self.points)), tuple(map(id, self.walls)))
+        key = (tuple(map(id, self.points)), tuple(self.radii), tuple(map(id, self.walls)))
         if getattr(self, '_geometry_key', None) != key:
             self._geometry_key = key
             self._geometry_arrays = (
                 np.array([b for _, b, _ in self.points], dtype=np.int64),
                 np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3),
+                np.array(self.radii, dtype=float).reshape(len(self.points)),
                 np.array([w.normal for w in self.walls], dtype=float).reshape(-1, 3),
                 np.array([w.normal @ w.point for w in self.walls], dtype=float))
         return self._geometry_arrays
@@ -570,7 +578,7 @@ def load_compiled() -> None:
     goals, log = np.zeros((n, 6)), dk.new_log(4)
     solver, nets = ik._kernel_solver(0.0), (st.net_f, st.net_c)
     schedule = ik._schedule(None)
-    body, xyz, normals, offsets = ik._geometry()
+    body, xyz, radius, normals, offsets = ik._geometry()
     calls = [
         (k.free_run, (st.state, goals, 0, solver, st.net_f, rec)),
         (k.wall_run, (0, goals, st.state, st.mode, solver, nets, schedule,
@@ -584,7 +592,7 @@ def load_compiled() -> None:
         (collision_kernel.is_fixed, (0, st.q, st.mode, solver, st.net_f)),
         (network_kernel.serial_body_poses, (np.zeros(N_ROBOT), ik._robot,
                                             np.empty((N_ROBOT + 1, 4, 4)))),
-        (network_kernel.point_wall_distances, (st.B, body, xyz, normals, offsets,
+        (network_kernel.point_wall_distances, (st.B, body, xyz, radius, normals, offsets,
                                                np.empty((P, W)))),
     ]
     for kernel, args in calls:

@@ -22,7 +22,7 @@ from .network_kernel import OK, integrate_ws, workspace
 
 # The monitored points (body indices (P,), offsets (P, 3)), the walls (normals (W, 3), n . point
 # (W,)) and Distmin (m).
-Walls = namedtuple('Walls', 'body xyz normals offsets distmin')
+Walls = namedtuple('Walls', 'body xyz radius normals offsets distmin')
 Solver = namedtuple('Solver', 'robot step walls')
 # A solved layer's per-point records (RoboturbIK.solve's), N points.
 Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')

@@ -256,12 +256,14 @@ class PythonIK(RoboturbIK):
         floats, distmin = st.mode.floats, self.settings.distmin
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [floats[dk.TARGET] - st.q[I_COLLISION_PZ]]]), st.net_c)
+            st, np.concatenate([dtraj, [floats[dk.TARGET] + self.radii[st.pair[0]]
+                                  - st.q[I_COLLISION_PZ]]]), st.net_c)
         if status != network_kernel.OK and floats[dk.TARGET] > distmin:
             st.q[:], st.B[:], st.Ns[:] = before
             floats[dk.TARGET] = distmin
             status, it, pos, rot = self._integrate(
-                st, np.concatenate([dtraj, [distmin - st.q[I_COLLISION_PZ]]]), st.net_c)
+                st, np.concatenate([dtraj, [distmin + self.radii[st.pair[0]]
+                                  - st.q[I_COLLISION_PZ]]]), st.net_c)
         if status != network_kernel.OK:
             raise _failed(dk.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
                           F_W1=st.pair[1])

@@ -434,15 +434,20 @@ def _channel_scene(free):
                   MonitoredPoint('torch_body', 'wrist_3', np.array([0.0, 0.0, -0.15]))])
 
 
-@pytest.mark.parametrize('where', ['channel', 'plane'])
+@pytest.mark.parametrize('where', ['channel', 'plane', 'capsules'])
 @pytest.mark.parametrize('smooth', [True, False])
 def test_the_compiled_decision_is_the_python_oracle(free, where, smooth):
     """With walls, the compiled decision (decision_kernel.advance, Fig. 7.7) decides every
     point as the Python oracle (test/python_decision.py) does: the same joints, distances,
-    held pairs, free trials and switches, to the bit."""
+    held pairs, free trials and switches, to the bit; also with link capsules (their ends
+    held at Distmin plus the radius), where a capsule's end is among the held points."""
+    import dataclasses
+
     from python_decision import PythonIK
     if where == 'channel':
         walls = {'scene': _channel_scene(free)}
+    elif where == 'capsules':
+        walls = {'scene': dataclasses.replace(_channel_scene(free), links=['arm', 'forearm'])}
     else:
         elbow = np.array([IK.elbow_point(q) for q in free.q])
         walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
@@ -450,6 +455,9 @@ def test_the_compiled_decision_is_the_python_oracle(free, where, smooth):
         POSES, TIMES, free.q[0]) for kind in (RoboturbIK, PythonIK)]
     a, b = solved
     assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
+    if where == 'capsules':
+        held = {p for p in a.active[:, 0] if p >= 0}
+        assert any(RoboturbIK(**walls).radii[p] > 0 for p in held), held
     assert a.switches == b.switches
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):

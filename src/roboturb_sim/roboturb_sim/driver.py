@@ -184,8 +184,8 @@ class JointDriver:
         """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
-                    self.guard_state)
+            return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)),
+                    np.zeros(0), self.guard_state)
         return (*self.geometry.arrays(), self.guard_state)
 
     def _arm_guard(self) -> float:

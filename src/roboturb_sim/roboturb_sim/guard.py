@@ -2,9 +2,10 @@
 
 The driver checks what it is told, as a real cell's executor does (MoveIt's trajectory
 execution monitoring, ISO 10218's protective stop): a commanded motion is accepted only if, by
-the driver's own forward kinematics of the scene's monitored points, no point comes closer than
-Distmin to a wall, at the trajectory's points and between them; while executing, a point closer
-than ``guard_margin`` stops the arm. No ROS.
+the driver's own forward kinematics of the scene's watched points (its monitored points and the
+ends of the link capsules it names, each less its radius: exact for planes), no point comes
+closer than Distmin to a wall, at the trajectory's points and between them; while executing, a
+point closer than ``guard_margin`` stops the arm. No ROS.
 
 The motion is checked as the driver will run it: its polynomial segments (``driver.Plan``),
 sampled so that the tool and every monitored point move at most ``step`` (1 mm) between two
@@ -22,7 +23,9 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
+from roboturb_description.model import roboturb_model
 from roboturb_description.scene import Scene
+from roboturb_description.volumes import watched_points
 
 from .link_poses import link_poses
 
@@ -33,10 +36,11 @@ MAX_SPLIT = 4096                 # samples of one segment at most (a 4 m swing a
 
 @dataclass(frozen=True)
 class GuardGeometry:
-    """The scene as the guard reads it: monitored points on link frames and walls (m).
+    """The scene as the guard reads it: watched points on link frames and walls (m).
 
     links (P,): index of the link frame (joint k's child) each point is fixed to; offsets (P, 3)
-    in that frame; normals (W, 3) towards the free side; w_off (W,) = n . (a point of the wall);
+    in that frame; radius (P,) the volume a point stands for (its clearance is its distance
+    less it); normals (W, 3) towards the free side; w_off (W,) = n . (a point of the wall);
     the tool point (tool_offset, on the last link) is watched for the sampling only.
     """
 
@@ -44,6 +48,7 @@ class GuardGeometry:
     wall_names: tuple
     links: np.ndarray
     offsets: np.ndarray
+    radius: np.ndarray
     normals: np.ndarray
     w_off: np.ndarray
     tool_offset: np.ndarray
@@ -54,8 +59,8 @@ class GuardGeometry:
         return len(self.wall_names) == 0 or len(self.point_names) == 0
 
     def arrays(self) -> tuple:
-        """(links, offsets, normals, w_off) for the compiled kernels."""
-        return self.links, self.offsets, self.normals, self.w_off
+        """(links, offsets, radius, normals, w_off) for the compiled kernels."""
+        return self.links, self.offsets, self.radius, self.normals, self.w_off
 
     def pair(self, k: int) -> tuple[str, str]:
         """(point, wall) names of pair index k = point * W + wall."""
@@ -70,21 +75,23 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
     """
     tool = np.ascontiguousarray(tool_offset, dtype=float).reshape(3)
     if scene is None:
-        return GuardGeometry((), (), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
-                             np.zeros(0), tool, 0.0)
+        return GuardGeometry((), (), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0),
+                             np.zeros((0, 3)), np.zeros(0), tool, 0.0)
     scene.require_planes("the driver's guard")
     index = {name: k for k, name in enumerate(link_names)}
     links = []
-    for m in scene.monitored:
+    watched = watched_points(scene, roboturb_model())
+    for m in watched:
         if m.link not in index:
             raise ValueError(f'{scene.source}: monitored point {m.name!r} is on link '
                              f'{m.link!r}, which the arm does not have (links: '
                              f'{", ".join(link_names)})')
         links.append(index[m.link])
     return GuardGeometry(
-        tuple(m.name for m in scene.monitored), tuple(p.name for p in scene.planes),
+        tuple(m.name for m in watched), tuple(p.name for p in scene.planes),
         np.array(links, dtype=np.int64),
-        np.array([m.xyz for m in scene.monitored], dtype=float).reshape(-1, 3),
+        np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3),
+        np.array([m.radius for m in watched], dtype=float),
         np.array([p.normal for p in scene.planes], dtype=float).reshape(-1, 3),
         np.array([p.normal @ p.point for p in scene.planes], dtype=float), tool,
         float(scene.distmin))
@@ -102,14 +109,15 @@ def min_clearance(R, p, geo):
     """(smallest signed distance, its pair index point * W + wall) of the monitored points to
     the walls, link frames (R (n, 3, 3), p (n, 3)) given; (inf, -1) with nothing to watch.
     """
-    links, offsets, normals, w_off = geo
+    links, offsets, radius, normals, w_off = geo
     W = normals.shape[0]
     best, where = np.inf, -1
     x = np.empty(3)
     for k in range(links.shape[0]):
         _point(R, p, links[k], offsets[k], x)
         for w in range(W):
-            d = normals[w, 0] * x[0] + normals[w, 1] * x[1] + normals[w, 2] * x[2] - w_off[w]
+            d = (normals[w, 0] * x[0] + normals[w, 1] * x[1] + normals[w, 2] * x[2] - w_off[w]
+                 - radius[k])
             if d < best:
                 best, where = d, k * W + w
     return best, where
@@ -213,7 +221,7 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     powers of t - times[k]) sample by sample; returns the number of samples checked.
 
     arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
-    normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax, amax); scan =
+    radius, normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax, amax); scan =
     [step (m), clearance threshold (m), the threshold until the motion first clears it (m),
     tool point in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
     TOO_CLOSE, ACCELERATION_LIMIT), time, joint or pair index, value, smallest clearance
@@ -299,7 +307,7 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     t0 = float(times[0] if origin is None else origin)
     geo = geometry.arrays() if (threshold is not None and not geometry.empty) else (
-        np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+        np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0))
     scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
                             start_threshold], geometry.tool_offset])
     out = np.zeros(7)

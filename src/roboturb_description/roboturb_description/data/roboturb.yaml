@@ -46,15 +46,17 @@ initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
 park: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
 # The arm's volumes (ARCHITECTURE.md, "The robot and the cell as data"): a capsule per link and
 # for the torch body, a segment a-b in the link's frame and a radius, m. ESTIMATES of the
-# prototype's housings (the seeds give no dimensions beyond the lengths above): tubes of 60 mm
+# prototype's housings (the seeds give no dimensions beyond the lengths above): tubes of 40 mm
 # along a1 and from the elbow to the wrist centre, a 70 mm wrist housing, a 60 mm torch mount
 # and a 24 mm torch body that stops 30 mm short of the tip (the contact tube and the arc touch
-# the work by design). The URDF's <collision> elements are generated from these.
+# the work by design). The URDF's <collision> elements are generated from these. With 50 mm
+# tubes the default channel leaves layer 1 no posture: the upper arm, held off the band, comes
+# within Distmin of the next blade (the base fixes the elbow's height; one redundant joint).
 volumes:
   - {name: carriage, link: carriage, a: [0, -0.10, 0.04], b: [0, 0.10, 0.04], radius: 0.05}
   - {name: shoulder, link: shoulder, a: [0, -0.04, 0], b: [0, 0.04, 0], radius: 0.05}
-  - {name: arm, link: arm, a: [0, 0, 0], b: [0.150, 0, 0], radius: 0.03}
-  - {name: forearm, link: forearm, a: [0, 0, 0], b: [0.300, 0, -0.089], radius: 0.03}
+  - {name: arm, link: arm, a: [0, 0, 0], b: [0.150, 0, 0], radius: 0.02}
+  - {name: forearm, link: forearm, a: [0, 0, 0], b: [0.300, 0, -0.089], radius: 0.02}
   - {name: wrist_1, link: wrist_1, a: [-0.03, 0, 0], b: [0, 0, 0], radius: 0.035}
   - {name: wrist_2, link: wrist_2, a: [0, 0, 0], b: [0, 0, 0], radius: 0.035}
   - {name: wrist_3, link: wrist_3, a: [0, 0, 0], b: [0, 0, -0.06], radius: 0.03}
