@@ -227,7 +227,7 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
     assert len(set(thesis)) == 12 and thesis[0].startswith('fig_7_08_contour_positions')
     assert thesis[-1] == 'fig_7_19_layer1_accelerations_joints_5-7.png'
     for png in ('surfaces_boundary.png', 'layers_paths.png', 'activation.png', 'tool_path.png',
-                'elbow_distance.png', *thesis):
+                'elbow_distance.png', 'link_clearance.png', *thesis):
         im = Image.open(out / png)
         assert im.size[0] > 300 and im.size[1] > 200
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
@@ -263,11 +263,15 @@ def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
 
 
 def _check_channel(out, s):
-    """Issue 11: in the default channel scene every monitored point of the contour and of layer
-    1 keeps Distmin from both walls by the URDF's forward kinematics, and collision control
-    holds the elbow at the band over at least 20 % of layer 1."""
+    """Issue 11: in the default channel scene every monitored point and every link capsule it
+    names of the contour and of layer 1 keeps Distmin from both walls by the URDF's forward
+    kinematics (and by coal in the report; the executed motion within the 1 mm tracking), and
+    collision control holds the elbow at the band over at least 20 % of layer 1."""
+    from roboturb_description.distance import plane_clearance
+    from roboturb_description.model import roboturb_model
     from roboturb_description.scene import load_scene
     from roboturb_description.urdf import installed_urdf_path
+    from roboturb_description.volumes import arm_volumes
     from roboturb_ik.joint_files import read_csv
     scene = load_scene(s['scene_file'])
     assert {w.name for w in scene.planes} == {'next_blade', 'band'}
@@ -278,6 +282,20 @@ def _check_channel(out, s):
         P = _urdf_points(urdf, Q, [(m.link, m.xyz) for m in scene.monitored])
         for w in scene.planes:
             assert w.distance(P).min() >= scene.distmin - 1e-6, (layer, w.name)
+        # the link capsules the scene names: segments placed by the URDF, clearance by
+        # roboturb_description.distance; and the report's coal figures
+        caps = {c.name: c for c in arm_volumes(roboturb_model())}
+        for name in scene.links:
+            c = caps[name]
+            A, B = (_urdf_points(urdf, Q, [(c.link, end)])[:, 0] for end in (c.a, c.b))
+            for w in scene.planes:
+                d = plane_clearance(A, B, c.radius, w).distance.min()
+                assert d >= scene.distmin - 1e-6, (layer, name, w.name, d)
+    lc = s['link_clearance_m']
+    assert lc['coal_vs_own_max_difference_m'] <= 1e-6
+    for name in scene.links:
+        for path, bound in (('layer_1', 1e-6), ('contour', 1e-6), ('executed', 1e-3)):
+            assert min(lc[path][name].values()) >= scene.distmin - bound, (path, name)
         assert sol['closure_pos'].max() <= 1e-9 and sol['closure_rot'].max() <= 1e-9
     assert s['collision_share_pct']['layer_1'] >= 20.0, s['collision_share_pct']
     # smooth activation: the jump at activation a quarter of the abrupt switch's at most, on

@@ -120,9 +120,9 @@ def link_clearance_report(out, scene: Scene, paths: dict) -> dict:
         ax.set_title(f'{path}: each link capsule to the nearest obstacle ({", ".join(names)})',
                      fontsize=9)
         ax.set_ylabel('clearance (m)')
+        ax.set_xlabel('t (s)')
         ax.set_ylim(-0.05, 0.3)
     axs[0, 0].legend(fontsize=7, ncol=5)
-    axs[-1, 0].set_xlabel('t (s)')
     fig.tight_layout()
     write_figure_png(fig, out / 'link_clearance.png', dpi=110)
     summary['coal_vs_own_max_difference_m'] = worst

@@ -10,6 +10,7 @@ from roboturb_description.model import encoder_counts, initial_configuration, li
 from roboturb_description.model import roboturb_model as kinematics
 from roboturb_description.scene import load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
+from roboturb_description.volumes import arm_volumes, watched_points
 from roboturb_msgs_py.interpolation import acceleration_peaks, trajectory_segments
 from roboturb_msgs_py.params import specs_of
 from roboturb_sim.driver import (
@@ -31,7 +32,9 @@ SCENE = load_scene(None)
 GEOMETRY = guard_geometry(SCENE, [j.child for j in KIN.joints], KIN.T_tool[:3, 3])
 Q0 = np.array(initial_configuration(KIN))
 URDF = urdf_from_model(KIN)
-CHAINS = [(m.name, urdf_chain(URDF, m.link), m.xyz) for m in SCENE.monitored]
+# the watched points: the monitored points and the ends of the scene's link capsules (radius)
+CHAINS = [(m.name, urdf_chain(URDF, m.link), m.xyz, m.radius)
+          for m in watched_points(SCENE, KIN)]
 TIP = urdf_chain(URDF, 'torch_tip')
 # both ends 60 mm clear of every wall; the straight joint-space move between them swings the
 # wrist 54 mm through the band (found by a search, checked below)
@@ -40,9 +43,10 @@ QB = np.array([0.468, 0.0, -1.794, -0.744, 0.0, 0.0, -0.385])
 
 
 def clearance(q):
-    """Smallest distance of a monitored point to a wall at q, by the URDF's own kinematics."""
-    return min(float(w.distance((T(q) @ np.r_[xyz, 1.0])[:3]))
-               for _, T, xyz in CHAINS for w in SCENE.planes)
+    """Smallest clearance of a watched point to a wall at q (its distance less its capsule's
+    radius), by the URDF's own kinematics."""
+    return min(float(w.distance((T(q) @ np.r_[xyz, 1.0])[:3])) - r
+               for _, T, xyz, r in CHAINS for w in SCENE.planes)
 
 
 def driver(q0=Q0, geometry=GEOMETRY, **settings):
@@ -85,9 +89,37 @@ def test_a_motion_clear_at_its_points_is_refused_where_it_crosses_a_wall_between
     # the point named is the one that crosses there
     q_cross = rest_to_rest(QA, QB, T, np.array([t_said - (t[0] if points == 2 else 0.0)]))[0]
     band = next(w for w in SCENE.planes if w.name == 'band')
-    by_point = {name: float(band.distance((F(q_cross) @ np.r_[xyz, 1.0])[:3]))
-                for name, F, xyz in CHAINS}
+    by_point = {name: float(band.distance((F(q_cross) @ np.r_[xyz, 1.0])[:3])) - r
+                for name, F, xyz, r in CHAINS}
     assert reason.split(' at ')[0] == min(by_point, key=by_point.get)
+
+
+def test_the_guard_s_clearance_is_the_capsules_own():
+    """The guard's clearance (capsule ends less the radius, the monitored points) is the
+    smallest clearance of the capsules the scene names, each a segment placed by the URDF's
+    kinematics and measured by roboturb_description.distance, and of the monitored points, at
+    random postures; the pair it names is that capsule's end or that point."""
+    from roboturb_description.distance import plane_clearance
+    caps = {c.name: c for c in arm_volumes(KIN)}
+    d = driver()
+    for q in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 7)) + Q0:
+        best, name = np.inf, ''
+        for link in SCENE.links:
+            c = caps[link]
+            T = urdf_chain(URDF, c.link)(q)
+            a, b = (T @ np.r_[c.a, 1.0])[:3], (T @ np.r_[c.b, 1.0])[:3]
+            for w in SCENE.planes:
+                v = float(plane_clearance(a, b, c.radius, w).distance[0])
+                if v < best:
+                    best, name = v, link
+        for m in SCENE.monitored:
+            x = (urdf_chain(URDF, m.link)(q) @ np.r_[m.xyz, 1.0])[:3]
+            for w in SCENE.planes:
+                if float(w.distance(x)) < best:
+                    best, name = float(w.distance(x)), m.name
+        got, point, _ = d.clearance(q)
+        assert got == pytest.approx(best, abs=1e-12)
+        assert point.split(':')[0] == name
 
 
 def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
@@ -163,7 +195,8 @@ def test_a_wall_moved_into_the_running_arm_s_path_stops_it_within_one_control_pe
     d.set_geometry(GEOMETRY)                           # the scene changes under the motion
     ds, states = _reach_stop(d, 4000)
     margin = SCENE.distmin / 2
-    assert states[-1] == FAULT and 'protective stop: elbow' in d.last_error
+    # the upper arm's capsule (its end at the elbow, 20 mm round it) reaches the band first
+    assert states[-1] == FAULT and 'protective stop: arm:b' in d.last_error
     assert ds[-1] < margin <= ds[-2]                  # stopped in the period that crossed it
     q_stop = d.q.copy()
     d.advance(2.0)                                     # the brakes hold it there
