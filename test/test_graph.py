@@ -291,6 +291,10 @@ def _check_channel(out, s):
             for w in scene.planes:
                 d = plane_clearance(A, B, c.radius, w).distance.min()
                 assert d >= scene.distmin - 1e-6, (layer, name, w.name, d)
+    # which point was held, where: its shares add up to the layer's share under collision control
+    for path in ('layer_1', 'contour'):
+        held = sum(v['pct'] for walls in s['held_pct'][path].values() for v in walls.values())
+        assert held == pytest.approx(s['collision_share_pct'][path], abs=1e-9), path
     lc = s['link_clearance_m']
     assert lc['coal_vs_own_max_difference_m'] <= 1e-6
     for name in scene.links:

@@ -84,6 +84,21 @@ def _activation_summary(jumps: dict, smooth: bool, accel: float) -> dict:
             'activation_accel_m_s2': accel}
 
 
+def _held_share(sol: dict, ik: RoboturbIK) -> dict:
+    """{watched point: {wall: {'pct': share of the points held there, 'first_t_s': t}}} of a
+    solved layer (its active_1/2 columns: the held point and wall indices, -1 none).
+    """
+    p, w = sol['active_1'].astype(int), sol['active_2'].astype(int)
+    out: dict = {}
+    for k, name in enumerate(ik.points):
+        for j, wall in enumerate(ik.walls):
+            at = (p == k) & (w == j)
+            if at.any():
+                out.setdefault(name[0], {})[wall.name] = {
+                    'pct': float(100 * at.mean()), 'first_t_s': float(sol['t'][np.argmax(at)])}
+    return out
+
+
 def _executed_joints(job) -> tuple[np.ndarray, np.ndarray]:
     """The recorded joint states: t (M,) s from the execution's start, q (M, 7)."""
     js = job.recorder.joint_states
@@ -163,6 +178,10 @@ def write_report(job) -> dict:
                                             if switch.size and 2 <= switch[0] < len(mode) - 2
                                             else None),
         'collision_points': int((mode == MODE_COLLISION).sum()),
+        'held_pct': {'layer_1': _held_share(coll, ik), 'contour': _held_share(contour_coll, ik)},
+        'held_note': 'per watched point (a monitored point, or a link capsule\'s end "link:a" / '
+                     '"link:b"): the share of the path\'s points where the collision chain holds '
+                     'it at a wall, and where it is first held (t, s)',
         'max_tool_tracking_error_m': float(dev.max()),
         'executed_samples': int(len(tool)),
         'driver_tracking_error_max': rec.number('joint_driver', 'tracking_error_max'),
