@@ -53,7 +53,10 @@ else
     colcon build --base-paths src > log/setup-build.txt 2>&1 \
       || { tail -n 40 log/setup-build.txt >&2; echo "[setup] colcon build failed; see log/latest_build" >&2; exit 1; }
   )
-  # compile and cache every numba kernel now, so that no node compiles at run time
+  # compile and cache every numba kernel now, so that no node compiles at run time. The old
+  # caches go first: numba checks only the timestamp of a kernel's own file, so a kernel that
+  # inlines a function changed in another module would load its stale machine code.
+  find install -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
   (
     set +u
     source scripts/env.sh

@@ -277,14 +277,16 @@ def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, exe, n
 @pytest.mark.parametrize('node, exe', [('ik', ('roboturb_ik', 'ik_node')),
                                        ('joint_driver', ('roboturb_sim', 'joint_driver_node'))])
 def test_a_scene_they_cannot_avoid_is_refused_whole(graph, probe, node, exe, tmp_path):
-    """Scene v3's cylinders are shown but not yet avoided by the IK or the guard: a scene with
-    one is refused with that reason (never partly avoided), the node keeps running."""
-    path = tmp_path / 'band.yaml'
-    path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1.2, '
-                    'free: inside}]\n')
+    """Scene v3's posts (cylinders, free outside) are shown but not yet avoided by the IK or
+    the guard: a scene with one is refused with that reason (never partly avoided), the node
+    keeps running."""
+    path = tmp_path / 'post.yaml'
+    path.write_text('cylinders: [{name: post, point: [0, 0, 0], axis: [0, 0, 1], radius: 0.1, '
+                    'free: outside}]\n')
     p = graph.ros_run(*exe)
     r = _set(probe, node, 'scene_file', str(path), [p])
-    assert not r.successful and 'planes only' in r.reason and "cylinders ['band']" in r.reason
+    assert not r.successful and 'planes and bands' in r.reason, r.reason
+    assert "cylinders free outside ['post']" in r.reason
     assert p.alive()
 
 

@@ -62,3 +62,35 @@ def rxyz_matrix_into(rx, ry, rz, L):
     L[2, 0] = -cx * cz * sy + sx * sz
     L[2, 1] = cz * sx + cx * sy * sz
     L[2, 2] = cx * cy
+
+
+PLANE, BAND = 0, 1          # a wall's kind: a plane, or a cylinder with the arm inside it
+
+
+@njit(cache=True, inline='always')
+def wall_distance(kind, u, offset, c, x, n):
+    """Signed distance (m) of point x (3,) to a wall, positive on its free side; into n (3,)
+    the unit normal at the wall's closest point, towards the free side. A plane: unit normal
+    u, offset = u . (a point of it). A band (the arm inside a cylinder): unit axis u through c,
+    radius offset; distance R - rho, n towards the axis (scene.Cylinder.distance).
+    """
+    if kind == PLANE:
+        for r in range(3):
+            n[r] = u[r]
+        return u[0] * x[0] + u[1] * x[1] + u[2] * x[2] - offset
+    s = (x[0] - c[0]) * u[0] + (x[1] - c[1]) * u[1] + (x[2] - c[2]) * u[2]
+    for r in range(3):
+        n[r] = c[r] + s * u[r] - x[r]
+    rho = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+    if rho > 1e-12:
+        for r in range(3):
+            n[r] /= rho
+    else:                                   # on the axis: every radial direction is nearest
+        if abs(u[0]) < 0.9:
+            n[0], n[1], n[2] = 0.0, -u[2], u[1]
+        else:
+            n[0], n[1], n[2] = u[2], 0.0, -u[0]
+        m = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+        for r in range(3):
+            n[r] /= m
+    return offset - rho

@@ -152,17 +152,19 @@ class Scene:
         """Every obstacle: planes, then cylinders, then meshes."""
         return [*self.planes, *self.cylinders, *self.meshes]
 
-    def require_planes(self, who: str) -> None:
+    def require_avoidable(self, who: str) -> None:
         """Raise SceneError when the scene holds what ``who`` cannot yet keep the arm away from
-        (cylinders, meshes): a scene is avoided whole or refused, never in part.
+        (meshes; cylinders the arm is outside of): a scene is avoided whole or refused, never in
+        part. Planes and bands (cylinders, free inside) are avoided.
         """
         extra = [f'{kind} {[x.name for x in items]}'
-                 for kind, items in (('cylinders', self.cylinders), ('meshes', self.meshes))
-                 if items]
+                 for kind, items in (('cylinders free outside',
+                                      [c for c in self.cylinders if c.free != 'inside']),
+                                     ('meshes', self.meshes)) if items]
         if extra:
             raise SceneError(f'{self.source or "scene"}: {who} keeps the arm away from planes '
-                             f'only; this scene also has {", ".join(extra)} (refused, not '
-                             'partly avoided)')
+                             f'and bands (cylinders, free inside) only; this scene also has '
+                             f'{", ".join(extra)} (refused, not partly avoided)')
 
 
 def default_scene_path() -> Path:

@@ -256,14 +256,23 @@ def test_bad_v3_entries_are_refused_with_the_field(tmp_path, entry, message):
 
 
 def test_the_ik_and_the_guard_refuse_what_they_cannot_avoid(tmp_path):
-    """A scene with a cylinder is refused whole by a planes-only consumer, with the reason."""
+    """A scene with a post (a cylinder, free outside) or a mesh is refused whole by the IK and
+    the guard, with the reason; planes, bands and link volumes are theirs."""
+    V, F = sheet(3, 3)
+    write_stl(tmp_path / 'blade.stl', V, F)
     path = tmp_path / 's.yaml'
+    path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1},\n'
+                    '            {name: post, point: [0, 0, 0], axis: [0, 0, 1], radius: 1,\n'
+                    '             free: outside}]\n'
+                    'meshes: [{name: blade, file: blade.stl}]\nlinks: [arm]\n')
+    with pytest.raises(SceneError, match=r"the IK keeps .* planes and bands .* only; .* "
+                                         r"cylinders free outside \['post'\], meshes \['blade'\]"
+                                         r" \(refused"):
+        load_scene(path).require_avoidable('the IK')
     path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1}]\n'
                     'links: [arm]\n')
-    with pytest.raises(SceneError, match=r"the IK keeps .* planes only; .* cylinders \['band'\]"
-                                         r" \(refused"):
-        load_scene(path).require_planes('the IK')
-    load_scene(None).require_planes('the IK')          # the default scene: planes and points
+    load_scene(path).require_avoidable('the IK')
+    load_scene(None).require_avoidable('the IK')
 
 
 def test_the_markers_show_every_obstacle_as_the_ik_would_see_it():

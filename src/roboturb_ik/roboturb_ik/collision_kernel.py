@@ -3,8 +3,10 @@ monitored points' distances to the walls, the arm's self-motion (which points th
 can move), the chain's base frame on a wall and its closure on a point.
 
 The points and walls travel as ``solver.walls`` (:class:`roboturb_kernel.Walls`): body indices
-(P,), offsets (P, 3) and radii (P,) of the points, normals (W, 3) and n . point (W,) of the
-walls. A point's distance is its clearance: less its radius (a capsule's end, exact for planes).
+(P,), offsets (P, 3) and radii (P,) of the points; per wall its kind, normal (a band's axis),
+n . point (a band's radius) and a point (on a band's axis). A point's distance is its
+clearance: less its radius (a capsule's end: exact for planes and for a band, where a capsule's
+farthest point from the axis is an end).
 """
 
 from __future__ import annotations
@@ -14,9 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import rxyz_angles_into
+from roboturb_description.kernels import rxyz_angles_into, wall_distance
 
-from .network_kernel import _body_mul44, _inv_mul44, point_wall_distances, serial_body_poses
+from .network_kernel import _body_mul44, _inv_mul44, serial_body_poses
 
 
 @njit(cache=True, inline='always')
@@ -28,10 +30,32 @@ def copy44(A, out):
 
 
 @njit(cache=True, inline='always')
+def _wall_distance(walls, w, x, n):
+    """Point x's signed distance to wall w and, into n, the wall's normal there
+    (:func:`roboturb_description.kernels.wall_distance`).
+    """
+    return wall_distance(walls.kind[w], walls.normals[w], walls.offsets[w], walls.centres[w],
+                         x, n)
+
+
+@njit(cache=True, inline='always')
 def distances(B, walls, out):
-    """Signed clearances (P, W) of the watched points to the walls at body poses B."""
-    point_wall_distances(B, walls.body, walls.xyz, walls.radius, walls.normals, walls.offsets,
-                         out)
+    """Signed clearances (P, W) of the watched points to the walls at body poses B: each
+    point's distance less its radius.
+    """
+    x, n = np.empty(3), np.empty(3)
+    for p in range(walls.body.shape[0]):
+        _point(B, walls, p, x)
+        for w in range(walls.kind.shape[0]):
+            out[p, w] = _wall_distance(walls, w, x, n) - walls.radius[p]
+
+
+@njit(cache=True, inline='always')
+def wall_normal_at(B, walls, p, w, n):
+    """Into n (3,): wall w's normal at its point closest to watched point p (body poses B)."""
+    x = np.empty(3)
+    _point(B, walls, p, x)
+    _wall_distance(walls, w, x, n)
 
 
 @njit(cache=True, inline='always')
@@ -150,8 +174,9 @@ def plane_frame(c, n, R_point, T):
 @njit(cache=True)
 def set_collision(state, p, w, solver, net_c):
     """Circuit 2 becomes the 3P3R collision chain from wall w's point closest to monitored
-    point p to that point (eq. 4.22), closed at the state: its base (plane_frame), end body
-    and end frame into net_c's slot 1, its joints into q[13:19].
+    point p to that point (eq. 4.22), closed at the state: its base (plane_frame, on the
+    wall's tangent plane there), end body and end frame into net_c's slot 1, its joints into
+    q[13:19]; p_z (q[15]) is the point's distance to that tangent plane.
     """
     q, B = state[0], state[1]
     walls = solver.walls
@@ -162,9 +187,10 @@ def set_collision(state, p, w, solver, net_c):
     for r in range(3):
         Tr[r, 3] = walls.xyz[p, r]
     _body_mul44(B, walls.body[p], Tr, T_end)
-    n = walls.normals[w]
-    d = n[0] * T_end[0, 3] + n[1] * T_end[1, 3] + n[2] * T_end[2, 3] - walls.offsets[w]
-    c = np.empty(3)
+    n, x, c = np.empty(3), np.empty(3), np.empty(3)
+    for r in range(3):
+        x[r] = T_end[r, 3]
+    d = _wall_distance(walls, w, x, n)
     for r in range(3):
         c[r] = T_end[r, 3] - d * n[r]
     plane_frame(c, n, T_end, net_c.T_base[1])

@@ -28,9 +28,16 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import rxyz_angles_into
+from roboturb_description.kernels import PLANE, rxyz_angles_into
 
-from .collision_kernel import copy44, distances, is_fixed, self_motion, set_collision
+from .collision_kernel import (
+    copy44,
+    distances,
+    is_fixed,
+    self_motion,
+    set_collision,
+    wall_normal_at,
+)
 from .network_kernel import CAP, OK, _runtime_false, integrate_ws, workspace
 
 # Mode.ints, Mode.floats
@@ -68,9 +75,9 @@ FAULT_TEXT = {DONE: 'done', LOOKAHEAD: 'smooth activation needs a look-ahead',
               TWO_PAIRS: 'two pairs need the collision chain'}
 # log.fault: integrate's status, iterations and closure errors; the pair(s); a distance (m);
 # the point's self-motion velocity (3,); whether sub-steps were tried
-F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12)
-N_FAULT = 13
+F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS, F_N = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13)
+N_FAULT = 16
 
 
 @njit(cache=True)
@@ -289,6 +296,10 @@ def _hold(state, mode, solver, net_c, work, log):
     """
     q, B, Ns = state
     dq, floats, distmin = work.dq, mode.floats, solver.walls.distmin
+    if solver.walls.kind[mode.ints[PAIR_W]] != PLANE:
+        # a curved wall: the chain moves to the tangent plane at the point's nearest point
+        set_collision(state, mode.ints[PAIR_P], mode.ints[PAIR_W], solver, net_c)
+        work.flags[HELD_AT_Q] = 0
     save(work.snaps, work.slot[BEFORE], state, mode, net_c)
     # the chain's p_z is the point's distance: its clearance plus the point's radius
     radius = solver.walls.radius[mode.ints[PAIR_P]]
@@ -301,12 +312,50 @@ def _hold(state, mode, solver, net_c, work, log):
         dq[6] = floats[TARGET] + radius - q[15]
         status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
                                             work.ws_h, _runtime_false(q))
+    if status == OK and solver.walls.kind[mode.ints[PAIR_W]] != PLANE:
+        status, more, pos, rot = _on_the_band(state, mode, solver, net_c, work, radius,
+                                              (pos, rot))
+        it += more
     work.flags[HELD_AT_Q] = 1 if status == OK else 0
     if status != OK:
         log.fault[F_P1] = mode.ints[PAIR_P]
         log.fault[F_W1] = mode.ints[PAIR_W]
         return _fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
     return DONE, it, pos, rot
+
+
+BAND_TOL = 1e-10            # m: the held point's distance to a band, from its target
+BAND_PASSES = 4
+
+
+@njit(cache=True, inline='always')
+def _on_the_band(state, mode, solver, net_c, work, radius, closure):
+    """After a held step at a band: the chain held the point on the tangent plane of the step's
+    start, which the band curves away from; moved to the tangent plane where the point is now,
+    the step is corrected in place (the trajectory chain's goal unchanged) until the point's
+    distance is the target to BAND_TOL (a few passes: the error falls with the square of the
+    point's motion along the band). Returns (status, iterations, closure errors: the step's
+    ``closure`` when no pass was needed).
+    """
+    q, B, Ns = state
+    dq = work.dq
+    it, (pos, rot) = 0, closure
+    keep = dq[:6].copy()
+    for _ in range(BAND_PASSES):
+        set_collision(state, mode.ints[PAIR_P], mode.ints[PAIR_W], solver, net_c)
+        miss = mode.floats[TARGET] + radius - q[15]
+        if abs(miss) <= BAND_TOL:
+            break
+        dq[:6] = 0.0
+        dq[6] = miss
+        status, more, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
+                                              work.ws_h, _runtime_false(q))
+        it += more
+        if status != OK:
+            dq[:6] = keep
+            return status, it, pos, rot
+    dq[:6] = keep
+    return OK, it, pos, rot
 
 
 @njit(cache=True, inline='always')
@@ -317,7 +366,8 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
     p, w = pw
     v = np.empty((solver.walls.body.shape[0], 3))
     self_motion(state[0], solver, nets[0], v)
-    n = solver.walls.normals[w]
+    n = np.empty(3)
+    wall_normal_at(state[1], solver.walls, p, w, n)
     along = n[0] * v[p, 0] + n[1] * v[p, 1] + n[2] * v[p, 2]
     speed = math.sqrt(v[p, 0] ** 2 + v[p, 1] ** 2 + v[p, 2] ** 2)
     if abs(along) < 0.02 * max(1.0, speed):
@@ -326,6 +376,7 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
         log.fault[F_VALUE] = d
         for r in range(3):
             log.fault[F_V + r] = v[p, r]
+            log.fault[F_N + r] = n[r]
         return UNCONTROLLABLE
     set_collision(state, p, w, solver, nets[1])
     mode.ints[KIND] = 1

@@ -403,21 +403,3 @@ def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
             return OK, it, pos, rot
         if it >= step.max_iter:
             return CAP, it, pos, rot
-
-
-@njit(cache=True)
-def point_wall_distances(B, body, xyz, radius, normals, offsets, out):
-    """Signed clearances of the watched points to the walls into ``out`` (P, W): each point's
-    distance less its radius (0 for a monitored point; a capsule's radius for its ends).
-
-    Points: body indices (P,), offsets in their bodies (P, 3), radii (P,); walls: normals
-    (W, 3) and n . point (W,); body poses B (bodies, 4, 4).
-    """
-    for p in range(body.shape[0]):
-        T = B[body[p]]
-        x = T[0, 0] * xyz[p, 0] + T[0, 1] * xyz[p, 1] + T[0, 2] * xyz[p, 2] + T[0, 3]
-        y = T[1, 0] * xyz[p, 0] + T[1, 1] * xyz[p, 1] + T[1, 2] * xyz[p, 2] + T[1, 3]
-        z = T[2, 0] * xyz[p, 0] + T[2, 1] * xyz[p, 1] + T[2, 2] * xyz[p, 2] + T[2, 3]
-        for w in range(normals.shape[0]):
-            out[p, w] = (normals[w, 0] * x + normals[w, 1] * y + normals[w, 2] * z - offsets[w]
-                         - radius[p])

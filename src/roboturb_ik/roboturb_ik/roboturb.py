@@ -27,8 +27,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from roboturb_description.kernels import BAND, PLANE
 from roboturb_description.model import Model, roboturb_model
-from roboturb_description.scene import Plane, Scene
+from roboturb_description.scene import Cylinder, Plane, Scene
 from roboturb_description.transforms import rxyz_angles
 from roboturb_description.volumes import watched_points
 
@@ -118,9 +119,9 @@ class RoboturbIK:
         ends of the link capsules the scene names, each held at Distmin plus its radius (seed
         001 §4.4, §8.2; :func:`roboturb_description.volumes.watched_points`).
         """
-        scene.require_planes('the IK')
+        scene.require_avoidable('the IK')
         self.settings.distmin = scene.distmin
-        self.walls = list(scene.planes)
+        self.walls = [*scene.planes, *scene.cylinders]
         points = watched_points(scene, self.model)
         if points:
             self.points, self.radii = [], []
@@ -150,26 +151,37 @@ class RoboturbIK:
         return np.array([(B[b] @ T)[:3, 3] for _, b, T in self.points])
 
     def distances(self, B: np.ndarray) -> np.ndarray:
-        """Signed distances (P, W) of every monitored point to every wall, body poses B."""
-        body, xyz, radius, normals, offsets = self._geometry()
-        out = np.empty((len(body), len(offsets)))
-        network_kernel.point_wall_distances(B, body, xyz, radius, normals, offsets, out)
+        """Signed clearances (P, W) of every watched point to every wall, body poses B (each
+        point's distance less its radius; collision_kernel.distances).
+        """
+        walls = self._walls()
+        out = np.empty((len(walls.body), len(walls.kind)))
+        collision_kernel.distances(B, walls, out)
         return out
 
-    def _geometry(self) -> tuple[np.ndarray, ...]:
-        """The points and walls as arrays: body indices (P,), offsets (P, 3), radii (P,), wall
-        normals (W, 3) and n . point (W,); rebuilt when the points or walls change.
+    def _walls(self) -> roboturb_kernel.Walls:
+        """The points and walls as the kernels' arrays (roboturb_kernel.Walls): planes by their
+        normal and n . point, bands (a Cylinder, free inside) by axis, radius and axis point;
+        rebuilt when the points, radii, walls or Distmin change.
         """
-        key = (tuple(map(id, self.points)), tuple(self.radii), tuple(map(id, self.walls)))
-        if getattr(self, '_geometry_key', None) != key:
-            self._geometry_key = key
-            self._geometry_arrays = (
+        key = (tuple(map(id, self.points)), tuple(self.radii), tuple(map(id, self.walls)),
+               float(self.settings.distmin))
+        if getattr(self, '_walls_key', None) != key:
+            self._walls_key = key
+            bands = [isinstance(w, Cylinder) for w in self.walls]
+            self._walls_arrays = roboturb_kernel.Walls(
                 np.array([b for _, b, _ in self.points], dtype=np.int64),
                 np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3),
                 np.array(self.radii, dtype=float).reshape(len(self.points)),
-                np.array([w.normal for w in self.walls], dtype=float).reshape(-1, 3),
-                np.array([w.normal @ w.point for w in self.walls], dtype=float))
-        return self._geometry_arrays
+                np.array([BAND if b else PLANE
+                          for b in bands], dtype=np.int64),
+                np.array([w.axis if b else w.normal for w, b in zip(self.walls, bands)],
+                         dtype=float).reshape(-1, 3),
+                np.array([w.radius if b else w.normal @ w.point
+                          for w, b in zip(self.walls, bands)], dtype=float),
+                np.array([w.point for w in self.walls], dtype=float).reshape(-1, 3),
+                float(self.settings.distmin))
+        return self._walls_arrays
 
     def self_motion(self, q7: np.ndarray) -> np.ndarray:
         """Velocities (P, 3) of the monitored points along the arm's self-motion (the null
@@ -240,8 +252,7 @@ class RoboturbIK:
                                     float(s.rail_return), float(rail_offset))
 
     def _kernel_solver(self, rail_offset: float) -> roboturb_kernel.Solver:
-        walls = roboturb_kernel.Walls(*self._geometry(), float(self.settings.distmin))
-        return roboturb_kernel.Solver(self._robot, self._kernel_step(rail_offset), walls)
+        return roboturb_kernel.Solver(self._robot, self._kernel_step(rail_offset), self._walls())
 
     def _schedule(self, st: Optional['SolverState']) -> roboturb_kernel.Schedule:
         """Smooth activation's schedule of ``st`` for the kernels (None or no schedule: off)."""
@@ -374,7 +385,7 @@ class RoboturbIK:
             if f[dk.F_SUBSTEPS]:
                 reason += '; also in 8 sub-steps'
         elif code == dk.UNCONTROLLABLE:
-            v, n = f[dk.F_V:dk.F_V + 3], self.walls[first[1]].normal
+            v, n = f[dk.F_V:dk.F_V + 3], f[dk.F_N:dk.F_N + 3]
             reason = (f'{self.pair_name(first)}: {f[dk.F_VALUE]:.4f} m, closer than Distmin '
                       f'({s.distmin} m), and the arm\'s self-motion moves this point by '
                       f'{np.round(v, 3).tolist()} m per m of rail, {n @ v:.3g} along the wall '
@@ -578,7 +589,6 @@ def load_compiled() -> None:
     goals, log = np.zeros((n, 6)), dk.new_log(4)
     solver, nets = ik._kernel_solver(0.0), (st.net_f, st.net_c)
     schedule = ik._schedule(None)
-    body, xyz, radius, normals, offsets = ik._geometry()
     calls = [
         (k.free_run, (st.state, goals, 0, solver, st.net_f, rec)),
         (k.wall_run, (0, goals, st.state, st.mode, solver, nets, schedule,
@@ -592,8 +602,7 @@ def load_compiled() -> None:
         (collision_kernel.is_fixed, (0, st.q, st.mode, solver, st.net_f)),
         (network_kernel.serial_body_poses, (np.zeros(N_ROBOT), ik._robot,
                                             np.empty((N_ROBOT + 1, 4, 4)))),
-        (network_kernel.point_wall_distances, (st.B, body, xyz, radius, normals, offsets,
-                                               np.empty((P, W)))),
+        (collision_kernel.distances, (st.B, solver.walls, np.empty((P, W)))),
     ]
     for kernel, args in calls:
         kernel.compile(tuple(typeof(a) for a in args))

@@ -20,9 +20,10 @@ from . import decision_kernel as dk
 from .collision_kernel import distances
 from .network_kernel import OK, integrate_ws, workspace
 
-# The monitored points (body indices (P,), offsets (P, 3)), the walls (normals (W, 3), n . point
-# (W,)) and Distmin (m).
-Walls = namedtuple('Walls', 'body xyz radius normals offsets distmin')
+# The watched points (body indices (P,), offsets (P, 3), radii (P,)), the walls (kind (W,):
+# collision_kernel.PLANE with normals (W, 3) and n . point (W,), or BAND, a cylinder the arm is
+# inside, with its axis, radius and a point on the axis in centres (W, 3)) and Distmin (m).
+Walls = namedtuple('Walls', 'body xyz radius kind normals offsets centres distmin')
 Solver = namedtuple('Solver', 'robot step walls')
 # A solved layer's per-point records (RoboturbIK.solve's), N points.
 Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from roboturb_description.kernels import PLANE
 from roboturb_description.transforms import rxyz_angles
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik import decision_kernel as dk
@@ -244,16 +245,20 @@ class PythonIK(RoboturbIK):
 
     def _activate(self, st, pair, d):
         v = self.self_motion(st.q[:7])[pair[0]]
-        n = self.walls[pair[1]].normal
+        n = np.empty(3)
+        collision_kernel.wall_normal_at(st.B, self._walls(), pair[0], pair[1], n)
         if abs(n @ v) < 0.02 * max(1.0, float(np.linalg.norm(v))):
             raise _failed(dk.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
-                          F_VALUE=d, F_V=v)
+                          F_VALUE=d, F_V=v, F_N=n)
         collision_kernel.set_collision(st.state, pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), st.net_c)
         st.hold(pair)
 
     def _hold(self, st, dtraj):
         floats, distmin = st.mode.floats, self.settings.distmin
+        if self._walls().kind[st.pair[1]] != PLANE:         # a band: its tangent plane now
+            collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
+                                           self._kernel_solver(st.rail_offset), st.net_c)
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
             st, np.concatenate([dtraj, [floats[dk.TARGET] + self.radii[st.pair[0]]
@@ -264,10 +269,31 @@ class PythonIK(RoboturbIK):
             status, it, pos, rot = self._integrate(
                 st, np.concatenate([dtraj, [distmin + self.radii[st.pair[0]]
                                   - st.q[I_COLLISION_PZ]]]), st.net_c)
+        if status == network_kernel.OK and self._walls().kind[st.pair[1]] != PLANE:
+            status, more, pos, rot = self._on_the_band(st, dtraj, (pos, rot))
+            it += more
         if status != network_kernel.OK:
             raise _failed(dk.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
                           F_W1=st.pair[1])
         return it, pos, rot
+
+    def _on_the_band(self, st, dtraj, closure):
+        """decision_kernel._on_the_band: the held step corrected on the band's tangent plane
+        where the point is now, the trajectory chain's goal unchanged."""
+        it, (pos, rot) = 0, closure
+        radius = self.radii[st.pair[0]]
+        for _ in range(dk.BAND_PASSES):
+            collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
+                                           self._kernel_solver(st.rail_offset), st.net_c)
+            miss = st.mode.floats[dk.TARGET] + radius - st.q[I_COLLISION_PZ]
+            if abs(miss) <= dk.BAND_TOL:
+                break
+            status, more, pos, rot = self._integrate(
+                st, np.concatenate([np.zeros(len(dtraj)), [miss]]), st.net_c)
+            it += more
+            if status != network_kernel.OK:
+                return status, it, pos, rot
+        return network_kernel.OK, it, pos, rot
 
     def _hold_other(self, st, dtraj, D, saved, i, events):
         first = st.pair

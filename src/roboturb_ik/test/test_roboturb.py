@@ -464,6 +464,44 @@ def test_the_compiled_decision_is_the_python_oracle(free, where, smooth):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
+@pytest.mark.parametrize('smooth', [True, False])
+def test_a_band_holds_the_arm_on_its_curve(free, smooth):
+    """A band (a cylinder of radius 1 m, the arm inside) tangent to the channel scene's band
+    plane, with the upper arm's and forearm's capsules: the collision chain holds a capsule's
+    end on the tangent plane where the point is now, the step corrected until its distance to
+    the curved wall is the target (decision_kernel._on_the_band). Every watched point keeps
+    Distmin by the closed form (scene.Cylinder.distance less the radius) to 1e-9 m, the held
+    ones touch it (the abrupt switch; smooth activation at the push's peaks); the compiled
+    decision is the Python oracle's to 1e-12 (the same switches).
+    """
+    import dataclasses
+
+    from python_decision import PythonIK
+
+    from roboturb_description.scene import Cylinder
+    plane_scene = _channel_scene(free)
+    band_plane = plane_scene.planes[0]
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    R = 1.0
+    band = Cylinder('band', [elbow[:, 0].mean(), band_plane.point[1] + R, 0.0], [0, 0, 1], R)
+    scene = dataclasses.replace(plane_scene, planes=plane_scene.planes[1:], cylinders=[band],
+                                links=['arm', 'forearm'])
+    settings = SolverSettings(smooth_activation=smooth)
+    a, b = (kind(settings=settings, scene=scene).solve(POSES, TIMES, free.q[0])
+            for kind in (RoboturbIK, PythonIK))
+    ik = RoboturbIK(scene=scene)
+    held = a.active[:, 0] >= 0
+    assert held.mean() > 0.05 and a.switches == b.switches
+    radius = np.array(ik.radii)
+    D = np.array([band.distance(ik.monitored_points(q)) - radius for q in a.q])
+    assert D.min() >= scene.distmin - 1e-9
+    on_band = D[held, a.active[held, 0]] - scene.distmin     # smooth: held at d + W >= 0
+    assert (np.abs(on_band).max() if not smooth else abs(on_band.min())) < 1e-9
+    for name in ('q', 'distances', 'active', 'q_free_step'):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12, rtol=0,
+                                   err_msg=name)
+
+
 _AFTER_LOAD = '''
 import numpy as np
 from roboturb_ik import collision_kernel as c, decision_kernel as d, network_kernel as n
@@ -472,7 +510,7 @@ from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
 from roboturb_ik.studies import plane_for_bead, serpentine_poses
 load_compiled()
 kernels = [k.free_run, k.wall_run, k.lookahead_run, d.save, d.restore, c.set_collision,
-           c.self_motion, c.is_fixed, n.serial_body_poses, n.point_wall_distances]
+           c.self_motion, c.is_fixed, n.serial_body_poses, c.distances]
 before = [len(f.signatures) for f in kernels]
 ik = RoboturbIK()
 q0 = np.array(ik.model.data['initial'])

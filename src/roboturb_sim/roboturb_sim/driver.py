@@ -34,7 +34,7 @@ from .dynamics import (
     ArmModel,
     mass_matrix,
 )
-from .guard import GuardGeometry, guard_geometry, min_clearance
+from .guard import GuardGeometry, empty_geometry, guard_geometry, min_clearance
 from .guard import check_motion as check_segments
 from .link_poses import link_poses
 from .loop_status import (
@@ -184,8 +184,7 @@ class JointDriver:
         """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)),
-                    np.zeros(0), self.guard_state)
+            return (*empty_geometry(), self.guard_state)
         return (*self.geometry.arrays(), self.guard_state)
 
     def _arm_guard(self) -> float:

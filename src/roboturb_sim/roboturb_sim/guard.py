@@ -23,8 +23,9 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
+from roboturb_description.kernels import BAND, PLANE, wall_distance
 from roboturb_description.model import roboturb_model
-from roboturb_description.scene import Scene
+from roboturb_description.scene import Cylinder, Scene
 from roboturb_description.volumes import watched_points
 
 from .link_poses import link_poses
@@ -40,8 +41,10 @@ class GuardGeometry:
 
     links (P,): index of the link frame (joint k's child) each point is fixed to; offsets (P, 3)
     in that frame; radius (P,) the volume a point stands for (its clearance is its distance
-    less it); normals (W, 3) towards the free side; w_off (W,) = n . (a point of the wall);
-    the tool point (tool_offset, on the last link) is watched for the sampling only.
+    less it); per wall its kind (W,) (kernels.PLANE, BAND), normals (W, 3) towards the free
+    side (a band's axis), w_off (W,) = n . (a point of the wall) (a band's radius), centres
+    (W, 3) a point of it (of a band's axis); the tool point (tool_offset, on the last link) is
+    watched for the sampling only.
     """
 
     point_names: tuple
@@ -49,8 +52,10 @@ class GuardGeometry:
     links: np.ndarray
     offsets: np.ndarray
     radius: np.ndarray
+    kind: np.ndarray
     normals: np.ndarray
     w_off: np.ndarray
+    centres: np.ndarray
     tool_offset: np.ndarray
     distmin: float
 
@@ -59,8 +64,9 @@ class GuardGeometry:
         return len(self.wall_names) == 0 or len(self.point_names) == 0
 
     def arrays(self) -> tuple:
-        """(links, offsets, radius, normals, w_off) for the compiled kernels."""
-        return self.links, self.offsets, self.radius, self.normals, self.w_off
+        """(links, offsets, radius, kind, normals, w_off, centres) for the compiled kernels."""
+        return (self.links, self.offsets, self.radius, self.kind, self.normals, self.w_off,
+                self.centres)
 
     def pair(self, k: int) -> tuple[str, str]:
         """(point, wall) names of pair index k = point * W + wall."""
@@ -75,9 +81,8 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
     """
     tool = np.ascontiguousarray(tool_offset, dtype=float).reshape(3)
     if scene is None:
-        return GuardGeometry((), (), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0),
-                             np.zeros((0, 3)), np.zeros(0), tool, 0.0)
-    scene.require_planes("the driver's guard")
+        return GuardGeometry((), (), *empty_geometry(), tool, 0.0)
+    scene.require_avoidable("the driver's guard")
     index = {name: k for k, name in enumerate(link_names)}
     links = []
     watched = watched_points(scene, roboturb_model())
@@ -87,14 +92,26 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
                              f'{m.link!r}, which the arm does not have (links: '
                              f'{", ".join(link_names)})')
         links.append(index[m.link])
+    walls = [*scene.planes, *scene.cylinders]
+    band = [isinstance(w, Cylinder) for w in walls]
     return GuardGeometry(
-        tuple(m.name for m in watched), tuple(p.name for p in scene.planes),
+        tuple(m.name for m in watched), tuple(w.name for w in walls),
         np.array(links, dtype=np.int64),
         np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3),
         np.array([m.radius for m in watched], dtype=float),
-        np.array([p.normal for p in scene.planes], dtype=float).reshape(-1, 3),
-        np.array([p.normal @ p.point for p in scene.planes], dtype=float), tool,
+        np.array([BAND if b else PLANE for b in band], dtype=np.int64),
+        np.array([w.axis if b else w.normal for w, b in zip(walls, band)],
+                 dtype=float).reshape(-1, 3),
+        np.array([w.radius if b else w.normal @ w.point for w, b in zip(walls, band)],
+                 dtype=float),
+        np.array([w.point for w in walls], dtype=float).reshape(-1, 3), tool,
         float(scene.distmin))
+
+
+def empty_geometry() -> tuple:
+    """The kernels' arrays of a guard with nothing to watch (GuardGeometry.arrays's order)."""
+    return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int64),
+            np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -109,15 +126,14 @@ def min_clearance(R, p, geo):
     """(smallest signed distance, its pair index point * W + wall) of the monitored points to
     the walls, link frames (R (n, 3, 3), p (n, 3)) given; (inf, -1) with nothing to watch.
     """
-    links, offsets, radius, normals, w_off = geo
+    links, offsets, radius, kind, normals, w_off, centres = geo
     W = normals.shape[0]
     best, where = np.inf, -1
-    x = np.empty(3)
+    x, n = np.empty(3), np.empty(3)
     for k in range(links.shape[0]):
         _point(R, p, links[k], offsets[k], x)
         for w in range(W):
-            d = (normals[w, 0] * x[0] + normals[w, 1] * x[1] + normals[w, 2] * x[2] - w_off[w]
-                 - radius[k])
+            d = wall_distance(kind[w], normals[w], w_off[w], centres[w], x, n) - radius[k]
             if d < best:
                 best, where = d, k * W + w
     return best, where
@@ -220,10 +236,10 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     """Check a motion of S polynomial segments (times (S + 1,), coeffs (S, 6, n), ascending
     powers of t - times[k]) sample by sample; returns the number of samples checked.
 
-    arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo = (links, offsets,
-    radius, normals, w_off) (:class:`GuardGeometry`); limits = (lower, upper, vmax, amax); scan =
-    [step (m), clearance threshold (m), the threshold until the motion first clears it (m),
-    tool point in the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
+    arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo =
+    :meth:`GuardGeometry.arrays`; limits = (lower, upper, vmax, amax); scan = [step (m),
+    clearance threshold (m), the threshold until the motion first clears it (m), tool point in
+    the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
     TOO_CLOSE, ACCELERATION_LIMIT), time, joint or pair index, value, smallest clearance
     seen, its pair, cleared] (the first violation in time order; a segment's acceleration is
     checked, exactly, before its samples).
@@ -306,8 +322,8 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
     times = np.ascontiguousarray(times, dtype=float)
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     t0 = float(times[0] if origin is None else origin)
-    geo = geometry.arrays() if (threshold is not None and not geometry.empty) else (
-        np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0))
+    geo = geometry.arrays() if (threshold is not None and not geometry.empty) else \
+        empty_geometry()
     scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
                             start_threshold], geometry.tool_offset])
     out = np.zeros(7)

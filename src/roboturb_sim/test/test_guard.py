@@ -94,27 +94,39 @@ def test_a_motion_clear_at_its_points_is_refused_where_it_crosses_a_wall_between
     assert reason.split(' at ')[0] == min(by_point, key=by_point.get)
 
 
-def test_the_guard_s_clearance_is_the_capsules_own():
+def _band_scene():
+    """The default scene with its band a cylinder (1.2 m, the arm inside) tangent to it."""
+    from roboturb_description.scene import Cylinder
+    band = next(w for w in SCENE.planes if w.name == 'band')
+    return dataclasses.replace(SCENE, planes=[w for w in SCENE.planes if w is not band],
+                               cylinders=[Cylinder('band', band.point + [0.3, 1.2, 0.0],
+                                                   [0, 0, 1], 1.2)])
+
+
+@pytest.mark.parametrize('band', [False, True])
+def test_the_guard_s_clearance_is_the_capsules_own(band):
     """The guard's clearance (capsule ends less the radius, the monitored points) is the
     smallest clearance of the capsules the scene names, each a segment placed by the URDF's
     kinematics and measured by roboturb_description.distance, and of the monitored points, at
-    random postures; the pair it names is that capsule's end or that point."""
-    from roboturb_description.distance import plane_clearance
+    random postures; the pair it names is that capsule's end or that point. Also with the band
+    a cylinder (a capsule's farthest point from the axis is an end)."""
+    from roboturb_description.distance import clearance
+    scene = _band_scene() if band else SCENE
     caps = {c.name: c for c in arm_volumes(KIN)}
-    d = driver()
+    d = driver(geometry=guard_geometry(scene, [j.child for j in KIN.joints], KIN.T_tool[:3, 3]))
     for q in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 7)) + Q0:
         best, name = np.inf, ''
-        for link in SCENE.links:
+        for link in scene.links:
             c = caps[link]
             T = urdf_chain(URDF, c.link)(q)
             a, b = (T @ np.r_[c.a, 1.0])[:3], (T @ np.r_[c.b, 1.0])[:3]
-            for w in SCENE.planes:
-                v = float(plane_clearance(a, b, c.radius, w).distance[0])
+            for w in scene.obstacles:
+                v = float(clearance(a, b, c.radius, w).distance[0])
                 if v < best:
                     best, name = v, link
-        for m in SCENE.monitored:
+        for m in scene.monitored:
             x = (urdf_chain(URDF, m.link)(q) @ np.r_[m.xyz, 1.0])[:3]
-            for w in SCENE.planes:
+            for w in scene.obstacles:
                 if float(w.distance(x)) < best:
                     best, name = float(w.distance(x)), m.name
         got, point, _ = d.clearance(q)
