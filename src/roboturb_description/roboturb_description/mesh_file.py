@@ -66,6 +66,24 @@ def check_mesh(vertices: np.ndarray, faces: np.ndarray, where: str) -> None:
                         'opposite sides)')
 
 
+def _check_binary_stl(path: Path, size: int, where: str) -> None:
+    """A binary STL's header must agree with its size (80 bytes, a count, 50 bytes a face);
+    an ASCII one starts with 'solid' and is left to the parser.
+    """
+    with open(path, 'rb') as f:
+        start = f.read(4096)
+    head = start[:84]
+    if head[:5].lower() == b'solid' and b'facet' in start.lower():
+        return
+    if len(head) < 84:
+        raise MeshError(f'{where} is not a valid STL mesh: {size} bytes, shorter than a binary '
+                        'STL header (84) and not ASCII')
+    count = int.from_bytes(head[80:84], 'little')
+    if size != 84 + 50 * count:
+        raise MeshError(f'{where} is not a valid STL mesh: its header claims {count} triangles '
+                        f'({84 + 50 * count} bytes), the file has {size} bytes')
+
+
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (V, 3) and faces (F, 3) of an STL or PLY file, checked (:func:`check_mesh`).
 
@@ -80,6 +98,8 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
         size = path.stat().st_size
         if size > MAX_MESH_BYTES:
             raise MeshError(f'{where} is {size} bytes, above the {MAX_MESH_BYTES} a wall may have')
+        if kind == 'stl':
+            _check_binary_stl(path, size, where)
         with open(path, 'rb') as f:
             loaded = trimesh.load(f, file_type=kind, force='mesh', process=False)
     except MeshError:

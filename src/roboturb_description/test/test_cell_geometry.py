@@ -213,6 +213,8 @@ def test_a_mesh_wall_is_read_from_stl_and_ply(tmp_path, kind):
 
 
 def test_bad_mesh_files_are_refused_with_their_name_and_reason(tmp_path):
+    """Each in well under a second and without memory blow-up: headers that claim billions of
+    triangles included."""
     V, F = sheet(4, 4)
     cases = {}
     (tmp_path / 'garbage.stl').write_bytes(b'\x00\x01solid nothing' * 3)
@@ -230,6 +232,14 @@ def test_bad_mesh_files_are_refused_with_their_name_and_reason(tmp_path):
     cases['flipped.stl'] = 'non-manifold: triangles .* the same way'
     write_ply(tmp_path / 'flat.ply', V, np.concatenate([F, [[0, 0, 1]]]))
     cases['flat.ply'] = 'degenerate'
+    (tmp_path / 'claims.stl').write_bytes(b'\0' * 80 + (4_000_000_000).to_bytes(4, 'little')
+                                          + b'\0' * 100)
+    cases['claims.stl'] = 'claims 4000000000 triangles'
+    (tmp_path / 'huge.ply').write_text('ply\nformat ascii 1.0\nelement vertex 10000000000\n'
+                                       'property float x\nproperty float y\nproperty float z\n'
+                                       'element face 1\nproperty list uchar int vertex_indices\n'
+                                       'end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n')
+    cases['huge.ply'] = 'no triangles|not a valid PLY'
     (tmp_path / 'wall.obj').write_text('v 0 0 0\n')
     cases['wall.obj'] = 'unknown format'
     cases['missing.stl'] = 'cannot be read'
