@@ -21,6 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 from roboturb_description.model import park_configuration, roboturb_model
 from roboturb_description.scene import load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
+from roboturb_description.volumes import watched_points
 from roboturb_msgs_py import (
     JOINT_NAMES,
     JointTrajectoryArrays,
@@ -54,13 +55,14 @@ def _launch_graph():
 
 
 def _distances(q: np.ndarray, scene=SCENE) -> np.ndarray:
-    """(N, P, W) distances of every monitored point to every wall, URDF kinematics."""
-    chains = [(urdf_chain(URDF, m.link), m.xyz) for m in scene.monitored]
+    """(N, P, W) clearances of every watched point (the monitored points, the ends of the link
+    capsules the scene names less their radius) to every wall, URDF kinematics."""
+    chains = [(urdf_chain(URDF, m.link), m.xyz, m.radius) for m in watched_points(scene, KIN)]
     out = np.empty((len(q), len(chains), len(scene.planes)))
     for i, qi in enumerate(q):
-        for k, (T, xyz) in enumerate(chains):
+        for k, (T, xyz, r) in enumerate(chains):
             x = (T(qi) @ np.r_[xyz, 1.0])[:3]
-            out[i, k] = [w.distance(x) for w in scene.planes]
+            out[i, k] = [w.distance(x) - r for w in scene.planes]
     return out
 
 
@@ -147,7 +149,7 @@ def test_the_launch_graph_avoids_the_default_scene_and_the_guard_refuses_the_fre
     assert inside.size and t_said <= free.t[inside[0]] + 1e-6
     assert inside[0] == 0 or t_said > free.t[inside[0] - 1] - 1e-6
     k = inside[0]
-    names = [m.name for m in SCENE.monitored]
+    names = [m.name for m in watched_points(SCENE, KIN)]
     walls = [w.name for w in SCENE.planes]
     assert d_free[k, names.index(point), walls.index(wall)] < SCENE.distmin
     probe.spin_for(5.0)

@@ -71,6 +71,6 @@ joint_driver:
     # take ~/joint_trajectory off DDS in a child process, so that a large trajectory never stalls joint_states (read at start-up)
     command_process: true
     # joint positions at start-up (m, rad): the description's park posture, clear of the default scene and blade [-10 .. 10]
-    initial_positions: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
+    initial_positions: [0.25, -0.05, -0.85, 1.235, 0.0, 0.6, -0.385]
     # scene the guard keeps the arm clear of ("" = the installed default scene, "none" = no obstacles)
     scene_file: ""

@@ -39,11 +39,13 @@ elbow: {body: arm, xyz: [0.150, 0, 0]}   # the default monitored point (config/s
 # A configuration away from singularities (elbow bent, wrist centred), torch pointing down:
 # where the IK starts each layer from (its elbow lies 7 mm from the default scene's band).
 initial: [0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385]
-# Where the arm rests when the driver starts: the same posture 50 mm further along the rail and
-# the arm raised 0.2 rad about it (the torch 75 mm above the default blade, every monitored
-# point at least 40 mm from the default scene's walls); straight joint-space moves from here to
-# the default plan's contour and layer 1 keep Distmin.
-park: [0.25, -0.2, -0.85, 1.235, 0.0, 0.2, -0.385]
+# Where the arm rests when the driver starts: the same posture 50 mm further along the rail, the
+# arm raised 0.05 rad about it and the torch tilted up 0.6 rad at the wrist (its tip 64 mm above
+# the initial posture's, which is 4.9 mm inside the default blade). Every link capsule the
+# default scene names keeps at least 35 mm from its walls (the upper arm's tube from the next
+# blade: the base fixes the elbow's height; raising the arm brings it nearer), every monitored
+# point 40 mm; the main job's moves from here to the contour and layer 1 keep Distmin.
+park: [0.25, -0.05, -0.85, 1.235, 0.0, 0.6, -0.385]
 # The arm's volumes (ARCHITECTURE.md, "The robot and the cell as data"): a capsule per link and
 # for the torch body, a segment a-b in the link's frame and a radius, m. ESTIMATES of the
 # prototype's housings (the seeds give no dimensions beyond the lengths above): tubes of 40 mm
