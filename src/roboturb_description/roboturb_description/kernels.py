@@ -8,6 +8,8 @@ import math
 
 from numba import njit
 
+from .scene import PLANE
+
 
 @njit(cache=True, inline='always')
 def axis_rotation(a, q, E):
@@ -63,8 +65,6 @@ def rxyz_matrix_into(rx, ry, rz, L):
     L[2, 1] = cz * sx + cx * sy * sz
     L[2, 2] = cx * cy
 
-
-PLANE, BAND = 0, 1          # a wall's kind: a plane, or a cylinder with the arm inside it
 
 
 @njit(cache=True, inline='always')

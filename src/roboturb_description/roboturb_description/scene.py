@@ -120,6 +120,23 @@ class Mesh:
         return n / np.linalg.norm(n, axis=1)[:, None]
 
 
+PLANE, BAND = 0, 1          # a wall's kind in the compiled kernels (kernels.wall_distance)
+
+
+def wall_arrays(walls: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The walls an avoider keeps away from (Planes and Cylinders free inside, in order) as the
+    arrays kernels.wall_distance reads: kind (W,), normal or axis (W, 3), n . point or radius
+    (W,), a point of the plane or of the axis (W, 3).
+    """
+    band = [isinstance(w, Cylinder) for w in walls]
+    return (np.array([BAND if b else PLANE for b in band], dtype=np.int64),
+            np.array([w.axis if b else w.normal for w, b in zip(walls, band)],
+                     dtype=float).reshape(-1, 3),
+            np.array([w.radius if b else w.normal @ w.point for w, b in zip(walls, band)],
+                     dtype=float),
+            np.array([w.point for w in walls], dtype=float).reshape(-1, 3))
+
+
 @dataclass
 class MonitoredPoint:
     """A point of the arm kept Distmin away from every plane: a URDF link and an offset (m)."""
@@ -146,6 +163,13 @@ class Scene:
         if not (np.isfinite(self.distmin) and self.distmin > 0):
             raise SceneError(f'{self.source or "scene"}: distmin must be positive, '
                              f'got {self.distmin}')
+
+    @property
+    def walls(self) -> list:
+        """What the IK and the guard keep the arm from: planes, then bands (see
+        :meth:`require_avoidable`).
+        """
+        return [*self.planes, *self.cylinders]
 
     @property
     def obstacles(self) -> list:

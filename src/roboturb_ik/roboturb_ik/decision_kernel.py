@@ -28,7 +28,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import PLANE, rxyz_angles_into
+from roboturb_description.kernels import rxyz_angles_into
+from roboturb_description.scene import PLANE
 
 from .collision_kernel import (
     copy44,

@@ -27,9 +27,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from roboturb_description.kernels import BAND, PLANE
 from roboturb_description.model import Model, roboturb_model
-from roboturb_description.scene import Cylinder, Plane, Scene
+from roboturb_description.scene import Plane, Scene, wall_arrays
 from roboturb_description.transforms import rxyz_angles
 from roboturb_description.volumes import watched_points
 
@@ -121,7 +120,7 @@ class RoboturbIK:
         """
         scene.require_avoidable('the IK')
         self.settings.distmin = scene.distmin
-        self.walls = [*scene.planes, *scene.cylinders]
+        self.walls = scene.walls
         points = watched_points(scene, self.model)
         if points:
             self.points, self.radii = [], []
@@ -168,19 +167,11 @@ class RoboturbIK:
                float(self.settings.distmin))
         if getattr(self, '_walls_key', None) != key:
             self._walls_key = key
-            bands = [isinstance(w, Cylinder) for w in self.walls]
             self._walls_arrays = roboturb_kernel.Walls(
                 np.array([b for _, b, _ in self.points], dtype=np.int64),
                 np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3),
                 np.array(self.radii, dtype=float).reshape(len(self.points)),
-                np.array([BAND if b else PLANE
-                          for b in bands], dtype=np.int64),
-                np.array([w.axis if b else w.normal for w, b in zip(self.walls, bands)],
-                         dtype=float).reshape(-1, 3),
-                np.array([w.radius if b else w.normal @ w.point
-                          for w, b in zip(self.walls, bands)], dtype=float),
-                np.array([w.point for w in self.walls], dtype=float).reshape(-1, 3),
-                float(self.settings.distmin))
+                *wall_arrays(self.walls), float(self.settings.distmin))
         return self._walls_arrays
 
     def self_motion(self, q7: np.ndarray) -> np.ndarray:

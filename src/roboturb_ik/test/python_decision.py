@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from roboturb_description.kernels import PLANE
+from roboturb_description.scene import PLANE
 from roboturb_description.transforms import rxyz_angles
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik import decision_kernel as dk

@@ -23,9 +23,9 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import BAND, PLANE, wall_distance
+from roboturb_description.kernels import wall_distance
 from roboturb_description.model import roboturb_model
-from roboturb_description.scene import Cylinder, Scene
+from roboturb_description.scene import Scene, wall_arrays
 from roboturb_description.volumes import watched_points
 
 from .link_poses import link_poses
@@ -92,19 +92,11 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
                              f'{m.link!r}, which the arm does not have (links: '
                              f'{", ".join(link_names)})')
         links.append(index[m.link])
-    walls = [*scene.planes, *scene.cylinders]
-    band = [isinstance(w, Cylinder) for w in walls]
     return GuardGeometry(
-        tuple(m.name for m in watched), tuple(w.name for w in walls),
+        tuple(m.name for m in watched), tuple(w.name for w in scene.walls),
         np.array(links, dtype=np.int64),
         np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3),
-        np.array([m.radius for m in watched], dtype=float),
-        np.array([BAND if b else PLANE for b in band], dtype=np.int64),
-        np.array([w.axis if b else w.normal for w, b in zip(walls, band)],
-                 dtype=float).reshape(-1, 3),
-        np.array([w.radius if b else w.normal @ w.point for w, b in zip(walls, band)],
-                 dtype=float),
-        np.array([w.point for w in walls], dtype=float).reshape(-1, 3), tool,
+        np.array([m.radius for m in watched], dtype=float), *wall_arrays(scene.walls), tool,
         float(scene.distmin))
 
 
