@@ -247,6 +247,33 @@ def test_main_job_runs_to_completion_with_a_consistent_report(ros_domain, tmp_pa
     np.testing.assert_allclose(ed['collision'], coll['elbow_distance'], atol=1e-12)
     _check_channel(out, s)
     _check_contact(out, s['contact'])
+    _check_torch_axis(out, s)
+
+
+def _check_torch_axis(out, s):
+    """The torch axis free (the 5-D task): joint 7 held on every solved layer, the tip and
+    the axis on the plan by the URDF's forward kinematics, the roll used in the report with the
+    6-D task's joint-7 travel beside it; no clearance gained (the torch is on joint 7's axis).
+    """
+    from roboturb_description.urdf import installed_urdf_path, urdf_chain
+    from roboturb_ik.joint_files import read_csv
+    a = s['torch_axis']
+    assert a['torch_axis_free'] is True
+    plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)
+    fk = urdf_chain(installed_urdf_path().read_text(), 'torch_tip')
+    for path, layer in (('layer_1', 1), ('contour', 0)):
+        sol = read_csv(out / 'ik_collision' / f'layer_{layer}.csv')
+        assert np.ptp(sol['q_7']) == 0.0, path
+        rows = plan[plan['layer'] == layer]
+        for i in range(0, len(rows), 25):
+            T = fk(np.array([sol[f'q_{k}'][i] for k in range(1, 8)]))
+            n = np.array([rows[k][i] for k in ('nx', 'ny', 'nz')])
+            assert np.linalg.norm(T[:3, 3] - [rows[k][i] for k in 'xyz']) <= 1e-6
+            assert np.linalg.norm(np.cross(T[:3, 2], n / np.linalg.norm(n))) <= 1e-5
+        p = a[path]
+        assert p['joint_7_travel_rad'] == 0.0 and p['joint_7_travel_6d_rad'] > 0.1, p
+        assert p['roll_rad'][1] - p['roll_rad'][0] > 0.05, p
+        assert abs(p['clearance_gain_m']) <= 1e-9, p
 
 
 def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
@@ -345,6 +372,8 @@ def test_main_job_reproduces_the_chapter_7_experiment(ros_domain, tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     s = json.loads((out / 'summary.json').read_text())
     assert s['config'] == 'chapter7' and 'contact' not in s
+    assert s['torch_axis']['torch_axis_free'] is False             # the thesis's 6-D task
+    assert abs(s['torch_axis']['layer_1']['roll_rad'][0]) <= 1e-6
     assert s['collision_starts_at_bead'] == 7
     before, after = s['rail_velocity_at_activation_m_s']
     assert before > 0.0 > after, (before, after)

@@ -113,3 +113,29 @@ def test_a_bracket_across_the_forearm_passes_the_points_and_coal_sees_the_body_c
                  _coal_capsule_pose(A[0, forearm], B[0, forearm]), shape, coal.Transform3s(),
                  coal.CollisionRequest(), result)
     assert result.isCollision()
+
+
+def test_the_6d_counterpart_of_a_torch_axis_free_solve_is_the_6d_solve():
+    """Layer 1 of the default plan in the default scene, solved with the torch axis free and
+    with the 6-D task: the report's 6-D postures (joint 7 turned back by the roll) are the 6-D
+    solve's to 1e-8, joint 7 is held, and coal finds the same smallest link clearance in both
+    (the torch is on joint 7's axis: the freed roll moves no volume)."""
+    from roboturb_bringup.torch_axis import six_d_postures, torch_axis_summary, torch_roll
+    from roboturb_ik.solver_types import SolverSettings
+    rows, poses = layer(1)
+    scene = load_scene(None)
+    solved = {free: RoboturbIK(scene=scene, settings=SolverSettings(torch_axis_free=free))
+              .solve(poses, rows['t'], Q0, layer=1) for free in (True, False)}
+    ik = RoboturbIK(scene=scene)
+    Q = solved[True].q
+    assert np.ptp(Q[:, 6]) == 0.0
+    tool = np.array([ik.tool_pose(q) for q in Q])
+    roll = torch_roll(tool, rows)
+    assert np.ptp(roll) > 0.1
+    np.testing.assert_allclose(six_d_postures(Q, roll), solved[False].q, atol=1e-8)
+    s = torch_axis_summary(ik.model, scene, {'layer_1': tool}, {'layer_1': rows},
+                           {'layer_1': Q}, True)['layer_1']
+    assert s['clearance_gain_m'] == pytest.approx(0.0, abs=1e-9)
+    assert s['min_link_clearance_m'] == pytest.approx(scene.distmin, abs=1e-9)
+    assert s['joint_7_travel_6d_rad'] == pytest.approx(
+        np.abs(np.diff(solved[False].q[:, 6])).sum(), rel=1e-6)

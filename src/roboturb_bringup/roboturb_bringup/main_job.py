@@ -52,6 +52,7 @@ class JobConfig:
     scene: str = 'config/scene.yaml'     # in share/roboturb_description
     smooth_activation: bool = True       # False: the thesis's abrupt switch only
     contact: bool = True
+    torch_axis_free: bool = True         # False: the 6-D task (the tool's x on the plan)
 
 
 CONFIGS = {
@@ -61,7 +62,7 @@ CONFIGS = {
     # the thesis's abrupt switch into collision mode
     'chapter7': JobConfig('chapter7', ('dc:=0.02', 'path_direction:=v', 'contour_speed:=0.02',
                                        'weld_speed:=0.025'),
-                          'config/scene_chapter7.yaml', False, False),
+                          'config/scene_chapter7.yaml', False, False, False),
 }
 
 
@@ -113,7 +114,8 @@ def stage_plan(job: Job) -> None:
     L.start('surface_measurement', [f'scene_file:={job.scene_file}'])
     L.start('planner', list(job.config.planner))
     # first without obstacles (free mode, for comparison): an explicit choice
-    L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:=none'])
+    L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:=none',
+                   f'torch_axis_free:={str(job.config.torch_axis_free).lower()}'])
     progress(5, 'measuring and planning')
     job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
     job.plan = cloud_to_plan(job.recorder.plan)

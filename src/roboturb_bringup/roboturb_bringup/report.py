@@ -23,6 +23,7 @@ from roboturb_msgs_py.layout import LAYER_CONTOUR
 from . import figures
 from .contact_pass import write_contact_report
 from .link_clearance import link_clearance_report
+from .torch_axis import torch_axis_summary
 
 THESIS_POINTS = {'contour': 92, 'layer_1': 2295}   # seed 001, §7.2.1-7.2.2
 
@@ -195,6 +196,12 @@ def write_report(job) -> dict:
         'layer_1': (coll['t'], _solution(coll).q), 'contour': (contour_coll['t'],
                                                                 _solution(contour_coll).q),
         'executed': _executed_joints(job)})
+    Q = {'layer_1': _solution(coll).q, 'contour': _solution(contour_coll).q}
+    summary['torch_axis'] = torch_axis_summary(
+        ik.model, load_scene(job.scene_file),
+        {k: np.array([ik.tool_pose(q) for q in v]) for k, v in Q.items()},
+        {'layer_1': rows, 'contour': plan[plan['layer'] == LAYER_CONTOUR]}, Q,
+        job.config.torch_axis_free)
     if job.contact_runs:
         summary['contact'] = write_contact_report(job)
     _check(summary)

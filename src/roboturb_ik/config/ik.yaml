@@ -28,6 +28,8 @@ ik:
     smooth_activation: true
     # smooth activation: the curvature of the schedule (about half the largest acceleration it adds to a point's distance from a wall), m/s^2 [0.001 .. 100]
     activation_accel: 0.05
+    # the torch is symmetric about its axis: the task is the tip and the axis (5-D), the roll passive and joint 7 held still (false: the 6-D pose, the tool's x on the welding direction, as the thesis)
+    torch_axis_free: true
     # the torch tip targets moved this far along the torch axis into the surface (a tool pressed on it in position control), m [-0.01 .. 0.01]
     press_depth: 0.0
     # send each new solution to the driver (default: only on ~/execute)

@@ -155,15 +155,21 @@ def restore(snaps, k, state, mode, net_c):
 
 # --- the steps ---------------------------------------------------------------------------------
 @njit(cache=True, inline='always')
-def free_step(goal, q, T_base, step, dq):
+def free_step(goal, q, net, step, dq):
     """Into dq (7,): the trajectory chain's step to ``goal`` (angles wrapped to [-pi, pi)) and
     the carriage's p_y step (the tool's step along long_dir plus the rail's return, eq. 7.1);
-    T_base[0]: the trajectory chain's base.
+    net.T_base[0]: the trajectory chain's base.
+
+    A trajectory joint that is passive (the torch roll with ``torch_axis_free``) has given its
+    primary slot k to a robot joint (net.prim[k] != 7 + k), which is held still: dq[k] = 0.
     """
-    long_dir = step.long_dir
+    long_dir, T_base, prim = step.long_dir, net.T_base, net.prim
     for k in range(6):
         d = goal[k] - q[7 + k]
-        dq[k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
+        if prim[k] != 7 + k:
+            dq[k] = 0.0
+        else:
+            dq[k] = (d + math.pi) % (2.0 * math.pi) - math.pi if k >= 3 else d
     step_long = 0.0
     tool_long = 0.0
     for r in range(3):
@@ -464,7 +470,7 @@ def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
     """
     ints, floats, walls = mode.ints, mode.floats, solver.walls
     distmin, Df, flags = walls.distmin, work.trial[3], work.flags
-    free_step(goal, state[0], nets[0].T_base, solver.step, work.dq)
+    free_step(goal, state[0], nets[0], solver.step, work.dq)
     smooth = schedule.smooth and i >= 0
     above = _allowed_at(i, smooth, schedule, floats[FRAC], distmin, work.allowed)
     kind = ints[KIND]
@@ -521,7 +527,7 @@ def _skip_rule(Df, pair, distmin, ints, floats):
 def _free_only_step(goal, state, solver, net_f, work, log):
     """One free-mode step, walls ignored (no walls, or smooth activation's look-ahead)."""
     q, B, Ns = state
-    free_step(goal, q, net_f.T_base, solver.step, work.dq)
+    free_step(goal, q, net_f, solver.step, work.dq)
     status, it, pos, rot = integrate_ws(q, work.dq, solver.robot, net_f, solver.step, Ns, B,
                                         work.ws, work.flags[TRIAL_AT_Q] == 1)
     work.flags[TRIAL_AT_Q] = 1 if status == OK else 0

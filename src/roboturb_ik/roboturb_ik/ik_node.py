@@ -124,6 +124,10 @@ class IKSettings:
                                     'curvature of the schedule (about half the largest '
                                     'acceleration it adds to a point\'s distance from a wall), '
                                     'm/s^2', 1e-3, 100.0)
+    torch_axis_free: bool = param(_DEFAULTS.torch_axis_free, 'the torch is symmetric about '
+                                  'its axis: the task is the tip and the axis (5-D), the roll '
+                                  'passive and joint 7 held still (false: the 6-D pose, the '
+                                  'tool\'s x on the welding direction, as the thesis)')
     press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
                                'into the surface (a tool pressed on it in position control), m',
                                -0.01, 0.01)
@@ -136,7 +140,8 @@ class IKSettings:
         settings = SolverSettings(
             closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
             long_direction=np.array(self.long_direction), cond_max=self.cond_max,
-            smooth_activation=self.smooth_activation, activation_accel=self.activation_accel)
+            smooth_activation=self.smooth_activation, activation_accel=self.activation_accel,
+            torch_axis_free=self.torch_axis_free)
         return RoboturbIK(settings=settings, scene=scene_parameter(self.scene_file))
 
 

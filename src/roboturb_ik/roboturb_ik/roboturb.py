@@ -41,7 +41,9 @@ from .solver_state import (
     CHAIN_JOINTS,
     I_CARRIAGE_PY,
     I_COLLISION_PZ,
+    I_ROLL_JOINT,
     I_TRAJ_RY,
+    I_TRAJ_RZ,
     MODE_COLLISION,
     MODE_FREE,
     N_ROBOT,
@@ -199,7 +201,10 @@ class RoboturbIK:
             cj, _ = p3r3('coll_', m.root, m.elbow_body, T_cb)
             cuts, prim = ['traj_rz', 'coll_rz'], 'coll_pz'
         net = KinematicNetwork(m.joints + tj + cj, m.root, q19, cuts=cuts)
-        return net, Partition(net, [f'traj_{j}' for j in CHAIN_JOINTS] + [prim])
+        traj = [f'traj_{j}' for j in CHAIN_JOINTS]
+        if self.settings.torch_axis_free:
+            traj[-1] = m.joints[I_ROLL_JOINT].name
+        return net, Partition(net, traj + [prim])
 
     # --- the compiled state -------------------------------------------------------------------
     def _kernel_robot(self) -> network_kernel.Robot:
@@ -218,8 +223,8 @@ class RoboturbIK:
         for kind, end in ((MODE_FREE, self.carriage_body), (MODE_COLLISION, self.elbow_body)):
             net = network_kernel.Net(np.stack((st.T_tb, self._EYE4)),
                                      np.array([N_ROBOT, end], dtype=np.int64),
-                                     np.stack((self._T_tool, self._EYE4)), self._PRIM[kind],
-                                     self._SEC[kind])
+                                     np.stack((self._T_tool, self._EYE4)),
+                                     *self.partition(kind))
             if kind == MODE_FREE:
                 st.net_f = net
             else:
@@ -251,11 +256,24 @@ class RoboturbIK:
             return roboturb_kernel.Schedule(False, self._NONE3, 0, self._NONE3)
         return roboturb_kernel.Schedule(True, st.schedule, int(st.scheduled_to), st.d_free)
 
-    # primary joints: the trajectory chain's six and circuit 2's carriage p_y or distance p_z
-    _PRIM = {kind: np.array([*range(Q_TRAJ.start, Q_TRAJ.stop), extra], dtype=np.int64)
-             for kind, extra in ((MODE_FREE, I_CARRIAGE_PY), (MODE_COLLISION, I_COLLISION_PZ))}
-    _SEC = {k: np.array([i for i in range(N_STATE) if i not in set(v)], dtype=np.int64)
-            for k, v in _PRIM.items()}
+    def partition(self, kind: int) -> tuple[np.ndarray, np.ndarray]:
+        """The primary (7,) and secondary (12,) joints of the state in mode ``kind``: the
+        trajectory chain's six and circuit 2's carriage p_y (free) or distance p_z (collision).
+
+        With ``torch_axis_free`` the chain's rz (the roll about the torch axis) is passive and
+        its primary slot goes to joint 7, held still (:func:`decision_kernel.free_step`): the
+        task is the torch tip and axis (5-D). The torch lies on joint 7's axis, so the roll
+        the 6-D task prescribes is joint 7's alone, and holding joint 7 leaves joints 1-6 as
+        they were: the second redundant degree moves no link, only stops the wrist's twist.
+        """
+        traj = list(range(Q_TRAJ.start, Q_TRAJ.stop))
+        if self.settings.torch_axis_free:
+            traj[traj.index(I_TRAJ_RZ)] = I_ROLL_JOINT
+        prim = np.array([*traj, I_CARRIAGE_PY if kind == MODE_FREE else I_COLLISION_PZ],
+                        dtype=np.int64)
+        sec = np.array([i for i in range(N_STATE) if i not in set(prim)], dtype=np.int64)
+        return prim, sec
+
     _EYE4 = np.eye(4)
     _NONE3 = np.zeros((0, 0, 0))
 

@@ -41,7 +41,7 @@ def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     q, B, Ns = state
     sq, sB, sNs = saved
     dk.copy_qbn(q, B, Ns, sq, sB, sNs)
-    dk.free_step(goal, q, net.T_base, solver.step, dq)
+    dk.free_step(goal, q, net, solver.step, dq)
     status, it, pos, rot = integrate_ws(q, dq, solver.robot, net, solver.step, Ns, B, ws,
                                         evaluated)
     if status != OK:

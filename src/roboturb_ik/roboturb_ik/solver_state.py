@@ -27,6 +27,8 @@ Q_CHAIN = slice(13, 19)
 Q_CHAIN_POS = slice(13, 16)
 Q_CHAIN_ROT = slice(16, 19)
 I_TRAJ_RY = 11              # the trajectory chain's ry (its representation singularity)
+I_TRAJ_RZ = 12              # the trajectory chain's rz: the roll about the torch axis
+I_ROLL_JOINT = 6            # joint 7, whose axis is the torch axis (roboturb.yaml, tool)
 I_CARRIAGE_PY = 14          # circuit 2, free mode: the carriage chain's p_y (eq. 7.1)
 I_COLLISION_PZ = 15         # circuit 2, collision mode: the distance p_z (eq. 4.22)
 

@@ -56,6 +56,9 @@ class SolverSettings:
     # abrupt switch does wherever the solution still reaches it.
     smooth_activation: bool = True
     activation_accel: float = 0.05  # m/s^2
+    # the weld torch is symmetric about its axis: the task is its tip and axis (5-D), the roll
+    # about the axis passive and joint 7 held still instead (False: the 6-D pose, the thesis's)
+    torch_axis_free: bool = True
 
     def __post_init__(self) -> None:
         d = np.asarray(self.long_direction, dtype=float).reshape(3)

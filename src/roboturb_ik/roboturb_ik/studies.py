@@ -139,10 +139,16 @@ def compare_on_closed_laps(ik, methods, points: int = 200, laps: int = 3,
     """The Davies solver and each chapter-3 method (roboturb_ik.baselines) on the same closed
     path repeated ``laps`` times from the same start: drift per lap, repeatability, largest
     deviation from the Davies solution, microseconds per point, where a method failed.
-    Returns one row per solver; ``q`` holds its joint solution.
+    Returns one row per solver; ``q`` holds its joint solution. The methods solve the 6-D
+    pose, so the Davies solver does too (``torch_axis_free`` off).
     """
-    from .baselines import EQUATION, ClassicIK
+    import dataclasses
 
+    from .baselines import EQUATION, ClassicIK
+    from .roboturb import RoboturbIK
+
+    if ik.settings.torch_axis_free:
+        ik = RoboturbIK(ik.model, dataclasses.replace(ik.settings, torch_axis_free=False))
     q0 = np.array(ik.model.data['initial'], float) if q0 is None else np.asarray(q0, float)
     poses = closed_lap_poses(ik.tool_pose(q0), points, laps)
     t = np.arange(len(poses)) * 0.05

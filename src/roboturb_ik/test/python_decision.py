@@ -135,6 +135,7 @@ class PythonIK(RoboturbIK):
         s = self.settings
         ints, floats = st.mode.ints, st.mode.floats
         dtraj = wrap_delta(goal - st.q[Q_TRAJ])
+        dtraj[st.net_f.prim[:6] != np.arange(Q_TRAJ.start, Q_TRAJ.stop)] = 0.0  # held joint 7
         dp = st.T_tb[:3, :3] @ dtraj[:3]
         dq_free = np.concatenate([dtraj, [s.long_direction @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])

@@ -28,7 +28,17 @@ from roboturb_ik.roboturb import (
 from roboturb_ik.solver_state import SolverState, close_3p3r
 from roboturb_ik.studies import closed_lap_poses, plane_for_bead, serpentine_poses
 
-IK = RoboturbIK()
+
+def six_d(**kw) -> SolverSettings:
+    """The thesis's 6-D task (the tool's x on the path's): the tests below compare with it."""
+    return SolverSettings(torch_axis_free=False, **kw)
+
+
+def _ik6(**kw) -> RoboturbIK:
+    return RoboturbIK(settings=six_d(), **kw)
+
+
+IK = _ik6()
 Q0 = np.array(initial_configuration(IK.model))
 
 
@@ -155,7 +165,7 @@ def _collision_run(free, normal, first_bead=7):
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     distmin = IK.settings.distmin
     plane = plane_for_bead(elbow, BEAD, first_bead, normal, distmin)
-    ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=False))  # thesis's
+    ik = RoboturbIK(plane=plane, settings=six_d(smooth_activation=False))  # thesis's
     # Start where the free solution starts: the plane is placed for the path, not for Q0.
     return ik, ik.solve(POSES, TIMES, free.q[0]), plane
 
@@ -205,13 +215,13 @@ def test_closed_path_three_laps_returns_the_same_joints_where_pinv_drifts():
 @pytest.mark.parametrize('case', ['unreachable', 'cap', 'times', 'limits', 'nan', 'singular'])
 def test_failures_name_the_point_and_the_reason(case):
     poses, t = POSES[:50].copy(), TIMES[:50].copy()
-    ik = RoboturbIK()
+    ik = RoboturbIK(settings=six_d())
     if case == 'unreachable':
         poses[30, 0, 3] = 2.0
         with pytest.raises(IKError, match=r'layer 3, point 30: unreachable pose'):
             ik.solve(poses, t, Q0, layer=3)
     elif case == 'cap':
-        ik = RoboturbIK(settings=SolverSettings())
+        ik = RoboturbIK(settings=six_d())
         ik.settings.closure.max_iter = 1
         ik.settings.closure.tol = 1e-15
         with pytest.raises(IKError, match=r'point 0: iteration cap reached.*approaching'):
@@ -230,7 +240,7 @@ def test_failures_name_the_point_and_the_reason(case):
             ik.solve(poses, t, Q0)
     else:
         # a condition-number threshold below this path's (about 20) marks N_s singular
-        ik = RoboturbIK(settings=SolverSettings(cond_max=5.0))
+        ik = RoboturbIK(settings=six_d(cond_max=5.0))
         with pytest.raises(IKError, match=r'layer 1, point 0: N_s singular: condition number'):
             ik.solve(poses, t, Q0, layer=1)
 
@@ -249,7 +259,7 @@ def test_self_motion_keeps_the_tool_and_moves_only_the_elbow():
     """The null space of the 6 x 7 tool Jacobian: the torch pose does not move (checked by FK
     along it), nor do the wrist centre and the torch body (a spherical wrist: fixed by the torch
     pose); the elbow moves along and across the rail, barely vertically."""
-    ik = RoboturbIK(scene=_scene([('w', (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))]))
+    ik = _ik6(scene=_scene([('w', (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))]))
     for q in (Q0, Q0 + np.array([0.05, 0.1, -0.2, 0.3, 0.1, -0.2, 0.3])):
         v = ik.self_motion(q)
         np.testing.assert_allclose(v[1:], 0.0, atol=1e-6)
@@ -284,7 +294,7 @@ def test_the_elbow_is_held_at_one_wall_while_the_others_are_kept(free):
     wall at Distmin or more, the tool on the path, the circuits closed."""
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     y = elbow[:, 1].min() + 0.02 - 0.03
-    ik = RoboturbIK(scene=_scene([('ceiling', (0.0, 0.0, elbow[:, 2].max() + 0.1),
+    ik = _ik6(scene=_scene([('ceiling', (0.0, 0.0, elbow[:, 2].max() + 0.1),
                                    (0.0, 0.0, -1.0)), ('band', (0.0, y, 0.0), (0.0, 1.0, 0.0))]))
     r = ik.solve(POSES, TIMES, free.q[0])
     assert r.max_closure <= 1e-9
@@ -305,11 +315,11 @@ def test_a_wall_at_the_wrist_has_no_posture_and_says_why(free):
     # wrist centre = tip - R_tool R_lt^T t_lt (the last three joints intersect at the origin of
     # wrist_1 = wrist_3's origin)
     wc = p_tool - np.einsum('nij,j->ni', R_tool @ T_lt[:3, :3].T, T_lt[:3, 3])
-    ik_w = RoboturbIK(scene=_scene([('wall', (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))],
+    ik_w = _ik6(scene=_scene([('wall', (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))],
                                    (('wrist_centre', 'wrist_1', (0.0, 0.0, 0.0)),)))
     np.testing.assert_allclose(wc, [ik_w.monitored_points(q)[0] for q in free.q], atol=1e-9)
     x = wc[:, 0].max() + 0.02            # 2 cm beyond its farthest reach: inside Distmin
-    ik = RoboturbIK(scene=_scene([('blade_b', (x, 0.0, 0.0), (-1.0, 0.0, 0.0))]))
+    ik = _ik6(scene=_scene([('blade_b', (x, 0.0, 0.0), (-1.0, 0.0, 0.0))]))
     with pytest.raises(IKError, match=r"(wrist_centre|torch_body) / wall 'blade_b'.*"
                                       r"cannot hold it"):
         ik.solve(POSES, TIMES, free.q[0])
@@ -321,7 +331,7 @@ def test_the_elbow_on_two_walls_at_once_is_refused(free):
     elbow = np.array([IK.elbow_point(q) for q in free.q])
     y = elbow[:, 1].min() + 0.02 - 0.03
     x = elbow[:, 0].min() + 0.02 - 0.03
-    ik = RoboturbIK(scene=_scene([('band', (0.0, y, 0.0), (0.0, 1.0, 0.0)),
+    ik = _ik6(scene=_scene([('band', (0.0, y, 0.0), (0.0, 1.0, 0.0)),
                                   ('blade_b', (x, 0.0, 0.0), (1.0, 0.0, 0.0))]))
     with pytest.raises(IKError, match=r"both need the collision chain"):
         ik.solve(POSES, TIMES, free.q[0])
@@ -370,7 +380,7 @@ def test_smooth_activation_follows_its_schedule_and_quarters_the_jump(free):
     d_free = np.array([plane.distance(e) for e in elbow])
     jump, raw = {}, {}
     for smooth in (False, True):
-        ik = RoboturbIK(plane=plane, settings=SolverSettings(smooth_activation=smooth))
+        ik = RoboturbIK(plane=plane, settings=six_d(smooth_activation=smooth))
         r = ik.solve(POSES, TIMES, free.q[0])
         s = ik.settings
         assert np.nanmin(r.elbow_distance) >= s.distmin - 1e-9
@@ -411,8 +421,8 @@ def test_the_compiled_decision_makes_sub_steps_as_the_python_oracle():
     poses, t, _ = serpentine_poses(IK.tool_pose(Q0), beads=3, dx=0.004, length=0.05)
     poses[len(poses) // 2:, 0, 3] += 0.1
     capped = ClosureSettings(1.0, 1e-10, 3)
-    a = RoboturbIK(settings=SolverSettings(closure=capped)).solve(poses, t, Q0)
-    b = PythonIK(settings=SolverSettings(closure=capped)).solve(poses, t, Q0)
+    a = RoboturbIK(settings=six_d(closure=capped)).solve(poses, t, Q0)
+    b = PythonIK(settings=six_d(closure=capped)).solve(poses, t, Q0)
     half = len(poses) // 2
     assert a.iterations[half] > 3                      # sub-steps: more than one cap's worth
     assert a.iterations.max() <= 3 * 8
@@ -451,17 +461,32 @@ def test_the_compiled_decision_is_the_python_oracle(free, where, smooth):
     else:
         elbow = np.array([IK.elbow_point(q) for q in free.q])
         walls = {'plane': plane_for_bead(elbow, BEAD, 7, [-1.0, 0.0, 0.0], IK.settings.distmin)}
-    solved = [kind(settings=SolverSettings(smooth_activation=smooth), **walls).solve(
+    solved = [kind(settings=six_d(smooth_activation=smooth), **walls).solve(
         POSES, TIMES, free.q[0]) for kind in (RoboturbIK, PythonIK)]
     a, b = solved
     assert np.mean(a.active[:, 0] >= 0) > 0.02 and len(a.switches) >= 2   # both modes ran
     if where == 'capsules':
         held = {p for p in a.active[:, 0] if p >= 0}
-        assert any(RoboturbIK(**walls).radii[p] > 0 for p in held), held
+        assert any(RoboturbIK(settings=six_d(), **walls).radii[p] > 0 for p in held), held
     assert a.switches == b.switches
     for name in ('q', 'closure_pos', 'closure_rot', 'cond', 'iterations', 'mode', 'distances',
                  'elbow_distance', 'active', 'free_distance', 'q_free_step'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def _band_scene(free):
+    """The channel scene with its band plane replaced by a band of radius 1 m tangent to it,
+    watching the upper arm's and forearm's capsules."""
+    import dataclasses
+
+    from roboturb_description.scene import Cylinder
+    plane_scene = _channel_scene(free)
+    band_plane = plane_scene.planes[0]
+    elbow = np.array([IK.elbow_point(q) for q in free.q])
+    R = 1.0
+    band = Cylinder('band', [elbow[:, 0].mean(), band_plane.point[1] + R, 0.0], [0, 0, 1], R)
+    return dataclasses.replace(plane_scene, planes=plane_scene.planes[1:], cylinders=[band],
+                               links=['arm', 'forearm'])
 
 
 @pytest.mark.parametrize('smooth', [True, False])
@@ -474,22 +499,13 @@ def test_a_band_holds_the_arm_on_its_curve(free, smooth):
     ones touch it (the abrupt switch; smooth activation at the push's peaks); the compiled
     decision is the Python oracle's to 1e-12 (the same switches).
     """
-    import dataclasses
-
     from python_decision import PythonIK
-
-    from roboturb_description.scene import Cylinder
-    plane_scene = _channel_scene(free)
-    band_plane = plane_scene.planes[0]
-    elbow = np.array([IK.elbow_point(q) for q in free.q])
-    R = 1.0
-    band = Cylinder('band', [elbow[:, 0].mean(), band_plane.point[1] + R, 0.0], [0, 0, 1], R)
-    scene = dataclasses.replace(plane_scene, planes=plane_scene.planes[1:], cylinders=[band],
-                                links=['arm', 'forearm'])
-    settings = SolverSettings(smooth_activation=smooth)
+    scene = _band_scene(free)
+    band = scene.cylinders[0]
+    settings = six_d(smooth_activation=smooth)
     a, b = (kind(settings=settings, scene=scene).solve(POSES, TIMES, free.q[0])
             for kind in (RoboturbIK, PythonIK))
-    ik = RoboturbIK(scene=scene)
+    ik = RoboturbIK(settings=six_d(), scene=scene)
     held = a.active[:, 0] >= 0
     assert held.mean() > 0.05 and a.switches == b.switches
     radius = np.array(ik.radii)
@@ -612,3 +628,59 @@ def test_a_three_circuit_network_steps_through_the_same_compiled_code():
     distance = (elbow - T_wall[:3, 3]) @ T_wall[:3, 2]
     assert abs(q[21] - q_closed[21]) > 1e-4                   # the elbow moved off the wall
     assert abs(q[21] - distance) < 1e-12
+
+
+def test_the_torch_roll_is_joint_7_alone():
+    """With the tip and the torch axis fixed (the 5-D task) the self-motions are two: the
+    rail's (eq. 7.1's redundancy) and joint 7 alone; by finite differences of the FK."""
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q = Q0 + rng.normal(scale=0.2, size=7)
+        h = 1e-5
+        J = np.empty((6, 7))
+        for j in range(7):                            # central differences: error ~ h^2
+            Tp, Tm = (IK.tool_pose(q + d * np.eye(7)[j]) for d in (h, -h))
+            J[:, j] = np.r_[Tp[:3, 3] - Tm[:3, 3], Tp[:3, 2] - Tm[:3, 2]] / (2 * h)
+        _, s, vt = np.linalg.svd(J)
+        assert s[4] > 1e-2 and s[5] < 1e-9            # rank 5: two redundant degrees
+        null = vt[5:].T                               # (7, 2)
+        e7 = np.eye(7)[6]
+        np.testing.assert_allclose(null @ (null.T @ e7), e7, atol=1e-6)   # e7 in the null space
+
+
+@pytest.fixture(scope='module')
+def axis_free():
+    """The serpentine path with the torch axis free (5-D task), free mode and a band."""
+    ik = RoboturbIK(settings=SolverSettings(torch_axis_free=True))
+    return ik, ik.solve(POSES, TIMES, Q0)
+
+
+def test_the_torch_axis_free_holds_joint_7_and_keeps_the_tip_and_the_axis(free, axis_free):
+    ik, r = axis_free
+    assert r.max_closure <= 1e-9
+    assert np.ptp(r.q[:, 6]) == 0.0 and r.q[0, 6] == Q0[6]     # joint 7 held from the start
+    roll = []
+    for i in range(0, len(POSES), 3):
+        T = urdf_fk(urdf_path(), r.q[i])
+        assert np.linalg.norm(T[:3, 3] - POSES[i][:3, 3]) <= 1e-9
+        assert np.linalg.norm(np.cross(T[:3, 2], POSES[i][:3, 2])) <= 1e-9
+        roll.append(np.arctan2(np.cross(POSES[i][:3, 0], T[:3, 0]) @ T[:3, 2],
+                               POSES[i][:3, 0] @ T[:3, 0]))
+    # the 6-D task's joints 1-6 unchanged; its joint 7 is this one turned back by the roll
+    np.testing.assert_allclose(r.q[:, :6], free.q[:, :6], atol=1e-8)
+    np.testing.assert_allclose(r.q[::3, 6] + np.array(roll), free.q[::3, 6], atol=1e-8)
+    assert np.ptp(free.q[:, 6]) > 0.05                       # the 6-D task rolls joint 7
+
+
+def test_with_the_torch_axis_free_the_band_still_holds_the_arm(free):
+    """Smooth activation on a band with the 5-D task: every watched point at least Distmin,
+    the compiled decision equal to the Python oracle."""
+    from python_decision import PythonIK
+    for smooth in (False, True):
+        r, o = (kind(scene=_band_scene(free), settings=SolverSettings(
+            smooth_activation=smooth, torch_axis_free=True)).solve(POSES, TIMES, free.q[0])
+            for kind in (RoboturbIK, PythonIK))
+        assert (r.mode == MODE_COLLISION).any() and r.switches == o.switches
+        assert r.distances.min() >= _band_scene(free).distmin - 1e-9
+        assert np.ptp(r.q[:, 6]) == 0.0
+        np.testing.assert_allclose(r.q, o.q, atol=1e-12, rtol=0)
