@@ -8,12 +8,13 @@ without obstacles -> IK in the scene of the default scene file (its wall and mon
 (``/ik/execute``), executes the layer (``--time-scale`` faster than real time) while a recorder
 collects joint states -> passes in contact with the true blade, 0.5 mm off the scan (the
 contour at 5 N in position and in hybrid control, layer 1 at 20 N in hybrid control:
-:mod:`roboturb_bringup.contact_pass`). Writes the report (CSV, .dat, PNG figures, summary.json) to
+:mod:`roboturb_bringup.contact_pass`) -> the thesis's chapter-7 experiment, a job of its own in
+``chapter7/``. Writes the report (CSV, .dat, PNG figures, summary.json) to
 the output folder, replaced atomically at the end. Exits non-zero when a node dies or the report is
 not consistent (a non-finite figure, missing samples).
 
     ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N] [--no-contact]
-        [--config channel|chapter7]
+        [--config channel|chapter7] [--no-chapter7]
 """
 
 from __future__ import annotations
@@ -242,8 +243,13 @@ STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
 
 def run(out: Path, time_scale: float, domain: Optional[int],
         scene_file: Optional[str] = None, contact: bool = True,
-        config: JobConfig = CONFIGS['channel']) -> dict:
-    """Run every stage and write the report to ``out`` (replaced atomically); the summary."""
+        config: JobConfig = CONFIGS['channel'], chapter7: bool = True) -> dict:
+    """Run every stage and write the report to ``out`` (replaced atomically); the summary.
+
+    After the channel (``config`` 'channel', ``chapter7``), the thesis's chapter-7 experiment
+    runs as a job of its own into ``out/chapter7`` (its nodes in a new domain), and the
+    summary sets its figures beside the thesis's (:mod:`roboturb_bringup.thesis`).
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -251,6 +257,7 @@ def run(out: Path, time_scale: float, domain: Optional[int],
     from .graph_tap import GraphTap
     from .recorder import Recorder
     from .report import write_report
+    from .thesis import chapter7_beside_the_thesis
     parent = out.parent if out.parent.exists() else None
     work = Path(tempfile.mkdtemp(prefix='.main_job.', dir=parent))
     t0 = time.monotonic()
@@ -282,6 +289,16 @@ def run(out: Path, time_scale: float, domain: Optional[int],
             bag.close()
             rec.destroy_node()
             rclpy.try_shutdown(context=ctx)
+    if chapter7 and config.name == 'channel':
+        ts = time.monotonic()
+        progress(97, "the thesis's chapter-7 experiment (seed 001 §7.2-7.3), a job of its own "
+                     'in chapter7/')
+        ch7 = run(work / 'chapter7', time_scale, domain, None, False, CONFIGS['chapter7'],
+                  False)
+        summary['chapter7'] = chapter7_beside_the_thesis(ch7)
+        summary['stage_wall_s']['chapter7_s'] = time.monotonic() - ts
+        summary['stage_wall_s']['total_s'] = time.monotonic() - t0
+        (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
     replace_dir_atomic(work, out)
     progress(100, f'done: {out}')
     return summary
@@ -297,12 +314,15 @@ def main(argv=None) -> int:
     ap.add_argument('--no-contact', action='store_true',
                     help='skip the passes in contact with the blade (about 40 s)')
     ap.add_argument('--config', choices=sorted(CONFIGS), default='channel',
-                    help="'channel' (the default turbine channel) or 'chapter7' (the thesis's "
-                         'experiment of §7.2-7.3)')
+                    help="'channel' (the default turbine channel, then the thesis's chapter-7 "
+                         "experiment in chapter7/) or 'chapter7' (the thesis's experiment of "
+                         '§7.2-7.3 alone)')
+    ap.add_argument('--no-chapter7', action='store_true',
+                    help="skip the channel job's chapter-7 stage (about 40 s)")
     a = ap.parse_args(argv)
     try:
         run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact,
-            CONFIGS[a.config])
+            CONFIGS[a.config], not a.no_chapter7)
     except JobFailed as e:
         print(f'[main_job] FAILED: {e}', file=sys.stderr, flush=True)
         return 1

@@ -23,9 +23,8 @@ from roboturb_msgs_py.layout import LAYER_CONTOUR
 from . import figures
 from .contact_pass import write_contact_report
 from .link_clearance import link_clearance_report
+from .thesis import THESIS, rail_at_activation
 from .torch_axis import torch_axis_summary
-
-THESIS_POINTS = {'contour': 92, 'layer_1': 2295}   # seed 001, §7.2.1-7.2.2
 
 
 def planned_polyline(plan: np.ndarray, layer: int, per_segment: int = 20) -> np.ndarray:
@@ -153,7 +152,7 @@ def write_report(job) -> dict:
         'points_note': ('the thesis had 92 points for the contour and 2295 for layer 1 with '
                         'its own sampling; here the chord rule (delta = 0.1 mm, steps at most '
                         '4 mm) samples welds, returns (pilot arc), transits and dwells'),
-        'thesis_points': THESIS_POINTS,
+        'thesis_points': THESIS['points'],
         'layers': layers,
         'ik_points': {'contour': int(len(contour['t'])), 'layer_1': int(len(coll['t']))},
         'max_closure_error': max(float(np.max(c[k])) for c in (free, coll, contour)
@@ -173,11 +172,11 @@ def write_report(job) -> dict:
                                                                == MODE_COLLISION))},
         'config': job.config.name,
         'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
-        # the rail (joint 1) just before and after the first activation: the thesis's reversal
-        'rail_velocity_at_activation_m_s': ([float(coll['qd_1'][switch[0] - 2]),
-                                             float(coll['qd_1'][switch[0] + 2])]
-                                            if switch.size and 2 <= switch[0] < len(mode) - 2
-                                            else None),
+        # the rail (joint 1) before the first activation and while held: the thesis's reversal
+        'rail_velocity_at_activation_m_s': {
+            'layer_1': rail_at_activation(coll['t'], coll['q_1'], mode),
+            'contour': rail_at_activation(contour_coll['t'], contour_coll['q_1'],
+                                          contour_coll['mode'])},
         'collision_points': int((mode == MODE_COLLISION).sum()),
         'held_pct': {'layer_1': _held_share(coll, ik), 'contour': _held_share(contour_coll, ik)},
         'held_note': 'per watched point (a monitored point, or a link capsule\'s end "link:a" / '
