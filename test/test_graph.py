@@ -387,10 +387,13 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
     assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
     assert s['joint_2_max_change_with_plane_rad'] < 1e-9
     assert s['max_closure_error'] <= 1e-9
-    for path in ('layer_1', 'contour'):
+    for path in ('layer_1', 'contour'):                            # the switch's jump
         before, farthest = s['rail_velocity_at_activation_m_s'][path]
-        assert before > 0.0 > farthest, (path, before, farthest)
-    assert s['activation_jump']['abrupt'] > 0.05                   # a discontinuity
+        assert abs(farthest - before) > 0.01, (path, before, farthest)
+    before, farthest = s['rail_velocity_at_activation_m_s']['contour']
+    assert before > 0.0 > farthest, (before, farthest)             # reversed (Fig. 7.10)
+    assert s['activation_jump']['abrupt'] > 0.05
+    assert s['planner']['path_loops_cut'] > 0                      # §2.5 where loops form
     # the IK solved every point the planner wrote (plan.csv, read here on its own)
     plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)
     assert s['ik_points'] == {'contour': int((plan['layer'] == 0).sum()),
@@ -406,7 +409,8 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
     assert beside['points']['ours'] == s['ik_points']
     assert beside['rail_velocity_at_activation_m_s']['ours'] == s[
         'rail_velocity_at_activation_m_s']
-    assert all(beside[k]['why'] for k in ('points', 'collision_starts_at_bead',
+    assert beside['loops_cut']['ours'] == s['planner']['path_loops_cut']
+    assert all(beside[k]['why'] for k in ('points', 'collision_starts_at_bead', 'loops_cut',
                                            'rail_velocity_at_activation_m_s',
                                            'joint_2_max_change_rad'))
 

@@ -62,7 +62,8 @@ CONFIGS = {
     # 20 mm/s, layer 1 at 25 mm/s, one wall placed where the elbow meets it from the 7th bead,
     # the thesis's abrupt switch into collision mode
     'chapter7': JobConfig('chapter7', ('dc:=0.02', 'path_direction:=v', 'contour_speed:=0.02',
-                                       'weld_speed:=0.025'),
+                                       'weld_speed:=0.025', 'curvature_window:=0.0',
+                                       'smooth_window:=0.0'),
                           'config/scene_chapter7.yaml', False, False, False),
 }
 

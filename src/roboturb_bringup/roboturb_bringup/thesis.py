@@ -28,6 +28,9 @@ WHY = {
                                        "7.10, more mildly on the contour; the thesis gives "
                                        'neither its wall position nor its sampling, and the '
                                        'difference is not explained yet',
+    'loops_cut': "the stage plans without the channel's smoothing (curvature_window and "
+                 "smooth_window 0): the offsets grow the scan's wiggles into loops, which "
+                 '§2.5 cuts',
     'joint_2_max_change_rad': 'the wall is vertical (normal along the rail): the tool height '
                               'fixes joint 2 alone, as §7.4 explains',
 }
@@ -65,6 +68,9 @@ def chapter7_beside_the_thesis(s: dict) -> dict:
         'joint_2_max_change_rad': {'ours': s['joint_2_max_change_with_plane_rad'],
                                    'thesis': THESIS['joint_2_change'],
                                    'why': WHY['joint_2_max_change_rad']},
+        'loops_cut': {'ours': s['planner'].get('path_loops_cut'),
+                      'thesis': 'removed where they formed (§2.5, Figs. 2.17, 2.20, 2.22)',
+                      'why': WHY['loops_cut']},
         'collision_share_pct': s['collision_share_pct'],
         'min_elbow_distance_m': s['min_elbow_distance_m'],
         'distmin_m': s['distmin_m'],

@@ -36,6 +36,10 @@ planner:
     max_step: 0.004
     # spacing of the dense path polylines, m [1e-05 .. 0.01]
     dense_step: 0.001
+    # R* of eq. 2.5 from the normal curvature averaged over this arc length (0: each point's own, as the thesis), m [0 .. 0.1]
+    curvature_window: 0.01
+    # each new path smoothed over this arc length before the next offset (0: not at all, as the thesis: its loops are then cut by §2.5 alone), m [0 .. 0.1]
+    smooth_window: 0.003
     # the side of the surface the torch and scanner are on (3-vector) [-1 .. 1]
     outward: [0.0, 0.0, 1.0]
     # largest fraction of missing points that is filled [0 .. 0.5]

@@ -61,6 +61,12 @@ class WeldParameters:
     max_step: float = param(0.004, 'longest step along a path (IK and driver sampling), m',
                             1e-4, 0.1)
     dense_step: float = param(0.001, 'spacing of the dense path polylines, m', 1e-5, 0.01)
+    curvature_window: float = param(PathSettings.curvature_window, 'R* of eq. 2.5 from the '
+                                    'normal curvature averaged over this arc length (0: each '
+                                    "point's own, as the thesis), m", 0.0, 0.1)
+    smooth_window: float = param(PathSettings.smooth_window, 'each new path smoothed over this '
+                                 'arc length before the next offset (0: not at all, as the '
+                                 'thesis: its loops are then cut by §2.5 alone), m', 0.0, 0.1)
     outward: tuple = param((0.0, 0.0, 1.0), 'the side of the surface the torch and scanner are '
                            'on (3-vector)', -1.0, 1.0, 3, _check_outward)
     max_hole_fraction: float = param(0.05, 'largest fraction of missing points that is filled',
@@ -175,7 +181,8 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     umax, vmax = S_e.domain()
     ref = iso_path(S_e, direction, 0.0, p.dense_step)
     side = _side_into_domain(S_e, ref, direction, outward, p)
-    settings = PathSettings(dc_path=p.dc / 2, w=p.w, dense_step=p.dense_step)
+    settings = PathSettings(dc_path=p.dc / 2, w=p.w, dense_step=p.dense_step,
+                            curvature_window=p.curvature_window, smooth_window=p.smooth_window)
     paths, loops_cut = parallel_paths(S_e, ref, settings, outward, side, budget=budget)
     figures['paths'] = len(paths)
     figures['path_loops_cut'] = loops_cut
