@@ -181,9 +181,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     umax, vmax = S_e.domain()
     ref = iso_path(S_e, direction, 0.0, p.dense_step)
     side = _side_into_domain(S_e, ref, direction, outward, p)
-    settings = PathSettings(dc_path=p.dc / 2, w=p.w, dense_step=p.dense_step,
-                            curvature_window=p.curvature_window, smooth_window=p.smooth_window)
-    paths, loops_cut = parallel_paths(S_e, ref, settings, outward, side, budget=budget)
+    paths, loops_cut = parallel_paths(S_e, ref, _path_settings(p), outward, side, budget=budget)
     figures['paths'] = len(paths)
     figures['path_loops_cut'] = loops_cut
     report(45.0)
@@ -242,9 +240,15 @@ def _long_direction(S: BezierNetwork, boundary: Intersection) -> str:
     return 'u' if su >= sv else 'v'
 
 
+def _path_settings(p: WeldParameters) -> PathSettings:
+    """The parallel paths' settings (dc/2 between paths: interleaved layers, §2.4.2)."""
+    return PathSettings(dc_path=p.dc / 2, w=p.w, dense_step=p.dense_step,
+                        curvature_window=p.curvature_window, smooth_window=p.smooth_window)
+
+
 def _side_into_domain(S, ref, direction, outward, p) -> float:
     from .paths import offset_path
-    s = PathSettings(dc_path=p.dc / 2, w=p.w)
+    s = _path_settings(p)
     nxt, _ = offset_path(S, ref, s, outward, 1.0)
     k = 1 if direction == 'u' else 0
     return 1.0 if np.median(nxt[:, k] - ref[:, k]) > 0 else -1.0
