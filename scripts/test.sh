@@ -10,6 +10,11 @@ source scripts/env.sh
 
 status=0
 echo "== colcon test =="
+# colcon runs `python -m pytest` in each package's source folder, which would import the source
+# tree: a second copy of every numba kernel, compiled again inside the tests (94 s of the IK's
+# alone). Without the working directory on sys.path the tests import the installed packages,
+# built from the same source, whose kernels the set-up's warm-up compiled and cached.
+export PYTHONSAFEPATH=1
 rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test
 colcon test --base-paths src --event-handlers console_direct+ summary+ \
   --return-code-on-test-failure || status=1
