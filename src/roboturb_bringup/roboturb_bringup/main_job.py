@@ -248,8 +248,9 @@ def run(out: Path, time_scale: float, domain: Optional[int],
     """Run every stage and write the report to ``out`` (replaced atomically); the summary.
 
     After the channel (``config`` 'channel', ``chapter7``), the thesis's chapter-7 experiment
-    runs as a job of its own into ``out/chapter7`` (its nodes in a new domain), and the
-    summary sets its figures beside the thesis's (:mod:`roboturb_bringup.thesis`).
+    runs as a job of its own into ``out/chapter7`` (its own nodes, started once the channel's
+    have stopped, in ``domain`` or a newly leased one), and the summary sets its figures beside
+    the thesis's (:mod:`roboturb_bringup.thesis`).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor

@@ -23,7 +23,7 @@ from roboturb_msgs_py.layout import LAYER_CONTOUR
 from . import figures
 from .contact_pass import write_contact_report
 from .link_clearance import link_clearance_report
-from .thesis import THESIS, rail_at_activation
+from .thesis import THESIS, WHY, rail_at_activation
 from .torch_axis import torch_axis_summary
 
 
@@ -133,7 +133,8 @@ def write_report(job) -> dict:
     free = read_csv(work / 'ik_free' / 'layer_1.csv')
     coll = read_csv(work / 'ik_collision' / 'layer_1.csv')
     contour = read_csv(work / 'ik_free' / f'layer_{LAYER_CONTOUR}.csv')
-    ik = RoboturbIK(scene=load_scene(job.scene_file))
+    scene = load_scene(job.scene_file)
+    ik = RoboturbIK(scene=scene)
     tool, dev = _executed_tool(job, ik)
     mode = coll['mode']
     rows = plan[plan['layer'] == 1]
@@ -149,9 +150,9 @@ def write_report(job) -> dict:
     summary = {
         'points_per_layer': {f'layer_{k}': int((plan['layer'] == k).sum())
                              for k in range(layers + 1)},
-        'points_note': ('the thesis had 92 points for the contour and 2295 for layer 1 with '
-                        'its own sampling; here the chord rule (delta = 0.1 mm, steps at most '
-                        '4 mm) samples welds, returns (pilot arc), transits and dwells'),
+        'points_note': (f"the thesis had {THESIS['points']['contour']} points for the "
+                        f"contour and {THESIS['points']['layer_1']} for layer 1; "
+                        + WHY['points']),
         'thesis_points': THESIS['points'],
         'layers': layers,
         'ik_points': {'contour': int(len(contour['t'])), 'layer_1': int(len(coll['t']))},
@@ -191,13 +192,12 @@ def write_report(job) -> dict:
                     if not k.startswith('_')},
         'stage_wall_s': dict(job.stage_s),
     }
-    summary['link_clearance_m'] = link_clearance_report(work, load_scene(job.scene_file), {
-        'layer_1': (coll['t'], _solution(coll).q), 'contour': (contour_coll['t'],
-                                                                _solution(contour_coll).q),
-        'executed': _executed_joints(job)})
     Q = {'layer_1': _solution(coll).q, 'contour': _solution(contour_coll).q}
+    summary['link_clearance_m'] = link_clearance_report(work, scene, {
+        'layer_1': (coll['t'], Q['layer_1']), 'contour': (contour_coll['t'], Q['contour']),
+        'executed': _executed_joints(job)})
     summary['torch_axis'] = torch_axis_summary(
-        ik.model, load_scene(job.scene_file),
+        ik.model, scene,
         {k: np.array([ik.tool_pose(q) for q in v]) for k, v in Q.items()},
         {'layer_1': rows, 'contour': plan[plan['layer'] == LAYER_CONTOUR]}, Q,
         job.config.torch_axis_free)
