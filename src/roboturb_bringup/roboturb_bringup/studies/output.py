@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 from typing import Sequence
 
@@ -31,14 +33,17 @@ def finish_figure(fig, axes, title: str, path: Path, legend_size: int = 8) -> Pa
 
 
 def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> Path:
-    """CSV of rows (numbers full precision, text as is) under a header line."""
+    """CSV of rows (numbers full precision, text quoted where it needs it) under a header."""
     def cell(v) -> str:
         if isinstance(v, (float, np.floating)):
             return repr(float(v))
         return str(v)
 
-    lines = [','.join(header)] + [','.join(cell(v) for v in r) for r in rows]
-    write_text_atomic(path, '\n'.join(lines) + '\n')
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator='\n')
+    writer.writerow(header)
+    writer.writerows([cell(v) for v in r] for r in rows)
+    write_text_atomic(path, text.getvalue())
     return path
 
 

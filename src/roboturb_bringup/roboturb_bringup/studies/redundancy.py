@@ -19,7 +19,7 @@ from .output import save_png, write_table
 
 POINTS, LAPS = 200, 3
 COLUMNS = ('method', 'equation', 'drift_per_lap', 'drift_last_lap', 'repeatability',
-           'from_davies', 'max_pose_error', 'us_per_point', 'failed_at')
+           'from_davies', 'max_pose_error', 'us_per_point', 'failed_at', 'reason')
 
 
 def run(out: Path) -> dict:
@@ -52,11 +52,12 @@ def run(out: Path) -> dict:
     bars = axes[2].barh(names, y, log=True, color=colors)
     for b, r in zip(bars, rows):
         if r['failed_at'] >= 0:
-            axes[2].text(1e-15, b.get_y() + 0.3, f'fails at point {r["failed_at"]}',
+            why = ' (algorithmic singularity)' if 'tangent' in r['reason'] else ''
+            axes[2].text(1e-15, b.get_y() + 0.3, f'fails at point {r["failed_at"]}{why}',
                          fontsize=7)
     axes[2].set(xlabel='largest joint drift from lap to lap (m or rad)',
                 ylabel='method (name)',
-                title='drift per lap (green: repeatable, < 1e-9; red: fails)')
+                title='drift per lap (green < 1e-9: repeatable; red: fails)')
     axes[2].invert_yaxis()
     fig.suptitle('Seed 001, ch. 3 (eq. 3.25-3.40) vs the Davies solver (ch. 4, 6, eq. 7.1): '
                  'the same closed path, three laps', fontsize=10)
