@@ -81,6 +81,23 @@ def test_janus_results_are_the_seeds(studies):
     assert j['gravity_1s_reach_m'] == pytest.approx(0.425, abs=1e-9)   # a1 + a2
 
 
+def test_eq_3_20_is_the_overdamped_linear_error_dynamics(studies):
+    """Eq. 3.20 at gains designed for unit inertia: D e'' + Kd e' + Kp e = 0 has zeta > 1 on
+    both joints (no overshoot), and the simulated steps settle when the linear model frozen at
+    the reference does; at (90°, 0°) only without gravity, whose value held over a sample
+    (T = 0.01 s) shortens the tail."""
+    _, s, _ = studies
+    j = s['janus']
+    for tag in ('10_10', '90_0'):
+        assert min(j[f'eq_3_20_{tag}_damping_ratio']) > 1.0
+    assert j['eq_3_20_10_10_settling_s'] == pytest.approx(j['eq_3_20_10_10_linear_settling_s'],
+                                                           abs=0.3)
+    assert j['eq_3_20_90_0_settling_s_without_gravity'] == pytest.approx(
+        j['eq_3_20_90_0_linear_settling_s'], abs=0.1)
+    assert j['eq_3_20_10_10_linear_settling_s'] == pytest.approx(
+        j['eq_3_20_slow_pole_settling_s'], abs=0.5)
+
+
 def test_janus_csv_holds_the_plotted_numbers(studies):
     out, _, _ = studies
     rows = _rows(out / 'janus' / 'fig_5_15-5_20_step_10_10.csv')
@@ -102,8 +119,9 @@ def test_redundancy_drift_against_davies(studies):
     out, s, _ = studies
     r = s['redundancy']
     assert r['davies_drift_per_lap'] < 1e-9
-    for m in ('task_priority', 'decomposition'):
+    for m in ('task_priority', 'decomposition', 'extended_jacobian_scaled'):
         assert r[f'{m}_drift_per_lap'] < 1e-9
+    assert r['extended_jacobian_failed_at'] >= 0
     for m in ('pinv', 'task_priority_robust', 'dls', 'weighted_dls'):
         assert r[f'{m}_drift_per_lap'] > 1e-4
     rows = {x['method']: x for x in _rows(out / 'redundancy' / 'ch3_redundancy_closed_laps.csv')}

@@ -10,6 +10,14 @@ joint 2 (the light link: D22 ~ 5e-3 kg m^2) that is ~1e-3 N m s, the same order 
 damping torque D22 Kd ~ 2e-3 N m s, so eq. 3.17 overshoots by tens of percent (48 % at
 (10°, 10°); 1.5 % with g = 0 or continuous control); eq. 3.20's Kd acts directly (0.4 N m s)
 and settles without overshoot in about 25 s, as the seed reports.
+
+Why eq. 3.20 cannot show the design's 1.52 %: the gains were designed for eq. 3.17's error
+dynamics e'' + Kd e' + Kp e = 0 (unit inertia, zeta = 0.8). Under eq. 3.20 the error dynamics
+is D(q) e'' + Kd e' + Kp e = 0, per joint zeta_j = Kd / (2 sqrt(Kp D_jj)) = 1.7 and 10.9 for
+JANUS's D_11 = 0.22, D_22 = 5.4e-3 kg m^2: overdamped, no overshoot, and the settling is set by
+the slow poles, near -Kp/Kd as D -> 0, i.e. ln(50) Kd / Kp = 24.9 s: the seed's 25 s.
+``eq_3_20_linear`` is that linear model at the reference (an independent reference for the
+simulated steps).
 """
 
 from __future__ import annotations
@@ -19,9 +27,11 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.linalg import expm
 
+from roboturb_description.inertia import G0
 from roboturb_sim.driver import DriverSettings, step_response
-from roboturb_sim.dynamics import energy, janus_model, simulate_free
+from roboturb_sim.dynamics import energy, janus_model, mass_matrix, simulate_free
 
 from .output import save_png, write_columns
 
@@ -56,13 +66,45 @@ def energy_drift(duration: float, dt: float) -> float:
     return float(np.abs(E - E[0]).max())
 
 
-def regulation(law: str, ref_deg, duration: float = 50.0) -> dict[str, np.ndarray]:
-    """The step to ``ref_deg`` under ``law`` with control and sampling every T."""
+def regulation(law: str, ref_deg, duration: float = 50.0, g: float = G0
+               ) -> dict[str, np.ndarray]:
+    """The step to ``ref_deg`` under ``law`` with control and sampling every T (gravity g,
+    m/s^2).
+    """
     qr = np.radians(ref_deg)
     s = DriverSettings(controller=law, kp=KP, kd=KD, control_rate=1.0 / T_SAMPLE,
                        encoders=False, path_tolerance=10.0)
-    t, q, qd, u = step_response(janus_model(), qr, s, duration, T_SAMPLE)
+    t, q, qd, u = step_response(janus_model(g), qr, s, duration, T_SAMPLE)
     return {'t': t, 'q': q, 'qd': qd, 'u': u, 'ref': qr}
+
+
+def step_settling(r: dict) -> tuple[float, float]:
+    """(2 % settling time s, overshoot %) of a step, over the joints whose reference moves."""
+    moving = np.flatnonzero(r['ref'] != 0)
+    e = (r['ref'] - r['q'])[:, moving] / r['ref'][moving]
+    return (max(settling_time(r['t'], e[:, j]) for j in range(e.shape[1])),
+            float(max(0.0, -e.min()) * 100))
+
+
+def eq_3_20_linear(ref_deg, duration: float = 50.0) -> dict:
+    """Eq. 3.20's error dynamics D(q_r) e'' + Kd e' + Kp e = 0 frozen at the reference, from
+    rest at q = 0: its poles (1/s), each joint's damping ratio Kd / (2 sqrt(Kp D_jj)), and the
+    step's settling time and overshoot (exact discrete solution every T).
+    """
+    qr = np.radians(ref_deg)
+    D = mass_matrix(janus_model(), qr)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)],
+                  [-KP * np.linalg.inv(D), -KD * np.linalg.inv(D)]])
+    t = np.arange(0.0, duration + T_SAMPLE / 2, T_SAMPLE)
+    step = expm(A * T_SAMPLE)
+    x = np.empty((len(t), 4))
+    x[0] = np.concatenate([qr, [0.0, 0.0]])               # e = q_r - q at q = 0, at rest
+    for k in range(1, len(t)):
+        x[k] = step @ x[k - 1]
+    settling, overshoot = step_settling({'t': t, 'q': qr - x[:, :2], 'ref': qr})
+    return {'poles': np.sort(np.linalg.eigvals(A).real), 'settling_s': settling,
+            'overshoot_pct': overshoot,
+            'damping_ratio': KD / (2 * np.sqrt(KP * np.diag(D)))}
 
 
 def _panel(t, series: dict, ylabel: str, title: str):
@@ -113,11 +155,13 @@ def run(out: Path) -> dict:
         cols = {'t': runs[LAWS[0]]['t']}
         for law, r in runs.items():
             cols.update({f'{law}_q': r['q'], f'{law}_qd': r['qd'], f'{law}_u': r['u']})
-            moving = np.flatnonzero(r['ref'] != 0)
-            e = (r['ref'] - r['q'])[:, moving] / r['ref'][moving]
-            summary[f'{law}_{tag}_settling_s'] = max(settling_time(r['t'], e[:, j])
-                                                     for j in range(e.shape[1]))
-            summary[f'{law}_{tag}_overshoot_pct'] = float(max(0.0, -e.min()) * 100)
+            summary[f'{law}_{tag}_settling_s'], summary[f'{law}_{tag}_overshoot_pct'] = \
+                step_settling(r)
+        lin = eq_3_20_linear(ref)
+        summary[f'eq_3_20_{tag}_linear_settling_s'] = lin['settling_s']
+        summary[f'eq_3_20_{tag}_damping_ratio'] = lin['damping_ratio'].tolist()
+        summary[f'eq_3_20_{tag}_settling_s_without_gravity'] = step_settling(
+            regulation('eq_3_20', ref, g=0.0))[0]
         write_columns(out / f'fig_5_{first}-5_{first + 5}_step_{tag}.csv', cols)
         panels = (('position', 'q', 'rad'), ('velocity', 'qd', 'rad/s'), ('control', 'u', 'N m'))
         k = 0
@@ -133,4 +177,5 @@ def run(out: Path) -> dict:
                          out / f'fig_5_{first + k}_step_{tag}_{key}{j + 1}.png')
                 k += 1
     summary['designed_overshoot_pct'] = 100 * math.exp(-math.pi * 0.8 / math.sqrt(1 - 0.64))
+    summary['eq_3_20_slow_pole_settling_s'] = math.log(50.0) * KD / KP   # D -> 0: s = -Kp/Kd
     return summary
