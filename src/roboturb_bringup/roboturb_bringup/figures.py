@@ -181,6 +181,23 @@ def _clearance(out: Path, free: dict, coll: dict, ik) -> None:
     write_csv(out / 'clearance.csv', cols)
 
 
+def loops_cut(out: Path, plan, cut: np.ndarray) -> None:
+    """loops_cut.png: the plan's weld beads and contour (x, y) with the points §2.5 cut out
+    of the paths' loops (``cut`` (M, 3), m; the planner's markers, namespace loops_cut).
+    """
+    fig, ax = plt.subplots(figsize=(7, 6))
+    weld = plan[(plan['kind'] == KIND_WELD) & (plan['layer'] >= 1)]
+    ax.plot(weld['x'], weld['y'], '.', ms=1, color='0.6', label='weld beads, every layer')
+    c = plan[plan['layer'] == 0]
+    ax.plot(c['x'], c['y'], '-', lw=1, color='C0', label='contour')
+    ax.plot(cut[:, 0], cut[:, 1], '.', ms=3, color='C3',
+            label=f'cut out of loops (§2.5): {len(cut)} points')
+    ax.set_aspect('equal')
+    ax.set(xlabel='x (m)', ylabel='y (m)', title='The paths\' loops cut by §2.5 (Fig. 2.26)')
+    ax.legend(fontsize=8)
+    _save(fig, out / 'loops_cut.png')
+
+
 def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik,
               contour_free: dict, contour_coll: dict) -> None:
     """Every figure of the report; ``ik``: the solver of the scene (walls, monitored points)."""

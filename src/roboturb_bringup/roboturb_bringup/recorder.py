@@ -16,6 +16,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from roboturb_msgs_py import JOINT_NAMES
 from roboturb_msgs_py.diagnostics import status_values
@@ -25,6 +26,7 @@ from roboturb_msgs_py.names import (
     TOPIC_DRIVER_COMMAND,
     TOPIC_JOINT_STATES,
     TOPIC_PLAN,
+    TOPIC_PLAN_MARKERS,
     TOPIC_TOOL_POSE,
     TOPIC_WRENCH,
 )
@@ -56,6 +58,7 @@ class Recorder(Node):
         super().__init__('main_job_recorder', **kwargs)
         self.last_q: Optional[np.ndarray] = None
         self.plan: Optional[PointCloud2] = None
+        self.plan_markers: Optional[MarkerArray] = None
         self.diag: dict[str, dict[str, str]] = {}
         self.joint_states: list[tuple[float, np.ndarray]] = []    # (stamp, positions)
         self.recording = False
@@ -64,6 +67,8 @@ class Recorder(Node):
         self.record_from = 0.0
         self.poses: list[tuple[float, list[float]]] = []
         self.create_subscription(PointCloud2, TOPIC_PLAN, self._on_plan, latched_qos())
+        self.create_subscription(MarkerArray, TOPIC_PLAN_MARKERS, self._on_plan_markers,
+                                 latched_qos())
         self.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diag,
                                  diagnostics_qos())
         self.create_subscription(JointState, TOPIC_JOINT_STATES, self._on_js, joint_states_qos())
@@ -81,6 +86,15 @@ class Recorder(Node):
 
     def _on_plan(self, msg: PointCloud2) -> None:
         self.plan = msg
+
+    def _on_plan_markers(self, msg: MarkerArray) -> None:
+        self.plan_markers = msg
+
+    def marker_points(self, ns: str) -> np.ndarray:
+        """The points (M, 3) of the plan markers in namespace ``ns`` (none: (0, 3))."""
+        pts = [(p.x, p.y, p.z) for m in (self.plan_markers.markers if self.plan_markers else [])
+               if m.ns == ns for p in m.points]
+        return np.array(pts, dtype=float).reshape(-1, 3)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for s in msg.status:

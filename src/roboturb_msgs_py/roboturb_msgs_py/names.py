@@ -25,6 +25,8 @@ TOPIC_SCENE_MARKERS: Final = 'roboturb/scene/markers'
 TOPIC_SURFACE_MARKERS: Final = 'roboturb/surface/markers'     # the grid as a triangle mesh
 TOPIC_PLAN: Final = 'roboturb/plan'
 TOPIC_PLAN_MARKERS: Final = 'roboturb/plan/markers'
+# the plan markers' namespace of the points §2.5 cut out of the paths' loops (POINTS)
+NS_LOOPS_CUT: Final = 'loops_cut'
 TOPIC_JOINT_TRAJECTORY: Final = 'roboturb/joint_trajectory'     # the IK's latched preview
 TOPIC_DRIVER_COMMAND: Final = 'joint_driver/joint_trajectory'    # the driver's ~/joint_trajectory
 TOPIC_TOOL_POSE: Final = 'roboturb/tool_pose'

@@ -133,6 +133,7 @@ class PlanResult:
     layer_figures: list[dict[str, float]]
     warnings: list[str] = field(default_factory=list)
     grid: Optional[np.ndarray] = None
+    loops_cut_xyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # §2.5, m
 
 
 def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
@@ -178,10 +179,11 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     if direction == 'auto':
         direction = _long_direction(S_e, boundary)
     # reference path at the edge of the surface, paths across the whole surface at dc/2
-    umax, vmax = S_e.domain()
     ref = iso_path(S_e, direction, 0.0, p.dense_step)
     side = _side_into_domain(S_e, ref, direction, outward, p)
-    paths, loops_cut = parallel_paths(S_e, ref, _path_settings(p), outward, side, budget=budget)
+    removed: list = []
+    paths, loops_cut = parallel_paths(S_e, ref, _path_settings(p), outward, side, removed,
+                                      budget=budget)
     figures['paths'] = len(paths)
     figures['path_loops_cut'] = loops_cut
     report(45.0)
@@ -196,6 +198,21 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
     report(75.0)
     budget.check('the samples')
+    plan = _samples(S_e, boundary, layers, z, outward, direction, p)
+    figures['plan_s'] = time.perf_counter() - t0
+    report(90.0)
+    result = PlanResult(plan, S_e, S_r, z, boundary, layers, paths, figures, [], warnings, P,
+                        _points_of(S_e, removed))
+    _quality(result, p, step_uv)
+    figures['total_s'] = time.perf_counter() - t0
+    return result
+
+
+def _samples(S_e: BezierNetwork, boundary: Intersection, layers: list[Layer], z: np.ndarray,
+             outward: np.ndarray, direction: str, p: WeldParameters) -> np.ndarray:
+    """The plan (PLAN_DTYPE): the contour (welded along the mean ``direction`` tangent of the
+    boundary), then every layer's beads, timed by the weld parameters.
+    """
     timing = p.timing()
     parts = []
     if boundary.loops:
@@ -207,13 +224,15 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     for layer in layers:
         if layer.beads:
             parts.append(layer_samples(S_e, layer, z, outward, timing))
-    plan = np.concatenate(parts) if parts else np.zeros(0, dtype=PLAN_DTYPE)
-    figures['plan_s'] = time.perf_counter() - t0
-    report(90.0)
-    result = PlanResult(plan, S_e, S_r, z, boundary, layers, paths, figures, [], warnings, P)
-    _quality(result, p, step_uv)
-    figures['total_s'] = time.perf_counter() - t0
-    return result
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=PLAN_DTYPE)
+
+
+def _points_of(S: BezierNetwork, uv_pieces: list[np.ndarray]) -> np.ndarray:
+    """The surface's points (M, 3) at the (u, v) of the pieces (each (k, 2))."""
+    if not uv_pieces:
+        return np.zeros((0, 3))
+    uv = np.vstack(uv_pieces)
+    return S.points(uv[:, 0], uv[:, 1]).reshape(-1, 3)
 
 
 def _mean_spacing(P: np.ndarray) -> float:

@@ -38,6 +38,7 @@ from roboturb_msgs_py.layout import KIND_CONTOUR, KIND_WELD, MAX_GRID_POINTS
 from roboturb_msgs_py.names import (
     FRAME_BASE,
     NODE_PLANNER,
+    NS_LOOPS_CUT,
     SERVICE_PLAN,
     TOPIC_PLAN,
     TOPIC_PLAN_MARKERS,
@@ -205,7 +206,7 @@ class PlannerNode(Node):
         stamp = self.get_clock().now().to_msg()
         header = Header(frame_id=FRAME_BASE, stamp=stamp)
         cloud = plan_to_cloud(result.plan, header)
-        marks = markers(result.plan, header)
+        marks = markers(result.plan, header, result.loops_cut_xyz)
         if settings.csv_path:
             write_plan_csv(settings.csv_path, result.plan)
         self.plan_pub.publish(cloud)
@@ -235,10 +236,20 @@ class PlannerNode(Node):
                                               f'{len(out[0].layers)} layers')
 
 
-def markers(plan: np.ndarray, header: Header) -> MarkerArray:
-    """One LINE_STRIP per bead (namespace layer_<k>), the contour in namespace 'contour'."""
+def markers(plan: np.ndarray, header: Header, loops_cut: Optional[np.ndarray] = None
+            ) -> MarkerArray:
+    """One LINE_STRIP per bead (namespace layer_<k>), the contour in namespace 'contour', and
+    the points §2.5 cut out of the paths' loops (M, 3), if any, as POINTS in 'loops_cut'.
+    """
     out = MarkerArray()
     out.markers.append(Marker(header=header, action=Marker.DELETEALL))
+    if loops_cut is not None and len(loops_cut):
+        m = Marker(header=header, ns=NS_LOOPS_CUT, id=0, type=Marker.POINTS, action=Marker.ADD,
+                   color=ColorRGBA(r=1.0, g=0.1, b=0.1, a=1.0), lifetime=Duration())
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 0.002
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in loops_cut]
+        out.markers.append(m)
     weld = (plan['kind'] == KIND_WELD) | (plan['kind'] == KIND_CONTOUR)
     keys = np.stack([plan['layer'], plan['bead']], axis=1)[weld]
     pts = np.stack([plan['x'], plan['y'], plan['z']], axis=1)[weld].astype(float)

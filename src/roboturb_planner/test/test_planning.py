@@ -359,3 +359,28 @@ def test_the_intersection_bound_follows_the_surfaces_size():
     span = np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))
     assert n == int(400 * span / 1e-4) and 1e6 < n < 2e6     # 0.34 m: 1.3 M points
     assert max_points_for(S, 1e-9) == MAX_POINTS
+
+
+def test_the_points_cut_out_of_loops_reach_the_plan_markers():
+    """Without the curvature filter and the smoothing (the chapter-7 set-up) the offsets of
+    the scanned blade grow loops that §2.5 cuts: the plan result carries the cut points on the
+    eroded surface, one piece or more per loop, and the plan markers show them as POINTS in
+    their own namespace (none when nothing is cut)."""
+    from std_msgs.msg import Header
+    from visualization_msgs.msg import Marker
+
+    from roboturb_msgs_py.names import NS_LOOPS_CUT
+    from roboturb_planner.planner_node import markers
+    from roboturb_sim.blade import blade_grid
+    r = plan_weld(blade_grid(), WeldParameters(dc=0.02, path_direction='v', curvature_window=0.0,
+                                               smooth_window=0.0))
+    cut = r.loops_cut_xyz
+    assert r.figures['path_loops_cut'] > 0 and len(cut) >= r.figures['path_loops_cut']
+    d, _ = cKDTree(r.eroded.points(*np.array(np.meshgrid(
+        np.linspace(0, r.eroded.domain()[0], 400),
+        np.linspace(0, r.eroded.domain()[1], 400))).reshape(2, -1))).query(cut)
+    assert d.max() < 2e-3                                   # on the eroded surface
+    m = [x for x in markers(r.plan, Header(), cut).markers if x.ns == NS_LOOPS_CUT]
+    assert len(m) == 1 and m[0].type == Marker.POINTS
+    assert np.allclose([(p.x, p.y, p.z) for p in m[0].points], cut)
+    assert not [x for x in markers(r.plan, Header()).markers if x.ns == NS_LOOPS_CUT]
