@@ -394,6 +394,13 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
     assert before > 0.0 > farthest, (before, farthest)             # reversed (Fig. 7.10)
     assert s['activation_jump']['abrupt'] > 0.05
     assert s['planner']['path_loops_cut'] > 0                      # §2.5 where loops form
+    assert s['loops_cut_points'] >= s['planner']['path_loops_cut']  # from the plan markers
+    for path in ('layer_1', 'contour'):
+        # held, the rail moves at its free velocity plus the elbow's free approach over sigma
+        # (first order in the self-motion between the free and the held solutions)
+        rr = s['rail_reversal'][path]
+        jump = abs(rr['rail_held_solved_m_s'][0] - rr['rail_before_m_s'])
+        assert rr['largest_prediction_error_m_s'] <= 0.05 * jump + 1e-3, (path, rr)
     # the IK solved every point the planner wrote (plan.csv, read here on its own)
     plan = np.genfromtxt(out / 'plan.csv', delimiter=',', names=True)
     assert s['ik_points'] == {'contour': int((plan['layer'] == 0).sum()),
@@ -405,11 +412,14 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
         assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png
     for name in ('layer_1_positions.dat', 'layer_0_positions.dat', 'layer_1.csv'):
         assert (out / 'ik_collision' / name).is_file(), name
+    for png in ('loops_cut.png', 'rail_reversal.png'):
+        assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png
     beside = json.loads((top / 'summary.json').read_text())['chapter7']
     assert beside['points']['ours'] == s['ik_points']
     assert beside['rail_velocity_at_activation_m_s']['ours'] == s[
         'rail_velocity_at_activation_m_s']
     assert beside['loops_cut']['ours'] == s['planner']['path_loops_cut']
+    assert beside['rail_reversal'] == s['rail_reversal']
     assert all(beside[k]['why'] for k in ('points', 'collision_starts_at_bead', 'loops_cut',
                                            'rail_velocity_at_activation_m_s',
                                            'joint_2_max_change_rad'))

@@ -19,11 +19,12 @@ from roboturb_ik.activation_metrics import (
 from roboturb_ik.joint_files import read_csv, write_csv
 from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK
 from roboturb_msgs_py.layout import LAYER_CONTOUR
+from roboturb_msgs_py.names import NS_LOOPS_CUT
 
 from . import figures
 from .contact_pass import write_contact_report
 from .link_clearance import link_clearance_report
-from .thesis import THESIS, WHY, rail_at_activation
+from .thesis import THESIS, WHY, rail_at_activation, rail_reversal, rail_reversal_figure
 from .torch_axis import torch_axis_summary
 
 
@@ -99,6 +100,54 @@ def _held_share(sol: dict, ik: RoboturbIK) -> dict:
     return out
 
 
+def _beside_the_thesis(work, ik: RoboturbIK, plan, rec, paths: dict, abrupt: bool) -> dict:
+    """What the thesis's chapter-7 figures are compared with (thesis.py): the points, the
+    rail at the first activation of each path (``paths``: name -> (plan layer, free, held)),
+    why it reverses as it does (with the thesis's ``abrupt`` switch only: smooth activation
+    does not hold the distance from the first step), and the points cut out of loops
+    (loops_cut.png).
+    """
+    cut = rec.marker_points(NS_LOOPS_CUT)
+    figures.loops_cut(work, plan, cut)
+    return {
+        'points_note': (f"the thesis had {THESIS['points']['contour']} points for the "
+                        f"contour and {THESIS['points']['layer_1']} for layer 1; "
+                        + WHY['points']),
+        'thesis_points': THESIS['points'],
+        # the rail (joint 1) before the first activation and while held, as published
+        'rail_velocity_at_activation_m_s': {
+            name: rail_at_activation(held['t'], held['q_1'], held['mode'])
+            for name, (_, _, held) in paths.items()},
+        'rail_reversal': _rail_reversals(work, ik, plan, paths) if abrupt else None,
+        'loops_cut_points': int(len(cut)),
+    }
+
+
+def _rail_reversals(work, ik: RoboturbIK, plan, paths: dict) -> dict:
+    """The rail at the first abrupt switch of each path (``paths``: name -> (plan layer, free
+    solution, held solution)) explained by the held point's free approach (thesis.rail_reversal),
+    at the plan's times; rail_reversal.png. A path without a switch maps to None.
+    """
+    out, drawn = {}, {}
+    for name, (layer, free, held) in paths.items():
+        t = np.asarray(plan['t'][plan['layer'] == layer], float)
+        on = np.flatnonzero(held['active_1'] >= 0)
+        if not on.size or len(t) != len(held['t']) or len(t) != len(free['t']):
+            out[name] = None
+            continue
+        p, w = int(held['active_1'][on[0]]), int(held['active_2'][on[0]])
+        d_free = figures.clearances(ik, free)[:, p, w]
+        d_held = figures.clearances(ik, held)[:, p, w]
+        r = rail_reversal(t, free['q_1'], held['q_1'], d_free, d_held, held['mode'])
+        if r is not None:
+            r[0].update(point=ik.points[p][0], wall=ik.walls[w].name)
+            drawn[name] = r
+        out[name] = None if r is None else r[0]
+    if drawn:
+        rail_reversal_figure(work, drawn)
+    return out
+
+
 def _executed_joints(job) -> tuple[np.ndarray, np.ndarray]:
     """The recorded joint states: t (M,) s from the execution's start, q (M, 7)."""
     js = job.recorder.joint_states
@@ -150,10 +199,6 @@ def write_report(job) -> dict:
     summary = {
         'points_per_layer': {f'layer_{k}': int((plan['layer'] == k).sum())
                              for k in range(layers + 1)},
-        'points_note': (f"the thesis had {THESIS['points']['contour']} points for the "
-                        f"contour and {THESIS['points']['layer_1']} for layer 1; "
-                        + WHY['points']),
-        'thesis_points': THESIS['points'],
         'layers': layers,
         'ik_points': {'contour': int(len(contour['t'])), 'layer_1': int(len(coll['t']))},
         'max_closure_error': max(float(np.max(c[k])) for c in (free, coll, contour)
@@ -173,11 +218,6 @@ def write_report(job) -> dict:
                                                                == MODE_COLLISION))},
         'config': job.config.name,
         'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
-        # the rail (joint 1) before the first activation and while held: the thesis's reversal
-        'rail_velocity_at_activation_m_s': {
-            'layer_1': rail_at_activation(coll['t'], coll['q_1'], mode),
-            'contour': rail_at_activation(contour_coll['t'], contour_coll['q_1'],
-                                          contour_coll['mode'])},
         'collision_points': int((mode == MODE_COLLISION).sum()),
         'held_pct': {'layer_1': _held_share(coll, ik), 'contour': _held_share(contour_coll, ik)},
         'held_note': 'per watched point (a monitored point, or a link capsule\'s end "link:a" / '
@@ -192,6 +232,9 @@ def write_report(job) -> dict:
                     if not k.startswith('_')},
         'stage_wall_s': dict(job.stage_s),
     }
+    summary.update(_beside_the_thesis(work, ik, plan, rec, {
+        'contour': (LAYER_CONTOUR, contour, contour_coll), 'layer_1': (1, free, coll)},
+        not smooth))
     Q = {'layer_1': _solution(coll).q, 'contour': _solution(contour_coll).q}
     summary['link_clearance_m'] = link_clearance_report(work, scene, {
         'layer_1': (coll['t'], Q['layer_1']), 'contour': (contour_coll['t'], Q['contour']),
