@@ -145,6 +145,56 @@ def test_the_readme_module_table_matches_the_tree(package):
     assert not named - present, f'{package}: named but absent: {sorted(named - present)}'
 
 
+def _module_imports(package: str) -> dict[str, set[str]]:
+    """Each module of a package (dotted, under the package) -> the package's modules it
+    imports, at the top or inside a function (relative or absolute)."""
+    import ast
+    base = ROOT / 'src' / package / package
+    mods = {'.'.join(p.relative_to(base).with_suffix('').parts): p for p in base.rglob('*.py')}
+    mods = {k.removesuffix('.__init__'): v for k, v in mods.items()}
+    out = {}
+    for name, path in mods.items():
+        here = name.split('.')[:-1] if path.name != '__init__.py' else name.split('.')
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    parts = here[:len(here) - node.level + 1] + (node.module or '').split('.')
+                elif (node.module or '').split('.')[0] == package:
+                    parts = node.module.split('.')[1:]
+                else:
+                    continue
+                target = '.'.join(x for x in parts if x)
+                for alias in node.names:       # ``from . import figures`` names a module
+                    sub = f'{target}.{alias.name}' if target else alias.name
+                    found.add(sub if sub in mods else target)
+        out[name] = {m for m in found if m in mods and m != name}
+    return out
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_no_import_circle_within_a_package(package):
+    """Modules import each other one way: a newcomer reads a module after what it imports
+    (function-level imports count; they are how circles hide)."""
+    graph = _module_imports(package)
+    state: dict[str, int] = {}
+    circles = []
+
+    def visit(m, path):
+        state[m] = 1
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                circles.append(path[path.index(n):] + [n] if n in path else [m, n])
+            elif n not in state:
+                visit(n, path + [n])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not circles, circles
+
+
 def test_no_function_in_the_packages_is_longer_than_80_lines():
     """A function a reviewer reads at once: at most 80 lines from its def to its last line
     (the lint's PLR0913 keeps its parameters to 10)."""

@@ -31,22 +31,9 @@ import numpy as np
 from roboturb_ik.joint_files import read_csv, write_csv
 
 from . import figures
+from .job import JobFailed, move_to_start, progress, wait_accepted
 
 PASSES = ('contour_position', 'contour_hybrid', 'layer1_hybrid')
-
-
-@dataclass
-class ContactSettings:
-    """The contact passes' parameters (SI units)."""
-
-    contour_force: float = 5.0         # N: a pen on the contour (seed 001 §7.2.1)
-    grind_force: float = 20.0          # N: the grinding pass over layer 1
-    surface_offset: float = -5e-4      # m along the normal: the true blade beneath the scan
-    stiffness: float = 3e4             # N/m of the tool on the blade
-    contour_time_scale: float = 4.0    # simulated seconds per wall second
-    layer_time_scale: float = 10.0
-    lead_s: float = 0.5                # wall seconds between publishing and the time origin
-    end_margin_s: float = 0.2          # simulated s left out at the end (stamps to time: +-1 tick)
 
 
 @dataclass
@@ -89,7 +76,6 @@ class PassResult:
 
 def _driver_params(job, values: dict) -> None:
     # the node sets them one by one, in this order (hybrid needs the surface first)
-    from .main_job import JobFailed
     bad = job.recorder.set_parameters('joint_driver', values, job.spin_until)
     if bad:
         raise JobFailed(f'joint_driver rejected {sorted(values)}: {bad}')
@@ -104,7 +90,6 @@ def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, st
 
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
 
-    from .main_job import wait_accepted
     rec = job.recorder
     cols = [[traj[f'{k}_{j}'] for j in range(1, 8)] for k in ('q', 'qd', 'qdd')]
     q, qd, qdd = (np.stack(c, axis=1) for c in cols)
@@ -153,11 +138,10 @@ def run_pass(job, name: str, traj: dict, mode: str, force: float, time_scale: fl
     """One pass (see the module docstring)."""
     from roboturb_ik.roboturb import RoboturbIK
 
-    from .main_job import _move_to_start
     cfg, rec = job.contact, job.recorder
     _driver_params(job, {'control_mode': 'position', 'surface': False,
                          'time_scale': float(job.time_scale)})
-    _move_to_start(job, np.array([traj[f'q_{k}'][0] for k in range(1, 8)]))
+    move_to_start(job, np.array([traj[f'q_{k}'][0] for k in range(1, 8)]))
     _driver_params(job, {'surface': True, 'surface_shape': 'blade',
                          'surface_offset': float(cfg.surface_offset),
                          'surface_stiffness': float(cfg.stiffness), 'control_mode': mode,
@@ -188,7 +172,6 @@ def stage_contact(job) -> None:
     """Solve the contour and layer 1 pressed on the scan, then run the three passes."""
     from roboturb_sim.surfaces import blade_field
 
-    from .main_job import JobFailed, progress
     cfg, rec = job.contact, job.recorder
     progress(76, 'contact passes: IK of the contour and layer 1 pressed on the scanned blade')
     folder = job.work / 'ik_contact'
@@ -213,7 +196,6 @@ def stage_contact(job) -> None:
 
 def write_contact_report(job) -> dict:
     """contact.csv, the two contact figures; the summary's ``contact`` section."""
-    from .main_job import JobFailed
     runs: list[PassResult] = job.contact_runs
     cols = {'pass': [], 't': [], 'force_n': [], 'penetration_m': []}
     for k, r in enumerate(runs):

@@ -23,6 +23,7 @@ from roboturb_msgs_py.names import NS_LOOPS_CUT
 
 from . import figures
 from .contact_pass import write_contact_report
+from .job import JobFailed
 from .link_clearance import link_clearance_report
 from .thesis import THESIS, WHY, rail_at_activation, rail_reversal, rail_reversal_figure
 from .torch_axis import torch_axis_summary
@@ -168,7 +169,6 @@ def _executed_tool(job, ik: RoboturbIK) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check(summary: dict) -> None:
-    from .main_job import JobFailed
     bad = [k for k, v in summary.items() if isinstance(v, float) and not math.isfinite(v)]
     if bad:
         raise JobFailed(f'the report has non-finite figures: {bad}')
