@@ -146,11 +146,15 @@ class MonitoredPoint:
     xyz: np.ndarray
 
 
+# m: the clearance a scene file keeps when it names none (the thesis's 30 mm, §7.3)
+DISTMIN_DEFAULT = 0.03
+
+
 @dataclass
 class Scene:
     """Obstacles (planes, cylinders, meshes), the arm's volumes and points kept away, Distmin."""
 
-    distmin: float = 0.03
+    distmin: float = DISTMIN_DEFAULT
     planes: list[Plane] = field(default_factory=list)
     monitored: list[MonitoredPoint] = field(default_factory=list)
     cylinders: list[Cylinder] = field(default_factory=list)
@@ -273,7 +277,7 @@ def scene_from_dict(data: Any, where: str = 'scene', folder: Optional[Path] = No
         raise SceneError(f'{where}: expected a mapping with distmin, planes, cylinders, meshes, '
                          'links, monitored')
     try:
-        distmin = number(data.get('distmin', 0.03), f'{where}: distmin')
+        distmin = number(data.get('distmin', DISTMIN_DEFAULT), f'{where}: distmin')
         planes, cylinders = _planes(data, where), _cylinders(data, where)
         meshes = _meshes(data, where, folder or Path.cwd())
         monitored, links = _monitored(data, where), _links(data, where)

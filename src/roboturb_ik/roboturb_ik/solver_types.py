@@ -10,7 +10,7 @@ from typing import Optional
 
 import numpy as np
 
-from roboturb_description.scene import Plane
+from roboturb_description.scene import DISTMIN_DEFAULT, Plane
 from roboturb_msgs_py.pools import LazyPool
 
 from .closure import ClosureSettings
@@ -39,7 +39,7 @@ class SolverSettings:
     """Settings of the Roboturb solver (defaults: seed 001, §6.3.1 and §7)."""
 
     closure: ClosureSettings = field(default_factory=lambda: ClosureSettings(1.0, 1e-10, 10))
-    distmin: float = 0.03           # m, elbow-plane distance that activates the collision chain
+    distmin: float = DISTMIN_DEFAULT  # m, the clearance that activates the collision chain
     long_direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
     cond_max: float = 1e7           # condition number of N_s above which a point is singular
     approach_step: float = 0.002    # m (and 0.002 rad x 10) per step from the start pose
