@@ -18,6 +18,11 @@ leaves each monitored point where it is (-1: not known yet). Circuit 2's collisi
 in the collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in
 place on activation. A decision that fails returns a code (:data:`FAULT_TEXT`) with its
 figures in ``log.fault`` (F_*); the switches it makes go to ``log.events`` (point, EV_*, pair).
+
+Only the small helpers that free mode runs per point are inlined (``inline='always'``); the
+decision's stages are compiled as functions of their own: inlining them into :func:`advance`
+and the layer run cost a fifth more compilation and no measurable time on a layer
+(bench/README.md).
 """
 
 from __future__ import annotations
@@ -190,7 +195,7 @@ def _fault(log, code, status, it, pos, rot):
     return code
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
     """The free-mode trial of the step dq from the state (q, B) into trial (tq, tB, tNs, Df):
     in collision mode the carriage chain is first closed on the carriage (a translation along
@@ -282,7 +287,7 @@ def _event(log, i, kind, p, w):
         log.count[0] = n + 1
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _keep_free(i, state, mode, work, log):
     """The free trial becomes the state (circuit 2 back to the carriage chain)."""
     tq, tB, tNs = work.trial[0], work.trial[1], work.trial[2]
@@ -295,7 +300,7 @@ def _keep_free(i, state, mode, work, log):
     work.flags[HELD_AT_Q] = 0
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _hold(state, mode, solver, net_c, work, log):
     """One collision-mode step: the trajectory chain's work.dq[:6] with the held distance p_z
     driven to the mode's TARGET; where a target above Distmin cannot be reached (a thin
@@ -335,7 +340,7 @@ BAND_TOL = 1e-10            # m: the held point's distance to a band, from its t
 BAND_PASSES = 4
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _on_the_band(state, mode, solver, net_c, work, radius, closure):
     """After a held step at a band: the chain held the point on the tangent plane of the step's
     start, which the band curves away from; moved to the tangent plane where the point is now,
@@ -365,7 +370,7 @@ def _on_the_band(state, mode, solver, net_c, work, radius, closure):
     return OK, it, pos, rot
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _activate(pw, d, state, mode, solver, nets, work, log):
     """Circuit 2 becomes the collision chain of the pair pw = (p, w) at distance d, after
     checking that the arm's self-motion moves that point along the wall's normal at all.
@@ -393,7 +398,7 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
     return DONE
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     """Out of free mode onto pair pw's collision chain if needed, then one held step toward
     the pair's allowed distance.
@@ -409,7 +414,7 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     return _hold(state, mode, solver, nets[1], work, log)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _hold_other(i, state, mode, solver, nets, work, log):
     """Another pair is inside Distmin after the held step (work.D, the held pair's not
     counted): the step again from before it holding that pair at Distmin, if that keeps the
@@ -444,7 +449,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     return DONE, it, pos, rot
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _in_band(i, pw, state, mode, solver, nets, work, log):
     """Smooth activation's hold of pair pw while the free step is still outside Distmin; a
     refinement: where it does not converge or leaves a pair inside Distmin, everything is as
@@ -523,7 +528,7 @@ def _skip_rule(Df, pair, distmin, ints, floats):
     floats[LAST_D_FREE] = d
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _free_only_step(goal, state, solver, net_f, work, log):
     """One free-mode step, walls ignored (no walls, or smooth activation's look-ahead)."""
     q, B, Ns = state
@@ -537,7 +542,7 @@ def _free_only_step(goal, state, solver, net_f, work, log):
     return DONE, it, pos, rot
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def _step(i, goal, state, mode, solver, nets, schedule, work, log):
     """One step to ``goal``: Fig. 7.7 with walls, else the free step."""
     if mode.ints[USE_WALLS] == 1 and solver.walls.offsets.shape[0] > 0:
@@ -551,7 +556,7 @@ def _capped(code, log):
     return (code == FREE_FAILED or code == HELD_FAILED) and log.fault[F_STATUS] == CAP
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True)
 def advance(i, goal, state, mode, solver, nets, schedule, work, log):
     """Point i's step to ``goal`` (the trajectory chain's six joint values; i = -1 while
     approaching the path): :func:`_step`, and where it reaches Algorithm 2's iteration cap
