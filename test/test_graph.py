@@ -302,8 +302,9 @@ def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
 def _check_channel(out, s):
     """Issue 11: in the default channel scene every monitored point and every link capsule it
     names of the contour and of layer 1 keeps Distmin from both walls by the URDF's forward
-    kinematics (and by coal in the report; the executed motion within the 1 mm tracking), and
-    collision control holds the elbow at the band over at least 20 % of layer 1."""
+    kinematics (and by coal in the report; the executed motion within the 1 mm tracking: the
+    default cell leaves no room for an execution margin), and collision control holds the
+    elbow at the band over at least 20 % of layer 1."""
     from roboturb_description.distance import plane_clearance
     from roboturb_description.model import roboturb_model
     from roboturb_description.scene import load_scene
@@ -338,6 +339,7 @@ def _check_channel(out, s):
         for path, bound in (('layer_1', 1e-6), ('contour', 1e-6), ('executed', 1e-3)):
             assert min(lc[path][name].values()) >= scene.distmin - bound, (path, name)
         assert sol['closure_pos'].max() <= 1e-9 and sol['closure_rot'].max() <= 1e-9
+    assert s['ik_keeps_m'] >= s['distmin_m']
     assert s['collision_share_pct']['layer_1'] >= 20.0, s['collision_share_pct']
     # smooth activation: the jump at activation a quarter of the abrupt switch's at most, on
     # the same layer, in the report (and the raw change across the switch likewise)

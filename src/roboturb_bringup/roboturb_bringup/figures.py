@@ -163,7 +163,8 @@ def _clearance(out: Path, free: dict, coll: dict, ik) -> None:
     for k, (ax, name) in enumerate(zip(axs[:, 0], names)):
         ax.plot(free['t'], D_free[:, k].min(axis=1), lw=1, label='without collision control')
         ax.plot(coll['t'], D_coll[:, k].min(axis=1), lw=1, label='with collision control')
-        ax.axhline(ik.settings.distmin, color='k', ls='--', lw=0.8, label='Distmin')
+        ax.axhline(ik.settings.distmin, color='k', ls='--', lw=0.8,
+                   label='Distmin + the execution margin (the IK keeps)')
         ax.set_ylabel(f'{name} to wall (m)', fontsize=8)
     axs[0, 0].legend(fontsize=7)
     axs[-1, 0].set_xlabel('t (s)')

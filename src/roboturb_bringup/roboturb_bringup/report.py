@@ -204,7 +204,8 @@ def write_report(job) -> dict:
         'max_closure_error': max(float(np.max(c[k])) for c in (free, coll, contour)
                                  for k in ('closure_pos', 'closure_rot')),
         'min_elbow_distance_m': float(np.nanmin(coll['elbow_distance'])),
-        'distmin_m': ik.settings.distmin,
+        'distmin_m': scene.distmin,
+        'ik_keeps_m': ik.settings.distmin,         # Distmin + the IK's execution margin
         'scene_file': job.scene_file,
         'walls': {w.name: {'point': w.point.tolist(), 'normal': w.normal.tolist()}
                   for w in ik.walls},

@@ -30,6 +30,8 @@ ik:
     activation_accel: 0.05
     # the torch is symmetric about its axis: the task is the tip and the axis (5-D), the roll passive and joint 7 held still (false: the 6-D pose, the tool's x on the welding direction, as the thesis)
     torch_axis_free: true
+    # kept beyond the scene's Distmin, room for the driver's tracking so that the executed motion keeps Distmin, m [0 .. 0.01]
+    execution_margin: 0.0
     # the torch tip targets moved this far along the torch axis into the surface (a tool pressed on it in position control), m [-0.01 .. 0.01]
     press_depth: 0.0
     # send each new solution to the driver (default: only on ~/execute)

@@ -128,6 +128,9 @@ class IKSettings:
                                   'its axis: the task is the tip and the axis (5-D), the roll '
                                   'passive and joint 7 held still (false: the 6-D pose, the '
                                   'tool\'s x on the welding direction, as the thesis)')
+    execution_margin: float = param(_DEFAULTS.execution_margin, 'kept beyond the scene\'s '
+                                    'Distmin, room for the driver\'s tracking so that the '
+                                    'executed motion keeps Distmin, m', 0.0, 0.01)
     press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
                                'into the surface (a tool pressed on it in position control), m',
                                -0.01, 0.01)
@@ -141,7 +144,7 @@ class IKSettings:
             closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
             long_direction=np.array(self.long_direction), cond_max=self.cond_max,
             smooth_activation=self.smooth_activation, activation_accel=self.activation_accel,
-            torch_axis_free=self.torch_axis_free)
+            torch_axis_free=self.torch_axis_free, execution_margin=self.execution_margin)
         return RoboturbIK(settings=settings, scene=scene_parameter(self.scene_file))
 
 

@@ -118,10 +118,11 @@ class RoboturbIK:
     def _use_scene(self, scene: Scene) -> None:
         """Every wall of the scene against every watched point: the monitored points and the
         ends of the link capsules the scene names, each held at Distmin plus its radius (seed
-        001 §4.4, §8.2; :func:`roboturb_description.volumes.watched_points`).
+        001 §4.4, §8.2; :func:`roboturb_description.volumes.watched_points`). The solver keeps
+        the scene's Distmin plus ``execution_margin`` (settings.distmin).
         """
         scene.require_avoidable('the IK')
-        self.settings.distmin = scene.distmin
+        self.settings.distmin = scene.distmin + self.settings.execution_margin
         self.walls = scene.walls
         points = watched_points(scene, self.model)
         if points:

@@ -40,6 +40,10 @@ class SolverSettings:
 
     closure: ClosureSettings = field(default_factory=lambda: ClosureSettings(1.0, 1e-10, 10))
     distmin: float = DISTMIN_DEFAULT  # m, the clearance that activates the collision chain
+    # m kept beyond a scene's Distmin, room for the driver's tracking so that the executed
+    # motion keeps Distmin too; applied where a scene sets Distmin. 0 in the default cell: its
+    # walls leave the upper arm 0.03 mm of room at layer 1's points 355-364 (README)
+    execution_margin: float = 0.0
     long_direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
     cond_max: float = 1e7           # condition number of N_s above which a point is singular
     approach_step: float = 0.002    # m (and 0.002 rad x 10) per step from the start pose

@@ -495,23 +495,26 @@ def test_a_band_holds_the_arm_on_its_curve(free, smooth):
     plane, with the upper arm's and forearm's capsules: the collision chain holds a capsule's
     end on the tangent plane where the point is now, the step corrected until its distance to
     the curved wall is the target (decision_kernel._on_the_band). Every watched point keeps
-    Distmin by the closed form (scene.Cylinder.distance less the radius) to 1e-9 m, the held
-    ones touch it (the abrupt switch; smooth activation at the push's peaks); the compiled
-    decision is the Python oracle's to 1e-12 (the same switches).
+    the solver's distance in a scene (Distmin plus the execution margin) by the closed form
+    (scene.Cylinder.distance less the radius) to 1e-9 m, the held ones touch it (the abrupt
+    switch; smooth activation at the push's peaks); the compiled decision is the Python
+    oracle's to 1e-12 (the same switches).
     """
     from python_decision import PythonIK
     scene = _band_scene(free)
     band = scene.cylinders[0]
-    settings = six_d(smooth_activation=smooth)
+    settings = six_d(smooth_activation=smooth, execution_margin=5e-4)
     a, b = (kind(settings=settings, scene=scene).solve(POSES, TIMES, free.q[0])
             for kind in (RoboturbIK, PythonIK))
-    ik = RoboturbIK(settings=six_d(), scene=scene)
+    ik = RoboturbIK(settings=six_d(execution_margin=5e-4), scene=scene)
     held = a.active[:, 0] >= 0
     assert held.mean() > 0.05 and a.switches == b.switches
     radius = np.array(ik.radii)
     D = np.array([band.distance(ik.monitored_points(q)) - radius for q in a.q])
-    assert D.min() >= scene.distmin - 1e-9
-    on_band = D[held, a.active[held, 0]] - scene.distmin     # smooth: held at d + W >= 0
+    kept = scene.distmin + settings.execution_margin          # the IK's distance kept
+    assert ik.settings.distmin == pytest.approx(kept, abs=1e-15)
+    assert D.min() >= kept - 1e-9
+    on_band = D[held, a.active[held, 0]] - kept              # smooth: held at d + W >= 0
     assert (np.abs(on_band).max() if not smooth else abs(on_band.min())) < 1e-9
     for name in ('q', 'distances', 'active', 'q_free_step'):
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12, rtol=0,
