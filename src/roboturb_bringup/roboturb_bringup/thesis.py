@@ -105,14 +105,18 @@ def rail_reversal(t: np.ndarray, q1_free: np.ndarray, q1_held: np.ndarray, d_fre
     held point's distance per metre of the rail's self-motion (measured on the held points).
     Holding d constant then gives the held rail velocity q1_free' - d_free' / sigma: the jump is
     the free approach speed -d_free' over sigma. Returns (the summary: from the first held
-    step on, the predicted and the solved held velocities (m/s), the step before the switch;
+    step on, at most ``steps`` steps while held, the predicted and the solved held velocities
+    (m/s), the step before the switch;
     the series the figure draws), or None without a switch.
     """
     on = np.flatnonzero(np.diff(mode) > 0) + 1
     if not on.size or on[0] < 2:
         return None
     s = int(on[0])
-    end = min(s + steps, len(t) - 1)
+    off = np.flatnonzero(np.diff(mode[s:]) < 0)          # the last held point, then free
+    end = min(s + steps, s + int(off[0]) if off.size else len(t) - 1)
+    if end <= s:
+        return None
     held = slice(s, end + 1)
     ds = q1_held[held] - q1_free[held]
     moved = np.abs(ds) > 1e-6
