@@ -126,7 +126,7 @@ class ClassicIK:
         self.q_range = np.array([x.upper - x.lower for x in lim])
         self.W1 = np.diag([length ** 2] * 3 + [1.0] * 3)
         self.W2 = alpha ** 2 * np.diag(1.0 / self.q_range ** 2)
-        self.long = ik.settings.long_direction
+        self.long = ik.settings.long_axis
         # carriage position along the long direction: s(q) = d . (origin + q_1 axis)
         rail = m.joints[0]
         if rail.kind != 'P':

@@ -63,17 +63,11 @@ from roboturb_msgs_py.node_tools import (
 from roboturb_msgs_py.params import param
 from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 
-from .closure import ClosureSettings
 from .plan_ik import LayerSolution, solve_layers, write_layer_files
 from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings, load_compiled
 
-_DEFAULTS = SolverSettings()
 SOLVE_SERVICE_TIMEOUT = 600.0   # s
 EXECUTE_MATCH_TIMEOUT = 10.0    # s to wait for the driver's subscription
-
-
-def _nonzero3(v) -> Optional[str]:
-    return None if np.linalg.norm(v) > 1e-9 else 'vector must be non-zero'
 
 
 def _check_output_dir(v: str) -> Optional[str]:
@@ -89,8 +83,8 @@ def _check_scene(v: str) -> Optional[str]:
 
 
 @dataclass
-class IKSettings:
-    """The ik node's parameters (solver defaults from SolverSettings)."""
+class IKSettings(SolverSettings):
+    """The ik node's parameters: the solver's (SolverSettings' ``param`` fields) and these."""
 
     layers: list = param([0, 1], 'plan layers to solve (0 = contour)', 0, 1000)
     publish_layer: int = param(1, 'layer published on roboturb/joint_trajectory (one of layers)',
@@ -101,36 +95,9 @@ class IKSettings:
     scene_file: str = param('', 'scene file with the obstacle planes, monitored points and '
                             'Distmin ("" = the installed default scene, the channel; "none" = '
                             'no obstacles, free mode only)', check=_check_scene)
-    ke_dt: float = param(_DEFAULTS.closure.ke_dt,
-                         'closure gain K_e times dt (1 = K_e = I/dt, eq. 6.16)', 1e-3, 1.999)
-    closure_tolerance: float = param(_DEFAULTS.closure.tol,
-                                     'closure tolerance eps_f (Algorithm 2), m and rad',
-                                     1e-15, 1e-3)
-    max_iterations: int = param(_DEFAULTS.closure.max_iter,
-                                'iteration cap of Algorithm 2 per point', 1, 1000)
-    cond_max: float = param(_DEFAULTS.cond_max, 'largest accepted condition number of N_s',
-                            10.0, 1e15)
-    long_direction: tuple = param(tuple(float(v) for v in _DEFAULTS.long_direction),
-                                  "the region's long direction: the rail follows the tool "
-                                  'along it (eq. 7.1)', -1.0, 1.0, 3, _nonzero3)
     initial_configuration: tuple = param(tuple(initial_configuration(roboturb_model())),
                                          'joint values each layer starts from (m, rad)',
                                          -10.0, 10.0, 7)
-    smooth_activation: bool = param(_DEFAULTS.smooth_activation, 'smooth activation: the '
-                                    'collision chain holds a point on a smooth schedule planned '
-                                    'from a free-mode look-ahead (false: the thesis\'s abrupt '
-                                    'switch)')
-    activation_accel: float = param(_DEFAULTS.activation_accel, 'smooth activation: the '
-                                    'curvature of the schedule (about half the largest '
-                                    'acceleration it adds to a point\'s distance from a wall), '
-                                    'm/s^2', 1e-3, 100.0)
-    torch_axis_free: bool = param(_DEFAULTS.torch_axis_free, 'the torch is symmetric about '
-                                  'its axis: the task is the tip and the axis (5-D), the roll '
-                                  'passive and joint 7 held still (false: the 6-D pose, the '
-                                  'tool\'s x on the welding direction, as the thesis)')
-    execution_margin: float = param(_DEFAULTS.execution_margin, 'kept beyond the scene\'s '
-                                    'Distmin, room for the driver\'s tracking so that the '
-                                    'executed motion keeps Distmin, m', 0.0, 0.01)
     press_depth: float = param(0.0, 'the torch tip targets moved this far along the torch axis '
                                'into the surface (a tool pressed on it in position control), m',
                                -0.01, 0.01)
@@ -140,12 +107,7 @@ class IKSettings:
                                   'joint_states, Hz', 0.1, 100.0)
 
     def solver(self) -> RoboturbIK:
-        settings = SolverSettings(
-            closure=ClosureSettings(self.ke_dt, self.closure_tolerance, self.max_iterations),
-            long_direction=np.array(self.long_direction), cond_max=self.cond_max,
-            smooth_activation=self.smooth_activation, activation_accel=self.activation_accel,
-            torch_axis_free=self.torch_axis_free, execution_margin=self.execution_margin)
-        return RoboturbIK(settings=settings, scene=scene_parameter(self.scene_file))
+        return RoboturbIK(settings=self.solver_settings(), scene=scene_parameter(self.scene_file))
 
 
 def _check_all(s: IKSettings) -> Optional[str]:

@@ -245,7 +245,7 @@ class RoboturbIK:
     def _kernel_step(self, rail_offset: float) -> network_kernel.Step:
         c, s = self.settings.closure, self.settings
         return network_kernel.Step(float(c.ke_dt), float(c.tol), int(c.max_iter),
-                                    np.asarray(s.long_direction, dtype=float),
+                                    s.long_axis,
                                     float(s.rail_return), float(rail_offset))
 
     def _kernel_solver(self, rail_offset: float) -> roboturb_kernel.Solver:
@@ -532,7 +532,7 @@ class RoboturbIK:
         direction less ``offset``, less the rail (joint 1).
         """
         p_tool = st.T_tb[:3, :3] @ st.q[Q_TRAJ][:3]
-        return float(self.settings.long_direction @ p_tool - offset - st.q[0])
+        return float(self.settings.long_axis @ p_tool - offset - st.q[0])
 
     def _fixed_point(self, st: 'SolverState', point: int) -> bool:
         """Whether the self-motion leaves monitored point ``point`` where it is (a point of the

@@ -137,7 +137,7 @@ class PythonIK(RoboturbIK):
         dtraj = wrap_delta(goal - st.q[Q_TRAJ])
         dtraj[st.net_f.prim[:6] != np.arange(Q_TRAJ.start, Q_TRAJ.stop)] = 0.0  # held joint 7
         dp = st.T_tb[:3, :3] @ dtraj[:3]
-        dq_free = np.concatenate([dtraj, [s.long_direction @ dp
+        dq_free = np.concatenate([dtraj, [s.long_axis @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
         if not (self.walls and st.use_walls):
             status, it, pos, rot = self._integrate(st, dq_free, st.net_f)

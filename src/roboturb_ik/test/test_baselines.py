@@ -108,7 +108,7 @@ def test_task_priority_keeps_the_rail_on_its_rule():
     q0 = np.array(ik.model.data['initial'])
     poses = closed_lap_poses(ik.tool_pose(q0), 50, 1)
     r = ClassicIK(ik, 'task_priority').solve(poses, q0)
-    d = ik.settings.long_direction
+    d = ik.settings.long_axis
     p0 = ik.tool_pose(q0)[:3, 3]
     s_goal = q0[0] + (poses[:, :3, 3] - p0) @ d
     assert np.abs(r.q[:, 0] - s_goal).max() < 1e-12

@@ -154,7 +154,7 @@ def test_free_mode_follows_the_path_closes_both_circuits_and_rail_follows_eq_7_1
         rot_err = max(rot_err, Rotation.from_matrix(T[:3, :3].T @ POSES[i][:3, :3]).magnitude())
     assert pos_err <= 1e-6 and rot_err <= 1e-6
     # eq. 7.1: the rail moves by the projection of the tool displacement on the long direction.
-    d = IK.settings.long_direction
+    d = IK.settings.long_axis
     tool = np.array([IK.tool_pose(q)[:3, 3] for q in r.q])
     np.testing.assert_allclose(np.diff(r.q[:, 0]), np.diff(tool, axis=0) @ d, atol=1e-9)
     assert np.all(np.isfinite(r.qd)) and np.all(np.isfinite(r.qdd))
@@ -221,9 +221,7 @@ def test_failures_name_the_point_and_the_reason(case):
         with pytest.raises(IKError, match=r'layer 3, point 30: unreachable pose'):
             ik.solve(poses, t, Q0, layer=3)
     elif case == 'cap':
-        ik = RoboturbIK(settings=six_d())
-        ik.settings.closure.max_iter = 1
-        ik.settings.closure.tol = 1e-15
+        ik = RoboturbIK(settings=six_d(max_iterations=1, closure_tolerance=1e-15))
         with pytest.raises(IKError, match=r'point 0: iteration cap reached.*approaching'):
             ik.solve(poses, t, Q0)
     elif case == 'times':
@@ -416,13 +414,10 @@ def test_the_compiled_decision_makes_sub_steps_as_the_python_oracle():
     run stops before it, the compiled decision makes it in sub-steps, the run resumes; the
     joints, closure errors, iterations and modes are the Python oracle's to the bit."""
     from python_decision import PythonIK
-
-    from roboturb_ik.closure import ClosureSettings
     poses, t, _ = serpentine_poses(IK.tool_pose(Q0), beads=3, dx=0.004, length=0.05)
     poses[len(poses) // 2:, 0, 3] += 0.1
-    capped = ClosureSettings(1.0, 1e-10, 3)
-    a = RoboturbIK(settings=six_d(closure=capped)).solve(poses, t, Q0)
-    b = PythonIK(settings=six_d(closure=capped)).solve(poses, t, Q0)
+    a = RoboturbIK(settings=six_d(max_iterations=3)).solve(poses, t, Q0)
+    b = PythonIK(settings=six_d(max_iterations=3)).solve(poses, t, Q0)
     half = len(poses) // 2
     assert a.iterations[half] > 3                      # sub-steps: more than one cap's worth
     assert a.iterations.max() <= 3 * 8
