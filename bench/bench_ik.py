@@ -9,16 +9,21 @@ of one compiled call); the whole layer adds the approach, the condition numbers 
 and the results.
 """
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from peers_ik import pinocchio_clik, pinocchio_clik_cpp
 
+from roboturb_bringup.studies.baselines import ClassicIK
+from roboturb_bringup.studies.fourbar import fourbar_sweep
+from roboturb_description.model import load_model
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
-from roboturb_ik.baselines import ClassicIK
-from roboturb_ik.models import load_study_model
 from roboturb_ik.roboturb import MODE_COLLISION, RoboturbIK, SolverSettings
-from roboturb_ik.studies import fourbar_sweep, plane_for_bead, serpentine_poses
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'roboturb_ik' / 'test'))
+from serpentine import plane_for_bead, serpentine_poses  # noqa: E402  (the IK tests' paths)
 
 
 def stats(ns: np.ndarray) -> str:
@@ -185,7 +190,7 @@ def fourbar() -> None:
     print('\nFour-bar (fourbar_general), max closure error over the path, Fig. 6.4:')
     gains, its = [10, 50, 100, 150, 190, 210], [1, 2, 3, 4]
     table = {(r['K'], r['iterations']): r['max_closure']
-             for r in fourbar_sweep(load_study_model('fourbar_general'), gains, its)}
+             for r in fourbar_sweep(load_model('fourbar_general'), gains, its)}
     print('   K  ' + ''.join(f'{f"{i} it":>12s}' for i in its))
     for K in gains:
         print(f'{K:4d}  ' + ''.join(f'{table[(K, i)]:12.3e}' for i in its))

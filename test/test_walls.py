@@ -8,6 +8,8 @@ least squares on the torch pose, within the joint limits).
 """
 
 import functools
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,9 +20,11 @@ from roboturb_description.model import initial_configuration, roboturb_model
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_ik.plan_ik import plan_poses
 from roboturb_ik.roboturb import IKError, RoboturbIK
-from roboturb_ik.studies import plane_for_bead
 from roboturb_planner.planner import WeldParameters, plan_weld
 from roboturb_sim.blade import blade_grid
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'roboturb_ik' / 'test'))
+from serpentine import plane_for_bead  # noqa: E402  (the §7.3 plane, shared with the IK's tests)
 
 Q0 = np.array(initial_configuration(roboturb_model()))
 ELBOW = MonitoredPoint('elbow', 'arm', np.array([0.15, 0.0, 0.0]))

@@ -195,6 +195,17 @@ def test_no_import_circle_within_a_package(package):
     assert not circles, circles
 
 
+def test_production_code_imports_no_study_code():
+    """The studies (roboturb_bringup/studies: the seeds' figures, the chapter-3 baselines,
+    the reciprocal-screw analysis, the force laws only they use) import the nodes' packages;
+    no module outside them imports a study (the other packages never import bringup at all:
+    test_lower_packages_never_import_higher_ones)."""
+    graph = _module_imports('roboturb_bringup')
+    faults = {m: sorted(n for n in used if n.split('.')[0] == 'studies')
+              for m, used in graph.items() if m.split('.')[0] != 'studies'}
+    assert not {m: n for m, n in faults.items() if n}
+
+
 def test_no_function_in_the_packages_is_longer_than_80_lines():
     """A function a reviewer reads at once: at most 80 lines from its def to its last line
     (the lint's PLR0913 keeps its parameters to 10)."""

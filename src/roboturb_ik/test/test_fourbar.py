@@ -1,17 +1,24 @@
-"""Closure-error control on the four-bar of seed 001, §6.3.1 (eq. 6.16-6.18, Fig. 6.4)."""
+"""Closure-error control on the four-bar of seed 001, §6.3.1 (eq. 6.16-6.18); Fig. 6.4's gain
+sweep is tested with the study (roboturb_bringup/test/test_fourbar_gains.py)."""
 
 import math
 
 import numpy as np
 import pytest
 
+from roboturb_description.model import load_model, model_q0
 from roboturb_ik.closure import ClosureSettings, closure_norm, euler_step, integrate_step
-from roboturb_ik.models import load_study_model, model_q0
 from roboturb_ik.network import KinematicNetwork, Partition
-from roboturb_ik.studies import fourbar_primary_path, fourbar_sweep
 
-SEED = load_study_model('fourbar')            # the seed's parallelogram
-GENERAL = load_study_model('fourbar_general')  # coupler 0.8 m: a general four-bar
+SEED = load_model('fourbar')            # the seed's parallelogram
+GENERAL = load_model('fourbar_general')  # coupler 0.8 m: a general four-bar
+
+
+def primary_path(model) -> np.ndarray:
+    """q_A(t) = pi/4 + pi/4 sin(pi t / 8) over the model's study duration (§6.3.1)."""
+    study = model.data['study']
+    t = np.arange(0.0, study['duration'] + 1e-12, study['dt'])
+    return math.pi / 4 + math.pi / 4 * np.sin(math.pi * t / 8)
 
 
 def analytic(qa: float, branch_ref: np.ndarray, model=GENERAL) -> np.ndarray:
@@ -57,7 +64,7 @@ def test_network_structure_and_initial_closure(model):
 def test_error_control_keeps_the_loop_closed_and_matches_analytic(model):
     net, part, q = make(model)
     settings = ClosureSettings(ke_dt=1.0, tol=1e-10, max_iter=4)
-    qa = fourbar_primary_path(model)
+    qa = primary_path(model)
     ev = net.evaluate(q)
     worst_closure = worst_joint = 0.0
     for k in range(1, qa.size):
@@ -72,7 +79,7 @@ def test_error_control_keeps_the_loop_closed_and_matches_analytic(model):
 
 def _plain_euler(model):
     net, part, q = make(model)
-    qa = fourbar_primary_path(model)
+    qa = primary_path(model)
     for k in range(1, qa.size):
         q = euler_step(part, q, np.array([qa[k] - qa[k - 1]]), net.evaluate(q), None)
     return closure_norm(net.evaluate(q)), np.abs(q[1:] - analytic(q[0], q[1:], model)).max()
@@ -89,30 +96,6 @@ def test_plain_euler_is_exact_on_the_seeds_parallelogram():
     assert closure < 1e-12 and joint < 1e-12
 
 
-def test_fig_6_4_trend():
-    table = fourbar_sweep(GENERAL, gains=[10, 50, 100, 150, 190, 250], iterations=[1, 2, 3, 4])
-    e = {(row['K'], row['iterations']): row['max_closure'] for row in table}
-    for K in (10, 50, 100, 150):                                     # falls with iterations
-        assert e[(K, 1)] > e[(K, 2)] > e[(K, 3)] and e[(K, 4)] <= e[(K, 3)] * (1 + 1e-6) + 1e-15
-    stable = (10, 50, 100, 150, 190)
-    for it in (2, 3, 4):                                             # best at K = 1/dt = 100
-        assert min(stable, key=lambda K: e[(K, it)]) == 100
-    assert e[(100, 1)] <= min(e[(K, 1)] for K in stable) * (1 + 1e-9)
-    assert e[(100, 2)] < 1e-10 < e[(190, 2)]                          # degrades towards K dt = 2
-    for it in (1, 2, 3, 4):                                          # K dt > 2 diverges
-        assert not np.isfinite(e[(250, it)]) or e[(250, it)] > 1.0
-
-
 def test_bad_gains_are_rejected():
     with pytest.raises(ValueError, match='ke_dt'):
         ClosureSettings(ke_dt=2.5)
-
-
-def test_fig_6_4_instability_bound_is_k_dt_2():
-    """e <- (1 - K dt) e per correction: bounded up to K dt = 2, K = 200 for dt = 0.01 s (the
-    seed's "about 190" is the last stable gain it tried); on the 4 s path the measured bound is
-    within 2 % of it."""
-    from roboturb_ik.studies import fourbar_stability_bound
-    dt = GENERAL.data['study']['dt']
-    bound = fourbar_stability_bound(GENERAL, iterations=2)
-    assert 2 / dt <= bound < 1.02 * 2 / dt

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from roboturb_description.model import load_model
 from roboturb_ik.chains import ppr, rpr
 from roboturb_ik.closure import closure_norm
-from roboturb_ik.models import load_study_model
 from roboturb_ik.network import KinematicNetwork, Partition, extended_jacobian
 
-MODEL = load_study_model('p3r')
+MODEL = load_model('p3r')
 L2, L3, L4 = (MODEL.data['lengths'][k] for k in ('L2', 'L3', 'L4'))
 PA, QA = MODEL.joints[0].axis[:2]
 

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from serpentine import plane_for_bead, serpentine_poses
 
 from roboturb_description.model import initial_configuration
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik.activation import activation_schedule
 from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
-from roboturb_ik.baselines import ClassicIK
 from roboturb_ik.network import Partition
 from roboturb_ik.roboturb import (
     MODE_COLLISION,
@@ -26,7 +26,6 @@ from roboturb_ik.roboturb import (
     collision_plane,
 )
 from roboturb_ik.solver_state import SolverState, close_3p3r
-from roboturb_ik.studies import closed_lap_poses, plane_for_bead, serpentine_poses
 
 
 def six_d(**kw) -> SolverSettings:
@@ -198,18 +197,6 @@ def test_with_a_vertical_plane_joint_2_moves_as_without_it(free):
     # normal is horizontal is adjusted by the rail and joints 3, 4.
     assert dev < 1e-9
     assert others[[0, 2, 3]].min() > 1e-2
-
-
-def test_closed_path_three_laps_returns_the_same_joints_where_pinv_drifts():
-    poses = closed_lap_poses(IK.tool_pose(Q0), 200, 3)
-    t = np.arange(len(poses)) * 0.05
-    r = IK.solve(poses, t, Q0)
-    drift = np.abs(r.q[400:] - r.q[:200]).max()
-    assert drift < 1e-9
-    base = ClassicIK(IK, 'pinv', ka=0.0).solve(poses, r.q[0])
-    pinv_drift = np.abs(base.q[400:] - base.q[:200]).max()
-    assert base.max_pose_error < 1e-9
-    assert pinv_drift > 1e3 * max(drift, 1e-12)
 
 
 @pytest.mark.parametrize('case', ['unreachable', 'cap', 'times', 'limits', 'nan', 'singular'])
@@ -517,11 +504,13 @@ def test_a_band_holds_the_arm_on_its_curve(free, smooth):
 
 
 _AFTER_LOAD = '''
+import sys
 import numpy as np
+sys.path.insert(0, sys.argv[1])
+from serpentine import plane_for_bead, serpentine_poses
 from roboturb_ik import collision_kernel as c, decision_kernel as d, network_kernel as n
 from roboturb_ik import roboturb_kernel as k
 from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
-from roboturb_ik.studies import plane_for_bead, serpentine_poses
 load_compiled()
 kernels = [k.free_run, k.wall_run, k.lookahead_run, d.save, d.restore, c.set_collision,
            c.self_motion, c.is_fixed, n.serial_body_poses, c.distances]
@@ -547,8 +536,8 @@ def test_load_compiled_leaves_nothing_to_compile_at_the_first_solve():
     with both activation laws) add no specialization."""
     import subprocess
     import sys
-    out = subprocess.run([sys.executable, '-c', _AFTER_LOAD], capture_output=True, text=True,
-                         timeout=600, check=True).stdout.split()
+    out = subprocess.run([sys.executable, '-c', _AFTER_LOAD, str(Path(__file__).parent)],
+                         capture_output=True, text=True, timeout=600, check=True).stdout.split()
     held, same, loaded = int(out[0]), out[1] == 'True', int(out[2])
     assert held > 10 and loaded >= 1             # the wall runs ran; every kernel was loaded
     assert same

@@ -8,7 +8,7 @@ task force and keeps the joint-space regulation of the trajectory:
 * :func:`hybrid_torque`: hybrid position/force control by feedback compensation (eq. 24-29);
 * :func:`impedance_torque`: active impedance in operational space (eq. 18, with the desired
   acceleration: closed loop M_d y_e'' + D_d y_e' + K_d y_e = F, eq. 7), the compiled form of
-  :func:`roboturb_sim.force_control.impedance_torque`.
+  :func:`roboturb_bringup.studies.force_laws.impedance_torque`.
 """
 
 from __future__ import annotations

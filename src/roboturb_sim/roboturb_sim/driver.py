@@ -351,8 +351,7 @@ class JointDriver:
         probe = JointDriver(self.plant, self.limits, self.counts,
                             replace(s, surface=False, control_mode='position', guard=False),
                             self.q, tool=T)
-        probe._hold_here(2.0 * HOLD_TEST_S)
-        probe.state = EXECUTING
+        probe.regulate(probe.measured(), 2.0 * HOLD_TEST_S)
         probe.advance(HOLD_TEST_S)
         speed = float(np.abs(probe.qd).max())
         if probe.state == FAULT or speed > HOLD_TEST_REST:
@@ -370,6 +369,14 @@ class JointDriver:
             return self.q.copy(), np.zeros(self.plant.n), np.zeros(self.plant.n)
         reference_at(self.plan.times, self.plan.coeffs, self.plan.final, self.t, qr, vr, ar)
         return qr, vr, ar
+
+    def regulate(self, q_ref: Sequence[float], duration: float) -> None:
+        """Execute the constant reference q_ref (zero velocity and acceleration) for
+        ``duration`` s from wherever the arm is, without acceptance's checks: a step response
+        (seed 000, §5) or the hold test's probe. The node never calls it.
+        """
+        self.plan = hold_plan(np.asarray(q_ref, dtype=float), self.t, duration)
+        self.state = EXECUTING
 
     def _hold_here(self, duration: float = 1e-6) -> None:
         """A plan that stays at the measured posture (for ``duration`` s, then at its end)."""
@@ -492,25 +499,3 @@ class JointDriver:
     @property
     def rms_error(self) -> float:
         return math.sqrt(self.sq_err / max(self.err_samples, 1) / self.plant.n)
-
-
-def step_response(plant: ArmModel, q_ref: Sequence[float], settings: DriverSettings,
-                  duration: float, sample: float = 0.01, q0: Optional[Sequence[float]] = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The arm from rest at q0 (default zeros) regulated to the constant reference q_ref with
-    zero reference velocity and acceleration (seed 000, §5): times (N,), q, qd, u (N, n)
-    sampled every ``sample`` s. Limits are wide open: this is a study of the control law.
-    """
-    n = plant.n
-    wide = Limits(np.full(n, -1e3), np.full(n, 1e3), np.full(n, 1e3), np.full(n, 1e6))
-    d = JointDriver(plant, wide, settings=settings, q0=q0)
-    d.plan = hold_plan(q_ref, 0.0, duration + 1.0)
-    d.state = EXECUTING
-    steps = int(round(duration / sample))
-    t, q, qd, u = (np.empty(steps + 1), np.empty((steps + 1, n)), np.empty((steps + 1, n)),
-                   np.empty((steps + 1, n)))
-    t[0], q[0], qd[0], u[0] = 0.0, d.q, d.qd, 0.0
-    for k in range(1, steps + 1):
-        d.advance(sample)
-        t[k], q[k], qd[k], u[k] = d.t, d.q, d.qd, d.u
-    return t, q, qd, u

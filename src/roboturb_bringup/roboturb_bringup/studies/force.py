@@ -10,11 +10,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roboturb_sim.contact_sim import JANUS_START, JANUS_TOOL, janus_on_floor, simulate_1dof
 from roboturb_sim.dynamics import janus_model
-from roboturb_sim.force_control import Impedance1
 from roboturb_sim.operational import tool_position
 
+from .contact_1dof import JANUS_START, JANUS_TOOL, janus_on_floor, simulate_1dof
+from .force_laws import Impedance1
 from .output import finish_figure, write_columns
 
 PLANT = Impedance1(2.0, 3.0, 100.0)          # kg, N s/m, N/m

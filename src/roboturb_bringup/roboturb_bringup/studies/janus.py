@@ -24,14 +24,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Optional, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
 from scipy.linalg import expm
 
 from roboturb_description.inertia import G0
-from roboturb_sim.driver import DriverSettings, step_response
-from roboturb_sim.dynamics import energy, janus_model, mass_matrix, simulate_free
+from roboturb_sim.driver import DriverSettings, JointDriver, Limits
+from roboturb_sim.dynamics import ArmModel, energy, janus_model, mass_matrix, simulate_free
 
 from .output import save_png, write_columns
 
@@ -43,6 +44,27 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float = 0.02) -> float:
     """First time after which |e| stays within ``band`` (e normalized by the step)."""
     outside = np.flatnonzero(np.abs(e) > band)
     return float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else 0.0
+
+
+def step_response(plant: ArmModel, q_ref: Sequence[float], settings: DriverSettings,
+                  duration: float, sample: float = 0.01, q0: Optional[Sequence[float]] = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The arm from rest at q0 (default zeros) regulated to the constant reference q_ref with
+    zero reference velocity and acceleration (seed 000, §5): times (N,), q, qd, u (N, n)
+    sampled every ``sample`` s. Limits are wide open: this is a study of the control law.
+    """
+    n = plant.n
+    wide = Limits(np.full(n, -1e3), np.full(n, 1e3), np.full(n, 1e3), np.full(n, 1e6))
+    d = JointDriver(plant, wide, settings=settings, q0=q0)
+    d.regulate(q_ref, duration + 1.0)
+    steps = int(round(duration / sample))
+    t, q, qd, u = (np.empty(steps + 1), np.empty((steps + 1, n)), np.empty((steps + 1, n)),
+                   np.empty((steps + 1, n)))
+    t[0], q[0], qd[0], u[0] = 0.0, d.q, d.qd, 0.0
+    for k in range(1, steps + 1):
+        d.advance(sample)
+        t[k], q[k], qd[k], u[k] = d.t, d.q, d.qd, d.u
+    return t, q, qd, u
 
 
 def end_points(q: np.ndarray) -> np.ndarray:

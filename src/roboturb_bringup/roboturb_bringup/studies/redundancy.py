@@ -6,20 +6,87 @@ repeatability, deviation from the Davies solution, time per point.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roboturb_ik.baselines import METHODS
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.studies import compare_on_closed_laps
 
+from .baselines import EQUATION, METHODS, ClassicIK
 from .output import save_png, write_table
 
 POINTS, LAPS = 200, 3
 COLUMNS = ('method', 'equation', 'drift_per_lap', 'drift_last_lap', 'repeatability',
            'from_davies', 'max_pose_error', 'us_per_point', 'failed_at', 'reason')
+
+
+def closed_lap_poses(T0: np.ndarray, points: int = 200, laps: int = 3) -> np.ndarray:
+    """A closed torch path through T0 repeated ``laps`` times (laps * points, 4, 4): an
+    ellipse of 100 x 160 mm in x, y with a 20 mm wave in z and the torch tilted by up to 0.15
+    rad about x and 0.1 rad about y (the chapter-3 comparison, seed 001 §3.5-3.6).
+    """
+    s = np.linspace(0.0, 2 * np.pi, points, endpoint=False)
+    lap = np.repeat(T0[None].astype(float), points, axis=0)
+    lap[:, 0, 3] += 0.05 * np.cos(s) - 0.05
+    lap[:, 1, 3] += 0.08 * np.sin(s)
+    lap[:, 2, 3] += 0.02 * np.sin(2 * s)
+    for k, a in enumerate(s):
+        rx, ry = 0.15 * math.sin(a), 0.1 * math.cos(a)
+        Rx = np.array([[1, 0, 0], [0, math.cos(rx), -math.sin(rx)],
+                       [0, math.sin(rx), math.cos(rx)]])
+        Ry = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0],
+                       [-math.sin(ry), 0, math.cos(ry)]])
+        lap[k, :3, :3] = T0[:3, :3] @ Rx @ Ry
+    return np.tile(lap, (laps, 1, 1))
+
+
+def lap_drift(q: np.ndarray, points: int) -> dict[str, float]:
+    """Joint-space drift of a solution over repeated laps (q (laps * points, n)): the largest
+    change of any joint at the same path point from one lap to the next (per lap, the worst
+    lap) and from the first lap to the last (repeatability).
+    """
+    laps = len(q) // points
+    Q = q[:laps * points].reshape(laps, points, -1)
+    per_lap = np.abs(np.diff(Q, axis=0)).max(axis=(1, 2)) if laps > 1 else np.zeros(1)
+    return {'drift_per_lap': float(per_lap.max()), 'drift_last_lap': float(per_lap[-1]),
+            'repeatability': float(np.abs(Q[-1] - Q[0]).max())}
+
+
+def compare_on_closed_laps(ik, methods, points: int = 200, laps: int = 3,
+                           q0: np.ndarray | None = None) -> list[dict]:
+    """The Davies solver and each chapter-3 method (studies.baselines) on the same closed
+    path repeated ``laps`` times from the same start: drift per lap, repeatability, largest
+    deviation from the Davies solution, microseconds per point, where a method failed.
+    Returns one row per solver; ``q`` holds its joint solution. The methods solve the 6-D
+    pose, so the Davies solver does too (``torch_axis_free`` off).
+    """
+    if ik.settings.torch_axis_free:
+        ik = RoboturbIK(ik.model, replace(ik.settings, torch_axis_free=False))
+    q0 = np.array(ik.model.data['initial'], float) if q0 is None else np.asarray(q0, float)
+    poses = closed_lap_poses(ik.tool_pose(q0), points, laps)
+    t = np.arange(len(poses)) * 0.05
+    ik.solve(poses[:3], t[:3], q0)                     # load the compiled kernel
+    r = ik.solve(poses, t, q0)
+    rows = [{'method': 'davies', 'equation': '6.16, 7.1', 'failed_at': -1, 'q': r.q,
+             'us_per_point': float(np.median(r.step_ns[1:]) / 1e3),
+             'max_pose_error': float(max(r.closure_pos.max(), r.closure_rot.max())),
+             'from_davies': 0.0, **lap_drift(r.q, points)}]
+    for method in methods:
+        b = ClassicIK(ik, method).solve(poses, r.q[0])
+        row = {'method': method, 'equation': EQUATION[method], 'q': b.q,
+               'failed_at': -1 if b.failed_at is None else int(b.failed_at),
+               'reason': b.reason, 'us_per_point': b.wall_s / max(len(b.q), 1) * 1e6,
+               'max_pose_error': b.max_pose_error}
+        if b.failed_at is None:
+            row.update(lap_drift(b.q, points))
+            row['from_davies'] = float(np.abs(b.q - r.q).max())
+        else:
+            row.update({'drift_per_lap': math.nan, 'drift_last_lap': math.nan,
+                        'repeatability': math.nan, 'from_davies': math.nan})
+        rows.append(row)
+    return rows
 
 
 def run(out: Path) -> dict:

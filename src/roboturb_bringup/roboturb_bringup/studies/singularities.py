@@ -15,9 +15,9 @@ import numpy as np
 
 from roboturb_ik.network import KinematicNetwork
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.singularities import NOISE, ReciprocalScrewAnalysis, joint_screws
 
 from .output import finish_figure, save_png, write_table
+from .reciprocal_screws import NOISE, ReciprocalScrewAnalysis, joint_screws
 
 SAMPLES = 91
 FAMILIES = (  # name, joint index that carries the root, where to start, what it means

@@ -9,10 +9,11 @@ from typing import Callable
 
 import numpy as np
 
-from .contact import CompliantSurface, PlaneSurface
-from .dynamics import forward_dynamics, janus_model, mass_and_bias
-from .force_control import HybridFeedback, Impedance1, law_3b, law_4, plant_acceleration
-from .operational import jacobian, tool_position
+from roboturb_sim.contact import CompliantSurface, PlaneSurface
+from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias
+from roboturb_sim.operational import jacobian, tool_position
+
+from .force_laws import HybridFeedback, Impedance1, law_3b, law_4, plant_acceleration
 
 JANUS_TOOL = np.array([0.125, 0.0, 0.0])      # the tip of link 2 (seed 000, Table 5.1)
 JANUS_START = np.array([-0.5, -1.0])

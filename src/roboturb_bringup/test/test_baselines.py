@@ -4,9 +4,9 @@ one closed path repeated three times."""
 import numpy as np
 import pytest
 
-from roboturb_ik.baselines import CYCLIC, METHODS, ClassicIK, null_vector, pose_error
+from roboturb_bringup.studies.baselines import CYCLIC, METHODS, ClassicIK, null_vector, pose_error
+from roboturb_bringup.studies.redundancy import closed_lap_poses, compare_on_closed_laps, lap_drift
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.studies import closed_lap_poses, compare_on_closed_laps, lap_drift
 
 POINTS = 200
 

@@ -52,10 +52,9 @@ from typing import Callable, Optional
 import numpy as np
 
 from roboturb_description.transforms import rotation_vector
-
-from .network import KinematicNetwork
-from .roboturb import RoboturbIK
-from .screws import cross
+from roboturb_ik.network import KinematicNetwork
+from roboturb_ik.roboturb import RoboturbIK
+from roboturb_ik.screws import cross
 
 # the methods whose secondary task is a function of the posture: repeatable on closed paths
 CYCLIC = ('task_priority', 'decomposition', 'extended_jacobian', 'extended_jacobian_scaled')

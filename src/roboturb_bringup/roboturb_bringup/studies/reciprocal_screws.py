@@ -18,8 +18,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .network import KinematicNetwork
-from .screws import cross
+from roboturb_ik.network import KinematicNetwork
+from roboturb_ik.screws import cross
 
 NOISE = 1e-9     # |W . $_r| below this is zero (the products of unit screws are O(1))
 

@@ -5,9 +5,13 @@ import math
 import numpy as np
 import pytest
 
+from roboturb_bringup.studies.reciprocal_screws import (
+    ReciprocalScrewAnalysis,
+    joint_screws,
+    reciprocal_wrench,
+)
 from roboturb_ik.network import KinematicNetwork
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.singularities import ReciprocalScrewAnalysis, joint_screws, reciprocal_wrench
 
 IK = RoboturbIK()
 M = IK.model
