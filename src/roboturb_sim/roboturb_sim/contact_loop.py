@@ -32,7 +32,7 @@ from roboturb_description.kernels import quantize
 
 from .articulated import aba
 from .contact_laws import hybrid_torque, impedance_torque, tip_jacobian6, tip_state
-from .dynamics import rk4_combine, rk4_stage, rnea
+from .dynamics import rk4_of, rnea
 from .loop_status import (
     DONE,
     F_CONTACT_LOST,
@@ -72,11 +72,19 @@ def contact_force(tip, v, geo, H, env):
 
 
 @njit(cache=True)
-def _accel(P, q, qd, u, tool, geo, H, env, J6):
+def _in_contact(ctx, t, q, qd):
+    """The plant's acceleration under the held torque and the contact force at (q, qd), and
+    that force: ctx = (plant, u, tool, geo, H, env, J6 (scratch)); an ``accel`` of
+    :func:`roboturb_sim.dynamics.rk4_of`.
+    """
+    P, u, tool, geo, H, env, J6 = ctx
     tip, _ = tip_jacobian6(P, q, tool, J6)
     J = J6[:3]
-    F, depth = contact_force(tip, J @ qd, geo, H, env)
-    return aba(P, q, qd, u + J.T @ F), F, depth
+    F, _ = contact_force(tip, J @ qd, geo, H, env)
+    return aba(P, q, qd, u + J.T @ F), F
+
+
+_rk4_in_contact = rk4_of(_in_contact)
 
 
 @njit(cache=True, nogil=True)
@@ -115,20 +123,6 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
     if depth > force[4]:
         return F_DEPTH
     return RUNNING
-
-
-@njit(cache=True)
-def _rk4_contact(P, q, qd, u, tool, geo, H, env, dt, Jp):
-    """One RK4 step, the torque held, the contact force in every stage: (q, qd, F at start)."""
-    a1, F1, _ = _accel(P, q, qd, u, tool, geo, H, env, Jp)
-    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    a2, _, _ = _accel(P, q2, v2, u, tool, geo, H, env, Jp)
-    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    a3, _, _ = _accel(P, q3, v3, u, tool, geo, H, env, Jp)
-    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    a4, _, _ = _accel(P, q4, v4, u, tool, geo, H, env, Jp)
-    qn, vn = rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
-    return qn, vn, F1
 
 
 @njit(cache=True, nogil=True)
@@ -184,7 +178,7 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
         status = command_status(qr, qm, u, tol, emax, out_err, out_u)
         if status != RUNNING:
             return status, s, t
-        qn, vn, F1 = _rk4_contact(plant, q, qd, u, tool, geo, H, env, dt, Jp)
+        qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
         out_F[:] = F1
         status, taken = step_status(state, (qn, vn), limits, plant, guard, (Rg, pg))
         if taken:

@@ -11,7 +11,7 @@ from numba import njit
 from roboturb_description.kernels import quantize
 
 from .articulated import aba
-from .dynamics import rk4_combine, rk4_stage, rk4_step, rnea
+from .dynamics import rk4_of, rk4_step, rnea
 from .loop_status import DONE, RUNNING, command_status, step_status
 from .reference import reference_at
 
@@ -52,25 +52,17 @@ def _control(t, q, qd, plan, ctrl, law, scratch):
 
 
 @njit(cache=True)
-def _rk4_continuous(clock, state, u, plan, models, law, scratch):
-    """One RK4 step with the control law evaluated in every stage (an ideal continuous-time
-    controller); clock = (dt, t), state = (q, qd), u the torque at the step's start, models =
-    (plant, controller) (ArmArrays); the rest as :func:`_control`'s.
+def _controlled(ctx, t, q, qd):
+    """The plant's acceleration with the control law evaluated at (t, q, qd) (an ideal
+    continuous-time controller): ctx = (plant, plan, controller, law, scratch) as
+    :func:`_control`'s; an ``accel`` of :func:`roboturb_sim.dynamics.rk4_of`.
     """
-    dt, t = clock
-    q, qd = state
-    P, ctrl = models
-    a1 = aba(P, q, qd, u)
-    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    u2, _ = _control(t + 0.5 * dt, q2, v2, plan, ctrl, law, scratch)
-    a2 = aba(P, q2, v2, u2)
-    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    u3, _ = _control(t + 0.5 * dt, q3, v3, plan, ctrl, law, scratch)
-    a3 = aba(P, q3, v3, u3)
-    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    u4, _ = _control(t + dt, q4, v4, plan, ctrl, law, scratch)
-    a4 = aba(P, q4, v4, u4)
-    return rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
+    P, plan, ctrl, law, scratch = ctx
+    u, _ = _control(t, q, qd, plan, ctrl, law, scratch)
+    return aba(P, q, qd, u), 0.0
+
+
+_rk4_controlled = rk4_of(_controlled)
 
 
 # nogil: the hold test runs it on a copy in another thread than the control loop's
@@ -105,7 +97,7 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
         if status != RUNNING:
             return status, s, t
         if continuous:
-            qn, vn = _rk4_continuous((dt, t), state, u, plan, models, law, scratch)
+            qn, vn, _ = _rk4_controlled((P, plan, models[1], law, scratch), t, q, qd, dt)
         else:
             qn, vn = rk4_step(P, q, qd, u, dt)
         status, taken = step_status(state, (qn, vn), limits, P, guard, (Rg, pg))

@@ -354,36 +354,47 @@ def forward_dynamics(arm, q, qd, tau):
     return np.linalg.solve(D, tau - bias)
 
 
-@njit(cache=True, inline='always')
-def rk4_stage(q, qd, v, a, h):
-    """State at an RK4 stage: (q + h v, qd + h a) from the previous stage's rates v, a."""
-    return q + h * v, qd + h * a
+def rk4_of(accel):
+    """The one RK4 of the simulation, compiled for an acceleration function: ``accel(ctx, t, q,
+    qd)`` returns q'' (n,) and what it measured on the way (the contact force, or 0.0). Returns
+    the step ``(ctx, t, q, qd, dt) -> (q, qd after dt, what accel measured at the step's
+    start)``, one classical Runge-Kutta 4 step of q'' = a(t, q, q') from time t.
 
-
-@njit(cache=True, inline='always')
-def rk4_combine(q, qd, dt, v, a):
-    """The classical RK4 update from the four stages' velocities v = (v1, v2, v3, v4) and
-    accelerations a = (a1, a2, a3, a4).
+    A factory, not a function taking ``accel``: a compiled function that passes another one
+    as a value cannot be cached by numba; a closure over it can (its cache key hashes it).
     """
-    v1, v2, v3, v4 = v
-    a1, a2, a3, a4 = a
-    return (q + dt / 6.0 * (v1 + 2 * v2 + 2 * v3 + v4),
-            qd + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
+    @njit(cache=True)
+    def rk4(ctx, t, q, qd, dt):
+        h = 0.5 * dt
+        a1, measured = accel(ctx, t, q, qd)
+        q2, v2 = q + h * qd, qd + h * a1
+        a2, _ = accel(ctx, t + h, q2, v2)
+        q3, v3 = q + h * v2, qd + h * a2
+        a3, _ = accel(ctx, t + h, q3, v3)
+        q4, v4 = q + dt * v3, qd + dt * a3
+        a4, _ = accel(ctx, t + dt, q4, v4)
+        return (q + dt / 6.0 * (qd + 2 * v2 + 2 * v3 + v4),
+                qd + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4), measured)
+    return rk4
+
+
+@njit(cache=True)
+def held_torque(ctx, t, q, qd):
+    """The arm's acceleration under a torque held over the step (ctx = (arm, tau)), by the
+    articulated-body algorithm (equal to D^-1 (tau - h - c)): an ``accel`` of :func:`rk4_of`.
+    """
+    arm, tau = ctx
+    return aba(arm, q, qd, tau), 0.0
+
+
+_rk4_held = rk4_of(held_torque)
 
 
 @njit(cache=True)
 def rk4_step(arm, q, qd, tau, dt):
-    """One classical Runge-Kutta 4 step of the arm under a torque held over the step (the
-    accelerations by the articulated-body algorithm, equal to D^-1 (tau - h - c)).
-    """
-    a1 = aba(arm, q, qd, tau)
-    q2, v2 = rk4_stage(q, qd, qd, a1, 0.5 * dt)
-    a2 = aba(arm, q2, v2, tau)
-    q3, v3 = rk4_stage(q, qd, v2, a2, 0.5 * dt)
-    a3 = aba(arm, q3, v3, tau)
-    q4, v4 = rk4_stage(q, qd, v3, a3, dt)
-    a4 = aba(arm, q4, v4, tau)
-    return rk4_combine(q, qd, dt, (qd, v2, v3, v4), (a1, a2, a3, a4))
+    """One RK4 step of the arm under a torque held over the step: (q, qd) after dt."""
+    qn, vn, _ = _rk4_held((arm, tau), 0.0, q, qd, dt)
+    return qn, vn
 
 
 def inverse_dynamics(model: ArmModel, q, qd, qdd) -> np.ndarray:

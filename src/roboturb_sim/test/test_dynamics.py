@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from roboturb_sim.dynamics import (
     energy,
@@ -11,6 +12,7 @@ from roboturb_sim.dynamics import (
     janus_model,
     lagrange_euler,
     mass_matrix,
+    rk4_of,
     roboturb_model,
     simulate_free,
 )
@@ -71,3 +73,28 @@ def test_gravity_swing_energy_error_has_the_integrators_order():
         return np.abs(E - E[0]).max()
 
     assert 13.0 < drift(0.01) / drift(0.005) < 19.0
+
+
+@njit
+def _cosine_forcing(ctx, t, q, qd):
+    """q'' = w^2 cos(w t) (ctx = w): from rest, q = 1 - cos(w t), q' = w sin(w t)."""
+    return np.full(q.shape, ctx * ctx * np.cos(ctx * t)), t
+
+
+_rk4_cosine = rk4_of(_cosine_forcing)
+
+
+def test_rk4_passes_the_stage_times_and_reports_the_start():
+    """The one RK4 on a time-dependent acceleration: the stage times reach ``accel`` (the
+    solution is the analytic one to 4th order: halving dt divides the error by about 16) and
+    what it measured is the step's start."""
+    def error(dt, w=2.0):
+        q, qd, t = np.zeros(2), np.zeros(2), 0.0
+        for _ in range(int(round(1.0 / dt))):
+            q, qd, start = _rk4_cosine(w, t, q, qd, dt)
+            assert start == t
+            t += dt
+        return max(abs(q[0] - (1 - np.cos(w * t))), abs(qd[0] - w * np.sin(w * t)))
+
+    assert error(0.1) < 1e-4
+    assert 14.0 < error(0.1) / error(0.05) < 18.0
