@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .contact_laws import tip_state
 from .dynamics import ArmModel
 from .link_poses import link_poses
 
@@ -29,14 +30,12 @@ def tool_position(model: ArmModel, q: np.ndarray, tool: np.ndarray) -> np.ndarra
 
 
 def jacobian(model: ArmModel, q: np.ndarray, tool: np.ndarray) -> np.ndarray:
-    """Geometric Jacobian (6, n) of the tool point: (v; omega) = J qd (seed 002, eq. 12)."""
-    R, p = link_frames(model, q)
-    pt = p[-1] + R[-1] @ np.asarray(tool, float)
-    w = np.einsum('nij,nj->ni', R, model.axis)
-    J = np.zeros((6, model.n))
-    prism = model.prismatic.astype(bool)
-    J[:3] = np.where(prism[:, None], w, np.cross(w, pt - p)).T
-    J[3:] = np.where(prism[:, None], 0.0, w).T
+    """Geometric Jacobian (6, n) of the tool point: (v; omega) = J qd (seed 002, eq. 12); the
+    contact loop's own (:func:`roboturb_sim.contact_laws.tip_state`).
+    """
+    J = np.empty((6, model.n))
+    tip_state(model.arrays(), np.asarray(q, float),
+              np.concatenate([np.asarray(tool, float), [0.0, 0.0, 1.0]]), J)
     return J
 
 
