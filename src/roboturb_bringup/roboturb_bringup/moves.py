@@ -14,13 +14,13 @@ from typing import Optional
 
 import numpy as np
 
+from roboturb_description.kernels import link_frames_into
 from roboturb_description.model import limit_arrays, roboturb_model
 from roboturb_description.scene import scene_parameter
 from roboturb_msgs_py.interpolation import trajectory_segments
 from roboturb_sim.driver import DriverSettings
 from roboturb_sim.dynamics import roboturb_model as arm_model
 from roboturb_sim.guard import check_motion, guard_geometry, min_clearance
-from roboturb_sim.link_poses import link_poses
 
 RAIL_OFFSETS = (0.02, -0.02, 0.05, -0.05, 0.1, -0.1, 0.2, -0.2)   # m, tried in this order
 
@@ -81,7 +81,7 @@ def _check(times, coeffs, arm, geometry, limits, threshold, q_from) -> Optional[
     threshold may not come nearer than it starts.
     """
     R, p = np.empty((7, 3, 3)), np.empty((7, 3))
-    link_poses(*arm, np.asarray(q_from, float), R, p)
+    link_frames_into(*arm, np.asarray(q_from, float), R, p)
     now, _ = min_clearance(R, p, geometry.arrays())
     v, _ = check_motion(times, coeffs, arm, geometry, limits, threshold,
                         start_threshold=float(now) - 1e-6)

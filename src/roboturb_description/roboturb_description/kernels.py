@@ -1,11 +1,13 @@
-"""Compiled (numba) twins of :mod:`roboturb_description.transforms` and of the encoder model,
-for the kernels of the IK and the driver: one home for each formula. No ROS imports.
+"""Compiled (numba) twins of :mod:`roboturb_description.transforms`, of the forward kinematics of
+:mod:`roboturb_description.tf_tree` and of the encoder model, for the kernels of the IK and the
+driver: one home for each formula. No ROS imports.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .scene import PLANE
@@ -94,3 +96,44 @@ def wall_distance(kind, u, offset, c, x, n):
         for r in range(3):
             n[r] /= m
     return offset - rho
+
+
+@njit(cache=True)
+def link_frames_into(oR, op, ax, prism, q, R, p):
+    """Forward kinematics of a serial chain, the compiled twin of
+    :func:`roboturb_description.tf_tree.link_poses`: each joint frame's rotation R (n, 3, 3) and
+    origin p (n, 3) in the base frame at q (n,), written in place. Joint k's origin (oR[k],
+    op[k]) in its parent's frame, then its motion along or about the unit axis ax[k]
+    (prism[k] = 1: prismatic).
+    """
+    n = q.shape[0]
+    E = np.empty((3, 3))
+    Ro = np.empty((3, 3))
+    tmp = np.empty(3)
+    for k in range(n):
+        # Ro = Rprev oR[k], po = pprev + Rprev op[k]
+        for i in range(3):
+            for j in range(3):
+                if k == 0:
+                    Ro[i, j] = oR[k, i, j]
+                else:
+                    Ro[i, j] = (R[k - 1, i, 0] * oR[k, 0, j] + R[k - 1, i, 1] * oR[k, 1, j]
+                                + R[k - 1, i, 2] * oR[k, 2, j])
+        for i in range(3):
+            if k == 0:
+                p[k, i] = op[k, i]
+            else:
+                p[k, i] = p[k - 1, i] + (R[k - 1, i, 0] * op[k, 0] + R[k - 1, i, 1] * op[k, 1]
+                                         + R[k - 1, i, 2] * op[k, 2])
+        a = ax[k]
+        if prism[k] == 1:
+            R[k] = Ro
+            for i in range(3):
+                tmp[i] = a[i] * q[k]
+            for i in range(3):
+                p[k, i] += Ro[i, 0] * tmp[0] + Ro[i, 1] * tmp[1] + Ro[i, 2] * tmp[2]
+        else:
+            axis_rotation(a, q[k], E)
+            for i in range(3):
+                for j in range(3):
+                    R[k, i, j] = Ro[i, 0] * E[0, j] + Ro[i, 1] * E[1, j] + Ro[i, 2] * E[2, j]

@@ -162,3 +162,23 @@ def test_the_transform_tree_composes_to_the_urdf_kinematics():
             np.testing.assert_allclose(poses[link], chains[link](q), atol=1e-10, rtol=0)
     assert [c for _, c, _ in link_transforms(model, np.zeros(7))] == links[:-1]
     assert [(p, c) for p, c, _ in static_transforms(model)] == [('wrist_3', 'torch_tip')]
+
+
+def test_compiled_link_frames_are_the_tf_tree_s():
+    """kernels.link_frames_into (the forward kinematics of the driver, its guard and the
+    dynamics) gives every link frame of tf_tree.link_poses (the /tf tree), at random q."""
+    from roboturb_description.model import PRISMATIC
+    from roboturb_description.tf_tree import link_poses
+    model = roboturb_model()
+    J = model.joints
+    oR = np.array([j.origin[:3, :3] for j in J])
+    op = np.array([j.origin[:3, 3] for j in J])
+    ax = np.array([j.axis for j in J])
+    prism = np.array([j.kind == PRISMATIC for j in J], dtype=np.int64)
+    R, p = np.empty((len(J), 3, 3)), np.empty((len(J), 3))
+    for q in np.random.default_rng(5).uniform(-2.0, 2.0, (20, len(J))):
+        kernels.link_frames_into(oR, op, ax, prism, q, R, p)
+        poses = link_poses(model, q)
+        for k, j in enumerate(J):
+            np.testing.assert_allclose(R[k], poses[j.child][:3, :3], atol=1e-14, rtol=0)
+            np.testing.assert_allclose(p[k], poses[j.child][:3, 3], atol=1e-14, rtol=0)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .link_poses import link_poses
+from roboturb_description.kernels import link_frames_into
 
 
 @njit(cache=True)
@@ -27,7 +27,7 @@ def _links(arm, q, S, I):
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
-    link_poses(oR, op, ax, prism, q, R, p)
+    link_frames_into(oR, op, ax, prism, q, R, p)
     w = np.empty(3)
     c = np.empty(3)
     RI = np.empty((3, 3))

@@ -16,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from roboturb_description.kernels import link_frames_into
+
 from .articulated import crba
 from .dynamics import rnea
-from .link_poses import link_poses
 
 
 @njit(cache=True)
@@ -30,7 +31,7 @@ def tip_state(P, q, tool, J6):
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
-    link_poses(P[0], P[1], P[2], P[3], q, R, p)
+    link_frames_into(P[0], P[1], P[2], P[3], q, R, p)
     tip = p[n - 1] + R[n - 1] @ tool[:3]
     for k in range(n):
         w = R[k] @ P[2][k]

@@ -19,6 +19,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from roboturb_description import encoders
+from roboturb_description.kernels import link_frames_into
 
 from .contact_loop import run_contact_steps, sense_contact
 from .control_loop import CONTROLLERS, run_steps
@@ -36,7 +37,6 @@ from .dynamics import (
 )
 from .guard import GuardGeometry, empty_geometry, guard_geometry, min_clearance
 from .guard import check_motion as check_segments
-from .link_poses import link_poses
 from .loop_status import (
     DONE,
     F_DEPTH,
@@ -201,7 +201,7 @@ class JointDriver:
         if self.geometry.empty:
             return np.inf, '', ''
         R, p = np.empty((self.plant.n, 3, 3)), np.empty((self.plant.n, 3))
-        link_poses(*self.arm, np.asarray(self.q if q is None else q, float), R, p)
+        link_frames_into(*self.arm, np.asarray(self.q if q is None else q, float), R, p)
         d, k = min_clearance(R, p, self.geometry.arrays())
         return (float(d), *self.geometry.pair(int(k)))
 

@@ -23,11 +23,11 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.inertia import G0, box_inertia, load_inertias
+from roboturb_description.kernels import link_frames_into
 from roboturb_description.model import roboturb_model as roboturb_kinematics
 from roboturb_description.transforms import axis_angle_matrix, skew
 
 from .articulated import aba
-from .link_poses import link_poses
 
 
 @dataclass
@@ -70,7 +70,7 @@ class ArmModel:
 # An ArmModel as the compiled functions take it: joint origins' rotations (n, 3, 3) and
 # positions (n, 3), axes (n, 3), prismatic flags (n,), link masses (n,), centres of mass (n, 3)
 # and inertias (n, 3, 3) in the link frames, gravity (3,) in the base frame. The first four
-# are the kinematics (link_poses, the guard).
+# are the kinematics (link_frames_into, the guard).
 ArmArrays = namedtuple('ArmArrays', 'oR op ax prism mass com inertia g')
 
 
@@ -318,7 +318,7 @@ def rnea(arm, q, qd, qdd):
     p = np.empty((n, 3))
     W = np.empty((n, 4, 3))
     tau = np.empty(n)
-    link_poses(oR, op, ax, prism, q, R, p)
+    link_frames_into(oR, op, ax, prism, q, R, p)
     _rnea_kin(R, p, arm, qd, qdd, g, W, tau)
     return tau
 
@@ -331,7 +331,7 @@ def mass_and_bias(arm, q, qd):
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
     W = np.empty((n, 4, 3))
-    link_poses(oR, op, ax, prism, q, R, p)
+    link_frames_into(oR, op, ax, prism, q, R, p)
     zero = np.zeros(n)
     g0 = np.zeros(3)
     D = np.empty((n, n))

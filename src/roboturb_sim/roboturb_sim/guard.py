@@ -23,12 +23,10 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import wall_distance
+from roboturb_description.kernels import link_frames_into, wall_distance
 from roboturb_description.model import roboturb_model
 from roboturb_description.scene import Scene, wall_arrays
 from roboturb_description.volumes import watched_points
-
-from .link_poses import link_poses
 
 # what scan_motion found (out[0])
 CLEAR, POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE, ACCELERATION_LIMIT = 0, 1, 2, 3, 4
@@ -179,7 +177,7 @@ def acceleration_peak(c, T, j):
 def _watched(arm, q, geo, tool, R, p, X):
     """The tool point (row 0) and the monitored points (rows 1..) at q into X (P + 1, 3)."""
     oR, op, ax, prism = arm
-    link_poses(oR, op, ax, prism, q, R, p)
+    link_frames_into(oR, op, ax, prism, q, R, p)
     n = q.shape[0]
     _point(R, p, n - 1, tool, X[0])
     links, offsets = geo[0], geo[1]

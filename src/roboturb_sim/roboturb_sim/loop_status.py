@@ -4,8 +4,9 @@ checks both loops make every control step.
 
 from numba import njit
 
+from roboturb_description.kernels import link_frames_into
+
 from .guard import min_clearance
-from .link_poses import link_poses
 
 RUNNING, DONE, F_POSITION, F_VELOCITY, F_EFFORT, F_TRACKING = 0, 1, 2, 3, 4, 5
 F_FORCE, F_DEPTH, F_CONTACT_LOST, F_GUARD = 6, 7, 8, 9
@@ -59,7 +60,7 @@ def guard_status(P, q, guard, R, p):
     links, offsets, radius, kind, normals, w_off, centres, state = guard
     if links.shape[0] == 0 or normals.shape[0] == 0:
         return RUNNING
-    link_poses(P[0], P[1], P[2], P[3], q, R, p)
+    link_frames_into(P[0], P[1], P[2], P[3], q, R, p)
     d, k = min_clearance(R, p, (links, offsets, radius, kind, normals, w_off, centres))
     if d < state[0]:
         state[1], state[2] = d, k

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from roboturb_description.kernels import link_frames_into
+
 from .contact_laws import tip_state
 from .dynamics import ArmModel
-from .link_poses import link_poses
 
 
 def link_frames(model: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -19,7 +20,7 @@ def link_frames(model: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     a = model.arrays()
     n = model.n
     R, p = np.empty((n, 3, 3)), np.empty((n, 3))
-    link_poses(a[0], a[1], a[2], a[3], np.asarray(q, float), R, p)
+    link_frames_into(a[0], a[1], a[2], a[3], np.asarray(q, float), R, p)
     return R, p
 
 
