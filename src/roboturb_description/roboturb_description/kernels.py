@@ -137,3 +137,30 @@ def link_frames_into(oR, op, ax, prism, q, R, p):
             for i in range(3):
                 for j in range(3):
                     R[k, i, j] = Ro[i, 0] * E[0, j] + Ro[i, 1] * E[1, j] + Ro[i, 2] * E[2, j]
+
+
+@njit(cache=True)
+def point_jacobian_into(oR, op, ax, prism, q, point, R, p, J):
+    """The geometric Jacobian of a point fixed in the last link, the one tool Jacobian: J (6, n)
+    written with rows (v; omega), the point's linear velocity then the angular velocity, both
+    in the base frame (seed 002, eq. 12); R, p the link frames (:func:`link_frames_into`,
+    written). The chain as :func:`link_frames_into` takes it; point (3,) in the last link.
+    Returns the point in the base frame (3,).
+    """
+    n = q.shape[0]
+    link_frames_into(oR, op, ax, prism, q, R, p)
+    tip = p[n - 1] + R[n - 1] @ point
+    for k in range(n):
+        w = R[k] @ ax[k]
+        if prism[k] == 1:
+            for i in range(3):
+                J[i, k] = w[i]
+                J[3 + i, k] = 0.0
+        else:
+            r = tip - p[k]
+            J[0, k] = w[1] * r[2] - w[2] * r[1]
+            J[1, k] = w[2] * r[0] - w[0] * r[2]
+            J[2, k] = w[0] * r[1] - w[1] * r[0]
+            for i in range(3):
+                J[3 + i, k] = w[i]
+    return tip

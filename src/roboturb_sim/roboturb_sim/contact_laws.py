@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from roboturb_description.kernels import link_frames_into
+from roboturb_description.kernels import point_jacobian_into
 
 from .articulated import crba
 from .dynamics import rnea
@@ -26,26 +26,12 @@ from .dynamics import rnea
 def tip_state(P, q, tool, J6):
     """(tip position (3,), rotation of the last link (3, 3)) for tool = [tip in the last link
     (3), torch axis in the last link (3)], and the tip's geometric Jacobian J6 (6, n), rows
-    (v; omega) (written).
+    (v; omega) (written; :func:`roboturb_description.kernels.point_jacobian_into`).
     """
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
-    link_frames_into(P[0], P[1], P[2], P[3], q, R, p)
-    tip = p[n - 1] + R[n - 1] @ tool[:3]
-    for k in range(n):
-        w = R[k] @ P[2][k]
-        if P[3][k] == 1:
-            for i in range(3):
-                J6[i, k] = w[i]
-                J6[3 + i, k] = 0.0
-        else:
-            r = tip - p[k]
-            J6[0, k] = w[1] * r[2] - w[2] * r[1]
-            J6[1, k] = w[2] * r[0] - w[0] * r[2]
-            J6[2, k] = w[0] * r[1] - w[1] * r[0]
-            for i in range(3):
-                J6[3 + i, k] = w[i]
+    tip = point_jacobian_into(P[0], P[1], P[2], P[3], q, tool[:3], R, p, J6)
     return tip, R[n - 1].copy()
 
 

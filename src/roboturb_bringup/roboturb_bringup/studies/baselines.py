@@ -51,10 +51,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from roboturb_description.kernels import point_jacobian_into
 from roboturb_description.transforms import rotation_vector
-from roboturb_ik.network import KinematicNetwork
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.screws import cross
 
 # the methods whose secondary task is a function of the posture: repeatable on closed paths
 CYCLIC = ('task_priority', 'decomposition', 'extended_jacobian', 'extended_jacobian_scaled')
@@ -119,7 +118,11 @@ class ClassicIK:
         self.ik, self.method, self.ka, self.alpha = ik, method, ka, alpha
         self.tol, self.max_iter = tol, max_iter
         m = ik.model
-        self.net = KinematicNetwork(m.joints, m.root, np.zeros(7))
+        # the chain as the one tool Jacobian takes it (kernels.point_jacobian_into)
+        self.chain = (np.array([j.origin[:3, :3] for j in m.joints]),
+                      np.array([j.origin[:3, 3] for j in m.joints]),
+                      np.array([j.axis for j in m.joints]),
+                      np.array([j.kind == 'P' for j in m.joints], dtype=np.int64))
         lim = [m.limits[j.name] for j in m.joints]
         self.q_mid = np.array([(x.lower + x.upper) / 2 for x in lim])
         self.q_range = np.array([x.upper - x.lower for x in lim])
@@ -135,18 +138,17 @@ class ClassicIK:
         self._step: Callable[[_Task], np.ndarray] = getattr(self, f'_{method}')
 
     def jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J (6, 7) mapping joint rates to (omega; v_tool), T_base_tool)."""
-        L = self.net.local_transforms(q)
-        T = self.net.body_poses(q, L)
-        R, p = T[1:, :3, :3], T[1:, :3, 3]
-        w = np.einsum('nij,nj->ni', R, self.net.axes)
-        Tt = T[-1] @ self.ik.model.T_tool
-        J = np.empty((6, 7))
-        prism = self.net.is_p
-        J[:3] = np.where(prism[:, None], 0.0, w).T
-        # velocity of the tool point: v = omega x (p_tool - p_joint) (R), axis (P)
-        J[3:] = np.where(prism[:, None], w, cross(w, Tt[:3, 3] - p)).T
-        return J, Tt
+        """(J (6, 7) mapping joint rates to (omega; v_tool), T_base_tool): the one tool
+        Jacobian (rows (v; omega), :func:`roboturb_description.kernels.point_jacobian_into`)
+        with its rows in this module's error order (omega; v).
+        """
+        T_tool = self.ik.model.T_tool
+        R, p, J = np.empty((7, 3, 3)), np.empty((7, 3)), np.empty((6, 7))
+        point_jacobian_into(*self.chain, np.asarray(q, dtype=float),
+                            np.ascontiguousarray(T_tool[:3, 3]), R, p, J)
+        T_base_last = np.eye(4)
+        T_base_last[:3, :3], T_base_last[:3, 3] = R[-1], p[-1]
+        return np.vstack([J[3:], J[:3]]), T_base_last @ T_tool
 
     # --- the methods: joint step from the task errors ----------------------------------------
     def _pinv(self, k: _Task) -> np.ndarray:
