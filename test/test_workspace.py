@@ -222,6 +222,87 @@ def test_no_function_in_the_packages_is_longer_than_80_lines():
     assert not long, long
 
 
+def _decorator_names(node) -> set[str]:
+    """The names a function's decorators call or are (``inner``, ``njit``, ``kernel``, ...)."""
+    import ast
+    names = set()
+    for d in node.decorator_list:
+        d = d.func if isinstance(d, ast.Call) else d
+        names.add(d.attr if isinstance(d, ast.Attribute) else getattr(d, 'id', ''))
+    return names
+
+
+COMPILED = {'njit', 'jit', 'kernel', 'inner'}
+
+
+def _bound_names(tree, modules: set[str]) -> dict[str, tuple]:
+    """What a module's imported names are: alias -> (module,) for a module, (module, name) for
+    a name from a module (modules by their last dotted part: ``decision_kernel``; ``modules``:
+    the tree's, to tell ``from package import module`` from ``from module import name``).
+    """
+    import ast
+    bound = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                bound[a.asname or a.name.split('.')[0]] = (a.name.split('.')[-1],)
+        elif isinstance(node, ast.ImportFrom):
+            for a in node.names:
+                if node.module is None or a.name in modules:  # from . import decision_kernel
+                    bound[a.asname or a.name] = (a.name,)
+                else:                                          # from .network_kernel import x
+                    bound[a.asname or a.name] = (node.module.split('.')[-1], a.name)
+    return bound
+
+
+def _python_calls(tree, module: str, modules: set[str]):
+    """(line, (module, function)) of every call Python code in ``module`` makes to a function
+    of a module it imports or of its own, at module level and in functions that are not
+    compiled (a compiled function's calls are compiled calls).
+    """
+    import ast
+    bound, found = _bound_names(tree, modules), []
+
+    def target(f):
+        if isinstance(f, ast.Name):
+            return bound.get(f.id, (module, f.id))
+        if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name):
+            owner = bound.get(f.value.id)
+            if owner is not None and len(owner) == 1:
+                return owner[0], f.attr
+        return None
+
+    def visit(node, compiled):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            compiled = bool(_decorator_names(node) & COMPILED)
+        if isinstance(node, ast.Call) and not compiled and target(node.func):
+            found.append((node.lineno, target(node.func)))
+        for child in ast.iter_child_nodes(node):
+            visit(child, compiled)
+    visit(tree, False)
+    return found
+
+
+def test_inner_kernels_are_not_called_from_python():
+    """A kernel compiled with ``roboturb_description.jit.inner`` has no CPython wrapper: numba
+    crashes the interpreter (a segmentation fault, no traceback) when Python calls it. No Python
+    code in the packages, their tests, the workspace tests or bench/ calls one (by its module's
+    name, an alias of it, or a name imported from it).
+    """
+    import ast
+    files = sorted(p for p in (ROOT / 'src').rglob('*.py') if 'build' not in p.parts)
+    files += sorted((ROOT / 'test').rglob('*.py')) + sorted((ROOT / 'bench').rglob('*.py'))
+    trees = {path: ast.parse(path.read_text()) for path in files}
+    modules = {path.stem for path in files}
+    inner = {(path.stem, node.name) for path, tree in trees.items() for node in tree.body
+             if isinstance(node, ast.FunctionDef) and 'inner' in _decorator_names(node)}
+    assert inner, 'no inner kernel found: the test would pass on anything'
+    calls = [f'{path.relative_to(ROOT)}:{line} calls {".".join(fn)}'
+             for path, tree in trees.items()
+             for line, fn in _python_calls(tree, path.stem, modules) if fn in inner]
+    assert not calls, calls
+
+
 def test_the_clone_carries_the_contract_and_the_seeds_index():
     """docs/ holds the contract and the seeds' index; beside ../shared they are its copies."""
     copies = {'ARCHITECTURE.md': ('ARCHITECTURE.md', 'message contract'),

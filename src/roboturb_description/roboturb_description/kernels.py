@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .jit import kernel
 from .scene import PLANE
 
 
@@ -98,7 +99,7 @@ def wall_distance(kind, u, offset, c, x, n):
     return offset - rho
 
 
-@njit(cache=True)
+@kernel
 def link_frames_into(oR, op, ax, prism, q, R, p):
     """Forward kinematics of a serial chain, the compiled twin of
     :func:`roboturb_description.tf_tree.link_poses`: each joint frame's rotation R (n, 3, 3) and
@@ -139,7 +140,7 @@ def link_frames_into(oR, op, ax, prism, q, R, p):
                     R[k, i, j] = Ro[i, 0] * E[0, j] + Ro[i, 1] * E[1, j] + Ro[i, 2] * E[2, j]
 
 
-@njit(cache=True)
+@kernel
 def point_jacobian_into(oR, op, ax, prism, q, point, R, p, J):
     """The geometric Jacobian of a point fixed in the last link, the one tool Jacobian: J (6, n)
     written with rows (v; omega), the point's linear velocity then the angular velocity, both

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import kernel
 from roboturb_description.kernels import rxyz_angles_into, wall_distance
 
 from .network_kernel import _body_mul44, _inv_mul44, serial_body_poses
@@ -80,7 +81,7 @@ def _task(R0, T, e):
     e[5] = 0.5 * (d[1, 0] - d[0, 1])
 
 
-@njit(cache=True)
+@kernel
 def self_motion(q, solver, net, out):
     """Velocities (P, 3) of the monitored points along the arm's self-motion (the null space
     of the 6 x 7 tool Jacobian), per unit rail velocity: forward differences of h = 1e-6 at
@@ -125,7 +126,7 @@ def self_motion(q, solver, net, out):
             out[p, r] = s
 
 
-@njit(cache=True)
+@kernel
 def is_fixed(p, q, mode, solver, net):
     """Whether the self-motion leaves monitored point p where it is (a point of the spherical
     wrist or the torch: fixed by the torch pose), found at q once per path (mode.fixed).
@@ -137,7 +138,7 @@ def is_fixed(p, q, mode, solver, net):
     return mode.fixed[p] == 1
 
 
-@njit(cache=True)
+@kernel
 def plane_frame(c, n, R_point, T):
     """Into T (4, 4): the collision chain's base at c (3,) with z = n (3,) and x in the plane,
     chosen among the point frame's axes R_point (3, 3) (either sign, projected) so that the
@@ -171,7 +172,7 @@ def plane_frame(c, n, R_point, T):
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@kernel
 def set_collision(state, p, w, solver, net_c):
     """Circuit 2 becomes the 3P3R collision chain from wall w's point closest to monitored
     point p to that point (eq. 4.22), closed at the state: its base (plane_frame, on the

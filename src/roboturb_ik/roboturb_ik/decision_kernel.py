@@ -33,6 +33,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import rxyz_angles_into
 from roboturb_description.scene import PLANE
 
@@ -86,7 +87,7 @@ F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS, 
 N_FAULT = 16
 
 
-@njit(cache=True)
+@kernel
 def new_snaps(k, m, bodies, rows):
     """K empty :class:`Snap` slots for a state of m joints, ``bodies`` body poses and N_s of
     rows x rows (k, m, bodies, rows: run-time integers, never literals).
@@ -102,7 +103,7 @@ def new_log(events: int) -> Log:
                np.zeros(N_FAULT))
 
 
-@njit(cache=True)
+@inner
 def new_work(state, nets, P, W):
     """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision)."""
     q, B, Ns = state
@@ -130,7 +131,7 @@ def copy_qbn(q, B, Ns, q_to, B_to, Ns_to):
             Ns_to[r, c] = Ns[r, c]
 
 
-@njit(cache=True)
+@kernel
 def save(snaps, k, state, mode, net_c):
     """The state, the mode and circuit 2's collision chain into slot k of ``snaps``."""
     q, B, Ns = state
@@ -144,7 +145,7 @@ def save(snaps, k, state, mode, net_c):
         snaps.floats[k, j] = mode.floats[j]
 
 
-@njit(cache=True)
+@kernel
 def restore(snaps, k, state, mode, net_c):
     """Back to slot k of ``snaps`` (:func:`save`)."""
     q, B, Ns = state
@@ -195,7 +196,7 @@ def _fault(log, code, status, it, pos, rot):
     return code
 
 
-@njit(cache=True)
+@inner
 def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
     """The free-mode trial of the step dq from the state (q, B) into trial (tq, tB, tNs, Df):
     in collision mode the carriage chain is first closed on the carriage (a translation along
@@ -287,7 +288,7 @@ def _event(log, i, kind, p, w):
         log.count[0] = n + 1
 
 
-@njit(cache=True)
+@inner
 def _keep_free(i, state, mode, work, log):
     """The free trial becomes the state (circuit 2 back to the carriage chain)."""
     tq, tB, tNs = work.trial[0], work.trial[1], work.trial[2]
@@ -300,7 +301,7 @@ def _keep_free(i, state, mode, work, log):
     work.flags[HELD_AT_Q] = 0
 
 
-@njit(cache=True)
+@inner
 def _hold(state, mode, solver, net_c, work, log):
     """One collision-mode step: the trajectory chain's work.dq[:6] with the held distance p_z
     driven to the mode's TARGET; where a target above Distmin cannot be reached (a thin
@@ -340,7 +341,7 @@ BAND_TOL = 1e-10            # m: the held point's distance to a band, from its t
 BAND_PASSES = 4
 
 
-@njit(cache=True)
+@inner
 def _on_the_band(state, mode, solver, net_c, work, radius, closure):
     """After a held step at a band: the chain held the point on the tangent plane of the step's
     start, which the band curves away from; moved to the tangent plane where the point is now,
@@ -370,7 +371,7 @@ def _on_the_band(state, mode, solver, net_c, work, radius, closure):
     return OK, it, pos, rot
 
 
-@njit(cache=True)
+@inner
 def _activate(pw, d, state, mode, solver, nets, work, log):
     """Circuit 2 becomes the collision chain of the pair pw = (p, w) at distance d, after
     checking that the arm's self-motion moves that point along the wall's normal at all.
@@ -398,7 +399,7 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
     return DONE
 
 
-@njit(cache=True)
+@inner
 def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     """Out of free mode onto pair pw's collision chain if needed, then one held step toward
     the pair's allowed distance.
@@ -414,7 +415,7 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     return _hold(state, mode, solver, nets[1], work, log)
 
 
-@njit(cache=True)
+@inner
 def _hold_other(i, state, mode, solver, nets, work, log):
     """Another pair is inside Distmin after the held step (work.D, the held pair's not
     counted): the step again from before it holding that pair at Distmin, if that keeps the
@@ -449,7 +450,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     return DONE, it, pos, rot
 
 
-@njit(cache=True)
+@inner
 def _in_band(i, pw, state, mode, solver, nets, work, log):
     """Smooth activation's hold of pair pw while the free step is still outside Distmin; a
     refinement: where it does not converge or leaves a pair inside Distmin, everything is as
@@ -468,7 +469,7 @@ def _in_band(i, pw, state, mode, solver, nets, work, log):
     return False, it, pos, rot
 
 
-@njit(cache=True)
+@inner
 def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
     """One step with walls (Fig. 7.7), point i (-1: approaching the path, no schedule):
     returns (code, iterations, closure errors).
@@ -528,7 +529,7 @@ def _skip_rule(Df, pair, distmin, ints, floats):
     floats[LAST_D_FREE] = d
 
 
-@njit(cache=True)
+@inner
 def _free_only_step(goal, state, solver, net_f, work, log):
     """One free-mode step, walls ignored (no walls, or smooth activation's look-ahead)."""
     q, B, Ns = state
@@ -542,7 +543,7 @@ def _free_only_step(goal, state, solver, net_f, work, log):
     return DONE, it, pos, rot
 
 
-@njit(cache=True)
+@inner
 def _step(i, goal, state, mode, solver, nets, schedule, work, log):
     """One step to ``goal``: Fig. 7.7 with walls, else the free step."""
     if mode.ints[USE_WALLS] == 1 and solver.walls.offsets.shape[0] > 0:
@@ -556,7 +557,7 @@ def _capped(code, log):
     return (code == FREE_FAILED or code == HELD_FAILED) and log.fault[F_STATUS] == CAP
 
 
-@njit(cache=True)
+@inner
 def advance(i, goal, state, mode, solver, nets, schedule, work, log):
     """Point i's step to ``goal`` (the trajectory chain's six joint values; i = -1 while
     approaching the path): :func:`_step`, and where it reaches Algorithm 2's iteration cap

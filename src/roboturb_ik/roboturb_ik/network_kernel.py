@@ -22,6 +22,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
@@ -110,7 +111,7 @@ def _forward(q, robot, B, E, L):
         B[j + 1, 3, 0], B[j + 1, 3, 1], B[j + 1, 3, 2], B[j + 1, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-@njit(cache=True)
+@kernel
 def serial_body_poses(q, robot, B):
     """Body poses B (n + 1, 4, 4) of the serial robot at joints q (n,): B[0] the root,
     B[j + 1] the child of joint j (the forward kinematics of the solver's step, alone).
@@ -200,7 +201,7 @@ def _error_vector(E, qe, off):
     qe[off + 5] = E[2, 3]
 
 
-@njit(cache=True)
+@kernel
 def evaluate(q, robot, net, N, qe, Ne, B):
     """Fill N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) and body poses B (n + 1, 4, 4) at q."""
     ws = workspace(q.shape[0], 6 * net.end.shape[0])
@@ -210,7 +211,7 @@ def evaluate(q, robot, net, N, qe, Ne, B):
     Ne[:, :] = ws[2]
 
 
-@njit(cache=True)
+@inner
 def _evaluate(q, robot, net, B, ws):
     """N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) into ws (:func:`workspace`) and the body poses
     into B at q, on ws's scratch 4x4 matrices: no allocation, no view.
@@ -259,7 +260,7 @@ def _evaluate(q, robot, net, B, ws):
         _screws_3p3r(C, qe, off, Ne, off, 1.0, off, False)
 
 
-@njit(cache=True)
+@inner
 def _closure(qe):
     """The largest closure position (m) and orientation (rad) error over the circuits."""
     pos = 0.0
@@ -272,7 +273,7 @@ def _closure(qe):
     return pos, rot
 
 
-@njit(cache=True)
+@kernel
 def lu_solve(A, b, LU, piv, x):
     """Solve A x = b, A (M, M) (N_s), by Gaussian elimination with partial pivoting (LAPACK
     dgesv's pivots) on LU (M * M,), A's copy row by row; False when a pivot is 0 (A singular) or
@@ -324,7 +325,7 @@ def _eliminate(A, b, LU, piv, x, M):
     return True
 
 
-@njit(cache=True)
+@inner
 def _runtime_false(q):
     """False, known only at run time: a literal False argument makes numba compile the callee
     once more, for that literal (a callee's types come from its first call's arguments).
@@ -332,7 +333,7 @@ def _runtime_false(q):
     return q.shape[0] < 0
 
 
-@njit(cache=True)
+@inner
 def workspace(m, rows):
     """Scratch arrays of :func:`integrate_ws` for a state of m joints and ``rows`` = 6 C
     constraint rows: N, q_e, N_e, four 4x4 matrices, the elimination's buffer and pivots, the
@@ -343,7 +344,7 @@ def workspace(m, rows):
             np.empty(rows, dtype=np.int64), np.empty(rows), np.empty(rows))
 
 
-@njit(cache=True)
+@kernel
 def integrate(q, dq_p, robot, net, step, Ns_out, B):
     """Algorithm 2 for one primary displacement dq_p (7,), in place on q.
 
@@ -355,7 +356,7 @@ def integrate(q, dq_p, robot, net, step, Ns_out, B):
                         workspace(q.shape[0], net.sec.shape[0]), _runtime_false(q))
 
 
-@njit(cache=True)
+@inner
 def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
     """:func:`integrate` on the scratch arrays ``ws`` of :func:`workspace`: no allocation.
 

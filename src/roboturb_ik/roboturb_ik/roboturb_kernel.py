@@ -16,6 +16,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import inner, kernel
+
 from . import decision_kernel as dk
 from .collision_kernel import distances
 from .network_kernel import OK, integrate_ws, workspace
@@ -32,7 +34,7 @@ Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')
 Schedule = namedtuple('Schedule', 'smooth target to d_free')
 
 
-@njit(cache=True)
+@inner
 def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     """One free-mode point (walls ignored): the step of :func:`decision_kernel.free_step`,
     then Algorithm 2; where it does not converge, the state (q, B, Ns) is
@@ -49,7 +51,7 @@ def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     return status, it, pos, rot
 
 
-@njit(cache=True)
+@kernel
 def free_run(state, goals, i0, solver, net, rec):
     """Free-mode points i0, i0 + 1, ... of a path in one call (no walls).
 
@@ -89,7 +91,7 @@ def _record_step(i, q, Ns, errors, rec):
 LOOKAHEAD_STOPPED, LOOKAHEAD_END, LOOKAHEAD_FAILED = 0, 1, 2
 
 
-@njit(cache=True)
+@kernel
 def lookahead_run(k0, goals, timing, state, solver, net, out):
     """Smooth activation's look-ahead (RoboturbIK._schedule_episode) from point k0: free-mode
     points, walls ignored, each one's distances (P, W) into d_free[k]; timing = (t (N,) s,
@@ -130,7 +132,7 @@ def lookahead_run(k0, goals, timing, state, solver, net, out):
     return goals.shape[0], LOOKAHEAD_END
 
 
-@njit(cache=True)
+@inner
 def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
     """Point i's records, as RoboturbIK.solve keeps them: the free trial (tq, tB, tNs, Df) if
     it stands; the state after the step and its distances D (P, W); errors = (pos, rot, it);
@@ -163,7 +165,7 @@ def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
     _record_step(i, state[0], state[2], errors, rec)
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     """Points i0, i0 + 1, ... of a path with walls in one call, each decided by
     :func:`decision_kernel.advance` (Fig. 7.7). Stops, the state and the mode as before it, at

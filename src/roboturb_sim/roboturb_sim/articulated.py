@@ -15,10 +15,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into
 
 
-@njit(cache=True)
+@inner
 def _links(arm, q, S, I):
     """Joint screws S (n, 6) and link spatial inertias I (n, 6, 6) of ``arm`` (ArmArrays) at q
     (loops: no small-matrix calls, no allocation per link).
@@ -106,7 +107,7 @@ def _cross_force(V, f, out):
     out[5] = w0 * f[4] - w1 * f[3]
 
 
-@njit(cache=True)
+@kernel
 def crba(arm, q):
     """Mass matrix H (n, n): H_ij = S_i^T Ic_max(i,j) S_j, Ic_k the composite inertia of links
     k..n-1 (RBDA eq. 6.12, serial chain).
@@ -129,7 +130,7 @@ def crba(arm, q):
     return H
 
 
-@njit(cache=True)
+@kernel
 def aba(arm, q, qd, tau):
     """Joint accelerations (n,) of ``arm`` (ArmArrays) by the articulated-body algorithm (RBDA
     Table 7.1) in ground coordinates: O(n), no mass matrix.

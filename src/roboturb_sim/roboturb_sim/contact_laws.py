@@ -14,15 +14,15 @@ task force and keeps the joint-space regulation of the trajectory:
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import point_jacobian_into
 
 from .articulated import crba
 from .dynamics import rnea
 
 
-@njit(cache=True)
+@kernel
 def tip_state(P, q, tool, J6):
     """(tip position (3,), rotation of the last link (3, 3)) for tool = [tip in the last link
     (3), torch axis in the last link (3)], and the tip's geometric Jacobian J6 (6, n), rows
@@ -35,7 +35,7 @@ def tip_state(P, q, tool, J6):
     return tip, R[n - 1].copy()
 
 
-@njit(cache=True)
+@inner
 def tip_jacobian6(P, q, tool, J6):
     """(tip position (3,), torch axis (3,)) and J6 (written), as :func:`tip_state`."""
     tip, R = tip_state(P, q, tool, J6)
@@ -43,7 +43,7 @@ def tip_jacobian6(P, q, tool, J6):
 
 
 
-@njit(cache=True)
+@inner
 def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
     along the torch axis (the force direction, at the measured joints) removed (S_p), back to
@@ -77,7 +77,7 @@ def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     return u - Jn * (f_cmd + force[2] * (Jn @ qd)) - J6[:3].T @ F_t
 
 
-@njit(cache=True)
+@inner
 def jdot_qdot(P, q, qd, tool, J6):
     """J'(q, qd) qd (6,) by a directional difference of J along qd (J6: scratch)."""
     speed = np.sqrt(np.sum(qd * qd))
@@ -90,14 +90,14 @@ def jdot_qdot(P, q, qd, tool, J6):
     return (J6 @ qd - a) / h
 
 
-@njit(cache=True)
+@inner
 def rotation_error(R, R_d):
     """The small rotation e (3,) with R = exp([e]) R_d: vee of the skew part of R R_d^T."""
     E = R @ R_d.T
     return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
 
 
-@njit(cache=True)
+@inner
 def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     """Operational-space active impedance (seed 002 eq. 18, corrected: the desired acceleration
     enters, M_y = J^-T H J^-1 of eq. 16 is never formed): the tip's target is the reference

@@ -26,8 +26,8 @@ after it was made (a position-mode task may leave the surface).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import quantize
 
 from .articulated import aba
@@ -49,7 +49,7 @@ from .surfaces import field_depth
 POSITION, HYBRID, IMPEDANCE = 0, 1, 2
 
 
-@njit(cache=True)
+@inner
 def contact_force(tip, v, geo, H, env):
     """(force on the tool (3,), penetration) at tip position and velocity (base frame) from
     the height field (geo, H) (:func:`roboturb_sim.surfaces.field_depth`) and env = [k, d, mu,
@@ -71,7 +71,7 @@ def contact_force(tip, v, geo, H, env):
     return F, depth
 
 
-@njit(cache=True)
+@inner
 def _in_contact(ctx, t, q, qd):
     """The plant's acceleration under the held torque and the contact force at (q, qd), and
     that force: ctx = (plant, u, tool, geo, H, env, J6 (scratch)); an ``accel`` of
@@ -87,7 +87,7 @@ def _in_contact(ctx, t, q, qd):
 _rk4_in_contact = rk4_of(_in_contact)
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def sense_contact(P, q, qd, tool, geo, H, env, Jp, noise, bias):
     """The true contact now: (the wrist sensor's force on the tool (3,) with its noise and bias
     (3,), last-link frame), penetration, the true force against the torch axis, the sensor's
@@ -105,7 +105,7 @@ def sense_contact(P, q, qd, tool, geo, H, env, Jp, noise, bias):
     return Fm, depth, fn_true, f_meas
 
 
-@njit(cache=True)
+@inner
 def _contact_fault(t, depth, fn_true, hybrid, force, state):
     """F_FORCE, F_DEPTH or (hybrid only) F_CONTACT_LOST, else RUNNING; updates the contact
     bookkeeping in state (contact_seen, lost_since).
@@ -125,7 +125,7 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
     return RUNNING
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def run_contact_steps(clock, state, plan, models, law, limits, out, contact, guard):
     """Advance clock = (steps, dt, t) control steps in contact (state = (q, qd), changed in
     place).

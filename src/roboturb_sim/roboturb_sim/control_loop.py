@@ -6,8 +6,8 @@ the protective stop checked after every step.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import quantize
 
 from .articulated import aba
@@ -22,7 +22,7 @@ EQ_3_17, EQ_3_20, PD = 0, 2, 1
 CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, 'pd': PD}
 
 
-@njit(cache=True)
+@inner
 def _control(t, q, qd, plan, ctrl, law, scratch):
     """Control torque at time t for state (q, qd) (measured through the encoders): plan =
     (times, coeffs, final) of the reference; ctrl: the controller's model (ArmArrays); law =
@@ -51,7 +51,7 @@ def _control(t, q, qd, plan, ctrl, law, scratch):
     return u, done
 
 
-@njit(cache=True)
+@inner
 def _controlled(ctx, t, q, qd):
     """The plant's acceleration with the control law evaluated at (t, q, qd) (an ideal
     continuous-time controller): ctx = (plant, plan, controller, law, scratch) as
@@ -66,7 +66,7 @@ _rk4_controlled = rk4_of(_controlled)
 
 
 # nogil: the hold test runs it on a copy in another thread than the control loop's
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
     """Advance clock = (steps, dt, t) control steps from simulated time t (state = (q, qd),
     changed in place).

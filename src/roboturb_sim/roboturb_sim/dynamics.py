@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.inertia import G0, box_inertia, load_inertias
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into
 from roboturb_description.model import roboturb_model as roboturb_kinematics
 from roboturb_description.transforms import axis_angle_matrix, skew
@@ -222,7 +223,7 @@ def _cx(a, b, out):
     out[0], out[1], out[2] = x, y, z
 
 
-@njit(cache=True)
+@inner
 def _rnea_kin(R, p, arm, qd, qdd, g, W, tau):
     """Newton-Euler on precomputed link poses, gravity g; W: (n, 6, 3) scratch; tau written."""
     ax, prism, mass, com, inertia = arm[2], arm[3], arm[4], arm[5], arm[6]
@@ -309,7 +310,7 @@ def _mv_t(M, v, out):
         out[i] = M[0, i] * v[0] + M[1, i] * v[1] + M[2, i] * v[2]
 
 
-@njit(cache=True)
+@kernel
 def rnea(arm, q, qd, qdd):
     """Inverse dynamics tau = D qdd + h + c (recursive Newton-Euler) of ``arm`` (ArmArrays)."""
     oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
@@ -323,7 +324,7 @@ def rnea(arm, q, qd, qdd):
     return tau
 
 
-@njit(cache=True)
+@kernel
 def mass_and_bias(arm, q, qd):
     """(D (n, n), h + c (n,)): D column by column from Newton-Euler with qd = 0, g = 0."""
     oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
@@ -347,7 +348,7 @@ def mass_and_bias(arm, q, qd):
     return D, bias
 
 
-@njit(cache=True)
+@kernel
 def forward_dynamics(arm, q, qd, tau):
     """Qdd = D^-1 (tau - h - c) (seed 000, eq. 3.13), by solving D qdd = tau - bias."""
     D, bias = mass_and_bias(arm, q, qd)
@@ -378,7 +379,7 @@ def rk4_of(accel):
     return rk4
 
 
-@njit(cache=True)
+@inner
 def held_torque(ctx, t, q, qd):
     """The arm's acceleration under a torque held over the step (ctx = (arm, tau)), by the
     articulated-body algorithm (equal to D^-1 (tau - h - c)): an ``accel`` of :func:`rk4_of`.
@@ -390,7 +391,7 @@ def held_torque(ctx, t, q, qd):
 _rk4_held = rk4_of(held_torque)
 
 
-@njit(cache=True)
+@kernel
 def rk4_step(arm, q, qd, tau, dt):
     """One RK4 step of the arm under a torque held over the step: (q, qd) after dt."""
     qn, vn, _ = _rk4_held((arm, tau), 0.0, q, qd, dt)

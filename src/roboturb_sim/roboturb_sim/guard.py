@@ -23,6 +23,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into, wall_distance
 from roboturb_description.model import roboturb_model
 from roboturb_description.scene import Scene, wall_arrays
@@ -111,7 +112,7 @@ def _point(R, p, link, off, out):
             + R[link, i, 2] * off[2]
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def min_clearance(R, p, geo):
     """(smallest signed distance, its pair index point * W + wall) of the monitored points to
     the walls, link frames (R (n, 3, 3), p (n, 3)) given; (inf, -1) with nothing to watch.
@@ -129,7 +130,7 @@ def min_clearance(R, p, geo):
     return best, where
 
 
-@njit(cache=True, nogil=True)
+@inner(nogil=True)
 def _evaluate(c, tau, q, v):
     """Position and velocity (n,) of one polynomial segment c (6, n) at local time tau."""
     for j in range(c.shape[1]):
@@ -143,7 +144,7 @@ def _evaluate(c, tau, q, v):
         v[j] = b
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def acceleration_peak(c, T, j):
     """(largest |acceleration|, its local time) of joint j along one quintic segment c (6, n)
     of duration T, exactly: at an end or where the jerk 6 c3 + 24 c4 t + 60 c5 t^2 vanishes
@@ -173,7 +174,7 @@ def acceleration_peak(c, T, j):
     return best, at
 
 
-@njit(cache=True, nogil=True)
+@inner(nogil=True)
 def _watched(arm, q, geo, tool, R, p, X):
     """The tool point (row 0) and the monitored points (rows 1..) at q into X (P + 1, 3)."""
     oR, op, ax, prism = arm
@@ -185,7 +186,7 @@ def _watched(arm, q, geo, tool, R, p, X):
         _point(R, p, links[k], offsets[k], X[k + 1])
 
 
-@njit(cache=True, nogil=True)
+@inner(nogil=True)
 def _largest_move(A, B):
     m = 0.0
     for k in range(A.shape[0]):
@@ -196,7 +197,7 @@ def _largest_move(A, B):
     return m
 
 
-@njit(cache=True, nogil=True)
+@inner(nogil=True)
 def _check_sample(t, q, v, limits, R, p, geo, scan, out):
     """Limits and clearance of one sample; True (and out filled) at the first violation.
     Until a sample is clear of scan[1] (out[6] = 1 from then on), the motion is held to
@@ -221,7 +222,7 @@ def _check_sample(t, q, v, limits, R, p, geo, scan, out):
     return False
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     """Check a motion of S polynomial segments (times (S + 1,), coeffs (S, 6, n), ascending
     powers of t - times[k]) sample by sample; returns the number of samples checked.

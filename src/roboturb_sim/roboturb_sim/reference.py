@@ -5,10 +5,11 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from roboturb_description.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def reference_at(times, coeffs, final, t, q, qd, qdd):
     """The trajectory's position, velocity, acceleration at t (written into q, qd, qdd) from
     its polynomial segments; True once t is past the end (then the final point, at rest).

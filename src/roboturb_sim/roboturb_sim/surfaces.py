@@ -21,14 +21,14 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-from numba import njit
 
+from roboturb_description.jit import kernel
 from roboturb_description.transforms import rpy_matrix
 
 from .blade import BladeSpec, blade_heights, pit_centres
 
 
-@njit(cache=True)
+@kernel
 def field_depth(geo, H, p):
     """(penetration of p (m, > 0 inside the material), unit normal out of the material (3,),
     base frame) for the height field geo = [R_base_surf row-major (9), o (3), x0, y0, dx, dy],
