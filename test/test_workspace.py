@@ -222,6 +222,15 @@ def test_no_function_in_the_packages_is_longer_than_80_lines():
     assert not long, long
 
 
+def test_no_module_in_the_packages_is_longer_than_600_lines():
+    """A module a newcomer reads in one sitting: at most 600 lines (issue 24's bound for the IK,
+    kept by every package)."""
+    long = [f'{path.relative_to(ROOT)} ({n} lines)' for package in PACKAGES
+            for path in sorted((ROOT / 'src' / package / package).rglob('*.py'))
+            if (n := len(path.read_text().splitlines())) > 600]
+    assert not long, long
+
+
 def _decorator_names(node) -> set[str]:
     """The names a function's decorators call or are (``inner``, ``njit``, ``kernel``, ...)."""
     import ast

@@ -12,12 +12,7 @@ cannot be out yet (at most 4 points). A step whose Algorithm 2 reaches its itera
 made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision; the layer runs of
 :mod:`roboturb_kernel` call it point by point.
 
-The mode travels as :class:`Mode`: ``ints`` (KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS),
-``floats`` (LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion
-leaves each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives
-in the collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in
-place on activation. A decision that fails returns a code (:data:`FAULT_TEXT`) with its
-figures in ``log.fault`` (F_*); the switches it makes go to ``log.events`` (point, EV_*, pair).
+The decision's state (its mode, scratch, snapshots and log) is :mod:`decision_state`.
 
 Only the small helpers that free mode runs per point are inlined (``inline='always'``); the
 decision's stages are compiled as functions of their own: inlining them into :func:`advance`
@@ -28,135 +23,62 @@ and the layer run cost a fifth more compilation and no measurable time on a laye
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
-from roboturb_description.jit import inner, kernel
+from roboturb_description.jit import inner
 from roboturb_description.kernels import rxyz_angles_into
 from roboturb_description.scene import PLANE
 
 from .collision_kernel import (
-    copy44,
     distances,
     is_fixed,
     self_motion,
     set_collision,
     wall_normal_at,
 )
-from .network_kernel import CAP, OK, _runtime_false, integrate_ws, workspace
-
-# Mode.ints, Mode.floats
-KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS = 0, 1, 2, 3, 4
-N_INTS = 5
-LAST_D_FREE, TARGET, FRAC = 0, 1, 2
-N_FLOATS = 3
-Mode = namedtuple('Mode', 'ints floats fixed')
-
-# Work.flags: the free / held workspace holds its network at the state q (the last step ended
-# there: Algorithm 2's first evaluation is skipped), and whether the step's free trial stands
-# in the records (converged, and not replaced by sub-steps)
-TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE = 0, 1, 2
-# Work.snaps' slots: a point's start (sub-steps), the state before a held step's activation
-# (another pair, the in-band refinement), before the held integration (Distmin instead)
-START, SAVED, BEFORE = 0, 1, 2
-# The scratch of one decision: the workspaces of the free and the held network, the free
-# trial (q, B, Ns, its distances (P, W)), the step dq (7,), distances D and allowed (P, W),
-# the sub-steps' goal, origin and delta (3, 6), the flags, three :class:`Snap` slots and
-# their indices as an array (a literal index would compile save and restore once more).
-Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot')
-# K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
-# end body, end frame) and the mode's ints and floats.
-Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')
-# The decision's switches (E, 4): (point, EV_*, monitored point, wall), count (1,); and the
-# figures of a fault (F_*).
-Log = namedtuple('Log', 'events count fault')
-EV_FREE, EV_COLLISION, EV_OTHER = 0, 1, 2
-
-DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS = 0, 1, 2, 3, 4, 5
-FAULT_TEXT = {DONE: 'done', LOOKAHEAD: 'smooth activation needs a look-ahead',
-              FREE_FAILED: 'free-mode step did not converge',
-              HELD_FAILED: 'collision-mode step did not converge',
-              UNCONTROLLABLE: 'the self-motion cannot move the point off the wall',
-              TWO_PAIRS: 'two pairs need the collision chain'}
-# log.fault: integrate's status, iterations and closure errors; the pair(s); a distance (m);
-# the point's self-motion velocity (3,); whether sub-steps were tried
-F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS, F_N = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13)
-N_FAULT = 16
-
-
-@kernel
-def new_snaps(k, m, bodies, rows):
-    """K empty :class:`Snap` slots for a state of m joints, ``bodies`` body poses and N_s of
-    rows x rows (k, m, bodies, rows: run-time integers, never literals).
-    """
-    return Snap(np.zeros((k, m)), np.zeros((k, bodies, 4, 4)), np.zeros((k, rows, rows)),
-                np.zeros((k, 4, 4)), np.zeros(k, dtype=np.int64), np.zeros((k, 4, 4)),
-                np.zeros((k, N_INTS), dtype=np.int64), np.zeros((k, N_FLOATS)))
-
-
-def new_log(events: int) -> Log:
-    """A :class:`Log` with room for ``events`` switches."""
-    return Log(np.zeros((events, 4), dtype=np.int64), np.zeros(1, dtype=np.int64),
-               np.zeros(N_FAULT))
-
-
-@inner
-def new_work(state, nets, P, W):
-    """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision)."""
-    q, B, Ns = state
-    m = q.shape[0]
-    rows = Ns.shape[0]
-    snaps = new_snaps(np.int64(3), m, B.shape[0], rows)    # (np.int64: not a literal)
-    trial = (np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty((P, W)))
-    return Work(workspace(m, nets[0].sec.shape[0]), workspace(m, nets[1].sec.shape[0]), trial,
-                np.empty(7), np.empty((P, W)), np.empty((P, W)), np.empty((3, 6)),
-                np.zeros(3, dtype=np.int64), snaps, np.arange(3))
-
-
-# --- the state's copies ----------------------------------------------------------------------
-@njit(cache=True, inline='always')
-def copy_qbn(q, B, Ns, q_to, B_to, Ns_to):
-    """q, B, Ns into q_to, B_to, Ns_to, element by element."""
-    for k in range(q.shape[0]):
-        q_to[k] = q[k]
-    for b in range(B.shape[0]):
-        for r in range(4):
-            for c in range(4):
-                B_to[b, r, c] = B[b, r, c]
-    for r in range(Ns.shape[0]):
-        for c in range(Ns.shape[1]):
-            Ns_to[r, c] = Ns[r, c]
-
-
-@kernel
-def save(snaps, k, state, mode, net_c):
-    """The state, the mode and circuit 2's collision chain into slot k of ``snaps``."""
-    q, B, Ns = state
-    copy_qbn(q, B, Ns, snaps.q[k], snaps.B[k], snaps.Ns[k])
-    copy44(net_c.T_base[1], snaps.T_cb[k])
-    copy44(net_c.T_end[1], snaps.T_end[k])
-    snaps.end[k] = net_c.end[1]
-    for j in range(N_INTS):
-        snaps.ints[k, j] = mode.ints[j]
-    for j in range(N_FLOATS):
-        snaps.floats[k, j] = mode.floats[j]
-
-
-@kernel
-def restore(snaps, k, state, mode, net_c):
-    """Back to slot k of ``snaps`` (:func:`save`)."""
-    q, B, Ns = state
-    copy_qbn(snaps.q[k], snaps.B[k], snaps.Ns[k], q, B, Ns)
-    copy44(snaps.T_cb[k], net_c.T_base[1])
-    copy44(snaps.T_end[k], net_c.T_end[1])
-    net_c.end[1] = snaps.end[k]
-    for j in range(N_INTS):
-        mode.ints[j] = snaps.ints[k, j]
-    for j in range(N_FLOATS):
-        mode.floats[j] = snaps.floats[k, j]
+from .decision_state import (
+    BEFORE,
+    DONE,
+    EV_COLLISION,
+    EV_FREE,
+    EV_OTHER,
+    F_IT,
+    F_N,
+    F_P1,
+    F_P2,
+    F_POS,
+    F_ROT,
+    F_STATUS,
+    F_SUBSTEPS,
+    F_V,
+    F_VALUE,
+    F_W1,
+    F_W2,
+    FRAC,
+    FREE_FAILED,
+    HAVE_FREE,
+    HELD_AT_Q,
+    HELD_FAILED,
+    KIND,
+    LAST_D_FREE,
+    LOOKAHEAD,
+    PAIR_P,
+    PAIR_W,
+    SAVED,
+    SKIP,
+    START,
+    TARGET,
+    TRIAL_AT_Q,
+    TWO_PAIRS,
+    UNCONTROLLABLE,
+    USE_WALLS,
+    copy_qbn,
+    restore,
+    save,
+)
+from .network_kernel import CAP, OK, _runtime_false, integrate_ws
 
 
 # --- the steps ---------------------------------------------------------------------------------

@@ -32,8 +32,8 @@ from roboturb_description.scene import Plane, Scene, wall_arrays
 from roboturb_description.transforms import rxyz_angles
 from roboturb_description.volumes import watched_points
 
-from . import collision_kernel, network_kernel, roboturb_kernel
-from . import decision_kernel as dk
+from . import collision_kernel, faults, network_kernel, roboturb_kernel
+from . import decision_state as ds
 from .activation import activation_schedule
 from .chains import p3r3
 from .network import KinematicNetwork, Partition
@@ -291,7 +291,7 @@ class RoboturbIK:
             T_end = st.B[self.carriage_body]
             st.q[Q_CHAIN_POS] = T_end[:3, 3]
             st.q[Q_CHAIN_ROT] = rxyz_angles(T_end[:3, :3])
-            st.mode.ints[dk.KIND] = MODE_FREE
+            st.mode.ints[ds.KIND] = MODE_FREE
         else:
             collision_kernel.set_collision(st.state, pair[0], pair[1],
                                            self._kernel_solver(st.rail_offset), st.net_c)
@@ -325,19 +325,20 @@ class RoboturbIK:
         i = 1
         while i < n:
             j, code, log = self._run(st, goals, i, (rec, hist), self._schedule(st))
-            switches += self._switches(log)
+            switches += faults.switches(log, self.pair_name)
             if hist is not None:
                 snaps[i:j + 1] = [(hist, k) for k in range(i, min(j + 1, n))]
-            if code == dk.LOOKAHEAD:
+            if code == ds.LOOKAHEAD:
                 i = self._schedule_episode(st, snaps, j, t, goals, switches)
-            elif code != dk.DONE:
-                raise self._fault_error(code, log, j, layer)
+            elif code != ds.DONE:
+                raise faults.fault_error(code, log, (j, layer), self.pair_name,
+                                         self.settings.distmin)
             else:
                 i = j
         return self._result(st, t, rec, switches, [], layer)
 
     def _run(self, st: 'SolverState', goals: np.ndarray, i: int, out: tuple,
-             schedule: roboturb_kernel.Schedule) -> tuple[int, int, dk.Log]:
+             schedule: roboturb_kernel.Schedule) -> tuple[int, int, ds.Log]:
         """Points i, i + 1, ... in few compiled calls, recorded in out = (PathRecords,
         history: a Snap per point, or None: no walls); each point's wall time is its run's
         mean. Without walls, free_run makes the points and a point it cannot (Algorithm 2's
@@ -346,7 +347,7 @@ class RoboturbIK:
         """
         rec, hist = out
         n = len(goals)
-        log = dk.new_log(16 * (n - i) + 16)
+        log = ds.new_log(16 * (n - i) + 16)
         solver = self._kernel_solver(st.rail_offset)
         t0 = time.perf_counter_ns()
         if hist is not None:
@@ -355,8 +356,8 @@ class RoboturbIK:
                                                (rec.kernel_records, hist, log))
             rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
             return int(j), int(code), log
-        code = dk.DONE
-        while i < n and code == dk.DONE:
+        code = ds.DONE
+        while i < n and code == ds.DONE:
             j, _ = roboturb_kernel.free_run(st.state, goals, i, solver, st.net_f,
                                             rec.kernel_records)
             if j < n:
@@ -367,48 +368,13 @@ class RoboturbIK:
         return int(i), int(code), log
 
     def _one_point(self, st: 'SolverState', goals: np.ndarray, i: int, rec: 'PathRecords',
-                   log: dk.Log) -> tuple[int, int]:
+                   log: ds.Log) -> tuple[int, int]:
         """Point i alone through wall_run (the decision, its sub-steps): (i + 1 or i, code)."""
         j, code = roboturb_kernel.wall_run(
             i, goals[:i + 1], st.state, st.mode, self._kernel_solver(st.rail_offset),
             (st.net_f, st.net_c), self._schedule(None), (rec.kernel_records, new_snaps(i + 1),
                                                          log))
         return int(j), int(code)
-
-    def _switches(self, log: dk.Log) -> list[tuple[int, str]]:
-        """The log's switches as (point, 'free' / 'collision' / 'collision <pair>')."""
-        names = {dk.EV_FREE: 'free', dk.EV_COLLISION: 'collision'}
-        return [(int(i), names.get(int(kind)) or f'collision {self.pair_name((int(p), int(w)))}')
-                for i, kind, p, w in log.events[:int(log.count[0])]]
-
-    def _fault_error(self, code: int, log: dk.Log, i: int, layer) -> IKError:
-        """The IKError of a decision's fault (:data:`decision_kernel.FAULT_TEXT`) at point i."""
-        f = log.fault
-        s = self.settings
-        first = (int(f[dk.F_P1]), int(f[dk.F_W1]))
-        if code in (dk.FREE_FAILED, dk.HELD_FAILED):
-            where = ('free mode' if code == dk.FREE_FAILED
-                     else f'collision mode, {self.pair_name(first)}')
-            reason = (f'{network_kernel.STATUS_TEXT[int(f[dk.F_STATUS])]} after '
-                      f'{int(f[dk.F_IT])} iterations (closure '
-                      f'{max(f[dk.F_POS], f[dk.F_ROT]):.3e}, {where})')
-            if f[dk.F_SUBSTEPS]:
-                reason += '; also in 8 sub-steps'
-        elif code == dk.UNCONTROLLABLE:
-            v, n = f[dk.F_V:dk.F_V + 3], f[dk.F_N:dk.F_N + 3]
-            reason = (f'{self.pair_name(first)}: {f[dk.F_VALUE]:.4f} m, closer than Distmin '
-                      f'({s.distmin} m), and the arm\'s self-motion moves this point by '
-                      f'{np.round(v, 3).tolist()} m per m of rail, {n @ v:.3g} along the wall '
-                      f'normal {np.round(n, 3).tolist()}: the redundancy cannot hold it there '
-                      '(a point on the spherical wrist or the torch is fixed by the torch '
-                      'pose; the elbow moves along the rail, not vertically)')
-        else:
-            other = (int(f[dk.F_P2]), int(f[dk.F_W2]))
-            reason = (f'{self.pair_name(first)} and {self.pair_name(other)} both need the '
-                      f'collision chain (holding one leaves the other at {f[dk.F_VALUE]:.4f} m '
-                      f'< Distmin {s.distmin} m): the arm has one redundant joint, so one '
-                      'point can be held at a wall at a time')
-        return IKError(reason, i, layer)
 
     def _result(self, st: 'SolverState', t: np.ndarray, rec: 'PathRecords', switches: list,
                 warnings: list, layer) -> IKResult:
@@ -457,8 +423,8 @@ class RoboturbIK:
             if how != roboturb_kernel.LOOKAHEAD_FAILED:
                 break
             _, code = self._one_point(la, goals, k, PathRecords(len(t), *st.d_free.shape[1:]),
-                                      dk.new_log(16))
-            if code != dk.DONE:
+                                      ds.new_log(16))
+            if code != ds.DONE:
                 st.scheduled_to = i + 1          # this point goes on with Distmin alone
                 st.restore(snaps[i])
                 return i
@@ -516,8 +482,8 @@ class RoboturbIK:
         steps_rec = PathRecords(steps, len(self.points), len(self.walls))
         hist = new_snaps(steps) if self.walls else None
         j, code, log = self._run(st, goals, 0, (steps_rec, hist), self._schedule(None))
-        if code != dk.DONE:
-            e = self._fault_error(code, log, 0, layer)
+        if code != ds.DONE:
+            e = faults.fault_error(code, log, (0, layer), self.pair_name, self.settings.distmin)
             raise IKError(f'{e.reason} while approaching the first pose', 0, layer)
         rec.copy_point(steps_rec, 0, steps - 1)
         if self.walls:
@@ -596,7 +562,7 @@ def load_compiled() -> None:
     ik._set_mode(st, MODE_FREE, np.array(ik.model.data['initial'], dtype=float), None)
     n, (P, W) = 2, ik.distances(st.B).shape
     rec = PathRecords(n, P, W).kernel_records
-    goals, log = np.zeros((n, 6)), dk.new_log(4)
+    goals, log = np.zeros((n, 6)), ds.new_log(4)
     solver, nets = ik._kernel_solver(0.0), (st.net_f, st.net_c)
     schedule = ik._schedule(None)
     calls = [
@@ -605,8 +571,8 @@ def load_compiled() -> None:
                       (rec, new_snaps(n), log))),
         (k.lookahead_run, (0, goals, (np.zeros(n), 1.0, False), st.state, solver, st.net_f,
                            (np.zeros((n, P, W)), np.zeros(2)))),
-        (dk.save, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
-        (dk.restore, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
+        (ds.save, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
+        (ds.restore, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
         (collision_kernel.set_collision, (st.state, 0, 0, solver, st.net_c)),
         (collision_kernel.self_motion, (st.q, solver, st.net_f, np.empty((P, 3)))),
         (collision_kernel.is_fixed, (0, st.q, st.mode, solver, st.net_f)),

@@ -4,7 +4,7 @@ activation's look-ahead, and stretches with walls, each in one call; every point
 :mod:`network_kernel`.
 
 A layer's constants travel as :class:`Solver` (the robot, the step, the walls) and its
-per-point arrays as :class:`Records` (and a :class:`decision_kernel.Snap` per point: the
+per-point arrays as :class:`Records` (and a :class:`decision_state.Snap` per point: the
 state before it, smooth activation's rewind targets).
 """
 
@@ -19,6 +19,7 @@ from numba import njit
 from roboturb_description.jit import inner, kernel
 
 from . import decision_kernel as dk
+from . import decision_state as ds
 from .collision_kernel import distances
 from .network_kernel import OK, integrate_ws, workspace
 
@@ -42,12 +43,12 @@ def _free_point(goal, state, solver, net, ws, dq, saved, evaluated):
     """
     q, B, Ns = state
     sq, sB, sNs = saved
-    dk.copy_qbn(q, B, Ns, sq, sB, sNs)
+    ds.copy_qbn(q, B, Ns, sq, sB, sNs)
     dk.free_step(goal, q, net, solver.step, dq)
     status, it, pos, rot = integrate_ws(q, dq, solver.robot, net, solver.step, Ns, B, ws,
                                         evaluated)
     if status != OK:
-        dk.copy_qbn(sq, sB, sNs, q, B, Ns)
+        ds.copy_qbn(sq, sB, sNs, q, B, Ns)
     return status, it, pos, rot
 
 
@@ -139,7 +140,7 @@ def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
     into rec (:class:`Records`); free points after the schedule's end give d_free.
     """
     P, W = D.shape
-    kind, hp, hw = mode.ints[dk.KIND], mode.ints[dk.PAIR_P], mode.ints[dk.PAIR_W]
+    kind, hp, hw = mode.ints[ds.KIND], mode.ints[ds.PAIR_P], mode.ints[ds.PAIR_W]
     tq, Df = trial[0], trial[3]
     if have_free:
         for k in range(7):
@@ -172,24 +173,24 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     the first point that needs smooth activation's look-ahead or fails: returns (that point
     or N, DONE / LOOKAHEAD / the fault code in the log).
 
-    state = (q, B, Ns), in/out; mode: :class:`decision_kernel.Mode`, in/out; nets = (free,
+    state = (q, B, Ns), in/out; mode: :class:`decision_state.Mode`, in/out; nets = (free,
     collision) (:class:`Net`; the collision chain in the second's slot 1, in/out); out =
-    (:class:`Records`, hist: the :class:`decision_kernel.Snap` before each point, the
-    :class:`decision_kernel.Log` of switches and faults).
+    (:class:`Records`, hist: the :class:`decision_state.Snap` before each point, the
+    :class:`decision_state.Log` of switches and faults).
     """
     rec, hist, log = out
     walls = solver.walls
-    work = dk.new_work(state, nets, walls.body.shape[0], walls.offsets.shape[0])
+    work = ds.new_work(state, nets, walls.body.shape[0], walls.offsets.shape[0])
     for i in range(i0, goals.shape[0]):
-        dk.save(hist, i, state, mode, nets[1])
+        ds.save(hist, i, state, mode, nets[1])
         events = log.count[0]
         code, it, pos, rot = dk.advance(i, goals[i], state, mode, solver, nets, schedule, work,
                                         log)
-        if code != dk.DONE:
-            dk.restore(hist, i, state, mode, nets[1])
+        if code != ds.DONE:
+            ds.restore(hist, i, state, mode, nets[1])
             log.count[0] = events
             return i, code
         distances(state[1], walls, work.D)
-        _record_point(i, mode, work.flags[dk.HAVE_FREE] == 1, work.trial, state, work.D,
+        _record_point(i, mode, work.flags[ds.HAVE_FREE] == 1, work.trial, state, work.D,
                       (pos, rot, it), schedule, rec)
-    return goals.shape[0], dk.DONE
+    return goals.shape[0], ds.DONE

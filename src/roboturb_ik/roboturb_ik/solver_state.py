@@ -11,7 +11,7 @@ import numpy as np
 
 from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batch
 
-from . import decision_kernel as dk
+from . import decision_state as ds
 from . import roboturb_kernel
 
 MODE_FREE, MODE_COLLISION = 0, 1
@@ -78,14 +78,14 @@ class PathRecords:
             getattr(self, name)[i] = getattr(other, name)[k]
 
 
-def new_snaps(k: int) -> dk.Snap:
-    """K copies of a state (:class:`decision_kernel.Snap`): a path's rewind targets."""
-    return dk.new_snaps(k, N_STATE, N_ROBOT + 1, 12)
+def new_snaps(k: int) -> ds.Snap:
+    """K copies of a state (:class:`decision_state.Snap`): a path's rewind targets."""
+    return ds.new_snaps(k, N_STATE, N_ROBOT + 1, 12)
 
 
 class SolverState:
     """The solver's state: joint values q (N_STATE,) laid out as Q_ROBOT, Q_TRAJ, Q_CHAIN, the
-    body poses B and N_s, the mode (:class:`decision_kernel.Mode`) and the networks of the two
+    body poses B and N_s, the mode (:class:`decision_state.Mode`) and the networks of the two
     circuits (free: the carriage chain; collision: the chain of the held pair, set by the
     decision), for P monitored points.
     """
@@ -96,11 +96,11 @@ class SolverState:
         self.T_tb[:3, :3] = T_nominal[:3, :3]    # angles near 0: far from ry = +-pi/2
         self.Ns = np.zeros((12, 12))
         self.B = np.zeros((N_ROBOT + 1, 4, 4))
-        ints = np.zeros(dk.N_INTS, dtype=np.int64)
-        ints[dk.USE_WALLS] = 1
+        ints = np.zeros(ds.N_INTS, dtype=np.int64)
+        ints[ds.USE_WALLS] = 1
         # the collision chain's target distance (m) and the share of a sub-step
         floats = np.array([np.nan, 0.03, 1.0])
-        self.mode = dk.Mode(ints, floats, np.full(points, -1, dtype=np.int64))
+        self.mode = ds.Mode(ints, floats, np.full(points, -1, dtype=np.int64))
         self.net_f = self.net_c = None           # RoboturbIK.attach
         self.rail_offset = 0.0                   # tool along the long direction minus rail
         # (N, P, W) smooth activation's distance to keep per point, m (None: abrupt switch)
@@ -111,17 +111,17 @@ class SolverState:
     @property
     def kind(self) -> int:
         """MODE_FREE or MODE_COLLISION."""
-        return int(self.mode.ints[dk.KIND])
+        return int(self.mode.ints[ds.KIND])
 
     @property
     def pair(self) -> tuple[int, int]:
         """(monitored point, wall) the collision chain holds."""
-        return int(self.mode.ints[dk.PAIR_P]), int(self.mode.ints[dk.PAIR_W])
+        return int(self.mode.ints[ds.PAIR_P]), int(self.mode.ints[ds.PAIR_W])
 
     def hold(self, pair: tuple[int, int]) -> None:
         """The mode says: circuit 2 is the collision chain of ``pair``."""
-        self.mode.ints[dk.KIND] = MODE_COLLISION
-        self.mode.ints[dk.PAIR_P], self.mode.ints[dk.PAIR_W] = pair
+        self.mode.ints[ds.KIND] = MODE_COLLISION
+        self.mode.ints[ds.PAIR_P], self.mode.ints[ds.PAIR_W] = pair
 
     @property
     def T_cb(self) -> np.ndarray:
@@ -130,24 +130,24 @@ class SolverState:
 
     @property
     def use_walls(self) -> bool:
-        return bool(self.mode.ints[dk.USE_WALLS])
+        return bool(self.mode.ints[ds.USE_WALLS])
 
     @use_walls.setter
     def use_walls(self, value: bool) -> None:
-        self.mode.ints[dk.USE_WALLS] = int(value)
+        self.mode.ints[ds.USE_WALLS] = int(value)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, B, Ns): what the compiled steps change in place."""
         return self.q, self.B, self.Ns
 
-    def save(self) -> tuple[dk.Snap, int]:
+    def save(self) -> tuple[ds.Snap, int]:
         """A copy of the state, for :meth:`restore`."""
         snap = new_snaps(1)
-        dk.save(snap, 0, self.state, self.mode, self.net_c)
+        ds.save(snap, 0, self.state, self.mode, self.net_c)
         return snap, 0
 
-    def restore(self, saved: tuple[dk.Snap, int]) -> None:
+    def restore(self, saved: tuple[ds.Snap, int]) -> None:
         """Back to a :meth:`save`, or to (history, point) of a compiled run."""
         snaps, k = saved
-        dk.restore(snaps, k, self.state, self.mode, self.net_c)
+        ds.restore(snaps, k, self.state, self.mode, self.net_c)

@@ -12,6 +12,7 @@ from roboturb_description.scene import PLANE
 from roboturb_description.transforms import rxyz_angles
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik import decision_kernel as dk
+from roboturb_ik import decision_state as ds
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_ik.solver_state import (
     I_COLLISION_PZ,
@@ -33,17 +34,17 @@ class _Fault(Exception):
     """A decision that fails: its code and figures as decision_kernel's log holds them."""
 
     def __init__(self, code: int, figures: dict) -> None:
-        super().__init__(dk.FAULT_TEXT[code])
+        super().__init__(ds.FAULT_TEXT[code])
         self.code, self.figures = code, figures
 
     @property
     def capped(self) -> bool:
-        return (self.code in (dk.FREE_FAILED, dk.HELD_FAILED)
-                and self.figures.get(dk.F_STATUS) == network_kernel.CAP)
+        return (self.code in (ds.FREE_FAILED, ds.HELD_FAILED)
+                and self.figures.get(ds.F_STATUS) == network_kernel.CAP)
 
 
 def _failed(code, status, it, pos, rot, **more) -> _Fault:
-    figures = {dk.F_STATUS: status, dk.F_IT: it, dk.F_POS: pos, dk.F_ROT: rot}
+    figures = {ds.F_STATUS: status, ds.F_IT: it, ds.F_POS: pos, ds.F_ROT: rot}
     figures.update({getattr(dk, k): v for k, v in more.items()})
     return _Fault(code, figures)
 
@@ -53,19 +54,19 @@ class PythonIK(RoboturbIK):
 
     def _run(self, st, goals, i, out, schedule):
         rec, hist = out
-        log = dk.new_log(16 * (len(goals) - i) + 16)
+        log = ds.new_log(16 * (len(goals) - i) + 16)
         events: list = []
-        code = dk.DONE
+        code = ds.DONE
         for k in range(i, len(goals)):
             if hist is not None:
-                dk.save(hist, k, st.state, st.mode, st.net_c)
+                ds.save(hist, k, st.state, st.mode, st.net_c)
             start, n_events = st.save(), len(events)
             try:
                 it, pos, rot, have_free = self._advance(st, goals[k], k, schedule, events)
             except (_LookAhead, _Fault) as e:
                 st.restore(start)
                 del events[n_events:]
-                code = dk.LOOKAHEAD if isinstance(e, _LookAhead) else e.code
+                code = ds.LOOKAHEAD if isinstance(e, _LookAhead) else e.code
                 if isinstance(e, _Fault):
                     for key, v in e.figures.items():
                         log.fault[key:key + np.size(v)] = v
@@ -103,7 +104,7 @@ class PythonIK(RoboturbIK):
     # --- Fig. 7.7 ------------------------------------------------------------------------
     def _advance(self, st, goal, i, schedule, events):
         start, n_events = st.save(), len(events)
-        st.mode.floats[dk.FRAC] = 1.0
+        st.mode.floats[ds.FRAC] = 1.0
         try:
             return self._step(st, goal, i, schedule, events)
         except _Fault as e:
@@ -118,17 +119,17 @@ class PythonIK(RoboturbIK):
             try:
                 total = 0
                 for k in range(1, parts + 1):
-                    st.mode.floats[dk.FRAC] = k / parts
+                    st.mode.floats[ds.FRAC] = k / parts
                     it, pos, rot, _ = self._step(st, origin + delta * k / parts, i, schedule,
                                                  events)
                     total += it
-                st.mode.floats[dk.FRAC] = 1.0
+                st.mode.floats[ds.FRAC] = 1.0
                 return total, pos, rot, False
             except _Fault as e:
                 if not e.capped:
                     raise
                 error = e
-        error.figures[dk.F_SUBSTEPS] = 1.0
+        error.figures[ds.F_SUBSTEPS] = 1.0
         raise error
 
     def _step(self, st, goal, i, schedule, events):
@@ -142,12 +143,12 @@ class PythonIK(RoboturbIK):
         if not (self.walls and st.use_walls):
             status, it, pos, rot = self._integrate(st, dq_free, st.net_f)
             if status != network_kernel.OK:
-                raise _failed(dk.FREE_FAILED, status, it, pos, rot)
+                raise _failed(ds.FREE_FAILED, status, it, pos, rot)
             return it, pos, rot, False
         smooth = schedule.smooth and i >= 0
         kind = st.kind
-        if kind == MODE_COLLISION and ints[dk.SKIP] > 0 and not smooth:
-            ints[dk.SKIP] -= 1
+        if kind == MODE_COLLISION and ints[ds.SKIP] > 0 and not smooth:
+            ints[ds.SKIP] -= 1
             status = -1
         else:
             status, it, pos, rot = self._try_free(st, dq_free)
@@ -164,7 +165,7 @@ class PythonIK(RoboturbIK):
             try:
                 held = self._activate_and_hold(st, dtraj, hold, i, allowed, events)
                 if self.distances(st.B).min() < s.distmin - 1e-9:
-                    raise _Fault(dk.TWO_PAIRS, {})
+                    raise _Fault(ds.TWO_PAIRS, {})
                 return (*held, True)
             except _Fault:
                 st.restore(saved)
@@ -174,13 +175,13 @@ class PythonIK(RoboturbIK):
             self._keep_free(st, i, events)
             return it, pos, rot, True
         if status not in (network_kernel.OK, -1) and kind == MODE_FREE:
-            raise _failed(dk.FREE_FAILED, status, it, pos, rot)
+            raise _failed(ds.FREE_FAILED, status, it, pos, rot)
         if D_free is not None and kind == MODE_COLLISION and not smooth:
             d_free = D_free[st.pair]
-            if np.isfinite(floats[dk.LAST_D_FREE]):
-                rate = abs(d_free - floats[dk.LAST_D_FREE])
-                ints[dk.SKIP] = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
-            floats[dk.LAST_D_FREE] = d_free
+            if np.isfinite(floats[ds.LAST_D_FREE]):
+                rate = abs(d_free - floats[ds.LAST_D_FREE])
+                ints[ds.SKIP] = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
+            floats[ds.LAST_D_FREE] = d_free
         saved = (st.q.copy(), st.B.copy(), st.Ns.copy())
         it, pos, rot = self._activate_and_hold(st, dtraj, hold, i, allowed, events)
         D = self.distances(st.B)
@@ -206,10 +207,10 @@ class PythonIK(RoboturbIK):
                                         self._trial_B)
 
     def _keep_free(self, st, i, events):
-        st.mode.floats[dk.LAST_D_FREE] = np.nan
+        st.mode.floats[ds.LAST_D_FREE] = np.nan
         if st.kind != MODE_FREE:
-            events.append((i, dk.EV_FREE, -1, -1))
-            st.mode.ints[dk.KIND] = MODE_FREE
+            events.append((i, ds.EV_FREE, -1, -1))
+            st.mode.ints[ds.KIND] = MODE_FREE
         st.q[:], st.B[:], st.Ns[:] = self._trial_q, self._trial_B, self._trial_Ns
 
     def _allowed(self, st, i, schedule, smooth):
@@ -217,7 +218,7 @@ class PythonIK(RoboturbIK):
         if not smooth:
             return np.full((len(self.points), len(self.walls)), distmin)
         a = np.maximum(schedule.target[i], distmin)
-        frac = st.mode.floats[dk.FRAC]
+        frac = st.mode.floats[ds.FRAC]
         if frac < 1.0:
             before = np.maximum(schedule.target[i - 1], distmin)
             a = before + frac * (a - before)
@@ -238,10 +239,10 @@ class PythonIK(RoboturbIK):
     def _activate_and_hold(self, st, dtraj, hold, i, allowed, events):
         if st.kind == MODE_FREE:
             self._activate(st, hold, self._trial_D[hold])
-            events.append((i, dk.EV_COLLISION, *hold))
-            st.mode.ints[dk.SKIP] = 0
-            st.mode.floats[dk.LAST_D_FREE] = np.nan
-        st.mode.floats[dk.TARGET] = allowed[st.pair]
+            events.append((i, ds.EV_COLLISION, *hold))
+            st.mode.ints[ds.SKIP] = 0
+            st.mode.floats[ds.LAST_D_FREE] = np.nan
+        st.mode.floats[ds.TARGET] = allowed[st.pair]
         return self._hold(st, dtraj)
 
     def _activate(self, st, pair, d):
@@ -249,7 +250,7 @@ class PythonIK(RoboturbIK):
         n = np.empty(3)
         collision_kernel.wall_normal_at(st.B, self._walls(), pair[0], pair[1], n)
         if abs(n @ v) < 0.02 * max(1.0, float(np.linalg.norm(v))):
-            raise _failed(dk.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
+            raise _failed(ds.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
                           F_VALUE=d, F_V=v, F_N=n)
         collision_kernel.set_collision(st.state, pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), st.net_c)
@@ -262,11 +263,11 @@ class PythonIK(RoboturbIK):
                                            self._kernel_solver(st.rail_offset), st.net_c)
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
-            st, np.concatenate([dtraj, [floats[dk.TARGET] + self.radii[st.pair[0]]
+            st, np.concatenate([dtraj, [floats[ds.TARGET] + self.radii[st.pair[0]]
                                   - st.q[I_COLLISION_PZ]]]), st.net_c)
-        if status != network_kernel.OK and floats[dk.TARGET] > distmin:
+        if status != network_kernel.OK and floats[ds.TARGET] > distmin:
             st.q[:], st.B[:], st.Ns[:] = before
-            floats[dk.TARGET] = distmin
+            floats[ds.TARGET] = distmin
             status, it, pos, rot = self._integrate(
                 st, np.concatenate([dtraj, [distmin + self.radii[st.pair[0]]
                                   - st.q[I_COLLISION_PZ]]]), st.net_c)
@@ -274,7 +275,7 @@ class PythonIK(RoboturbIK):
             status, more, pos, rot = self._on_the_band(st, dtraj, (pos, rot))
             it += more
         if status != network_kernel.OK:
-            raise _failed(dk.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
+            raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
                           F_W1=st.pair[1])
         return it, pos, rot
 
@@ -286,7 +287,7 @@ class PythonIK(RoboturbIK):
         for _ in range(dk.BAND_PASSES):
             collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
                                            self._kernel_solver(st.rail_offset), st.net_c)
-            miss = st.mode.floats[dk.TARGET] + radius - st.q[I_COLLISION_PZ]
+            miss = st.mode.floats[ds.TARGET] + radius - st.q[I_COLLISION_PZ]
             if abs(miss) <= dk.BAND_TOL:
                 break
             status, more, pos, rot = self._integrate(
@@ -302,11 +303,11 @@ class PythonIK(RoboturbIK):
         other = (int(other[0]), int(other[1]))
         st.q[:], st.B[:], st.Ns[:] = saved
         self._activate(st, other, D[other])
-        st.mode.floats[dk.TARGET] = self.settings.distmin
+        st.mode.floats[ds.TARGET] = self.settings.distmin
         it, pos, rot = self._hold(st, dtraj)
         D2 = self.distances(st.B)
         if D2[first] < self.settings.distmin - 1e-9:
-            raise _failed(dk.TWO_PAIRS, 0, it, pos, rot, F_P1=first[0], F_W1=first[1],
+            raise _failed(ds.TWO_PAIRS, 0, it, pos, rot, F_P1=first[0], F_W1=first[1],
                           F_P2=other[0], F_W2=other[1], F_VALUE=min(D[other], D2[first]))
-        events.append((i, dk.EV_OTHER, *other))
+        events.append((i, ds.EV_OTHER, *other))
         return it, pos, rot

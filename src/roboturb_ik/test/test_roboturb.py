@@ -508,7 +508,7 @@ import sys
 import numpy as np
 sys.path.insert(0, sys.argv[1])
 from serpentine import plane_for_bead, serpentine_poses
-from roboturb_ik import collision_kernel as c, decision_kernel as d, network_kernel as n
+from roboturb_ik import collision_kernel as c, decision_state as d, network_kernel as n
 from roboturb_ik import roboturb_kernel as k
 from roboturb_ik.roboturb import RoboturbIK, SolverSettings, load_compiled
 load_compiled()

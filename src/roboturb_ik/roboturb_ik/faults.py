@@ -1,0 +1,56 @@
+"""The compiled decision's log in words (seed 001, Fig. 7.7): the switches between free and
+collision mode, and the :class:`IKError` of a fault, with the figures the kernel wrote into
+``log.fault`` (:mod:`decision_state`'s F_* slots).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from . import decision_state as ds
+from . import network_kernel
+from .solver_types import IKError
+
+PairName = Callable[[tuple[int, int]], str]
+
+
+def switches(log: ds.Log, pair_name: PairName) -> list[tuple[int, str]]:
+    """The log's switches as (point, 'free' / 'collision' / 'collision <pair>'); pair_name
+    names a (monitored point, wall) pair.
+    """
+    names = {ds.EV_FREE: 'free', ds.EV_COLLISION: 'collision'}
+    return [(int(i), names.get(int(kind)) or f'collision {pair_name((int(p), int(w)))}')
+            for i, kind, p, w in log.events[:int(log.count[0])]]
+
+
+def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
+                distmin: float) -> IKError:
+    """The IKError of a decision's fault (:data:`decision_state.FAULT_TEXT`) at ``at`` =
+    (point index, layer); distmin (m): the solver's.
+    """
+    f = log.fault
+    first = (int(f[ds.F_P1]), int(f[ds.F_W1]))
+    if code in (ds.FREE_FAILED, ds.HELD_FAILED):
+        where = 'free mode' if code == ds.FREE_FAILED else f'collision mode, {pair_name(first)}'
+        reason = (f'{network_kernel.STATUS_TEXT[int(f[ds.F_STATUS])]} after '
+                  f'{int(f[ds.F_IT])} iterations (closure '
+                  f'{max(f[ds.F_POS], f[ds.F_ROT]):.3e}, {where})')
+        if f[ds.F_SUBSTEPS]:
+            reason += '; also in 8 sub-steps'
+    elif code == ds.UNCONTROLLABLE:
+        v, n = f[ds.F_V:ds.F_V + 3], f[ds.F_N:ds.F_N + 3]
+        reason = (f'{pair_name(first)}: {f[ds.F_VALUE]:.4f} m, closer than Distmin '
+                  f'({distmin} m), and the arm\'s self-motion moves this point by '
+                  f'{np.round(v, 3).tolist()} m per m of rail, {n @ v:.3g} along the wall '
+                  f'normal {np.round(n, 3).tolist()}: the redundancy cannot hold it there '
+                  '(a point on the spherical wrist or the torch is fixed by the torch '
+                  'pose; the elbow moves along the rail, not vertically)')
+    else:
+        other = (int(f[ds.F_P2]), int(f[ds.F_W2]))
+        reason = (f'{pair_name(first)} and {pair_name(other)} both need the '
+                  f'collision chain (holding one leaves the other at {f[ds.F_VALUE]:.4f} m '
+                  f'< Distmin {distmin} m): the arm has one redundant joint, so one '
+                  'point can be held at a wall at a time')
+    return IKError(reason, *at)
