@@ -180,11 +180,9 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
             return status, s, t
         qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
         out_F[:] = F1
-        status, taken = step_status(state, (qn, vn), limits, plant, guard, (Rg, pg))
-        if taken:
-            t += dt
+        status, made, t = step_status(state, (qn, vn), limits, plant, guard, (Rg, pg),
+                                      (s, t, dt))
         if status != RUNNING:
-            return status, s + 1 if taken else s, t
-        if done:
-            reached = True
+            return status, made, t
+        reached = reached or done
     return (DONE if reached else RUNNING), steps, t

@@ -100,11 +100,9 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
             qn, vn, _ = _rk4_controlled((P, plan, models[1], law, scratch), t, q, qd, dt)
         else:
             qn, vn = rk4_step(P, q, qd, u, dt)
-        status, taken = step_status(state, (qn, vn), limits, P, guard, (Rg, pg))
-        if taken:
-            t += dt
+        status, made, t = step_status(state, (qn, vn), limits, P, guard, (Rg, pg),
+                                      (s, t, dt))
         if status != RUNNING:
-            return status, s + 1 if taken else s, t
-        if done:
-            reached = True
+            return status, made, t
+        reached = reached or done
     return (DONE if reached else RUNNING), steps, t

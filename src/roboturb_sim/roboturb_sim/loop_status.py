@@ -69,14 +69,16 @@ def guard_status(P, q, guard, R, p):
 
 
 @njit(cache=True, inline='always')
-def step_status(state, new, limits, P, guard, scratch):
-    """The end of a control step: the new state new = (qn, vn) taken into state = (q, qd) if
+def step_status(state, new, limits, P, guard, scratch, clock):
+    """The end of control step s: the new state new = (qn, vn) taken into state = (q, qd) if
     within the limits (lower, upper, vmax = limits[:3]; :func:`commit_state`), then the
-    protective stop at it (:func:`guard_status`; scratch = (R, p)). Returns (status, whether
-    the step was taken).
+    protective stop at it (:func:`guard_status`; scratch = (R, p)); clock = (s, t, dt).
+    Returns (status, the steps made, the time): (.., s + 1, t + dt) when the step was taken,
+    (.., s, t) when it was not.
     """
+    s, t, dt = clock
     q, qd = state
     status = commit_state(q, qd, new[0], new[1], limits[0], limits[1], limits[2])
     if status != RUNNING:
-        return status, False
-    return guard_status(P, q, guard, scratch[0], scratch[1]), True
+        return status, s, t
+    return guard_status(P, q, guard, scratch[0], scratch[1]), s + 1, t + dt
