@@ -1,0 +1,61 @@
+"""Where numba's compilation of a warm-up group goes: from an empty cache, the group's total,
+LLVM's share (per-function passes, the final module's passes, machine code) and the compiled
+libraries that take longest (each with its LLVM IR: a library holds its function and, linked
+in again, every function it calls).
+
+    source scripts/env.sh && python bench/bench_compile.py [ik|driver|planner|contract] [N]
+
+N: how many libraries to list (default 15). Nothing is written to the installed caches.
+"""
+
+import os
+import sys
+import tempfile
+import time
+
+
+def main(group: str = 'ik', top: int = 15) -> None:
+    os.environ['NUMBA_CACHE_DIR'] = tempfile.mkdtemp(prefix='bench_compile_')
+    from numba.core import codegen
+
+    spent = {'function passes': 0.0, 'final module passes': 0.0, 'machine code': 0.0}
+    libraries = []
+
+    def timed(name, method):
+        def run(*args):
+            t0 = time.perf_counter()
+            try:
+                return method(*args)
+            finally:
+                spent[name] += time.perf_counter() - t0
+        return run
+
+    cpu, jit = codegen.CPUCodeLibrary, codegen.JITCodeLibrary
+    cpu._optimize_functions = timed('function passes', cpu._optimize_functions)
+    cpu._optimize_final_module = timed('final module passes', cpu._optimize_final_module)
+    jit._finalize_specific = timed('machine code', jit._finalize_specific)
+    finalize = cpu.finalize
+
+    def finalize_and_record(self):
+        t0 = time.perf_counter()
+        finalize(self)
+        functions = sum(1 for f in self._final_module.functions if not f.is_declaration)
+        libraries.append((time.perf_counter() - t0, self.name, functions,
+                          len(str(self._final_module))))
+    cpu.finalize = finalize_and_record
+
+    from roboturb_bringup.warmup import GROUPS
+    t0 = time.perf_counter()
+    GROUPS[group]()
+    total = time.perf_counter() - t0
+    llvm = sum(spent.values())
+    print(f'{group}: {total:.1f} s from an empty cache, {len(libraries)} libraries, '
+          f'{sum(r[3] for r in libraries) / 1e6:.1f} MB of LLVM IR in all')
+    print(f'  LLVM {llvm:.1f} s (' + ', '.join(f'{k} {v:.1f}' for k, v in spent.items())
+          + f'); numba\'s front end and the rest {total - llvm:.1f} s')
+    for seconds, name, functions, size in sorted(libraries, reverse=True)[:top]:
+        print(f'  {seconds:6.2f} s  {functions:4d} functions  {size / 1e6:5.2f} MB  {name[:70]}')
+
+
+if __name__ == '__main__':
+    main(sys.argv[1] if len(sys.argv) > 1 else 'ik', int(sys.argv[2]) if len(sys.argv) > 2 else 15)
