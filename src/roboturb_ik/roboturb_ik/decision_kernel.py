@@ -14,10 +14,12 @@ made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision; the l
 
 The decision's state (its mode, scratch, snapshots and log) is :mod:`decision_state`.
 
-Only the small helpers that free mode runs per point are inlined (``inline='always'``); the
-decision's stages are compiled as functions of their own: inlining them into :func:`advance`
-and the layer run cost a fifth more compilation and no measurable time on a layer
-(bench/README.md).
+Inlined (``inline='always'``): the small helpers free mode runs per point, and the stages
+called from one place (:func:`advance` into the layer run, :func:`_step` into it,
+:func:`_in_band` and :func:`_hold_other` into :func:`_wall_step`): a function numba compiles on
+its own is a library that links, optimizes and emits again the code of everything it calls, so
+each level over the decision compiled it once more (bench/README.md). The stages called from
+several places are compiled once each.
 """
 
 from __future__ import annotations
@@ -337,7 +339,7 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     return _hold(state, mode, solver, nets[1], work, log)
 
 
-@inner
+@njit(cache=True, inline='always')
 def _hold_other(i, state, mode, solver, nets, work, log):
     """Another pair is inside Distmin after the held step (work.D, the held pair's not
     counted): the step again from before it holding that pair at Distmin, if that keeps the
@@ -372,7 +374,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     return DONE, it, pos, rot
 
 
-@inner
+@njit(cache=True, inline='always')
 def _in_band(i, pw, state, mode, solver, nets, work, log):
     """Smooth activation's hold of pair pw while the free step is still outside Distmin; a
     refinement: where it does not converge or leaves a pair inside Distmin, everything is as
@@ -465,7 +467,7 @@ def _free_only_step(goal, state, solver, net_f, work, log):
     return DONE, it, pos, rot
 
 
-@inner
+@njit(cache=True, inline='always')
 def _step(i, goal, state, mode, solver, nets, schedule, work, log):
     """One step to ``goal``: Fig. 7.7 with walls, else the free step."""
     if mode.ints[USE_WALLS] == 1 and solver.walls.offsets.shape[0] > 0:
@@ -479,7 +481,7 @@ def _capped(code, log):
     return (code == FREE_FAILED or code == HELD_FAILED) and log.fault[F_STATUS] == CAP
 
 
-@inner
+@njit(cache=True, inline='always')
 def advance(i, goal, state, mode, solver, nets, schedule, work, log):
     """Point i's step to ``goal`` (the trajectory chain's six joint values; i = -1 while
     approaching the path): :func:`_step`, and where it reaches Algorithm 2's iteration cap
