@@ -9,11 +9,15 @@ task force and keeps the joint-space regulation of the trajectory:
 * :func:`impedance_torque`: active impedance in operational space (eq. 18, with the desired
   acceleration: closed loop M_d y_e'' + D_d y_e' + K_d y_e = F, eq. 7), the compiled form of
   :func:`roboturb_bringup.studies.force_laws.impedance_torque`.
+
+Both laws are inlined into the contact loop, their one caller (a function compiled on its own
+is a library that links, optimizes and emits again the code of all it calls; bench/README.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import point_jacobian_into
@@ -43,7 +47,7 @@ def tip_jacobian6(P, q, tool, J6):
 
 
 
-@inner
+@njit(cache=True, inline='always')
 def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     """Eq. 24-29 on the linearizing law: the commanded motion in the task space, its component
     along the torch axis (the force direction, at the measured joints) removed (S_p), back to
@@ -90,14 +94,14 @@ def jdot_qdot(P, q, qd, tool, J6):
     return (J6 @ qd - a) / h
 
 
-@inner
+@njit(cache=True, inline='always')
 def rotation_error(R, R_d):
     """The small rotation e (3,) with R = exp([e]) R_d: vee of the skew part of R R_d^T."""
     E = R @ R_d.T
     return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
 
 
-@inner
+@njit(cache=True, inline='always')
 def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     """Operational-space active impedance (seed 002 eq. 18, corrected: the desired acceleration
     enters, M_y = J^-T H J^-1 of eq. 16 is never formed): the tip's target is the reference
