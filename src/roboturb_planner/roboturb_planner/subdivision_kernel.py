@@ -41,34 +41,38 @@ def _overlap(lo_a, hi_a, lo_b, hi_b):
     return True
 
 
+@njit(cache=True, nogil=True, inline='always')
+def _halves(p0, p1, p2, p3):
+    """De Casteljau's subdivision at t = 1/2 of the cubic with control points p0..p3: the
+    control points of its first half and of its second half (two 4-tuples).
+    """
+    a1 = 0.5 * (p0 + p1)
+    bb = 0.5 * (p1 + p2)
+    c2 = 0.5 * (p2 + p3)
+    d = 0.5 * (a1 + bb)
+    e = 0.5 * (bb + c2)
+    f = 0.5 * (d + e)
+    return (p0, a1, d, f), (f, e, c2, p3)
+
+
 @njit(cache=True, nogil=True)
 def _split_u(net, lo_out, hi_out):
     for b in range(4):
         for k in range(3):
-            p0, p1, p2, p3 = net[0, b, k], net[1, b, k], net[2, b, k], net[3, b, k]
-            a1 = 0.5 * (p0 + p1)
-            bb = 0.5 * (p1 + p2)
-            c2 = 0.5 * (p2 + p3)
-            d = 0.5 * (a1 + bb)
-            e = 0.5 * (bb + c2)
-            f = 0.5 * (d + e)
-            lo_out[0, b, k], lo_out[1, b, k], lo_out[2, b, k], lo_out[3, b, k] = p0, a1, d, f
-            hi_out[0, b, k], hi_out[1, b, k], hi_out[2, b, k], hi_out[3, b, k] = f, e, c2, p3
+            lo, hi = _halves(net[0, b, k], net[1, b, k], net[2, b, k], net[3, b, k])
+            for a in range(4):
+                lo_out[a, b, k] = lo[a]
+                hi_out[a, b, k] = hi[a]
 
 
 @njit(cache=True, nogil=True)
 def _split_v(net, lo_out, hi_out):
     for a in range(4):
         for k in range(3):
-            p0, p1, p2, p3 = net[a, 0, k], net[a, 1, k], net[a, 2, k], net[a, 3, k]
-            a1 = 0.5 * (p0 + p1)
-            bb = 0.5 * (p1 + p2)
-            c2 = 0.5 * (p2 + p3)
-            d = 0.5 * (a1 + bb)
-            e = 0.5 * (bb + c2)
-            f = 0.5 * (d + e)
-            lo_out[a, 0, k], lo_out[a, 1, k], lo_out[a, 2, k], lo_out[a, 3, k] = p0, a1, d, f
-            hi_out[a, 0, k], hi_out[a, 1, k], hi_out[a, 2, k], hi_out[a, 3, k] = f, e, c2, p3
+            lo, hi = _halves(net[a, 0, k], net[a, 1, k], net[a, 2, k], net[a, 3, k])
+            for b in range(4):
+                lo_out[a, b, k] = lo[b]
+                hi_out[a, b, k] = hi[b]
 
 
 @njit(cache=True, nogil=True)
