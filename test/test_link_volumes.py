@@ -139,3 +139,118 @@ def test_the_6d_counterpart_of_a_torch_axis_free_solve_is_the_6d_solve():
     assert s['min_link_clearance_m'] == pytest.approx(scene.distmin, abs=1e-9)
     assert s['joint_7_travel_6d_rad'] == pytest.approx(
         np.abs(np.diff(solved[False].q[:, 6])).sum(), rel=1e-6)
+
+
+# --- a post and a mesh across the forearm's middle: the capsule slides, its ends do not -------
+
+def _serpentine():
+    """The IK tests' serpentine path (the torch's poses, times) from the model's initial
+    posture, and its free-mode solution."""
+    from serpentine import serpentine_poses
+    ik = RoboturbIK()
+    poses, times, _ = serpentine_poses(ik.tool_pose(Q0))
+    return poses, times, ik.solve(poses, times, Q0)
+
+
+@pytest.fixture(scope='module')
+def serpentine():
+    return _serpentine()
+
+
+def _across_the_forearm(free_q, gap):
+    """(centre (3,), axis (3,)) of a vertical line ``gap`` ahead of the forearm's middle where
+    the free solution's forearm reaches farthest along the rail, across it in plan view."""
+    model = roboturb_model()
+    cap = next(c for c in arm_volumes(model) if c.name == 'forearm')
+    A, B = (x[:, 0] for x in capsule_segments(model, [cap], free_q))
+    i = int(np.argmax((A + B)[:, 1]))
+    d = (B[i] - A[i])[:2]
+    normal = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+    centre = 0.5 * (A[i] + B[i])
+    centre[:2] += gap * normal
+    return centre, np.array([0.0, 0.0, 1.0])
+
+
+def _tube(tmp_path, centre, radius, sides=48, z=(-0.1, 0.3)):
+    """A vertical open tube of triangles about ``centre`` (normals out), written as a binary
+    STL with numpy-stl and read back through a v3 scene file: the Mesh."""
+    from stl import mesh as stl_mesh
+    phi = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    ring = np.column_stack([centre[0] + radius * np.cos(phi), centre[1] + radius * np.sin(phi)])
+    lo = np.column_stack([ring, np.full(sides, z[0])])
+    hi = np.column_stack([ring, np.full(sides, z[1])])
+    tris = []
+    for k in range(sides):
+        j = (k + 1) % sides
+        tris += [[lo[k], lo[j], hi[j]], [lo[k], hi[j], hi[k]]]
+    m = stl_mesh.Mesh(np.zeros(len(tris), dtype=stl_mesh.Mesh.dtype))
+    m.vectors[:] = np.array(tris)
+    m.save(str(tmp_path / 'tube.stl'))
+    (tmp_path / 'scene.yaml').write_text('meshes:\n  - {name: tube, file: tube.stl}\n')
+    (tube,) = load_scene(tmp_path / 'scene.yaml').meshes
+    n = np.cross(tube.triangles[:, 1] - tube.triangles[:, 0],
+                 tube.triangles[:, 2] - tube.triangles[:, 0])
+    out = tube.triangles.mean(axis=1)[:, :2] - centre[:2]
+    assert np.all(np.sum(n[:, :2] * out, axis=1) > 0)
+    return tube
+
+
+@pytest.mark.parametrize('kind', ['post', 'mesh'])
+def test_an_obstacle_across_the_forearm_is_kept_by_its_capsule_not_by_the_points(
+        serpentine, kind, tmp_path):
+    """A post (a 10 mm cylinder, the arm outside) or a 20 mm tube of 96 triangles (an STL),
+    standing 35 mm ahead of the forearm's middle where the free path brings it nearest: with
+    the three monitored points alone the IK passes (every point more than Distmin away) and
+    coal finds the forearm's capsule through the obstacle; with the forearm's capsule named,
+    the collision chain holds the capsule's point nearest the obstacle (it slides along the
+    link) and coal finds the capsule at Distmin or more at every solved point, touching it
+    (to 1e-9 m), the IK's own distance equal to coal's to 1e-9 m and the torch on the path
+    to 1e-9 m. The driver's guard, watching the capsule, refuses the first motion and
+    accepts the second.
+    """
+    from roboturb_description.model import limit_arrays
+    from roboturb_description.scene import Cylinder, Scene
+    from roboturb_msgs_py.interpolation import trajectory_segments
+    from roboturb_sim.dynamics import roboturb_model as plant_model
+    from roboturb_sim.guard import check_motion, guard_geometry
+    poses, times, free = serpentine
+    base = load_scene(None)
+    model = roboturb_model()
+    caps = arm_volumes(model)
+    forearm = [c.name for c in caps].index('forearm')
+    if kind == 'post':
+        centre, axis = _across_the_forearm(free.q, 0.035 + 0.01)
+        obstacle = Cylinder('post', centre, axis, 0.01, 'outside')
+        points = Scene(base.distmin, [], base.monitored, [obstacle])
+    else:
+        centre, _ = _across_the_forearm(free.q, 0.035 + 0.02)
+        obstacle = _tube(tmp_path, centre, 0.02)
+        points = Scene(base.distmin, [], base.monitored, meshes=[obstacle])
+    capsule = dataclasses.replace(points, links=['forearm'])
+    results = {}
+    for name, scene in (('points', points), ('capsule', capsule)):
+        ik = RoboturbIK(scene=scene)
+        r = ik.solve(poses, times, Q0)
+        results[name] = (ik, r, coal_link_clearances(model, caps, scene, r.q)[:, forearm, 0])
+    ik, r, theirs = results['points']
+    P = np.array([ik.monitored_points(q) for q in r.q]).reshape(-1, 3)
+    assert clearance(P, P, 0.0, obstacle).distance.min() > base.distmin
+    assert theirs.min() < 0.0
+    ik, r, theirs = results['capsule']
+    assert theirs.min() == pytest.approx(base.distmin, abs=1e-9)
+    own = r.distances[:, ik.points.index(next(p for p in ik.points if p[0] == 'forearm')), 0]
+    np.testing.assert_allclose(own, theirs, atol=1e-9)
+    assert (r.active[:, 0] >= 0).mean() > 0.02
+    tool = np.array([ik.tool_pose(q)[:3, 3] for q in r.q])
+    assert np.abs(tool - poses[:, :3, 3]).max() < 1e-9
+    lim = limit_arrays(model)
+    geometry = guard_geometry(capsule, [j.child for j in model.joints], model.T_tool[:3, 3])
+    limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
+    for name, refused in (('points', True), ('capsule', False)):
+        r = results[name][1]
+        coeffs = trajectory_segments(r.t, r.q, r.qd, r.qdd)
+        found, _ = check_motion(r.t, coeffs, plant_model().arrays()[:4], geometry, limits,
+                                base.distmin - 1e-3)
+        assert (found is not None) == refused, (name, found)
+        if refused:
+            assert found.reason.startswith('forearm at ') and obstacle.name in found.reason

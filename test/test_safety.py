@@ -276,17 +276,22 @@ def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, exe, n
 
 @pytest.mark.parametrize('node, exe', [('ik', ('roboturb_ik', 'ik_node')),
                                        ('joint_driver', ('roboturb_sim', 'joint_driver_node'))])
-def test_a_scene_they_cannot_avoid_is_refused_whole(graph, probe, node, exe, tmp_path):
-    """Scene v3's posts (cylinders, free outside) are shown but not yet avoided by the IK or
-    the guard: a scene with one is refused with that reason (never partly avoided), the node
-    keeps running."""
+def test_a_post_is_avoided_and_a_bad_mesh_refused_by_the_ik_and_the_guard(graph, probe, node,
+                                                                           exe, tmp_path):
+    """Scene v3's posts (cylinders, free outside) and meshes are avoided by the IK and the
+    guard (the capsules slide): a scene with a post is taken; one whose mesh file is empty
+    is refused with the file and the reason, and the node keeps running."""
     path = tmp_path / 'post.yaml'
     path.write_text('cylinders: [{name: post, point: [0, 0, 0], axis: [0, 0, 1], radius: 0.1, '
-                    'free: outside}]\n')
+                    'free: outside}]\nlinks: [forearm]\n')
     p = graph.ros_run(*exe)
     r = _set(probe, node, 'scene_file', str(path), [p])
-    assert not r.successful and 'planes and bands' in r.reason, r.reason
-    assert "cylinders free outside ['post']" in r.reason
+    assert r.successful, r.reason
+    (tmp_path / 'empty.stl').write_bytes(b'')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('meshes: [{name: blade, file: empty.stl}]\n')
+    r = _set(probe, node, 'scene_file', str(bad), [p])
+    assert not r.successful and 'empty.stl' in r.reason and 'blade' in r.reason, r.reason
     assert p.alive()
 
 

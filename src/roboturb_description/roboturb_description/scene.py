@@ -120,21 +120,29 @@ class Mesh:
         return n / np.linalg.norm(n, axis=1)[:, None]
 
 
-PLANE, BAND = 0, 1          # a wall's kind in the compiled kernels (kernels.wall_distance)
+# a wall's kind in the compiled kernels (kernels.wall_distance, distance_kernel)
+PLANE, BAND, POST, MESH = 0, 1, 2, 3
+
+
+def _wall_row(w) -> tuple[int, np.ndarray, float, np.ndarray]:
+    if isinstance(w, Plane):
+        return PLANE, w.normal, float(w.normal @ w.point), w.point
+    if isinstance(w, Cylinder):
+        return (BAND if w.free == 'inside' else POST), w.axis, w.radius, w.point
+    return MESH, np.zeros(3), 0.0, np.zeros(3)
 
 
 def wall_arrays(walls: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The walls an avoider keeps away from (Planes and Cylinders free inside, in order) as the
-    arrays kernels.wall_distance reads: kind (W,), normal or axis (W, 3), n . point or radius
-    (W,), a point of the plane or of the axis (W, 3).
+    """The walls an avoider keeps away from, in order, as the arrays the kernels read
+    (distance_kernel.segment_distance): kind (W,); a plane's normal, a cylinder's axis (W, 3);
+    n . point or the radius (W,); a point of the plane or of the axis (W, 3); a mesh's rows are
+    zeros (its triangles are in mesh_tree.wall_tree's tree).
     """
-    band = [isinstance(w, Cylinder) for w in walls]
-    return (np.array([BAND if b else PLANE for b in band], dtype=np.int64),
-            np.array([w.axis if b else w.normal for w, b in zip(walls, band)],
-                     dtype=float).reshape(-1, 3),
-            np.array([w.radius if b else w.normal @ w.point for w, b in zip(walls, band)],
-                     dtype=float),
-            np.array([w.point for w in walls], dtype=float).reshape(-1, 3))
+    rows = [_wall_row(w) for w in walls]
+    return (np.array([r[0] for r in rows], dtype=np.int64),
+            np.array([r[1] for r in rows], dtype=float).reshape(-1, 3),
+            np.array([r[2] for r in rows], dtype=float),
+            np.array([r[3] for r in rows], dtype=float).reshape(-1, 3))
 
 
 @dataclass
@@ -170,29 +178,22 @@ class Scene:
 
     @property
     def walls(self) -> list:
-        """What the IK and the guard keep the arm from: planes, then bands (see
-        :meth:`require_avoidable`).
+        """What the IK and the guard keep the arm from: every obstacle (planes, cylinders,
+        meshes).
         """
-        return [*self.planes, *self.cylinders]
+        return self.obstacles
+
+    @property
+    def slides(self) -> bool:
+        """Whether a capsule's point nearest a wall can be inside its segment (a post or a
+        mesh), so that its two ends are not enough to watch (volumes.watched_points).
+        """
+        return bool(self.meshes) or any(c.free != 'inside' for c in self.cylinders)
 
     @property
     def obstacles(self) -> list:
         """Every obstacle: planes, then cylinders, then meshes."""
         return [*self.planes, *self.cylinders, *self.meshes]
-
-    def require_avoidable(self, who: str) -> None:
-        """Raise SceneError when the scene holds what ``who`` cannot yet keep the arm away from
-        (meshes; cylinders the arm is outside of): a scene is avoided whole or refused, never in
-        part. Planes and bands (cylinders, free inside) are avoided.
-        """
-        extra = [f'{kind} {[x.name for x in items]}'
-                 for kind, items in (('cylinders free outside',
-                                      [c for c in self.cylinders if c.free != 'inside']),
-                                     ('meshes', self.meshes)) if items]
-        if extra:
-            raise SceneError(f'{self.source or "scene"}: {who} keeps the arm away from planes '
-                             f'and bands (cylinders, free inside) only; this scene also has '
-                             f'{", ".join(extra)} (refused, not partly avoided)')
 
 
 def default_scene_path() -> Path:

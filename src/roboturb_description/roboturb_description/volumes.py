@@ -9,6 +9,7 @@ obstacle is the segment's distance minus the radius (:mod:`roboturb_description.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -75,23 +76,33 @@ def capsule_segments(model: Model, capsules: list[Capsule], Q: np.ndarray
 
 @dataclass(frozen=True)
 class WatchedPoint:
-    """A point of the arm kept Distmin + radius from every plane: a link, an offset in its
-    frame (m) and the radius of the volume it stands for (0 for a monitored point).
+    """What an avoider keeps Distmin + radius from every wall: a point of a link (an offset in
+    its frame, m) or, where ``xyz_b`` is given, the segment xyz-xyz_b, whose point nearest the
+    wall is watched (it slides along the segment as the arm moves); radius: the volume's (0
+    for a monitored point).
     """
 
     name: str
     link: str
     xyz: np.ndarray
     radius: float = 0.0
+    xyz_b: Optional[np.ndarray] = None
+
+    @property
+    def end_b(self) -> np.ndarray:
+        """The segment's second end (the point itself for a point)."""
+        return self.xyz if self.xyz_b is None else self.xyz_b
 
 
 def watched_points(scene, model: Model) -> list[WatchedPoint]:
-    """What a planes-only avoider keeps away from the walls: the scene's monitored points,
-    then both ends of each capsule the scene's ``links`` names (one point for a sphere).
+    """What the IK and the guard keep away from the walls: the scene's monitored points, then
+    each capsule the scene's ``links`` names: both its ends (one point for a sphere) in a
+    scene of planes and bands, its whole segment in a scene with a post or a mesh.
 
-    Exact for planes: a capsule's clearance to a plane is its nearer end's distance less the
-    radius (the distance is affine along the segment). Raises ValueError naming an unknown
-    volume.
+    Exact: a capsule's clearance to a plane is its nearer end's distance less the radius (the
+    distance is affine along the segment), to a band its end's farther from the axis (the
+    distance to the axis is convex along it); to a post or a mesh the nearest point can be
+    anywhere on it (scene.Scene.slides). Raises ValueError naming an unknown volume.
     """
     volumes = {c.name: c for c in arm_volumes(model)}
     out = [WatchedPoint(m.name, m.link, np.asarray(m.xyz, dtype=float)) for m in scene.monitored]
@@ -100,6 +111,9 @@ def watched_points(scene, model: Model) -> list[WatchedPoint]:
             raise ValueError(f'{scene.source or "scene"}: links names {name!r}, not a volume of '
                              f'the {model.name} (volumes: {", ".join(volumes)})')
         c = volumes[name]
+        if c.length > 0 and scene.slides:
+            out.append(WatchedPoint(name, c.link, c.a, c.radius, c.b))
+            continue
         ends = (('a', c.a), ('b', c.b)) if c.length > 0 else (('centre', c.a),)
         out += [WatchedPoint(f'{name}:{end}', c.link, x, c.radius) for end, x in ends]
     return out

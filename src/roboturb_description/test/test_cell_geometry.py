@@ -265,24 +265,119 @@ def test_bad_v3_entries_are_refused_with_the_field(tmp_path, entry, message):
         load_scene(path)
 
 
-def test_the_ik_and_the_guard_refuse_what_they_cannot_avoid(tmp_path):
-    """A scene with a post (a cylinder, free outside) or a mesh is refused whole by the IK and
-    the guard, with the reason; planes, bands and link volumes are theirs."""
-    V, F = sheet(3, 3)
-    write_stl(tmp_path / 'blade.stl', V, F)
+def _compiled(A, B, walls):
+    """distance_kernel.segment_distance of each segment A-B (K, 3) to each wall: distance,
+    closest point on the segment, normal, s (K, W, ...)."""
+    from roboturb_description.distance_kernel import segment_distance
+    from roboturb_description.mesh_tree import wall_tree
+    from roboturb_description.scene import wall_arrays
+    kind, u, off, c = wall_arrays(walls)
+    root, tree = wall_tree(walls)
+    K, W = len(A), len(walls)
+    d, X, N, S = np.empty((K, W)), np.empty((K, W, 3)), np.empty((K, W, 3)), np.empty((K, W))
+    for k in range(K):
+        for w in range(W):
+            d[k, w], S[k, w] = segment_distance((kind[w], u[w], off[w], c[w], root[w]), tree,
+                                                A[k], B[k], X[k, w], N[k, w])
+    return d, X, N, S
+
+
+def test_the_compiled_segment_distance_is_distance_py_and_coal(tmp_path):
+    """distance_kernel.segment_distance, which the IK and the guard use, against distance.py
+    (numpy, face by face) for a plane, a band, a post and a curved sheet of 1 392 triangles
+    walked through its tree: the same distance to 1e-12 m, the same closest point on the
+    segment and normal to 1e-9, x = a + s (b - a); against coal (BVH, Cylinder) to 1e-9 m on
+    the post and the sheet. Segments whose closest point is inside them are among those
+    checked (a post's, a sheet's: s strictly between 0 and 1).
+    """
+    rng = np.random.default_rng(3)
+    V, F = sheet(25, 30, amp=0.08)
+    walls = [Plane('p', [0, 0.08, 0], [0, 1, 0.2]),
+             Cylinder('band', [0, 1.2, 0], [0, 0, 1], 1.0),
+             Cylinder('post', [0.05, 0.3, 0], [0.1, 0, 1], 0.03, 'outside'),
+             Mesh('sheet', 'sheet', V, F)]
+    A, B = random_segments(150, rng)
+    # segments passing the post and running under the sheet: nearest inside them
+    mid = np.column_stack([rng.uniform(-0.05, 0.15, 40), rng.uniform(0.32, 0.45, 40),
+                           rng.uniform(-0.1, 0.1, 40)])
+    run = np.column_stack([rng.normal(size=(40, 2)), 0.05 * rng.normal(size=40)])
+    run = 0.15 * run / np.linalg.norm(run, axis=1)[:, None]
+    A, B = np.vstack([A, mid - run]), np.vstack([B, mid + run])
+    mid[:, 2] = rng.uniform(0.05, 0.1, 40)
+    A, B = np.vstack([A, mid - run]), np.vstack([B, mid + run])
+    d, X, N, S = _compiled(A, B, walls)
+    for w, wall in enumerate(walls):
+        c = clearance(A, B, 0.0, wall)
+        np.testing.assert_allclose(d[:, w], c.distance, atol=1e-12, rtol=0, err_msg=wall.name)
+        ok = np.abs(c.distance) > 1e-9
+        np.testing.assert_allclose(X[ok, w], c.on_segment[ok], atol=1e-9, err_msg=wall.name)
+        np.testing.assert_allclose(N[ok, w], c.normal[ok], atol=1e-9, err_msg=wall.name)
+        np.testing.assert_allclose(X[:, w], A + S[:, w, None] * (B - A), atol=1e-12)
+    for w in (2, 3):
+        assert ((S[:, w] > 1e-6) & (S[:, w] < 1 - 1e-6)).sum() > 10
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(F), len(V))
+    bvh.addVertices(V)
+    bvh.addTriangles(F)
+    bvh.endModel()
+    post = walls[2]
+    cyl = coal.Cylinder(post.radius, 3.0)
+    z = post.axis
+    x = np.cross(z, [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    T_post = coal.Transform3s(np.stack([x, np.cross(z, x), z], 1), post.point)
+    r = 0.02
+    for k in np.flatnonzero((d[:, 2] > r) & (d[:, 3] > r)):
+        g, T = coal_capsule(A[k], B[k], r)
+        req = coal.DistanceRequest()
+        req.gjk_tolerance = 1e-9
+        theirs = coal.distance(g, T, cyl, T_post, req, coal.DistanceResult())
+        assert d[k, 2] - r == pytest.approx(theirs, abs=1e-9)
+        assert d[k, 3] - r == pytest.approx(coal_distance(g, T, bvh), abs=1e-9)
+
+
+def test_the_mesh_tree_holds_every_triangle_once_inside_its_boxes():
+    """mesh_tree: every face of two meshes in exactly one leaf, each node's box holding its
+    triangles, each mesh's triangles under its own root; with no mesh an empty tree."""
+    from roboturb_description.mesh_tree import LEAF, wall_tree
+    V, F = sheet(12, 9)
+    meshes = [Mesh('a', 'a', V, F), Mesh('b', 'b', V + 1.0, F[:7])]
+    root, tree = wall_tree([Plane('p', [0, 0, 0], [0, 0, 1]), *meshes])
+    assert root[0] == -1 and root[1] >= 0 and root[2] > root[1]
+    for m, top in zip(meshes, root[1:]):
+        seen, todo = [], [top]
+        while todo:
+            k = todo.pop()
+            lo, hi = tree.lo[k], tree.hi[k]
+            if tree.child[k, 0] < 0:
+                assert 1 <= tree.count[k] <= LEAF
+                T = tree.tri[tree.start[k]:tree.start[k] + tree.count[k]]
+                assert np.all(T >= lo - 1e-15) and np.all(T <= hi + 1e-15)
+                seen += [tuple(t.ravel()) for t in T]
+            else:
+                todo += list(tree.child[k])
+                for ch in tree.child[k]:
+                    assert np.all(tree.lo[ch] >= lo) and np.all(tree.hi[ch] <= hi)
+        assert sorted(seen) == sorted(tuple(t.ravel()) for t in m.triangles)
+    np.testing.assert_allclose(np.linalg.norm(tree.normal, axis=1), 1.0)
+    assert wall_tree([])[1].tri.shape == (0, 3, 3)
+
+
+def test_capsules_slide_where_a_post_or_a_mesh_is(tmp_path):
+    """volumes.watched_points: in a scene of planes and bands a capsule is its two ends; with
+    a post or a mesh, one segment (its point nearest each wall is watched)."""
+    from roboturb_description.volumes import watched_points
+    model = roboturb_model()
     path = tmp_path / 's.yaml'
-    path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1},\n'
-                    '            {name: post, point: [0, 0, 0], axis: [0, 0, 1], radius: 1,\n'
-                    '             free: outside}]\n'
-                    'meshes: [{name: blade, file: blade.stl}]\nlinks: [arm]\n')
-    with pytest.raises(SceneError, match=r"the IK keeps .* planes and bands .* only; .* "
-                                         r"cylinders free outside \['post'\], meshes \['blade'\]"
-                                         r" \(refused"):
-        load_scene(path).require_avoidable('the IK')
     path.write_text('cylinders: [{name: band, point: [0, 0, 0], axis: [0, 0, 1], radius: 1}]\n'
                     'links: [arm]\n')
-    load_scene(path).require_avoidable('the IK')
-    load_scene(None).require_avoidable('the IK')
+    assert [p.name for p in watched_points(load_scene(path), model)] == ['arm:a', 'arm:b']
+    path.write_text('cylinders: [{name: post, point: [0, 0, 0], axis: [0, 0, 1], radius: 0.1,'
+                    ' free: outside}]\nlinks: [arm]\n')
+    (arm,) = watched_points(load_scene(path), model)
+    cap = next(c for c in arm_volumes(model) if c.name == 'arm')
+    assert arm.name == 'arm' and np.array_equal(arm.xyz, cap.a) and np.array_equal(arm.xyz_b,
+                                                                                    cap.b)
 
 
 def test_the_markers_show_every_obstacle_as_the_ik_would_see_it():

@@ -3,10 +3,12 @@ monitored points' distances to the walls, the arm's self-motion (which points th
 can move), the chain's base frame on a wall and its closure on a point.
 
 The points and walls travel as ``solver.walls`` (:class:`roboturb_kernel.Walls`): body indices
-(P,), offsets (P, 3) and radii (P,) of the points; per wall its kind, normal (a band's axis),
-n . point (a band's radius) and a point (on a band's axis). A point's distance is its
-clearance: less its radius (a capsule's end: exact for planes and for a band, where a capsule's
-farthest point from the axis is an end).
+(P,), offsets (P, 3), second ends (P, 3) and radii (P,) of the watched points; per wall its
+kind, normal (a cylinder's axis), n . point (a cylinder's radius), a point (on a cylinder's
+axis) and its root in the meshes' tree. A watched point is a point of a body or, where it
+slides (``slides[p]``: a capsule's segment in a scene with posts or meshes), the point of its
+segment nearest each wall (distance_kernel.segment_distance). A pair's distance is its
+clearance: less the point's radius.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ import math
 import numpy as np
 from numba import njit
 
+from roboturb_description.distance_kernel import segment_distance
 from roboturb_description.jit import kernel
 from roboturb_description.kernels import rxyz_angles_into, wall_distance
+from roboturb_description.scene import BAND, PLANE
 
 from .network_kernel import _body_mul44, _inv_mul44, serial_body_poses
 
@@ -31,12 +35,32 @@ def copy44(A, out):
 
 
 @njit(cache=True, inline='always')
-def _wall_distance(walls, w, x, n):
-    """Point x's signed distance to wall w and, into n, the wall's normal there
-    (:func:`roboturb_description.kernels.wall_distance`).
+def _pair_point(B, walls, p, w, x, n):
+    """Watched point p's distance to wall w at body poses B (its radius not taken off): into x
+    (3,) the point (a sliding point: its segment's point nearest the wall), into n (3,) the
+    wall's normal at its closest point; returns (distance, s), the point at xyz + s (xyz_b -
+    xyz) in its body's frame.
     """
-    return wall_distance(walls.kind[w], walls.normals[w], walls.offsets[w], walls.centres[w],
-                         x, n)
+    kind = walls.kind[w]
+    _point(B, walls, p, x)
+    if walls.slides[p] == 0 and (kind == PLANE or kind == BAND):
+        return wall_distance(kind, walls.normals[w], walls.offsets[w], walls.centres[w], x,
+                             n), 0.0
+    b = np.empty(3)
+    T, xb = B[walls.body[p]], walls.xyz_b[p]
+    for r in range(3):
+        b[r] = T[r, 0] * xb[0] + T[r, 1] * xb[1] + T[r, 2] * xb[2] + T[r, 3]
+    a = x.copy()
+    wall = (kind, walls.normals[w], walls.offsets[w], walls.centres[w], walls.root[w])
+    return segment_distance(wall, walls.tree, a, b, x, n)
+
+
+@njit(cache=True, inline='always')
+def follows(walls, p, w):
+    """Whether a chain holding point p at wall w must be moved after each step: the wall is
+    curved (its tangent plane changes) or the point slides along its segment.
+    """
+    return walls.kind[w] != PLANE or walls.slides[p] == 1
 
 
 @njit(cache=True, inline='always')
@@ -46,22 +70,22 @@ def distances(B, walls, out):
     """
     x, n = np.empty(3), np.empty(3)
     for p in range(walls.body.shape[0]):
-        _point(B, walls, p, x)
         for w in range(walls.kind.shape[0]):
-            out[p, w] = _wall_distance(walls, w, x, n) - walls.radius[p]
+            out[p, w] = _pair_point(B, walls, p, w, x, n)[0] - walls.radius[p]
 
 
 @njit(cache=True, inline='always')
 def wall_normal_at(B, walls, p, w, n):
-    """Into n (3,): wall w's normal at its point closest to watched point p (body poses B)."""
+    """Into n (3,): wall w's normal at its point closest to watched point p (body poses B);
+    returns where p is on its segment (s, 0 for a point).
+    """
     x = np.empty(3)
-    _point(B, walls, p, x)
-    _wall_distance(walls, w, x, n)
+    return _pair_point(B, walls, p, w, x, n)[1]
 
 
 @njit(cache=True, inline='always')
 def _point(B, walls, p, out):
-    """Monitored point p's position (3,) at body poses B."""
+    """Watched point p's position (3,) at body poses B (a sliding point's first end)."""
     T, x = B[walls.body[p]], walls.xyz[p]
     for r in range(3):
         out[r] = T[r, 0] * x[0] + T[r, 1] * x[1] + T[r, 2] * x[2] + T[r, 3]
@@ -83,17 +107,18 @@ def _task(R0, T, e):
 
 @kernel
 def self_motion(q, solver, net, out):
-    """Velocities (P, 3) of the monitored points along the arm's self-motion (the null space
-    of the 6 x 7 tool Jacobian), per unit rail velocity: forward differences of h = 1e-6 at
-    the robot joints q[:7]; net: the trajectory circuit's tool (end[0], T_end[0]).
+    """Velocities (P, 2, 3) of the watched points' two ends (a point's twice) along the arm's
+    self-motion (the null space of the 6 x 7 tool Jacobian), per unit rail velocity: forward
+    differences of h = 1e-6 at the robot joints q[:7]; net: the trajectory circuit's tool
+    (end[0], T_end[0]). A point at s along a segment moves at (1 - s) out[p, 0] + s out[p, 1].
     """
     h = 1e-6
     robot, walls = solver.robot, solver.walls
     P = walls.body.shape[0]
     B = np.empty((robot.kind.shape[0] + 1, 4, 4))
     T0, T = np.empty((4, 4)), np.empty((4, 4))
-    e0, e, x0, x = np.empty(6), np.empty(6), np.empty((P, 3)), np.empty(3)
-    J, Jp = np.empty((6, 7)), np.empty((P, 3, 7))
+    e0, e, x0, x = np.empty(6), np.empty(6), np.empty((P, 2, 3)), np.empty((2, 3))
+    J, Jp = np.empty((6, 7)), np.empty((P, 2, 3, 7))
     qk = np.empty(7)
     for k in range(-1, 7):
         for j in range(7):
@@ -106,35 +131,51 @@ def self_motion(q, solver, net, out):
             copy44(T, T0)
             _task(T0, T0, e0)
             for p in range(P):
-                _point(B, walls, p, x0[p])
+                _ends(B, walls, p, x0[p])
             continue
         _task(T0, T, e)
         for r in range(6):
             J[r, k] = (e[r] - e0[r]) / h
         for p in range(P):
-            _point(B, walls, p, x)
-            for r in range(3):
-                Jp[p, r, k] = (x[r] - x0[p, r]) / h
+            _ends(B, walls, p, x)
+            for end in range(2):
+                for r in range(3):
+                    Jp[p, end, r, k] = (x[end, r] - x0[p, end, r]) / h
     null = np.linalg.svd(J)[2][6].copy()
     if abs(null[0]) > 1e-9:
         null /= null[0]
     for p in range(P):
-        for r in range(3):
-            s = 0.0
-            for k in range(7):
-                s += Jp[p, r, k] * null[k]
-            out[p, r] = s
+        for end in range(2):
+            for r in range(3):
+                s = 0.0
+                for k in range(7):
+                    s += Jp[p, end, r, k] * null[k]
+                out[p, end, r] = s
+
+
+@njit(cache=True, inline='always')
+def _ends(B, walls, p, out):
+    """Watched point p's two ends (2, 3) at body poses B (a point's twice)."""
+    T, a, b = B[walls.body[p]], walls.xyz[p], walls.xyz_b[p]
+    for r in range(3):
+        out[0, r] = T[r, 0] * a[0] + T[r, 1] * a[1] + T[r, 2] * a[2] + T[r, 3]
+        out[1, r] = T[r, 0] * b[0] + T[r, 1] * b[1] + T[r, 2] * b[2] + T[r, 3]
 
 
 @kernel
 def is_fixed(p, q, mode, solver, net):
-    """Whether the self-motion leaves monitored point p where it is (a point of the spherical
-    wrist or the torch: fixed by the torch pose), found at q once per path (mode.fixed).
+    """Whether the self-motion leaves watched point p where it is (both ends of a segment: a
+    point of the spherical wrist or the torch, fixed by the torch pose), found at q once per
+    path (mode.fixed).
     """
     if mode.fixed[p] < 0:
-        v = np.empty((solver.walls.body.shape[0], 3))
+        v = np.empty((solver.walls.body.shape[0], 2, 3))
         self_motion(q, solver, net, v)
-        mode.fixed[p] = 1 if math.sqrt(v[p, 0] ** 2 + v[p, 1] ** 2 + v[p, 2] ** 2) < 1e-6 else 0
+        speed = 0.0
+        for end in range(2):
+            speed = max(speed, math.sqrt(v[p, end, 0] ** 2 + v[p, end, 1] ** 2
+                                         + v[p, end, 2] ** 2))
+        mode.fixed[p] = 1 if speed < 1e-6 else 0
     return mode.fixed[p] == 1
 
 
@@ -174,24 +215,23 @@ def plane_frame(c, n, R_point, T):
 
 @kernel
 def set_collision(state, p, w, solver, net_c):
-    """Circuit 2 becomes the 3P3R collision chain from wall w's point closest to monitored
-    point p to that point (eq. 4.22), closed at the state: its base (plane_frame, on the
+    """Circuit 2 becomes the 3P3R collision chain from wall w's point closest to watched
+    point p to that point (eq. 4.22; a sliding point: its segment's point nearest the wall, so
+    the chain's end is there on the link), closed at the state: its base (plane_frame, on the
     wall's tangent plane there), end body and end frame into net_c's slot 1, its joints into
     q[13:19]; p_z (q[15]) is the point's distance to that tangent plane.
     """
     q, B = state[0], state[1]
     walls = solver.walls
+    n, x, c = np.empty(3), np.empty(3), np.empty(3)
+    d, s = _pair_point(B, walls, p, w, x, n)
     T_end, Tr = np.empty((4, 4)), np.empty((4, 4))
     for r in range(4):
-        for c in range(4):
-            Tr[r, c] = 1.0 if r == c else 0.0
+        for k in range(4):
+            Tr[r, k] = 1.0 if r == k else 0.0
     for r in range(3):
-        Tr[r, 3] = walls.xyz[p, r]
+        Tr[r, 3] = walls.xyz[p, r] + s * (walls.xyz_b[p, r] - walls.xyz[p, r])
     _body_mul44(B, walls.body[p], Tr, T_end)
-    n, x, c = np.empty(3), np.empty(3), np.empty(3)
-    for r in range(3):
-        x[r] = T_end[r, 3]
-    d = _wall_distance(walls, w, x, n)
     for r in range(3):
         c[r] = T_end[r, 3] - d * n[r]
     plane_frame(c, n, T_end, net_c.T_base[1])
@@ -202,5 +242,3 @@ def set_collision(state, p, w, solver, net_c):
     for r in range(3):
         q[13 + r] = T[r, 3]
     rxyz_angles_into(T, q, 16)
-
-

@@ -31,10 +31,10 @@ from numba import njit
 
 from roboturb_description.jit import inner
 from roboturb_description.kernels import rxyz_angles_into
-from roboturb_description.scene import PLANE
 
 from .collision_kernel import (
     distances,
+    follows,
     is_fixed,
     self_motion,
     set_collision,
@@ -233,8 +233,9 @@ def _hold(state, mode, solver, net_c, work, log):
     """
     q, B, Ns = state
     dq, floats, distmin = work.dq, mode.floats, solver.walls.distmin
-    if solver.walls.kind[mode.ints[PAIR_W]] != PLANE:
-        # a curved wall: the chain moves to the tangent plane at the point's nearest point
+    moves = follows(solver.walls, mode.ints[PAIR_P], mode.ints[PAIR_W])
+    if moves:
+        # a curved wall or a sliding point: the chain moves to where the point is nearest
         set_collision(state, mode.ints[PAIR_P], mode.ints[PAIR_W], solver, net_c)
         work.flags[HELD_AT_Q] = 0
     save(work.snaps, work.slot[BEFORE], state, mode, net_c)
@@ -249,7 +250,7 @@ def _hold(state, mode, solver, net_c, work, log):
         dq[6] = floats[TARGET] + radius - q[15]
         status, it, pos, rot = integrate_ws(q, dq, solver.robot, net_c, solver.step, Ns, B,
                                             work.ws_h, _runtime_false(q))
-    if status == OK and solver.walls.kind[mode.ints[PAIR_W]] != PLANE:
+    if status == OK and moves:
         status, more, pos, rot = _on_the_band(state, mode, solver, net_c, work, radius,
                                               (pos, rot))
         it += more
@@ -267,12 +268,13 @@ BAND_PASSES = 4
 
 @inner
 def _on_the_band(state, mode, solver, net_c, work, radius, closure):
-    """After a held step at a band: the chain held the point on the tangent plane of the step's
-    start, which the band curves away from; moved to the tangent plane where the point is now,
-    the step is corrected in place (the trajectory chain's goal unchanged) until the point's
-    distance is the target to BAND_TOL (a few passes: the error falls with the square of the
-    point's motion along the band). Returns (status, iterations, closure errors: the step's
-    ``closure`` when no pass was needed).
+    """After a held step at a curved wall or of a sliding point: the chain held the point on the
+    tangent plane of the step's start, which the wall curves away from (and the link's point
+    nearest the wall has moved along it); moved to the tangent plane at the pair's closest
+    points now, the step is corrected in place (the trajectory chain's goal unchanged) until
+    the point's distance is the target to BAND_TOL (a few passes: the error falls with the
+    square of the point's motion along the wall). Returns (status, iterations, closure errors:
+    the step's ``closure`` when no pass was needed).
     """
     q, B, Ns = state
     dq = work.dq
@@ -301,18 +303,20 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
     checking that the arm's self-motion moves that point along the wall's normal at all.
     """
     p, w = pw
-    v = np.empty((solver.walls.body.shape[0], 3))
-    self_motion(state[0], solver, nets[0], v)
-    n = np.empty(3)
-    wall_normal_at(state[1], solver.walls, p, w, n)
-    along = n[0] * v[p, 0] + n[1] * v[p, 1] + n[2] * v[p, 2]
-    speed = math.sqrt(v[p, 0] ** 2 + v[p, 1] ** 2 + v[p, 2] ** 2)
+    ends = np.empty((solver.walls.body.shape[0], 2, 3))
+    self_motion(state[0], solver, nets[0], ends)
+    n, v = np.empty(3), np.empty(3)
+    s = wall_normal_at(state[1], solver.walls, p, w, n)
+    for r in range(3):
+        v[r] = (1.0 - s) * ends[p, 0, r] + s * ends[p, 1, r]
+    along = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+    speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
     if abs(along) < 0.02 * max(1.0, speed):
         log.fault[F_P1] = p
         log.fault[F_W1] = w
         log.fault[F_VALUE] = d
         for r in range(3):
-            log.fault[F_V + r] = v[p, r]
+            log.fault[F_V + r] = v[r]
             log.fault[F_N + r] = n[r]
         return UNCONTROLLABLE
     set_collision(state, p, w, solver, nets[1])

@@ -27,6 +27,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from roboturb_description.mesh_tree import wall_tree
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import Plane, Scene, wall_arrays
 from roboturb_description.transforms import rxyz_angles
@@ -84,6 +85,8 @@ class RoboturbIK:
         self.points: list[tuple[str, int, np.ndarray]] = [('elbow', self.bi[m.elbow_body],
                                                             m.T_elbow)]
         self.radii: list[float] = [0.0]         # per point: the volume it stands for (m)
+        # per point: its segment's second end in the body frame (None: a point, not sliding)
+        self.ends_b: list[Optional[np.ndarray]] = [None]
         self.walls: list[Plane] = []
         self.plane = plane
         if scene is not None:
@@ -121,12 +124,11 @@ class RoboturbIK:
         001 §4.4, §8.2; :func:`roboturb_description.volumes.watched_points`). The solver keeps
         the scene's Distmin plus ``execution_margin`` (settings.distmin).
         """
-        scene.require_avoidable('the IK')
         self.settings.distmin = scene.distmin + self.settings.execution_margin
         self.walls = scene.walls
         points = watched_points(scene, self.model)
         if points:
-            self.points, self.radii = [], []
+            self.points, self.radii, self.ends_b = [], [], []
             for point in points:
                 if point.link not in self.bi:
                     raise ValueError(f'{scene.source}: monitored point {point.name!r} is on '
@@ -135,6 +137,7 @@ class RoboturbIK:
                 T[:3, 3] = point.xyz
                 self.points.append((point.name, self.bi[point.link], T))
                 self.radii.append(point.radius)
+                self.ends_b.append(point.xyz_b)
 
     # --- kinematics of the real robot --------------------------------------------------------
     def tool_pose(self, q7: np.ndarray) -> np.ndarray:
@@ -163,29 +166,34 @@ class RoboturbIK:
 
     def _walls(self) -> roboturb_kernel.Walls:
         """The points and walls as the kernels' arrays (roboturb_kernel.Walls): planes by their
-        normal and n . point, bands (a Cylinder, free inside) by axis, radius and axis point;
-        rebuilt when the points, radii, walls or Distmin change.
+        normal and n . point, cylinders by axis, radius and axis point, meshes by their root in
+        the meshes' tree; rebuilt when the points, radii, walls or Distmin change.
         """
-        key = (tuple(map(id, self.points)), tuple(self.radii), tuple(map(id, self.walls)),
-               float(self.settings.distmin))
+        key = (tuple(map(id, self.points)), tuple(self.radii), tuple(map(id, self.ends_b)),
+               tuple(map(id, self.walls)), float(self.settings.distmin))
         if getattr(self, '_walls_key', None) != key:
             self._walls_key = key
+            P = len(self.points)
+            xyz = np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3)
+            ends_b = [e if e is not None else xyz[k] for k, e in enumerate(self.ends_b)]
+            root, tree = wall_tree(self.walls)
             self._walls_arrays = roboturb_kernel.Walls(
-                np.array([b for _, b, _ in self.points], dtype=np.int64),
-                np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3),
-                np.array(self.radii, dtype=float).reshape(len(self.points)),
-                *wall_arrays(self.walls), float(self.settings.distmin))
+                np.array([b for _, b, _ in self.points], dtype=np.int64), xyz,
+                np.array(ends_b, dtype=float).reshape(-1, 3),
+                np.array([e is not None for e in self.ends_b], dtype=np.int64).reshape(P),
+                np.array(self.radii, dtype=float).reshape(P),
+                *wall_arrays(self.walls), root, tree, float(self.settings.distmin))
         return self._walls_arrays
 
     def self_motion(self, q7: np.ndarray) -> np.ndarray:
-        """Velocities (P, 3) of the monitored points along the arm's self-motion (the null
-        space of the 6 x 7 tool Jacobian), per unit rail velocity (finite differences;
-        :func:`decision_kernel.self_motion`).
+        """Velocities (P, 3) of the watched points (a segment's first end) along the arm's
+        self-motion (the null space of the 6 x 7 tool Jacobian), per unit rail velocity (finite
+        differences; :func:`collision_kernel.self_motion`).
         """
-        out = np.empty((len(self.points), 3))
+        out = np.empty((len(self.points), 2, 3))
         collision_kernel.self_motion(np.asarray(q7, float), self._kernel_solver(0.0),
                                      self._tool_net, out)
-        return out
+        return out[:, 0]
 
     def reference_network(self, q19: np.ndarray, kind: int, T_tb: np.ndarray,
                           T_cb: np.ndarray) -> tuple[KinematicNetwork, Partition]:
@@ -574,7 +582,7 @@ def load_compiled() -> None:
         (ds.save, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
         (ds.restore, (new_snaps(1), 0, st.state, st.mode, st.net_c)),
         (collision_kernel.set_collision, (st.state, 0, 0, solver, st.net_c)),
-        (collision_kernel.self_motion, (st.q, solver, st.net_f, np.empty((P, 3)))),
+        (collision_kernel.self_motion, (st.q, solver, st.net_f, np.empty((P, 2, 3)))),
         (collision_kernel.is_fixed, (0, st.q, st.mode, solver, st.net_f)),
         (network_kernel.serial_body_poses, (np.zeros(N_ROBOT), ik._robot,
                                             np.empty((N_ROBOT + 1, 4, 4)))),

@@ -23,10 +23,13 @@ from . import decision_state as ds
 from .collision_kernel import distances
 from .network_kernel import OK, integrate_ws, workspace
 
-# The watched points (body indices (P,), offsets (P, 3), radii (P,)), the walls (kind (W,):
-# collision_kernel.PLANE with normals (W, 3) and n . point (W,), or BAND, a cylinder the arm is
-# inside, with its axis, radius and a point on the axis in centres (W, 3)) and Distmin (m).
-Walls = namedtuple('Walls', 'body xyz radius kind normals offsets centres distmin')
+# The watched points (body indices (P,), offsets (P, 3), second ends xyz_b (P, 3), slides (P,)
+# 1 where the point slides along xyz-xyz_b, radii (P,)), the walls (kind (W,): scene.PLANE
+# with normals (W, 3) and n . point (W,); BAND or POST, a cylinder the arm is inside or
+# outside of, with its axis, radius and a point on the axis in centres (W, 3); MESH, its root
+# (W,) in the meshes' tree (mesh_tree.Tree)) and Distmin (m).
+Walls = namedtuple('Walls', 'body xyz xyz_b slides radius kind normals offsets centres root '
+                            'tree distmin')
 Solver = namedtuple('Solver', 'robot step walls')
 # A solved layer's per-point records (RoboturbIK.solve's), N points.
 Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')

@@ -246,9 +246,11 @@ class PythonIK(RoboturbIK):
         return self._hold(st, dtraj)
 
     def _activate(self, st, pair, d):
-        v = self.self_motion(st.q[:7])[pair[0]]
+        ends = np.empty((len(self.points), 2, 3))
+        collision_kernel.self_motion(st.q[:7], self._kernel_solver(0.0), self._tool_net, ends)
         n = np.empty(3)
-        collision_kernel.wall_normal_at(st.B, self._walls(), pair[0], pair[1], n)
+        s = collision_kernel.wall_normal_at(st.B, self._walls(), pair[0], pair[1], n)
+        v = (1.0 - s) * ends[pair[0], 0] + s * ends[pair[0], 1]
         if abs(n @ v) < 0.02 * max(1.0, float(np.linalg.norm(v))):
             raise _failed(ds.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
                           F_VALUE=d, F_V=v, F_N=n)
@@ -258,7 +260,7 @@ class PythonIK(RoboturbIK):
 
     def _hold(self, st, dtraj):
         floats, distmin = st.mode.floats, self.settings.distmin
-        if self._walls().kind[st.pair[1]] != PLANE:         # a band: its tangent plane now
+        if self._follows(st.pair):          # a curved wall or a sliding point: where it is now
             collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
                                            self._kernel_solver(st.rail_offset), st.net_c)
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
@@ -271,13 +273,17 @@ class PythonIK(RoboturbIK):
             status, it, pos, rot = self._integrate(
                 st, np.concatenate([dtraj, [distmin + self.radii[st.pair[0]]
                                   - st.q[I_COLLISION_PZ]]]), st.net_c)
-        if status == network_kernel.OK and self._walls().kind[st.pair[1]] != PLANE:
+        if status == network_kernel.OK and self._follows(st.pair):
             status, more, pos, rot = self._on_the_band(st, dtraj, (pos, rot))
             it += more
         if status != network_kernel.OK:
             raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=st.pair[0],
                           F_W1=st.pair[1])
         return it, pos, rot
+
+    def _follows(self, pair) -> bool:
+        walls = self._walls()
+        return bool(walls.kind[pair[1]] != PLANE or walls.slides[pair[0]])
 
     def _on_the_band(self, st, dtraj, closure):
         """decision_kernel._on_the_band: the held step corrected on the band's tangent plane

@@ -184,8 +184,8 @@ class JointDriver:
         """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return (*empty_geometry(), self.guard_state)
-        return (*self.geometry.arrays(), self.guard_state)
+            return (empty_geometry(), self.guard_state)
+        return (self.geometry.arrays(), self.guard_state)
 
     def _arm_guard(self) -> float:
         """Set the protective stop for a motion starting now: guard_margin, or, for an arm

@@ -3,7 +3,8 @@
 The driver checks what it is told, as a real cell's executor does (MoveIt's trajectory
 execution monitoring, ISO 10218's protective stop): a commanded motion is accepted only if, by
 the driver's own forward kinematics of the scene's watched points (its monitored points and the
-ends of the link capsules it names, each less its radius: exact for planes), no point comes
+link capsules it names, each less its radius: a capsule's two ends in a scene of planes and
+bands, its whole segment where a post or a mesh is; volumes.watched_points), no point comes
 closer than Distmin to a wall, at the trajectory's points and between them; while executing, a
 point closer than ``guard_margin`` stops the arm. No ROS.
 
@@ -23,10 +24,12 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
+from roboturb_description.distance_kernel import segment_distance
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into, wall_distance
+from roboturb_description.mesh_tree import Tree, empty_tree, wall_tree
 from roboturb_description.model import roboturb_model
-from roboturb_description.scene import Scene, wall_arrays
+from roboturb_description.scene import BAND, PLANE, Scene, wall_arrays
 from roboturb_description.volumes import watched_points
 
 # what scan_motion found (out[0])
@@ -39,22 +42,28 @@ class GuardGeometry:
     """The scene as the guard reads it: watched points on link frames and walls (m).
 
     links (P,): index of the link frame (joint k's child) each point is fixed to; offsets (P, 3)
-    in that frame; radius (P,) the volume a point stands for (its clearance is its distance
-    less it); per wall its kind (W,) (kernels.PLANE, BAND), normals (W, 3) towards the free
-    side (a band's axis), w_off (W,) = n . (a point of the wall) (a band's radius), centres
-    (W, 3) a point of it (of a band's axis); the tool point (tool_offset, on the last link) is
-    watched for the sampling only.
+    in that frame, offsets_b (P, 3) a segment's second end (a point's own offset), slides (P,)
+    1 for a segment; radius (P,) the volume a point stands for (its clearance is its distance
+    less it); per wall its kind (W,) (scene.PLANE, BAND, POST, MESH), normals (W, 3) towards
+    the free side (a cylinder's axis), w_off (W,) = n . (a point of the wall) (a cylinder's
+    radius), centres (W, 3) a point of it (of a cylinder's axis), root (W,) a mesh's node in
+    ``tree`` (mesh_tree.Tree); the tool point (tool_offset, on the last link) is watched for
+    the sampling only.
     """
 
     point_names: tuple
     wall_names: tuple
     links: np.ndarray
     offsets: np.ndarray
+    offsets_b: np.ndarray
+    slides: np.ndarray
     radius: np.ndarray
     kind: np.ndarray
     normals: np.ndarray
     w_off: np.ndarray
     centres: np.ndarray
+    root: np.ndarray
+    tree: Tree
     tool_offset: np.ndarray
     distmin: float
 
@@ -63,9 +72,11 @@ class GuardGeometry:
         return len(self.wall_names) == 0 or len(self.point_names) == 0
 
     def arrays(self) -> tuple:
-        """(links, offsets, radius, kind, normals, w_off, centres) for the compiled kernels."""
-        return (self.links, self.offsets, self.radius, self.kind, self.normals, self.w_off,
-                self.centres)
+        """(links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree)
+        for the compiled kernels.
+        """
+        return (self.links, self.offsets, self.offsets_b, self.slides, self.radius, self.kind,
+                self.normals, self.w_off, self.centres, self.root, self.tree)
 
     def pair(self, k: int) -> tuple[str, str]:
         """(point, wall) names of pair index k = point * W + wall."""
@@ -81,7 +92,6 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
     tool = np.ascontiguousarray(tool_offset, dtype=float).reshape(3)
     if scene is None:
         return GuardGeometry((), (), *empty_geometry(), tool, 0.0)
-    scene.require_avoidable("the driver's guard")
     index = {name: k for k, name in enumerate(link_names)}
     links = []
     watched = watched_points(scene, roboturb_model())
@@ -91,18 +101,22 @@ def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
                              f'{m.link!r}, which the arm does not have (links: '
                              f'{", ".join(link_names)})')
         links.append(index[m.link])
+    root, tree = wall_tree(scene.walls)
     return GuardGeometry(
         tuple(m.name for m in watched), tuple(w.name for w in scene.walls),
         np.array(links, dtype=np.int64),
         np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3),
-        np.array([m.radius for m in watched], dtype=float), *wall_arrays(scene.walls), tool,
-        float(scene.distmin))
+        np.array([m.end_b for m in watched], dtype=float).reshape(-1, 3),
+        np.array([m.xyz_b is not None for m in watched], dtype=np.int64),
+        np.array([m.radius for m in watched], dtype=float), *wall_arrays(scene.walls), root,
+        tree, tool, float(scene.distmin))
 
 
 def empty_geometry() -> tuple:
     """The kernels' arrays of a guard with nothing to watch (GuardGeometry.arrays's order)."""
-    return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int64),
-            np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
+    return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
+            np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)),
+            np.zeros(0, np.int64), empty_tree())
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -114,17 +128,26 @@ def _point(R, p, link, off, out):
 
 @kernel(nogil=True)
 def min_clearance(R, p, geo):
-    """(smallest signed distance, its pair index point * W + wall) of the monitored points to
+    """(smallest signed distance, its pair index point * W + wall) of the watched points to
     the walls, link frames (R (n, 3, 3), p (n, 3)) given; (inf, -1) with nothing to watch.
+    A point's distance to a plane or a band is kernels.wall_distance's; a segment's, or any
+    distance to a post or a mesh, distance_kernel.segment_distance's.
     """
-    links, offsets, radius, kind, normals, w_off, centres = geo
+    links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree = geo
     W = normals.shape[0]
     best, where = np.inf, -1
-    x, n = np.empty(3), np.empty(3)
+    x, b, n = np.empty(3), np.empty(3), np.empty(3)
     for k in range(links.shape[0]):
         _point(R, p, links[k], offsets[k], x)
+        _point(R, p, links[k], offsets_b[k], b)
+        a = x.copy()
         for w in range(W):
-            d = wall_distance(kind[w], normals[w], w_off[w], centres[w], x, n) - radius[k]
+            if slides[k] == 0 and (kind[w] == PLANE or kind[w] == BAND):
+                d = wall_distance(kind[w], normals[w], w_off[w], centres[w], a, n)
+            else:
+                d = segment_distance((kind[w], normals[w], w_off[w], centres[w], root[w]), tree,
+                                     a, b, x, n)[0]
+            d -= radius[k]
             if d < best:
                 best, where = d, k * W + w
     return best, where
@@ -176,14 +199,19 @@ def acceleration_peak(c, T, j):
 
 @inner(nogil=True)
 def _watched(arm, q, geo, tool, R, p, X):
-    """The tool point (row 0) and the monitored points (rows 1..) at q into X (P + 1, 3)."""
+    """The tool point (row 0), the watched points (rows 1..P) and their segments' second ends
+    (rows P + 1..2P) at q into X (2P + 1, 3): a rigid segment's points move no farther than
+    its ends do.
+    """
     oR, op, ax, prism = arm
     link_frames_into(oR, op, ax, prism, q, R, p)
     n = q.shape[0]
     _point(R, p, n - 1, tool, X[0])
-    links, offsets = geo[0], geo[1]
-    for k in range(links.shape[0]):
+    links, offsets, offsets_b = geo[0], geo[1], geo[2]
+    P = links.shape[0]
+    for k in range(P):
         _point(R, p, links[k], offsets[k], X[k + 1])
+        _point(R, p, links[k], offsets_b[k], X[P + k + 1])
 
 
 @inner(nogil=True)
@@ -237,7 +265,7 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     """
     n = coeffs.shape[2]
     S = coeffs.shape[0]
-    P = geo[0].shape[0] + 1
+    P = 2 * geo[0].shape[0] + 1
     step = scan[0]
     tool = scan[3:6]
     R = np.empty((n, 3, 3))

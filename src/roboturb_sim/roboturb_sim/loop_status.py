@@ -53,15 +53,15 @@ def commit_state(q, qd, qn, vn, lower, upper, vmax):
 @njit(cache=True, inline='always')
 def guard_status(P, q, guard, R, p):
     """F_GUARD when a monitored point of the arm at q is closer than the margin to a wall
-    (guard = (*GuardGeometry.arrays(), state): state[0] the margin; the distance and
+    (guard = (GuardGeometry.arrays(), state): state[0] the margin; the distance and
     its pair are written to state[1:3] at the stop); RUNNING otherwise or with nothing to
     watch. R (n, 3, 3), p (n, 3): scratch for the link frames.
     """
-    links, offsets, radius, kind, normals, w_off, centres, state = guard
-    if links.shape[0] == 0 or normals.shape[0] == 0:
+    geo, state = guard
+    if geo[0].shape[0] == 0 or geo[6].shape[0] == 0:
         return RUNNING
     link_frames_into(P[0], P[1], P[2], P[3], q, R, p)
-    d, k = min_clearance(R, p, (links, offsets, radius, kind, normals, w_off, centres))
+    d, k = min_clearance(R, p, geo)
     if d < state[0]:
         state[1], state[2] = d, k
         return F_GUARD

@@ -103,17 +103,33 @@ def _band_scene():
                                                    [0, 0, 1], 1.2)])
 
 
-@pytest.mark.parametrize('band', [False, True])
-def test_the_guard_s_clearance_is_the_capsules_own(band):
-    """The guard's clearance (capsule ends less the radius, the monitored points) is the
-    smallest clearance of the capsules the scene names, each a segment placed by the URDF's
-    kinematics and measured by roboturb_description.distance, and of the monitored points, at
-    random postures; the pair it names is that capsule's end or that point. Also with the band
-    a cylinder (a capsule's farthest point from the axis is an end)."""
+def _post_and_mesh_scene():
+    """The default scene's links and points with a post (a cylinder the arm is outside of) and
+    a curved sheet of triangles above the arm for walls: each capsule is one sliding segment."""
+    from roboturb_description.scene import Cylinder, Mesh
+    x, y = np.meshgrid(np.linspace(-0.2, 0.6, 9), np.linspace(-0.2, 0.6, 9))
+    V = np.stack([x, y, 0.4 + 0.1 * np.sin(3 * x) * np.cos(2 * y)], -1).reshape(-1, 3)
+    F = [[a, a + 9, a + 1] for i in range(8) for a in range(i * 9, i * 9 + 8)]
+    F += [[a + 1, a + 9, a + 10] for i in range(8) for a in range(i * 9, i * 9 + 8)]
+    post = Cylinder('post', [0.24, 0.2, 0.0], [0.1, 0.0, 1.0], 0.02, 'outside')
+    return dataclasses.replace(SCENE, planes=[], cylinders=[post],
+                               meshes=[Mesh('sheet', 'sheet', V, np.array(F))])
+
+
+@pytest.mark.parametrize('kind', ['planes', 'band', 'post_and_mesh'])
+def test_the_guard_s_clearance_is_the_capsules_own(kind):
+    """The guard's clearance is the smallest clearance of the capsules the scene names, each a
+    segment placed by the URDF's kinematics and measured by roboturb_description.distance, and
+    of the monitored points, at random postures; the pair it names is that capsule (an end of
+    it, with planes and bands) or that point. With a band (a cylinder the arm is inside: a
+    capsule's farthest point from the axis is an end), and with a post and a mesh (the
+    capsule's nearest point can be inside it: the guard watches the whole segment)."""
     from roboturb_description.distance import clearance
-    scene = _band_scene() if band else SCENE
+    scene = {'planes': SCENE, 'band': _band_scene(),
+             'post_and_mesh': _post_and_mesh_scene()}[kind]
     caps = {c.name: c for c in arm_volumes(KIN)}
     d = driver(geometry=guard_geometry(scene, [j.child for j in KIN.joints], KIN.T_tool[:3, 3]))
+    names = set()
     for q in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 7)) + Q0:
         best, name = np.inf, ''
         for link in scene.links:
@@ -127,11 +143,14 @@ def test_the_guard_s_clearance_is_the_capsules_own(band):
         for m in scene.monitored:
             x = (urdf_chain(URDF, m.link)(q) @ np.r_[m.xyz, 1.0])[:3]
             for w in scene.obstacles:
-                if float(w.distance(x)) < best:
-                    best, name = float(w.distance(x)), m.name
-        got, point, _ = d.clearance(q)
+                if float(clearance(x, x, 0.0, w).distance[0]) < best:
+                    best, name = float(clearance(x, x, 0.0, w).distance[0]), m.name
+        got, point, wall = d.clearance(q)
         assert got == pytest.approx(best, abs=1e-12)
         assert point.split(':')[0] == name
+        names.add(wall)
+    if kind == 'post_and_mesh':
+        assert {'post', 'sheet'} <= names
 
 
 def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
