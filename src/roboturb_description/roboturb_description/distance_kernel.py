@@ -11,6 +11,10 @@ segment that crosses a mesh's face is at 0 (its depth is not resolved further), 
 distance.py. Planes and cylinders in closed form; a mesh by the tree, a box's gap to the
 segment's box bounding each node's triangles from below, and each leaf triangle exactly (the
 segment's ends against the face, the segment against its edges, the segment through it).
+
+The vector helpers work on 3-tuples (no allocation) and are compiled on their own (``inner``),
+not inlined by numba: LLVM inlines them where they are linked, and numba's own inlining of
+many small calls costs seconds of its front end per caller.
 """
 
 from __future__ import annotations
@@ -18,8 +22,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
 from .jit import inner, kernel
 from .kernels import wall_distance
 from .scene import BAND, MESH, POST
@@ -28,33 +30,33 @@ EPS = 1e-15
 STACK = 64                      # nodes pending at most (a median split: depth ~ log2(F / 4))
 
 
-@njit(cache=True, inline='always')
+@inner
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline='always')
+@inner
 def _sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, inline='always')
+@inner
 def _along(a, s, d):
     """A + s d (3-tuples)."""
     return (a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2])
 
 
-@njit(cache=True, inline='always')
+@inner
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline='always')
+@inner
 def _clamp01(x):
     return min(1.0, max(0.0, x))
 
 
-@njit(cache=True, inline='always')
+@inner
 def _point_triangle(p, a, b, c):
     """The closest point of triangle a, b, c to p (Ericson, 5.1.5), 3-tuples."""
     ab, ac, ap = _sub(b, a), _sub(c, a), _sub(p, a)
@@ -84,7 +86,7 @@ def _point_triangle(p, a, b, c):
             a[2] + ab[2] * v + ac[2] * w)
 
 
-@njit(cache=True, inline='always')
+@inner
 def _segment_segment(p1, q1, p2, q2):
     """The closest points of segments p1-q1 and p2-q2 (Ericson, 5.1.9), 3-tuples."""
     d1, d2, r = _sub(q1, p1), _sub(q2, p2), _sub(p1, p2)
@@ -107,7 +109,7 @@ def _segment_segment(p1, q1, p2, q2):
     return _along(p1, s, d1), _along(p2, t, d2)
 
 
-@njit(cache=True, inline='always')
+@inner
 def _crossing(p, q, a, b, c):
     """Where segment p-q passes through triangle a, b, c: (True, the point) or (False, p)."""
     n = _cross(_sub(b, a), _sub(c, a))
@@ -121,13 +123,13 @@ def _crossing(p, q, a, b, c):
     return True, x
 
 
-@njit(cache=True, inline='always')
+@inner
 def _d2(u, v):
     w = _sub(u, v)
     return _dot(w, w)
 
 
-@njit(cache=True, inline='always')
+@inner
 def _segment_triangle(p, q, a, b, c):
     """(squared distance, on the segment, on the triangle, crossed) of segment p-q and
     triangle a, b, c: the segment's ends against the face, the segment against the edges.
@@ -147,7 +149,7 @@ def _segment_triangle(p, q, a, b, c):
     return best, on_s, on_t, False
 
 
-@njit(cache=True, inline='always')
+@inner
 def _gap2(tree, k, lo, hi):
     """Squared gap between node k's box and the box lo-hi (0 where they overlap)."""
     g = 0.0
@@ -157,7 +159,7 @@ def _gap2(tree, k, lo, hi):
     return g
 
 
-@njit(cache=True, inline='always')
+@inner
 def _corner(tri, f, j):
     return (tri[f, j, 0], tri[f, j, 1], tri[f, j, 2])
 
@@ -206,7 +208,7 @@ def _mesh_distance(tree, root, p, q, x, n):
     return sign * dist
 
 
-@njit(cache=True, inline='always')
+@inner
 def _post(u, radius, c, p, q, x, n):
     """Segment p-q to a post (a cylinder the segment is outside of): its point nearest the
     axis; distance rho - R, n away from the axis.
@@ -226,7 +228,7 @@ def _post(u, radius, c, p, q, x, n):
     return -d
 
 
-@kernel
+@inner
 def segment_distance(wall, tree, a, b, x, n):
     """Signed distance (m) of segment a-b (3,) to ``wall`` (kind, u, offset, c, root), into x
     (3,) the segment's closest point and into n (3,) the unit normal at the wall's closest
@@ -240,15 +242,15 @@ def segment_distance(wall, tree, a, b, x, n):
     elif kind == POST:
         d = _post(u, offset, c, (a[0], a[1], a[2]), (b[0], b[1], b[2]), x, n)
     else:
-        m = np.empty(3)
         d = wall_distance(kind, u, offset, c, a, n)
-        e = wall_distance(kind, u, offset, c, b, m)
+        na = (n[0], n[1], n[2])
+        e = wall_distance(kind, u, offset, c, b, n)
         if e < d:
             for r in range(3):
-                n[r] = m[r]
-            x[:] = b
+                x[r] = b[r]
             return e, 1.0
-        x[:] = a
+        for r in range(3):
+            x[r], n[r] = a[r], na[r]
         return d, 0.0
     ab = _sub((b[0], b[1], b[2]), (a[0], a[1], a[2]))
     L2 = _dot(ab, ab)
@@ -256,3 +258,11 @@ def segment_distance(wall, tree, a, b, x, n):
                  / L2) if L2 > EPS else 0.0
     return d, s
 
+
+
+@kernel
+def segment_distance_of(wall, tree, a, b, x, n):
+    """:func:`segment_distance` for Python callers (the tests): an ``inner`` kernel has no
+    CPython wrapper, which every compiled caller would link in again.
+    """
+    return segment_distance(wall, tree, a, b, x, n)

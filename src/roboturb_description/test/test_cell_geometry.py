@@ -268,7 +268,7 @@ def test_bad_v3_entries_are_refused_with_the_field(tmp_path, entry, message):
 def _compiled(A, B, walls):
     """distance_kernel.segment_distance of each segment A-B (K, 3) to each wall: distance,
     closest point on the segment, normal, s (K, W, ...)."""
-    from roboturb_description.distance_kernel import segment_distance
+    from roboturb_description.distance_kernel import segment_distance_of
     from roboturb_description.mesh_tree import wall_tree
     from roboturb_description.scene import wall_arrays
     kind, u, off, c = wall_arrays(walls)
@@ -277,7 +277,7 @@ def _compiled(A, B, walls):
     d, X, N, S = np.empty((K, W)), np.empty((K, W, 3)), np.empty((K, W, 3)), np.empty((K, W))
     for k in range(K):
         for w in range(W):
-            d[k, w], S[k, w] = segment_distance((kind[w], u[w], off[w], c[w], root[w]), tree,
+            d[k, w], S[k, w] = segment_distance_of((kind[w], u[w], off[w], c[w], root[w]), tree,
                                                 A[k], B[k], X[k, w], N[k, w])
     return d, X, N, S
 
