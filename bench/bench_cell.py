@@ -1,6 +1,8 @@
 """The cell's geometry: layer 1 of the default plan in the default scene, solved with the link
-capsules it names (each end a watched point) and with the three monitored points alone; the
-report's coal check per sample; the own capsule-to-mesh distance per face.
+capsules it names (each end a watched point) and with the three monitored points alone, then
+with its two planes given as flat meshes (each capsule a sliding segment, the distances through
+the compiled tree); the report's coal check per sample; the capsule-to-mesh distance per face,
+numpy and compiled.
 
     source scripts/env.sh && python bench/bench_cell.py
 """
@@ -30,6 +32,42 @@ def best_of(f, runs=5):
     return out, best
 
 
+def plane_mesh(plane, size=1.6, cells=40) -> Mesh:
+    """A flat square of 2 cells^2 triangles on ``plane`` about its point, wound so that the
+    normals are the plane's.
+    """
+    n = plane.normal
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    s = np.linspace(-size / 2, size / 2, cells + 1)
+    a, b = np.meshgrid(s, s)
+    V = plane.point + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
+    k = cells + 1
+    corners = [i * k + j for i in range(cells) for j in range(cells)]
+    F = np.array([[c, c + 1, c + k] for c in corners] + [[c + 1, c + k + 1, c + k]
+                                                         for c in corners])
+    return Mesh(plane.name, '', V, F)
+
+
+def compiled_mesh_distance(mesh, A, B) -> float:
+    """Seconds per query of distance_kernel.segment_distance for segments A-B to ``mesh``."""
+    from roboturb_description.distance_kernel import segment_distance_of
+    from roboturb_description.mesh_tree import wall_tree
+    from roboturb_description.scene import wall_arrays
+    kind, u, off, c = wall_arrays([mesh])
+    root, tree = wall_tree([mesh])
+    wall = (kind[0], u[0], off[0], c[0], root[0])
+    x, n = np.empty(3), np.empty(3)
+    segment_distance_of(wall, tree, A[0], B[0], x, n)
+
+    def run():
+        for a, b in zip(A, B):
+            segment_distance_of(wall, tree, a, b, x, n)
+    _, s = best_of(run, 3)
+    return s / len(A)
+
+
 def main() -> None:
     plan = plan_weld(blade_grid(), WeldParameters()).plan
     rows = plan[plan['layer'] == 1]
@@ -42,6 +80,15 @@ def main() -> None:
         r, s = best_of(lambda: ik.solve(poses, rows['t'], q0, layer=1))
         print(f'layer 1 ({len(rows)} points), {name:11s} ({len(ik.points)} watched points): '
               f'{s * 1e3:6.1f} ms, held {100 * np.mean(r.active[:, 0] >= 0):.1f} %')
+    meshes = dataclasses.replace(scene, planes=[], meshes=[plane_mesh(p) for p in scene.planes])
+    ik = RoboturbIK(scene=meshes)
+    ik.solve(poses[:5], rows['t'][:5], q0, layer=1)
+    r_mesh, s = best_of(lambda: ik.solve(poses, rows['t'], q0, layer=1))
+    r_planes = RoboturbIK(scene=scene).solve(poses, rows['t'], q0, layer=1)
+    faces = sum(len(m.faces) for m in meshes.meshes)
+    print(f'layer 1, the planes as meshes ({faces} faces, {len(ik.points)} watched: capsules '
+          f'slide): {s * 1e3:6.1f} ms, held {100 * np.mean(r_mesh.active[:, 0] >= 0):.1f} %, '
+          f'joints within {np.abs(r_mesh.q - r_planes.q).max():.2e} of the planes\'')
     model = roboturb_model()
     caps = arm_volumes(model)
     _, s = best_of(lambda: coal_link_clearances(model, caps, scene, r.q), 3)
@@ -57,6 +104,8 @@ def main() -> None:
     _, s = best_of(lambda: clearance(A, A + 0.1, 0.02, mesh), 3)
     print(f'own capsule-to-mesh distance: {len(F)} faces: {s / len(A) * 1e3:.2f} ms per capsule '
           f'({s / len(A) / len(F) * 1e9:.0f} ns per face)')
+    s = compiled_mesh_distance(mesh, A, A + 0.1)
+    print(f'compiled (distance_kernel, through the tree): {s * 1e6:.1f} us per segment')
 
 
 if __name__ == '__main__':

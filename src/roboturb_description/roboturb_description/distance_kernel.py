@@ -8,9 +8,10 @@ it), a band (a cylinder the arm is inside: unit axis u through c, radius offset)
 cylinder the arm is outside of, the same fields) or a mesh (its root node in the
 :class:`mesh_tree.Tree`). The distance is the closest point's, positive on the free side; a
 segment that crosses a mesh's face is at 0 (its depth is not resolved further), as in
-distance.py. Planes and cylinders in closed form; a mesh by the tree, a box's gap to the
-segment's box bounding each node's triangles from below, and each leaf triangle exactly (the
-segment's ends against the face, the segment against its edges, the segment through it).
+distance.py. Planes and cylinders in closed form; a mesh through its tree, nearer nodes first:
+the segment's distance to a node's box bounds its distance to the node's triangles from below
+(a node no nearer than the best so far is skipped), and a leaf's triangles are measured exactly
+(the segment's ends against the face, the segment against its edges, the segment through it).
 
 The vector helpers work on 3-tuples (no allocation) and are compiled on their own (``inner``),
 not inlined by numba: LLVM inlines them where they are linked, and numba's own inlining of
@@ -22,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from .jit import inner, kernel
 from .kernels import wall_distance
 from .scene import BAND, MESH, POST
@@ -150,13 +152,46 @@ def _segment_triangle(p, q, a, b, c):
 
 
 @inner
-def _gap2(tree, k, lo, hi):
-    """Squared gap between node k's box and the box lo-hi (0 where they overlap)."""
-    g = 0.0
+def _gap2(tree, k, p, d, ts):
+    """Squared distance between segment p + s d (s in [0, 1]) and node k's box, exactly: the
+    squared distance to a box is convex and quadratic between the values of s where the segment
+    crosses a face's plane (ts: scratch (8,)), so its least value is at one of them or at a
+    piece's own minimum.
+    """
+    lo, hi = tree.lo[k], tree.hi[k]
+    ts[0], ts[1], m = 0.0, 1.0, 2
     for r in range(3):
-        d = max(tree.lo[k, r] - hi[r], lo[r] - tree.hi[k, r], 0.0)
-        g += d * d
-    return g
+        if d[r] != 0.0:
+            for face in (lo[r], hi[r]):
+                t = (face - p[r]) / d[r]
+                if 0.0 < t < 1.0:
+                    ts[m] = t
+                    m += 1
+    for i in range(1, m):                 # insertion sort of at most 8 values
+        t, j = ts[i], i - 1
+        while j >= 0 and ts[j] > t:
+            ts[j + 1] = ts[j]
+            j -= 1
+        ts[j + 1] = t
+    best = np.inf
+    for i in range(m - 1):
+        t0, t1 = ts[i], ts[i + 1]
+        mid = 0.5 * (t0 + t1)
+        A, B = 0.0, 0.0
+        for r in range(3):
+            x = p[r] + mid * d[r]
+            c = lo[r] if x < lo[r] else (hi[r] if x > hi[r] else np.nan)
+            if c == c:                    # outside the slab on this axis
+                A += d[r] * d[r]
+                B += d[r] * (p[r] - c)
+        t = min(t1, max(t0, -B / A)) if A > 0.0 else t0
+        g = 0.0
+        for r in range(3):
+            x = p[r] + t * d[r]
+            e = max(lo[r] - x, x - hi[r], 0.0)
+            g += e * e
+        best = min(best, g)
+    return best
 
 
 @inner
@@ -170,15 +205,15 @@ def _mesh_distance(tree, root, p, q, x, n):
     segment's closest point, n (3,) the unit normal towards the free side (the face's normal
     where the segment touches or crosses it).
     """
-    lo = (min(p[0], q[0]), min(p[1], q[1]), min(p[2], q[2]))
-    hi = (max(p[0], q[0]), max(p[1], q[1]), max(p[2], q[2]))
-    stack = np.empty(STACK, np.int64)
-    stack[0], top = root, 1
+    d = _sub(q, p)
+    ts = np.empty(8)
+    stack, gaps = np.empty(STACK, np.int64), np.empty(STACK)
+    stack[0], gaps[0], top = root, 0.0, 1
     best, face, on_s, on_t = np.inf, -1, p, p
     while top > 0:
         top -= 1
         k = stack[top]
-        if _gap2(tree, k, lo, hi) >= best:
+        if gaps[top] >= best:
             continue
         left, right = tree.child[k, 0], tree.child[k, 1]
         if left < 0:
@@ -192,9 +227,11 @@ def _mesh_distance(tree, root, p, q, x, n):
                     top = 0
                     break
             continue
-        if _gap2(tree, left, lo, hi) < _gap2(tree, right, lo, hi):
-            left, right = right, left             # the nearer child is taken next
+        g_left, g_right = _gap2(tree, left, p, d, ts), _gap2(tree, right, p, d, ts)
+        if g_left < g_right:                  # the nearer child is taken next
+            left, right, g_left, g_right = right, left, g_right, g_left
         stack[top], stack[top + 1] = left, right
+        gaps[top], gaps[top + 1] = g_left, g_right
         top += 2
     if face < 0:
         return np.inf

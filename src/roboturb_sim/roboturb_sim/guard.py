@@ -136,11 +136,13 @@ def min_clearance(R, p, geo):
     links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree = geo
     W = normals.shape[0]
     best, where = np.inf, -1
-    x, b, n = np.empty(3), np.empty(3), np.empty(3)
+    a, b, x, n = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for k in range(links.shape[0]):
-        _point(R, p, links[k], offsets[k], x)
-        _point(R, p, links[k], offsets_b[k], b)
-        a = x.copy()
+        _point(R, p, links[k], offsets[k], a)
+        if slides[k] == 1:
+            _point(R, p, links[k], offsets_b[k], b)
+        else:
+            b[0], b[1], b[2] = a[0], a[1], a[2]
         for w in range(W):
             if slides[k] == 0 and (kind[w] == PLANE or kind[w] == BAND):
                 d = wall_distance(kind[w], normals[w], w_off[w], centres[w], a, n)
@@ -209,9 +211,14 @@ def _watched(arm, q, geo, tool, R, p, X):
     _point(R, p, n - 1, tool, X[0])
     links, offsets, offsets_b = geo[0], geo[1], geo[2]
     P = links.shape[0]
+    slides = geo[3]
     for k in range(P):
         _point(R, p, links[k], offsets[k], X[k + 1])
-        _point(R, p, links[k], offsets_b[k], X[P + k + 1])
+        if slides[k] == 1:
+            _point(R, p, links[k], offsets_b[k], X[P + k + 1])
+        else:
+            for i in range(3):
+                X[P + k + 1, i] = X[k + 1, i]
 
 
 @inner(nogil=True)
