@@ -104,8 +104,10 @@ def link_clearance_report(out, scene: Scene, paths: dict) -> dict:
     names = [o.name for o in scene.obstacles]
     summary: dict = {'unit': 'm, capsule surface to obstacle (negative: inside)',
                      'by': 'coal ' + __import__('coal').__version__,
-                     'watched_by_the_ik': 'the monitored points and both ends of every '
-                     'link capsule the scene names (planes and bands)'}
+                     'watched_by_the_ik': 'the monitored points and every link capsule the '
+                     'scene names: ' + ('its point nearest each wall, sliding along it (a post '
+                                        'or a mesh is in the scene)' if scene.slides else
+                                        'both its ends (planes and bands)')}
     fig, axs = plt.subplots(len(paths), 1, figsize=(10, 3.2 * len(paths)), squeeze=False)
     worst = 0.0
     for ax, (path, (t, Q)) in zip(axs[:, 0], paths.items()):
