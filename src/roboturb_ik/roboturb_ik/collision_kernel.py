@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.distance_kernel import segment_distance
-from roboturb_description.jit import kernel
+from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import rxyz_angles_into, wall_distance
 from roboturb_description.scene import BAND, PLANE
 
@@ -42,17 +42,22 @@ def _pair_point(B, walls, p, w, x, n):
     xyz) in its body's frame.
     """
     kind = walls.kind[w]
-    _point(B, walls, p, x)
     if walls.slides[p] == 0 and (kind == PLANE or kind == BAND):
+        _point(B, walls, p, x)
         return wall_distance(kind, walls.normals[w], walls.offsets[w], walls.centres[w], x,
                              n), 0.0
-    b = np.empty(3)
-    T, xb = B[walls.body[p]], walls.xyz_b[p]
-    for r in range(3):
-        b[r] = T[r, 0] * xb[0] + T[r, 1] * xb[1] + T[r, 2] * xb[2] + T[r, 3]
-    a = x.copy()
-    wall = (kind, walls.normals[w], walls.offsets[w], walls.centres[w], walls.root[w])
-    return segment_distance(wall, walls.tree, a, b, x, n)
+    return _segment_pair(B, walls, p, w, x, n)
+
+
+@inner
+def _segment_pair(B, walls, p, w, x, n):
+    """:func:`_pair_point` of a sliding point, or of any point and a post or a mesh (compiled
+    once: the inlined distances of every decision stage only call it).
+    """
+    ends = np.empty((2, 3))
+    _ends(B, walls, p, ends)
+    wall = (walls.kind[w], walls.normals[w], walls.offsets[w], walls.centres[w], walls.root[w])
+    return segment_distance(wall, walls.tree, ends[0], ends[1], x, n)
 
 
 @njit(cache=True, inline='always')
