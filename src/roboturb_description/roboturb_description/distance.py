@@ -83,35 +83,39 @@ def cylinder_clearance(A, B, r, cylinder: Cylinder) -> Clearance:
     return Clearance(rho - R - r, x, on, e)
 
 
+def _dot(u, v):
+    """Row-wise dot products of (..., 3) arrays (a sum over a last axis of 3 is slow)."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
 def _point_triangle(P, T):
-    """Closest points of triangles T (F, 3, 3) to points P (F, 3): the projection when it falls
-    inside, otherwise the nearest of the three edges. Returns (F, 3).
+    """Closest points of triangles T (..., 3, 3) to points P (..., 3): the projection when it
+    falls inside, otherwise the nearest of the three edges. Returns (..., 3).
     """
-    a, b, c = T[:, 0], T[:, 1], T[:, 2]
+    a, b, c = T[..., 0, :], T[..., 1, :], T[..., 2, :]
     n = np.cross(b - a, c - a)
-    n2 = np.sum(n * n, axis=1)
-    proj = P - (np.sum((P - a) * n, axis=1) / n2)[:, None] * n
-    inside = np.ones(len(P), dtype=bool)
+    proj = P - (_dot(P - a, n) / _dot(n, n))[..., None] * n
+    inside = np.ones(proj.shape[:-1], dtype=bool)
     for p, q in ((a, b), (b, c), (c, a)):
-        inside &= np.sum(np.cross(q - p, proj - p) * n, axis=1) >= 0
-    best, best_d = proj, np.where(inside, 0.0, np.inf) + np.sum((P - proj) ** 2, axis=1)
+        inside &= _dot(np.cross(q - p, proj - p), n) >= 0
+    best, best_d = proj, np.where(inside, 0.0, np.inf) + _dot(P - proj, P - proj)
     for p, q in ((a, b), (b, c), (c, a)):
         e = q - p
-        t = np.clip(np.sum((P - p) * e, axis=1) / np.sum(e * e, axis=1), 0.0, 1.0)
-        x = p + t[:, None] * e
-        d = np.sum((P - x) ** 2, axis=1)
+        t = np.clip(_dot(P - p, e) / _dot(e, e), 0.0, 1.0)
+        x = p + t[..., None] * e
+        d = _dot(P - x, P - x)
         better = d < best_d
-        best, best_d = np.where(better[:, None], x, best), np.where(better, d, best_d)
+        best, best_d = np.where(better[..., None], x, best), np.where(better, d, best_d)
     return best
 
 
 def _segment_segment(P0, P1, Q0, Q1):
-    """Closest points of segments P0-P1 and Q0-Q1 (F, 3) each (Ericson, Real-Time Collision
-    Detection, 5.1.9). Returns (on P, on Q), (F, 3) each.
+    """Closest points of segments P0-P1 and Q0-Q1 (..., 3) each (Ericson, Real-Time Collision
+    Detection, 5.1.9). Returns (on P, on Q), (..., 3) each.
     """
     d1, d2, w = P1 - P0, Q1 - Q0, P0 - Q0
-    a, e = np.sum(d1 * d1, axis=1), np.sum(d2 * d2, axis=1)
-    b, c, f = np.sum(d1 * d2, axis=1), np.sum(d1 * w, axis=1), np.sum(d2 * w, axis=1)
+    a, e = _dot(d1, d1), _dot(d2, d2)
+    b, c, f = _dot(d1, d2), _dot(d1, w), _dot(d2, w)
     denom = a * e - b * b
     s = np.where(denom > EPS * np.maximum(a * e, EPS),
                  np.clip((b * f - c * e) / np.where(denom > 0, denom, 1.0), 0, 1), 0.0)
@@ -119,46 +123,57 @@ def _segment_segment(P0, P1, Q0, Q1):
     s = np.where(t < 0, np.clip(-c / np.maximum(a, EPS), 0, 1), s)
     s = np.where(t > 1, np.clip((b - c) / np.maximum(a, EPS), 0, 1), s)
     t = np.clip(t, 0, 1)
-    return P0 + s[:, None] * d1, Q0 + t[:, None] * d2
+    return P0 + s[..., None] * d1, Q0 + t[..., None] * d2
 
 
 def _segment_crossings(A, B, T):
-    """Where segment A-B (3,) crosses triangles T (F, 3, 3): (hit (F,), point (F, 3))."""
-    a, b, c = T[:, 0], T[:, 1], T[:, 2]
+    """Where segments A-B (..., 3) cross triangles T (..., 3, 3): (hit (...), point (..., 3))."""
+    a, b, c = T[..., 0, :], T[..., 1, :], T[..., 2, :]
     n = np.cross(b - a, c - a)
-    sa, sb = np.sum((A - a) * n, axis=1), np.sum((B - a) * n, axis=1)
+    sa, sb = _dot(A - a, n), _dot(B - a, n)
     hit = sa * sb <= 0
     t = np.where(sa != sb, sa / np.where(sa != sb, sa - sb, 1.0), 0.0)
-    X = A + t[:, None] * (B - A)
+    X = A + t[..., None] * (B - A)
     for p, q in ((a, b), (b, c), (c, a)):
-        hit &= np.sum(np.cross(q - p, X - p) * n, axis=1) >= 0
-    return hit & np.any(n != 0, axis=1), X
+        hit &= _dot(np.cross(q - p, X - p), n) >= 0
+    return hit & np.any(n != 0, axis=-1), X
 
 
-def _segment_mesh(A, B, T, normals):
-    """Signed distance, closest points and normal of segment A-B (3,) to triangles T."""
-    F = len(T)
-    candidates = []
-    for end in (A, B):
-        P = np.broadcast_to(end, (F, 3))
-        candidates.append((P, _point_triangle(P, T)))
+def _segments_mesh(A, B, T, normals):
+    """Signed distance (S,), closest points on the segments and on the mesh (S, 3) and the
+    normal (S, 3) of segments A-B (S, 3) to triangles T (F, 3, 3), every pair at once.
+    """
+    S, F = len(A), len(T)
+    A3, B3 = np.broadcast_to(A[:, None], (S, F, 3)), np.broadcast_to(B[:, None], (S, F, 3))
+    Tb = np.broadcast_to(T, (S, F, 3, 3))
+    candidates = [(P, _point_triangle(P, Tb)) for P in (A3, B3)]
     for i, j in ((0, 1), (1, 2), (2, 0)):
-        candidates.append(_segment_segment(np.broadcast_to(A, (F, 3)),
-                                           np.broadcast_to(B, (F, 3)), T[:, i], T[:, j]))
-    on_seg = np.stack([p for p, _ in candidates])            # (5, F, 3)
-    on_obs = np.stack([q for _, q in candidates])
-    d2 = np.sum((on_seg - on_obs) ** 2, axis=2)
-    hit, X = _segment_crossings(A, B, T)
-    if np.any(hit):
-        f = int(np.flatnonzero(hit)[0])
-        return -0.0, X[f], X[f], normals[f]
-    k, f = np.unravel_index(int(np.argmin(d2)), d2.shape)
-    p, q = on_seg[k, f], on_obs[k, f]
-    dist = float(np.sqrt(d2[k, f]))
-    side = float((p - q) @ normals[f])
-    if dist > EPS:
-        return (dist if side >= 0 else -dist), p, q, (p - q) / dist * np.sign(side or 1.0)
-    return 0.0, p, q, normals[f]
+        candidates.append(_segment_segment(A3, B3, Tb[..., i, :], Tb[..., j, :]))
+    on_seg = np.stack([p for p, _ in candidates], axis=1)          # (S, 5, F, 3)
+    on_obs = np.stack([q for _, q in candidates], axis=1)
+    d2 = _dot(on_seg - on_obs, on_seg - on_obs).reshape(S, -1)      # (S, 5 F)
+    kf = np.argmin(d2, axis=1)
+    k, f = np.unravel_index(kf, (5, F))
+    rows = np.arange(S)
+    p, q = on_seg[rows, k, f], on_obs[rows, k, f]
+    dist = np.sqrt(d2[rows, kf])
+    side = _dot(p - q, normals[f])
+    sign = np.where(side >= 0, 1.0, -1.0)
+    n = np.where((dist > EPS)[:, None], (p - q) / np.maximum(dist, EPS)[:, None]
+                 * np.where(side == 0, 1.0, np.sign(side))[:, None], normals[f])
+    d = np.where(dist > EPS, sign * dist, 0.0)
+    hit, X = _segment_crossings(A3, B3, Tb)
+    crossed = hit.any(axis=1)
+    first = np.argmax(hit, axis=1)
+    Xc = X[rows, first]
+    d = np.where(crossed, -0.0, d)
+    p = np.where(crossed[:, None], Xc, p)
+    q = np.where(crossed[:, None], Xc, q)
+    n = np.where(crossed[:, None], normals[first], n)
+    return d, p, q, n
+
+
+PAIRS_AT_ONCE = 1 << 16           # segment-face pairs measured in one numpy pass (memory)
 
 
 def mesh_clearance(A, B, r, mesh: Mesh) -> Clearance:
@@ -167,10 +182,11 @@ def mesh_clearance(A, B, r, mesh: Mesh) -> Clearance:
     """
     A, B, r = _rows(A, B, r)
     T, normals = mesh.triangles, mesh.normals
-    out = [_segment_mesh(a, b, T, normals) for a, b in zip(A, B)]
-    d = np.array([o[0] for o in out])
-    return Clearance(d - r, np.array([o[1] for o in out]), np.array([o[2] for o in out]),
-                     np.array([o[3] for o in out]))
+    step = max(1, PAIRS_AT_ONCE // len(T))
+    parts = [_segments_mesh(A[i:i + step], B[i:i + step], T, normals)
+             for i in range(0, len(A), step)]
+    d, p, q, n = (np.concatenate([part[k] for part in parts]) for k in range(4))
+    return Clearance(d - r, p, q, n)
 
 
 def clearance(A, B, r, obstacle) -> Clearance:
