@@ -26,18 +26,37 @@ def _dilate(t: np.ndarray, f: np.ndarray, a: float) -> np.ndarray:
     return out
 
 
+# s: a longer step between two points (a dwell, a transit) counts as this long for the cover,
+# which therefore rises or falls in it no more than in one welding step: with curvature a, a
+# cover that began inside a 0.5 s dwell would meet its first point a dt^2 above the free
+# distance, the velocity a dt (25 mm/s at a = 0.05) added at once
+LONG_STEP_S = 0.2
+
+
+def cover_time(t: np.ndarray) -> np.ndarray:
+    """The times (N,) s the cover is built on: t with every step longer than LONG_STEP_S
+    shortened to it (the same where no step is longer).
+    """
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2 or np.diff(t).max() <= LONG_STEP_S:
+        return t
+    return t[0] + np.concatenate([[0.0], np.cumsum(np.minimum(np.diff(t), LONG_STEP_S))])
+
+
 def activation_schedule(t: np.ndarray, R: np.ndarray, accel: float) -> np.ndarray:
     """A smooth cover W of the push R (N, ...) each pair needs along the path (m, times t
     (N,) s): R's closing by parabolas, dilated with curvature ``accel`` then eroded with
     2 accel (erosion(dilation(R)) >= R when the second curvature is the larger), so W rises
     before R does and its second derivative stays within about 2 accel (m/s^2) instead of
     the abrupt switch's kink: the velocity collision control adds changes by at most about
-    2 accel dt per point. From the path's start W rises as accel t^2 / 2 at most, so there
-    it can be below R (Distmin then holds).
+    2 accel dt per point. Built on :func:`cover_time` (a dwell counts as one step). From the
+    path's start W rises as accel t^2 / 2 at most, so there it can be below R (Distmin then
+    holds).
     """
     R = np.asarray(R, dtype=float)
     if not np.any(R > 0):
         return np.zeros_like(R)
+    t = cover_time(t)
     up = _dilate(t, R, accel)
     W = -_dilate(t, -up, 2.0 * accel)
     # the path starts with no push: W may rise from there no faster (where R does, Distmin
