@@ -1,8 +1,9 @@
-"""The cell's geometry: layer 1 of the default plan in the default scene, solved with the link
-capsules it names (each end a watched point) and with the three monitored points alone, then
-with its two planes given as flat meshes (each capsule a sliding segment, the distances through
-the compiled tree); the report's coal check per sample; the capsule-to-mesh distance per face,
-numpy and compiled.
+"""The cell's geometry: layer 1 of the default plan in the default scene (the band a cylinder,
+the next blade a mesh: each capsule a sliding segment), with the link capsules it names and
+with the three monitored points alone; the same channel with both walls as planes
+(scene_planes.yaml: each capsule's ends watched), and with those planes given as flat meshes
+(the distances through the compiled tree); the report's coal check per sample; the
+capsule-to-mesh distance per face, numpy and compiled.
 
     source scripts/env.sh && python bench/bench_cell.py
 """
@@ -15,7 +16,7 @@ import numpy as np
 from roboturb_bringup.link_clearance import coal_link_clearances
 from roboturb_description.distance import clearance
 from roboturb_description.model import initial_configuration, roboturb_model
-from roboturb_description.scene import Mesh, load_scene
+from roboturb_description.scene import Mesh, default_scene_path, load_scene
 from roboturb_description.volumes import arm_volumes
 from roboturb_ik.plan_ik import plan_poses
 from roboturb_ik.roboturb import RoboturbIK
@@ -73,9 +74,11 @@ def main() -> None:
     rows = plan[plan['layer'] == 1]
     poses = plan_poses(rows)
     q0 = np.array(initial_configuration(roboturb_model()))
-    scene = load_scene(None)
-    for name, links in (('capsules', scene.links), ('points only', [])):
-        ik = RoboturbIK(scene=dataclasses.replace(scene, links=links))
+    channel = load_scene(None)
+    scene = load_scene(default_scene_path('scene_planes.yaml'))
+    for name, links, cell in (('capsules', channel.links, channel), ('points only', [], channel),
+                              ('planes', scene.links, scene)):
+        ik = RoboturbIK(scene=dataclasses.replace(cell, links=links))
         ik.solve(poses[:5], rows['t'][:5], q0, layer=1)
         r, s = best_of(lambda: ik.solve(poses, rows['t'], q0, layer=1))
         print(f'layer 1 ({len(rows)} points), {name:11s} ({len(ik.points)} watched points): '
@@ -91,9 +94,11 @@ def main() -> None:
           f'joints within {np.abs(r_mesh.q - r_planes.q).max():.2e} of the planes\'')
     model = roboturb_model()
     caps = arm_volumes(model)
-    _, s = best_of(lambda: coal_link_clearances(model, caps, scene, r.q), 3)
-    print(f'coal check: {len(caps)} capsules x {len(scene.obstacles)} walls: '
-          f'{s / len(r.q) * 1e6:.0f} us per sample')
+    for cell in (channel, scene):
+        _, s = best_of(lambda: coal_link_clearances(model, caps, cell, r.q), 3)
+        print(f'coal check: {len(caps)} capsules x {len(cell.obstacles)} walls '
+              f'({", ".join(type(w).__name__ for w in cell.obstacles)}): '
+              f'{s / len(r.q) * 1e6:.0f} us per sample')
     x, y = np.meshgrid(np.linspace(-0.5, 0.5, 41), np.linspace(-0.5, 0.5, 41))
     V = np.stack([x, y, 0.2 + 0.05 * np.sin(3 * x)], -1).reshape(-1, 3)
     corners = [i * 41 + j for i in range(40) for j in range(40)]

@@ -300,34 +300,37 @@ def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
 
 
 def _check_channel(out, s):
-    """Issue 11: in the default channel scene every monitored point and every link capsule it
-    names of the contour and of layer 1 keeps Distmin from both walls by the URDF's forward
-    kinematics (and by coal in the report; the executed motion within the 1 mm tracking: the
-    default cell leaves no room for an execution margin), and collision control holds the
-    elbow at the band over at least 20 % of layer 1."""
-    from roboturb_description.distance import plane_clearance
+    """Issues 11 and 25: in the default channel scene (the curved next blade, a mesh; the band,
+    a cylinder) every monitored point and every link capsule it names of the contour and of
+    layer 1 keeps Distmin from both walls by the URDF's forward kinematics (and by coal in the
+    report, also the executed motion: the IK keeps the execution margin for the driver's
+    tracking), and collision control holds the arm at the band over at least 20 % of
+    layer 1."""
+    from roboturb_description.distance import clearance
     from roboturb_description.model import roboturb_model
     from roboturb_description.scene import load_scene
     from roboturb_description.urdf import installed_urdf_path
     from roboturb_description.volumes import arm_volumes
     from roboturb_ik.joint_files import read_csv
     scene = load_scene(s['scene_file'])
-    assert {w.name for w in scene.planes} == {'next_blade', 'band'}
+    assert {type(w).__name__: w.name for w in scene.obstacles} == {'Mesh': 'next_blade',
+                                                                   'Cylinder': 'band'}
     urdf = installed_urdf_path().read_text()
     for layer in (0, 1):
         sol = read_csv(out / 'ik_collision' / f'layer_{layer}.csv')
         Q = np.column_stack([sol[f'q_{k}'] for k in range(1, 8)])[::3]
-        P = _urdf_points(urdf, Q, [(m.link, m.xyz) for m in scene.monitored])
-        for w in scene.planes:
-            assert w.distance(P).min() >= scene.distmin - 1e-6, (layer, w.name)
+        P = _urdf_points(urdf, Q, [(m.link, m.xyz) for m in scene.monitored]).reshape(-1, 3)
+        for w in scene.obstacles:
+            d = clearance(P, P, 0.0, w).distance.min()
+            assert d >= scene.distmin - 1e-6, (layer, w.name, d)
         # the link capsules the scene names: segments placed by the URDF, clearance by
         # roboturb_description.distance; and the report's coal figures
         caps = {c.name: c for c in arm_volumes(roboturb_model())}
         for name in scene.links:
             c = caps[name]
             A, B = (_urdf_points(urdf, Q, [(c.link, end)])[:, 0] for end in (c.a, c.b))
-            for w in scene.planes:
-                d = plane_clearance(A, B, c.radius, w).distance.min()
+            for w in scene.obstacles:
+                d = clearance(A, B, c.radius, w).distance.min()
                 assert d >= scene.distmin - 1e-6, (layer, name, w.name, d)
     # which point was held, where: its shares add up to the layer's share under collision control
     for path in ('layer_1', 'contour'):
@@ -336,7 +339,7 @@ def _check_channel(out, s):
     lc = s['link_clearance_m']
     assert lc['coal_vs_own_max_difference_m'] <= 1e-6
     for name in scene.links:
-        for path, bound in (('layer_1', 1e-6), ('contour', 1e-6), ('executed', 1e-3)):
+        for path, bound in (('layer_1', 1e-6), ('contour', 1e-6), ('executed', 0.0)):
             assert min(lc[path][name].values()) >= scene.distmin - bound, (path, name)
         assert sol['closure_pos'].max() <= 1e-9 and sol['closure_rot'].max() <= 1e-9
     assert s['ik_keeps_m'] >= s['distmin_m']

@@ -55,14 +55,18 @@ def _launch_graph():
 
 
 def _distances(q: np.ndarray, scene=SCENE) -> np.ndarray:
-    """(N, P, W) clearances of every watched point (the monitored points, the ends of the link
-    capsules the scene names less their radius) to every wall, URDF kinematics."""
-    chains = [(urdf_chain(URDF, m.link), m.xyz, m.radius) for m in watched_points(scene, KIN)]
-    out = np.empty((len(q), len(chains), len(scene.planes)))
-    for i, qi in enumerate(q):
-        for k, (T, xyz, r) in enumerate(chains):
-            x = (T(qi) @ np.r_[xyz, 1.0])[:3]
-            out[i, k] = [w.distance(x) - r for w in scene.planes]
+    """(N, P, W) clearances of every watched point (the monitored points; the link capsules the
+    scene names, segments in a scene with a mesh) to every wall, URDF kinematics,
+    roboturb_description.distance."""
+    from roboturb_description.distance import clearance
+    watched = watched_points(scene, KIN)
+    out = np.empty((len(q), len(watched), len(scene.obstacles)))
+    for k, m in enumerate(watched):
+        T = urdf_chain(URDF, m.link)
+        A = np.array([(T(qi) @ np.r_[m.xyz, 1.0])[:3] for qi in q])
+        B = np.array([(T(qi) @ np.r_[m.end_b, 1.0])[:3] for qi in q])
+        for j, w in enumerate(scene.obstacles):
+            out[:, k, j] = clearance(A, B, m.radius, w).distance
     return out
 
 
@@ -124,7 +128,7 @@ def test_the_launch_graph_avoids_the_default_scene_and_the_guard_refuses_the_fre
     probe.spin_until(lambda: probe.got['traj'], 60, 'the free-mode preview', procs)
     free = trajectory_to_arrays(probe.got['traj'][-1], JOINT_NAMES)
     d_free = _distances(free.positions)
-    band = [w.name for w in SCENE.planes].index('band')
+    band = [w.name for w in SCENE.obstacles].index('band')
     assert d_free[:, :, band].min() < 0.0                      # through the wall
     assert 'no obstacles' in _diag(probe, 'ik', 'scene')
     # sent straight to the driver: refused with the first violating time, point and wall
@@ -150,7 +154,7 @@ def test_the_launch_graph_avoids_the_default_scene_and_the_guard_refuses_the_fre
     assert inside[0] == 0 or t_said > free.t[inside[0] - 1] - 1e-6
     k = inside[0]
     names = [m.name for m in watched_points(SCENE, KIN)]
-    walls = [w.name for w in SCENE.planes]
+    walls = [w.name for w in SCENE.obstacles]
     assert d_free[k, names.index(point), walls.index(wall)] < SCENE.distmin
     probe.spin_for(5.0)
     moved = np.array([v for _, _, v in js[start:]])

@@ -37,17 +37,20 @@ def solved():
 
 @pytest.mark.parametrize('k', [1, 0])
 def test_the_capsules_keep_distmin_where_the_points_alone_do_not(k):
-    """Layer 1 and the contour in the default scene. With its link volumes (each capsule's ends
-    held at Distmin plus the radius, exact for planes) every capsule it names keeps Distmin
-    from both walls by coal (the one held touches it: 0 to 1e-9 m). With the monitored points
-    alone the elbow is held at Distmin and the 40 mm arm and forearm tubes come 20 mm nearer.
-    coal and roboturb_description.distance agree on every sample to 1e-9 m (signed: the
-    carriage rides the rail through the band's plane).
+    """Layer 1 and the contour in the default scene (the band a cylinder, the next blade a
+    mesh). With its link volumes (each capsule watched at its point nearest each wall, sliding
+    along it) every capsule it names keeps Distmin from both walls by coal; the held ones touch
+    what the IK keeps (Distmin plus its execution margin) to 1e-9 m. With the monitored points
+    alone the elbow is held there and the 40 mm arm and forearm tubes come 20 mm nearer. coal
+    and roboturb_description.distance agree on every sample to 1e-9 m (signed: the carriage
+    rides the rail through the band).
     """
     model = roboturb_model()
     caps = arm_volumes(model)
     names = [c.name for c in caps]
-    scene, _, with_volumes = _solve(load_scene(None).links, k)
+    scene, ik, with_volumes = _solve(load_scene(None).links, k)
+    assert scene.slides
+    kept = ik.settings.distmin
     assert set(scene.links) >= {'arm', 'forearm', 'wrist_1', 'torch'}
     theirs = coal_link_clearances(model, caps, scene, with_volumes.q)
     np.testing.assert_allclose(own_link_clearances(model, caps, scene, with_volumes.q), theirs,
@@ -55,13 +58,12 @@ def test_the_capsules_keep_distmin_where_the_points_alone_do_not(k):
     for link in scene.links:
         assert theirs[:, names.index(link)].min() >= scene.distmin - 1e-9, link
     for link in ('arm', 'forearm'):
-        assert theirs[:, names.index(link)].min() == pytest.approx(scene.distmin, abs=1e-9)
+        assert theirs[:, names.index(link)].min() == pytest.approx(kept, abs=1e-9)
     _, _, points_only = _solve([], k)
     theirs = coal_link_clearances(model, caps, scene, points_only.q)
     for link in ('arm', 'forearm'):
         radius = caps[names.index(link)].radius
-        assert theirs[:, names.index(link)].min() == pytest.approx(scene.distmin - radius,
-                                                                   abs=1e-9)
+        assert theirs[:, names.index(link)].min() == pytest.approx(kept - radius, abs=1e-9)
 
 
 def cube(centre, half):
@@ -136,7 +138,7 @@ def test_the_6d_counterpart_of_a_torch_axis_free_solve_is_the_6d_solve():
     s = torch_axis_summary(ik.model, scene, {'layer_1': tool}, {'layer_1': rows},
                            {'layer_1': Q}, True)['layer_1']
     assert s['clearance_gain_m'] == pytest.approx(0.0, abs=1e-9)
-    assert s['min_link_clearance_m'] == pytest.approx(scene.distmin, abs=1e-9)
+    assert s['min_link_clearance_m'] == pytest.approx(ik.settings.distmin, abs=1e-9)
     assert s['joint_7_travel_6d_rad'] == pytest.approx(
         np.abs(np.diff(solved[False].q[:, 6])).sum(), rel=1e-6)
 
@@ -203,10 +205,10 @@ def test_an_obstacle_across_the_forearm_is_kept_by_its_capsule_not_by_the_points
     the three monitored points alone the IK passes (every point more than Distmin away) and
     coal finds the forearm's capsule through the obstacle; with the forearm's capsule named,
     the collision chain holds the capsule's point nearest the obstacle (it slides along the
-    link) and coal finds the capsule at Distmin or more at every solved point, touching it
-    (to 1e-9 m), the IK's own distance equal to coal's to 1e-9 m and the torch on the path
-    to 1e-9 m. The driver's guard, watching the capsule, refuses the first motion and
-    accepts the second.
+    link) and coal finds the capsule at what the IK keeps (Distmin plus its execution margin)
+    or more at every solved point, touching it (to 1e-9 m), the IK's own distance equal to
+    coal's to 1e-9 m and the torch on the path to 1e-9 m. The driver's guard, watching the
+    capsule, refuses the first motion and accepts the second.
     """
     from roboturb_description.model import limit_arrays
     from roboturb_description.scene import Cylinder, Scene
@@ -237,7 +239,7 @@ def test_an_obstacle_across_the_forearm_is_kept_by_its_capsule_not_by_the_points
     assert clearance(P, P, 0.0, obstacle).distance.min() > base.distmin
     assert theirs.min() < 0.0
     ik, r, theirs = results['capsule']
-    assert theirs.min() == pytest.approx(base.distmin, abs=1e-9)
+    assert theirs.min() == pytest.approx(ik.settings.distmin, abs=1e-9)
     own = r.distances[:, ik.points.index(next(p for p in ik.points if p[0] == 'forearm')), 0]
     np.testing.assert_allclose(own, theirs, atol=1e-9)
     assert (r.active[:, 0] >= 0).mean() > 0.02

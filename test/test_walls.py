@@ -54,13 +54,18 @@ def _solve(walls, points):
 
 
 def _check_guarantees(ik, r, poses):
-    """Every watched point at Distmin (plus its capsule's radius) or more from every wall by
-    FK, the torch on the plan (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
-    radius = np.array(ik.radii)                    # a capsule's end: its clearance
+    """Every watched point (a point, a capsule's end or its sliding segment) at Distmin (plus
+    its capsule's radius) or more from every wall by FK and roboturb_description.distance,
+    the torch on the plan (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
+    from roboturb_description.distance import clearance
     for q in r.q[::5]:
-        P = ik.monitored_points(q)
-        for w in ik.walls:
-            assert (w.distance(P) - radius).min() >= ik.settings.distmin - 1e-6
+        B = ik.robot.body_poses(q)
+        for (_, b, T), end_b, radius in zip(ik.points, ik.ends_b, ik.radii):
+            a = (B[b] @ T)[:3, 3]
+            e = a if end_b is None else (B[b] @ np.r_[end_b, 1.0])[:3]
+            for w in ik.walls:
+                d = clearance(a, e, radius, w).distance[0]
+                assert d >= ik.settings.distmin - 1e-6, (w.name, d)
     for i in range(0, len(r.q), 7):
         T = ik.tool_pose(r.q[i])
         assert np.linalg.norm(T[:3, 3] - poses[i][:3, 3]) <= 1e-6
@@ -83,7 +88,10 @@ def test_walls_in_the_work_region_fail_at_the_torch_as_they_must(y):
     """With the torch body watched too, walls at y = 0.19 and 0.15 cut the region being
     welded: the torch body, fixed by the torch pose, comes within Distmin of them. The IK fails
     naming it, and the independent check agrees: the torch point computed from the plan's
-    torch poses alone (no joints) is inside Distmin at the point named."""
+    torch poses alone (no joints) is inside what the IK keeps (Distmin plus its execution
+    margin) at the point named, and beyond it before."""
+    from roboturb_ik.roboturb import SolverSettings
+    kept = 0.03 + SolverSettings().execution_margin
     wall = Plane('wall', [0.0, y, 0.0], [0.0, 1.0, 0.0])
     with pytest.raises(IKError, match=r"torch_body / wall 'wall'.*cannot hold it") as e:
         _solve([wall], [ELBOW, TORCH])
@@ -94,8 +102,8 @@ def test_walls_in_the_work_region_fail_at_the_torch_as_they_must(y):
     p_tip = np.linalg.inv(T_wrist3_tip) @ np.array([0.0, 0.0, -0.15, 1.0])
     torch = poses @ p_tip
     k = e.value.point
-    assert wall.distance(torch[k, :3]) < 0.03 + 1e-9
-    assert k == 0 or wall.distance(torch[:k, :3]).min() >= 0.03 - 1e-9
+    assert wall.distance(torch[k, :3]) < kept + 1e-9
+    assert k == 0 or wall.distance(torch[:k, :3]).min() >= kept - 1e-9
 
 
 def _best_distance_on_the_self_motion(ik, pose, q_start, wall):

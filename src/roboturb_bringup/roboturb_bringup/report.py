@@ -207,8 +207,7 @@ def write_report(job) -> dict:
         'distmin_m': scene.distmin,
         'ik_keeps_m': ik.settings.distmin,         # Distmin + the IK's execution margin
         'scene_file': job.scene_file,
-        'walls': {w.name: {'point': w.point.tolist(), 'normal': w.normal.tolist()}
-                  for w in ik.walls},
+        'walls': {w.name: w.summary() for w in ik.walls},
         'min_clearance_m': {path: {p[0]: {w.name: float(d[:, k, j].min())
                                           for j, w in enumerate(ik.walls)}
                                    for k, p in enumerate(ik.points)}

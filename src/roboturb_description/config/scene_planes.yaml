@@ -1,6 +1,8 @@
-# The default scene: the channel of the default turbine, what the arm must not touch
-# (ARCHITECTURE.md, "The robot and the cell as data"; seed 001 §4.4, §7.3, §8.2). Placed once,
-# as data, from the turbine's geometry around the default blade region (roboturb_sim.blade:
+# The channel of the default turbine with its two walls as planes (the default scene before
+# scene v3's curved walls, kept for comparison and for the tests of planes; the default is
+# scene.yaml). What the arm must not touch (ARCHITECTURE.md, "The robot and the cell as data";
+# seed 001 §4.4, §7.3, §8.2). Placed once, as data, from the turbine's geometry around the
+# default blade region (roboturb_sim.blade:
 # centre (0.30, 0.25, -0.28) m in roboturb_base, the rail along y, the blade's normal +z):
 # * next_blade: the suction side of the next blade across the channel, 0.44 m from the repaired
 #   blade's surface at the region's centre (z = -0.28 + 0.44), facing it (normal -z);
@@ -11,6 +13,10 @@
 # from the torch pose): the band is where collision control works (it holds the elbow over about
 # a quarter of layer 1); a point of the wrist or the torch closer than Distmin to a wall, or the
 # elbow pressed on both walls at once, has no posture, and the IK says which and why.
+# The flat next blade leaves the upper arm, held at the band, 0.03 mm of room at layer 1's
+# points 355-364: run this scene with the IK's execution_margin:=0.0 (with the default 1 mm
+# the tube must be held at both walls in turn there, abruptly: joint velocities jump by up to
+# 1.1 rad/s).
 distmin: 0.03
 planes:
   - {name: next_blade, point: [0.0, 0.0, 0.16], normal: [0.0, 0.0, -1.0]}

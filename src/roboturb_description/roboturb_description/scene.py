@@ -58,6 +58,10 @@ class Plane:
         """Signed distance (m) of points p (..., 3): positive on the free side."""
         return (np.asarray(p, dtype=float) - self.point) @ self.normal
 
+    def summary(self) -> dict:
+        """The plane as plain data (reports)."""
+        return {'kind': 'plane', 'point': self.point.tolist(), 'normal': self.normal.tolist()}
+
 
 FREE_SIDES = ('inside', 'outside')
 
@@ -95,6 +99,11 @@ class Cylinder:
         rho = np.linalg.norm(v - (v @ self.axis)[..., None] * self.axis, axis=-1)
         return self.radius - rho if self.free == 'inside' else rho - self.radius
 
+    def summary(self) -> dict:
+        """The cylinder as plain data (reports)."""
+        return {'kind': 'cylinder', 'point': self.point.tolist(), 'axis': self.axis.tolist(),
+                'radius': float(self.radius), 'free': self.free}
+
 
 @dataclass
 class Mesh:
@@ -118,6 +127,12 @@ class Mesh:
         t = self.triangles
         n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
         return n / np.linalg.norm(n, axis=1)[:, None]
+
+    def summary(self) -> dict:
+        """The mesh as plain data (reports): its file, size and bounding box."""
+        return {'kind': 'mesh', 'file': self.file, 'triangles': int(len(self.faces)),
+                'box_min': self.vertices.min(axis=0).tolist(),
+                'box_max': self.vertices.max(axis=0).tolist()}
 
 
 # a wall's kind in the compiled kernels (kernels.wall_distance, distance_kernel)
@@ -196,16 +211,17 @@ class Scene:
         return [*self.planes, *self.cylinders, *self.meshes]
 
 
-def default_scene_path() -> Path:
+def default_scene_path(name: str = 'scene.yaml') -> Path:
     """The installed default scene (``share/roboturb_description/config/scene.yaml``), or the
-    source tree's when the package is not installed.
+    source tree's when the package is not installed; ``name``: another of the installed scenes
+    (``scene_planes.yaml``, ``scene_chapter7.yaml``).
     """
     try:
         from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('roboturb_description')) / 'config' / 'scene.yaml'
+        return Path(get_package_share_directory('roboturb_description')) / 'config' / name
     except (ImportError, LookupError, ValueError):
         here = Path(str(resources.files('roboturb_description')))
-        return here.parent / 'config' / 'scene.yaml'
+        return here.parent / 'config' / name
 
 
 def _entries(data: dict, key: str, where: str) -> list[dict]:
@@ -332,7 +348,7 @@ def describe_scene(scene: Optional[Scene]) -> str:
     """One line for logs and /diagnostics: the file and its hash, or 'no obstacles'."""
     if scene is None:
         return f'no obstacles (scene_file:={NO_SCENE})'
-    parts = [f'{len(scene.planes)} walls']
+    parts = [f'{len(scene.planes)} planes']
     parts += [f'{len(items)} {kind}' for kind, items in
               (('cylinders', scene.cylinders), ('meshes', scene.meshes),
                ('link volumes', scene.links)) if items]

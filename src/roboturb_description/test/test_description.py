@@ -118,14 +118,41 @@ def test_quantization_rounds_to_the_nearest_count():
     assert kernels.quantize(0.0006, 1000.0) == 0.001 and kernels.quantize(0.3, 0.0) == 0.3
 
 
-def test_default_scene_loads():
-    scene = load_scene(PKG / 'config' / 'scene.yaml')
+@pytest.mark.parametrize('name', ['scene.yaml', 'scene_planes.yaml', 'scene_chapter7.yaml'])
+def test_the_installed_scenes_load(name):
+    scene = load_scene(PKG / 'config' / name)
     assert scene.distmin == pytest.approx(0.03)
-    assert len(scene.planes) >= 1 and len(scene.monitored) >= 1
+    assert len(scene.obstacles) >= 1 and len(scene.monitored) >= 1
     links = {j.child for j in roboturb_model().joints}
     assert all(p.link in links for p in scene.monitored)
     for p in scene.planes:
         assert np.linalg.norm(p.normal) == pytest.approx(1.0)
+
+
+def test_the_default_channel_is_the_curved_next_blade_and_the_band():
+    """scene.yaml: the next blade is the default blade's surface carried 0.44 m along its
+    normal, curved along the rail (z = 0.16 + (y - 0.25)^2 / 3, r_long 1.5 m), every normal
+    towards the repaired blade (-z); the band a 1.2 m cylinder about x, nearest the rail at
+    y = 0.08 (scene_planes.yaml's band plane) at the channel's middle.
+    """
+    scene = load_scene(PKG / 'config' / 'scene.yaml')
+    (blade,), (band,) = scene.meshes, scene.cylinders
+    v = blade.vertices
+    np.testing.assert_allclose(v[:, 2], 0.16 + (v[:, 1] - 0.25) ** 2 / 3.0, atol=1e-7)
+    # a parabola's chord is parallel to its tangent halfway: each face's normal is the surface's
+    y = blade.triangles[:, :, 1]
+    y_mid = 0.5 * (y.min(axis=1) + y.max(axis=1))
+    n = np.column_stack([np.zeros_like(y_mid), 2 * (y_mid - 0.25) / 3.0, -np.ones_like(y_mid)])
+    np.testing.assert_allclose(blade.normals, n / np.linalg.norm(n, axis=1)[:, None], atol=1e-6)
+    assert v[:, 0].min() <= -0.3 + 1e-6 and v[:, 0].max() >= 0.9 - 1e-6
+    planes = {p.name: p for p in load_scene(PKG / 'config' / 'scene_planes.yaml').planes}
+    middle = np.array([0.3, 0.08, -0.06])
+    assert band.free == 'inside'
+    assert band.distance(middle) == pytest.approx(0.0, abs=1e-12)
+    assert planes['band'].distance(middle) == pytest.approx(0.0, abs=1e-12)
+    # at the blades' surfaces the band closes in along the rail by R - sqrt(R^2 - 0.22^2)
+    at_blade = middle + [0.0, 1.2 - np.sqrt(1.2 ** 2 - 0.22 ** 2), -0.22]
+    assert band.distance(at_blade) == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.mark.parametrize('data, message', [

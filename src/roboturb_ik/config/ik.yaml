@@ -19,7 +19,7 @@ ik:
     # the torch is symmetric about its axis: the task is the tip and the axis (5-D), the roll passive and joint 7 held still (false: the 6-D pose, the tool's x on the welding direction, as the thesis)
     torch_axis_free: true
     # kept beyond the scene's Distmin, room for the driver's tracking so that the executed motion keeps Distmin, m [0 .. 0.01]
-    execution_margin: 0.0
+    execution_margin: 0.001
     # plan layers to solve (0 = contour) [0 .. 1000]
     layers: [0, 1]
     # layer published on roboturb/joint_trajectory (one of layers) [0 .. 1000]

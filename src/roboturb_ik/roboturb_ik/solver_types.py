@@ -75,9 +75,9 @@ class SolverSettings:
                                   'the tip and the axis (5-D), the roll passive and joint 7 '
                                   'held still (false: the 6-D pose, the tool\'s x on the '
                                   'welding direction, as the thesis)')
-    # 0 in the default cell: its walls leave the upper arm 0.03 mm of room at layer 1's
-    # points 355-364 (README)
-    execution_margin: float = param(0.0, 'kept beyond the scene\'s Distmin, room for the '
+    # the driver tracks the held tubes to about 0.3 mm in the default cell (README); 1 mm
+    # keeps the executed motion at Distmin there
+    execution_margin: float = param(0.001, 'kept beyond the scene\'s Distmin, room for the '
                                     'driver\'s tracking so that the executed motion keeps '
                                     'Distmin, m', 0.0, 0.01)
     distmin: float = DISTMIN_DEFAULT  # m, the clearance that activates the collision chain

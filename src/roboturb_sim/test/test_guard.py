@@ -8,7 +8,7 @@ import pytest
 
 from roboturb_description.model import encoder_counts, initial_configuration, limit_arrays
 from roboturb_description.model import roboturb_model as kinematics
-from roboturb_description.scene import load_scene
+from roboturb_description.scene import default_scene_path, load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
 from roboturb_description.volumes import arm_volumes, watched_points
 from roboturb_msgs_py.interpolation import acceleration_peaks, trajectory_segments
@@ -28,7 +28,9 @@ from roboturb_sim.guard import acceleration_peak, check_motion, guard_geometry, 
 
 KIN = kinematics()
 LIM = limit_arrays(KIN)
-SCENE = load_scene(None)
+# the default channel with both walls as planes (the default scene's curved walls: the
+# 'default' case below and test/test_guard_graph.py)
+SCENE = load_scene(default_scene_path('scene_planes.yaml'))
 GEOMETRY = guard_geometry(SCENE, [j.child for j in KIN.joints], KIN.T_tool[:3, 3])
 Q0 = np.array(initial_configuration(KIN))
 URDF = urdf_from_model(KIN)
@@ -116,7 +118,7 @@ def _post_and_mesh_scene():
                                meshes=[Mesh('sheet', 'sheet', V, np.array(F))])
 
 
-@pytest.mark.parametrize('kind', ['planes', 'band', 'post_and_mesh'])
+@pytest.mark.parametrize('kind', ['planes', 'band', 'post_and_mesh', 'default'])
 def test_the_guard_s_clearance_is_the_capsules_own(kind):
     """The guard's clearance is the smallest clearance of the capsules the scene names, each a
     segment placed by the URDF's kinematics and measured by roboturb_description.distance, and
@@ -125,8 +127,8 @@ def test_the_guard_s_clearance_is_the_capsules_own(kind):
     capsule's farthest point from the axis is an end), and with a post and a mesh (the
     capsule's nearest point can be inside it: the guard watches the whole segment)."""
     from roboturb_description.distance import clearance
-    scene = {'planes': SCENE, 'band': _band_scene(),
-             'post_and_mesh': _post_and_mesh_scene()}[kind]
+    scene = {'planes': SCENE, 'band': _band_scene(), 'post_and_mesh': _post_and_mesh_scene(),
+             'default': load_scene(None)}[kind]
     caps = {c.name: c for c in arm_volumes(KIN)}
     d = driver(geometry=guard_geometry(scene, [j.child for j in KIN.joints], KIN.T_tool[:3, 3]))
     names = set()
@@ -149,8 +151,8 @@ def test_the_guard_s_clearance_is_the_capsules_own(kind):
         assert got == pytest.approx(best, abs=1e-12)
         assert point.split(':')[0] == name
         names.add(wall)
-    if kind == 'post_and_mesh':
-        assert {'post', 'sheet'} <= names
+    if kind in ('post_and_mesh', 'default'):
+        assert {w.name for w in scene.obstacles} <= names
 
 
 def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
