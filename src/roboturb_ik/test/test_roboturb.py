@@ -349,6 +349,30 @@ def test_activation_schedule_is_a_smooth_cover_of_the_push():
     assert np.all(W2 <= 0.5 * a * t ** 2 + 1e-15) and W2[20] < h
 
 
+def test_a_dwell_counts_as_one_step_of_the_cover():
+    """A path of 0.1 s steps with a 1 s dwell 0.4 s before a push: the cover is the one the
+    same push gets on the path whose dwell takes 0.2 s (activation.cover_time): it begins
+    before the dwell and rises across it as across a 0.2 s step. Built on the plan's own
+    times (the closing alone, as before), it begins inside the dwell and meets the point
+    after it 6 mm above the free distance at once."""
+    from roboturb_ik.activation import _dilate, cover_time
+    a, h = 0.05, 0.01
+    t = np.r_[np.arange(0.0, 2.0, 0.1), 2.9 + np.arange(0.0, 2.0, 0.1)]  # 1.0 s from 1.9 s
+    short = np.r_[np.arange(0.0, 2.0, 0.1), 2.1 + np.arange(0.0, 2.0, 0.1)]
+    np.testing.assert_allclose(cover_time(t), short, atol=1e-12)
+    np.testing.assert_array_equal(cover_time(short), short)
+    R = np.zeros((len(t), 1, 1))
+    R[24] = h
+    W = activation_schedule(t, R, a)[:, 0, 0]
+    np.testing.assert_allclose(W, activation_schedule(short, R, a)[:, 0, 0], atol=1e-15)
+    assert np.all(W >= R[:, 0, 0] - 1e-15)
+    k = 20                                       # the first point after the dwell
+    plain = -_dilate(t, -_dilate(t, R, a), 2.0 * a)[:, 0, 0]
+    assert plain[k - 1] == 0.0 and plain[k] == pytest.approx(0.006, abs=1e-12)
+    assert W[k - 1] == pytest.approx(0.0005, abs=1e-12)
+    assert W[k] - W[k - 1] == pytest.approx(0.0025, abs=1e-12)
+
+
 def test_smooth_activation_follows_its_schedule_and_quarters_the_jump(free):
     """The same wall (across the rail, met by the elbow from bead 7), abrupt and smooth.
     Independent references from the free solution (forward kinematics): before its first
