@@ -9,8 +9,9 @@ cylinder the arm is outside of, the same fields) or a mesh (its root node in the
 :class:`mesh_tree.Tree`). The distance is the closest point's, positive on the free side; a
 segment that crosses a mesh's face is at 0 (its depth is not resolved further), as in
 distance.py. Planes and cylinders in closed form; a mesh through its tree, nearer nodes first:
-the segment's distance to a node's box bounds its distance to the node's triangles from below
-(a node no nearer than the best so far is skipped), and a leaf's triangles are measured exactly
+the distance between a node's box and the boxes of the segment's pieces bounds the segment's
+distance to the node's triangles from below (a node no nearer than the best so far is
+skipped), and a leaf's triangles are measured exactly
 (the segment's ends against the face, the segment against its edges, the segment through it).
 
 The vector helpers work on 3-tuples (no allocation) and are compiled on their own (``inner``),
@@ -151,44 +152,22 @@ def _segment_triangle(p, q, a, b, c):
     return best, on_s, on_t, False
 
 
+PIECES = 4                      # the segment's pieces whose boxes bound it near a node
+
+
 @inner
-def _gap2(tree, k, p, d, ts):
-    """Squared distance between segment p + s d (s in [0, 1]) and node k's box, exactly: the
-    squared distance to a box is convex and quadratic between the values of s where the segment
-    crosses a face's plane (ts: scratch (8,)), so its least value is at one of them or at a
-    piece's own minimum.
+def _gap2(tree, k, boxes):
+    """A lower bound of the squared distance between a segment and node k's box: the least
+    squared distance between that box and the boxes (PIECES, 2, 3: lower, upper corner) of
+    the segment's equal pieces. Four pieces bound a long segment lying along a sheet nearly as
+    tightly as the exact segment-to-box distance, at a fraction of its cost.
     """
     lo, hi = tree.lo[k], tree.hi[k]
-    ts[0], ts[1], m = 0.0, 1.0, 2
-    for r in range(3):
-        if d[r] != 0.0:
-            for face in (lo[r], hi[r]):
-                t = (face - p[r]) / d[r]
-                if 0.0 < t < 1.0:
-                    ts[m] = t
-                    m += 1
-    for i in range(1, m):                 # insertion sort of at most 8 values
-        t, j = ts[i], i - 1
-        while j >= 0 and ts[j] > t:
-            ts[j + 1] = ts[j]
-            j -= 1
-        ts[j + 1] = t
     best = np.inf
-    for i in range(m - 1):
-        t0, t1 = ts[i], ts[i + 1]
-        mid = 0.5 * (t0 + t1)
-        A, B = 0.0, 0.0
-        for r in range(3):
-            x = p[r] + mid * d[r]
-            c = lo[r] if x < lo[r] else (hi[r] if x > hi[r] else np.nan)
-            if c == c:                    # outside the slab on this axis
-                A += d[r] * d[r]
-                B += d[r] * (p[r] - c)
-        t = min(t1, max(t0, -B / A)) if A > 0.0 else t0
+    for m in range(PIECES):
         g = 0.0
         for r in range(3):
-            x = p[r] + t * d[r]
-            e = max(lo[r] - x, x - hi[r], 0.0)
+            e = max(lo[r] - boxes[m, 1, r], boxes[m, 0, r] - hi[r], 0.0)
             g += e * e
         best = min(best, g)
     return best
@@ -206,7 +185,11 @@ def _mesh_distance(tree, root, p, q, x, n):
     where the segment touches or crosses it).
     """
     d = _sub(q, p)
-    ts = np.empty(8)
+    boxes = np.empty((PIECES, 2, 3))
+    for m in range(PIECES):
+        for r in range(3):
+            a, b = p[r] + m / PIECES * d[r], p[r] + (m + 1) / PIECES * d[r]
+            boxes[m, 0, r], boxes[m, 1, r] = min(a, b), max(a, b)
     stack, gaps = np.empty(STACK, np.int64), np.empty(STACK)
     stack[0], gaps[0], top = root, 0.0, 1
     best, face, on_s, on_t = np.inf, -1, p, p
@@ -227,12 +210,15 @@ def _mesh_distance(tree, root, p, q, x, n):
                     top = 0
                     break
             continue
-        g_left, g_right = _gap2(tree, left, p, d, ts), _gap2(tree, right, p, d, ts)
+        g_left, g_right = _gap2(tree, left, boxes), _gap2(tree, right, boxes)
         if g_left < g_right:                  # the nearer child is taken next
             left, right, g_left, g_right = right, left, g_right, g_left
-        stack[top], stack[top + 1] = left, right
-        gaps[top], gaps[top + 1] = g_left, g_right
-        top += 2
+        if g_left < best:
+            stack[top], gaps[top] = left, g_left
+            top += 1
+        if g_right < best:
+            stack[top], gaps[top] = right, g_right
+            top += 1
     if face < 0:
         return np.inf
     dist = math.sqrt(best)

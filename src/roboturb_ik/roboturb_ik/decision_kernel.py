@@ -42,6 +42,7 @@ from .collision_kernel import (
 )
 from .decision_state import (
     BEFORE,
+    D_AT_STATE,
     DONE,
     EV_COLLISION,
     EV_FREE,
@@ -221,6 +222,8 @@ def _keep_free(i, state, mode, work, log):
         _event(log, i, EV_FREE, -1, -1)
         mode.ints[KIND] = 0
     copy_qbn(tq, tB, tNs, state[0], state[1], state[2])
+    work.D[:, :] = work.trial[3]
+    work.flags[D_AT_STATE] = 1
     work.flags[TRIAL_AT_Q] = 1
     work.flags[HELD_AT_Q] = 0
 
@@ -375,6 +378,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
         log.fault[F_VALUE] = min(best, D[first[0], first[1]])
         return TWO_PAIRS, it, pos, rot
     _event(log, i, EV_OTHER, other[0], other[1])
+    work.flags[D_AT_STATE] = 1
     return DONE, it, pos, rot
 
 
@@ -390,6 +394,7 @@ def _in_band(i, pw, state, mode, solver, nets, work, log):
     if code == DONE:
         distances(state[1], solver.walls, work.D)
         if _clear(work.D, solver.walls, -1, -1):
+            work.flags[D_AT_STATE] = 1
             return True, it, pos, rot
     restore(work.snaps, work.slot[SAVED], state, mode, nets[1])
     log.count[0] = events
@@ -441,6 +446,7 @@ def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
         return code, it, pos, rot
     distances(state[1], walls, work.D)
     if _clear(work.D, walls, ints[PAIR_P], ints[PAIR_W]):
+        flags[D_AT_STATE] = 1
         return DONE, it, pos, rot
     return _hold_other(i, state, mode, solver, nets, work, log)
 
@@ -474,6 +480,7 @@ def _free_only_step(goal, state, solver, net_f, work, log):
 @njit(cache=True, inline='always')
 def _step(i, goal, state, mode, solver, nets, schedule, work, log):
     """One step to ``goal``: Fig. 7.7 with walls, else the free step."""
+    work.flags[D_AT_STATE] = 0
     if mode.ints[USE_WALLS] == 1 and solver.walls.offsets.shape[0] > 0:
         return _wall_step(i, goal, state, mode, solver, nets, schedule, work, log)
     return _free_only_step(goal, state, solver, nets[0], work, log)

@@ -30,9 +30,10 @@ N_FLOATS = 3
 Mode = namedtuple('Mode', 'ints floats fixed')
 
 # Work.flags: the free / held workspace holds its network at the state q (the last step ended
-# there: Algorithm 2's first evaluation is skipped), and whether the step's free trial stands
-# in the records (converged, and not replaced by sub-steps)
-TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE = 0, 1, 2
+# there: Algorithm 2's first evaluation is skipped), whether the step's free trial stands
+# in the records (converged, and not replaced by sub-steps), and whether Work.D holds the
+# distances at the state the step ended in (the records take them, not measured again)
+TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE, D_AT_STATE = 0, 1, 2, 3
 # Work.snaps' slots: a point's start (sub-steps), the state before a held step's activation
 # (another pair, the in-band refinement), before the held integration (Distmin instead)
 START, SAVED, BEFORE = 0, 1, 2
@@ -88,7 +89,7 @@ def new_work(state, nets, P, W):
     trial = (np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty((P, W)))
     return Work(workspace(m, nets[0].sec.shape[0]), workspace(m, nets[1].sec.shape[0]), trial,
                 np.empty(7), np.empty((P, W)), np.empty((P, W)), np.empty((3, 6)),
-                np.zeros(3, dtype=np.int64), snaps, np.arange(3))
+                np.zeros(4, dtype=np.int64), snaps, np.arange(3))
 
 
 # --- the state's copies ----------------------------------------------------------------------

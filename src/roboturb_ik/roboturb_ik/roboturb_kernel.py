@@ -193,7 +193,8 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
             ds.restore(hist, i, state, mode, nets[1])
             log.count[0] = events
             return i, code
-        distances(state[1], walls, work.D)
+        if work.flags[ds.D_AT_STATE] == 0:
+            distances(state[1], walls, work.D)
         _record_point(i, mode, work.flags[ds.HAVE_FREE] == 1, work.trial, state, work.D,
                       (pos, rot, it), schedule, rec)
     return goals.shape[0], ds.DONE
