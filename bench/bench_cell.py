@@ -17,7 +17,7 @@ from roboturb_bringup.link_clearance import coal_link_clearances
 from roboturb_description.distance import clearance
 from roboturb_description.model import initial_configuration, roboturb_model
 from roboturb_description.scene import Mesh, default_scene_path, load_scene
-from roboturb_description.volumes import arm_volumes
+from roboturb_description.volumes import arm_volumes, capsule_segments
 from roboturb_ik.plan_ik import plan_poses
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_planner.planner import WeldParameters, plan_weld
@@ -51,22 +51,37 @@ def plane_mesh(plane, size=1.6, cells=40) -> Mesh:
     return Mesh(plane.name, '', V, F)
 
 
-def compiled_mesh_distance(mesh, A, B) -> float:
-    """Seconds per query of distance_kernel.segment_distance for segments A-B to ``mesh``."""
-    from roboturb_description.distance_kernel import segment_distance_of
+def compiled_mesh_distance(mesh, A, B) -> tuple[float, float]:
+    """Seconds per query of distance_kernel.segment_distance for segments A-B (k, 3) to
+    ``mesh``: called from Python, and in a compiled loop (the query alone).
+    """
+    from numba import njit
+
+    from roboturb_description.distance_kernel import segment_distance, segment_distance_of
     from roboturb_description.mesh_tree import wall_tree
     from roboturb_description.scene import wall_arrays
+
+    @njit
+    def loop(wall, tree, A, B):
+        x, n = np.empty(3), np.empty(3)
+        total = 0.0
+        for i in range(A.shape[0]):
+            total += segment_distance(wall, tree, A[i], B[i], x, n)[0]
+        return total
+
     kind, u, off, c = wall_arrays([mesh])
     root, tree = wall_tree([mesh])
     wall = (kind[0], u[0], off[0], c[0], root[0])
     x, n = np.empty(3), np.empty(3)
     segment_distance_of(wall, tree, A[0], B[0], x, n)
+    loop(wall, tree, A[:1], B[:1])
 
     def run():
         for a, b in zip(A, B):
             segment_distance_of(wall, tree, a, b, x, n)
-    _, s = best_of(run, 3)
-    return s / len(A)
+    _, s_python = best_of(run, 3)
+    _, s_loop = best_of(lambda: loop(wall, tree, A, B), 5)
+    return s_python / len(A), s_loop / len(A)
 
 
 def main() -> None:
@@ -83,6 +98,8 @@ def main() -> None:
         r, s = best_of(lambda: ik.solve(poses, rows['t'], q0, layer=1))
         print(f'layer 1 ({len(rows)} points), {name:11s} ({len(ik.points)} watched points): '
               f'{s * 1e3:6.1f} ms, held {100 * np.mean(r.active[:, 0] >= 0):.1f} %')
+        if name == 'capsules':
+            r_channel = r
     meshes = dataclasses.replace(scene, planes=[], meshes=[plane_mesh(p) for p in scene.planes])
     ik = RoboturbIK(scene=meshes)
     ik.solve(poses[:5], rows['t'][:5], q0, layer=1)
@@ -109,8 +126,15 @@ def main() -> None:
     _, s = best_of(lambda: clearance(A, A + 0.1, 0.02, mesh), 3)
     print(f'own capsule-to-mesh distance: {len(F)} faces: {s / len(A) * 1e3:.2f} ms per capsule '
           f'({s / len(A) / len(F) * 1e9:.0f} ns per face)')
-    s = compiled_mesh_distance(mesh, A, A + 0.1)
-    print(f'compiled (distance_kernel, through the tree): {s * 1e6:.1f} us per segment')
+    s, s_loop = compiled_mesh_distance(mesh, A, A + 0.1)
+    print(f'compiled (distance_kernel, through the tree): {s * 1e6:.1f} us per segment from '
+          f'Python, {s_loop * 1e6:.2f} us in a compiled loop')
+    caps = [c for c in arm_volumes(model) if c.link in channel.links]
+    A, B = capsule_segments(model, caps, r_channel.q)
+    blade = next(w for w in channel.obstacles if isinstance(w, Mesh))
+    _, s_loop = compiled_mesh_distance(blade, A.reshape(-1, 3), B.reshape(-1, 3))
+    print(f"layer 1's {A.shape[0] * A.shape[1]} capsule segments to {blade.name!r} "
+          f'({len(blade.faces)} faces) in a compiled loop: {s_loop * 1e6:.2f} us per segment')
 
 
 if __name__ == '__main__':

@@ -114,8 +114,10 @@ def test_the_launch_graph_avoids_the_default_scene_and_the_guard_refuses_the_fre
     d = _distances(traj.positions)
     # every monitored point at least distmin from every wall (the IK's closure tolerance)
     assert d.min() >= SCENE.distmin - 1e-6, d.min()
+    # the IK reports once a second: a solve that ends sooner is published before its report
+    probe.spin_until(lambda: _diag(probe, 'ik', 'scene'), 10, 'the IK\'s diagnostics', procs)
     scene = _diag(probe, 'ik', 'scene')
-    assert scene and 'config/scene.yaml (sha256' in scene and SCENE.digest in scene
+    assert 'config/scene.yaml (sha256' in scene and SCENE.digest in scene
     probe.spin_until(lambda: (_diag(probe, 'joint_driver', 'guard') or '').startswith(
         'guard on'), 30, 'the driver guarding the same scene', procs)
     assert SCENE.digest in _diag(probe, 'joint_driver', 'scene')

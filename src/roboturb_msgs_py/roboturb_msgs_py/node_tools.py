@@ -281,7 +281,10 @@ class Worker:
                 try:
                     self._on_done(request, result, error)
                 except Exception:  # noqa: BLE001 - the reporter must not kill the worker
-                    traceback.print_exc()
+                    # a signal closes the context at once: a job that ends then cannot
+                    # publish its result, and that is the shutdown, not a fault to print
+                    if not self._stop and _context_ok():
+                        traceback.print_exc()
             with self._cv:
                 self._finished = {k: v for k, v in self._finished.items() if k >= request - 4}
                 self._finished[request] = (result, error)
@@ -289,6 +292,12 @@ class Worker:
 
 
 _WORKERS: list[Worker] = []
+
+
+def _context_ok() -> bool:
+    """Whether rclpy's default context is still up (not shut down by a signal)."""
+    import rclpy
+    return rclpy.ok()
 
 
 def stop_workers() -> None:
