@@ -59,12 +59,17 @@ def main() -> int:
         t, q, v = traj[0], traj[1], traj[2]
         acc = traj[3] if len(traj) > 3 else np.zeros_like(q)
         segs, checks = [], []
+        # as the driver checks it: a motion that starts nearer than the threshold (the park
+        # posture is inside the band's Distmin) may not come nearer until it is clear
+        _, start = check_motion(t[:2], trajectory_segments(t[:2], q[:2], v[:2], acc[:2]), arm,
+                                geometry, limits, -np.inf)
         for _ in range(a.rounds):
             t0 = time.perf_counter()
             coeffs = trajectory_segments(t, q, v, acc)
             t1 = time.perf_counter()
             found, smallest = check_motion(t, coeffs, arm, geometry, limits,
-                                           scene.distmin - DriverSettings().guard_tolerance)
+                                           scene.distmin - DriverSettings().guard_tolerance,
+                                           start_threshold=start - 1e-6)
             t2 = time.perf_counter()
             segs.append(t1 - t0)
             checks.append(t2 - t1)
