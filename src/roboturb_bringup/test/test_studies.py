@@ -172,3 +172,22 @@ def test_unknown_study_is_refused():
     p = subprocess.run([find_executable('roboturb_bringup', 'studies'), 'nonsense'],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and 'unknown studies' in p.stderr
+
+
+def test_a_study_run_alone_writes_what_it_writes_beside_the_others(studies, tmp_path):
+    """The fixture runs the studies two at a time, each in a process of its own; the layers
+    study run alone on one job writes the same tables to the byte."""
+    out, _, _ = studies
+    p = subprocess.run([find_executable('roboturb_bringup', 'studies'), '--out', str(tmp_path),
+                        '--jobs', '1', 'layers'], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    tables = sorted((out / 'layers').glob('*.csv'))
+    assert tables
+    for f in tables:
+        assert (tmp_path / 'layers' / f.name).read_bytes() == f.read_bytes(), f.name
+
+
+def test_a_job_count_below_one_is_refused():
+    p = subprocess.run([find_executable('roboturb_bringup', 'studies'), '--jobs', '0'],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and 'jobs must be 1 or more' in p.stderr

@@ -1,7 +1,7 @@
 """The seeds' studies, each as figures and CSVs (seed 000 ch. 5; seed 001 ch. 2, 3, 6, App. B;
 seed 002).
 
-    ros2 run roboturb_bringup studies [--out DIR] [name ...]
+    ros2 run roboturb_bringup studies [--out DIR] [--jobs N] [name ...]
 
 Each study writes PNGs with the seed's figure number in the title and file name and a CSV of
 the plotted numbers into DIR/<name>/, and a line of its measured figures into
@@ -13,8 +13,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import multiprocessing
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -31,19 +34,41 @@ STUDIES = {
 }
 
 
-def run_studies(out: Path, names: Sequence[str]) -> dict:
-    """Run the named studies into out/<name>/; returns {name: summary} (also summary.json)."""
+def _run_one(name: str, out: Path) -> dict:
+    """One study into out/<name>/ (in a worker process): its summary with its wall time."""
+    module = importlib.import_module(f'{__name__}.{STUDIES[name][0]}')
+    t0 = time.perf_counter()
+    result = module.run(out / name)
+    result['wall_s'] = time.perf_counter() - t0
+    return result
+
+
+def run_studies(out: Path, names: Sequence[str], jobs: int = 1) -> dict:
+    """Run the named studies into out/<name>/, ``jobs`` at a time (each in a process of its
+    own when more than one); returns {name: summary} (also summary.json).
+    """
     unknown = [n for n in names if n not in STUDIES]
     if unknown:
         raise ValueError(f'unknown studies {unknown}; known: {sorted(STUDIES)}')
+    if jobs < 1:
+        raise ValueError(f'jobs must be 1 or more, not {jobs}')
     summary: dict = {}
-    for name in names:
-        module = importlib.import_module(f'{__name__}.{STUDIES[name][0]}')
-        t0 = time.perf_counter()
-        result = module.run(out / name)
-        result['wall_s'] = time.perf_counter() - t0
+
+    def done(name: str, result: dict) -> None:
         summary[name] = result
         print(f'[studies] {name}: {result["wall_s"]:.1f} s -> {out / name}', flush=True)
+
+    if jobs == 1 or len(names) == 1:
+        for name in names:
+            done(name, _run_one(name, out))
+    else:
+        # spawned, not forked: a worker starts from a clean interpreter
+        context = multiprocessing.get_context('spawn')
+        with ProcessPoolExecutor(min(jobs, len(names)), mp_context=context) as pool:
+            futures = {pool.submit(_run_one, name, out): name for name in names}
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+        summary = {name: summary[name] for name in names}
     path = out / 'summary.json'
     old = json.loads(path.read_text()) if path.exists() else {}
     old.update(summary)
@@ -57,11 +82,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         epilog='studies: ' + '; '.join(f'{k}: {v[1]}' for k, v in STUDIES.items()))
     parser.add_argument('--out', type=Path, default=Path('out/studies'),
                         help='folder to write into (default out/studies)')
+    parser.add_argument('--jobs', type=int, default=min(2, os.cpu_count() or 1),
+                        help='studies run at once, each in a process (default: 2, or 1 on '
+                             'one core)')
     parser.add_argument('names', nargs='*', metavar='name',
                         help=f'studies to run (default all: {" ".join(STUDIES)})')
     args = parser.parse_args(argv)
     try:
-        run_studies(args.out, args.names or list(STUDIES))
+        run_studies(args.out, args.names or list(STUDIES), args.jobs)
     except (ValueError, OSError) as e:
         print(f'studies: {e}', file=sys.stderr)
         return 2
