@@ -174,8 +174,10 @@ def _gap2(tree, k, boxes):
 
 
 @inner
-def _corner(tri, f, j):
-    return (tri[f, j, 0], tri[f, j, 1], tri[f, j, 2])
+def _triangle(tri, f):
+    """Face f's three corners (3-tuples) of tri (F, 3, 3)."""
+    return ((tri[f, 0, 0], tri[f, 0, 1], tri[f, 0, 2]), (tri[f, 1, 0], tri[f, 1, 1], tri[f, 1, 2]),
+            (tri[f, 2, 0], tri[f, 2, 1], tri[f, 2, 2]))
 
 
 @inner
@@ -188,8 +190,8 @@ def _mesh_distance(tree, root, p, q, x, n):
     boxes = np.empty((PIECES, 2, 3))
     for m in range(PIECES):
         for r in range(3):
-            a, b = p[r] + m / PIECES * d[r], p[r] + (m + 1) / PIECES * d[r]
-            boxes[m, 0, r], boxes[m, 1, r] = min(a, b), max(a, b)
+            u, v = p[r] + m / PIECES * d[r], p[r] + (m + 1) / PIECES * d[r]
+            boxes[m, 0, r], boxes[m, 1, r] = min(u, v), max(u, v)
     stack, gaps = np.empty(STACK, np.int64), np.empty(STACK)
     stack[0], gaps[0], top = root, 0.0, 1
     best, face, on_s, on_t = np.inf, -1, p, p
@@ -201,9 +203,8 @@ def _mesh_distance(tree, root, p, q, x, n):
         left, right = tree.child[k, 0], tree.child[k, 1]
         if left < 0:
             for f in range(tree.start[k], tree.start[k] + tree.count[k]):
-                d2, s, t, hit = _segment_triangle(p, q, _corner(tree.tri, f, 0),
-                                                  _corner(tree.tri, f, 1),
-                                                  _corner(tree.tri, f, 2))
+                a, b, c = _triangle(tree.tri, f)
+                d2, s, t, hit = _segment_triangle(p, q, a, b, c)
                 if d2 < best or hit:
                     best, face, on_s, on_t = d2, f, s, t
                 if hit:
@@ -236,9 +237,10 @@ def _post(u, radius, c, p, q, x, n):
     """Segment p-q to a post (a cylinder the segment is outside of): its point nearest the
     axis; distance rho - R, n away from the axis.
     """
-    wp, wq = _sub(p, c), _sub(q, c)
-    wp = _along(wp, -_dot(wp, u), u)
-    wq = _along(wq, -_dot(wq, u), u)
+    u3, c3 = (u[0], u[1], u[2]), (c[0], c[1], c[2])
+    wp, wq = _sub(p, c3), _sub(q, c3)
+    wp = _along(wp, -_dot(wp, u3), u3)
+    wq = _along(wq, -_dot(wq, u3), u3)
     dw = _sub(wq, wp)
     s = _clamp01(-_dot(wp, dw) / max(_dot(dw, dw), EPS))
     for r in range(3):

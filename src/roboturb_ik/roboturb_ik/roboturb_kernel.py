@@ -21,7 +21,7 @@ from roboturb_description.jit import inner, kernel
 from . import decision_kernel as dk
 from . import decision_state as ds
 from .collision_kernel import distances
-from .network_kernel import OK, integrate_ws, workspace
+from .network_kernel import OK, _runtime_false, integrate_ws, workspace
 
 # The watched points (body indices (P,), offsets (P, 3), second ends xyz_b (P, 3), slides (P,)
 # 1 where the point slides along xyz-xyz_b, radii (P,)), the walls (kind (W,): scene.PLANE
@@ -115,7 +115,7 @@ def lookahead_run(k0, goals, timing, state, solver, net, out):
     saved = (np.empty_like(q), np.empty_like(B), np.empty_like(Ns))
     dq = np.empty(7)
     D = np.empty((walls.body.shape[0], walls.offsets.shape[0]))
-    at_q = False                        # ws holds the network at q
+    at_q = _runtime_false(q)            # ws holds the network at q
     for k in range(k0, goals.shape[0]):
         if not (made and k == k0):
             status, _, _, _ = _free_point(goals[k], state, solver, net, ws, dq, saved, at_q)
