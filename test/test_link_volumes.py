@@ -109,10 +109,11 @@ def test_a_bracket_across_the_forearm_passes_the_points_and_coal_sees_the_body_c
     shape.addVertices(bracket.vertices)
     shape.addTriangles(bracket.faces)
     shape.endModel()
-    from roboturb_bringup.link_clearance import _coal_capsule_pose
+    from roboturb_bringup.link_clearance import _coal_capsule_frames
+    R, c = _coal_capsule_frames(A[:1, forearm], B[:1, forearm])
     result = coal.CollisionResult()
     coal.collide(coal.Capsule(caps[forearm].radius, caps[forearm].length),
-                 _coal_capsule_pose(A[0, forearm], B[0, forearm]), shape, coal.Transform3s(),
+                 coal.Transform3s(R[0], c[0]), shape, coal.Transform3s(),
                  coal.CollisionRequest(), result)
     assert result.isCollision()
 

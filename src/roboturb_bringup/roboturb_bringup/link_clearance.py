@@ -42,14 +42,17 @@ def _coal_obstacle(obstacle):
     raise TypeError(f'no coal shape for {type(obstacle).__name__}')
 
 
-def _coal_capsule_pose(a: np.ndarray, b: np.ndarray):
-    """Coal's capsule lies along its local z, centred: the pose of segment a-b."""
-    import coal
-    L = float(np.linalg.norm(b - a))
-    z = (b - a) / L if L > 0 else np.array([0.0, 0.0, 1.0])
-    x = np.cross(z, [0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    return coal.Transform3s(np.stack([x, np.cross(z, x), z], 1), 0.5 * (a + b))
+def _coal_capsule_frames(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coal's capsule lies along its local z, centred: the rotations (m, 3, 3) and centres
+    (m, 3) of segments A-B (m, 3) (a point's z is the base's).
+    """
+    d = B - A
+    L = np.linalg.norm(d, axis=1)
+    z = np.where(L[:, None] > 0, d / np.where(L > 0, L, 1.0)[:, None], [0.0, 0.0, 1.0])
+    helper = np.where(np.abs(z[:, 1:2]) < 0.9, [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+    x = np.cross(z, helper)
+    x /= np.linalg.norm(x, axis=1)[:, None]
+    return np.stack([x, np.cross(z, x), z], axis=2), 0.5 * (A + B)
 
 
 def coal_link_clearances(model: Model, capsules: list[Capsule], scene: Scene, Q: np.ndarray
@@ -70,21 +73,35 @@ def coal_link_clearances(model: Model, capsules: list[Capsule], scene: Scene, Q:
             if coal_shape is None:
                 out[:, k, o] = clearance(A[:, k], B[:, k], cap.radius, obstacle).distance
                 continue
+            R, c = _coal_capsule_frames(A[:, k], B[:, k])
             for i in range(len(A)):
-                out[i, k, o] = coal.distance(shapes[k], _coal_capsule_pose(A[i, k], B[i, k]),
+                out[i, k, o] = coal.distance(shapes[k], coal.Transform3s(R[i], c[i]),
                                              *coal_shape, request, coal.DistanceResult())
     return out
 
 
 def own_link_clearances(model: Model, capsules: list[Capsule], scene: Scene, Q: np.ndarray
                         ) -> np.ndarray:
-    """The same table by roboturb_description.distance (the model the IK will use)."""
+    """The same table by the compiled distance the IK and the driver's guard measure with
+    (:func:`roboturb_description.distance_kernel.segment_distance`), less each capsule's radius.
+    """
+    from roboturb_description.distance_kernel import segment_distance_of
+    from roboturb_description.mesh_tree import wall_tree
+    from roboturb_description.scene import wall_arrays
     A, B = capsule_segments(model, capsules, Q)
-    r = np.array([c.radius for c in capsules])
-    out = np.empty((len(A), len(capsules), len(scene.obstacles)))
-    for o, obstacle in enumerate(scene.obstacles):
-        for k in range(len(capsules)):
-            out[:, k, o] = clearance(A[:, k], B[:, k], r[k], obstacle).distance
+    obstacles = scene.obstacles
+    out = np.empty((len(A), len(capsules), len(obstacles)))
+    if not obstacles:
+        return out
+    kind, u, offset, c = wall_arrays(obstacles)
+    root, tree = wall_tree(obstacles)
+    x, n = np.empty(3), np.empty(3)
+    for o in range(len(obstacles)):
+        wall = (kind[o], u[o], offset[o], c[o], root[o])
+        for k, cap in enumerate(capsules):
+            for i in range(len(A)):
+                out[i, k, o] = (segment_distance_of(wall, tree, A[i, k], B[i, k], x, n)[0]
+                                - cap.radius)
     return out
 
 

@@ -68,9 +68,18 @@ def warm_driver() -> None:
 
 
 def warm_ik() -> None:
+    from roboturb_description.model import initial_configuration, roboturb_model
+    from roboturb_description.scene import load_scene
+    from roboturb_description.volumes import arm_volumes
     from roboturb_ik import roboturb_kernel
     from roboturb_ik.roboturb import load_compiled
+
+    from .link_clearance import own_link_clearances
     load_compiled()
+    # the report's own distance of the link capsules (the compiled one, from Python)
+    kin = roboturb_model()
+    own_link_clearances(kin, arm_volumes(kin), load_scene(None),
+                        np.array([initial_configuration(kin)]))
     for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
                    roboturb_kernel.lookahead_run):
         if not kernel.signatures:
