@@ -217,6 +217,27 @@ def encoder_counts(model: Model) -> np.ndarray:
     return vector(counts, len(model.joints), 'encoder_counts_per_unit')
 
 
+def chain_arrays(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A serial chain of revolute and prismatic joints as the compiled forward kinematics takes
+    it (:func:`roboturb_description.kernels.link_frames_into`): the joints' origin rotations
+    (n, 3, 3) and positions (n, 3) in their parents' frames, unit axes (n, 3), prismatic flags
+    (n,) int. Raises ValueError, naming the joint, for a branch or a helical joint.
+    """
+    parent = model.root
+    for j in model.joints:
+        if j.parent != parent:
+            raise ValueError(f"{model.name}: joint '{j.name}' hangs from '{j.parent}', not from "
+                             f"'{parent}': not a serial chain")
+        if j.kind not in (REVOLUTE, PRISMATIC):
+            raise ValueError(f"{model.name}: joint '{j.name}' is {j.kind}: the chain takes "
+                             'revolute and prismatic joints')
+        parent = j.child
+    return (np.array([j.origin[:3, :3] for j in model.joints], dtype=float).reshape(-1, 3, 3),
+            np.array([j.origin[:3, 3] for j in model.joints], dtype=float).reshape(-1, 3),
+            np.array([j.axis for j in model.joints], dtype=float).reshape(-1, 3),
+            np.array([j.kind == PRISMATIC for j in model.joints], dtype=np.int64))
+
+
 def limit_arrays(model: Model) -> dict[str, np.ndarray]:
     """Joint limits as arrays (n,) in joint order: lower, upper, velocity, acceleration, effort."""
     lim = [model.limits[n] for n in model.joint_names]

@@ -13,8 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from .model import Model, number, vector
-from .tf_tree import link_poses
+from .model import Model, chain_arrays, number, vector
 
 
 @dataclass(frozen=True)
@@ -60,18 +59,26 @@ def capsule_segments(model: Model, capsules: list[Capsule], Q: np.ndarray
     """The capsules' segment ends in the root frame at each joint sample.
 
     Q: (m, n) joint positions (m, rad) in the model's joint order. Returns A, B (m, k, 3), m:
-    A[i, c] = T_root_link(Q[i]) @ a of capsule c, by the same transform tree as /tf and the URDF.
+    A[i, c] = T_root_link(Q[i]) @ a of capsule c, the link frames by the compiled forward
+    kinematics (:func:`kernels.link_frames_into`, the twin of the transform tree that /tf and
+    the URDF give) of the model's serial chain (:func:`model.chain_arrays`).
     """
+    from .kernels import link_frames_into
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    A = np.empty((len(Q), len(capsules), 3))
-    B = np.empty_like(A)
+    chain = chain_arrays(model)
+    n = len(model.joints)
+    # frame n + 0 .. n - 1: the joints' child links; frame n: the root (identity)
+    R = np.zeros((len(Q), n + 1, 3, 3))
+    p = np.zeros((len(Q), n + 1, 3))
+    R[:, n] = np.eye(3)
     for i, q in enumerate(Q):
-        poses = link_poses(model, q)
-        for c, cap in enumerate(capsules):
-            T = poses[cap.link]
-            A[i, c] = T[:3, :3] @ cap.a + T[:3, 3]
-            B[i, c] = T[:3, :3] @ cap.b + T[:3, 3]
-    return A, B
+        link_frames_into(*chain, np.ascontiguousarray(q), R[i, :n], p[i, :n])
+    frame = {model.root: n} | {j.child: k for k, j in enumerate(model.joints)}
+    k = np.array([frame[c.link] for c in capsules], dtype=np.int64)
+    a = np.array([c.a for c in capsules], dtype=float).reshape(-1, 3)
+    b = np.array([c.b for c in capsules], dtype=float).reshape(-1, 3)
+    Rk, pk = R[:, k], p[:, k]
+    return (np.einsum('mcij,cj->mci', Rk, a) + pk, np.einsum('mcij,cj->mci', Rk, b) + pk)
 
 
 @dataclass(frozen=True)

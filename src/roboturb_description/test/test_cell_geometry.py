@@ -90,6 +90,24 @@ def test_capsules_ride_on_their_links():
             np.testing.assert_allclose(B[i, c], (poses[cap.link] @ np.r_[cap.b, 1])[:3])
 
 
+@pytest.mark.parametrize('change, reason', [
+    ({'kind': 'H'}, "joint 'joint_3' is H"),
+    ({'parent': 'roboturb_base'}, "joint 'joint_3' hangs from 'roboturb_base'")])
+def test_the_compiled_chain_takes_a_serial_chain_of_revolute_and_prismatic_joints(change,
+                                                                                 reason):
+    """chain_arrays (what capsule_segments' compiled forward kinematics takes) names the joint
+    that makes a model no serial R/P chain."""
+    import copy
+    import dataclasses
+
+    from roboturb_description.model import chain_arrays
+    model = copy.copy(roboturb_model())
+    model.joints = [dataclasses.replace(j, **change) if j.name == 'joint_3' else j
+                    for j in model.joints]
+    with pytest.raises(ValueError, match=reason):
+        chain_arrays(model)
+
+
 def random_segments(n, rng, lo=(-0.3, 0.15, -0.2), hi=(0.3, 0.5, 0.1)):
     A = rng.uniform(lo, hi, (n, 3))
     return A, A + 0.1 * rng.normal(size=(n, 3))
