@@ -102,14 +102,22 @@ def test_a_newer_grid_cancels_the_running_plan_and_the_report_names_the_job_that
 
 @pytest.mark.parametrize('node', ['planner', 'ik'])
 def test_sigint_during_a_plan_or_a_solve_ends_the_node_within_a_second(graph, probe, node):
+    # the planner: a fine grid, planned for seconds; the IK: every layer of the default grid
+    # sampled every 0.5 mm (8x the default's points), solved for seconds
     spacing = '0.001' if node == 'planner' else '0.005'
+    pl = graph.ros_run('roboturb_planner', 'planner_node',
+                       [] if node == 'planner' else ['--ros-args', '-p', 'max_step:=0.0005'])
+    # the planner's report of its start is seen before the grid arrives: the probe then
+    # hears the plan's start, not only the once-a-second reports a compiled stage can delay
+    probe.spin_until(lambda: _status(probe, 'planner')[1].get('state'), 60,
+                     "the planner's first report", [pl])
     sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
                        ['--ros-args', '-p', f'spacing:={spacing}'])
-    pl = graph.ros_run('roboturb_planner', 'planner_node')
     procs = [sm, pl]
     if node == 'ik':
         procs.append(graph.ros_run('roboturb_ik', 'ik_node',
-                                   ['--ros-args', '-p', "output_dir:=''"]))
+                                   ['--ros-args', '-p', "output_dir:=''",
+                                    '-p', 'layers:=[0, 1, 2, 3, 4, 5, 6]']))
     target, busy = (pl, 'planning') if node == 'planner' else (procs[2], 'solving')
     probe.spin_until(lambda: _status(probe, node)[1].get('state') == busy, 120,
                      f'the {node} {busy}', procs)
