@@ -34,6 +34,9 @@ class TimingSettings:
     max_axis_rate: float = 0.5      # rad/s, fastest turn of the torch axis off the bead
 
 
+SAME_POINT = 1e-9               # m: consecutive samples nearer than this are one
+
+
 @dataclass
 class _Segment:
     uv: np.ndarray
@@ -131,6 +134,10 @@ def _assemble(S: BezierNetwork, segs: list[_Segment], layer: int, offset_vec: np
             t_dir /= np.linalg.norm(t_dir, axis=1)[:, None]
             seg.frames = (P, n_in, t_dir)
         seg.t_dir = t_dir
+        # a sample on top of the previous one (a boundary loop of one point, closed on itself:
+        # a fine, noisy scan's speck of erosion) would give two samples the same time
+        keep = np.r_[True, np.linalg.norm(np.diff(P, axis=0), axis=1) > SAME_POINT]
+        P, n_in, t_dir = P[keep], n_in[keep], t_dir[keep]
         P = P + offset_vec
         a = np.zeros(len(P), dtype=PLAN_DTYPE)
         a['x'], a['y'], a['z'] = P.T

@@ -384,3 +384,25 @@ def test_the_points_cut_out_of_loops_reach_the_plan_markers():
     assert len(m) == 1 and m[0].type == Marker.POINTS
     assert np.allclose([(p.x, p.y, p.z) for p in m[0].points], cut)
     assert not [x for x in markers(r.plan, Header()).markers if x.ns == NS_LOOPS_CUT]
+
+
+def test_a_boundary_loop_of_one_point_leaves_the_contour_strictly_timed():
+    """A degenerate boundary loop (one (u, v) point closed on itself: what a fine, noisy scan's
+    speck of erosion gives) between two real ones is sampled once: the contour's times strictly
+    increase (the IK refuses equal times: 'times not strictly increasing', seen on the default
+    blade scanned every 1 mm)."""
+    from types import SimpleNamespace
+
+    from roboturb_planner.weld_plan import TimingSettings, contour_samples
+    S = BezierNetwork.from_grid(_plane())
+    a = np.linspace(0.0, 2 * np.pi, 40, endpoint=False)
+    ring = np.stack([0.5 + 0.2 * np.cos(a), 0.5 + 0.2 * np.sin(a)], 1)
+    loops = [SimpleNamespace(uv=ring), SimpleNamespace(uv=np.array([[0.2, 0.2]])),
+             SimpleNamespace(uv=ring * 0.5 + 0.1)]
+    plan = contour_samples(S, loops, np.array([0.0, 0.0, 1.0]), TimingSettings(),
+                           np.array([1.0, 0.0, 0.0]))
+    assert np.all(np.diff(plan['t']) > 0.0)
+    P = np.stack([plan['x'], plan['y'], plan['z']], 1)
+    assert np.linalg.norm(np.diff(P, axis=0), axis=1).min() > 0.0
+    speck = S.points(np.array([0.2]), np.array([0.2]))[0]
+    assert np.linalg.norm(P - speck, axis=1).min() < 1e-7      # still visited (float32 plan)
