@@ -34,9 +34,11 @@ def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
     first = (int(f[ds.F_P1]), int(f[ds.F_W1]))
     if code in (ds.FREE_FAILED, ds.HELD_FAILED):
         where = 'free mode' if code == ds.FREE_FAILED else f'collision mode, {pair_name(first)}'
+        closure = max(f[ds.F_POS], f[ds.F_ROT])
+        # beyond a metre (radian) the iteration ran away: its last figure means nothing
+        said = 'the closure diverged' if closure > 1.0 else f'closure {closure:.3e}'
         reason = (f'{network_kernel.STATUS_TEXT[int(f[ds.F_STATUS])]} after '
-                  f'{int(f[ds.F_IT])} iterations (closure '
-                  f'{max(f[ds.F_POS], f[ds.F_ROT]):.3e}, {where})')
+                  f'{int(f[ds.F_IT])} iterations ({said}, {where})')
         if f[ds.F_SUBSTEPS]:
             reason += '; also in 8 sub-steps'
     elif code == ds.UNCONTROLLABLE:

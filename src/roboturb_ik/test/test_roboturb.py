@@ -695,3 +695,18 @@ def test_with_the_torch_axis_free_the_band_still_holds_the_arm(free):
         assert r.distances.min() >= _band_scene(free).distmin - 1e-9
         assert np.ptp(r.q[:, 6]) == 0.0
         np.testing.assert_allclose(r.q, o.q, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize('closure, said', [(2.5e-4, 'closure 2.500e-04'),
+                                           (4.8e16, 'the closure diverged')])
+def test_a_failed_step_says_its_closure_or_that_it_diverged(closure, said):
+    """A collision-mode step that hits the iteration cap names its closure error, or, past a
+    metre, says the iteration ran away (a figure of 1e16 m means nothing to a user)."""
+    from roboturb_ik import decision_state as ds
+    from roboturb_ik import network_kernel
+    from roboturb_ik.faults import fault_error
+    log = ds.new_log(4)
+    log.fault[ds.F_STATUS], log.fault[ds.F_IT] = network_kernel.CAP, 14
+    log.fault[ds.F_POS], log.fault[ds.F_ROT] = closure, 0.0
+    e = fault_error(ds.HELD_FAILED, log, (2618, 0), lambda pair: 'wrist_1 / wall band', 0.03)
+    assert f'iteration cap reached after 14 iterations ({said}, collision mode, wrist_1' in str(e)
