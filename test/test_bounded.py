@@ -41,6 +41,18 @@ def _status(probe, name: str) -> tuple[str, dict]:
     return '', {}
 
 
+def _planner_then_grid(graph, probe, spacing: str, planner_args=()):
+    """The planner, and once the probe has its first report the surface measurement at
+    ``spacing`` (m): the probe then hears the plan's start, not only the once-a-second reports
+    that a compiled stage can hold back through a plan of a few seconds. (planner, surface)"""
+    pl = graph.ros_run('roboturb_planner', 'planner_node', ['--ros-args', *planner_args])
+    probe.spin_until(lambda: _status(probe, 'planner')[1].get('state'), 60,
+                     "the planner's first report", [pl])
+    sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
+                       ['--ros-args', '-p', f'spacing:={spacing}'])
+    return pl, sm
+
+
 def _cloud(grid: np.ndarray) -> PointCloud2:
     return grid_to_cloud(grid, Header(frame_id=FRAME_BASE))
 
@@ -79,9 +91,7 @@ def test_a_grid_in_millimetres_or_micrometres_is_refused_at_once_and_the_next_is
 
 def test_a_newer_grid_cancels_the_running_plan_and_the_report_names_the_job_that_runs(
         graph, probe):
-    sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
-                       ['--ros-args', '-p', 'spacing:=0.001'])        # 151 x 301: ~8 s
-    pl = graph.ros_run('roboturb_planner', 'planner_node')
+    pl, sm = _planner_then_grid(graph, probe, '0.001')                 # 151 x 301: ~3 s
     probe.spin_until(lambda: 'planning a 151 x 301' in _status(probe, 'planner')[0], 60,
                      'the long plan', [sm, pl])
     probe.spin_for(1.0)
@@ -104,15 +114,8 @@ def test_a_newer_grid_cancels_the_running_plan_and_the_report_names_the_job_that
 def test_sigint_during_a_plan_or_a_solve_ends_the_node_within_a_second(graph, probe, node):
     # the planner: a fine grid, planned for seconds; the IK: every layer of the default grid
     # sampled every 0.5 mm (8x the default's points), solved for seconds
-    spacing = '0.001' if node == 'planner' else '0.005'
-    pl = graph.ros_run('roboturb_planner', 'planner_node',
-                       [] if node == 'planner' else ['--ros-args', '-p', 'max_step:=0.0005'])
-    # the planner's report of its start is seen before the grid arrives: the probe then
-    # hears the plan's start, not only the once-a-second reports a compiled stage can delay
-    probe.spin_until(lambda: _status(probe, 'planner')[1].get('state'), 60,
-                     "the planner's first report", [pl])
-    sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
-                       ['--ros-args', '-p', f'spacing:={spacing}'])
+    pl, sm = _planner_then_grid(graph, probe, '0.001' if node == 'planner' else '0.005',
+                                [] if node == 'planner' else ['-p', 'max_step:=0.0005'])
     procs = [sm, pl]
     if node == 'ik':
         procs.append(graph.ros_run('roboturb_ik', 'ik_node',

@@ -83,6 +83,14 @@ class Recorder(Node):
         self.driver_clock: list[tuple[float, float, str]] = []   # (stamp, sim time, state)
         self.command = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND, command_qos())
         self.seen_joint_states = 0
+        # every client the job calls, made now and kept: an endpoint made later is matched by
+        # every participant while the driver runs, and Fast DDS then held the driver's
+        # /joint_states writer for ~330 ms (a gap seen at the move to the start)
+        self._job_clients: dict[tuple[type, str], object] = {}
+        for node in ('ik', 'joint_driver'):
+            self._client(SetParameters, f'/{node}/set_parameters')
+        for service in ('/ik/solve', '/ik/execute'):
+            self._client(Trigger, service)
 
     def _on_plan(self, msg: PointCloud2) -> None:
         self.plan = msg
@@ -137,9 +145,16 @@ class Recorder(Node):
             return default
 
     # --- calls, each completed by spinning this node ------------------------------------------
+    def _client(self, srv_type: type, service: str):
+        """This node's client of ``service`` (made once)."""
+        key = (srv_type, service)
+        if key not in self._job_clients:
+            self._job_clients[key] = self.create_client(srv_type, service)
+        return self._job_clients[key]
+
     def set_parameters(self, node: str, values: dict, spin: Callable) -> list[str]:
         """Set parameters of a node; the reasons of any refusals."""
-        cli = self.create_client(SetParameters, f'/{node}/set_parameters')
+        cli = self._client(SetParameters, f'/{node}/set_parameters')
         spin(cli.service_is_ready, 30, f'/{node}/set_parameters')
         fut = cli.call_async(SetParameters.Request(
             parameters=[_parameter(k, v) for k, v in values.items()]))
@@ -147,7 +162,7 @@ class Recorder(Node):
         return [r.reason for r in fut.result().results if not r.successful]
 
     def trigger(self, service: str, spin: Callable, timeout: float) -> tuple[bool, str]:
-        cli = self.create_client(Trigger, service)
+        cli = self._client(Trigger, service)
         spin(cli.service_is_ready, 30, service)
         fut = cli.call_async(Trigger.Request())
         spin(fut.done, timeout, service)
