@@ -91,8 +91,14 @@ def stage_execute(job: Job) -> None:
     rec = job.recorder
     coll = read_csv(job.work / 'ik_collision' / 'layer_1.csv')
     duration = float(coll['t'][-1])
+    poses = len(rec.poses)
     job.launcher.start('joint_driver', [f'time_scale:={job.time_scale}',
                                         f'scene_file:={job.scene_file}'])
+    # the IK's tool pose from the driver's joint states says the IK's reader is matched: Fast
+    # DDS held the driver's /joint_states writer for 330-665 ms when that match came late,
+    # 1-2 s after the driver's start; it comes before the arm is commanded
+    job.spin_until(lambda: len(rec.poses) > poses, 60, "the IK's tool pose of the driver's "
+                   'joint states')
     move_to_start(job, np.array([coll[f'q_{k}'][0] for k in range(1, 8)]))
     progress(55, f'executing layer 1 ({duration:.0f} s of motion at time scale '
                  f'{job.time_scale:g})')

@@ -24,6 +24,7 @@ import rclpy
 from geometry_msgs.msg import Pose, PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -136,6 +137,9 @@ class IKNode(Node):
                                           start_parameter_services=False)
         js_qos = joint_states_qos()
         js_qos.depth = 1
+        # a sampler of the newest state: best effort, so the driver's reliable writer never
+        # waits on it (its late match held the writer for hundreds of ms)
+        js_qos.reliability = ReliabilityPolicy.BEST_EFFORT
         self.js_lock = threading.Lock()
         self.js_sub = self.js_taker.create_subscription(
             JointState, self.resolve_topic_name(TOPIC_JOINT_STATES), lambda m: None, js_qos)
