@@ -138,7 +138,8 @@ class IKNode(Node):
         js_qos = joint_states_qos()
         js_qos.depth = 1
         # a sampler of the newest state: best effort, so the driver's reliable writer never
-        # waits on it (its late match held the writer for hundreds of ms)
+        # waits on its acknowledgements (its late match, 1-2 s after the driver's start, still
+        # holds that writer ~330 ms once: the main job waits for it before commanding the arm)
         js_qos.reliability = ReliabilityPolicy.BEST_EFFORT
         self.js_lock = threading.Lock()
         self.js_sub = self.js_taker.create_subscription(
