@@ -110,9 +110,7 @@ def test_a_newer_grid_cancels_the_running_plan_and_the_report_names_the_job_that
     assert seconds < 2.0 + 2.0 * float(values['total_s']), (seconds, values['total_s'])
 
 
-@pytest.mark.parametrize('node', ['planner', pytest.param('ik', marks=pytest.mark.xfail(
-    reason='known bug: SIGINT during a real solve (wall_run, nogil) crashed the IK node with '
-           'SIGSEGV in 1 of 3 clean-clone runs (2026-12-24); to be fixed in its shutdown'))])
+@pytest.mark.parametrize('node', ['planner', 'ik'])
 def test_sigint_during_a_plan_or_a_solve_ends_the_node_within_a_second(graph, probe, node):
     # the planner: a fine grid, planned for seconds; the IK: every layer of the default grid
     # sampled every 0.5 mm (8x the default's points), solved for seconds
@@ -126,7 +124,7 @@ def test_sigint_during_a_plan_or_a_solve_ends_the_node_within_a_second(graph, pr
     target, busy = (pl, 'planning') if node == 'planner' else (procs[2], 'solving')
     probe.spin_until(lambda: _status(probe, node)[1].get('state') == busy, 120,
                      f'the {node} {busy}', procs)
-    probe.spin_for(0.3)
+    probe.spin_for(float(os.environ.get('SIGDELAY', '0.3')))
     assert target.alive()
     t0 = time.monotonic()
     os.kill(target.proc.pid, signal.SIGINT)

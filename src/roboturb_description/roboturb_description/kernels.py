@@ -45,6 +45,20 @@ def rxyz_angles_into(R, out, off):
 
 
 @njit(cache=True, inline='always')
+def rotation_error_into(R, R_d, out, off):
+    """Write the rotation error of R from R_d, the rotation vector of R R_d^T (3 rad), into
+    out[off:off + 3] (:func:`roboturb_description.transforms.rotation_error`).
+    """
+    E = R @ R_d.T
+    c = min(1.0, max(-1.0, (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0))
+    a = math.acos(c)
+    k = 0.5 if a < 1e-9 else a / (2.0 * math.sin(a))
+    out[off + 0] = k * (E[2, 1] - E[1, 2])
+    out[off + 1] = k * (E[0, 2] - E[2, 0])
+    out[off + 2] = k * (E[1, 0] - E[0, 1])
+
+
+@njit(cache=True, inline='always')
 def quantize(x, counts):
     """An encoder's reading of x: the nearest count (counts per unit > 0), or x (counts <= 0)."""
     if counts > 0:

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .model import PRISMATIC, REVOLUTE, Model
-from .transforms import axis_angle_matrix
+from .transforms import joint_motion
 
 
 def link_transforms(model: Model, q: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
@@ -22,14 +22,10 @@ def link_transforms(model: Model, q: np.ndarray) -> list[tuple[str, str, np.ndar
     """
     out = []
     for j, value in zip(model.joints, np.asarray(q, dtype=float)):
-        M = np.eye(4)
-        if j.kind == PRISMATIC:
-            M[:3, 3] = j.axis * value
-        elif j.kind == REVOLUTE:
-            M[:3, :3] = axis_angle_matrix(j.axis, value)
-        else:
+        if j.kind not in (PRISMATIC, REVOLUTE):
             raise ValueError(f"joint '{j.name}': a URDF tree has no {j.kind} joint")
-        out.append((j.parent, j.child, j.origin @ M))
+        out.append((j.parent, j.child, j.origin @ joint_motion(j.axis, j.kind == PRISMATIC,
+                                                               value)))
     return out
 
 

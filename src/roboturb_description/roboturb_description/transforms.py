@@ -43,6 +43,20 @@ def axis_angle_matrix(s: Sequence[float], theta: float) -> np.ndarray:
     return np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * (K @ K)
 
 
+def joint_motion(axis: Sequence[float], prismatic: bool, q: float) -> np.ndarray:
+    """A joint's own motion (4, 4) in its frame: a translation by q m along the unit axis
+    (prismatic) or a rotation by q rad about it (revolute, eq. A.2). A link's pose is its
+    parent's, then the joint's origin, then this (the URDF's and the /tf tree's composition);
+    compiled twin :func:`roboturb_description.kernels.link_frames_into`.
+    """
+    M = np.eye(4)
+    if prismatic:
+        M[:3, 3] = np.asarray(axis, dtype=float) * q
+    else:
+        M[:3, :3] = axis_angle_matrix(axis, q)
+    return M
+
+
 def rotation_vector(R: np.ndarray) -> np.ndarray:
     """Axis-angle vector (3,) of a rotation matrix, angle in [0, pi) (the log map of SO(3))."""
     c = min(1.0, max(-1.0, (float(np.trace(R)) - 1.0) / 2.0))
@@ -51,6 +65,15 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
     if a < 1e-9:
         return 0.5 * w
     return a / (2.0 * math.sin(a)) * w
+
+
+def rotation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    """The rotation error e (3,) of R from R_d: R = exp([e]) R_d, e the rotation vector of
+    R R_d^T, in the frame of R_d's parent (rad). The one orientation error of the tool's laws
+    (the impedance law, the chapter-3 CLIK baselines); compiled twin
+    :func:`roboturb_description.kernels.rotation_error_into`.
+    """
+    return rotation_vector(np.asarray(R, dtype=float) @ np.asarray(R_d, dtype=float).T)
 
 
 def rodrigues(s: np.ndarray, s0: np.ndarray, theta: float, t: float = 0.0) -> np.ndarray:

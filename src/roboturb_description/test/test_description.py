@@ -88,6 +88,23 @@ def test_rotations_against_scipy():
         np.testing.assert_allclose(L, Rotation.from_euler('XYZ', a).as_matrix(), atol=1e-14)
 
 
+def test_the_rotation_error_is_the_rotation_vector_from_the_goal():
+    """R = exp([e]) R_d gives back e (scipy's rotation vectors as the reference), by the numpy
+    function and by its compiled twin, from 1e-12 rad to 3 rad."""
+    rng = np.random.default_rng(4)
+    for size in (1e-12, 1e-6, 0.1, 1.0, 3.0):
+        for _ in range(10):
+            axis = rng.normal(size=3)
+            e = size * axis / np.linalg.norm(axis)
+            R_d = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+            R = Rotation.from_rotvec(e).as_matrix() @ R_d
+            np.testing.assert_allclose(transforms.rotation_error(R, R_d), e, rtol=1e-8,
+                                       atol=1e-15)
+            out = np.zeros(5)
+            kernels.rotation_error_into(R, R_d, out, 1)
+            np.testing.assert_allclose(out[1:4], e, rtol=1e-8, atol=1e-15)
+
+
 def test_rodrigues_moves_points_about_the_screw_axis():
     # a point on the axis stays, a point off it turns on a circle and slides by t along s
     s, s0 = np.array([0.0, 0.0, 1.0]), np.array([1.0, 2.0, 0.0])

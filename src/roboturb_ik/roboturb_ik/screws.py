@@ -29,7 +29,7 @@ from roboturb_description.transforms import (
 )
 
 __all__ = ['HELICAL', 'JOINT_TYPES', 'PRISMATIC', 'REVOLUTE', 'adjoint', 'cross',
-           'fk_successive', 'inv_h', 'joint_screw', 'pose_error_vector', 'rodrigues',
+           'inv_h', 'joint_screw', 'pose_error_vector', 'rodrigues',
            'rodrigues_batch', 'rot_x', 'rot_y', 'rot_z', 'rxyz_angles', 'rxyz_matrix',
            'screws_3p3r', 'skew', 'transform_screws', 'unit']
 
@@ -94,23 +94,3 @@ def pose_error_vector(E: np.ndarray) -> np.ndarray:
     """Closure error vector q_e = (rx, ry, rz, px, py, pz) of an error matrix E (eq. 6.13-6.15)."""
     rx, ry, rz = rxyz_angles(E[:3, :3])
     return np.array([rx, ry, rz, E[0, 3], E[1, 3], E[2, 3]])
-
-
-def fk_successive(T_c_r: np.ndarray, screws_r: Sequence[tuple[str, np.ndarray, np.ndarray, float]],
-                  q: Sequence[float], T_r_k: np.ndarray) -> np.ndarray:
-    """Pose of body k in body c by successive screw displacements (seed 001, eq. A.7).
-
-    ``T_c_r``: pose of the reference frame (on body r) in c at the initial posture; ``screws_r``:
-    (kind, s, s0, pitch) of joints c+1..k in the reference frame at the initial posture; ``q``:
-    their displacements from the initial posture; ``T_r_k``: pose of the point frame on k in the
-    reference frame at the initial posture. Returns ``T_c_k`` (4, 4).
-    """
-    T = np.array(T_c_r, dtype=float)
-    for (kind, s, s0, pitch), qi in zip(screws_r, q):
-        if kind == PRISMATIC:
-            T = T @ rodrigues(s, s0, 0.0, qi)
-        elif kind == HELICAL:
-            T = T @ rodrigues(s, s0, qi, pitch * qi)
-        else:
-            T = T @ rodrigues(s, s0, qi)
-    return T @ T_r_k

@@ -8,7 +8,6 @@ from scipy.spatial.transform import Rotation
 
 from roboturb_ik.screws import (
     adjoint,
-    fk_successive,
     joint_screw,
     pose_error_vector,
     rodrigues,
@@ -22,6 +21,19 @@ from roboturb_ik.screws import (
     skew,
     transform_screws,
 )
+
+
+def fk_successive(T_c_r, screws_r, q, T_r_k):
+    """Seed 001, eq. A.7: T_c_k = T_c_r prod_i D(s_i, s0_i, q_i) T_r_k, the screws (kind, s, s0,
+    pitch) of joints c+1..k at the initial posture in the reference frame, D the production
+    Rodrigues displacement (the network's joints compose it the same way)."""
+    T = np.array(T_c_r, dtype=float)
+    for (kind, s, s0, pitch), qi in zip(screws_r, q):
+        if kind == 'P':
+            T = T @ rodrigues(s, s0, 0.0, qi)
+        else:
+            T = T @ rodrigues(s, s0, qi, pitch * qi)
+    return T @ T_r_k
 
 
 def _dh_like(theta, L):

@@ -398,6 +398,8 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     # `kill -USR1 <pid>` prints every thread's stack to stderr (diagnosing a hang)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # a fault in compiled code (numba, rcl, Fast DDS) prints every thread's Python stack
+    faulthandler.enable(all_threads=True)
     sys.unraisablehook = _quiet_unraisable
     rclpy.init(args=args)
     node = None

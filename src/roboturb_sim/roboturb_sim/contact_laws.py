@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.jit import inner, kernel
-from roboturb_description.kernels import point_jacobian_into
+from roboturb_description.kernels import point_jacobian_into, rotation_error_into
 
 from .articulated import crba
 from .dynamics import rnea
@@ -95,13 +95,6 @@ def jdot_qdot(P, q, qd, tool, J6):
 
 
 @njit(cache=True, inline='always')
-def rotation_error(R, R_d):
-    """The small rotation e (3,) with R = exp([e]) R_d: vee of the skew part of R R_d^T."""
-    E = R @ R_d.T
-    return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-
-
-@njit(cache=True, inline='always')
 def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     """Operational-space active impedance (seed 002 eq. 18, corrected: the desired acceleration
     enters, M_y = J^-T H J^-1 of eq. 16 is never formed): the tip's target is the reference
@@ -123,7 +116,7 @@ def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     p, R = tip_state(ctrl, qm, tool, J6)
     e = np.empty(6)
     e[:3] = p - p_d
-    e[3:] = rotation_error(R, R_d)
+    rotation_error_into(R, R_d, e, 3)
     ed = J6 @ qd - yd_d
     a = np.empty(6)
     for i in range(6):

@@ -26,7 +26,7 @@ from roboturb_description.inertia import G0, box_inertia, load_inertias
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into
 from roboturb_description.model import roboturb_model as roboturb_kinematics
-from roboturb_description.transforms import axis_angle_matrix, skew
+from roboturb_description.transforms import joint_motion, skew
 
 from .articulated import aba
 
@@ -117,15 +117,10 @@ def roboturb_model(path: Optional[Path] = None) -> ArmModel:
 # Lagrange-Euler (the reference)
 
 def _joint_T(model: ArmModel, k: int, q: float) -> np.ndarray:
+    """T_parent_link (4, 4) of joint k at q: its origin, then its motion."""
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = model.origin_R[k], model.origin_p[k]
-    E = np.eye(4)
-    a = model.axis[k]
-    if model.prismatic[k]:
-        E[:3, 3] = a * q
-    else:
-        E[:3, :3] = axis_angle_matrix(a, q)
-    return T @ E
+    return T @ joint_motion(model.axis[k], bool(model.prismatic[k]), q)
 
 
 def _Q(model: ArmModel, k: int) -> np.ndarray:

@@ -52,7 +52,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from roboturb_description.kernels import point_jacobian_into
-from roboturb_description.transforms import rotation_vector
+from roboturb_description.transforms import rotation_error
 from roboturb_ik.roboturb import RoboturbIK
 
 # the methods whose secondary task is a function of the posture: repeatable on closed paths
@@ -95,7 +95,7 @@ class _Task:
 
 def pose_error(T_goal: np.ndarray, T_now: np.ndarray) -> np.ndarray:
     """(rotation vector; position error) (6,) from the pose T_now to T_goal (4, 4)."""
-    return np.concatenate([rotation_vector(T_goal[:3, :3] @ T_now[:3, :3].T),
+    return np.concatenate([rotation_error(T_goal[:3, :3], T_now[:3, :3]),
                            T_goal[:3, 3] - T_now[:3, 3]])
 
 
