@@ -154,8 +154,10 @@ class TFEncoder:
 
     def _message(self, transforms, sec: int, nanosec: int) -> bytes:
         items = []
-        for parent, child, T in transforms:
-            x, y, z, w = quaternion_xyzw(T[:3, :3])
+        # one conversion for every transform: scipy's call costs more than its arithmetic
+        quaternions = quaternion_xyzw(np.array([T[:3, :3] for _, _, T in transforms])
+                                      .reshape(-1, 3, 3)) if transforms else []
+        for (parent, child, T), (x, y, z, w) in zip(transforms, quaternions):
             items.append({'header': {'stamp': {'sec': sec, 'nanosec': nanosec},
                                      'frame_id': parent},
                           'child_frame_id': child,

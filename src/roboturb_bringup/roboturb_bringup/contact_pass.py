@@ -206,7 +206,7 @@ def write_contact_report(job) -> dict:
         cols['force_n'].append(f)
         cols['penetration_m'].append(r.penetration)
     write_csv(Path(job.work) / 'contact.csv', {k: np.concatenate(v) for k, v in cols.items()})
-    figures.contact_figures(job.work, runs)
+    job.drawing.draw(figures.contact_figures, job.work, runs)
     out = {r.name: r.summary() for r in runs}
     for name, s in out.items():
         if s['force_samples'] < 10:

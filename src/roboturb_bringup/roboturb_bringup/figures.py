@@ -6,8 +6,10 @@ distance to the plane.
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 import matplotlib
 
@@ -22,6 +24,52 @@ from roboturb_msgs_py.layout import KIND_WELD  # noqa: E402
 
 def _save(fig, path: Path) -> None:
     write_figure_png(fig, path, dpi=110)
+
+
+def _ready() -> None:
+    """A worker's first job: it has imported this module (matplotlib) and waits."""
+
+
+def _ignore_sigint() -> None:
+    """A worker's start: Ctrl-C is the job's to handle (the pool ends its workers), not a
+    traceback of every idle worker.
+    """
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class Drawing:
+    """The report's figures drawn in worker processes while the job goes on (in the job's own
+    process the figures took 4-5 s of each report, the job waiting).
+
+    ``draw(fn, *args)`` queues ``fn(*args)``, a figure function of this module with picklable
+    arguments; ``wait()`` returns once the figures queued through this object are written and
+    raises the first figure's error. ``share()`` is another queue on the same processes (the
+    chapter-7 job's); ``close()`` ends the processes of the Drawing that made them.
+    """
+
+    def __init__(self, workers: int = 2, pool: Optional[ProcessPoolExecutor] = None) -> None:
+        self._own = pool is None
+        self.pool = pool or ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_ignore_sigint)
+        self._pending: list[Future] = []
+        if self._own:
+            self.pool.submit(_ready)       # the workers start now, not at the first figure
+
+    def share(self) -> 'Drawing':
+        return Drawing(pool=self.pool)
+
+    def draw(self, fn: Callable, *args) -> None:
+        self._pending.append(self.pool.submit(fn, *args))
+
+    def wait(self) -> None:
+        pending, self._pending = self._pending, []
+        for f in pending:
+            f.result()
+
+    def close(self) -> None:
+        if self._own:
+            self.pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _surfaces(out: Path, plan) -> None:
@@ -102,30 +150,29 @@ def joint_figure_names(part: str, first: int) -> list[str]:
             for g, (lo, hi) in enumerate(JOINT_GROUPS)]
 
 
-def _joints(out: Path, runs: tuple[dict, dict], part: str, first: int, what: str) -> None:
+def _joints(out: Path, runs: tuple[dict, dict], part: str, first: int, what: str,
+            group: int) -> None:
     """Joint positions, velocities, accelerations of a path without and with collision
     control (runs), as the thesis draws them: joints 1-4 in one figure and 5-7 in the next,
-    one axis per joint (Figs. 7.8-7.13 for the contour, 7.14-7.19 for layer 1).
+    one axis per joint (Figs. 7.8-7.13 for the contour, 7.14-7.19 for layer 1); the figures
+    of JOINT_GROUPS[group].
     """
-    names = iter(joint_figure_names(part, first))
-    number = first
-    for key, quantity, unit_rail, unit in JOINT_QUANTITIES:
-        for lo, hi in JOINT_GROUPS:
-            fig, axs = plt.subplots(hi - lo, 1, figsize=(7.5, 1.7 * (hi - lo) + 1.0),
-                                    sharex=True)
-            for ax, j in zip(axs, range(lo, hi)):
-                for run, label in zip(runs, ('without collision control',
-                                             'with collision control')):
-                    ax.plot(run['t'], run[f'{key}_{j + 1}'], lw=0.8, label=label)
-                ax.set_ylabel(f'joint {j + 1} ({unit_rail if j == 0 else unit})', fontsize=8)
-            axs[-1].set_xlabel('t (s)')
-            axs[0].legend(fontsize=7)
-            rail = ' (joint 1: the rail)' if lo == 0 else ''
-            fig.suptitle(f'Fig. 7.{number}: {what}, {quantity} of joints {lo + 1} to {hi}{rail}',
-                         fontsize=10)
-            fig.tight_layout()
-            _save(fig, out / next(names))
-            number += 1
+    names = joint_figure_names(part, first)
+    lo, hi = JOINT_GROUPS[group]
+    for k, (key, quantity, unit_rail, unit) in enumerate(JOINT_QUANTITIES):
+        number = first + len(JOINT_GROUPS) * k + group
+        fig, axs = plt.subplots(hi - lo, 1, figsize=(7.5, 1.7 * (hi - lo) + 1.0), sharex=True)
+        for ax, j in zip(axs, range(lo, hi)):
+            for run, label in zip(runs, ('without collision control', 'with collision control')):
+                ax.plot(run['t'], run[f'{key}_{j + 1}'], lw=0.8, label=label)
+            ax.set_ylabel(f'joint {j + 1} ({unit_rail if j == 0 else unit})', fontsize=8)
+        axs[-1].set_xlabel('t (s)')
+        axs[0].legend(fontsize=7)
+        rail = ' (joint 1: the rail)' if lo == 0 else ''
+        fig.suptitle(f'Fig. 7.{number}: {what}, {quantity} of joints {lo + 1} to {hi}{rail}',
+                     fontsize=10)
+        fig.tight_layout()
+        _save(fig, out / names[number - first])
 
 
 def _tool_path(out: Path, plan, tool_exec) -> None:
@@ -199,14 +246,18 @@ def loops_cut(out: Path, plan, cut: np.ndarray) -> None:
     _save(fig, out / 'loops_cut.png')
 
 
-def write_all(out: Path, plan, free: dict, coll: dict, tool_exec, ik,
+def write_all(drawing: Drawing, out: Path, plan, free: dict, coll: dict, tool_exec, ik,
               contour_free: dict, contour_coll: dict) -> None:
-    """Every figure of the report; ``ik``: the solver of the scene (walls, monitored points)."""
-    _surfaces(out, plan)
-    _layers(out, plan)
-    _joints(out, (contour_free, contour_coll), 'contour', 8, 'the contour of the eroded region')
-    _joints(out, (free, coll), 'layer1', 14, 'welding layer 1')
-    _tool_path(out, plan, tool_exec)
+    """Every figure of the report, through ``drawing`` but the clearances (their distances
+    are the solver's: ``ik``, the solver of the scene, its walls and monitored points).
+    """
+    drawing.draw(_surfaces, out, plan)
+    drawing.draw(_layers, out, plan)
+    for group in range(len(JOINT_GROUPS)):
+        drawing.draw(_joints, out, (contour_free, contour_coll), 'contour', 8,
+                     'the contour of the eroded region', group)
+        drawing.draw(_joints, out, (free, coll), 'layer1', 14, 'welding layer 1', group)
+    drawing.draw(_tool_path, out, plan, tool_exec)
     _clearance(out, free, coll, ik)
 
 

@@ -78,6 +78,7 @@ class Job:
     contact: ContactSettings = field(default_factory=ContactSettings)
     contact_runs: list = field(default_factory=list)
     config: JobConfig = CONFIGS['channel']
+    drawing: object = None        # figures.Drawing: the report's figures, drawn aside
 
     def step(self) -> None:
         """Spin the recorder once; fail when a node died."""

@@ -4,14 +4,15 @@ Launches the four nodes as separate processes over DDS (the role of `ros2 launch
 lack it) with their parameter files, in an isolated ROS_DOMAIN_ID unless one is given, and runs
 named stages: measurement and plan (contour and all layers) -> IK of the contour and layer 1
 without obstacles -> IK in the scene of the default scene file (its wall and monitored point)
--> the driver moves the arm to the layer's start, then, on the job's explicit command
-(``/ik/execute``), executes the layer (``--time-scale`` faster than real time) while a recorder
-collects joint states -> passes in contact with the true blade, 0.5 mm off the scan (the
-contour at 5 N in position and in hybrid control, layer 1 at 20 N in hybrid control:
-:mod:`roboturb_bringup.contact_pass`) -> the thesis's chapter-7 experiment, a job of its own in
-``chapter7/``. Writes the report (CSV, .dat, PNG figures, summary.json) to
-the output folder, replaced atomically at the end. Exits non-zero when a node dies or the report is
-not consistent (a non-finite figure, missing samples).
+-> the driver (started with the other nodes, holding still) moves the arm to the layer's
+start, then, on the job's explicit command (``/ik/execute``), executes the layer
+(``--time-scale`` faster than real time) while a recorder collects joint states -> passes in
+contact with the true blade, 0.5 mm off the scan (the contour at 5 N in position and in hybrid
+control, layer 1 at 20 N in hybrid control: :mod:`roboturb_bringup.contact_pass`) -> the
+thesis's chapter-7 experiment, a job of its own in ``chapter7/``. Writes the report (CSV,
+.dat, PNG figures, summary.json) to the output folder, replaced atomically at the end. Exits
+non-zero when a node dies or the report is not consistent (a non-finite figure, missing
+samples).
 
     ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N] [--no-contact]
         [--config channel|chapter7] [--no-chapter7]
@@ -37,16 +38,20 @@ from .launcher import Launcher, share_file
 
 
 def stage_plan(job: Job) -> None:
-    """Start the scanner, planner and IK; wait for the plan."""
+    """Start the scanner, planner, IK and driver; wait for the plan."""
     from roboturb_msgs_py import cloud_to_plan
     from roboturb_planner.planner import write_plan_csv
     L = job.launcher
-    progress(0, f'launching surface_measurement, planner, ik (ROS_DOMAIN_ID={L.domain_id})')
+    progress(0, 'launching surface_measurement, planner, ik, joint_driver '
+                f'(ROS_DOMAIN_ID={L.domain_id})')
     L.start('surface_measurement', [f'scene_file:={job.scene_file}'])
     L.start('planner', list(job.config.planner))
     # first without obstacles (free mode, for comparison): an explicit choice
     L.start('ik', [f'output_dir:={job.work / "ik_free"}', 'scene_file:=none',
                    f'torch_axis_free:={str(job.config.torch_axis_free).lower()}'])
+    # the driver holds the arm still until it is commanded (stage_execute); started now, its
+    # start-up and its DDS matches are over before then
+    L.start('joint_driver', [f'time_scale:={job.time_scale}', f'scene_file:={job.scene_file}'])
     progress(5, 'measuring and planning')
     job.spin_until(lambda: job.recorder.plan is not None, 300, 'roboturb/plan')
     job.plan = cloud_to_plan(job.recorder.plan)
@@ -86,18 +91,15 @@ def stage_ik_scene(job: Job) -> None:
 
 
 def stage_execute(job: Job) -> None:
-    """Start the driver, move to the start, command execution, record until it is done."""
+    """Move to the start, command execution, record until it is done."""
     from roboturb_ik.joint_files import read_csv
     rec = job.recorder
     coll = read_csv(job.work / 'ik_collision' / 'layer_1.csv')
     duration = float(coll['t'][-1])
-    poses = len(rec.poses)
-    job.launcher.start('joint_driver', [f'time_scale:={job.time_scale}',
-                                        f'scene_file:={job.scene_file}'])
     # the IK's tool pose from the driver's joint states says the IK's reader is matched: Fast
     # DDS held the driver's /joint_states writer for 330-665 ms when that match came late,
     # 1-2 s after the driver's start; it comes before the arm is commanded
-    job.spin_until(lambda: len(rec.poses) > poses, 60, "the IK's tool pose of the driver's "
+    job.spin_until(lambda: len(rec.poses) > 0, 60, "the IK's tool pose of the driver's "
                    'joint states')
     move_to_start(job, np.array([coll[f'q_{k}'][0] for k in range(1, 8)]))
     progress(55, f'executing layer 1 ({duration:.0f} s of motion at time scale '
@@ -137,14 +139,29 @@ STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
 
 def run(out: Path, time_scale: float, domain: Optional[int],
         scene_file: Optional[str] = None, contact: bool = True,
-        config: JobConfig = CONFIGS['channel'], chapter7: bool = True) -> dict:
+        config: JobConfig = CONFIGS['channel'], chapter7: bool = True,
+        drawing=None) -> dict:
     """Run every stage and write the report to ``out`` (replaced atomically); the summary.
 
     After the channel (``config`` 'channel', ``chapter7``), the thesis's chapter-7 experiment
     runs as a job of its own into ``out/chapter7`` (its own nodes, started once the channel's
     have stopped, in ``domain`` or a newly leased one), and the summary sets its figures beside
-    the thesis's (:mod:`roboturb_bringup.thesis`).
+    the thesis's (:mod:`roboturb_bringup.thesis`). The report's figures are drawn in worker
+    processes (``drawing``, a :class:`figures.Drawing`, else one of this call's own) while the
+    job goes on; ``out`` appears once they are written.
     """
+    from .figures import Drawing
+    own = drawing is None
+    drawing = Drawing() if own else drawing.share()
+    try:
+        return _run(out, time_scale, domain, scene_file, contact, config, chapter7, drawing)
+    finally:
+        if own:
+            drawing.close()
+
+
+def _run(out: Path, time_scale: float, domain: Optional[int], scene_file: Optional[str],
+         contact: bool, config: JobConfig, chapter7: bool, drawing) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -168,7 +185,7 @@ def run(out: Path, time_scale: float, domain: Optional[int],
             job = Job(work, time_scale, launcher, rec,
                       lambda s: ex.spin_once(timeout_sec=s),
                       scene_file or share_file('roboturb_description', config.scene),
-                      config=config)
+                      config=config, drawing=drawing)
             for name, stage in STAGES:
                 if stage is stage_contact and not (contact and config.contact):
                     continue
@@ -189,11 +206,12 @@ def run(out: Path, time_scale: float, domain: Optional[int],
         progress(97, "the thesis's chapter-7 experiment (seed 001 §7.2-7.3), a job of its own "
                      'in chapter7/')
         ch7 = run(work / 'chapter7', time_scale, domain, None, False, CONFIGS['chapter7'],
-                  False)
+                  False, drawing)
         summary['chapter7'] = chapter7_beside_the_thesis(ch7)
         summary['stage_wall_s']['chapter7_s'] = time.monotonic() - ts
         summary['stage_wall_s']['total_s'] = time.monotonic() - t0
         (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+    drawing.wait()
     replace_dir_atomic(work, out)
     progress(100, f'done: {out}')
     return summary

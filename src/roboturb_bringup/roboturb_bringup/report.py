@@ -189,11 +189,12 @@ def write_report(job) -> dict:
     rows = plan[plan['layer'] == 1]
     switch = np.flatnonzero(np.diff(mode) > 0) + 1
     contour_coll = read_csv(work / 'ik_collision' / f'layer_{LAYER_CONTOUR}.csv')
-    figures.write_all(work, plan, free, coll, tool, ik, contour, contour_coll)
+    figures.write_all(job.drawing, work, plan, free, coll, tool, ik, contour, contour_coll)
     abrupt = read_csv(work / 'ik_collision_abrupt' / 'layer_1.csv')
     smooth = job.config.smooth_activation              # the executed solution's activation
     jumps = activation_figures(free, {'abrupt': abrupt, **({'smooth': coll} if smooth else {})})
-    figures.activation(work, free, abrupt, coll, jumps['worst_point']['abrupt'])
+    job.drawing.draw(figures.activation, work, free, abrupt, coll,
+                     jumps['worst_point']['abrupt'])
     D = {'layer_1': figures.clearances(ik, coll), 'contour': figures.clearances(ik, contour_coll)}
     layers = int(plan['layer'].max())
     summary = {

@@ -45,5 +45,7 @@ def link_poses(model: Model, q: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
-    """The unit quaternion (x, y, z, w) of a rotation matrix (geometry_msgs order)."""
+    """The unit quaternion (x, y, z, w) of a rotation matrix (3, 3), or (n, 4) of n rotations
+    (n, 3, 3) (geometry_msgs order).
+    """
     return Rotation.from_matrix(R).as_quat()
