@@ -445,9 +445,9 @@ def _check_summary(s):
     assert s['executed_samples'] > 0
 
 
-def test_main_job_twice_at_once_then_once_more(tmp_path):
-    """Two concurrent jobs (each leases its own ROS_DOMAIN_ID), then one after them (the
-    leases were given back; the session's own main job ran before all three)."""
+def test_main_job_twice_at_once(tmp_path):
+    """Two concurrent jobs, each in the ROS_DOMAIN_ID it leases, after the session's own main
+    job (a lease is given back when its holder ends: test_domain_lease)."""
     exe = find_executable('roboturb_bringup', 'main_job')
 
     def start(k):
@@ -458,8 +458,5 @@ def test_main_job_twice_at_once_then_once_more(tmp_path):
     for p in runs:
         out, _ = p.communicate(timeout=900)
         assert p.returncode == 0, out[-3000:]
-    p = start(2)
-    out, _ = p.communicate(timeout=900)
-    assert p.returncode == 0, out[-3000:]
-    for k in range(3):
+    for k in range(2):
         _check_summary(json.loads((tmp_path / f'out{k}' / 'summary.json').read_text()))
