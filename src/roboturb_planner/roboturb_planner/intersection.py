@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, minimum_spanning_tree, shortest_path
 from scipy.spatial import cKDTree
 
 from roboturb_msgs_py.budget import UNLIMITED, Budget
@@ -60,6 +60,9 @@ class Intersection:
     loops: list[Loop] = field(default_factory=list)
     levels: int = 0
     pairs_examined: int = 0
+    # the curves of points that could not be ordered into a closed loop and were left out:
+    # (points, centroid xyz (3,) m), the largest first
+    unclosed: list[tuple[int, np.ndarray]] = field(default_factory=list)
 
 
 def _boxes(nets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -205,7 +208,7 @@ def intersect(A: BezierNetwork, B: BezierNetwork, eps: float, max_levels: int = 
         # one point per eps-sized cell is enough to follow the curve
         _, keep = np.unique(_cell_keys(xyz, eps), return_index=True)
         xyz, ua, ub = refine_points(A, B, ua[keep], ub[keep], xyz[keep], eps)
-    raw.loops = order_loops(xyz, ua, ub, eps)
+    raw.loops = order_loops(xyz, ua, ub, eps, unclosed=raw.unclosed)
     return raw
 
 
@@ -261,15 +264,16 @@ def densify_loops(A: BezierNetwork, B: BezierNetwork, loops: list[Loop], eps: fl
 
 
 def order_loops(xyz: np.ndarray, uv_a: np.ndarray, uv_b: np.ndarray, eps: float,
-                min_points: int = 8) -> list[Loop]:
+                min_points: int = 8, unclosed: list | None = None) -> list[Loop]:
     """Order intersection points into closed polylines.
 
     Points are thinned to one per eps-sized cell and split into connected components (points
     closer than 3 eps). Each component is ordered by its angle about its centroid in the (u, v)
     plane of surface A (a star-shaped loop, as a crater's level contours are); a component that
-    this does not order into a closed polyline with steps <= 3 eps is walked instead from
-    neighbour to nearest neighbour ahead. Components with fewer than ``min_points`` points, or
-    that neither method closes, are dropped.
+    this does not order into a closed polyline with steps <= 3 eps is ordered along the longest
+    path of its minimum spanning tree instead (:func:`_tree_order`). Components with fewer than
+    ``min_points`` points are dropped; one that neither method closes is left out and, with
+    ``unclosed``, appended to it as (points, centroid).
     """
     if len(xyz) == 0:
         return []
@@ -291,12 +295,16 @@ def order_loops(xyz: np.ndarray, uv_a: np.ndarray, uv_b: np.ndarray, eps: float,
             continue
         order = _angular_order(UA[idx])
         if order is None or not _closed(P[idx[order]], r):
-            order = _walk(P[idx], r)
+            order = _tree_order(P[idx], r)
             if order is None:
+                if unclosed is not None:
+                    unclosed.append((int(idx.size), P[idx].mean(axis=0)))
                 continue
         k = idx[order]
         loops.append(Loop(P[k], UA[k], UB[k], _decimate(P[k], UA[k], eps / 10)))
     loops.sort(key=lambda lp: -lp.length)
+    if unclosed is not None:
+        unclosed.sort(key=lambda c: -c[0])
     return loops
 
 
@@ -341,28 +349,30 @@ def _angular_order(uv: np.ndarray):
     return np.argsort(ang, kind='stable')
 
 
-def _walk(P: np.ndarray, r: float):
-    """Nearest-neighbour-ahead chain through all points; None if it does not close."""
-    tree = cKDTree(P)
-    nb = tree.query_ball_point(P, r)
-    used = np.zeros(len(P), dtype=bool)
-    cur = int(np.argmin(P[:, 0]))
-    chain, used[cur], direction = [cur], True, None
-    while True:
-        cand = np.array([k for k in nb[cur] if not used[k]], dtype=int)
-        if cand.size == 0:
-            break
-        d = P[cand] - P[cur]
-        dist = np.linalg.norm(d, axis=1)
-        if direction is not None:
-            ahead = d @ direction > -0.25 * dist
-            if ahead.any():
-                cand, d, dist = cand[ahead], d[ahead], dist[ahead]
-        k = int(np.argmin(dist))
-        step = d[k] / max(dist[k], 1e-300)
-        cur = int(cand[k])
-        used[cur] = True
-        chain.append(cur)
-        direction = step
-    order = np.array(chain)
+def _tree_order(P: np.ndarray, r: float):
+    """Points of a closed curve (M, 3) in their order along it: the longest path of their
+    minimum spanning tree over the pairs closer than r, which runs once round the curve where
+    a walk from neighbour to neighbour strays across a pinch of it (two parts of the curve
+    closer than r); points beside the path are left out. None unless the path closes (steps
+    <= r) through at least half the points.
+    """
+    pairs = cKDTree(P).query_pairs(r, output_type='ndarray')
+    if len(pairs) == 0:
+        return None
+    # coincident points would be no edge at all in a sparse matrix
+    w = np.maximum(np.linalg.norm(P[pairs[:, 0]] - P[pairs[:, 1]], axis=1), 1e-9 * r)
+    tree = minimum_spanning_tree(coo_matrix((w, (pairs[:, 0], pairs[:, 1])),
+                                            shape=(len(P),) * 2))
+    tree = tree + tree.T
+
+    def farthest(start: int):
+        dist, pred = shortest_path(tree, indices=start, directed=False,
+                                   return_predecessors=True)
+        return int(np.argmax(np.where(np.isfinite(dist), dist, -1.0))), pred
+    a, _ = farthest(0)
+    b, pred = farthest(a)
+    order = [b]
+    while order[-1] != a:
+        order.append(int(pred[order[-1]]))
+    order = np.array(order)
     return order if _closed(P[order], r) and len(order) >= 0.5 * len(P) else None

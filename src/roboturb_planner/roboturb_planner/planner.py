@@ -196,6 +196,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
                              budget=budget)
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
+    warnings += _unclosed_warnings(boundary, layers)
     report(75.0)
     budget.check('the samples')
     plan = _samples(S_e, boundary, layers, z, outward, direction, p)
@@ -206,6 +207,23 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     _quality(result, p, step_uv)
     figures['total_s'] = time.perf_counter() - t0
     return result
+
+
+def _unclosed_warnings(boundary: Intersection, layers: list[Layer]) -> list[str]:
+    """A warning per boundary (the erosion's, then each layer's) with curves of intersection
+    points that could not be ordered into closed loops and are not in the plan.
+    """
+    out = []
+    named = [('the erosion boundary', boundary)] + [
+        (f"layer {lay.k}'s boundary", lay.boundary) for lay in layers
+        if lay.boundary is not boundary]
+    for name, b in named:
+        if b.unclosed:
+            points, centre = b.unclosed[0]
+            out.append(f'{name}: {len(b.unclosed)} curve(s) of intersection points do not '
+                       f'close and are left out of the plan, the largest {points} points '
+                       f'around {np.round(centre, 4).tolist()} m')
+    return out
 
 
 def _samples(S_e: BezierNetwork, boundary: Intersection, layers: list[Layer], z: np.ndarray,

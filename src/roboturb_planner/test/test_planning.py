@@ -406,3 +406,58 @@ def test_a_boundary_loop_of_one_point_leaves_the_contour_strictly_timed():
     assert np.linalg.norm(np.diff(P, axis=0), axis=1).min() > 0.0
     speck = S.points(np.array([0.2]), np.array([0.2]))[0]
     assert np.linalg.norm(P - speck, axis=1).min() < 1e-7      # still visited (float32 plan)
+
+
+def _polygon_area(xy: np.ndarray) -> float:
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def test_the_default_blade_scanned_every_2_mm_keeps_its_erosion_boundary():
+    """At 2 mm the erosion's boundary has pinches (parts of the curve nearer than 3 eps): it is
+    neither star-shaped nor walked round from neighbour to neighbour, and was dropped without a
+    word (the plan's contour went round an 8 mm speck). Its area is the grid's own: the nodes
+    deeper than the erosion threshold below the reference, one cell each (0.25 % here)."""
+    from roboturb_sim.blade import BladeSpec, blade_grid
+    p = WeldParameters()
+    spacing = 0.002
+    grid = blade_grid(BladeSpec(spacing=spacing))
+    r = plan_weld(grid, p)
+    assert not [w for w in r.warnings if 'do not close' in w], r.warnings
+    m, n = grid.shape[:2]
+    uu, vv = np.meshgrid(np.arange(n, dtype=float), np.arange(m, dtype=float))
+    depth = (r.reference.points(uu.ravel(), vv.ravel()) - grid.reshape(-1, 3)) @ r.z
+    nodes_area = float((depth > p.erosion_threshold).sum()) * spacing ** 2
+    loop = r.boundary.loops[0]
+    assert loop.length > 0.5
+    assert _polygon_area(loop.xyz[:, :2]) == pytest.approx(nodes_area, rel=0.03)
+    assert loop.max_gap <= 3 * p.eps
+
+
+def test_a_pinched_loop_is_ordered_once_round_and_an_open_curve_is_reported():
+    """Two 5 mm circles joined by a neck whose sides are 0.2 mm apart (nearer than 3 eps =
+    0.3 mm: one component, not star-shaped about its centre): ordered round its whole length.
+    An open arc is no loop: it is left out and reported."""
+    from roboturb_planner.intersection import order_loops
+    eps, h = 1e-4, 5e-5                    # points every 0.05 mm along the curve
+    R, gap, neck = 0.005, 0.0002, 0.006
+    cx = neck / 2 + math.sqrt(R ** 2 - (gap / 2) ** 2)
+    a0 = math.asin(gap / 2 / R)
+    arc = np.linspace(-math.pi + a0, math.pi - a0, int(2 * math.pi * R / h))
+    right = np.stack([cx + R * np.cos(arc), R * np.sin(arc)], 1)
+    x = np.linspace(neck / 2, -neck / 2, int(neck / h))
+    top = np.stack([x, np.full_like(x, gap / 2)], 1)
+    left = right[::-1] * [-1.0, 1.0]
+    curve = np.vstack([right, top, left, top[::-1] * [1.0, -1.0]])
+    length = 2 * (2 * math.pi - 2 * a0) * R + 2 * neck
+    xyz = np.column_stack([curve, np.zeros(len(curve))])
+    unclosed = []
+    loops = order_loops(xyz, curve, curve, eps, unclosed=unclosed)
+    assert len(loops) == 1 and not unclosed
+    assert loops[0].length == pytest.approx(length, rel=0.01)
+    assert loops[0].max_gap <= 3 * eps
+    assert len(loops[0].xyz) >= 0.95 * len(np.unique(np.floor(xyz / eps), axis=0))
+    open_arc = right[: len(right) // 2]
+    xyz = np.column_stack([open_arc, np.zeros(len(open_arc))])
+    assert order_loops(xyz, open_arc, open_arc, eps, unclosed=unclosed) == []
+    assert len(unclosed) == 1 and unclosed[0][0] > 100
