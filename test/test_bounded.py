@@ -131,8 +131,10 @@ def test_sigint_during_a_plan_or_a_solve_ends_the_node_within_a_second(graph, pr
     rc = target.wait(5)
     seconds = time.monotonic() - t0
     if node == 'ik' and rc == -signal.SIGSEGV:
-        # a known fault, seen once in ~40 interrupted solves (2026-12-24), not reproduced
-        # since: the node prints every thread's stack (faulthandler), kept in the xfail reason
+        # a known fault, seen in 2 of ~60 interrupted solves (2026-12-24): a thread without
+        # Python faulted while the main thread destroyed the node, before run_node waited for
+        # the signal's shutdown to be over (node_tools._signal_shutdown_over); not seen since,
+        # not proven gone. The node prints every thread's stack (faulthandler), kept here
         pytest.xfail(f'known SIGSEGV of the IK node at SIGINT: {target.output()[-6000:]}')
     assert rc == 0 and seconds < 1.0, (rc, seconds, target.output()[-2000:])
 

@@ -362,6 +362,19 @@ def _join_and_exit(timeout: float) -> None:
     os._exit(0)
 
 
+def _signal_shutdown_over(rclpy, timeout: float = 0.5) -> None:
+    """Wait (at most ``timeout`` s) until a signal's shutdown of the context is over.
+
+    rclpy's signal thread wakes the executor, then shuts the context down; this thread may
+    meanwhile be destroying the nodes, and the last node's destruction deletes Fast DDS's
+    participant: once in about 50 interrupted solves that crashed the IK node (SIGSEGV in a
+    thread without Python, the main thread in the node's destruction).
+    """
+    deadline = time.monotonic() + timeout
+    while rclpy.ok() and time.monotonic() < deadline:
+        time.sleep(0.002)
+
+
 def _shutdown(rclpy) -> None:
     """rclpy.try_shutdown(), where a signal's own shutdown may have closed the context
     between try_shutdown's check and its call (seen once: "rcl_shutdown already called").
@@ -427,6 +440,7 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
         clean = True
     except (KeyboardInterrupt, ExternalShutdownException):
         clean = True
+        _signal_shutdown_over(rclpy)
     except Exception:
         # a signal may close the context while an executor thread waits: that is a shutdown
         if rclpy.ok():
