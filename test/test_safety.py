@@ -351,3 +351,54 @@ def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, pr
     assert traj.t[-1] > 10 * (plan['t'][-1] - plan['t'][0])
     probe.spin_until(lambda: any('to respect the joint limits' in m
                                  for m in probe.diag_text('ik')), 10, 'the slow-down report')
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pids: list[int]) -> list[int]:
+    left = []
+    for pid in pids:
+        try:
+            state = (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != 'Z':
+            left.append(pid)
+    return left
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
+def test_a_main_job_ended_by_a_signal_leaves_no_node_running(tmp_path, sig):
+    """Its nodes, left running in a domain whose lease ended with the job, would meet the next
+    graph leased there: SIGTERM stops them as Ctrl-C does (exit 130); SIGKILL, which the job
+    cannot answer, ends them through their parent-death signal."""
+    from roboturb_msgs_py.processes import find_executable
+    job = subprocess.Popen([find_executable('roboturb_bringup', 'main_job'), '--out',
+                            str(tmp_path / 'out'), '--no-contact', '--no-chapter7'],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 60
+    while len(_children(job.pid)) < 5 and time.monotonic() < deadline:   # 4 nodes + figures
+        time.sleep(0.2)
+    children = _children(job.pid)
+    assert len(children) >= 5, children
+    time.sleep(1.0)
+    job.send_signal(sig)
+    rc = job.wait(10)
+    assert rc == (130 if sig == signal.SIGTERM else -signal.SIGKILL)
+    deadline = time.monotonic() + 5
+    while _alive(children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(children)
+    assert not (tmp_path / 'out').exists()

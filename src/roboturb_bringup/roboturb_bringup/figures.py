@@ -30,12 +30,15 @@ def _ready() -> None:
     """A worker's first job: it has imported this module (matplotlib) and waits."""
 
 
-def _ignore_sigint() -> None:
+def _worker_start() -> None:
     """A worker's start: Ctrl-C is the job's to handle (the pool ends its workers), not a
-    traceback of every idle worker.
+    traceback of every idle worker; a job killed outright takes its workers with it.
     """
     import signal
+
+    from roboturb_msgs_py.processes import end_with_parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    end_with_parent()
 
 
 class Drawing:
@@ -51,7 +54,7 @@ class Drawing:
     def __init__(self, workers: int = 2, pool: Optional[ProcessPoolExecutor] = None) -> None:
         self._own = pool is None
         self.pool = pool or ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_ignore_sigint)
+            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start)
         self._pending: list[Future] = []
         if self._own:
             self.pool.submit(_ready)       # the workers start now, not at the first figure

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import tempfile
 import time
@@ -233,6 +234,9 @@ def main(argv=None) -> int:
     ap.add_argument('--no-chapter7', action='store_true',
                     help="skip the channel job's chapter-7 stage (about 40 s)")
     a = ap.parse_args(argv)
+    # SIGTERM (kill, timeout) ends the job as Ctrl-C does: its nodes are stopped, none is left
+    # running in a domain whose lease the job gives back (rclpy's handler calls this one)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact,
             CONFIGS[a.config], not a.no_chapter7)
@@ -243,6 +247,10 @@ def main(argv=None) -> int:
         print('[main_job] interrupted', file=sys.stderr)
         return 130
     return 0
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f'signal {signum}')
 
 
 if __name__ == '__main__':

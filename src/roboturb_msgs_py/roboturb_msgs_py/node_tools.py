@@ -362,6 +362,25 @@ def _join_and_exit(timeout: float) -> None:
     os._exit(0)
 
 
+def _end_with_the_launcher() -> None:
+    """A node started by the project's launcher (or a test's graph) ends with it: SIGTERM,
+    the node's clean shutdown, when that process dies, killed or not. Left in a domain whose
+    lease died with the launcher, a node would meet the next graph leased there. A node
+    started otherwise (ros2 run, ros2 launch) is untouched.
+    """
+    from .processes import PARENT_PID_ENV, end_with_parent
+    parent = os.environ.get(PARENT_PID_ENV, '')
+    if not parent.isdigit():
+        return
+    if os.getppid() != int(parent):
+        try:
+            os.kill(int(parent), 0)
+        except ProcessLookupError:
+            os.kill(os.getpid(), signal.SIGTERM)       # the launcher is already gone
+        return                                         # started by another process of it
+    end_with_parent()
+
+
 def _signal_shutdown_over(rclpy, timeout: float = 0.5) -> None:
     """Wait (at most ``timeout`` s) until a signal's shutdown of the context is over.
 
@@ -415,6 +434,7 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     faulthandler.enable(all_threads=True)
     sys.unraisablehook = _quiet_unraisable
     rclpy.init(args=args)
+    _end_with_the_launcher()
     node = None
     executor = None
     clean = False

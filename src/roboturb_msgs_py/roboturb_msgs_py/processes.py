@@ -58,10 +58,30 @@ class DomainLease:
             self._fd = None
 
 
+# set by ros_env to the launching process's pid: a node started so ends when that process does
+# (node_tools.run_node), even when it is killed and cannot stop its nodes
+PARENT_PID_ENV = 'ROBOTURB_PARENT_PID'
+
+
+def end_with_parent() -> None:
+    """This process gets SIGTERM when its parent dies, killed or not (Linux prctl
+    PR_SET_PDEATHSIG; nothing elsewhere). The parent is the thread that started it: start
+    children from a thread that lives as long as they should.
+    """
+    if not sys.platform.startswith('linux'):
+        return
+    import ctypes
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+
+
 def ros_env(domain_id: int, extra: Optional[dict] = None) -> dict:
-    """The current environment with an isolated domain and discovery kept on this host."""
+    """The current environment with an isolated domain and discovery kept on this host; the
+    nodes started with it end with this process (:data:`PARENT_PID_ENV`).
+    """
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id)
+    env[PARENT_PID_ENV] = str(os.getpid())
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
     env.update(extra or {})
