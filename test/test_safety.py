@@ -353,32 +353,6 @@ def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, pr
                                  for m in probe.diag_text('ik')), 10, 'the slow-down report')
 
 
-def _children(pid: int) -> list[int]:
-    """The processes whose parent is ``pid`` (from /proc)."""
-    out = []
-    for entry in Path('/proc').iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                out.append(int(entry.name))
-    return out
-
-
-def _alive(pids: list[int]) -> list[int]:
-    left = []
-    for pid in pids:
-        try:
-            state = (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != 'Z':
-            left.append(pid)
-    return left
-
-
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
 def test_a_main_job_ended_by_a_signal_leaves_no_node_running(tmp_path, sig):
     """Its nodes, left running in a domain whose lease ended with the job, would meet the next
@@ -398,7 +372,7 @@ def test_a_main_job_ended_by_a_signal_leaves_no_node_running(tmp_path, sig):
     rc = job.wait(10)
     assert rc == (130 if sig == signal.SIGTERM else -signal.SIGKILL)
     deadline = time.monotonic() + 5
-    while _alive(children) and time.monotonic() < deadline:
+    while any(map(_alive, children)) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _alive(children)
+    assert not [pid for pid in children if _alive(pid)]
     assert not (tmp_path / 'out').exists()
