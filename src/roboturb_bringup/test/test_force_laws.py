@@ -28,13 +28,16 @@ from roboturb_bringup.studies.force_laws import (
     plant_acceleration,
     stiffness_torque,
 )
+from roboturb_description.model import initial_configuration
+from roboturb_description.model import roboturb_model as kinematics
 from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias, roboturb_model
 from roboturb_sim.operational import jacobian, jacobian_dot_qdot, tool_position
 
-RNG = np.random.default_rng(7)
 ROBOT = roboturb_model()
-TOOL = np.array([0.0, 0.0, -0.3])          # the torch tip in wrist_3 (roboturb.yaml)
-Q0 = np.array([0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385])
+KIN = kinematics()
+TOOL = KIN.T_tool[:3, 3]                   # the torch tip in wrist_3
+Q0 = np.array(initial_configuration(KIN))  # the robot data's initial posture
+RNG = np.random.default_rng(7)
 
 
 def _target_acc(t: Impedance1, x, xd, F, x_ref, xd_ref):

@@ -13,14 +13,23 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from roboturb_description.model import PRISMATIC, REVOLUTE
+from roboturb_description.transforms import inv_h, rxyz_angles
+
 from .network import Joint
-from .screws import PRISMATIC, REVOLUTE, inv_h, rxyz_angles
 
 X, Y, Z = np.eye(3)
 
 
-def _names(prefix: str, labels: list[str]) -> list[str]:
-    return [f'{prefix}{label}' for label in labels]
+def _serial(prefix: str, base: str, end: str, T_base: np.ndarray,
+            joints: list[tuple[str, str, np.ndarray]]) -> list[Joint]:
+    """A virtual chain's joints (label, kind, axis) in series from ``base`` to ``end``, the
+    first one's frame at ``T_base``, the intermediate bodies named ``<prefix>c1``, ...
+    """
+    chain = [base, *(f'{prefix}c{k}' for k in range(1, len(joints))), end]
+    return [Joint(f'{prefix}{label}', kind, chain[k], chain[k + 1],
+                  T_base if k == 0 else np.eye(4), axis, virtual=True)
+            for k, (label, kind, axis) in enumerate(joints)]
 
 
 def ppr(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
@@ -31,11 +40,8 @@ def ppr(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
     of the end frame in the chain's base frame.
     """
     T_base = np.eye(4) if T_base is None else T_base
-    n = _names(prefix, ['px', 'py', 'rz'])
-    b1, b2 = f'{prefix}c1', f'{prefix}c2'
-    joints = [Joint(n[0], PRISMATIC, base, b1, T_base, X, virtual=True),
-              Joint(n[1], PRISMATIC, b1, b2, np.eye(4), Y, virtual=True),
-              Joint(n[2], REVOLUTE, b2, end, np.eye(4), Z, virtual=True)]
+    joints = _serial(prefix, base, end, T_base,
+                     [('px', PRISMATIC, X), ('py', PRISMATIC, Y), ('rz', REVOLUTE, Z)])
 
     def closing(T_b_end: np.ndarray) -> np.ndarray:
         T = inv_h(T_base) @ T_b_end
@@ -52,11 +58,8 @@ def rpr(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
     the end frame's angle relative to that line).
     """
     T_base = np.eye(4) if T_base is None else T_base
-    n = _names(prefix, ['rz1', 'pr', 'rz2'])
-    b1, b2 = f'{prefix}c1', f'{prefix}c2'
-    joints = [Joint(n[0], REVOLUTE, base, b1, T_base, Z, virtual=True),
-              Joint(n[1], PRISMATIC, b1, b2, np.eye(4), X, virtual=True),
-              Joint(n[2], REVOLUTE, b2, end, np.eye(4), Z, virtual=True)]
+    joints = _serial(prefix, base, end, T_base,
+                     [('rz1', REVOLUTE, Z), ('pr', PRISMATIC, X), ('rz2', REVOLUTE, Z)])
 
     def closing(T_b_end: np.ndarray) -> np.ndarray:
         T = inv_h(T_base) @ T_b_end
@@ -75,13 +78,9 @@ def p3r3(prefix: str, base: str, end: str, T_base: Optional[np.ndarray] = None
     the nominal end orientation near its own (angles near 0).
     """
     T_base = np.eye(4) if T_base is None else T_base
-    n = _names(prefix, ['px', 'py', 'pz', 'rx', 'ry', 'rz'])
-    bodies = [f'{prefix}c{k}' for k in range(1, 6)]
-    chain = [base, *bodies, end]
-    kinds = [PRISMATIC] * 3 + [REVOLUTE] * 3
-    axes = [X, Y, Z, X, Y, Z]
-    joints = [Joint(n[k], kinds[k], chain[k], chain[k + 1], T_base if k == 0 else np.eye(4),
-                    axes[k], virtual=True) for k in range(6)]
+    joints = _serial(prefix, base, end, T_base,
+                     [(f'p{a}', PRISMATIC, axis) for a, axis in zip('xyz', (X, Y, Z))]
+                     + [(f'r{a}', REVOLUTE, axis) for a, axis in zip('xyz', (X, Y, Z))])
 
     def closing(T_b_end: np.ndarray) -> np.ndarray:
         T = inv_h(T_base) @ T_b_end

@@ -19,18 +19,10 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from roboturb_description.model import Joint
+from roboturb_description.model import HELICAL, PRISMATIC, Joint
+from roboturb_description.transforms import inv_h, rodrigues_batch
 
-from .screws import (
-    HELICAL,
-    PRISMATIC,
-    cross,
-    inv_h,
-    pose_error_vector,
-    rodrigues_batch,
-    screws_3p3r,
-    transform_screws,
-)
+from .screws import cross, pose_error_vector, screws_3p3r, transform_screws
 
 # Rows of a spatial screw (omega; v) kept for a planar network in the xy plane: (omega_z, vx, vy).
 PLANAR_ROWS = np.array([2, 3, 4])

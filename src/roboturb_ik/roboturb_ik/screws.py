@@ -15,23 +15,11 @@ from typing import Sequence
 
 import numpy as np
 
-from roboturb_description.model import HELICAL, JOINT_TYPES, PRISMATIC, REVOLUTE, unit
-from roboturb_description.transforms import (
-    inv_h,
-    rodrigues,
-    rodrigues_batch,
-    rot_x,
-    rot_y,
-    rot_z,
-    rxyz_angles,
-    rxyz_matrix,
-    skew,
-)
+from roboturb_description.model import HELICAL, PRISMATIC
+from roboturb_description.transforms import rxyz_angles, skew
 
-__all__ = ['HELICAL', 'JOINT_TYPES', 'PRISMATIC', 'REVOLUTE', 'adjoint', 'cross',
-           'inv_h', 'joint_screw', 'pose_error_vector', 'rodrigues',
-           'rodrigues_batch', 'rot_x', 'rot_y', 'rot_z', 'rxyz_angles', 'rxyz_matrix',
-           'screws_3p3r', 'skew', 'transform_screws', 'unit']
+__all__ = ['adjoint', 'cross', 'joint_screw', 'pose_error_vector', 'screws_3p3r',
+           'transform_screws']
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

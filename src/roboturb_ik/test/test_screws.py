@@ -6,10 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from roboturb_ik.screws import (
-    adjoint,
-    joint_screw,
-    pose_error_vector,
+from roboturb_description.transforms import (
     rodrigues,
     rodrigues_batch,
     rot_x,
@@ -17,8 +14,13 @@ from roboturb_ik.screws import (
     rot_z,
     rxyz_angles,
     rxyz_matrix,
-    screws_3p3r,
     skew,
+)
+from roboturb_ik.screws import (
+    adjoint,
+    joint_screw,
+    pose_error_vector,
+    screws_3p3r,
     transform_screws,
 )
 
@@ -184,6 +186,6 @@ def test_3p3r_screws_are_the_derivative_of_its_displacement():
 
 
 def test_bad_axis_is_rejected():
-    from roboturb_ik.screws import unit
+    from roboturb_description.model import unit
     with pytest.raises(ValueError, match='axis must be a finite non-zero 3-vector'):
         unit([0, 0, 0])

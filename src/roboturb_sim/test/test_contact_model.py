@@ -5,6 +5,8 @@ wrist sensor and its calibration; the tool Jacobian against finite differences."
 import numpy as np
 import pytest
 
+from roboturb_description.model import initial_configuration
+from roboturb_description.model import roboturb_model as kinematics
 from roboturb_sim.contact import (
     CompliantSurface,
     PlaneSurface,
@@ -15,10 +17,11 @@ from roboturb_sim.contact import (
 from roboturb_sim.dynamics import roboturb_model
 from roboturb_sim.operational import jacobian, tool_position
 
-RNG = np.random.default_rng(7)
 ROBOT = roboturb_model()
-TOOL = np.array([0.0, 0.0, -0.3])          # the torch tip in wrist_3 (roboturb.yaml)
-Q0 = np.array([0.2, 0.0, -0.85, 1.235, 0.0, 0.0, -0.385])
+KIN = kinematics()
+TOOL = KIN.T_tool[:3, 3]                   # the torch tip in wrist_3
+Q0 = np.array(initial_configuration(KIN))  # the robot data's initial posture
+RNG = np.random.default_rng(7)
 
 
 def test_jacobian_matches_finite_differences_of_the_tool_point():
