@@ -53,15 +53,17 @@ else
     colcon build --base-paths src > log/setup-build.txt 2>&1 \
       || { tail -n 40 log/setup-build.txt >&2; echo "[setup] colcon build failed; see log/latest_build" >&2; exit 1; }
   )
-  # compile and cache every numba kernel now, so that no node compiles at run time. The old
-  # caches go first: numba checks only the timestamp of a kernel's own file, so a kernel that
-  # inlines a function changed in another module would load its stale machine code.
-  find install -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
+  # compile and cache every numba kernel now, so that no node compiles at run time. The caches
+  # of a package whose modules (or whose dependencies' modules) changed go first: numba checks
+  # only the timestamp of a kernel's own file, so a kernel that inlines a function changed in
+  # another module would load its stale machine code (scripts/kernel_caches.py).
+  .venv/bin/python scripts/kernel_caches.py stale
   (
     set +u
     source scripts/env.sh
     python -m roboturb_bringup.warmup
   ) || { echo "[setup] kernel warm-up failed" >&2; exit 1; }
+  .venv/bin/python scripts/kernel_caches.py record
   mkdir -p build && echo "$src_hash" > build/.roboturb-src-hash
   echo "[setup] built: $(cd src && ls -d */ | tr -d / | tr '\n' ' ')"
 fi

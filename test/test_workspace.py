@@ -322,3 +322,38 @@ def test_the_clone_carries_the_contract_and_the_seeds_index():
         shared = ROOT.parent / 'shared' / source
         if shared.is_file():
             assert text == shared.read_text(), f'docs/{name} differs from ../shared/{source}'
+
+
+def _kernel_caches():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location('kernel_caches',
+                                                  ROOT / 'scripts' / 'kernel_caches.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_numba_caches_are_kept_exactly_while_no_kernel_package_module_changed(tmp_path):
+    """scripts/kernel_caches.py: a package's key follows its modules and its dependencies'
+    (package.xml), not its tests; a change in a dependency changes the dependents' keys."""
+    kc = _kernel_caches()
+    deps = {'roboturb_a': [], 'roboturb_b': ['roboturb_a'], 'roboturb_c': []}
+    for name, runs_on in deps.items():
+        (tmp_path / 'src' / name / name).mkdir(parents=True)
+        (tmp_path / 'src' / name / 'test').mkdir()
+        (tmp_path / 'src' / name / name / 'mod.py').write_text(f'X = "{name}"\n')
+        (tmp_path / 'src' / name / 'test' / 'test_mod.py').write_text('')
+        (tmp_path / 'src' / name / 'package.xml').write_text(
+            '<package format="3">' + ''.join(f'<exec_depend>{d}</exec_depend>' for d in runs_on)
+            + '<test_depend>roboturb_c</test_depend></package>')
+    assert kc.packages(tmp_path) == {'roboturb_a': [], 'roboturb_b': ['roboturb_a'],
+                                     'roboturb_c': []}
+    before = kc.keys(tmp_path)
+    (tmp_path / 'src' / 'roboturb_a' / 'test' / 'test_mod.py').write_text('# a test changed\n')
+    assert kc.keys(tmp_path) == before
+    (tmp_path / 'src' / 'roboturb_a' / 'roboturb_a' / 'mod.py').write_text('X = 2\n')
+    after = kc.keys(tmp_path)
+    assert [p for p in before if before[p] != after[p]] == ['roboturb_a', 'roboturb_b']
+    (tmp_path / 'src' / 'roboturb_c' / 'roboturb_c' / 'sub').mkdir()
+    (tmp_path / 'src' / 'roboturb_c' / 'roboturb_c' / 'sub' / 'new.py').write_text('')
+    assert [p for p in after if after[p] != kc.keys(tmp_path)[p]] == ['roboturb_c']
