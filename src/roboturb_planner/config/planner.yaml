@@ -24,6 +24,8 @@ planner:
     contour_speed: 0.02
     # largest number of layers [1 .. 1000]
     max_layers: 20
+    # erosion loops shorter than this are left out of the contour pass, each named in the plan's warnings, m [0 .. 1]
+    min_contour_loop: 0.01
     # 'auto' (the region's long direction), 'u' or 'v'
     path_direction: auto
     # depth below the reference that counts as erosion, m [0 .. 0.05]

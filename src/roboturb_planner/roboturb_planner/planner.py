@@ -52,6 +52,12 @@ class WeldParameters:
     transit_speed: float = param(0.05, 'transit speed between beads, m/s', 1e-4, 1.0)
     contour_speed: float = param(0.02, 'speed along the contour (layer 0), m/s', 1e-4, 1.0)
     max_layers: int = param(20, 'largest number of layers', 1, 1000)
+    # a loop this short encloses a pit about 3 mm across, a third of the bead spacing: the
+    # contour's bead would weld it as one spot (on a fine scan most such loops are the laser's
+    # noise around the threshold: 61 of 62 loops at 1 mm spacing are under 8 mm)
+    min_contour_loop: float = param(0.01, 'erosion loops shorter than this are left out of the '
+                                    'contour pass, each named in the plan\'s warnings, m',
+                                    0.0, 1.0)
     path_direction: str = param('auto', "'auto' (the region's long direction), 'u' or 'v'",
                                 check=_check_direction)
     erosion_threshold: float = param(5e-4, 'depth below the reference that counts as erosion, m',
@@ -197,6 +203,7 @@ def plan_weld(grid: np.ndarray, params: Optional[WeldParameters] = None,
     else:
         warnings.append('no erosion found (the surfaces do not intersect): zero layers')
     warnings += _unclosed_warnings(boundary, layers)
+    warnings += _short_loop_warnings(boundary, p.min_contour_loop)
     report(75.0)
     budget.check('the samples')
     plan = _samples(S_e, boundary, layers, z, outward, direction, p)
@@ -226,18 +233,34 @@ def _unclosed_warnings(boundary: Intersection, layers: list[Layer]) -> list[str]
     return out
 
 
+def _short_loop_warnings(boundary: Intersection, shortest: float) -> list[str]:
+    """One warning for the erosion loops shorter than ``shortest`` (m), left out of the
+    contour: how many, the longest of them and where.
+    """
+    short = [lp for lp in boundary.loops if lp.length < shortest]
+    if not short:
+        return []
+    longest = max(short, key=lambda lp: lp.length)
+    where = np.round(longest.xyz.mean(axis=0), 4).tolist()
+    return [f'the contour leaves out {len(short)} of the {len(boundary.loops)} erosion loops, '
+            f'shorter than min_contour_loop ({shortest * 1e3:g} mm): the longest '
+            f'{longest.length * 1e3:.1f} mm around {where} m']
+
+
 def _samples(S_e: BezierNetwork, boundary: Intersection, layers: list[Layer], z: np.ndarray,
              outward: np.ndarray, direction: str, p: WeldParameters) -> np.ndarray:
-    """The plan (PLAN_DTYPE): the contour (welded along the mean ``direction`` tangent of the
-    boundary), then every layer's beads, timed by the weld parameters.
+    """The plan (PLAN_DTYPE): the contour (the boundary's loops of at least
+    ``min_contour_loop``, welded along the mean ``direction`` tangent of the longest), then
+    every layer's beads, timed by the weld parameters.
     """
     timing = p.timing()
     parts = []
-    if boundary.loops:
-        lp = boundary.loops[0].uv
+    welded = [lp for lp in boundary.loops if lp.length >= p.min_contour_loop]
+    if welded:
+        lp = welded[0].uv
         dd = S_e.evaluate(lp[:, 0], lp[:, 1])
         t_ref = (dd.Su if direction == 'u' else dd.Sv).mean(axis=0)
-        parts.append(contour_samples(S_e, boundary.loops, outward, timing,
+        parts.append(contour_samples(S_e, welded, outward, timing,
                                      t_ref / np.linalg.norm(t_ref)))
     for layer in layers:
         if layer.beads:

@@ -432,6 +432,18 @@ def test_the_default_blade_scanned_every_2_mm_keeps_its_erosion_boundary():
     assert loop.length > 0.5
     assert _polygon_area(loop.xyz[:, :2]) == pytest.approx(nodes_area, rel=0.03)
     assert loop.max_gap <= 3 * p.eps
+    # the second loop, a pit 8 mm round (2.6 mm across), is under min_contour_loop: the
+    # contour goes round the boundary alone, and the warning says what it left out and where
+    short = [lp for lp in r.boundary.loops if lp.length < p.min_contour_loop]
+    assert len(short) == 1 and len(r.boundary.loops) == 2
+    said = [w for w in r.warnings if 'the contour leaves out 1 of the 2 erosion loops' in w]
+    assert said and f'{short[0].length * 1e3:.1f} mm' in said[0], r.warnings
+    contour = r.plan[r.plan['layer'] == 0]
+    P = np.stack([contour['x'], contour['y'], contour['z']], 1).astype(float)
+    assert cKDTree(loop.xyz).query(P)[0].max() < 1e-3      # the boundary 0.5 mm below
+    assert cKDTree(short[0].xyz).query(P)[0].min() > 1e-3     # 1.3 mm: not traced
+    assert np.linalg.norm(np.diff(P, axis=0), axis=1).sum() == pytest.approx(loop.length,
+                                                                             rel=0.01)
 
 
 def test_a_pinched_loop_is_ordered_once_round_and_an_open_curve_is_reported():
