@@ -5,12 +5,13 @@ collision mode, and the :class:`IKError` of a fault, with the figures the kernel
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from . import decision_state as ds
 from . import network_kernel
+from .solver_state import CHAIN_JOINTS
 from .solver_types import IKError
 
 PairName = Callable[[tuple[int, int]], str]
@@ -56,3 +57,32 @@ def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
                   f'< Distmin {distmin} m): the arm has one redundant joint, so one '
                   'point can be held at a wall at a time')
     return IKError(reason, *at)
+
+
+def state_names(robot_joints: Sequence[str]) -> list[str]:
+    """Names of the solver state's joints: the robot's, then the trajectory chain's and
+    circuit 2's (solver_state's layout).
+    """
+    return [*robot_joints, *(f'trajectory chain {j}' for j in CHAIN_JOINTS),
+            *(f'circuit 2 {j}' for j in CHAIN_JOINTS)]
+
+
+def conditioning(code: int, Ns: np.ndarray, sec: np.ndarray, names: Sequence[str]) -> str:
+    """Words on N_s over the points before a step that did not converge (``code``
+    FREE_FAILED or HELD_FAILED; any other: ''), '' unless they say
+    the network nears a singularity (its condition number rose by half or passed 1e4): the
+    numbers, and the secondary joints that move most along N_s's weakest direction (its
+    smallest singular value's right vector: what the constraints hardly determine, e.g. a
+    stretched elbow). Ns: (k, 12, 12) of those points; sec: the state's secondary joints.
+    """
+    if code not in (ds.FREE_FAILED, ds.HELD_FAILED) or len(Ns) < 2 or not np.isfinite(Ns).all():
+        return ''
+    cond = np.linalg.cond(Ns)
+    if not (cond[-1] > 1.5 * cond[0] or cond[-1] > 1e4):
+        return ''
+    weakest = np.linalg.svd(Ns[-1])[2][-1]
+    top = np.argsort(-np.abs(weakest))[:2]
+    moved = ', '.join(f'{names[sec[k]]} {abs(weakest[k]):.2f}' for k in top)
+    return (f"; the network nears a singular posture: N_s's condition number over the "
+            f"{len(cond)} points before {', '.join(f'{c:.3g}' for c in cond)}, its weakest "
+            f'direction mostly {moved}')

@@ -339,8 +339,11 @@ class RoboturbIK:
             if code == ds.LOOKAHEAD:
                 i = self._schedule_episode(st, snaps, j, t, goals, switches)
             elif code != ds.DONE:
-                raise faults.fault_error(code, log, (j, layer), self.pair_name,
-                                         self.settings.distmin)
+                e = faults.fault_error(code, log, (j, layer), self.pair_name,
+                                       self.settings.distmin)
+                raise IKError(e.reason + faults.conditioning(
+                    code, rec.Ns[max(0, j - 5):j], self.partition(st.kind)[1],
+                    faults.state_names(self.model.joint_names)), j, layer)
             else:
                 i = j
         return self._result(st, t, rec, switches, [], layer)

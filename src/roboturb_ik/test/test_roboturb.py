@@ -710,3 +710,26 @@ def test_a_failed_step_says_its_closure_or_that_it_diverged(closure, said):
     log.fault[ds.F_POS], log.fault[ds.F_ROT] = closure, 0.0
     e = fault_error(ds.HELD_FAILED, log, (2618, 0), lambda pair: 'wrist_1 / wall band', 0.03)
     assert f'iteration cap reached after 14 iterations ({said}, collision mode, wrist_1' in str(e)
+
+
+def test_a_step_that_fails_near_a_singular_posture_says_so_and_names_the_joints():
+    """The torch raised straight up (pointing down) bends the elbow until Algorithm 2 cannot
+    close a step: the error adds N_s's condition number over the points before (as the solver
+    reports them for the path cut there) and the joints of its weakest direction, the elbow's
+    first."""
+    import re
+    T0 = IK.tool_pose(Q0)
+    s = np.arange(0.0, 0.8, 0.002)
+    poses = np.repeat(T0[None], len(s), axis=0)
+    poses[:, 2, 3] += s
+    t = 0.1 * np.arange(1, len(s) + 1)
+    with pytest.raises(IKError) as failed:
+        IK.solve(poses, t, Q0, layer=2)
+    e = failed.value
+    said = re.search(r"N_s's condition number over the 5 points before ([\d., e+]+), its "
+                     r'weakest direction mostly (joint_\d) ', str(e))
+    assert e.layer == 2 and 'iteration cap reached' in e.reason and said, str(e)
+    cut = IK.solve(poses[:e.point], t[:e.point], Q0)
+    assert said.group(1).rstrip(', ') == ', '.join(f'{c:.3g}' for c in cut.cond[-5:])
+    assert np.all(np.diff(cut.cond[-5:]) > 0) and cut.cond[-1] > 1.5 * cut.cond[-5]
+    assert said.group(2) == 'joint_4'
