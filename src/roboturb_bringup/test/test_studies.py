@@ -33,6 +33,7 @@ EXPECTED = {
        'fig_2_24-2_26_paths.csv'],
     'force': ['seed002_eq_1-6_impedance_1dof.png', 'seed002_eq_1-6_impedance_1dof.csv',
               'seed002_eq_24-29_hybrid_floor.png', 'seed002_eq_24-29_hybrid_floor.csv'],
+    'bent_torch': ['outcomes.png', 'outcomes.csv'],
 }
 
 
@@ -191,3 +192,18 @@ def test_a_job_count_below_one_is_refused():
     p = subprocess.run([find_executable('roboturb_bringup', 'studies'), '--jobs', '0'],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and 'jobs must be 1 or more' in p.stderr
+
+
+def test_a_bent_torch_meets_two_walls_where_the_straight_one_solves(studies):
+    """Issue 25's case: the straight torch solves every layer of the default plan in the
+    default channel; bent 30 degrees off joint 7, with the torch free about its axis, some
+    layers stop where two walls need the collision chain at once (each outcome is a row of
+    outcomes.csv, with the point and the solver's own words)."""
+    out, s, _ = studies
+    b = s['bent_torch']
+    assert b['straight_axis_free_solved'] == b['layers'] == 7
+    assert b['bent_axis_free_two_walls'] >= 1
+    rows = _rows(out / 'bent_torch' / 'outcomes.csv')
+    walls = [r for r in rows if r['outcome'] == 'two walls']
+    assert len(walls) == b['bent_axis_free_two_walls']
+    assert all('both need the collision chain' in r['reason_or_held'] for r in walls)

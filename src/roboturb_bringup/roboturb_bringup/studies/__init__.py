@@ -31,6 +31,8 @@ STUDIES = {
     'singularities': ('singularities', 'seed 001 App. B: singularities by reciprocal screws'),
     'layers': ('layers', 'seed 001 Figs. 2.17-2.26: layers, boundaries, loops in paths'),
     'force': ('force', 'seed 002: 1-DOF impedance (eq. 1-6), hybrid control (eq. 24-29)'),
+    'bent_torch': ('bent_torch', 'a torch bent off joint 7 in the default channel: where two '
+                   'walls need the collision chain at once (issue 25)'),
 }
 
 
