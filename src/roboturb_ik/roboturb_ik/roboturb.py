@@ -271,9 +271,12 @@ class RoboturbIK:
 
         With ``torch_axis_free`` the chain's rz (the roll about the torch axis) is passive and
         its primary slot goes to joint 7, held still (:func:`decision_kernel.free_step`): the
-        task is the torch tip and axis (5-D). The torch lies on joint 7's axis, so the roll
-        the 6-D task prescribes is joint 7's alone, and holding joint 7 leaves joints 1-6 as
-        they were: the second redundant degree moves no link, only stops the wrist's twist.
+        task is the torch tip and axis (5-D). The default torch lies on joint 7's axis, so the
+        roll the 6-D task prescribes is joint 7's alone, and holding joint 7 leaves joints 1-6
+        as they were: the second redundant degree moves no link, only stops the wrist's twist.
+        A torch bent off that axis keeps N_s regular with joint 7 held; the roll about its
+        axis then moves the wrist (studies/bent_torch.py), a self-motion this split leaves
+        unused.
         """
         traj = list(range(Q_TRAJ.start, Q_TRAJ.stop))
         if self.settings.torch_axis_free:
