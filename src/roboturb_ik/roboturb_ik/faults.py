@@ -12,7 +12,7 @@ import numpy as np
 from . import decision_state as ds
 from . import network_kernel
 from .solver_state import CHAIN_JOINTS
-from .solver_types import IKError
+from .solver_types import IKError, condition_numbers
 
 PairName = Callable[[tuple[int, int]], str]
 
@@ -77,7 +77,7 @@ def conditioning(code: int, Ns: np.ndarray, sec: np.ndarray, names: Sequence[str
     """
     if code not in (ds.FREE_FAILED, ds.HELD_FAILED) or len(Ns) < 2 or not np.isfinite(Ns).all():
         return ''
-    cond = np.linalg.cond(Ns)
+    cond = condition_numbers(Ns)
     if not (cond[-1] > 1.5 * cond[0] or cond[-1] > 1e4):
         return ''
     weakest = np.linalg.svd(Ns[-1])[2][-1]
