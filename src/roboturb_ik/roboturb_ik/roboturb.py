@@ -33,7 +33,7 @@ from roboturb_description.scene import Plane, Scene, wall_arrays
 from roboturb_description.transforms import rxyz_angles
 from roboturb_description.volumes import watched_points
 
-from . import collision_kernel, faults, network_kernel, roboturb_kernel
+from . import collision_kernel, faults, network_kernel, path_checks, roboturb_kernel
 from . import decision_state as ds
 from .activation import activation_schedule
 from .chains import p3r3
@@ -319,7 +319,8 @@ class RoboturbIK:
         Raises IKError (layer, point, reason) when a pose is unreachable, N_s is singular, the
         closure iteration hits its cap or a joint leaves its limits.
         """
-        targets, t, q7 = self._checked_inputs(targets, t, q_init, layer)
+        targets, t, q7 = path_checks.checked_inputs(targets, t, q_init, layer)
+        path_checks.check_reach(targets, self.shoulder, self.reach, self.model, layer)
         n = len(targets)
         st = self.new_state(targets[0])
         goals = close_3p3r_batch(st.T_tb, targets)
@@ -342,11 +343,7 @@ class RoboturbIK:
             if code == ds.LOOKAHEAD:
                 i = self._schedule_episode(st, snaps, j, t, goals, switches)
             elif code != ds.DONE:
-                e = faults.fault_error(code, log, (j, layer), self.pair_name,
-                                       self.settings.distmin)
-                raise IKError(e.reason + faults.conditioning(
-                    code, rec.Ns[max(0, j - 5):j], self.partition(st.kind)[1],
-                    faults.state_names(self.model.joint_names)), j, layer)
+                raise self._fault(code, log, (j, layer), st, rec.Ns[max(0, j - 5):j])
             else:
                 i = j
         return self._result(st, t, rec, switches, [], layer)
@@ -395,7 +392,7 @@ class RoboturbIK:
         """The solved path's IKResult, after the checks of the whole path (joint limits, the
         trajectory chain's representation, the condition number of every N_s).
         """
-        self._check_limits(rec.q, layer)
+        path_checks.check_limits(rec.q, self.model, layer)
         self._check_representation(st, warnings)
         cond = condition_numbers(rec.Ns)
         bad = np.flatnonzero(~(cond <= self.settings.cond_max))
@@ -409,6 +406,17 @@ class RoboturbIK:
                         iterations=rec.it, switches=switches, warnings=warnings,
                         step_ns=rec.ns, distances=rec.D, active=rec.pair,
                         free_distance=rec.dfree, q_free_step=rec.qfree)
+
+    def _fault(self, code: int, log: ds.Log, at: tuple, st: 'SolverState',
+               Ns_before: np.ndarray, where: str = '') -> IKError:
+        """The IKError of a decision's fault at ``at`` = (point, layer), ``where`` after its
+        reason, then N_s's conditioning over the points before (Ns_before (k, 12, 12)) when it
+        says the network nears a singular posture.
+        """
+        e = faults.fault_error(code, log, at, self.pair_name, self.settings.distmin)
+        return IKError(e.reason + where + faults.conditioning(
+            code, Ns_before, self.partition(st.kind)[1],
+            faults.state_names(self.model.joint_names)), *at)
 
     def _schedule_episode(self, st: 'SolverState', snaps: list, i: int, t: np.ndarray,
                           goals: np.ndarray, switches: list) -> int:
@@ -458,28 +466,6 @@ class RoboturbIK:
         switches[:] = [sw for sw in switches if sw[0] < first]
         return first
 
-    def _checked_inputs(self, targets, t, q_init, layer
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(targets (N, 4, 4), t (N,), q7 (7,)) as arrays, or IKError naming what is wrong."""
-        targets = np.asarray(targets, dtype=float)
-        t = np.asarray(t, dtype=float)
-        n = len(targets)
-        if targets.shape != (n, 4, 4) or t.shape != (n,) or n < 2:
-            raise IKError(f'need at least 2 poses (N, 4, 4) with N times, got {targets.shape} '
-                          f'and {t.shape}', layer=layer)
-        bad = np.flatnonzero(~np.isfinite(targets).all(axis=(1, 2)))
-        if bad.size:
-            raise IKError('target pose is not finite', int(bad[0]), layer)
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        if bad.size:
-            raise IKError('times not strictly increasing', int(bad[0]) + 1, layer)
-        self._check_reach(targets, layer)
-        q7 = np.asarray(q_init, dtype=float).copy()
-        if q7.shape != (7,) or not np.all(np.isfinite(q7)):
-            raise IKError(f'initial configuration must be 7 finite values, got {q7.tolist()}',
-                          layer=layer)
-        return targets, t, q7
-
     def _approach(self, st: 'SolverState', q7: np.ndarray, T_first: np.ndarray,
                   goal_first: np.ndarray, rec: 'PathRecords', layer) -> None:
         """From q7 to the path's first pose in small steps (their records apart), point 0's
@@ -497,8 +483,8 @@ class RoboturbIK:
         hist = new_snaps(steps) if self.walls else None
         j, code, log = self._run(st, goals, 0, (steps_rec, hist), self._schedule(None))
         if code != ds.DONE:
-            e = faults.fault_error(code, log, (0, layer), self.pair_name, self.settings.distmin)
-            raise IKError(f'{e.reason} while approaching the first pose', 0, layer)
+            raise self._fault(code, log, (0, layer), st, steps_rec.Ns[max(0, j - 5):j],
+                              ' while approaching the first pose')
         rec.copy_point(steps_rec, 0, steps - 1)
         if self.walls:
             D = self.distances(st.B)
@@ -527,34 +513,6 @@ class RoboturbIK:
         ang = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
         step = self.settings.approach_step
         return max(1, int(math.ceil(max(dp / step, ang / (10 * step)))))
-
-    def _check_reach(self, targets: np.ndarray, layer) -> None:
-        # The rail (y) makes the reach a cylinder about the shoulder's rail-parallel axis.
-        d = targets[:, :3, 3] - self.shoulder
-        r = np.hypot(d[:, 0], d[:, 2])
-        bad = np.flatnonzero(r > self.reach)
-        if bad.size:
-            k = int(bad[0])
-            raise IKError(f'unreachable pose: {r[k]:.3f} m from the shoulder axis, reach is '
-                          f'{self.reach:.3f} m', k, layer)
-        lim = self.model.limits.get(self.model.joints[0].name)
-        if lim is not None:
-            y = targets[:, 1, 3]
-            bad = np.flatnonzero((y < lim.lower - self.reach) | (y > lim.upper + self.reach))
-            if bad.size:
-                raise IKError(f'unreachable pose: y = {y[bad[0]]:.3f} m beyond the rail',
-                              int(bad[0]), layer)
-
-    def _check_limits(self, q: np.ndarray, layer) -> None:
-        for k, j in enumerate(self.model.joints):
-            lim = self.model.limits.get(j.name)
-            if lim is None:
-                continue
-            bad = np.flatnonzero((q[:, k] < lim.lower) | (q[:, k] > lim.upper))
-            if bad.size:
-                i = int(bad[0])
-                raise IKError(f'{j.name} = {q[i, k]:.4f} outside its limits '
-                              f'[{lim.lower}, {lim.upper}]', i, layer)
 
     def _check_representation(self, st: 'SolverState', warnings: list[str]) -> None:
         c = math.cos(st.q[I_TRAJ_RY])
