@@ -7,11 +7,10 @@ wrist centre (0.1 m here): rolling about it moves the wrist, a second self-motio
 could hold two points at two walls. This study solves the default plan's layers in the default
 scene with such a torch free about its axis, from the initial posture with joint 7 turned by
 0, pi/2, pi and -pi/2 (which way the neck points; and the 6-D task from the posture itself),
-and sorts each layer's
-outcome: solved, two walls need the collision chain at once (the case a third circuit would
-solve), the network near a singular posture, a point the redundancy cannot hold, a joint limit.
-The straight torch is the reference row. The torch's volume follows the bend: a capsule along
-joint 7's axis and one along the neck.
+and sorts each layer's outcome: solved, two walls need the collision chain at once (the case a
+third circuit would solve), the network near a singular posture, a point the redundancy cannot
+hold, a joint limit. The straight torch is the reference row. The torch's volume follows the
+bend: a capsule along joint 7's axis and one along the neck, both watched.
 """
 
 from __future__ import annotations
@@ -28,7 +27,7 @@ from roboturb_description.model import Model, initial_configuration, roboturb_mo
 from roboturb_description.scene import load_scene
 from roboturb_description.transforms import rot_y
 from roboturb_ik.plan_ik import solve_layers
-from roboturb_ik.roboturb import IKError, RoboturbIK, SolverSettings
+from roboturb_ik.roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings
 from roboturb_planner.planner import plan_weld
 from roboturb_sim.blade import blade_grid
 
@@ -77,7 +76,8 @@ def _solve(ik: RoboturbIK, plan: np.ndarray, layer: int, q0: np.ndarray) -> tupl
         sol = solve_layers(ik, plan, [layer], q0)[0]
     except IKError as e:
         return outcome(e.reason), e.point, e.reason
-    return 'solved', len(sol.rows), f'held on {100 * np.mean(sol.result.mode == 1):.0f} %'
+    held = 100 * np.mean(sol.result.mode == MODE_COLLISION)
+    return 'solved', len(sol.rows), f'held on {held:.0f} %'
 
 
 def run(out: Path) -> dict:
@@ -87,6 +87,8 @@ def run(out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     plan = plan_weld(blade_grid()).plan
     scene = load_scene(None)
+    # the neck's capsule watched beside the scene's links (the straight torch has none)
+    bent_scene = dataclasses.replace(scene, links=[*scene.links, 'torch_neck'])
     layers = sorted(set(plan['layer'].tolist()))
     bent = bent_torch_model()
     # (torch, model, joint 7's start, the torch free about its axis)
@@ -96,7 +98,8 @@ def run(out: Path) -> dict:
     for torch, model, start, axis_free in cases:
         q0 = np.array(initial_configuration(model))
         q0[6] += start
-        ik = RoboturbIK(model, SolverSettings(torch_axis_free=axis_free), scene=scene)
+        ik = RoboturbIK(model, SolverSettings(torch_axis_free=axis_free),
+                        scene=bent_scene if torch == 'bent' else scene)
         task = 'axis free' if axis_free else '6-D'
         line = []
         for layer in layers:
