@@ -7,6 +7,7 @@ distance to the plane.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Callable, Optional
@@ -30,15 +31,16 @@ def _ready() -> None:
     """A worker's first job: it has imported this module (matplotlib) and waits."""
 
 
-def _worker_start() -> None:
+def _worker_start(job_pid: int) -> None:
     """A worker's start: Ctrl-C is the job's to handle (the pool ends its workers), not a
-    traceback of every idle worker; a job killed outright takes its workers with it.
+    traceback of every idle worker; a job killed outright (``job_pid``), even while this worker
+    was still starting, takes its workers with it.
     """
     import signal
 
     from roboturb_msgs_py.processes import end_with_parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    end_with_parent()
+    end_with_parent(job_pid)
 
 
 class Drawing:
@@ -54,7 +56,8 @@ class Drawing:
     def __init__(self, workers: int = 2, pool: Optional[ProcessPoolExecutor] = None) -> None:
         self._own = pool is None
         self.pool = pool or ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start)
+            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start,
+            initargs=(os.getpid(),))
         self._pending: list[Future] = []
         if self._own:
             self.pool.submit(_ready)       # the workers start now, not at the first figure

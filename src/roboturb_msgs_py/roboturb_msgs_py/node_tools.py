@@ -378,7 +378,7 @@ def _end_with_the_launcher() -> None:
         except ProcessLookupError:
             os.kill(os.getpid(), signal.SIGTERM)       # the launcher is already gone
         return                                         # started by another process of it
-    end_with_parent()
+    end_with_parent(int(parent))
 
 
 def _signal_shutdown_over(rclpy, timeout: float = 0.5) -> None:

@@ -63,16 +63,19 @@ class DomainLease:
 PARENT_PID_ENV = 'ROBOTURB_PARENT_PID'
 
 
-def end_with_parent() -> None:
-    """This process gets SIGTERM when its parent dies, killed or not (Linux prctl
-    PR_SET_PDEATHSIG; nothing elsewhere). The parent is the thread that started it: start
-    children from a thread that lives as long as they should.
+def end_with_parent(parent_pid: int) -> None:
+    """This process gets SIGTERM when its parent ``parent_pid`` dies, killed or not (Linux
+    prctl PR_SET_PDEATHSIG; nothing elsewhere). The parent is the thread that started it: start
+    children from a thread that lives as long as they should. A parent that died before this
+    call (the child still starting) is seen after it, and the SIGTERM is sent at once.
     """
     if not sys.platform.startswith('linux'):
         return
     import ctypes
     pr_set_pdeathsig = 1
     ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent_pid:
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def ros_env(domain_id: int, extra: Optional[dict] = None) -> dict:
