@@ -9,6 +9,8 @@ folders and load them with the same :func:`load_model`. No ROS imports.
 from __future__ import annotations
 
 import ast
+import copy
+import dataclasses
 import math
 import operator
 from dataclasses import dataclass, field
@@ -19,7 +21,7 @@ from typing import Any, Optional, Union
 import numpy as np
 import yaml
 
-from .transforms import frame
+from .transforms import frame, rot_y
 
 REVOLUTE, PRISMATIC, HELICAL = 'R', 'P', 'H'
 JOINT_TYPES = (REVOLUTE, PRISMATIC, HELICAL)
@@ -195,6 +197,28 @@ def model_q0(model: Model) -> np.ndarray:
 def roboturb_model() -> Model:
     """The Roboturb's kinematic model (``data/roboturb.yaml``)."""
     return load_model('roboturb')
+
+
+def gooseneck_torch(model: Optional[Model] = None, bend_deg: float = 30.0,
+                    straight: float = 0.20, neck: float = 0.12, tip_clear: float = 0.03) -> Model:
+    """``model`` (default the Roboturb) with a gooseneck torch: ``straight`` m along joint 7's
+    axis, then ``neck`` m bent by ``bend_deg`` degrees about the last body's y; the tool frame's
+    z along the neck (the torch axis, off the wrist centre: its roll moves the wrist), the
+    torch's capsule split into the straight piece and ``torch_neck``, which stops ``tip_clear``
+    m short of the tip.
+    """
+    model = model or roboturb_model()
+    T = np.eye(4)
+    T[:3, :3] = rot_y(-math.radians(bend_deg)) @ model.T_tool[:3, :3]
+    axis = T[:3, 2]
+    bend_point = np.array([0.0, 0.0, -straight])
+    T[:3, 3] = bend_point + neck * axis
+    data = copy.deepcopy(model.data)
+    torch = next(v for v in data['volumes'] if v['name'] == 'torch')
+    torch['b'] = bend_point.tolist()
+    data['volumes'].append({**torch, 'name': 'torch_neck', 'a': bend_point.tolist(),
+                            'b': (bend_point + (neck - tip_clear) * axis).tolist()})
+    return dataclasses.replace(model, T_tool=T, data=data)
 
 
 def initial_configuration(model: Model) -> list[float]:
