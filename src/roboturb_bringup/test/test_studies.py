@@ -194,16 +194,17 @@ def test_a_job_count_below_one_is_refused():
     assert p.returncode == 2 and 'jobs must be 1 or more' in p.stderr
 
 
-def test_a_bent_torch_meets_two_walls_where_the_straight_one_solves(studies):
+def test_a_bent_torch_holds_two_walls_at_once_where_one_pair_stopped(studies):
     """Issue 25's case: the straight torch solves every layer of the default plan in the
-    default channel; bent 30 degrees off joint 7, with the torch free about its axis, some
-    layers stop where two walls need the collision chain at once (each outcome is a row of
-    outcomes.csv, with the point and the solver's own words)."""
+    default channel; bent 30 degrees off joint 7, with the torch free about its axis, no layer
+    stops where two walls need the collision chain at once any more (14 of 28 did with one
+    pair at a time): the two-pair network holds them. Each outcome is a row of outcomes.csv,
+    with the point and the solver's own words."""
     out, s, _ = studies
     b = s['bent_torch']
     assert b['straight_axis_free_solved'] == b['layers'] == 7
-    assert b['bent_axis_free_two_walls'] >= 1
+    assert b['bent_axis_free_two_walls'] == 0 and b['bent_axis_free_layers'] == 28
     rows = _rows(out / 'bent_torch' / 'outcomes.csv')
-    walls = [r for r in rows if r['outcome'] == 'two walls']
-    assert len(walls) == b['bent_axis_free_two_walls']
-    assert all('both need the collision chain' in r['reason_or_held'] for r in walls)
+    assert not [r for r in rows if r['task'] == 'axis free' and r['outcome'] == 'two walls']
+    solved = [r for r in rows if r['outcome'] == 'solved']
+    assert solved and all('two walls on' in r['reason_or_held'] for r in solved)

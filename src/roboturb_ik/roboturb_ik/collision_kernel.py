@@ -226,8 +226,17 @@ def set_collision(state, p, w, solver, net_c):
     wall's tangent plane there), end body and end frame into net_c's slot 1, its joints into
     q[13:19]; p_z (q[15]) is the point's distance to that tangent plane.
     """
-    q, B = state[0], state[1]
-    walls = solver.walls
+    set_chain(state[0], state[1], (p, w), solver.walls, net_c, (np.int64(1), np.int64(13)))
+
+
+@inner
+def set_chain(q, B, pair, walls, net, at):
+    """:func:`set_collision` for any circuit: the collision chain of pair = (p, w) at body poses
+    B into slot at[0] of ``net`` and its joints into q[at[1]:at[1] + 6] (circuit 3 of the
+    two-pair network: slot 2, q[19:25]).
+    """
+    p, w = pair
+    slot, off = at
     n, x, c = np.empty(3), np.empty(3), np.empty(3)
     d, s = _pair_point(B, walls, p, w, x, n)
     T_end, Tr = np.empty((4, 4)), np.empty((4, 4))
@@ -239,11 +248,11 @@ def set_collision(state, p, w, solver, net_c):
     _body_mul44(B, walls.body[p], Tr, T_end)
     for r in range(3):
         c[r] = T_end[r, 3] - d * n[r]
-    plane_frame(c, n, T_end, net_c.T_base[1])
-    net_c.end[1] = walls.body[p]
-    copy44(Tr, net_c.T_end[1])
+    plane_frame(c, n, T_end, net.T_base[slot])
+    net.end[slot] = walls.body[p]
+    copy44(Tr, net.T_end[slot])
     T = np.empty((4, 4))
-    _inv_mul44(net_c.T_base[1], T_end, T)
+    _inv_mul44(net.T_base[slot], T_end, T)
     for r in range(3):
-        q[13 + r] = T[r, 3]
-    rxyz_angles_into(T, q, 16)
+        q[off + r] = T[r, 3]
+    rxyz_angles_into(T, q, off + 3)

@@ -6,11 +6,13 @@ stands where every (monitored point, wall) pair stays at Distmin or more. Otherw
 becomes the collision chain of the pair the free step drove deepest (eq. 4.22: its distance
 p_z is primary and held at Distmin, or at smooth activation's d + W); where that leaves
 another pair inside Distmin, the step is made again holding that one (the arm has one
-redundant joint: one pair at a time). In collision mode the abrupt switch skips the free trial
-while the last one left the point so far inside Distmin that, at the rate it was changing, it
-cannot be out yet (at most 4 points). A step whose Algorithm 2 reaches its iteration cap is
-made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision; the layer runs of
-:mod:`roboturb_kernel` call it point by point.
+redundant joint: one pair at a time); where that leaves the first inside Distmin and the torch,
+free about an axis off the wrist centre, gives a second redundant degree, circuit 3 holds the
+second pair beside the first (:mod:`two_pairs_kernel`). In collision mode the abrupt switch
+skips the free trial while the last one left the point so far inside Distmin that, at the rate
+it was changing, it cannot be out yet (at most 4 points). A step whose Algorithm 2 reaches its
+iteration cap is made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision;
+the layer runs of :mod:`roboturb_kernel` call it point by point.
 
 The decision's state (its mode, scratch, snapshots and log) is :mod:`decision_state`.
 
@@ -41,18 +43,17 @@ from .collision_kernel import (
     wall_normal_at,
 )
 from .decision_state import (
+    BAND_PASSES,
+    BAND_TOL,
     BEFORE,
     D_AT_STATE,
     DONE,
     EV_COLLISION,
     EV_FREE,
     EV_OTHER,
-    F_IT,
     F_N,
     F_P1,
     F_P2,
-    F_POS,
-    F_ROT,
     F_STATUS,
     F_SUBSTEPS,
     F_V,
@@ -60,6 +61,7 @@ from .decision_state import (
     F_W1,
     F_W2,
     FRAC,
+    FREE,
     FREE_FAILED,
     HAVE_FREE,
     HELD_AT_Q,
@@ -67,6 +69,7 @@ from .decision_state import (
     KIND,
     LAST_D_FREE,
     LOOKAHEAD,
+    ONE_PAIR,
     PAIR_P,
     PAIR_W,
     SAVED,
@@ -78,10 +81,13 @@ from .decision_state import (
     UNCONTROLLABLE,
     USE_WALLS,
     copy_qbn,
+    event,
+    fault,
     restore,
     save,
 )
 from .network_kernel import CAP, OK, _runtime_false, integrate_ws
+from .two_pairs_kernel import both_pairs
 
 
 # --- the steps ---------------------------------------------------------------------------------
@@ -111,16 +117,6 @@ def free_step(goal, q, net, step, dq):
     dq[6] = step_long + step.rail_return * (tool_long - step.rail_offset - q[0])
 
 
-@njit(cache=True, inline='always')
-def _fault(log, code, status, it, pos, rot):
-    """A fault's integrate figures (status, iterations, closure errors) into the log; code."""
-    log.fault[F_STATUS] = status
-    log.fault[F_IT] = it
-    log.fault[F_POS] = pos
-    log.fault[F_ROT] = rot
-    return code
-
-
 @inner
 def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
     """The free-mode trial of the step dq from the state (q, B) into trial (tq, tB, tNs, Df):
@@ -133,7 +129,7 @@ def _free_trial(state, kind, trial, dq, solver, net_f, ws, at_q):
     carriage = net_f.end[1]
     for k in range(q.shape[0]):
         tq[k] = q[k]
-    if kind == 1:
+    if kind != FREE:
         for k in range(3):
             tq[13 + k] = B[carriage, k, 3]
         rxyz_angles_into(B[carriage], tq, 16)
@@ -202,24 +198,13 @@ def _clear(D, walls, p_held, w_held):
     return True
 
 
-@njit(cache=True, inline='always')
-def _event(log, i, kind, p, w):
-    n = log.count[0]
-    if n < log.events.shape[0]:
-        log.events[n, 0] = i
-        log.events[n, 1] = kind
-        log.events[n, 2] = p
-        log.events[n, 3] = w
-        log.count[0] = n + 1
-
-
 @inner
 def _keep_free(i, state, mode, work, log):
     """The free trial becomes the state (circuit 2 back to the carriage chain)."""
     tq, tB, tNs = work.trial[0], work.trial[1], work.trial[2]
     mode.floats[LAST_D_FREE] = np.nan
     if mode.ints[KIND] != 0:
-        _event(log, i, EV_FREE, -1, -1)
+        event(log, i, EV_FREE, -1, -1)
         mode.ints[KIND] = 0
     copy_qbn(tq, tB, tNs, state[0], state[1], state[2])
     work.D[:, :] = work.trial[3]
@@ -261,12 +246,9 @@ def _hold(state, mode, solver, net_c, work, log):
     if status != OK:
         log.fault[F_P1] = mode.ints[PAIR_P]
         log.fault[F_W1] = mode.ints[PAIR_W]
-        return _fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
+        log.fault[F_P2] = -1
+        return fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
     return DONE, it, pos, rot
-
-
-BAND_TOL = 1e-10            # m: the held point's distance to a band, from its target
-BAND_PASSES = 4
 
 
 @inner
@@ -332,14 +314,16 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
 
 @inner
 def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
-    """Out of free mode onto pair pw's collision chain if needed, then one held step toward
-    the pair's allowed distance.
+    """Out of free mode (or of two held pairs: pw, else the first of them, alone) onto pair
+    pw's collision chain if needed, then one held step toward the pair's allowed distance.
     """
-    if mode.ints[KIND] == 0:
+    if mode.ints[KIND] != ONE_PAIR:
+        if pw[0] < 0:
+            pw = (mode.ints[PAIR_P], mode.ints[PAIR_W])
         code = _activate(pw, work.trial[3][pw[0], pw[1]], state, mode, solver, nets, work, log)
         if code != DONE:
             return code, 0, 0.0, 0.0
-        _event(log, i, EV_COLLISION, pw[0], pw[1])
+        event(log, i, EV_COLLISION, pw[0], pw[1])
         mode.ints[SKIP] = 0
         mode.floats[LAST_D_FREE] = np.nan
     mode.floats[TARGET] = work.allowed[mode.ints[PAIR_P], mode.ints[PAIR_W]]
@@ -350,7 +334,8 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
 def _hold_other(i, state, mode, solver, nets, work, log):
     """Another pair is inside Distmin after the held step (work.D, the held pair's not
     counted): the step again from before it holding that pair at Distmin, if that keeps the
-    first pair at Distmin too.
+    first pair at Distmin too; else, where the two-pair network exists (nets[2], three
+    circuits), the step from before it holding both (:func:`_hold_two`).
     """
     D, walls = work.D, solver.walls
     first = (mode.ints[PAIR_P], mode.ints[PAIR_W])
@@ -363,23 +348,27 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     copy_qbn(snaps.q[work.slot[SAVED]], snaps.B[work.slot[SAVED]],
              snaps.Ns[work.slot[SAVED]], state[0], state[1], state[2])
     code = _activate(other, best, state, mode, solver, nets, work, log)
-    if code != DONE:
-        return code, 0, 0.0, 0.0
-    mode.floats[TARGET] = walls.distmin
-    code, it, pos, rot = _hold(state, mode, solver, nets[1], work, log)
+    it, pos, rot, d_first = 0, 0.0, 0.0, -np.inf
+    if code == DONE:
+        mode.floats[TARGET] = walls.distmin
+        code, it, pos, rot = _hold(state, mode, solver, nets[1], work, log)
+    if code == DONE:
+        distances(state[1], walls, D)
+        d_first = D[first[0], first[1]]
+        if d_first >= walls.distmin - 1e-9:
+            event(log, i, EV_OTHER, other[0], other[1])
+            work.flags[D_AT_STATE] = 1
+            return DONE, it, pos, rot
+    if nets[2].end.shape[0] == 3:
+        return both_pairs(i, (first, other), state, mode, solver, nets, work, log)
     if code != DONE:
         return code, it, pos, rot
-    distances(state[1], walls, D)
-    if D[first[0], first[1]] < walls.distmin - 1e-9:
-        log.fault[F_P1] = first[0]
-        log.fault[F_W1] = first[1]
-        log.fault[F_P2] = other[0]
-        log.fault[F_W2] = other[1]
-        log.fault[F_VALUE] = min(best, D[first[0], first[1]])
-        return TWO_PAIRS, it, pos, rot
-    _event(log, i, EV_OTHER, other[0], other[1])
-    work.flags[D_AT_STATE] = 1
-    return DONE, it, pos, rot
+    log.fault[F_P1] = first[0]
+    log.fault[F_W1] = first[1]
+    log.fault[F_P2] = other[0]
+    log.fault[F_W2] = other[1]
+    log.fault[F_VALUE] = min(best, d_first)
+    return TWO_PAIRS, it, pos, rot
 
 
 @njit(cache=True, inline='always')
@@ -414,7 +403,7 @@ def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
     above = _allowed_at(i, smooth, schedule, floats[FRAC], distmin, work.allowed)
     kind = ints[KIND]
     status, it, pos, rot, dmin = -1, 0, 0.0, 0.0, np.inf
-    if kind == 1 and ints[SKIP] > 0 and not smooth:
+    if kind == ONE_PAIR and ints[SKIP] > 0 and not smooth:
         ints[SKIP] -= 1                    # the abrupt switch: it cannot be out yet
     else:
         status, it, pos, rot, dmin = _free_trial(state, kind, work.trial, work.dq, solver,
@@ -436,9 +425,9 @@ def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
     if have_free and hp < 0:
         _keep_free(i, state, mode, work, log)
         return DONE, it, pos, rot
-    if status != OK and status != -1 and kind == 0:
-        return _fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
-    if have_free and kind == 1 and not smooth:
+    if status != OK and status != -1 and kind == FREE:
+        return fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
+    if have_free and kind == ONE_PAIR and not smooth:
         _skip_rule(Df, (ints[PAIR_P], ints[PAIR_W]), distmin, ints, floats)
     save(work.snaps, work.slot[SAVED], state, mode, nets[1])
     code, it, pos, rot = _activate_and_hold(i, (hp, hw), state, mode, solver, nets, work, log)
@@ -473,7 +462,7 @@ def _free_only_step(goal, state, solver, net_f, work, log):
     work.flags[TRIAL_AT_Q] = 1 if status == OK else 0
     work.flags[HAVE_FREE] = 0
     if status != OK:
-        return _fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
+        return fault(log, FREE_FAILED, status, it, pos, rot), it, pos, rot
     return DONE, it, pos, rot
 
 

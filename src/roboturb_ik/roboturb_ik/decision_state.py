@@ -1,13 +1,16 @@
 """The compiled decision's state (seed 001, Fig. 7.7; :mod:`decision_kernel`): its mode, its
 scratch, the snapshots it rewinds to and its log, as named tuples of arrays with the indices of
-their slots, their constructors and the copies of the state.
+their slots, their constructors, the copies of the state and the log's writers.
 
-The mode travels as :class:`Mode`: ``ints`` (KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS),
-``floats`` (LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion
-leaves each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives
-in the collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in
-place on activation. A decision that fails returns a code (:data:`FAULT_TEXT`) with its
-figures in ``log.fault`` (F_*); the switches it makes go to ``log.events`` (point, EV_*, pair).
+The mode travels as :class:`Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two pairs;
+SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W: the second held pair), ``floats``
+(LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion leaves
+each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives in the
+collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in place on
+activation; with two pairs held, the two-pair network (``nets[2]``) carries circuit 2's and
+circuit 3's chains, set at every step from the pairs (no snapshot needs them). A decision that
+fails returns a code (:data:`FAULT_TEXT`) with its figures in ``log.fault`` (F_*); the
+switches it makes go to ``log.events`` (point, EV_*, pair).
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from .collision_kernel import copy44
 from .network_kernel import workspace
 
 # Mode.ints, Mode.floats
-KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS = 0, 1, 2, 3, 4
-N_INTS = 5
+KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W = 0, 1, 2, 3, 4, 5, 6
+N_INTS = 7
+FREE, ONE_PAIR, TWO_PAIRS_HELD = 0, 1, 2           # Mode.ints[KIND]
 LAST_D_FREE, TARGET, FRAC = 0, 1, 2
 N_FLOATS = 3
 Mode = namedtuple('Mode', 'ints floats fixed')
@@ -40,27 +44,33 @@ START, SAVED, BEFORE = 0, 1, 2
 # The scratch of one decision: the workspaces of the free and the held network, the free
 # trial (q, B, Ns, its distances (P, W)), the step dq (7,), distances D and allowed (P, W),
 # the sub-steps' goal, origin and delta (3, 6), the flags, three :class:`Snap` slots and
-# their indices as an array (a literal index would compile save and restore once more).
-Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot')
+# their indices as an array (a literal index would compile save and restore once more); the
+# two-pair network's state (25,: the state's 19 and circuit 3's chain), N_s (18, 18) and
+# workspace.
+Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot q2 Ns2 ws2')
 # K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
 # end body, end frame) and the mode's ints and floats.
 Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')
 # The decision's switches (E, 4): (point, EV_*, monitored point, wall), count (1,); and the
-# figures of a fault (F_*).
+# figures of a fault (F_*). EV_TWO: the pair given is held beside the one held before.
 Log = namedtuple('Log', 'events count fault')
-EV_FREE, EV_COLLISION, EV_OTHER = 0, 1, 2
+EV_FREE, EV_COLLISION, EV_OTHER, EV_TWO = 0, 1, 2, 3
 
-DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS = 0, 1, 2, 3, 4, 5
+DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS, THIRD_PAIR = range(7)
 FAULT_TEXT = {DONE: 'done', LOOKAHEAD: 'smooth activation needs a look-ahead',
               FREE_FAILED: 'free-mode step did not converge',
               HELD_FAILED: 'collision-mode step did not converge',
               UNCONTROLLABLE: 'the self-motion cannot move the point off the wall',
-              TWO_PAIRS: 'two pairs need the collision chain'}
+              TWO_PAIRS: 'two pairs need the collision chain',
+              THIRD_PAIR: 'a third pair is inside Distmin with two held'}
 # log.fault: integrate's status, iterations and closure errors; the pair(s); a distance (m);
 # the point's self-motion velocity (3,); whether sub-steps were tried
 F_STATUS, F_IT, F_POS, F_ROT, F_P1, F_W1, F_P2, F_W2, F_VALUE, F_V, F_SUBSTEPS, F_N = (
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13)
 N_FAULT = 16
+
+BAND_TOL = 1e-10            # m: a held point's distance to a curved wall, from its target
+BAND_PASSES = 4             # the corrections of a held step at a curved wall
 
 
 @kernel
@@ -81,15 +91,19 @@ def new_log(events: int) -> Log:
 
 @inner
 def new_work(state, nets, P, W):
-    """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision)."""
+    """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision,
+    two pairs).
+    """
     q, B, Ns = state
     m = q.shape[0]
     rows = Ns.shape[0]
     snaps = new_snaps(np.int64(3), m, B.shape[0], rows)    # (np.int64: not a literal)
     trial = (np.empty(m), np.empty_like(B), np.empty_like(Ns), np.empty((P, W)))
+    m2, rows2 = nets[2].prim.shape[0] + nets[2].sec.shape[0], nets[2].sec.shape[0]
     return Work(workspace(m, nets[0].sec.shape[0]), workspace(m, nets[1].sec.shape[0]), trial,
                 np.empty(7), np.empty((P, W)), np.empty((P, W)), np.empty((3, 6)),
-                np.zeros(4, dtype=np.int64), snaps, np.arange(3))
+                np.zeros(4, dtype=np.int64), snaps, np.arange(3), np.zeros(m2),
+                np.zeros((rows2, rows2)), workspace(m2, rows2))
 
 
 # --- the state's copies ----------------------------------------------------------------------
@@ -133,3 +147,26 @@ def restore(snaps, k, state, mode, net_c):
         mode.ints[j] = snaps.ints[k, j]
     for j in range(N_FLOATS):
         mode.floats[j] = snaps.floats[k, j]
+
+
+# --- the log -----------------------------------------------------------------------------------
+@njit(cache=True, inline='always')
+def fault(log, code, status, it, pos, rot):
+    """A fault's integrate figures (status, iterations, closure errors) into the log; code."""
+    log.fault[F_STATUS] = status
+    log.fault[F_IT] = it
+    log.fault[F_POS] = pos
+    log.fault[F_ROT] = rot
+    return code
+
+
+@njit(cache=True, inline='always')
+def event(log, i, kind, p, w):
+    """A switch at point i (EV_*, the pair (p, w)) into the log, while it has room."""
+    n = log.count[0]
+    if n < log.events.shape[0]:
+        log.events[n, 0] = i
+        log.events[n, 1] = kind
+        log.events[n, 2] = p
+        log.events[n, 3] = w
+        log.count[0] = n + 1

@@ -18,12 +18,18 @@ PairName = Callable[[tuple[int, int]], str]
 
 
 def switches(log: ds.Log, pair_name: PairName) -> list[tuple[int, str]]:
-    """The log's switches as (point, 'free' / 'collision' / 'collision <pair>'); pair_name
-    names a (monitored point, wall) pair.
+    """The log's switches as (point, 'free' / 'collision' / 'collision <pair>' / 'two pairs,
+    also <pair>'); pair_name names a (monitored point, wall) pair.
     """
     names = {ds.EV_FREE: 'free', ds.EV_COLLISION: 'collision'}
-    return [(int(i), names.get(int(kind)) or f'collision {pair_name((int(p), int(w)))}')
-            for i, kind, p, w in log.events[:int(log.count[0])]]
+    out = []
+    for i, kind, p, w in log.events[:int(log.count[0])]:
+        said = names.get(int(kind))
+        if said is None:
+            said = (f'two pairs, also {pair_name((int(p), int(w)))}' if kind == ds.EV_TWO
+                    else f'collision {pair_name((int(p), int(w)))}')
+        out.append((int(i), said))
+    return out
 
 
 def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
@@ -35,6 +41,8 @@ def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
     first = (int(f[ds.F_P1]), int(f[ds.F_W1]))
     if code in (ds.FREE_FAILED, ds.HELD_FAILED):
         where = 'free mode' if code == ds.FREE_FAILED else f'collision mode, {pair_name(first)}'
+        if code == ds.HELD_FAILED and f[ds.F_P2] >= 0:
+            where += f' and {pair_name((int(f[ds.F_P2]), int(f[ds.F_W2])))}'
         closure = max(f[ds.F_POS], f[ds.F_ROT])
         # beyond a metre (radian) the iteration ran away: its last figure means nothing
         said = 'the closure diverged' if closure > 1.0 else f'closure {closure:.3e}'
@@ -50,12 +58,18 @@ def fault_error(code: int, log: ds.Log, at: tuple, pair_name: PairName,
                   f'normal {np.round(n, 3).tolist()}: the redundancy cannot hold it there '
                   '(a point on the spherical wrist or the torch is fixed by the torch '
                   'pose; the elbow moves along the rail, not vertically)')
+    elif code == ds.THIRD_PAIR:
+        reason = (f'{pair_name(first)}: {f[ds.F_VALUE]:.4f} m, closer than Distmin '
+                  f'({distmin} m), with two other pairs held at Distmin: the arm has two '
+                  'redundant degrees with the torch free about its axis, so two points at most '
+                  'can be held at once')
     else:
         other = (int(f[ds.F_P2]), int(f[ds.F_W2]))
         reason = (f'{pair_name(first)} and {pair_name(other)} both need the '
                   f'collision chain (holding one leaves the other at {f[ds.F_VALUE]:.4f} m '
                   f'< Distmin {distmin} m): the arm has one redundant joint, so one '
-                  'point can be held at a wall at a time')
+                  'point can be held at a wall at a time (two with a torch free about an '
+                  'axis off the wrist centre)')
     return IKError(reason, *at)
 
 

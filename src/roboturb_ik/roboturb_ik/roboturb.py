@@ -28,7 +28,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from roboturb_description.mesh_tree import wall_tree
-from roboturb_description.model import Model, roboturb_model
+from roboturb_description.model import Model, initial_configuration, roboturb_model
 from roboturb_description.scene import Plane, Scene, wall_arrays
 from roboturb_description.transforms import rxyz_angles
 from roboturb_description.volumes import watched_points
@@ -41,14 +41,17 @@ from .network import KinematicNetwork, Partition
 from .solver_state import (
     CHAIN_JOINTS,
     I_CARRIAGE_PY,
+    I_COLLISION2_PZ,
     I_COLLISION_PZ,
     I_ROLL_JOINT,
     I_TRAJ_RY,
     I_TRAJ_RZ,
     MODE_COLLISION,
     MODE_FREE,
+    MODE_TWO_PAIRS,
     N_ROBOT,
     N_STATE,
+    N_STATE_TWO,
     Q_CHAIN_POS,
     Q_CHAIN_ROT,
     Q_ROBOT,
@@ -99,7 +102,32 @@ class RoboturbIK:
         self.shoulder = m.joints[1].origin[:3, 3]
         self._robot = self._kernel_robot()
         self._T_tool = np.ascontiguousarray(self.model.T_tool, dtype=float)
+        self._axis_offset = self.torch_axis_offset()
         self._tool_net = self.new_state(np.eye(4)).net_f     # the tool frame, for FK
+
+    @property
+    def two_pairs(self) -> bool:
+        """Whether two pairs can be held at once: the torch free about an axis off the wrist
+        centre (a second redundant degree).
+        """
+        return bool(self.settings.torch_axis_free and self._axis_offset > 1e-3)
+
+    def torch_axis_offset(self) -> float:
+        """The torch axis's distance from the wrist centre (m; the point nearest the last three
+        joints' axes, at the initial posture): 0 for the straight torch, whose roll about its
+        axis is joint 7's alone; a bent one's roll moves the wrist (two pairs can be held).
+        """
+        B = self.robot.body_poses(np.array(initial_configuration(self.model), dtype=float))
+        A, b = np.zeros((3, 3)), np.zeros(3)
+        for j in range(N_ROBOT - 3, N_ROBOT):
+            w = B[j + 1][:3, :3] @ self.robot.axes[j]
+            P = np.eye(3) - np.outer(w, w) / (w @ w)     # off the axis, least squares
+            A += P
+            b += P @ B[j + 1][:3, 3]
+        centre = np.linalg.lstsq(A, b, rcond=None)[0]
+        T = B[self.tool_body] @ self.model.T_tool
+        r = centre - T[:3, 3]
+        return float(np.linalg.norm(r - (r @ T[:3, 2]) * T[:3, 2]))
 
     @property
     def plane(self) -> Optional[Plane]:
@@ -225,19 +253,22 @@ class RoboturbIK:
                                      np.array([j.pitch for j in m.joints], dtype=float))
 
     def attach(self, st: 'SolverState') -> None:
-        """Give ``st`` its two networks (:class:`network_kernel.Net`): the trajectory chain on
-        the tool, and circuit 2 as the carriage chain (free) or a collision chain, whose slot
-        the decision fills on activation.
+        """Give ``st`` its networks (:class:`network_kernel.Net`): the trajectory chain on the
+        tool, and circuit 2 as the carriage chain (free) or a collision chain, whose slot the
+        decision fills on activation; where two pairs can be held, a third with circuit 3.
         """
-        for kind, end in ((MODE_FREE, self.carriage_body), (MODE_COLLISION, self.elbow_body)):
-            net = network_kernel.Net(np.stack((st.T_tb, self._EYE4)),
-                                     np.array([N_ROBOT, end], dtype=np.int64),
-                                     np.stack((self._T_tool, self._EYE4)),
-                                     *self.partition(kind))
-            if kind == MODE_FREE:
-                st.net_f = net
-            else:
-                st.net_c = net
+        nets = []
+        kinds = (MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS)[:3 if self.two_pairs else 2]
+        for kind in kinds:
+            end = self.carriage_body if kind == MODE_FREE else self.elbow_body
+            circuits = 3 if kind == MODE_TWO_PAIRS else 2
+            nets.append(network_kernel.Net(
+                np.stack((st.T_tb, *[self._EYE4] * (circuits - 1))),
+                np.array([N_ROBOT, *[end] * (circuits - 1)], dtype=np.int64),
+                np.stack((self._T_tool, *[self._EYE4] * (circuits - 1))),
+                *self.partition(kind)))
+        st.net_f, st.net_c = nets[0], nets[1]
+        st.net_2 = nets[-1]
 
     def new_state(self, T_nominal: np.ndarray) -> 'SolverState':
         """A solver state for this robot and its monitored points, with its networks."""
@@ -275,15 +306,20 @@ class RoboturbIK:
         roll the 6-D task prescribes is joint 7's alone, and holding joint 7 leaves joints 1-6
         as they were: the second redundant degree moves no link, only stops the wrist's twist.
         A torch bent off that axis keeps N_s regular with joint 7 held; the roll about its
-        axis then moves the wrist (studies/bent_torch.py), a self-motion this split leaves
-        unused.
+        axis then moves the wrist (studies/bent_torch.py), the self-motion two held pairs
+        use: MODE_TWO_PAIRS's state (25,) has circuit 3's chain, its primaries are the
+        trajectory chain's five, circuit 3's p_z and circuit 2's p_z, joint 7 secondary (18,).
         """
         traj = list(range(Q_TRAJ.start, Q_TRAJ.stop))
         if self.settings.torch_axis_free:
             traj[traj.index(I_TRAJ_RZ)] = I_ROLL_JOINT
-        prim = np.array([*traj, I_CARRIAGE_PY if kind == MODE_FREE else I_COLLISION_PZ],
-                        dtype=np.int64)
-        sec = np.array([i for i in range(N_STATE) if i not in set(prim)], dtype=np.int64)
+        last = {MODE_FREE: I_CARRIAGE_PY, MODE_COLLISION: I_COLLISION_PZ,
+                MODE_TWO_PAIRS: I_COLLISION_PZ}[kind]
+        if kind == MODE_TWO_PAIRS:
+            traj[traj.index(I_ROLL_JOINT)] = I_COLLISION2_PZ
+        prim = np.array([*traj, last], dtype=np.int64)
+        size = N_STATE_TWO if kind == MODE_TWO_PAIRS else N_STATE
+        sec = np.array([i for i in range(size) if i not in set(prim)], dtype=np.int64)
         return prim, sec
 
     _EYE4 = np.eye(4)
@@ -324,7 +360,7 @@ class RoboturbIK:
         n = len(targets)
         st = self.new_state(targets[0])
         goals = close_3p3r_batch(st.T_tb, targets)
-        rec = PathRecords(n, len(self.points), len(self.walls))
+        rec = PathRecords(n, len(self.points), len(self.walls), self.two_pairs)
         self._approach(st, q7, targets[0], goals[0], rec, layer)
         if bool(self.walls) and self.settings.smooth_activation:
             st.schedule = np.full((n, len(self.points), len(self.walls)), -np.inf)
@@ -363,7 +399,7 @@ class RoboturbIK:
         t0 = time.perf_counter_ns()
         if hist is not None:
             j, code = roboturb_kernel.wall_run(i, goals, st.state, st.mode, solver,
-                                               (st.net_f, st.net_c), schedule,
+                                               st.nets, schedule,
                                                (rec.kernel_records, hist, log))
             rec.ns[i:j] = (time.perf_counter_ns() - t0) // max(j - i, 1)
             return int(j), int(code), log
@@ -383,7 +419,7 @@ class RoboturbIK:
         """Point i alone through wall_run (the decision, its sub-steps): (i + 1 or i, code)."""
         j, code = roboturb_kernel.wall_run(
             i, goals[:i + 1], st.state, st.mode, self._kernel_solver(st.rail_offset),
-            (st.net_f, st.net_c), self._schedule(None), (rec.kernel_records, new_snaps(i + 1),
+            st.nets, self._schedule(None), (rec.kernel_records, new_snaps(i + 1),
                                                          log))
         return int(j), int(code)
 
@@ -395,6 +431,9 @@ class RoboturbIK:
         path_checks.check_limits(rec.q, self.model, layer)
         self._check_representation(st, warnings)
         cond = condition_numbers(rec.Ns)
+        two = np.flatnonzero(rec.mode == MODE_TWO_PAIRS)
+        if two.size:
+            cond[two] = condition_numbers(rec.Ns2[two])      # the network that made them
         bad = np.flatnonzero(~(cond <= self.settings.cond_max))
         if bad.size:
             raise IKError(f'N_s singular: condition number {cond[bad[0]]:.3e} above '
@@ -404,7 +443,7 @@ class RoboturbIK:
         return IKResult(t=t.copy(), q=rec.q, qd=qd, qdd=qdd, closure_pos=rec.cp,
                         closure_rot=rec.cr, cond=cond, mode=rec.mode, elbow_distance=rec.d,
                         iterations=rec.it, switches=switches, warnings=warnings,
-                        step_ns=rec.ns, distances=rec.D, active=rec.pair,
+                        step_ns=rec.ns, distances=rec.D, active=rec.pair, active2=rec.pair2,
                         free_distance=rec.dfree, q_free_step=rec.qfree)
 
     def _fault(self, code: int, log: ds.Log, at: tuple, st: 'SolverState',
@@ -415,7 +454,7 @@ class RoboturbIK:
         """
         e = faults.fault_error(code, log, at, self.pair_name, self.settings.distmin)
         return IKError(e.reason + where + faults.conditioning(
-            code, Ns_before, self.partition(st.kind)[1],
+            code, Ns_before, self.partition(min(st.kind, MODE_COLLISION))[1],
             faults.state_names(self.model.joint_names)), *at)
 
     def _schedule_episode(self, st: 'SolverState', snaps: list, i: int, t: np.ndarray,
@@ -479,7 +518,7 @@ class RoboturbIK:
         start = st.q[Q_TRAJ].copy()
         delta0 = wrap_delta(goal_first - start)
         goals = start + delta0 * np.arange(1, steps + 1)[:, None] / steps
-        steps_rec = PathRecords(steps, len(self.points), len(self.walls))
+        steps_rec = PathRecords(steps, len(self.points), len(self.walls), self.two_pairs)
         hist = new_snaps(steps) if self.walls else None
         j, code, log = self._run(st, goals, 0, (steps_rec, hist), self._schedule(None))
         if code != ds.DONE:
@@ -535,7 +574,7 @@ def load_compiled() -> None:
     n, (P, W) = 2, ik.distances(st.B).shape
     rec = PathRecords(n, P, W).kernel_records
     goals, log = np.zeros((n, 6)), ds.new_log(4)
-    solver, nets = ik._kernel_solver(0.0), (st.net_f, st.net_c)
+    solver, nets = ik._kernel_solver(0.0), st.nets
     schedule = ik._schedule(None)
     calls = [
         (k.free_run, (st.state, goals, 0, solver, st.net_f, rec)),

@@ -31,8 +31,9 @@ from .network_kernel import OK, _runtime_false, integrate_ws, workspace
 Walls = namedtuple('Walls', 'body xyz xyz_b slides radius kind normals offsets centres root '
                             'tree distmin')
 Solver = namedtuple('Solver', 'robot step walls')
-# A solved layer's per-point records (RoboturbIK.solve's), N points.
-Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree')
+# A solved layer's per-point records (RoboturbIK.solve's), N points; the second held pair
+# (N, 2) and the two-pair network's N_s (N2, 18, 18: N2 = N where two pairs can be held, else 0)
+Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree pair2 Ns2')
 # Smooth activation's schedule: on or off, the held distance d + W per point (N, P, W; -inf
 # none), the first point it does not cover, the free distances known (N, P, W).
 Schedule = namedtuple('Schedule', 'smooth target to d_free')
@@ -137,14 +138,17 @@ def lookahead_run(k0, goals, timing, state, solver, net, out):
 
 
 @inner
-def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
-    """Point i's records, as RoboturbIK.solve keeps them: the free trial (tq, tB, tNs, Df) if
-    it stands; the state after the step and its distances D (P, W); errors = (pos, rot, it);
-    into rec (:class:`Records`); free points after the schedule's end give d_free.
+def _record_point(i, mode, work, state, errors, schedule, rec):
+    """Point i's records, as RoboturbIK.solve keeps them: the free trial (work.trial: tq, tB,
+    tNs, Df) if it stands; the state after the step and its distances work.D (P, W); errors =
+    (pos, rot, it); into rec (:class:`Records`); free points after the schedule's end give
+    d_free; two held pairs, the second and the two-pair N_s.
     """
+    D, have_free = work.D, work.flags[ds.HAVE_FREE] == 1
     P, W = D.shape
-    kind, hp, hw = mode.ints[ds.KIND], mode.ints[ds.PAIR_P], mode.ints[ds.PAIR_W]
-    tq, Df = trial[0], trial[3]
+    ints = mode.ints
+    kind, hp, hw = ints[ds.KIND], ints[ds.PAIR_P], ints[ds.PAIR_W]
+    tq, Df = work.trial[0], work.trial[3]
     if have_free:
         for k in range(7):
             rec.qfree[i, k] = tq[k]
@@ -156,7 +160,7 @@ def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
         d0 = min(d0, D[0, w])
     if W > 0:
         rec.d[i] = d0
-    if kind == 1:
+    if kind != ds.FREE:
         rec.pair[i, 0] = hp
         rec.pair[i, 1] = hw
         if have_free:
@@ -165,6 +169,11 @@ def _record_point(i, mode, have_free, trial, state, D, errors, schedule, rec):
         for p in range(P):
             for w in range(W):
                 schedule.d_free[i, p, w] = D[p, w]
+    two = kind == ds.TWO_PAIRS_HELD
+    rec.pair2[i, 0] = ints[ds.PAIR2_P] if two else -1
+    rec.pair2[i, 1] = ints[ds.PAIR2_W] if two else -1
+    if two and i < rec.Ns2.shape[0]:
+        rec.Ns2[i, :, :] = work.Ns2
     rec.mode[i] = kind
     _record_step(i, state[0], state[2], errors, rec)
 
@@ -177,7 +186,8 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     or N, DONE / LOOKAHEAD / the fault code in the log).
 
     state = (q, B, Ns), in/out; mode: :class:`decision_state.Mode`, in/out; nets = (free,
-    collision) (:class:`Net`; the collision chain in the second's slot 1, in/out); out =
+    collision, two pairs) (:class:`Net`; the collision chain in the second's slot 1, in/out;
+    the third has three circuits where two pairs can be held, else it is the second); out =
     (:class:`Records`, hist: the :class:`decision_state.Snap` before each point, the
     :class:`decision_state.Log` of switches and faults).
     """
@@ -195,6 +205,5 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
             return i, code
         if work.flags[ds.D_AT_STATE] == 0:
             distances(state[1], walls, work.D)
-        _record_point(i, mode, work.flags[ds.HAVE_FREE] == 1, work.trial, state, work.D,
-                      (pos, rot, it), schedule, rec)
+        _record_point(i, mode, work, state, (pos, rot, it), schedule, rec)
     return goals.shape[0], ds.DONE

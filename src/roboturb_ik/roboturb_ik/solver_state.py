@@ -14,7 +14,7 @@ from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batc
 from . import decision_state as ds
 from . import roboturb_kernel
 
-MODE_FREE, MODE_COLLISION = 0, 1
+MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS = 0, 1, 2
 CHAIN_JOINTS = ('px', 'py', 'pz', 'rx', 'ry', 'rz')
 
 # Layout of the solver state q (19,): the robot's joints 1-7, the trajectory 3P3R chain
@@ -31,6 +31,9 @@ I_TRAJ_RZ = 12              # the trajectory chain's rz: the roll about the torc
 I_ROLL_JOINT = 6            # joint 7, whose axis is the torch axis (roboturb.yaml, tool)
 I_CARRIAGE_PY = 14          # circuit 2, free mode: the carriage chain's p_y (eq. 7.1)
 I_COLLISION_PZ = 15         # circuit 2, collision mode: the distance p_z (eq. 4.22)
+# The two-pair network's state (25,): the above, then circuit 3's collision chain
+N_STATE_TWO = 25
+I_COLLISION2_PZ = 21        # circuit 3, two pairs held: the second distance p_z
 
 
 def wrap_delta(d: np.ndarray) -> np.ndarray:
@@ -53,10 +56,11 @@ def close_3p3r_batch(T_base: np.ndarray, T_end: np.ndarray) -> np.ndarray:
 
 class PathRecords:
     """Per point of a path (N): the joints, closure errors, mode, distances (P, W) and the
-    elbow's, the held pair, iterations, the free trial's distance and joints, N_s, wall time.
+    elbow's, the held pair(s), iterations, the free trial's distance and joints, N_s (and the
+    two-pair network's, where ``two_pairs``: two pairs can be held), wall time.
     """
 
-    def __init__(self, n: int, P: int, W: int) -> None:
+    def __init__(self, n: int, P: int, W: int, two_pairs: bool = False) -> None:
         self.q = np.empty((n, 7))
         self.cp, self.cr = np.empty(n), np.empty(n)
         self.mode = np.empty(n, dtype=np.uint8)
@@ -67,15 +71,19 @@ class PathRecords:
         self.dfree = np.full(n, np.nan)
         self.qfree = np.full((n, 7), np.nan)
         self.Ns = np.empty((n, 12, 12))
+        self.pair2 = np.full((n, 2), -1, dtype=np.int16)
+        self.Ns2 = np.full((n if two_pairs else 0, 18, 18), np.nan)
         self.ns = np.zeros(n, dtype=np.int64)
         self.kernel_records = roboturb_kernel.Records(
             self.q, self.cp, self.cr, self.it, self.mode, self.Ns, self.D, self.d, self.pair,
-            self.dfree, self.qfree)
+            self.dfree, self.qfree, self.pair2, self.Ns2)
 
     def copy_point(self, other: 'PathRecords', i: int, k: int) -> None:
         """Point i's records from ``other``'s point k (but its iterations and time)."""
-        for name in ('q', 'cp', 'cr', 'mode', 'd', 'D', 'pair', 'dfree', 'qfree', 'Ns'):
+        for name in ('q', 'cp', 'cr', 'mode', 'd', 'D', 'pair', 'dfree', 'qfree', 'Ns', 'pair2'):
             getattr(self, name)[i] = getattr(other, name)[k]
+        if len(self.Ns2) and len(other.Ns2):
+            self.Ns2[i] = other.Ns2[k]
 
 
 def new_snaps(k: int) -> ds.Snap:
@@ -102,6 +110,7 @@ class SolverState:
         floats = np.array([np.nan, 0.03, 1.0])
         self.mode = ds.Mode(ints, floats, np.full(points, -1, dtype=np.int64))
         self.net_f = self.net_c = None           # RoboturbIK.attach
+        self.net_2 = None                        # three circuits, or net_c: none possible
         self.rail_offset = 0.0                   # tool along the long direction minus rail
         # (N, P, W) smooth activation's distance to keep per point, m (None: abrupt switch)
         self.schedule: Optional[np.ndarray] = None
@@ -110,7 +119,7 @@ class SolverState:
 
     @property
     def kind(self) -> int:
-        """MODE_FREE or MODE_COLLISION."""
+        """MODE_FREE, MODE_COLLISION or MODE_TWO_PAIRS."""
         return int(self.mode.ints[ds.KIND])
 
     @property
@@ -122,6 +131,11 @@ class SolverState:
         """The mode says: circuit 2 is the collision chain of ``pair``."""
         self.mode.ints[ds.KIND] = MODE_COLLISION
         self.mode.ints[ds.PAIR_P], self.mode.ints[ds.PAIR_W] = pair
+
+    @property
+    def nets(self) -> tuple:
+        """(free, collision, two pairs): the networks the decision runs on."""
+        return self.net_f, self.net_c, self.net_2
 
     @property
     def T_cb(self) -> np.ndarray:

@@ -117,7 +117,9 @@ class SolverSettings:
 @dataclass
 class IKResult:
     """A solved path: per point (N) joint positions, velocities and accelerations (N, 7), times,
-    closure errors (m and rad, worst circuit), condition number of N_s, mode, elbow distance,
+    closure errors (m and rad, worst circuit), condition number of N_s (the network that made
+    the point: 12 x 12, or 18 x 18 with two pairs held), mode (0 free, 1 one pair held, 2 two),
+    elbow distance,
     iterations; plus the mode switches and the warnings.
     """
 
@@ -136,6 +138,7 @@ class IKResult:
     step_ns: np.ndarray            # wall time of each point's solve (ns; 0 for the first)
     distances: Optional[np.ndarray] = None   # (N, P, W) monitored point to wall, m
     active: Optional[np.ndarray] = None      # (N, 2) (point, wall) held in collision mode; -1
+    active2: Optional[np.ndarray] = None     # (N, 2) the second pair held with it; -1
     # (N,) in collision mode, the held pair's distance after the free-mode trial of the step
     # into the point (Fig. 7.7): what the collision chain changed is the distance less this;
     # NaN elsewhere (free mode, skipped trials, sub-steps)

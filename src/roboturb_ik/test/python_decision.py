@@ -15,9 +15,13 @@ from roboturb_ik import decision_kernel as dk
 from roboturb_ik import decision_state as ds
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_ik.solver_state import (
+    I_COLLISION2_PZ,
     I_COLLISION_PZ,
     MODE_COLLISION,
     MODE_FREE,
+    MODE_TWO_PAIRS,
+    N_STATE,
+    N_STATE_TWO,
     Q_CHAIN_POS,
     Q_CHAIN_ROT,
     Q_ROBOT,
@@ -94,12 +98,16 @@ class PythonIK(RoboturbIK):
         rec.d[k] = rec.D[k, 0].min()
         if have_free:
             rec.qfree[k] = self._trial_q[Q_ROBOT]
-        if st.kind == MODE_COLLISION:
+        if st.kind != MODE_FREE:
             rec.pair[k] = st.pair
             if have_free:
                 rec.dfree[k] = self._trial_D[st.pair]
         elif schedule.smooth and k >= schedule.to:
             schedule.d_free[k] = rec.D[k]
+        two = st.kind == MODE_TWO_PAIRS
+        rec.pair2[k] = st.mode.ints[[ds.PAIR2_P, ds.PAIR2_W]] if two else -1
+        if two:
+            rec.Ns2[k] = self._Ns2
 
     # --- Fig. 7.7 ------------------------------------------------------------------------
     def _advance(self, st, goal, i, schedule, events):
@@ -183,6 +191,7 @@ class PythonIK(RoboturbIK):
                 ints[ds.SKIP] = int(min(4, 0.5 * (s.distmin - d_free) / max(rate, 1e-12)))
             floats[ds.LAST_D_FREE] = d_free
         saved = (st.q.copy(), st.B.copy(), st.Ns.copy())
+        self._saved = st.save()
         it, pos, rot = self._activate_and_hold(st, dtraj, hold, i, allowed, events)
         D = self.distances(st.B)
         D[st.pair] = np.inf
@@ -237,8 +246,9 @@ class PythonIK(RoboturbIK):
         return int(pair[0]), int(pair[1])
 
     def _activate_and_hold(self, st, dtraj, hold, i, allowed, events):
-        if st.kind == MODE_FREE:
-            self._activate(st, hold, self._trial_D[hold])
+        if st.kind != MODE_COLLISION:
+            hold = st.pair if hold is None else hold          # two pairs: the first alone
+            self._activate(st, hold, np.nan if self._trial_D is None else self._trial_D[hold])
             events.append((i, ds.EV_COLLISION, *hold))
             st.mode.ints[ds.SKIP] = 0
             st.mode.floats[ds.LAST_D_FREE] = np.nan
@@ -290,11 +300,11 @@ class PythonIK(RoboturbIK):
         where the point is now, the trajectory chain's goal unchanged."""
         it, (pos, rot) = 0, closure
         radius = self.radii[st.pair[0]]
-        for _ in range(dk.BAND_PASSES):
+        for _ in range(ds.BAND_PASSES):
             collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
                                            self._kernel_solver(st.rail_offset), st.net_c)
             miss = st.mode.floats[ds.TARGET] + radius - st.q[I_COLLISION_PZ]
-            if abs(miss) <= dk.BAND_TOL:
+            if abs(miss) <= ds.BAND_TOL:
                 break
             status, more, pos, rot = self._integrate(
                 st, np.concatenate([np.zeros(len(dtraj)), [miss]]), st.net_c)
@@ -308,12 +318,92 @@ class PythonIK(RoboturbIK):
         other = np.unravel_index(int(np.argmin(D)), D.shape)
         other = (int(other[0]), int(other[1]))
         st.q[:], st.B[:], st.Ns[:] = saved
-        self._activate(st, other, D[other])
-        st.mode.floats[ds.TARGET] = self.settings.distmin
-        it, pos, rot = self._hold(st, dtraj)
+        try:
+            self._activate(st, other, D[other])
+            st.mode.floats[ds.TARGET] = self.settings.distmin
+            it, pos, rot = self._hold(st, dtraj)
+        except _Fault:
+            if not self.two_pairs:
+                raise
+            return self._both(st, dtraj, (first, other), i, events)
         D2 = self.distances(st.B)
-        if D2[first] < self.settings.distmin - 1e-9:
-            raise _failed(ds.TWO_PAIRS, 0, it, pos, rot, F_P1=first[0], F_W1=first[1],
-                          F_P2=other[0], F_W2=other[1], F_VALUE=min(D[other], D2[first]))
-        events.append((i, ds.EV_OTHER, *other))
+        if D2[first] >= self.settings.distmin - 1e-9:
+            events.append((i, ds.EV_OTHER, *other))
+            return it, pos, rot
+        if self.two_pairs:
+            return self._both(st, dtraj, (first, other), i, events)
+        raise _failed(ds.TWO_PAIRS, 0, it, pos, rot, F_P1=first[0], F_W1=first[1],
+                      F_P2=other[0], F_W2=other[1], F_VALUE=min(D[other], D2[first]))
+
+    # --- two pairs held (two_pairs_kernel) ----------------------------------------------------
+    def _both(self, st, dtraj, pairs, i, events):
+        st.restore(self._saved)
+        ints = st.mode.ints
+        before = {(int(ints[ds.PAIR_P]), int(ints[ds.PAIR_W])),
+                  (int(ints[ds.PAIR2_P]), int(ints[ds.PAIR2_W]))}
+        same = st.kind == MODE_TWO_PAIRS and before == set(pairs)
+        ints[ds.KIND] = MODE_TWO_PAIRS
+        ints[[ds.PAIR_P, ds.PAIR_W, ds.PAIR2_P, ds.PAIR2_W]] = [*pairs[0], *pairs[1]]
+        ints[ds.SKIP] = 0
+        st.mode.floats[ds.LAST_D_FREE] = np.nan
+        st.mode.floats[ds.TARGET] = self.settings.distmin
+        it, pos, rot = self._hold_two(st, dtraj, pairs)
+        D = self.distances(st.B)
+        for pair in pairs:
+            D[pair] = np.inf
+        if D.min() < self.settings.distmin - 1e-9:
+            at = np.unravel_index(int(np.argmin(D)), D.shape)
+            raise _failed(ds.THIRD_PAIR, 0, it, pos, rot, F_P1=at[0], F_W1=at[1],
+                          F_VALUE=D[at])
+        if same:
+            while events and events[-1][0] == i and events[-1][1] != ds.EV_TWO:
+                events.pop()
+        else:
+            events.append((i, ds.EV_TWO, *pairs[1]))
         return it, pos, rot
+
+    def _hold_two(self, st, dtraj, pairs):
+        """two_pairs_kernel._hold_two: circuits 2 and 3 on the pairs, both p_z driven to the
+        target, the torch's roll (joint 7) secondary."""
+        net2, target = st.net_2, st.mode.floats[ds.TARGET]
+        q2 = np.zeros(N_STATE_TWO)
+        q2[:N_STATE] = st.q
+        self._Ns2 = np.empty((18, 18))
+        radii = [self.radii[p] for p, _ in pairs]
+        it, status = 0, network_kernel.OK
+        for k in range(ds.BAND_PASSES + 1):
+            for slot, pair in ((1, pairs[0]), (2, pairs[1])):
+                self._set_chain(st, q2, pair, slot)
+            miss1 = target + radii[0] - q2[I_COLLISION_PZ]
+            miss2 = target + radii[1] - q2[I_COLLISION2_PZ]
+            if k > 0 and max(abs(miss1), abs(miss2)) <= ds.BAND_TOL:
+                break
+            dq = np.r_[dtraj[:5] if k == 0 else np.zeros(5), miss2, miss1]
+            status, more, pos, rot = network_kernel.integrate(
+                q2, dq, self._robot, net2, self._kernel_step(st.rail_offset), self._Ns2, st.B)
+            it += more
+            if status != network_kernel.OK:
+                break
+        if status != network_kernel.OK:
+            raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=pairs[0][0],
+                          F_W1=pairs[0][1], F_P2=pairs[1][0], F_W2=pairs[1][1])
+        st.q[:] = q2[:N_STATE]
+        st.net_c.end[1] = net2.end[1]
+        st.net_c.T_base[1], st.net_c.T_end[1] = net2.T_base[1], net2.T_end[1]
+        rows = 6 * len(st.net_c.end)
+        N, qe, Ne = np.empty((rows, N_STATE)), np.empty(rows), np.empty((rows, rows))
+        network_kernel.evaluate(st.q, self._robot, st.net_c, N, qe, Ne, st.B)
+        st.Ns[:] = N[:, st.net_c.sec]
+        return it, pos, rot
+
+    def _set_chain(self, st, q2, pair, slot):
+        """The collision chain of ``pair`` into slot ``slot`` of the two-pair network and its
+        joints into q2, by collision_kernel.set_collision on a copy of circuit 2."""
+        net = network_kernel.Net(st.net_c.T_base.copy(), st.net_c.end.copy(),
+                                 st.net_c.T_end.copy(), st.net_c.prim, st.net_c.sec)
+        q = q2[:N_STATE].copy()
+        collision_kernel.set_collision((q, st.B, st.Ns.copy()), pair[0], pair[1],
+                                       self._kernel_solver(st.rail_offset), net)
+        st.net_2.T_base[slot], st.net_2.T_end[slot] = net.T_base[1], net.T_end[1]
+        st.net_2.end[slot] = net.end[1]
+        q2[13 + 6 * (slot - 1):19 + 6 * (slot - 1)] = q[13:19]

@@ -4,18 +4,18 @@ A weld torch is symmetric about its axis; with the Roboturb's straight torch tha
 joint 7's, so the roll the 5-D task leaves free turns joint 7 alone and moves no link. A
 gooseneck torch (straight along joint 7, then a neck bent by ``bend``) puts the axis off the
 wrist centre (0.1 m here): rolling about it moves the wrist, a second self-motion, and the arm
-could hold two points at two walls. This study solves the default plan's layers in the default
-scene with such a torch free about its axis, from the initial posture with joint 7 turned by
-0, pi/2, pi and -pi/2 (which way the neck points; and the 6-D task from the posture itself),
-and sorts each layer's outcome: solved, two walls need the collision chain at once (the case a
-third circuit would solve), the network near a singular posture, a point the redundancy cannot
+holds two points at two walls at once where one is not enough (two_pairs_kernel). This study
+solves the default plan's layers in the default scene with such a torch free about its axis,
+from the initial posture with joint 7 turned by 0, pi/2, pi and -pi/2 (which way the neck
+points; and the 6-D task from the posture itself), and sorts each layer's outcome: solved (with
+the share of points held, and held at two walls), two walls refused (the one-pair network), a
+third wall with two held, the network near a singular posture, a point the redundancy cannot
 hold, a joint limit. The straight torch is the reference row. The torch's volume follows the
 bend: a capsule along joint 7's axis and one along the neck, both watched.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -23,11 +23,16 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roboturb_description.model import Model, initial_configuration, roboturb_model
+from roboturb_description.model import (
+    Model,
+    gooseneck_torch,
+    initial_configuration,
+    roboturb_model,
+)
 from roboturb_description.scene import load_scene
-from roboturb_description.transforms import rot_y
 from roboturb_ik.plan_ik import solve_layers
-from roboturb_ik.roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings
+from roboturb_ik.roboturb import IKError, RoboturbIK, SolverSettings
+from roboturb_ik.solver_state import MODE_FREE, MODE_TWO_PAIRS
 from roboturb_planner.planner import plan_weld
 from roboturb_sim.blade import blade_grid
 
@@ -36,33 +41,19 @@ from .output import finish_figure, write_table
 BEND_DEG, STRAIGHT, NECK = 30.0, 0.20, 0.12     # degrees; m along joint 7, m of neck
 TIP_CLEAR = 0.03                                # the torch body stops this short of the tip, m
 STARTS = (0.0, math.pi / 2, math.pi, -math.pi / 2)   # joint 7 from the initial posture, rad
-OUTCOMES = ('solved', 'two walls', 'singular posture', 'cannot hold', 'joint limit', 'other')
+OUTCOMES = ('solved', 'two walls', 'third wall', 'singular posture', 'cannot hold',
+            'joint limit', 'other')
 
 
-def bent_torch_model(bend_deg: float = BEND_DEG, straight: float = STRAIGHT,
-                     neck: float = NECK) -> Model:
-    """The Roboturb with a gooseneck torch: ``straight`` m along joint 7's axis, then ``neck`` m
-    bent by ``bend_deg`` about wrist_3's y; the tool frame's z along the neck (the torch axis),
-    the torch's capsule split into the two pieces.
-    """
-    model = roboturb_model()
-    b = math.radians(bend_deg)
-    T = np.eye(4)
-    T[:3, :3] = rot_y(-b) @ model.T_tool[:3, :3]
-    axis = T[:3, 2]
-    bend_point = np.array([0.0, 0.0, -straight])
-    T[:3, 3] = bend_point + neck * axis
-    data = copy.deepcopy(model.data)
-    torch = next(v for v in data['volumes'] if v['name'] == 'torch')
-    torch['b'] = bend_point.tolist()
-    data['volumes'].append({**torch, 'name': 'torch_neck', 'a': bend_point.tolist(),
-                            'b': (bend_point + (neck - TIP_CLEAR) * axis).tolist()})
-    return dataclasses.replace(model, T_tool=T, data=data)
+def bent_torch_model() -> Model:
+    """The Roboturb with this study's gooseneck torch (model.gooseneck_torch)."""
+    return gooseneck_torch(roboturb_model(), BEND_DEG, STRAIGHT, NECK, TIP_CLEAR)
 
 
 def outcome(reason: str) -> str:
     """The kind of an IKError's reason (OUTCOMES)."""
     for words, kind in (('both need the collision chain', 'two walls'),
+                        ('with two other pairs held', 'third wall'),
                         ('nears a singular posture', 'singular posture'),
                         ('cannot hold it there', 'cannot hold'),
                         ('outside its limits', 'joint limit')):
@@ -76,8 +67,9 @@ def _solve(ik: RoboturbIK, plan: np.ndarray, layer: int, q0: np.ndarray) -> tupl
         sol = solve_layers(ik, plan, [layer], q0)[0]
     except IKError as e:
         return outcome(e.reason), e.point, e.reason
-    held = 100 * np.mean(sol.result.mode == MODE_COLLISION)
-    return 'solved', len(sol.rows), f'held on {held:.0f} %'
+    held = 100 * np.mean(sol.result.mode != MODE_FREE)
+    two = 100 * np.mean(sol.result.mode == MODE_TWO_PAIRS)
+    return 'solved', len(sol.rows), f'held on {held:.0f} %, two walls on {two:.1f} %'
 
 
 def run(out: Path) -> dict:
