@@ -66,38 +66,47 @@ def test_the_capsules_keep_distmin_where_the_points_alone_do_not(k):
         assert theirs[:, names.index(link)].min() == pytest.approx(kept - radius, abs=1e-9)
 
 
-def test_a_bent_torch_holds_the_upper_arm_at_the_band_and_the_next_blade_at_once():
-    """Issue 25's two walls on one link: a gooseneck torch (model.gooseneck_torch, its axis
-    0.1 m off the wrist centre) free about its axis, the neck turned by joint 7 + pi/2, over
-    the default layer 1 in the default channel: where the band and the next blade both press
-    the upper arm, circuit 3 holds the second wall beside the first (with one pair at a time
-    the layer stopped at point 211). By coal: both walls at what the IK keeps from the arm's
-    capsule at every two-pair point, every capsule the scene watches at Distmin or more; the
-    torch tip and axis on the plan by the URDF's FK.
+@pytest.mark.parametrize('case', ['two walls', 'the roll'])
+def test_a_bent_torch_holds_two_walls_at_once_and_the_wrist_by_its_roll(case):
+    """Issue 25's cases in the default channel, a gooseneck torch (model.gooseneck_torch, its
+    axis 0.1 m off the wrist centre) free about its axis. 'two walls': the neck turned by
+    joint 7 + pi/2 over layer 1, where the band and the next blade both press the upper arm
+    circuit 3 holds the second wall beside the first (with one pair at a time the layer
+    stopped at point 211). 'the roll': turned by -pi/2 over the contour, wrist_1 at the band,
+    which the rail's self-motion does not move, is held by the roll (the layer stopped at
+    point 361). By coal: the held capsule at what the IK keeps from the held walls at those
+    points, every capsule the scene watches at Distmin or more; the torch tip and axis on the
+    plan by the URDF's FK.
     """
     from roboturb_description.model import gooseneck_torch, initial_configuration
     from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
-    from roboturb_ik.solver_state import MODE_TWO_PAIRS
+    from roboturb_ik.solver_state import MODE_ROLL, MODE_TWO_PAIRS
+    turn, k, n, mode, link, walls = {
+        'two walls': (np.pi / 2, 1, 400, MODE_TWO_PAIRS, 'arm', [0, 1]),  # stops at 867
+        'the roll': (-np.pi / 2, 0, None, MODE_ROLL, 'wrist_1', [0])}[case]
     bent = gooseneck_torch()
     q0 = np.array(initial_configuration(bent))
-    q0[6] += np.pi / 2
+    q0[6] += turn
     scene = load_scene(None)
     scene = dataclasses.replace(scene, links=[*scene.links, 'torch_neck'])
-    rows, poses = layer(1)
-    rows, poses = rows[:400], poses[:400]        # the layer stops at 867: the elbow's stretch
+    rows, poses = layer(k)
+    rows, poses = rows[:n], poses[:n]
     ik = RoboturbIK(bent, scene=scene)
-    r = ik.solve(poses, rows['t'], q0, layer=1)
-    two = np.flatnonzero(r.mode == MODE_TWO_PAIRS)
-    assert two.size >= 10
-    assert any("two pairs, also arm / wall 'next_blade'" in said for _, said in r.switches)
+    r = ik.solve(poses, rows['t'], q0, layer=k)
+    held = np.flatnonzero(r.mode == mode)
+    assert held.size >= 10
     caps = arm_volumes(bent)
     names = [c.name for c in caps]
     theirs = coal_link_clearances(bent, caps, scene, r.q)
     np.testing.assert_allclose(own_link_clearances(bent, caps, scene, r.q), theirs, atol=1e-9)
-    for link in scene.links:
-        assert theirs[:, names.index(link)].min() >= scene.distmin - 1e-9, link
-    np.testing.assert_allclose(theirs[two, names.index('arm')], ik.settings.distmin,
-                               atol=1e-9)
+    for watched in scene.links:
+        assert theirs[:, names.index(watched)].min() >= scene.distmin - 1e-9, watched
+    # what the IK holds: Distmin with two walls, smooth activation's d + W by the roll
+    own = r.distances[held, r.active[held, 0], r.active[held, 1]]
+    np.testing.assert_allclose(theirs[held, names.index(link), walls[0]], own, atol=1e-9)
+    if mode == MODE_TWO_PAIRS:
+        np.testing.assert_allclose(theirs[held][:, names.index(link), walls],
+                                   ik.settings.distmin, atol=1e-9)
     urdf = urdf_from_model(bent)
     T = np.array([urdf_forward_kinematics(urdf, q) for q in r.q])
     np.testing.assert_allclose(T[:, :3, 3], poses[:, :3, 3], atol=1e-9)

@@ -51,6 +51,7 @@ from .decision_state import (
     EV_COLLISION,
     EV_FREE,
     EV_OTHER,
+    EV_ROLL,
     F_N,
     F_P1,
     F_P2,
@@ -72,6 +73,7 @@ from .decision_state import (
     ONE_PAIR,
     PAIR_P,
     PAIR_W,
+    ROLL_HELD,
     SAVED,
     SKIP,
     START,
@@ -87,7 +89,7 @@ from .decision_state import (
     save,
 )
 from .network_kernel import CAP, OK, _runtime_false, integrate_ws
-from .two_pairs_kernel import both_pairs
+from .two_pairs_kernel import both_pairs, hold_by_roll
 
 
 # --- the steps ---------------------------------------------------------------------------------
@@ -285,7 +287,9 @@ def _on_the_band(state, mode, solver, net_c, work, radius, closure):
 @inner
 def _activate(pw, d, state, mode, solver, nets, work, log):
     """Circuit 2 becomes the collision chain of the pair pw = (p, w) at distance d, after
-    checking that the arm's self-motion moves that point along the wall's normal at all.
+    checking that the arm's self-motion (the rail's) moves that point along the wall's normal at
+    all; where it does not and the torch's roll is a second redundant degree (``nets[3]``), the
+    pair is to be held by the roll (ROLL_HELD, :func:`two_pairs_kernel.hold_by_roll`).
     """
     p, w = pw
     ends = np.empty((solver.walls.body.shape[0], 2, 3))
@@ -296,6 +300,9 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
         v[r] = (1.0 - s) * ends[p, 0, r] + s * ends[p, 1, r]
     along = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
     speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
+    mode.ints[PAIR_P] = p
+    mode.ints[PAIR_W] = w
+    work.flags[HELD_AT_Q] = 0
     if abs(along) < 0.02 * max(1.0, speed):
         log.fault[F_P1] = p
         log.fault[F_W1] = w
@@ -303,12 +310,12 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
         for r in range(3):
             log.fault[F_V + r] = v[r]
             log.fault[F_N + r] = n[r]
-        return UNCONTROLLABLE
+        if nets[3].end.shape[0] < 3:
+            return UNCONTROLLABLE
+        mode.ints[KIND] = ROLL_HELD        # the torch's roll may move it (two_pairs_kernel)
+        return DONE
     set_collision(state, p, w, solver, nets[1])
-    mode.ints[KIND] = 1
-    mode.ints[PAIR_P] = p
-    mode.ints[PAIR_W] = w
-    work.flags[HELD_AT_Q] = 0
+    mode.ints[KIND] = ONE_PAIR
     return DONE
 
 
@@ -317,16 +324,29 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
     """Out of free mode (or of two held pairs: pw, else the first of them, alone) onto pair
     pw's collision chain if needed, then one held step toward the pair's allowed distance.
     """
-    if mode.ints[KIND] != ONE_PAIR:
+    ints = mode.ints
+    if ints[KIND] != ONE_PAIR:
         if pw[0] < 0:
-            pw = (mode.ints[PAIR_P], mode.ints[PAIR_W])
+            pw = (ints[PAIR_P], ints[PAIR_W])
+        by_roll = ints[KIND] == ROLL_HELD and ints[PAIR_P] == pw[0] and ints[PAIR_W] == pw[1]
         code = _activate(pw, work.trial[3][pw[0], pw[1]], state, mode, solver, nets, work, log)
         if code != DONE:
             return code, 0, 0.0, 0.0
-        event(log, i, EV_COLLISION, pw[0], pw[1])
-        mode.ints[SKIP] = 0
+        if not (by_roll and ints[KIND] == ROLL_HELD):          # else: held so already
+            event(log, i, EV_ROLL if ints[KIND] == ROLL_HELD else EV_COLLISION, pw[0], pw[1])
+        ints[SKIP] = 0
         mode.floats[LAST_D_FREE] = np.nan
-    mode.floats[TARGET] = work.allowed[mode.ints[PAIR_P], mode.ints[PAIR_W]]
+    mode.floats[TARGET] = work.allowed[ints[PAIR_P], ints[PAIR_W]]
+    return _hold_pair(state, mode, solver, nets, work, log)
+
+
+@njit(cache=True, inline='always')
+def _hold_pair(state, mode, solver, nets, work, log):
+    """The held step of the mode's pair: by the rail's self-motion (:func:`_hold`) or by the
+    torch's roll (:func:`two_pairs_kernel.hold_by_roll`).
+    """
+    if mode.ints[KIND] == ROLL_HELD:
+        return hold_by_roll(state, mode, solver, nets, work, log)
     return _hold(state, mode, solver, nets[1], work, log)
 
 
@@ -351,7 +371,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     it, pos, rot, d_first = 0, 0.0, 0.0, -np.inf
     if code == DONE:
         mode.floats[TARGET] = walls.distmin
-        code, it, pos, rot = _hold(state, mode, solver, nets[1], work, log)
+        code, it, pos, rot = _hold_pair(state, mode, solver, nets, work, log)
     if code == DONE:
         distances(state[1], walls, D)
         d_first = D[first[0], first[1]]
@@ -399,6 +419,7 @@ def _wall_step(i, goal, state, mode, solver, nets, schedule, work, log):
     ints, floats, walls = mode.ints, mode.floats, solver.walls
     distmin, Df, flags = walls.distmin, work.trial[3], work.flags
     free_step(goal, state[0], nets[0], solver.step, work.dq)
+    work.rail[0] = work.dq[6]
     smooth = schedule.smooth and i >= 0
     above = _allowed_at(i, smooth, schedule, floats[FRAC], distmin, work.allowed)
     kind = ints[KIND]

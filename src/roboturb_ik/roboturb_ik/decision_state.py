@@ -2,7 +2,8 @@
 scratch, the snapshots it rewinds to and its log, as named tuples of arrays with the indices of
 their slots, their constructors, the copies of the state and the log's writers.
 
-The mode travels as :class:`Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two pairs;
+The mode travels as :class:`Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two pairs, 3 one
+pair held by the torch's roll;
 SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W: the second held pair), ``floats``
 (LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion leaves
 each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives in the
@@ -28,7 +29,10 @@ from .network_kernel import workspace
 # Mode.ints, Mode.floats
 KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W = 0, 1, 2, 3, 4, 5, 6
 N_INTS = 7
-FREE, ONE_PAIR, TWO_PAIRS_HELD = 0, 1, 2           # Mode.ints[KIND]
+# Mode.ints[KIND]: free; one pair held by the rail's self-motion (circuit 2's collision chain);
+# two pairs (two_pairs_kernel); one pair held by the torch's roll (circuit 3's chain, the
+# carriage chain in circuit 2: a point the rail's self-motion does not move)
+FREE, ONE_PAIR, TWO_PAIRS_HELD, ROLL_HELD = 0, 1, 2, 3
 LAST_D_FREE, TARGET, FRAC = 0, 1, 2
 N_FLOATS = 3
 Mode = namedtuple('Mode', 'ints floats fixed')
@@ -45,16 +49,17 @@ START, SAVED, BEFORE = 0, 1, 2
 # trial (q, B, Ns, its distances (P, W)), the step dq (7,), distances D and allowed (P, W),
 # the sub-steps' goal, origin and delta (3, 6), the flags, three :class:`Snap` slots and
 # their indices as an array (a literal index would compile save and restore once more); the
-# two-pair network's state (25,: the state's 19 and circuit 3's chain), N_s (18, 18) and
-# workspace.
-Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot q2 Ns2 ws2')
+# two-pair (or roll) network's state (25,: the state's 19 and circuit 3's chain), N_s (18, 18)
+# and workspace; the free step's carriage p_y step (1,), for the roll's hold.
+Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot q2 Ns2 ws2 rail')
 # K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
 # end body, end frame) and the mode's ints and floats.
 Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')
 # The decision's switches (E, 4): (point, EV_*, monitored point, wall), count (1,); and the
-# figures of a fault (F_*). EV_TWO: the pair given is held beside the one held before.
+# figures of a fault (F_*). EV_TWO: the pair given is held beside the one held before; EV_ROLL:
+# the pair given is held by the torch's roll.
 Log = namedtuple('Log', 'events count fault')
-EV_FREE, EV_COLLISION, EV_OTHER, EV_TWO = 0, 1, 2, 3
+EV_FREE, EV_COLLISION, EV_OTHER, EV_TWO, EV_ROLL = 0, 1, 2, 3, 4
 
 DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS, THIRD_PAIR = range(7)
 FAULT_TEXT = {DONE: 'done', LOOKAHEAD: 'smooth activation needs a look-ahead',
@@ -92,7 +97,7 @@ def new_log(events: int) -> Log:
 @inner
 def new_work(state, nets, P, W):
     """The :class:`Work` of decisions on this state (q, B, Ns) and nets (free, collision,
-    two pairs).
+    two pairs, the roll's hold).
     """
     q, B, Ns = state
     m = q.shape[0]
@@ -103,7 +108,7 @@ def new_work(state, nets, P, W):
     return Work(workspace(m, nets[0].sec.shape[0]), workspace(m, nets[1].sec.shape[0]), trial,
                 np.empty(7), np.empty((P, W)), np.empty((P, W)), np.empty((3, 6)),
                 np.zeros(4, dtype=np.int64), snaps, np.arange(3), np.zeros(m2),
-                np.zeros((rows2, rows2)), workspace(m2, rows2))
+                np.zeros((rows2, rows2)), workspace(m2, rows2), np.zeros(1))
 
 
 # --- the state's copies ----------------------------------------------------------------------

@@ -19,15 +19,17 @@ PairName = Callable[[tuple[int, int]], str]
 
 def switches(log: ds.Log, pair_name: PairName) -> list[tuple[int, str]]:
     """The log's switches as (point, 'free' / 'collision' / 'collision <pair>' / 'two pairs,
-    also <pair>'); pair_name names a (monitored point, wall) pair.
+    also <pair>' / 'collision <pair>, held by the torch roll'); pair_name names a (monitored
+    point, wall) pair.
     """
     names = {ds.EV_FREE: 'free', ds.EV_COLLISION: 'collision'}
     out = []
     for i, kind, p, w in log.events[:int(log.count[0])]:
         said = names.get(int(kind))
         if said is None:
-            said = (f'two pairs, also {pair_name((int(p), int(w)))}' if kind == ds.EV_TWO
-                    else f'collision {pair_name((int(p), int(w)))}')
+            said = {ds.EV_TWO: 'two pairs, also {}',
+                    ds.EV_ROLL: 'collision {}, held by the torch roll'}.get(
+                int(kind), 'collision {}').format(pair_name((int(p), int(w))))
         out.append((int(i), said))
     return out
 

@@ -66,7 +66,7 @@ from roboturb_msgs_py.qos import command_qos, joint_states_qos, latched_qos
 
 from .plan_ik import LayerSolution, solve_layers, write_layer_files
 from .roboturb import MODE_COLLISION, IKError, RoboturbIK, SolverSettings, load_compiled
-from .solver_state import MODE_TWO_PAIRS
+from .solver_state import MODE_ROLL, MODE_TWO_PAIRS
 
 SOLVE_SERVICE_TIMEOUT = 600.0   # s
 EXECUTE_MATCH_TIMEOUT = 10.0    # s to wait for the driver's subscription
@@ -350,6 +350,7 @@ def _figures(sols: list[LayerSolution]) -> dict:
                         f'layer_{s.layer}_max_cond': float(r.cond.max()),
                         f'layer_{s.layer}_collision_points': int((r.mode == MODE_COLLISION).sum()),
                         f'layer_{s.layer}_two_pair_points': int((r.mode == MODE_TWO_PAIRS).sum()),
+                        f'layer_{s.layer}_roll_held_points': int((r.mode == MODE_ROLL).sum()),
                         f'layer_{s.layer}_switches': len(r.switches),
                         f'layer_{s.layer}_slowed_segments': s.stretched,
                         f'layer_{s.layer}_slowed_by_s': s.delay,

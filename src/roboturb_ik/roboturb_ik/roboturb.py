@@ -48,6 +48,7 @@ from .solver_state import (
     I_TRAJ_RZ,
     MODE_COLLISION,
     MODE_FREE,
+    MODE_ROLL,
     MODE_TWO_PAIRS,
     N_ROBOT,
     N_STATE,
@@ -255,20 +256,21 @@ class RoboturbIK:
     def attach(self, st: 'SolverState') -> None:
         """Give ``st`` its networks (:class:`network_kernel.Net`): the trajectory chain on the
         tool, and circuit 2 as the carriage chain (free) or a collision chain, whose slot the
-        decision fills on activation; where two pairs can be held, a third with circuit 3.
+        decision fills on activation; where the torch's roll is a second redundant degree, the
+        two-pair and the roll's networks (circuit 3 a collision chain; else net_c again).
         """
         nets = []
-        kinds = (MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS)[:3 if self.two_pairs else 2]
-        for kind in kinds:
-            end = self.carriage_body if kind == MODE_FREE else self.elbow_body
-            circuits = 3 if kind == MODE_TWO_PAIRS else 2
+        ends = {MODE_FREE: [self.carriage_body], MODE_COLLISION: [self.elbow_body],
+                MODE_TWO_PAIRS: [self.elbow_body] * 2, MODE_ROLL: [self.carriage_body,
+                                                                   self.elbow_body]}
+        for kind in (MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS, MODE_ROLL)[
+                :4 if self.two_pairs else 2]:
+            n = len(ends[kind])
             nets.append(network_kernel.Net(
-                np.stack((st.T_tb, *[self._EYE4] * (circuits - 1))),
-                np.array([N_ROBOT, *[end] * (circuits - 1)], dtype=np.int64),
-                np.stack((self._T_tool, *[self._EYE4] * (circuits - 1))),
-                *self.partition(kind)))
+                np.stack((st.T_tb, *[self._EYE4] * n)), np.array([N_ROBOT, *ends[kind]]),
+                np.stack((self._T_tool, *[self._EYE4] * n)), *self.partition(kind)))
         st.net_f, st.net_c = nets[0], nets[1]
-        st.net_2 = nets[-1]
+        st.net_2, st.net_r = nets[-2], nets[-1]
 
     def new_state(self, T_nominal: np.ndarray) -> 'SolverState':
         """A solver state for this robot and its monitored points, with its networks."""
@@ -308,17 +310,18 @@ class RoboturbIK:
         A torch bent off that axis keeps N_s regular with joint 7 held; the roll about its
         axis then moves the wrist (studies/bent_torch.py), the self-motion two held pairs
         use: MODE_TWO_PAIRS's state (25,) has circuit 3's chain, its primaries are the
-        trajectory chain's five, circuit 3's p_z and circuit 2's p_z, joint 7 secondary (18,).
+        trajectory chain's five, circuit 3's p_z and circuit 2's p_z, joint 7 secondary (18,);
+        MODE_ROLL's the same with circuit 2's carriage p_y (a point held by the roll alone).
         """
         traj = list(range(Q_TRAJ.start, Q_TRAJ.stop))
         if self.settings.torch_axis_free:
             traj[traj.index(I_TRAJ_RZ)] = I_ROLL_JOINT
         last = {MODE_FREE: I_CARRIAGE_PY, MODE_COLLISION: I_COLLISION_PZ,
-                MODE_TWO_PAIRS: I_COLLISION_PZ}[kind]
-        if kind == MODE_TWO_PAIRS:
+                MODE_TWO_PAIRS: I_COLLISION_PZ, MODE_ROLL: I_CARRIAGE_PY}[kind]
+        if kind in (MODE_TWO_PAIRS, MODE_ROLL):
             traj[traj.index(I_ROLL_JOINT)] = I_COLLISION2_PZ
         prim = np.array([*traj, last], dtype=np.int64)
-        size = N_STATE_TWO if kind == MODE_TWO_PAIRS else N_STATE
+        size = N_STATE_TWO if kind in (MODE_TWO_PAIRS, MODE_ROLL) else N_STATE
         sec = np.array([i for i in range(size) if i not in set(prim)], dtype=np.int64)
         return prim, sec
 
@@ -431,9 +434,9 @@ class RoboturbIK:
         path_checks.check_limits(rec.q, self.model, layer)
         self._check_representation(st, warnings)
         cond = condition_numbers(rec.Ns)
-        two = np.flatnonzero(rec.mode == MODE_TWO_PAIRS)
-        if two.size:
-            cond[two] = condition_numbers(rec.Ns2[two])      # the network that made them
+        three = np.flatnonzero(rec.mode >= MODE_TWO_PAIRS)
+        if three.size:
+            cond[three] = condition_numbers(rec.Ns2[three])      # the network that made them
         bad = np.flatnonzero(~(cond <= self.settings.cond_max))
         if bad.size:
             raise IKError(f'N_s singular: condition number {cond[bad[0]]:.3e} above '

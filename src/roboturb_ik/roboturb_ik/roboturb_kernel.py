@@ -142,7 +142,7 @@ def _record_point(i, mode, work, state, errors, schedule, rec):
     """Point i's records, as RoboturbIK.solve keeps them: the free trial (work.trial: tq, tB,
     tNs, Df) if it stands; the state after the step and its distances work.D (P, W); errors =
     (pos, rot, it); into rec (:class:`Records`); free points after the schedule's end give
-    d_free; two held pairs, the second and the two-pair N_s.
+    d_free; two held pairs, the second; three circuits (two pairs, the roll), their N_s.
     """
     D, have_free = work.D, work.flags[ds.HAVE_FREE] == 1
     P, W = D.shape
@@ -172,8 +172,8 @@ def _record_point(i, mode, work, state, errors, schedule, rec):
     two = kind == ds.TWO_PAIRS_HELD
     rec.pair2[i, 0] = ints[ds.PAIR2_P] if two else -1
     rec.pair2[i, 1] = ints[ds.PAIR2_W] if two else -1
-    if two and i < rec.Ns2.shape[0]:
-        rec.Ns2[i, :, :] = work.Ns2
+    if kind >= ds.TWO_PAIRS_HELD and i < rec.Ns2.shape[0]:
+        rec.Ns2[i, :, :] = work.Ns2              # three circuits: two pairs, or the roll
     rec.mode[i] = kind
     _record_step(i, state[0], state[2], errors, rec)
 
@@ -186,8 +186,9 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     or N, DONE / LOOKAHEAD / the fault code in the log).
 
     state = (q, B, Ns), in/out; mode: :class:`decision_state.Mode`, in/out; nets = (free,
-    collision, two pairs) (:class:`Net`; the collision chain in the second's slot 1, in/out;
-    the third has three circuits where two pairs can be held, else it is the second); out =
+    collision, two pairs, the roll's hold) (:class:`Net`; the collision chain in the second's
+    slot 1, in/out; the last two have three circuits where the torch's roll is a second
+    redundant degree, else they are the second); out =
     (:class:`Records`, hist: the :class:`decision_state.Snap` before each point, the
     :class:`decision_state.Log` of switches and faults).
     """

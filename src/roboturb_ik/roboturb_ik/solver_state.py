@@ -14,7 +14,7 @@ from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batc
 from . import decision_state as ds
 from . import roboturb_kernel
 
-MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS = 0, 1, 2
+MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS, MODE_ROLL = 0, 1, 2, 3
 CHAIN_JOINTS = ('px', 'py', 'pz', 'rx', 'ry', 'rz')
 
 # Layout of the solver state q (19,): the robot's joints 1-7, the trajectory 3P3R chain
@@ -31,7 +31,7 @@ I_TRAJ_RZ = 12              # the trajectory chain's rz: the roll about the torc
 I_ROLL_JOINT = 6            # joint 7, whose axis is the torch axis (roboturb.yaml, tool)
 I_CARRIAGE_PY = 14          # circuit 2, free mode: the carriage chain's p_y (eq. 7.1)
 I_COLLISION_PZ = 15         # circuit 2, collision mode: the distance p_z (eq. 4.22)
-# The two-pair network's state (25,): the above, then circuit 3's collision chain
+# The three-circuit networks' state (25,): the above, then circuit 3's collision chain
 N_STATE_TWO = 25
 I_COLLISION2_PZ = 21        # circuit 3, two pairs held: the second distance p_z
 
@@ -110,7 +110,7 @@ class SolverState:
         floats = np.array([np.nan, 0.03, 1.0])
         self.mode = ds.Mode(ints, floats, np.full(points, -1, dtype=np.int64))
         self.net_f = self.net_c = None           # RoboturbIK.attach
-        self.net_2 = None                        # three circuits, or net_c: none possible
+        self.net_2 = self.net_r = None           # three circuits, or net_c: none possible
         self.rail_offset = 0.0                   # tool along the long direction minus rail
         # (N, P, W) smooth activation's distance to keep per point, m (None: abrupt switch)
         self.schedule: Optional[np.ndarray] = None
@@ -119,7 +119,7 @@ class SolverState:
 
     @property
     def kind(self) -> int:
-        """MODE_FREE, MODE_COLLISION or MODE_TWO_PAIRS."""
+        """MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS or MODE_ROLL."""
         return int(self.mode.ints[ds.KIND])
 
     @property
@@ -134,8 +134,8 @@ class SolverState:
 
     @property
     def nets(self) -> tuple:
-        """(free, collision, two pairs): the networks the decision runs on."""
-        return self.net_f, self.net_c, self.net_2
+        """(free, collision, two pairs, the roll's hold): the networks the decision runs on."""
+        return self.net_f, self.net_c, self.net_2, self.net_r
 
     @property
     def T_cb(self) -> np.ndarray:

@@ -1,11 +1,17 @@
-"""Two pairs held at once, compiled (numba; seed 001, eq. 4.22 in two circuits): where holding
-one (monitored point, wall) pair at Distmin leaves another inside it and the torch is free about
-an axis off the wrist centre (a second redundant degree), circuit 3 becomes a second collision
-chain and both distances are primary (the decision's branch, :func:`decision_kernel._hold_other`).
+"""The torch's roll as a second redundant degree, compiled (numba; seed 001, eq. 4.22 in two
+circuits): with the torch free about an axis off the wrist centre, circuit 3 is a collision
+chain of its own, its distance primary and joint 7 secondary.
 
-The two-pair network (``nets[2]``, :class:`network_kernel.Net` of three circuits) runs on a
-state of 25 joints (``work.q2``: the decision's 19 and circuit 3's chain), its N_s 18 x 18;
-both chains are set from the pairs' closest points at every step, so nothing of circuit 3 has
+* Two pairs held at once (``nets[2]``): where holding one (monitored point, wall) pair at
+  Distmin leaves another inside it, circuit 2's collision chain holds the first and circuit
+  3's the second (the decision's branch, :func:`decision_kernel._hold_other`).
+* One pair held by the roll (``nets[3]``): a point the rail's self-motion does not move (the
+  wrist centre: fixed by the torch pose when the roll is too) is held by circuit 3's chain while
+  circuit 2 stays the carriage chain, its p_y the rail's step (eq. 7.1).
+
+Both networks (:class:`network_kernel.Net` of three circuits) run on a state of 25 joints
+(``work.q2``: the decision's 19 and circuit 3's chain), their N_s 18 x 18; the chains are set
+from the pairs' closest points (and the carriage) at every step, so nothing of circuit 3 has
 to be saved or restored.
 """
 
@@ -15,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.jit import inner
+from roboturb_description.kernels import rxyz_angles_into
 
 from .collision_kernel import distances, set_chain
 from .decision_state import (
@@ -40,12 +47,14 @@ from .decision_state import (
     SKIP,
     TARGET,
     THIRD_PAIR,
+    TRIAL_AT_Q,
     TWO_PAIRS_HELD,
+    UNCONTROLLABLE,
     event,
     fault,
     restore,
 )
-from .network_kernel import OK, _evaluate, _runtime_false, integrate_ws
+from .network_kernel import OK, SINGULAR, _evaluate, _runtime_false, integrate_ws
 
 
 @inner
@@ -100,54 +109,108 @@ def _same(a_p, a_w, b_p, b_w, c_p, c_w, d_p, d_w):
 @njit(cache=True, inline='always')
 def _hold_two(state, mode, solver, nets, work, log):
     """One step holding two pairs (seed 001, eq. 4.22 twice): the two-pair network (nets[2])
-    has circuit 2's collision chain on the first pair and circuit 3's on the second, both set
-    at the pairs' closest points now, their p_z primary (q2[15], q2[21]) and driven to the
-    mode's TARGET with the trajectory chain's five (work.dq); joint 7 is secondary, the torch's
-    roll about its axis the second self-motion. Curved walls and sliding points: corrected as
-    :func:`_on_the_band` corrects one. The state gets the robot's joints and circuit 2's chain;
-    its N_s is the one-pair network's at that posture (the two-pair N_s in work.Ns2).
+    has circuit 2's collision chain on the first pair and circuit 3's on the second, their p_z
+    primary (q2[15], q2[21]) and driven to the mode's TARGET (:func:`_three_circuits`). The
+    state gets the robot's joints and circuit 2's chain; its N_s is the one-pair network's at
+    that posture (the two-pair N_s in work.Ns2).
     """
     q, B, Ns = state
-    q2, Ns2, dq, ints = work.q2, work.Ns2, work.dq, mode.ints
-    net2, net_c, walls = nets[2], nets[1], solver.walls
+    ints, net2, net_c = mode.ints, nets[2], nets[1]
     first, second = (ints[PAIR_P], ints[PAIR_W]), (ints[PAIR2_P], ints[PAIR2_W])
-    r1, r2 = walls.radius[first[0]], walls.radius[second[0]]
     for k in range(q.shape[0]):
-        q2[k] = q[k]
-    keep = dq[:5].copy()
-    status, it, pos, rot = OK, 0, 0.0, 0.0
-    for k in range(BAND_PASSES + 1):
-        set_chain(q2, B, first, walls, net2, (np.int64(1), np.int64(13)))
-        set_chain(q2, B, second, walls, net2, (np.int64(2), np.int64(19)))
-        miss1 = mode.floats[TARGET] + r1 - q2[15]
-        miss2 = mode.floats[TARGET] + r2 - q2[21]
-        if k > 0 and max(abs(miss1), abs(miss2)) <= BAND_TOL:
-            break
-        if k > 0:
-            dq[:5] = 0.0
-        dq[5] = miss2
-        dq[6] = miss1
-        status, more, pos, rot = integrate_ws(q2, dq, solver.robot, net2, solver.step, Ns2, B,
-                                              work.ws2, _runtime_false(q))
-        it += more
-        if status != OK:
-            break
-    dq[:5] = keep
+        work.q2[k] = q[k]
+    status, it, pos, rot = _three_circuits((first, second), B, mode, solver, net2, work)
     if status != OK:
         log.fault[F_P1], log.fault[F_W1] = first[0], first[1]
         log.fault[F_P2], log.fault[F_W2] = second[0], second[1]
         return fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
-    for k in range(q.shape[0]):
-        q[k] = q2[k]
     net_c.end[1] = net2.end[1]
     for r in range(4):
         for c in range(4):
             net_c.T_base[1, r, c] = net2.T_base[1, r, c]
             net_c.T_end[1, r, c] = net2.T_end[1, r, c]
-    ws_h = work.ws_h
-    _evaluate(q, solver.robot, net_c, B, ws_h)
-    for r in range(Ns.shape[0]):
-        for c in range(Ns.shape[1]):
-            Ns[r, c] = ws_h[0][r, net_c.sec[c]]
+    _back_to_the_state(state, work.q2, solver, net_c, work.ws_h)
     work.flags[HELD_AT_Q] = 1
     return DONE, it, pos, rot
+
+
+@inner
+def hold_by_roll(state, mode, solver, nets, work, log):
+    """One step holding the mode's pair by the torch's roll (``nets[3]``): circuit 2 the
+    carriage chain (closed on the carriage, its p_y the free step's rail step, work.rail),
+    circuit 3 the pair's collision chain with its p_z driven to the mode's TARGET
+    (:func:`_three_circuits`). A singular N_s (the roll does not move the point either) is the
+    pair's UNCONTROLLABLE, whose figures the activation wrote. The state's N_s is the free
+    network's at the posture reached.
+    """
+    q, B = state[0], state[1]
+    q2, net = work.q2, nets[3]
+    pair = (mode.ints[PAIR_P], mode.ints[PAIR_W])
+    carriage = net.end[1]
+    for k in range(q.shape[0]):
+        q2[k] = q[k]
+    for k in range(3):
+        q2[13 + k] = B[carriage, k, 3]
+    rxyz_angles_into(B[carriage], q2, 16)
+    no_pair = (np.int64(-1), np.int64(-1))
+    status, it, pos, rot = _three_circuits((no_pair, pair), B, mode, solver, net, work)
+    work.flags[HELD_AT_Q] = 0
+    if status == SINGULAR:
+        return UNCONTROLLABLE, it, pos, rot
+    if status != OK:
+        log.fault[F_P1], log.fault[F_W1] = pair[0], pair[1]
+        log.fault[F_P2] = -1
+        return fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
+    _back_to_the_state(state, q2, solver, nets[0], work.ws)
+    work.flags[TRIAL_AT_Q] = 0
+    return DONE, it, pos, rot
+
+
+@njit(cache=True, inline='always')
+def _three_circuits(pairs, B, mode, solver, net, work):
+    """Algorithm 2 on a three-circuit network from work.q2: circuit 3's collision chain on
+    pairs[1] and, where pairs[0] is a pair (else circuit 2 is the carriage chain, its p_y the
+    rail's step work.rail), circuit 2's on pairs[0]; the chains set at the pairs' closest
+    points, their p_z driven to the mode's TARGET with the trajectory chain's five (work.dq),
+    then corrected as :func:`decision_kernel._on_the_band` corrects one (curved walls, sliding
+    points). Returns integrate's (status, iterations, closure errors).
+    """
+    q2, dq, walls, target = work.q2, work.dq, solver.walls, mode.floats[TARGET]
+    first, second = pairs
+    two = first[0] >= 0
+    keep = dq[:5].copy()
+    status, it, pos, rot = OK, 0, 0.0, 0.0
+    for k in range(BAND_PASSES + 1):
+        miss1 = 0.0
+        if two:
+            set_chain(q2, B, first, walls, net, (np.int64(1), np.int64(13)))
+            miss1 = target + walls.radius[first[0]] - q2[15]
+        set_chain(q2, B, second, walls, net, (np.int64(2), np.int64(19)))
+        miss2 = target + walls.radius[second[0]] - q2[21]
+        if k > 0 and max(abs(miss1), abs(miss2)) <= BAND_TOL:
+            break
+        if k > 0:
+            dq[:5] = 0.0
+        dq[5] = miss2
+        dq[6] = miss1 if two else (work.rail[0] if k == 0 else 0.0)
+        status, more, pos, rot = integrate_ws(q2, dq, solver.robot, net, solver.step, work.Ns2,
+                                              B, work.ws2, _runtime_false(q2))
+        it += more
+        if status != OK:
+            break
+    dq[:5] = keep
+    return status, it, pos, rot
+
+
+@njit(cache=True, inline='always')
+def _back_to_the_state(state, q2, solver, net, ws):
+    """The state's joints from q2's first 19, its body poses and N_s those of the two-circuit
+    network ``net`` there (evaluated on its workspace ``ws``).
+    """
+    q, B, Ns = state
+    for k in range(q.shape[0]):
+        q[k] = q2[k]
+    _evaluate(q, solver.robot, net, B, ws)
+    for r in range(Ns.shape[0]):
+        for c in range(Ns.shape[1]):
+            Ns[r, c] = ws[0][r, net.sec[c]]

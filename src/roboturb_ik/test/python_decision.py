@@ -19,6 +19,7 @@ from roboturb_ik.solver_state import (
     I_COLLISION_PZ,
     MODE_COLLISION,
     MODE_FREE,
+    MODE_ROLL,
     MODE_TWO_PAIRS,
     N_STATE,
     N_STATE_TWO,
@@ -106,7 +107,7 @@ class PythonIK(RoboturbIK):
             schedule.d_free[k] = rec.D[k]
         two = st.kind == MODE_TWO_PAIRS
         rec.pair2[k] = st.mode.ints[[ds.PAIR2_P, ds.PAIR2_W]] if two else -1
-        if two:
+        if st.kind >= MODE_TWO_PAIRS:
             rec.Ns2[k] = self._Ns2
 
     # --- Fig. 7.7 ------------------------------------------------------------------------
@@ -148,6 +149,7 @@ class PythonIK(RoboturbIK):
         dp = st.T_tb[:3, :3] @ dtraj[:3]
         dq_free = np.concatenate([dtraj, [s.long_axis @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
+        self._rail = dq_free[6]
         if not (self.walls and st.use_walls):
             status, it, pos, rot = self._integrate(st, dq_free, st.net_f)
             if status != network_kernel.OK:
@@ -248,12 +250,18 @@ class PythonIK(RoboturbIK):
     def _activate_and_hold(self, st, dtraj, hold, i, allowed, events):
         if st.kind != MODE_COLLISION:
             hold = st.pair if hold is None else hold          # two pairs: the first alone
+            by_roll = st.kind == MODE_ROLL and st.pair == hold
             self._activate(st, hold, np.nan if self._trial_D is None else self._trial_D[hold])
-            events.append((i, ds.EV_COLLISION, *hold))
+            if not (by_roll and st.kind == MODE_ROLL):
+                events.append((i, ds.EV_ROLL if st.kind == MODE_ROLL else ds.EV_COLLISION,
+                               *hold))
             st.mode.ints[ds.SKIP] = 0
             st.mode.floats[ds.LAST_D_FREE] = np.nan
         st.mode.floats[ds.TARGET] = allowed[st.pair]
-        return self._hold(st, dtraj)
+        return self._hold_pair(st, dtraj)
+
+    def _hold_pair(self, st, dtraj):
+        return self._hold_roll(st, dtraj) if st.kind == MODE_ROLL else self._hold(st, dtraj)
 
     def _activate(self, st, pair, d):
         ends = np.empty((len(self.points), 2, 3))
@@ -262,8 +270,13 @@ class PythonIK(RoboturbIK):
         s = collision_kernel.wall_normal_at(st.B, self._walls(), pair[0], pair[1], n)
         v = (1.0 - s) * ends[pair[0], 0] + s * ends[pair[0], 1]
         if abs(n @ v) < 0.02 * max(1.0, float(np.linalg.norm(v))):
-            raise _failed(ds.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0], F_W1=pair[1],
-                          F_VALUE=d, F_V=v, F_N=n)
+            self._cannot = _failed(ds.UNCONTROLLABLE, 0, 0, 0.0, 0.0, F_P1=pair[0],
+                                   F_W1=pair[1], F_VALUE=d, F_V=v, F_N=n)
+            if not self.two_pairs:
+                raise self._cannot
+            st.hold(pair)
+            st.mode.ints[ds.KIND] = MODE_ROLL
+            return
         collision_kernel.set_collision(st.state, pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), st.net_c)
         st.hold(pair)
@@ -321,7 +334,7 @@ class PythonIK(RoboturbIK):
         try:
             self._activate(st, other, D[other])
             st.mode.floats[ds.TARGET] = self.settings.distmin
-            it, pos, rot = self._hold(st, dtraj)
+            it, pos, rot = self._hold_pair(st, dtraj)
         except _Fault:
             if not self.two_pairs:
                 raise
@@ -373,7 +386,7 @@ class PythonIK(RoboturbIK):
         it, status = 0, network_kernel.OK
         for k in range(ds.BAND_PASSES + 1):
             for slot, pair in ((1, pairs[0]), (2, pairs[1])):
-                self._set_chain(st, q2, pair, slot)
+                self._set_chain(st, q2, pair, slot, st.net_2)
             miss1 = target + radii[0] - q2[I_COLLISION_PZ]
             miss2 = target + radii[1] - q2[I_COLLISION2_PZ]
             if k > 0 and max(abs(miss1), abs(miss2)) <= ds.BAND_TOL:
@@ -396,14 +409,49 @@ class PythonIK(RoboturbIK):
         st.Ns[:] = N[:, st.net_c.sec]
         return it, pos, rot
 
-    def _set_chain(self, st, q2, pair, slot):
-        """The collision chain of ``pair`` into slot ``slot`` of the two-pair network and its
-        joints into q2, by collision_kernel.set_collision on a copy of circuit 2."""
+    def _set_chain(self, st, q2, pair, slot, net3):
+        """The collision chain of ``pair`` into slot ``slot`` of the three-circuit network
+        ``net3`` and its joints into q2, by collision_kernel.set_collision on a copy of
+        circuit 2."""
         net = network_kernel.Net(st.net_c.T_base.copy(), st.net_c.end.copy(),
                                  st.net_c.T_end.copy(), st.net_c.prim, st.net_c.sec)
         q = q2[:N_STATE].copy()
         collision_kernel.set_collision((q, st.B, st.Ns.copy()), pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), net)
-        st.net_2.T_base[slot], st.net_2.T_end[slot] = net.T_base[1], net.T_end[1]
-        st.net_2.end[slot] = net.end[1]
+        net3.T_base[slot], net3.T_end[slot] = net.T_base[1], net.T_end[1]
+        net3.end[slot] = net.end[1]
         q2[13 + 6 * (slot - 1):19 + 6 * (slot - 1)] = q[13:19]
+
+    def _hold_roll(self, st, dtraj):
+        """two_pairs_kernel.hold_by_roll: circuit 2 the carriage chain (the rail's step),
+        circuit 3 the pair's collision chain, joint 7 secondary."""
+        target, pair = st.mode.floats[ds.TARGET], st.pair
+        Tc = st.B[self.carriage_body]
+        q2 = np.zeros(N_STATE_TWO)
+        q2[:N_STATE] = st.q
+        q2[Q_CHAIN_POS], q2[Q_CHAIN_ROT] = Tc[:3, 3], rxyz_angles(Tc[:3, :3])
+        self._Ns2 = np.empty((18, 18))
+        it, status = 0, network_kernel.OK
+        for k in range(ds.BAND_PASSES + 1):
+            self._set_chain(st, q2, pair, 2, st.net_r)
+            miss = target + self.radii[pair[0]] - q2[I_COLLISION2_PZ]
+            if k > 0 and abs(miss) <= ds.BAND_TOL:
+                break
+            dq = np.r_[dtraj[:5] if k == 0 else np.zeros(5), miss, self._rail if k == 0 else 0]
+            status, more, pos, rot = network_kernel.integrate(
+                q2, dq, self._robot, st.net_r, self._kernel_step(st.rail_offset), self._Ns2,
+                st.B)
+            it += more
+            if status != network_kernel.OK:
+                break
+        if status == network_kernel.SINGULAR:
+            raise self._cannot
+        if status != network_kernel.OK:
+            raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=pair[0], F_W1=pair[1],
+                          F_P2=-1)
+        st.q[:] = q2[:N_STATE]
+        rows = 6 * len(st.net_f.end)
+        N, qe, Ne = np.empty((rows, N_STATE)), np.empty(rows), np.empty((rows, rows))
+        network_kernel.evaluate(st.q, self._robot, st.net_f, N, qe, Ne, st.B)
+        st.Ns[:] = N[:, st.net_f.sec]
+        return it, pos, rot

@@ -1,6 +1,8 @@
-"""Two pairs held at once (issue 25; seed 001, eq. 4.22 in two circuits): with the torch free
-about an axis off the wrist centre (a gooseneck torch) the Roboturb has two redundant degrees,
-and where two walls press the elbow at once circuit 3 holds the second beside the first.
+"""The torch's roll as a second redundant degree (issue 25; seed 001, eq. 4.22 in a third
+circuit): with the torch free about an axis off the wrist centre (a gooseneck torch) the
+Roboturb has two redundant degrees; where two walls press the elbow at once circuit 3 holds the
+second beside the first, and a wall at the wrist centre, which the rail's self-motion cannot
+move, is held by the roll.
 """
 
 import functools
@@ -13,13 +15,12 @@ from roboturb_description.model import gooseneck_torch, initial_configuration, r
 from roboturb_description.scene import MonitoredPoint, Plane, Scene
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik.roboturb import IKError, RoboturbIK, SolverSettings
-from roboturb_ik.solver_state import MODE_TWO_PAIRS
+from roboturb_ik.solver_state import MODE_ROLL, MODE_TWO_PAIRS
 
 BENT = gooseneck_torch()
 STRAIGHT, NECK, BEND = 0.20, 0.12, np.radians(30.0)        # gooseneck_torch's defaults
-Q0 = np.array(initial_configuration(BENT))
-Q0[6] += np.pi                   # the neck turned so that the elbow starts in the corner
 ELBOW = MonitoredPoint('elbow', 'arm', np.array([0.15, 0.0, 0.0]))
+WRIST = MonitoredPoint('wrist_centre', 'wrist_1', np.zeros(3))
 
 
 def test_the_torch_axis_offset_says_which_torch_gives_a_second_redundant_degree():
@@ -40,19 +41,24 @@ def test_the_torch_axis_offset_says_which_torch_gives_a_second_redundant_degree(
                                atol=1e-12)
 
 
-@functools.lru_cache(maxsize=1)
-def _path():
-    """The serpentine from the bent torch's start and its free-mode elbow."""
-    ik = RoboturbIK(BENT)
-    poses, times, _ = serpentine_poses(ik.tool_pose(Q0))
-    free = ik.solve(poses, times, Q0)
-    return poses, times, np.array([ik.elbow_point(q) for q in free.q])
+@functools.lru_cache(maxsize=2)
+def _path(turn: float = np.pi):
+    """The serpentine from the bent torch's start (joint 7 turned by ``turn`` from the
+    initial posture), its start and its free-mode elbow and wrist centre (N, 3) each."""
+    q0 = np.array(initial_configuration(BENT))
+    q0[6] += turn
+    ik = RoboturbIK(BENT, scene=Scene(0.03, [Plane('far', (0.0, -5.0, 0.0), (0.0, 1.0, 0.0))],
+                                      [ELBOW, WRIST]))
+    poses, times, _ = serpentine_poses(ik.tool_pose(q0))
+    free = ik.solve(poses, times, q0)
+    points = np.array([ik.monitored_points(q) for q in free.q])
+    return poses, times, q0, points[:, 0], points[:, 1]
 
 
 def _corner(depth: float = 0.02) -> Scene:
     """Two planes across each other, each ``depth`` m inside Distmin of the free elbow's
     farthest reach towards it (as test_roboturb's two-wall refusal)."""
-    _, _, elbow = _path()
+    elbow = _path()[3]
     y = elbow[:, 1].min() + depth - 0.03
     x = elbow[:, 0].min() + depth - 0.03
     return Scene(0.03, [Plane('band', (0.0, y, 0.0), (0.0, 1.0, 0.0)),
@@ -64,13 +70,8 @@ def test_two_walls_the_6d_task_refuses_are_held_at_once_with_the_torch_axis_free
     axis free the same path solves, the elbow at Distmin from both planes where both are held
     (their distance by the plane's equation: an analytic reference), every distance at least
     Distmin, the torch tip and axis on the path by the URDF's FK (an independent one)."""
-    poses, times, _ = _path()
     scene = _corner()
-    with pytest.raises(IKError, match='both need the collision chain'):
-        RoboturbIK(BENT, SolverSettings(torch_axis_free=False), scene=scene).solve(
-            poses, times, Q0)
-    ik = RoboturbIK(BENT, scene=scene)
-    r = ik.solve(poses, times, Q0)
+    ik, r, poses = _refused_then_solved(np.pi, scene, 'both need the collision chain')
     two = np.flatnonzero(r.mode == MODE_TWO_PAIRS)
     assert two.size >= 1
     assert {tuple(p) for p in r.active[two]} | {tuple(p) for p in r.active2[two]} == {(0, 0),
@@ -81,10 +82,7 @@ def test_two_walls_the_6d_task_refuses_are_held_at_once_with_the_torch_axis_free
         d = np.array([n @ (ik.elbow_point(q) - plane.point) for q in r.q])
         assert d.min() >= kept - 1e-9, plane.name
         np.testing.assert_allclose(d[two], kept, atol=1e-9, err_msg=plane.name)
-    urdf = urdf_from_model(BENT)
-    T = np.array([urdf_forward_kinematics(urdf, q) for q in r.q])
-    np.testing.assert_allclose(T[:, :3, 3], poses[:, :3, 3], atol=1e-9)
-    assert np.linalg.norm(np.cross(T[:, :3, 2], poses[:, :3, 2]), axis=1).max() <= 1e-9
+    _on_the_path(r, poses)
     assert r.max_closure <= 1e-9
     assert np.all(r.cond[two] < ik.settings.cond_max) and np.isfinite(r.cond).all()
 
@@ -95,13 +93,75 @@ def test_the_two_pair_branch_is_the_python_oracle():
     distances to 1e-12 (as test_roboturb's other axis-free comparison: the torch free about
     its axis, the compiled step's sums are not the oracle's to the bit)."""
     from python_decision import PythonIK
-    poses, times, _ = _path()
-    a, b = (kind(BENT, scene=_corner()).solve(poses, times, Q0)
-            for kind in (RoboturbIK, PythonIK))
-    assert (a.mode == MODE_TWO_PAIRS).any()
+    for turn, scene, mode in ((np.pi, _corner(), MODE_TWO_PAIRS),
+                              (np.pi / 2, _cover(), MODE_ROLL)):
+        poses, times, q0, _, _ = _path(turn)
+        a, b = (kind(BENT, scene=scene).solve(poses, times, q0)
+                for kind in (RoboturbIK, PythonIK))
+        _same(a, b, mode)
+
+
+def _same(a, b, mode):
+    """a (compiled) and b (oracle) decided alike, ``mode`` among the points."""
+    assert (a.mode == mode).any()
     assert a.switches == b.switches
     for name in ('mode', 'active', 'active2'):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     for name in ('q', 'distances', 'free_distance'):
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12, rtol=0,
                                    err_msg=name)
+
+
+def _cover() -> Scene:
+    """A plane over the wrist centre, 2 cm inside Distmin of its highest point along the
+    serpentine started with the neck turned by pi/2, the wrist centre alone watched (the
+    elbow is higher: a plate over the wrist)."""
+    wrist = _path(np.pi / 2)[4]
+    return Scene(0.03, [Plane('cover', (0.0, 0.0, wrist[:, 2].max() + 0.02), (0.0, 0.0, -1.0))],
+                 [WRIST])
+
+
+def test_a_wall_at_the_wrist_the_6d_task_cannot_hold_is_held_by_the_torch_roll():
+    """The wrist centre is fixed by the 6-D torch pose (the rail's self-motion does not move
+    it: the 6-D task refuses, naming it); with the axis free the roll moves it, and the wrist
+    is held at Distmin from the plane (by the plane's equation) while the rail follows the tool
+    (circuit 2 the carriage chain), the tip and the axis on the path by the URDF's FK."""
+    scene = _cover()
+    ik, r, poses = _refused_then_solved(np.pi / 2, scene,
+                                        "wrist_centre / wall 'cover'.*cannot hold it there")
+    roll = np.flatnonzero(r.mode == MODE_ROLL)
+    assert roll.size >= 20 and set(map(tuple, r.active[roll])) == {(0, 0)}
+    kept = ik.settings.distmin
+    z = scene.planes[0].point[2]
+    d = np.array([z - ik.monitored_points(q)[0, 2] for q in r.q])
+    assert d.min() >= kept - 1e-9
+    np.testing.assert_allclose(d[roll], kept, atol=1e-9)
+    assert r.distances.min() >= kept - 1e-9
+    _on_the_path(r, poses)
+    assert any(said == "collision wrist_centre / wall 'cover', held by the torch roll"
+               for _, said in r.switches)
+    assert np.ptp(r.q[roll, 6]) > 0.01             # joint 7 moves: the roll holds it
+
+
+@functools.lru_cache(maxsize=1)
+def _urdf() -> str:
+    """The bent torch's URDF (its FK: the independent reference)."""
+    return urdf_from_model(BENT)
+
+
+def _refused_then_solved(turn: float, scene: Scene, refusal: str):
+    """The serpentine started with the neck turned by ``turn``: the 6-D task refuses it with
+    ``refusal`` (a regex); with the axis free it solves: (the solver, its result, the poses)."""
+    poses, times, q0, _, _ = _path(turn)
+    with pytest.raises(IKError, match=refusal):
+        RoboturbIK(BENT, SolverSettings(torch_axis_free=False), scene=scene).solve(
+            poses, times, q0)
+    ik = RoboturbIK(BENT, scene=scene)
+    return ik, ik.solve(poses, times, q0), poses
+
+
+def _on_the_path(r, poses) -> None:
+    """The torch tip on the poses to 1e-9 m and its axis to 1e-9 rad by the URDF's FK."""
+    T = np.array([urdf_forward_kinematics(_urdf(), q) for q in r.q])
+    np.testing.assert_allclose(T[:, :3, 3], poses[:, :3, 3], atol=1e-9)
+    assert np.linalg.norm(np.cross(T[:, :3, 2], poses[:, :3, 2]), axis=1).max() <= 1e-9

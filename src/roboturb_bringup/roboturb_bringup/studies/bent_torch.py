@@ -4,14 +4,15 @@ A weld torch is symmetric about its axis; with the Roboturb's straight torch tha
 joint 7's, so the roll the 5-D task leaves free turns joint 7 alone and moves no link. A
 gooseneck torch (straight along joint 7, then a neck bent by ``bend``) puts the axis off the
 wrist centre (0.1 m here): rolling about it moves the wrist, a second self-motion, and the arm
-holds two points at two walls at once where one is not enough (two_pairs_kernel). This study
+holds two points at two walls at once where one is not enough, or by the roll a point the
+rail's self-motion does not move (two_pairs_kernel). This study
 solves the default plan's layers in the default scene with such a torch free about its axis,
 from the initial posture with joint 7 turned by 0, pi/2, pi and -pi/2 (which way the neck
 points; and the 6-D task from the posture itself), and sorts each layer's outcome: solved (with
-the share of points held, and held at two walls), two walls refused (the one-pair network), a
-third wall with two held, the network near a singular posture, a point the redundancy cannot
-hold, a joint limit. The straight torch is the reference row. The torch's volume follows the
-bend: a capsule along joint 7's axis and one along the neck, both watched.
+the share of points held, held at two walls, held by the roll), two walls refused (the one-pair
+network), a third wall with two held, the network near a singular posture, a point the
+redundancy cannot hold, a joint limit. The straight torch is the reference row. The torch's
+volume follows the bend: a capsule along joint 7's axis and one along the neck, both watched.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from roboturb_description.model import (
 from roboturb_description.scene import load_scene
 from roboturb_ik.plan_ik import solve_layers
 from roboturb_ik.roboturb import IKError, RoboturbIK, SolverSettings
-from roboturb_ik.solver_state import MODE_FREE, MODE_TWO_PAIRS
+from roboturb_ik.solver_state import MODE_FREE, MODE_ROLL, MODE_TWO_PAIRS
 from roboturb_planner.planner import plan_weld
 from roboturb_sim.blade import blade_grid
 
@@ -67,9 +68,11 @@ def _solve(ik: RoboturbIK, plan: np.ndarray, layer: int, q0: np.ndarray) -> tupl
         sol = solve_layers(ik, plan, [layer], q0)[0]
     except IKError as e:
         return outcome(e.reason), e.point, e.reason
-    held = 100 * np.mean(sol.result.mode != MODE_FREE)
-    two = 100 * np.mean(sol.result.mode == MODE_TWO_PAIRS)
-    return 'solved', len(sol.rows), f'held on {held:.0f} %, two walls on {two:.1f} %'
+    mode = sol.result.mode
+    share = [100 * np.mean(m) for m in (mode != MODE_FREE, mode == MODE_TWO_PAIRS,
+                                        mode == MODE_ROLL)]
+    return 'solved', len(sol.rows), ('held on {:.0f} %, two walls on {:.1f} %, by the roll on '
+                                     '{:.1f} %'.format(*share))
 
 
 def run(out: Path) -> dict:
