@@ -89,7 +89,7 @@ from .decision_state import (
     save,
 )
 from .network_kernel import CAP, OK, _runtime_false, integrate_ws
-from .two_pairs_kernel import both_pairs, hold_by_roll
+from .two_pairs_kernel import both_pairs, hold_three
 
 
 # --- the steps ---------------------------------------------------------------------------------
@@ -289,7 +289,7 @@ def _activate(pw, d, state, mode, solver, nets, work, log):
     """Circuit 2 becomes the collision chain of the pair pw = (p, w) at distance d, after
     checking that the arm's self-motion (the rail's) moves that point along the wall's normal at
     all; where it does not and the torch's roll is a second redundant degree (``nets[3]``), the
-    pair is to be held by the roll (ROLL_HELD, :func:`two_pairs_kernel.hold_by_roll`).
+    pair is to be held by the roll (ROLL_HELD, :func:`two_pairs_kernel.hold_three`).
     """
     p, w = pw
     ends = np.empty((solver.walls.body.shape[0], 2, 3))
@@ -343,10 +343,12 @@ def _activate_and_hold(i, pw, state, mode, solver, nets, work, log):
 @njit(cache=True, inline='always')
 def _hold_pair(state, mode, solver, nets, work, log):
     """The held step of the mode's pair: by the rail's self-motion (:func:`_hold`) or by the
-    torch's roll (:func:`two_pairs_kernel.hold_by_roll`).
+    torch's roll (:func:`two_pairs_kernel.hold_three`).
     """
     if mode.ints[KIND] == ROLL_HELD:
-        return hold_by_roll(state, mode, solver, nets, work, log)
+        pair = (mode.ints[PAIR_P], mode.ints[PAIR_W])
+        return hold_three(((np.int64(-1), np.int64(-1)), pair), state, mode, solver, nets,
+                          work, log)
     return _hold(state, mode, solver, nets[1], work, log)
 
 
@@ -355,7 +357,7 @@ def _hold_other(i, state, mode, solver, nets, work, log):
     """Another pair is inside Distmin after the held step (work.D, the held pair's not
     counted): the step again from before it holding that pair at Distmin, if that keeps the
     first pair at Distmin too; else, where the two-pair network exists (nets[2], three
-    circuits), the step from before it holding both (:func:`_hold_two`).
+    circuits), the step from before it holding both (:func:`two_pairs_kernel.both_pairs`).
     """
     D, walls = work.D, solver.walls
     first = (mode.ints[PAIR_P], mode.ints[PAIR_W])

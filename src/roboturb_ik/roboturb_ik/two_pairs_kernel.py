@@ -60,7 +60,7 @@ from .network_kernel import OK, SINGULAR, _evaluate, _runtime_false, integrate_w
 @inner
 def both_pairs(i, pairs, state, mode, solver, nets, work, log):
     """From the state before the step (slot SAVED), the step holding the two pairs at Distmin
-    at once (:func:`_hold_two`); a third pair left inside Distmin is a fault (THIRD_PAIR).
+    at once (:func:`hold_three`); a third pair left inside Distmin is a fault (THIRD_PAIR).
     """
     restore(work.snaps, work.slot[SAVED], state, mode, nets[1])
     p1, w1 = pairs[0]
@@ -73,7 +73,7 @@ def both_pairs(i, pairs, state, mode, solver, nets, work, log):
     ints[SKIP] = 0
     mode.floats[LAST_D_FREE] = np.nan
     mode.floats[TARGET] = walls.distmin
-    code, it, pos, rot = _hold_two(state, mode, solver, nets, work, log)
+    code, it, pos, rot = hold_three(((p1, w1), (p2, w2)), state, mode, solver, nets, work, log)
     if code != DONE:
         return code, it, pos, rot
     distances(state[1], walls, D)
@@ -106,62 +106,52 @@ def _same(a_p, a_w, b_p, b_w, c_p, c_w, d_p, d_w):
     return ab or (a_p == d_p and a_w == d_w and c_p == b_p and c_w == b_w)
 
 
-@njit(cache=True, inline='always')
-def _hold_two(state, mode, solver, nets, work, log):
-    """One step holding two pairs (seed 001, eq. 4.22 twice): the two-pair network (nets[2])
-    has circuit 2's collision chain on the first pair and circuit 3's on the second, their p_z
-    primary (q2[15], q2[21]) and driven to the mode's TARGET (:func:`_three_circuits`). The
-    state gets the robot's joints and circuit 2's chain; its N_s is the one-pair network's at
-    that posture (the two-pair N_s in work.Ns2).
-    """
-    q, B, Ns = state
-    ints, net2, net_c = mode.ints, nets[2], nets[1]
-    first, second = (ints[PAIR_P], ints[PAIR_W]), (ints[PAIR2_P], ints[PAIR2_W])
-    for k in range(q.shape[0]):
-        work.q2[k] = q[k]
-    status, it, pos, rot = _three_circuits((first, second), B, mode, solver, net2, work)
-    if status != OK:
-        log.fault[F_P1], log.fault[F_W1] = first[0], first[1]
-        log.fault[F_P2], log.fault[F_W2] = second[0], second[1]
-        return fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
-    net_c.end[1] = net2.end[1]
-    for r in range(4):
-        for c in range(4):
-            net_c.T_base[1, r, c] = net2.T_base[1, r, c]
-            net_c.T_end[1, r, c] = net2.T_end[1, r, c]
-    _back_to_the_state(state, work.q2, solver, net_c, work.ws_h)
-    work.flags[HELD_AT_Q] = 1
-    return DONE, it, pos, rot
-
-
 @inner
-def hold_by_roll(state, mode, solver, nets, work, log):
-    """One step holding the mode's pair by the torch's roll (``nets[3]``): circuit 2 the
-    carriage chain (closed on the carriage, its p_y the free step's rail step, work.rail),
-    circuit 3 the pair's collision chain with its p_z driven to the mode's TARGET
-    (:func:`_three_circuits`). A singular N_s (the roll does not move the point either) is the
-    pair's UNCONTROLLABLE, whose figures the activation wrote. The state's N_s is the free
-    network's at the posture reached.
+def hold_three(pairs, state, mode, solver, nets, work, log):
+    """One step on a three-circuit network, circuit 3's collision chain on pairs[1]'s pair, the
+    trajectory chain's five from work.dq, joint 7 secondary (:func:`_three_circuits`):
+
+    * pairs[0] a pair: two held (seed 001, eq. 4.22 twice; ``nets[2]``), circuit 2's collision
+      chain on it. The state's N_s is then the one-pair network's at the posture reached.
+    * pairs[0] = (-1, -1): pairs[1] held by the torch's roll (``nets[3]``), circuit 2 the
+      carriage chain closed on the carriage, its p_y the free step's rail step (work.rail). A
+      singular N_s (the roll does not move the point either) is the pair's UNCONTROLLABLE,
+      whose figures the activation wrote. The state's N_s is then the free network's.
+
+    The three-circuit N_s is in work.Ns2. One compiled function for both: every library that
+    calls it holds its code once.
     """
     q, B = state[0], state[1]
-    q2, net = work.q2, nets[3]
-    pair = (mode.ints[PAIR_P], mode.ints[PAIR_W])
-    carriage = net.end[1]
+    first, second = pairs
+    two = first[0] >= 0
+    net = nets[2] if two else nets[3]
+    q2 = work.q2
     for k in range(q.shape[0]):
         q2[k] = q[k]
-    for k in range(3):
-        q2[13 + k] = B[carriage, k, 3]
-    rxyz_angles_into(B[carriage], q2, 16)
-    no_pair = (np.int64(-1), np.int64(-1))
-    status, it, pos, rot = _three_circuits((no_pair, pair), B, mode, solver, net, work)
+    if not two:
+        carriage = net.end[1]
+        for k in range(3):
+            q2[13 + k] = B[carriage, k, 3]
+        rxyz_angles_into(B[carriage], q2, 16)
+    status, it, pos, rot = _three_circuits(pairs, B, mode, solver, net, work)
     work.flags[HELD_AT_Q] = 0
-    if status == SINGULAR:
+    if status == SINGULAR and not two:
         return UNCONTROLLABLE, it, pos, rot
     if status != OK:
-        log.fault[F_P1], log.fault[F_W1] = pair[0], pair[1]
-        log.fault[F_P2] = -1
+        held = first if two else second
+        log.fault[F_P1], log.fault[F_W1] = held[0], held[1]
+        log.fault[F_P2], log.fault[F_W2] = (second[0] if two else -1), second[1]
         return fault(log, HELD_FAILED, status, it, pos, rot), it, pos, rot
-    _back_to_the_state(state, q2, solver, nets[0], work.ws)
+    net_c = nets[1]
+    if two:
+        net_c.end[1] = net.end[1]
+        for r in range(4):
+            for c in range(4):
+                net_c.T_base[1, r, c] = net.T_base[1, r, c]
+                net_c.T_end[1, r, c] = net.T_end[1, r, c]
+    _back_to_the_state(state, q2, solver, net_c if two else nets[0],
+                       work.ws_h if two else work.ws)
+    work.flags[HELD_AT_Q] = 1 if two else 0
     work.flags[TRIAL_AT_Q] = 0
     return DONE, it, pos, rot
 

@@ -376,8 +376,8 @@ class PythonIK(RoboturbIK):
         return it, pos, rot
 
     def _hold_two(self, st, dtraj, pairs):
-        """two_pairs_kernel._hold_two: circuits 2 and 3 on the pairs, both p_z driven to the
-        target, the torch's roll (joint 7) secondary."""
+        """two_pairs_kernel.hold_three of two pairs: circuits 2 and 3 on the pairs, both p_z
+        driven to the target, the torch's roll (joint 7) secondary."""
         net2, target = st.net_2, st.mode.floats[ds.TARGET]
         q2 = np.zeros(N_STATE_TWO)
         q2[:N_STATE] = st.q
@@ -423,7 +423,7 @@ class PythonIK(RoboturbIK):
         q2[13 + 6 * (slot - 1):19 + 6 * (slot - 1)] = q[13:19]
 
     def _hold_roll(self, st, dtraj):
-        """two_pairs_kernel.hold_by_roll: circuit 2 the carriage chain (the rail's step),
+        """two_pairs_kernel.hold_three by the roll: circuit 2 the carriage chain (the rail's step),
         circuit 3 the pair's collision chain, joint 7 secondary."""
         target, pair = st.mode.floats[ds.TARGET], st.pair
         Tc = st.B[self.carriage_body]
