@@ -41,7 +41,7 @@ def test_the_torch_axis_offset_says_which_torch_gives_a_second_redundant_degree(
                                atol=1e-12)
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=3)
 def _path(turn: float = np.pi):
     """The serpentine from the bent torch's start (joint 7 turned by ``turn`` from the
     initial posture), its start and its free-mode elbow and wrist centre (N, 3) each."""
@@ -87,6 +87,40 @@ def test_two_walls_the_6d_task_refuses_are_held_at_once_with_the_torch_axis_free
     assert np.all(r.cond[two] < ik.settings.cond_max) and np.isfinite(r.cond).all()
 
 
+def _elbow_and_wrist() -> Scene:
+    """At the serpentine's start from the initial posture: a plane under the elbow 1 cm inside
+    Distmin (normal +y) and a plate beside the wrist centre 0.5 cm inside it (normal (-0.6,
+    0.8, 0): the elbow well clear of it)."""
+    _, _, _, elbow, wrist = _path(0.0)
+    n = np.array([-0.6, 0.8, 0.0])
+    return Scene(0.03, [Plane('band', elbow[0] - 0.021 * np.array([0.0, 1.0, 0.0]),
+                              (0.0, 1.0, 0.0)),
+                        Plane('plate', wrist[0] - 0.026 * n, n)], [ELBOW, WRIST])
+
+
+def test_walls_pressing_the_elbow_and_the_wrist_are_held_at_once_with_the_torch_axis_free():
+    """The 6-D task cannot hold the wrist centre (fixed by the torch pose); with the axis free
+    the rail's and the roll's self-motions hold the elbow at one plane and the wrist at the
+    other at once, both at Distmin by the planes' equations, the tip and the axis on the
+    path."""
+    scene = _elbow_and_wrist()
+    ik, r, poses = _refused_then_solved(0.0, scene,
+                                        "wrist_centre / wall 'plate'.*cannot hold it there")
+    two = np.flatnonzero(r.mode == MODE_TWO_PAIRS)
+    held = {(tuple(r.active[i]), tuple(r.active2[i])) for i in two}
+    assert ((0, 0), (1, 1)) in held and two.size >= 10     # elbow / band, wrist / plate
+    kept = ik.settings.distmin
+    points = np.array([ik.monitored_points(q) for q in r.q])           # (N, P, 3) by FK
+    normals = np.array([plane.normal for plane in scene.planes], float)
+    d = np.einsum('npk,wk->npw', points, normals) - np.einsum(
+        'wk,wk->w', normals, [plane.point for plane in scene.planes])
+    assert d.min() >= kept - 1e-9
+    for i in two:
+        for p, w in (r.active[i], r.active2[i]):
+            assert d[i, p, w] == pytest.approx(kept, abs=1e-9), (i, p, w)
+    _on_the_path(r, poses)
+
+
 def test_the_two_pair_branch_is_the_python_oracle():
     """The compiled branch (two_pairs_kernel) decides as the oracle (test/python_decision.py)
     written over the same primitives: the same modes, pairs and switches, the joints and
@@ -94,7 +128,8 @@ def test_the_two_pair_branch_is_the_python_oracle():
     its axis, the compiled step's sums are not the oracle's to the bit)."""
     from python_decision import PythonIK
     for turn, scene, mode in ((np.pi, _corner(), MODE_TWO_PAIRS),
-                              (np.pi / 2, _cover(), MODE_ROLL)):
+                              (np.pi / 2, _cover(), MODE_ROLL),
+                              (0.0, _elbow_and_wrist(), MODE_TWO_PAIRS)):
         poses, times, q0, _, _ = _path(turn)
         a, b = (kind(BENT, scene=scene).solve(poses, times, q0)
                 for kind in (RoboturbIK, PythonIK))
