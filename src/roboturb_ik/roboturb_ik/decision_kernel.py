@@ -8,11 +8,12 @@ p_z is primary and held at Distmin, or at smooth activation's d + W); where that
 another pair inside Distmin, the step is made again holding that one (the arm has one
 redundant joint: one pair at a time); where that leaves the first inside Distmin and the torch,
 free about an axis off the wrist centre, gives a second redundant degree, circuit 3 holds the
-second pair beside the first (:mod:`two_pairs_kernel`). In collision mode the abrupt switch
-skips the free trial while the last one left the point so far inside Distmin that, at the rate
-it was changing, it cannot be out yet (at most 4 points). A step whose Algorithm 2 reaches its
-iteration cap is made again in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision;
-the layer runs of :mod:`roboturb_kernel` call it point by point.
+second pair beside the first, and a point the rail's self-motion does not move is held by the
+roll (:mod:`two_pairs_kernel`). In collision mode the abrupt switch skips the free trial while
+the last one left the point so far inside Distmin that, at the rate it was changing, it cannot
+be out yet (at most 4 points). A step whose Algorithm 2 reaches its iteration cap is made again
+in 2, 4 and 8 sub-steps. :func:`advance` is the whole decision; the layer runs of
+:mod:`roboturb_kernel` call it point by point.
 
 The decision's state (its mode, scratch, snapshots and log) is :mod:`decision_state`.
 
@@ -205,9 +206,9 @@ def _keep_free(i, state, mode, work, log):
     """The free trial becomes the state (circuit 2 back to the carriage chain)."""
     tq, tB, tNs = work.trial[0], work.trial[1], work.trial[2]
     mode.floats[LAST_D_FREE] = np.nan
-    if mode.ints[KIND] != 0:
+    if mode.ints[KIND] != FREE:
         event(log, i, EV_FREE, -1, -1)
-        mode.ints[KIND] = 0
+        mode.ints[KIND] = FREE
     copy_qbn(tq, tB, tNs, state[0], state[1], state[2])
     work.D[:, :] = work.trial[3]
     work.flags[D_AT_STATE] = 1

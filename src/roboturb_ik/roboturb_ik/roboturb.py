@@ -108,8 +108,8 @@ class RoboturbIK:
 
     @property
     def two_pairs(self) -> bool:
-        """Whether two pairs can be held at once: the torch free about an axis off the wrist
-        centre (a second redundant degree).
+        """Whether the torch's roll is a second redundant degree (two pairs held at once, a
+        point held by the roll): the torch free about an axis off the wrist centre.
         """
         return bool(self.settings.torch_axis_free and self._axis_offset > 1e-3)
 
