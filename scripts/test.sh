@@ -21,8 +21,12 @@ colcon test --base-paths src --event-handlers console_direct+ summary+ \
 echo "== colcon test-result --verbose =="
 colcon test-result --test-result-base build --verbose || status=1
 echo "== pytest test/ (cross-package, separate processes over DDS) =="
+# Two test processes, each taking whole files (a module's fixtures run once): a test's graph
+# mostly waits on its timers and the DDS, so one alone keeps 2 cores 47 % busy (556 s here,
+# 355 s in two), and every test meets another test's graph, as a cell's machine would.
 mkdir -p build/test_results
-python -m pytest test -p no:cacheprovider --junit-xml=build/test_results/workspace.xml "$@" \
+python -m pytest test -p no:cacheprovider -n 2 --dist loadfile \
+  --junit-xml=build/test_results/workspace.xml "$@" \
   || status=1
 python scripts/test_totals.py build || status=1
 exit $status
