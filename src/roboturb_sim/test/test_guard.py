@@ -81,11 +81,19 @@ def test_a_motion_clear_at_its_points_is_refused_where_it_crosses_a_wall_between
     assert d.state == IDLE
     reason = str(e.value)
     assert 'from band' in reason and 'below 29.0 mm' in reason
-    # the first time the URDF kinematics of the same quintic comes below the threshold
-    tt = np.linspace(0.0, T, 4001)
-    dense = np.array([clearance(q) for q in rest_to_rest(QA, QB, T, tt)])
-    below = dense < SCENE.distmin - DriverSettings().guard_tolerance
-    t_cross = tt[np.argmax(below)] + (t[0] if points == 2 else 0.0)
+    # the first time the URDF kinematics of the same quintic comes below the threshold:
+    # bracketed on 201 samples (10 ms apart), then bisected to 1 us
+    threshold = SCENE.distmin - DriverSettings().guard_tolerance
+
+    def below(s):
+        return clearance(rest_to_rest(QA, QB, T, np.array([s]))[0]) < threshold
+    tt = np.linspace(0.0, T, 201)
+    k = next(k for k, s in enumerate(tt) if below(s))
+    lo, hi = tt[k - 1], tt[k]
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if below(mid) else (mid, hi)
+    t_cross = hi + (t[0] if points == 2 else 0.0)
     t_said = float(reason.split('at t = ')[1].split(' s')[0])
     assert abs(t_said - t_cross) < 0.01, (t_said, t_cross)
     # the point named is the one that crosses there
