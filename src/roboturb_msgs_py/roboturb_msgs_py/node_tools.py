@@ -368,15 +368,13 @@ def _end_with_the_launcher() -> None:
     lease died with the launcher, a node would meet the next graph leased there. A node
     started otherwise (ros2 run, ros2 launch) is untouched.
     """
-    from .processes import PARENT_PID_ENV, end_with_parent
+    from .processes import PARENT_PID_ENV, end_with_parent, process_alive
     parent = os.environ.get(PARENT_PID_ENV, '')
     if not parent.isdigit():
         return
     if os.getppid() != int(parent):
-        try:
-            os.kill(int(parent), 0)
-        except ProcessLookupError:
-            os.kill(os.getpid(), signal.SIGTERM)       # the launcher is already gone
+        if not process_alive(int(parent)):             # the launcher is already gone
+            os.kill(os.getpid(), signal.SIGTERM)
         return                                         # started by another process of it
     end_with_parent(int(parent))
 

@@ -63,19 +63,44 @@ class DomainLease:
 PARENT_PID_ENV = 'ROBOTURB_PARENT_PID'
 
 
-def end_with_parent(parent_pid: int) -> None:
+def end_with_parent(parent_pid: int, grace: float = 10.0) -> None:
     """This process gets SIGTERM when its parent ``parent_pid`` dies, killed or not (Linux
     prctl PR_SET_PDEATHSIG; nothing elsewhere). The parent is the thread that started it: start
     children from a thread that lives as long as they should. A parent that died before this
     call (the child still starting) is seen after it, and the SIGTERM is sent at once.
+
+    A daemon thread also watches the parent every 0.5 s: once this process is another's child
+    (the parent gone) it sends SIGTERM itself, and ends the process (exit status 1) if it still
+    runs ``grace`` s later. A node that outlived its killed launcher, spinning in a domain whose
+    lease had ended, was seen once: whatever lost the kernel's signal, the orphan ends.
     """
     if not sys.platform.startswith('linux'):
         return
     import ctypes
+    import threading
     pr_set_pdeathsig = 1
     ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
     if os.getppid() != parent_pid:
         os.kill(os.getpid(), signal.SIGTERM)
+    threading.Thread(target=_watch_parent, args=(parent_pid, grace), daemon=True,
+                     name='end_with_parent').start()
+
+
+def _watch_parent(parent_pid: int, grace: float, period: float = 0.5) -> None:
+    """:func:`end_with_parent`'s watch: SIGTERM once the parent is gone, exit after ``grace``."""
+    while os.getppid() == parent_pid:
+        time.sleep(period)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(grace)
+    os._exit(1)
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead and not yet reaped, does not)."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
 
 
 def ros_env(domain_id: int, extra: Optional[dict] = None) -> dict:
