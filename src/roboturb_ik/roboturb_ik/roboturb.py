@@ -456,8 +456,10 @@ class RoboturbIK:
         says the network nears a singular posture.
         """
         e = faults.fault_error(code, log, at, self.pair_name, self.settings.distmin)
+        # the (12, 12) N_s of a point held by the roll is the carriage chain's network's
+        one_pair = MODE_FREE if st.kind in (MODE_FREE, MODE_ROLL) else MODE_COLLISION
         return IKError(e.reason + where + faults.conditioning(
-            code, Ns_before, self.partition(min(st.kind, MODE_COLLISION))[1],
+            code, Ns_before, self.partition(one_pair)[1],
             faults.state_names(self.model.joint_names)), *at)
 
     def _schedule_episode(self, st: 'SolverState', snaps: list, i: int, t: np.ndarray,
