@@ -23,10 +23,18 @@ colcon test-result --test-result-base build --verbose || status=1
 echo "== pytest test/ (cross-package, separate processes over DDS) =="
 # Two test processes, each taking whole files (a module's fixtures run once): a test's graph
 # mostly waits on its timers and the DDS, so one alone keeps 2 cores 47 % busy (556 s here,
-# 355 s in two), and every test meets another test's graph, as a cell's machine would.
+# 355 s in two). The tests that assert the driver's wall-clock pace (marker `realtime`) run
+# after them, one at a time: beside another test's graph and a graph of the machine's own
+# they fell behind. pytest's status 5 is a phase in which `-k` selected nothing.
 mkdir -p build/test_results
-python -m pytest test -p no:cacheprovider -n 2 --dist loadfile \
-  --junit-xml=build/test_results/workspace.xml "$@" \
+pytest_phase() {
+  python -m pytest test -p no:cacheprovider "$@"
+  local rc=$?
+  [ $rc -eq 0 ] || [ $rc -eq 5 ]
+}
+pytest_phase -n 2 --dist loadfile -m 'not realtime' \
+  --junit-xml=build/test_results/workspace.xml "$@" || status=1
+pytest_phase -m realtime --junit-xml=build/test_results/workspace_realtime.xml "$@" \
   || status=1
 python scripts/test_totals.py build || status=1
 exit $status

@@ -23,6 +23,13 @@ from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env
 from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
 
 
+def pytest_configure(config):
+    config.addinivalue_line(
+        'markers', 'realtime: asserts the driver\'s wall-clock pace (its 100 Hz, the time scale '
+        'of a simulated motion); scripts/test.sh runs these after the others, one at a time, '
+        'so that no other test\'s graph shares the machine with them')
+
+
 @pytest.fixture
 def ros_domain():
     """An ROS_DOMAIN_ID leased for this test alone."""

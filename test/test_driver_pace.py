@@ -6,7 +6,11 @@ clock and the commanded motion."""
 import time
 
 import numpy as np
+import pytest
 from test_safety import Q0, _move, _stamps
+
+# both assert the driver's pace against the wall clock
+pytestmark = pytest.mark.realtime
 
 
 def _sim_clock(probe) -> list[tuple[float, float]]:

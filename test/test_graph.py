@@ -121,6 +121,7 @@ def test_measurement_planner_ik_over_dds_and_recovery(graph, probe, tmp_path):
     assert not probe.got['plan']          # no failed or empty plan replaced the latched one
 
 
+@pytest.mark.realtime
 def test_joint_states_at_100_hz(graph, probe):
     drv = graph.ros_run('roboturb_sim', 'joint_driver_node')
     probe.spin_until(lambda: len(probe.got['js']) > 20, 60, '/joint_states', [drv])
@@ -213,6 +214,7 @@ def default_job(tmp_path_factory):
     return out, r
 
 
+@pytest.mark.realtime
 def test_main_job_runs_to_completion_with_a_consistent_report(default_job):
     out, r = default_job
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -379,6 +381,7 @@ def _check_contact(out, c):
         assert len(np.unique(np.asarray(im.convert('L')))) > 20, f'{png} looks blank'
 
 
+@pytest.mark.realtime
 def test_main_job_reproduces_the_chapter_7_experiment(default_job):
     """The default job's chapter-7 stage (seed 001 §7.2-7.3; its own job in chapter7/): 20 mm
     between paths, contour at 20 mm/s, layer 1 at 25 mm/s, one wall (data) watched at the

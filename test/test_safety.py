@@ -155,6 +155,7 @@ def test_command_receiver_process_dies_with_the_driver_and_is_replaced_if_it_die
     assert not _alive(kid), 'the receiver outlived its driver'
 
 
+@pytest.mark.realtime
 def test_joint_states_never_stall_while_a_big_trajectory_is_accepted(graph, probe):
     """While a 200 000-point trajectory (about 20 MB) is taken in, /joint_states keeps its
     rate (a smaller one is the easier case)."""
