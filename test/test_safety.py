@@ -19,6 +19,7 @@ from roboturb_description.model import limit_arrays, park_configuration, robotur
 from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
 from roboturb_msgs_py.layout import PLAN_DTYPE
 from roboturb_msgs_py.plan import plan_to_cloud
+from roboturb_msgs_py.processes import process_alive as _alive
 from roboturb_msgs_py.qos import joint_states_qos, latched_qos
 
 Q0 = np.array(park_configuration(roboturb_model()))      # where the driver starts
@@ -112,11 +113,6 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def test_command_receiver_process_dies_with_the_driver_and_is_replaced_if_it_dies(graph,

@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+from roboturb_msgs_py.processes import process_alive as _alive
+
 # the parent starts the child, then exits after ``life`` s; the child asks to end with it after
 # ``delay`` s: before the parent's end (the kernel's signal) or after it (the call's own check)
 _PARENT = '''
@@ -34,11 +36,6 @@ time.sleep(60)
 '''
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def _ends_with_its_parent(child_code: str, delay: float, life: float, within: float) -> float:
