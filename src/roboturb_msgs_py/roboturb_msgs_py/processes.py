@@ -80,8 +80,7 @@ def end_with_parent(parent_pid: int, grace: float = 10.0) -> None:
     import threading
     pr_set_pdeathsig = 1
     ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
-    if os.getppid() != parent_pid:
-        os.kill(os.getpid(), signal.SIGTERM)
+    # the watch's first look is at once: a parent already gone gets its SIGTERM now
     threading.Thread(target=_watch_parent, args=(parent_pid, grace), daemon=True,
                      name='end_with_parent').start()
 

@@ -36,8 +36,6 @@ time.sleep(60)
 '''
 
 
-
-
 def _ends_with_its_parent(child_code: str, delay: float, life: float, within: float) -> float:
     """Start a parent that starts ``child_code`` and lives ``life`` s; the seconds the child
     outlived its parent (it is killed, and the test fails, after ``within`` s)."""
