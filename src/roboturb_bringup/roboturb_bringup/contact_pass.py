@@ -13,7 +13,8 @@ normal: 0.5 mm beneath it by default) as a compliant surface, and three passes r
   tool presses on the true eroded blade, pits included).
 
 Each pass: the surface off, a move to the pass's start, the surface and the mode on while the
-arm is idle, then the trajectory (stamped 0.5 s ahead, which fixes its simulated time origin).
+arm is idle, then the trajectory with a zero stamp: it starts when the driver accepts it, whatever
+the machine's load, at the simulated time the driver reports (``motion_origin_s``).
 The force is the wrist sensor's (``/roboturb/wrench``, -F_z in torch_tip), the penetration is
 computed here by forward kinematics of the recorded joints against the true surface, not taken
 from the driver.
@@ -81,11 +82,10 @@ def _driver_params(job, values: dict) -> None:
         raise JobFailed(f'joint_driver rejected {sorted(values)}: {bad}')
 
 
-def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, str]:
-    """Publish the trajectory stamped ``lead`` s ahead; wait until it ends; (publish wall
-    time, fault).
+def _execute(job, traj: dict, time_scale: float) -> tuple[float, str]:
+    """Publish the trajectory (a zero stamp: from its acceptance); wait until it ends;
+    (publish wall time, fault).
     """
-    from builtin_interfaces.msg import Time
     from std_msgs.msg import Header
 
     from roboturb_msgs_py import JOINT_NAMES, JointTrajectoryArrays, arrays_to_trajectory
@@ -94,11 +94,9 @@ def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, st
     cols = [[traj[f'{k}_{j}'] for j in range(1, 8)] for k in ('q', 'qd', 'qdd')]
     q, qd, qdd = (np.stack(c, axis=1) for c in cols)
     published = time.time()
-    stamp = published + lead
-    header = Header(stamp=Time(sec=int(stamp), nanosec=int((stamp % 1.0) * 1e9)))
     before = rec.value('joint_driver', 'last_error')
     rec.command.publish(arrays_to_trajectory(
-        JointTrajectoryArrays(JOINT_NAMES, traj['t'], q, qd, qdd), header))
+        JointTrajectoryArrays(JOINT_NAMES, traj['t'], q, qd, qdd), Header()))
     wait_accepted(job, before, 'the contact pass')
     job.spin_until(lambda: rec.value('joint_driver', 'state') != 'executing',
                    float(traj['t'][-1]) / time_scale + 60, 'the contact pass')
@@ -107,21 +105,21 @@ def _execute(job, traj: dict, time_scale: float, lead: float) -> tuple[float, st
     return published, '' if state == 'idle' else rec.value('joint_driver', '_message')
 
 
-def sim_clock(clock: list, published: float, lead: float, time_scale: float
+def sim_clock(clock: list, published: float, time_scale: float
               ) -> Callable[[np.ndarray], np.ndarray]:
     """The simulated time, from the pass's time origin, of wall-clock stamps.
 
     ``clock``: the driver's diagnostics during the pass, (wall stamp, its simulated time,
-    state), at 1 Hz and at each change of state: the first 'executing' one is the acceptance
-    (reported milliseconds after it), where the driver put the origin at its clock plus
-    (stamp - now) * time_scale, stamp = published + lead; between reports the clock is
-    interpolated (the driver may run slower than ``time_scale`` under load).
+    state, the accepted trajectory's origin), at 1 Hz and at each change of state: the first
+    'executing' one follows the acceptance and gives the origin; between reports the clock is
+    interpolated (the driver may run slower than ``time_scale`` under load). Without such a
+    report (the pass was refused) the wall clock from the publication, scaled.
     """
     after = [c for c in clock if c[0] >= published]
-    start = next((c for c in after if c[2] == 'executing'), None)
+    start = next((c for c in after if c[2] == 'executing' and np.isfinite(c[3])), None)
     if start is None or len(after) < 2:
-        return lambda w: (np.asarray(w) - published - lead) * time_scale
-    origin = start[1] + (published + lead - start[0]) * time_scale
+        return lambda w: (np.asarray(w) - published) * time_scale
+    origin = start[3]
     W = np.array([c[0] for c in after])
     S = np.array([c[1] for c in after])
 
@@ -150,9 +148,9 @@ def run_pass(job, name: str, traj: dict, mode: str, force: float, time_scale: fl
     rec.contact_wrench.clear()
     rec.driver_clock.clear()
     rec.recording_contact = True
-    published, fault = _execute(job, traj, time_scale, cfg.lead_s)
+    published, fault = _execute(job, traj, time_scale)
     rec.recording_contact = False
-    sim = sim_clock(rec.driver_clock, published, cfg.lead_s, time_scale)
+    sim = sim_clock(rec.driver_clock, published, time_scale)
     w = np.array([c[0] for c in rec.driver_clock] or [0.0, 1.0])
     s_ = np.array([c[1] for c in rec.driver_clock] or [0.0, time_scale])
     rate = float((s_[-1] - s_[0]) / (w[-1] - w[0])) if w[-1] > w[0] else time_scale

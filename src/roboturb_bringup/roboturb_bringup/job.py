@@ -57,7 +57,6 @@ class ContactSettings:
     stiffness: float = 3e4             # N/m of the tool on the blade
     contour_time_scale: float = 4.0    # simulated seconds per wall second
     layer_time_scale: float = 10.0
-    lead_s: float = 0.5                # wall seconds between publishing and the time origin
     end_margin_s: float = 0.2          # simulated s left out at the end (stamps to time: +-1 tick)
 
 

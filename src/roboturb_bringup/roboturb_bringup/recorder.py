@@ -80,7 +80,8 @@ class Recorder(Node):
         self.recording_contact = False
         self.contact_js: list[tuple[float, np.ndarray]] = []
         self.contact_wrench: list[tuple[float, np.ndarray]] = []
-        self.driver_clock: list[tuple[float, float, str]] = []   # (stamp, sim time, state)
+        # (stamp, sim time, state, the accepted trajectory's origin or NaN)
+        self.driver_clock: list[tuple[float, float, str, float]] = []
         self.command = self.create_publisher(JointTrajectory, TOPIC_DRIVER_COMMAND, command_qos())
         self.seen_joint_states = 0
         # every client the job calls, made now and kept: an endpoint made later is matched by
@@ -114,7 +115,8 @@ class Recorder(Node):
             if self.recording_contact and s.name.lstrip('/') == 'joint_driver':
                 try:
                     self.driver_clock.append((_stamp(msg), float(values['sim_time_s']),
-                                              values.get('state', '')))
+                                              values.get('state', ''),
+                                              float(values.get('motion_origin_s', 'nan'))))
                 except (KeyError, ValueError):
                     pass
 

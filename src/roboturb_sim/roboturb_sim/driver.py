@@ -103,6 +103,10 @@ class JointDriver:
         self.last_error = ''
         self.plan: Optional[Plan] = None
         self.held: Optional[Plan] = None
+        # the accepted trajectory's time_from_start = 0 (simulated s; NaN: none yet) and how
+        # far the driver's clock had passed it at the acceptance (its points up to then passed)
+        self.motion_origin = float('nan')
+        self.motion_late = 0.0
         self.hold_since = 0.0
         self.max_err = np.zeros(n)
         self.contact_state = np.array([0.0, 0.0, -1.0, -1.0, 0.0])
@@ -309,7 +313,7 @@ class JointDriver:
         segment from there to the first point ahead is checked here; a held arm's control law
         must first hold it at rest (:meth:`hold_test`, made by :meth:`prepare` and only
         repeated here if the arm stopped since). Raises TrajectoryRejected; returns a note on
-        what the acceptance lifted ('' if nothing).
+        what the acceptance lifted or passed ('' if nothing).
         """
         if self.state != EXECUTING:
             reason = self.hold_test()
@@ -320,12 +324,21 @@ class JointDriver:
             # decoding) does not eat into the first segment
             prepared.times += self.t - prepared.start
             prepared.start = self.t
+        # a stamp already past: joint_trajectory_controller's semantics, the points before
+        # now are passed (said in the note: a pass in contact that starts late misses its start)
+        late = max(self.t - prepared.start, 0.0)
+        passed = int(np.searchsorted(prepared.times[1:], self.t + 1e-12, side='right'))
         ref_q, ref_v, ref_a = self.reference()
         plan = commit_plan(prepared, self.t, ref_q, ref_v, ref_a)
         now, _, _ = self.clearance(ref_q)
         self.check_motion(plan.times[:2], plan.coeffs[:1], prepared.start, now - 1e-6)
         note = f'a new trajectory lifted the fault ({self.last_error})' \
             if self.state == FAULT else ''
+        if passed > 1:
+            started = (f'the trajectory started {late:.3f} s (simulated) after the time its '
+                       f'stamp gave: its first {passed} points passed, the motion joins the next')
+            note = f'{note}; {started}' if note else started
+        self.motion_origin, self.motion_late = prepared.start, late
         self.plan = plan
         self.held = None
         self.state = EXECUTING

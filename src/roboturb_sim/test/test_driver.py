@@ -121,6 +121,29 @@ def test_roboturb_tracks_a_smooth_trajectory_with_encoders():
     assert np.abs(d.q - q[-1]).max() < 1e-4
 
 
+def test_a_stamp_already_past_starts_partway_and_says_so():
+    """joint_trajectory_controller's semantics: the points at or before the driver's clock are
+    passed, the motion joins the next one; the note counts them and the driver keeps the
+    origin and the lateness. A zero stamp ("now") is never late."""
+    t, q, qd, qdd = _smooth()                       # points from 0.5 s on, every 0.04375 s
+    now = _roboturb_driver()
+    assert now.accept(KIN.joint_names, t, q, qd, qdd) == ''
+    assert now.motion_origin == now.t and now.motion_late == 0.0
+    late = _roboturb_driver()
+    late.advance(0.2)
+    origin = late.t - 0.6                           # the stamp gave 0.6 s ago
+    note = late.accept(KIN.joint_names, t, q, qd, qdd, start=origin)
+    passed = int(np.sum(origin + t <= late.t))      # 0.5, 0.54375, 0.5875
+    assert passed == 3
+    assert f'its first {passed} points passed' in note and 'started 0.600 s' in note
+    assert late.motion_origin == origin and late.motion_late == pytest.approx(0.6)
+    # past point 3 (at origin + t[3]) both follow the same segments, at their own origins
+    late.advance(1.0)
+    now.advance(late.t - origin)
+    assert late.state == now.state == EXECUTING
+    np.testing.assert_allclose(late.reference()[0], now.reference()[0], rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize('mutate,match', [
     (lambda a: a.update(names=list(reversed(KIN.joint_names))), 'joint names'),
     (lambda a: a.update(t=a['t'][:0], q=a['q'][:0], qd=None, qdd=None), 'no points'),
