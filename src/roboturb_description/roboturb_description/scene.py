@@ -37,6 +37,20 @@ class SceneError(ValueError):
     """A scene file or value is malformed; the message names the file, entry and field."""
 
 
+def _point_and_direction(what: str, point, direction, name: str
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """An obstacle's finite point (3,) and unit ``name`` direction (3,); SceneError naming
+    ``what`` otherwise.
+    """
+    point = np.asarray(point, dtype=float).reshape(3)
+    if not np.all(np.isfinite(point)):
+        raise SceneError(f'{what}: point must be finite')
+    try:
+        return point, unit(direction, f'{what} {name}')
+    except ValueError as e:
+        raise SceneError(str(e)) from None
+
+
 @dataclass
 class Plane:
     """An obstacle plane: a point on it and its unit normal towards the free side (m)."""
@@ -46,13 +60,8 @@ class Plane:
     normal: np.ndarray
 
     def __post_init__(self) -> None:
-        self.point = np.asarray(self.point, dtype=float).reshape(3)
-        if not np.all(np.isfinite(self.point)):
-            raise SceneError(f'plane {self.name!r}: point must be finite')
-        try:
-            self.normal = unit(self.normal, f'plane {self.name!r} normal')
-        except ValueError as e:
-            raise SceneError(str(e)) from None
+        self.point, self.normal = _point_and_direction(f'plane {self.name!r}', self.point,
+                                                       self.normal, 'normal')
 
     def distance(self, p: np.ndarray) -> np.ndarray:
         """Signed distance (m) of points p (..., 3): positive on the free side."""
@@ -79,13 +88,8 @@ class Cylinder:
     free: str = 'inside'
 
     def __post_init__(self) -> None:
-        self.point = np.asarray(self.point, dtype=float).reshape(3)
-        if not np.all(np.isfinite(self.point)):
-            raise SceneError(f'cylinder {self.name!r}: point must be finite')
-        try:
-            self.axis = unit(self.axis, f'cylinder {self.name!r} axis')
-        except ValueError as e:
-            raise SceneError(str(e)) from None
+        self.point, self.axis = _point_and_direction(f'cylinder {self.name!r}', self.point,
+                                                     self.axis, 'axis')
         if not (np.isfinite(self.radius) and self.radius > 0):
             raise SceneError(f'cylinder {self.name!r}: radius must be positive, '
                              f'got {self.radius}')

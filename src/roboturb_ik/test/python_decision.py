@@ -13,22 +13,8 @@ from roboturb_description.transforms import rxyz_angles
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik import decision_kernel as dk
 from roboturb_ik import decision_state as ds
+from roboturb_ik import solver_state as ss
 from roboturb_ik.roboturb import RoboturbIK
-from roboturb_ik.solver_state import (
-    I_COLLISION2_PZ,
-    I_COLLISION_PZ,
-    MODE_COLLISION,
-    MODE_FREE,
-    MODE_ROLL,
-    MODE_TWO_PAIRS,
-    N_STATE,
-    N_STATE_TWO,
-    Q_CHAIN_POS,
-    Q_CHAIN_ROT,
-    Q_ROBOT,
-    Q_TRAJ,
-    wrap_delta,
-)
 
 
 class _LookAhead(Exception):
@@ -91,23 +77,23 @@ class PythonIK(RoboturbIK):
 
     def _record(self, st, rec, k, step, schedule) -> None:
         it, pos, rot, have_free = step
-        rec.q[k], rec.cp[k], rec.cr[k], rec.it[k] = st.q[Q_ROBOT], pos, rot, it
+        rec.q[k], rec.cp[k], rec.cr[k], rec.it[k] = st.q[ss.Q_ROBOT], pos, rot, it
         rec.mode[k], rec.Ns[k] = st.kind, st.Ns
         if not self.walls:
             return
         rec.D[k] = self.distances(st.B)
         rec.d[k] = rec.D[k, 0].min()
         if have_free:
-            rec.qfree[k] = self._trial_q[Q_ROBOT]
-        if st.kind != MODE_FREE:
+            rec.qfree[k] = self._trial_q[ss.Q_ROBOT]
+        if st.kind != ss.MODE_FREE:
             rec.pair[k] = st.pair
             if have_free:
                 rec.dfree[k] = self._trial_D[st.pair]
         elif schedule.smooth and k >= schedule.to:
             schedule.d_free[k] = rec.D[k]
-        two = st.kind == MODE_TWO_PAIRS
+        two = st.kind == ss.MODE_TWO_PAIRS
         rec.pair2[k] = st.mode.ints[[ds.PAIR2_P, ds.PAIR2_W]] if two else -1
-        if st.kind >= MODE_TWO_PAIRS:
+        if st.kind >= ss.MODE_TWO_PAIRS:
             rec.Ns2[k] = self._Ns2
 
     # --- Fig. 7.7 ------------------------------------------------------------------------
@@ -123,8 +109,8 @@ class PythonIK(RoboturbIK):
         for parts in (2, 4, 8):
             st.restore(start)
             del events[n_events:]
-            delta = wrap_delta(goal - st.q[Q_TRAJ])
-            origin = st.q[Q_TRAJ].copy()
+            delta = ss.wrap_delta(goal - st.q[ss.Q_TRAJ])
+            origin = st.q[ss.Q_TRAJ].copy()
             try:
                 total = 0
                 for k in range(1, parts + 1):
@@ -144,8 +130,9 @@ class PythonIK(RoboturbIK):
     def _step(self, st, goal, i, schedule, events):
         s = self.settings
         ints, floats = st.mode.ints, st.mode.floats
-        dtraj = wrap_delta(goal - st.q[Q_TRAJ])
-        dtraj[st.net_f.prim[:6] != np.arange(Q_TRAJ.start, Q_TRAJ.stop)] = 0.0  # held joint 7
+        dtraj = ss.wrap_delta(goal - st.q[ss.Q_TRAJ])
+        # held joint 7
+        dtraj[st.net_f.prim[:6] != np.arange(ss.Q_TRAJ.start, ss.Q_TRAJ.stop)] = 0.0
         dp = st.T_tb[:3, :3] @ dtraj[:3]
         dq_free = np.concatenate([dtraj, [s.long_axis @ dp
                                           + s.rail_return * self._rail_gap(st, st.rail_offset)]])
@@ -157,7 +144,7 @@ class PythonIK(RoboturbIK):
             return it, pos, rot, False
         smooth = schedule.smooth and i >= 0
         kind = st.kind
-        if kind == MODE_COLLISION and ints[ds.SKIP] > 0 and not smooth:
+        if kind == ss.MODE_COLLISION and ints[ds.SKIP] > 0 and not smooth:
             ints[ds.SKIP] -= 1
             status = -1
         else:
@@ -184,9 +171,9 @@ class PythonIK(RoboturbIK):
         if D_free is not None and hold is None:
             self._keep_free(st, i, events)
             return it, pos, rot, True
-        if status not in (network_kernel.OK, -1) and kind == MODE_FREE:
+        if status not in (network_kernel.OK, -1) and kind == ss.MODE_FREE:
             raise _failed(ds.FREE_FAILED, status, it, pos, rot)
-        if D_free is not None and kind == MODE_COLLISION and not smooth:
+        if D_free is not None and kind == ss.MODE_COLLISION and not smooth:
             d_free = D_free[st.pair]
             if np.isfinite(floats[ds.LAST_D_FREE]):
                 rate = abs(d_free - floats[ds.LAST_D_FREE])
@@ -208,10 +195,10 @@ class PythonIK(RoboturbIK):
     def _try_free(self, st, dq_p):
         """One free-mode step from the state into the trial buffers (the state is kept)."""
         q = st.q.copy()
-        if st.kind != MODE_FREE:
+        if st.kind != ss.MODE_FREE:
             Tc = st.B[self.carriage_body]
-            q[Q_CHAIN_POS] = Tc[:3, 3]
-            q[Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
+            q[ss.Q_CHAIN_POS] = Tc[:3, 3]
+            q[ss.Q_CHAIN_ROT] = rxyz_angles(Tc[:3, :3])
         self._trial_q, self._trial_Ns, self._trial_B = q, np.empty((12, 12)), np.empty_like(st.B)
         return network_kernel.integrate(q, dq_p, self._robot, st.net_f,
                                         self._kernel_step(st.rail_offset), self._trial_Ns,
@@ -219,9 +206,9 @@ class PythonIK(RoboturbIK):
 
     def _keep_free(self, st, i, events):
         st.mode.floats[ds.LAST_D_FREE] = np.nan
-        if st.kind != MODE_FREE:
+        if st.kind != ss.MODE_FREE:
             events.append((i, ds.EV_FREE, -1, -1))
-            st.mode.ints[ds.KIND] = MODE_FREE
+            st.mode.ints[ds.KIND] = ss.MODE_FREE
         st.q[:], st.B[:], st.Ns[:] = self._trial_q, self._trial_B, self._trial_Ns
 
     def _allowed(self, st, i, schedule, smooth):
@@ -248,12 +235,12 @@ class PythonIK(RoboturbIK):
         return int(pair[0]), int(pair[1])
 
     def _activate_and_hold(self, st, dtraj, hold, i, allowed, events):
-        if st.kind != MODE_COLLISION:
+        if st.kind != ss.MODE_COLLISION:
             hold = st.pair if hold is None else hold          # two pairs: the first alone
-            by_roll = st.kind == MODE_ROLL and st.pair == hold
+            by_roll = st.kind == ss.MODE_ROLL and st.pair == hold
             self._activate(st, hold, np.nan if self._trial_D is None else self._trial_D[hold])
-            if not (by_roll and st.kind == MODE_ROLL):
-                events.append((i, ds.EV_ROLL if st.kind == MODE_ROLL else ds.EV_COLLISION,
+            if not (by_roll and st.kind == ss.MODE_ROLL):
+                events.append((i, ds.EV_ROLL if st.kind == ss.MODE_ROLL else ds.EV_COLLISION,
                                *hold))
             st.mode.ints[ds.SKIP] = 0
             st.mode.floats[ds.LAST_D_FREE] = np.nan
@@ -261,7 +248,7 @@ class PythonIK(RoboturbIK):
         return self._hold_pair(st, dtraj)
 
     def _hold_pair(self, st, dtraj):
-        return self._hold_roll(st, dtraj) if st.kind == MODE_ROLL else self._hold(st, dtraj)
+        return self._hold_roll(st, dtraj) if st.kind == ss.MODE_ROLL else self._hold(st, dtraj)
 
     def _activate(self, st, pair, d):
         ends = np.empty((len(self.points), 2, 3))
@@ -275,7 +262,7 @@ class PythonIK(RoboturbIK):
             if not self.two_pairs:
                 raise self._cannot
             st.hold(pair)
-            st.mode.ints[ds.KIND] = MODE_ROLL
+            st.mode.ints[ds.KIND] = ss.MODE_ROLL
             return
         collision_kernel.set_collision(st.state, pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), st.net_c)
@@ -289,13 +276,13 @@ class PythonIK(RoboturbIK):
         before = (st.q.copy(), st.B.copy(), st.Ns.copy())
         status, it, pos, rot = self._integrate(
             st, np.concatenate([dtraj, [floats[ds.TARGET] + self.radii[st.pair[0]]
-                                  - st.q[I_COLLISION_PZ]]]), st.net_c)
+                                  - st.q[ss.I_COLLISION_PZ]]]), st.net_c)
         if status != network_kernel.OK and floats[ds.TARGET] > distmin:
             st.q[:], st.B[:], st.Ns[:] = before
             floats[ds.TARGET] = distmin
             status, it, pos, rot = self._integrate(
                 st, np.concatenate([dtraj, [distmin + self.radii[st.pair[0]]
-                                  - st.q[I_COLLISION_PZ]]]), st.net_c)
+                                  - st.q[ss.I_COLLISION_PZ]]]), st.net_c)
         if status == network_kernel.OK and self._follows(st.pair):
             status, more, pos, rot = self._on_the_band(st, dtraj, (pos, rot))
             it += more
@@ -316,7 +303,7 @@ class PythonIK(RoboturbIK):
         for _ in range(ds.BAND_PASSES):
             collision_kernel.set_collision(st.state, st.pair[0], st.pair[1],
                                            self._kernel_solver(st.rail_offset), st.net_c)
-            miss = st.mode.floats[ds.TARGET] + radius - st.q[I_COLLISION_PZ]
+            miss = st.mode.floats[ds.TARGET] + radius - st.q[ss.I_COLLISION_PZ]
             if abs(miss) <= ds.BAND_TOL:
                 break
             status, more, pos, rot = self._integrate(
@@ -354,8 +341,8 @@ class PythonIK(RoboturbIK):
         ints = st.mode.ints
         before = {(int(ints[ds.PAIR_P]), int(ints[ds.PAIR_W])),
                   (int(ints[ds.PAIR2_P]), int(ints[ds.PAIR2_W]))}
-        same = st.kind == MODE_TWO_PAIRS and before == set(pairs)
-        ints[ds.KIND] = MODE_TWO_PAIRS
+        same = st.kind == ss.MODE_TWO_PAIRS and before == set(pairs)
+        ints[ds.KIND] = ss.MODE_TWO_PAIRS
         ints[[ds.PAIR_P, ds.PAIR_W, ds.PAIR2_P, ds.PAIR2_W]] = [*pairs[0], *pairs[1]]
         ints[ds.SKIP] = 0
         st.mode.floats[ds.LAST_D_FREE] = np.nan
@@ -379,16 +366,16 @@ class PythonIK(RoboturbIK):
         """two_pairs_kernel.hold_three of two pairs: circuits 2 and 3 on the pairs, both p_z
         driven to the target, the torch's roll (joint 7) secondary."""
         net2, target = st.net_2, st.mode.floats[ds.TARGET]
-        q2 = np.zeros(N_STATE_TWO)
-        q2[:N_STATE] = st.q
+        q2 = np.zeros(ss.N_STATE_TWO)
+        q2[:ss.N_STATE] = st.q
         self._Ns2 = np.empty((18, 18))
         radii = [self.radii[p] for p, _ in pairs]
         it, status = 0, network_kernel.OK
         for k in range(ds.BAND_PASSES + 1):
             for slot, pair in ((1, pairs[0]), (2, pairs[1])):
                 self._set_chain(st, q2, pair, slot, st.net_2)
-            miss1 = target + radii[0] - q2[I_COLLISION_PZ]
-            miss2 = target + radii[1] - q2[I_COLLISION2_PZ]
+            miss1 = target + radii[0] - q2[ss.I_COLLISION_PZ]
+            miss2 = target + radii[1] - q2[ss.I_COLLISION2_PZ]
             if k > 0 and max(abs(miss1), abs(miss2)) <= ds.BAND_TOL:
                 break
             dq = np.r_[dtraj[:5] if k == 0 else np.zeros(5), miss2, miss1]
@@ -400,11 +387,11 @@ class PythonIK(RoboturbIK):
         if status != network_kernel.OK:
             raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=pairs[0][0],
                           F_W1=pairs[0][1], F_P2=pairs[1][0], F_W2=pairs[1][1])
-        st.q[:] = q2[:N_STATE]
+        st.q[:] = q2[:ss.N_STATE]
         st.net_c.end[1] = net2.end[1]
         st.net_c.T_base[1], st.net_c.T_end[1] = net2.T_base[1], net2.T_end[1]
         rows = 6 * len(st.net_c.end)
-        N, qe, Ne = np.empty((rows, N_STATE)), np.empty(rows), np.empty((rows, rows))
+        N, qe, Ne = np.empty((rows, ss.N_STATE)), np.empty(rows), np.empty((rows, rows))
         network_kernel.evaluate(st.q, self._robot, st.net_c, N, qe, Ne, st.B)
         st.Ns[:] = N[:, st.net_c.sec]
         return it, pos, rot
@@ -415,7 +402,7 @@ class PythonIK(RoboturbIK):
         circuit 2."""
         net = network_kernel.Net(st.net_c.T_base.copy(), st.net_c.end.copy(),
                                  st.net_c.T_end.copy(), st.net_c.prim, st.net_c.sec)
-        q = q2[:N_STATE].copy()
+        q = q2[:ss.N_STATE].copy()
         collision_kernel.set_collision((q, st.B, st.Ns.copy()), pair[0], pair[1],
                                        self._kernel_solver(st.rail_offset), net)
         net3.T_base[slot], net3.T_end[slot] = net.T_base[1], net.T_end[1]
@@ -427,14 +414,14 @@ class PythonIK(RoboturbIK):
         circuit 3 the pair's collision chain, joint 7 secondary."""
         target, pair = st.mode.floats[ds.TARGET], st.pair
         Tc = st.B[self.carriage_body]
-        q2 = np.zeros(N_STATE_TWO)
-        q2[:N_STATE] = st.q
-        q2[Q_CHAIN_POS], q2[Q_CHAIN_ROT] = Tc[:3, 3], rxyz_angles(Tc[:3, :3])
+        q2 = np.zeros(ss.N_STATE_TWO)
+        q2[:ss.N_STATE] = st.q
+        q2[ss.Q_CHAIN_POS], q2[ss.Q_CHAIN_ROT] = Tc[:3, 3], rxyz_angles(Tc[:3, :3])
         self._Ns2 = np.empty((18, 18))
         it, status = 0, network_kernel.OK
         for k in range(ds.BAND_PASSES + 1):
             self._set_chain(st, q2, pair, 2, st.net_r)
-            miss = target + self.radii[pair[0]] - q2[I_COLLISION2_PZ]
+            miss = target + self.radii[pair[0]] - q2[ss.I_COLLISION2_PZ]
             if k > 0 and abs(miss) <= ds.BAND_TOL:
                 break
             dq = np.r_[dtraj[:5] if k == 0 else np.zeros(5), miss, self._rail if k == 0 else 0]
@@ -449,9 +436,9 @@ class PythonIK(RoboturbIK):
         if status != network_kernel.OK:
             raise _failed(ds.HELD_FAILED, status, it, pos, rot, F_P1=pair[0], F_W1=pair[1],
                           F_P2=-1)
-        st.q[:] = q2[:N_STATE]
+        st.q[:] = q2[:ss.N_STATE]
         rows = 6 * len(st.net_f.end)
-        N, qe, Ne = np.empty((rows, N_STATE)), np.empty(rows), np.empty((rows, rows))
+        N, qe, Ne = np.empty((rows, ss.N_STATE)), np.empty(rows), np.empty((rows, rows))
         network_kernel.evaluate(st.q, self._robot, st.net_f, N, qe, Ne, st.B)
         st.Ns[:] = N[:, st.net_f.sec]
         return it, pos, rot
