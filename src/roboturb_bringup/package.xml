@@ -27,7 +27,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <!-- PyPI: mcap mcap-ros2-support (rosbag2-compatible MCAP), foxglove-sdk (the live bridge),
        coal (the report's independent link clearance): pinned in requirements.txt; no rosdep
        key -->
