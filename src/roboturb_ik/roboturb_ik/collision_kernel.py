@@ -2,7 +2,7 @@
 monitored points' distances to the walls, the arm's self-motion (which points the redundancy
 can move), the chain's base frame on a wall and its closure on a point.
 
-The points and walls travel as ``solver.walls`` (:class:`roboturb_kernel.Walls`): body indices
+The points and walls travel as ``solver.walls`` (:class:`structs.Walls`): body indices
 (P,), offsets (P, 3), second ends (P, 3) and radii (P,) of the watched points; per wall its
 kind, normal (a cylinder's axis), n . point (a cylinder's radius), a point (on a cylinder's
 axis) and its root in the meshes' tree. A watched point is a point of a body or, where it
@@ -14,6 +14,7 @@ clearance: less the point's radius.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -24,6 +25,20 @@ from roboturb_description.kernels import rxyz_angles_into, wall_distance
 from roboturb_description.scene import BAND, PLANE
 
 from .network_kernel import _body_mul44, _inv_mul44, serial_body_poses
+from .structs import WALLS_FIELDS
+
+# structs.Walls' arrays as a named tuple, for the code that reads them per (point, wall) pair:
+# each field read of the structref takes and drops a reference (two atomic operations), which
+# cost 8 % of a layer among planes; the tuple is unpacked once per call.
+WallArrays = namedtuple('WallArrays', WALLS_FIELDS)
+
+
+@njit(cache=True, inline='always')
+def arrays_of(walls):
+    """The :class:`WallArrays` of a structs.Walls."""
+    return WallArrays(walls.body, walls.xyz, walls.xyz_b, walls.slides, walls.radius,
+                      walls.kind, walls.normals, walls.offsets, walls.centres, walls.root,
+                      walls.tree, walls.distmin)
 
 
 @njit(cache=True, inline='always')
@@ -74,9 +89,10 @@ def distances(B, walls, out):
     point's distance less its radius.
     """
     x, n = np.empty(3), np.empty(3)
-    for p in range(walls.body.shape[0]):
-        for w in range(walls.kind.shape[0]):
-            out[p, w] = _pair_point(B, walls, p, w, x, n)[0] - walls.radius[p]
+    a = arrays_of(walls)
+    for p in range(a.body.shape[0]):
+        for w in range(a.kind.shape[0]):
+            out[p, w] = _pair_point(B, a, p, w, x, n)[0] - a.radius[p]
 
 
 @njit(cache=True, inline='always')
@@ -85,7 +101,7 @@ def wall_normal_at(B, walls, p, w, n):
     returns where p is on its segment (s, 0 for a point).
     """
     x = np.empty(3)
-    return _pair_point(B, walls, p, w, x, n)[1]
+    return _pair_point(B, arrays_of(walls), p, w, x, n)[1]
 
 
 @njit(cache=True, inline='always')
@@ -118,7 +134,7 @@ def self_motion(q, solver, net, out):
     (end[0], T_end[0]). A point at s along a segment moves at (1 - s) out[p, 0] + s out[p, 1].
     """
     h = 1e-6
-    robot, walls = solver.robot, solver.walls
+    robot, walls = solver.robot, arrays_of(solver.walls)
     P = walls.body.shape[0]
     B = np.empty((robot.kind.shape[0] + 1, 4, 4))
     T0, T = np.empty((4, 4)), np.empty((4, 4))
@@ -238,6 +254,7 @@ def set_chain(q, B, pair, walls, net, at):
     p, w = pair
     slot, off = at
     n, x, c = np.empty(3), np.empty(3), np.empty(3)
+    walls = arrays_of(walls)
     d, s = _pair_point(B, walls, p, w, x, n)
     T_end, Tr = np.empty((4, 4)), np.empty((4, 4))
     for r in range(4):

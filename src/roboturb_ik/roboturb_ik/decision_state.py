@@ -25,6 +25,7 @@ from roboturb_description.jit import inner, kernel
 
 from .collision_kernel import copy44
 from .network_kernel import workspace
+from .structs import Work
 
 # Mode.ints, Mode.floats
 KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W = 0, 1, 2, 3, 4, 5, 6
@@ -45,13 +46,6 @@ TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE, D_AT_STATE = 0, 1, 2, 3
 # Work.snaps' slots: a point's start (sub-steps), the state before a held step's activation
 # (another pair, the in-band refinement), before the held integration (Distmin instead)
 START, SAVED, BEFORE = 0, 1, 2
-# The scratch of one decision: the workspaces of the free and the held network, the free
-# trial (q, B, Ns, its distances (P, W)), the step dq (7,), distances D and allowed (P, W),
-# the sub-steps' goal, origin and delta (3, 6), the flags, three :class:`Snap` slots and
-# their indices as an array (a literal index would compile save and restore once more); the
-# two-pair (or roll) network's state (25,: the state's 19 and circuit 3's chain), N_s (18, 18)
-# and workspace; the free step's carriage p_y step (1,), for the roll's hold.
-Work = namedtuple('Work', 'ws ws_h trial dq D allowed sub flags snaps slot q2 Ns2 ws2 rail')
 # K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
 # end body, end frame) and the mode's ints and floats.
 Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')

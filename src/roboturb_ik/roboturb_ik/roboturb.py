@@ -65,6 +65,7 @@ from .solver_state import (
     wrap_delta,
 )
 from .solver_types import IKError, IKResult, SolverSettings, collision_plane, condition_numbers
+from .structs import Walls
 
 
 class RoboturbIK:
@@ -188,13 +189,12 @@ class RoboturbIK:
         """Signed clearances (P, W) of every watched point to every wall, body poses B (each
         point's distance less its radius; collision_kernel.distances).
         """
-        walls = self._walls()
-        out = np.empty((len(walls.body), len(walls.kind)))
-        collision_kernel.distances(B, walls, out)
+        out = np.empty((len(self.points), len(self.walls)))
+        collision_kernel.distances(B, self._walls(), out)
         return out
 
-    def _walls(self) -> roboturb_kernel.Walls:
-        """The points and walls as the kernels' arrays (roboturb_kernel.Walls): planes by their
+    def _walls(self) -> Walls:
+        """The points and walls as the kernels' arrays (structs.Walls): planes by their
         normal and n . point, cylinders by axis, radius and axis point, meshes by their root in
         the meshes' tree; rebuilt when the points, radii, walls or Distmin change.
         """
@@ -206,12 +206,12 @@ class RoboturbIK:
             xyz = np.array([T[:3, 3] for _, _, T in self.points], dtype=float).reshape(-1, 3)
             ends_b = [e if e is not None else xyz[k] for k, e in enumerate(self.ends_b)]
             root, tree = wall_tree(self.walls)
-            self._walls_arrays = roboturb_kernel.Walls(
-                np.array([b for _, b, _ in self.points], dtype=np.int64), xyz,
-                np.array(ends_b, dtype=float).reshape(-1, 3),
-                np.array([e is not None for e in self.ends_b], dtype=np.int64).reshape(P),
-                np.array(self.radii, dtype=float).reshape(P),
-                *wall_arrays(self.walls), root, tree, float(self.settings.distmin))
+            points = (np.array([b for _, b, _ in self.points], dtype=np.int64), xyz,
+                      np.array(ends_b, dtype=float).reshape(-1, 3),
+                      np.array([e is not None for e in self.ends_b], dtype=np.int64).reshape(P),
+                      np.array(self.radii, dtype=float).reshape(P))
+            self._walls_arrays = roboturb_kernel.new_walls(
+                points, wall_arrays(self.walls), root, tree, float(self.settings.distmin))
         return self._walls_arrays
 
     def self_motion(self, q7: np.ndarray) -> np.ndarray:

@@ -22,14 +22,9 @@ from . import decision_kernel as dk
 from . import decision_state as ds
 from .collision_kernel import distances
 from .network_kernel import OK, _runtime_false, integrate_ws, workspace
+from .structs import Walls
 
-# The watched points (body indices (P,), offsets (P, 3), second ends xyz_b (P, 3), slides (P,)
-# 1 where the point slides along xyz-xyz_b, radii (P,)), the walls (kind (W,): scene.PLANE
-# with normals (W, 3) and n . point (W,); BAND or POST, a cylinder the arm is inside or
-# outside of, with its axis, radius and a point on the axis in centres (W, 3); MESH, its root
-# (W,) in the meshes' tree (mesh_tree.Tree)) and Distmin (m).
-Walls = namedtuple('Walls', 'body xyz xyz_b slides radius kind normals offsets centres root '
-                            'tree distmin')
+# walls: structs.Walls (new_walls)
 Solver = namedtuple('Solver', 'robot step walls')
 # A solved layer's per-point records (RoboturbIK.solve's), N points; the second held pair
 # (N, 2) and the two-pair network's N_s (N2, 18, 18: N2 = N where two pairs can be held, else 0)
@@ -37,6 +32,18 @@ Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree pair2 N
 # Smooth activation's schedule: on or off, the held distance d + W per point (N, P, W; -inf
 # none), the first point it does not cover, the free distances known (N, P, W).
 Schedule = namedtuple('Schedule', 'smooth target to d_free')
+
+
+@kernel
+def new_walls(points, walls, root, tree, distmin):
+    """:class:`structs.Walls` (its docstring gives the fields) of the watched points (body,
+    xyz, xyz_b, slides, radius), the walls (kind, normals, offsets, centres: scene.wall_arrays),
+    the meshes' roots and tree, and Distmin (m).
+    """
+    body, xyz, xyz_b, slides, radius = points
+    kind, normals, offsets, centres = walls
+    return Walls(body, xyz, xyz_b, slides, radius, kind, normals, offsets, centres, root, tree,
+                 distmin)
 
 
 @inner

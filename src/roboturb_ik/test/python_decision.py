@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from roboturb_description.scene import PLANE
+from roboturb_description.scene import Plane
 from roboturb_description.transforms import rxyz_angles
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik import decision_kernel as dk
@@ -292,8 +292,8 @@ class PythonIK(RoboturbIK):
         return it, pos, rot
 
     def _follows(self, pair) -> bool:
-        walls = self._walls()
-        return bool(walls.kind[pair[1]] != PLANE or walls.slides[pair[0]])
+        # a curved wall or a sliding point (a segment's second end), from the scene itself
+        return not isinstance(self.walls[pair[1]], Plane) or self.ends_b[pair[0]] is not None
 
     def _on_the_band(self, st, dtraj, closure):
         """decision_kernel._on_the_band: the held step corrected on the band's tangent plane
