@@ -1,6 +1,6 @@
 """The compiled decision's state (seed 001, Fig. 7.7; :mod:`decision_kernel`): its mode, its
-scratch, the snapshots it rewinds to and its log, as named tuples of arrays with the indices of
-their slots, their constructors, the copies of the state and the log's writers.
+scratch (a structs.Work), the snapshots it rewinds to and its log (named tuples of arrays), the
+indices of their slots, their constructors, the copies of the state and the log's writers.
 
 The mode travels as :class:`Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two pairs, 3 one
 pair held by the torch's roll;

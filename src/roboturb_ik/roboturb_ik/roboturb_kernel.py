@@ -24,7 +24,8 @@ from .collision_kernel import distances
 from .network_kernel import OK, _runtime_false, integrate_ws, workspace
 from .structs import Walls
 
-# walls: structs.Walls (new_walls)
+# The solver: the serial robot (network_kernel.Robot), how a point's step is made
+# (network_kernel.Step), the watched points and walls (structs.Walls, made by new_walls).
 Solver = namedtuple('Solver', 'robot step walls')
 # A solved layer's per-point records (RoboturbIK.solve's), N points; the second held pair
 # (N, 2) and the two-pair network's N_s (N2, 18, 18: N2 = N where two pairs can be held, else 0)

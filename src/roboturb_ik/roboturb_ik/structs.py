@@ -1,10 +1,10 @@
 """The IK kernels' bundles passed by reference (numba structrefs): the walls and points the
 decision measures (:class:`Walls`) and its scratch (:class:`Work`).
 
-As named tuples of arrays these were flattened by numba into some 100 (walls) and 500 (scratch)
+As named tuples of arrays these were flattened by numba into some 150 (walls) and 500 (scratch)
 machine words at every compiled call, and every compiled function that held them took and
 dropped a reference to each array at each of its exits: numba's compilation of the decision
-grew with both, at every level of its calls (bench/README.md: 126-135 s -> 92-96 s from an
+grew with both, at every level of its calls (bench/README.md: 126-138 s -> 92-112 s from an
 empty cache). A structref is one reference; a field reads as a named tuple's (``walls.kind``)
 and costs a few nanoseconds. Both are made in compiled code (:func:`roboturb_kernel.new_walls`,
 :func:`decision_state.new_work`): the proxy's own constructor, called from Python, would be
