@@ -72,6 +72,7 @@ def test_a_time_scale_beyond_the_machine_keeps_joint_states_at_their_rate(graph,
     assert np.diff(t).max() < 0.050
     clock1 = _sim_clock(probe)[-1]
     rate = (clock1[1] - clock0[1]) / (clock1[0] - clock0[0])
-    # slower than asked, yet far faster than real time; the motion follows its own clock
-    assert 10.0 < rate <= 101.0, rate
+    # slower than asked, yet far faster than real time (20-100x alone; 9.9x once beside a
+    # main job in a loop: the bound guards a driver that falls back to the wall clock, 1x)
+    assert 5.0 < rate <= 101.0, rate
     probe.spin_until(lambda: np.abs(js[-1][1] - goal).max() < 1e-4, 60, 'the goal', [drv])
