@@ -403,7 +403,7 @@ class JointDriverNode(Node):
                   'penetration_m': float(d.contact_state[3]) if d.settings.surface else 0.0,
                   'guard': self.guard_text(), 'clearance_m': d.clearance()[0],
                   'scene': describe_scene(self.scene)}
-        if d.motion_origin == d.motion_origin:      # a trajectory was accepted
+        if np.isfinite(d.motion_origin):            # a trajectory was accepted
             values['motion_origin_s'] = d.motion_origin
             values['motion_late_s'] = d.motion_late
         level = ERROR if d.state == FAULT else (OK if d.settings.guard else WARN)
