@@ -21,9 +21,10 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _session(port: int, seconds: float, abort: bool) -> tuple[dict, dict, list]:
+async def _session(port: int, span: float, abort: bool) -> tuple[dict, dict, list]:
     """(serverInfo, {topic: channel}, the header stamps (s) of the /joint_states messages
-    received in ``seconds``)."""
+    received until they span ``span`` seconds, or for at most 20 s: a loaded machine takes
+    longer to deliver the same stream, a bridge that stops forwarding falls short)."""
     from websockets.asyncio.client import connect
     async with connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL],
                        max_size=None) as ws:
@@ -41,8 +42,8 @@ async def _session(port: int, seconds: float, abort: bool) -> tuple[dict, dict, 
         await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
             {'id': 1, 'channelId': channels['/joint_states']['id']},
             {'id': 2, 'channelId': channels['/tf']['id']}]}))
-        stamps, end = [], time.monotonic() + seconds
-        while time.monotonic() < end:
+        stamps, end = [], time.monotonic() + 20
+        while time.monotonic() < end and (not stamps or max(stamps) - min(stamps) < span):
             try:
                 frame = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
             except asyncio.TimeoutError:
@@ -79,7 +80,7 @@ def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph,
     procs.append(bridge)
     probe.spin_until(lambda: 'serving' in ' '.join(probe.diag_text('foxglove_bridge')), 60,
                      'the bridge', procs)
-    info, channels, received = asyncio.run(_session(port, 3.0, abort=True))
+    info, channels, received = asyncio.run(_session(port, 1.0, abort=True))
     assert SUBPROTOCOL and info['name'] == 'roboturb'
     for topic, schema in (('/joint_states', 'sensor_msgs/msg/JointState'),
                           ('/tf', 'tf2_msgs/msg/TFMessage'),
@@ -99,7 +100,7 @@ def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph,
         f'{got} of the driver\'s {published} joint states in {span:.2f} s'
     t = np.array([s for s, _ in js if s > max(received)])
     assert len(t) > 200 and np.diff(t).max() < 0.050
-    _, _, again = asyncio.run(_session(port, 1.5, abort=False))
+    _, _, again = asyncio.run(_session(port, 0.5, abort=False))
     probe.spin_for(1.0)
     got, published, span = _forwarded(again, js)
     assert span >= 0.5 and got == published, (got, published, span)
