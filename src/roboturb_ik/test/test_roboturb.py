@@ -14,7 +14,8 @@ from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik import collision_kernel, network_kernel
 from roboturb_ik.activation import activation_schedule
 from roboturb_ik.activation_metrics import activation_jump, switch_velocity_change
-from roboturb_ik.network import Partition
+from roboturb_ik.chains import p3r3
+from roboturb_ik.network import KinematicNetwork, Partition
 from roboturb_ik.roboturb import (
     MODE_COLLISION,
     MODE_FREE,
@@ -127,12 +128,11 @@ def test_davies_jacobian_of_the_roboturb_equals_finite_differences():
         st = SolverState(IK.tool_pose(q7))
         IK._set_mode(st, MODE_FREE, q7, None)
         st.q[Q_TRAJ] = close_3p3r(st.T_tb, IK.tool_pose(q7))
-        net, _ = IK.reference_network(st.q.copy(), MODE_FREE, st.T_tb, st.T_cb)
-        net.cuts = net.cuts[:1]                     # the trajectory circuit alone: J (6 x 7)
-        net.sigma = net.sigma[:1]
-        net.cut_offset_inv = net.cut_offset_inv[:1]
+        # the robot and the trajectory chain alone, one circuit: J (6 x 7)
+        tj, _ = p3r3('traj_', IK.model.root, IK.model.tool_parent, st.T_tb)
+        net = KinematicNetwork(IK.model.joints + tj, IK.model.root, st.q[:13], cuts=['traj_rz'])
         J = Partition(net, [f'traj_{j}' for j in ('px', 'py', 'pz', 'rx', 'ry', 'rz')],
-                      square=False).jacobian(net.evaluate(st.q).N)[:, :7]
+                      square=False).jacobian(net.evaluate(st.q[:13]).N)[:, :7]
         fd = np.empty((6, 7))
         for k in range(7):
             d = np.zeros(7)
