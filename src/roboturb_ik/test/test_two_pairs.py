@@ -12,7 +12,7 @@ import pytest
 from serpentine import serpentine_poses
 
 from roboturb_description.model import gooseneck_torch, initial_configuration, roboturb_model
-from roboturb_description.scene import MonitoredPoint, Plane, Scene
+from roboturb_description.scene import Mesh, MonitoredPoint, Plane, Scene
 from roboturb_description.urdf import urdf_forward_kinematics, urdf_from_model
 from roboturb_ik.roboturb import IKError, RoboturbIK, SolverSettings
 from roboturb_ik.solver_state import MODE_ROLL, MODE_TWO_PAIRS
@@ -176,6 +176,46 @@ def test_a_wall_at_the_wrist_the_6d_task_cannot_hold_is_held_by_the_torch_roll()
     assert any(said == "collision wrist_centre / wall 'cover', held by the torch roll"
                for _, said in r.switches)
     assert np.ptp(r.q[roll, 6]) > 0.01             # joint 7 moves: the roll holds it
+
+
+def _patch(centre: np.ndarray, half: float = 0.02) -> Mesh:
+    """A horizontal square of side 2 ``half`` m centred at ``centre``, facing up (two
+    triangles)."""
+    corners = [centre + half * np.array([a, b, 0.0]) for a, b in ((-1, -1), (1, -1), (1, 1),
+                                                                  (-1, 1))]
+    return Mesh('patch', 'patch', np.array(corners), np.array([[0, 1, 2], [0, 2, 3]]))
+
+
+def test_a_third_pair_inside_distmin_with_two_held_is_refused_alike_by_kernel_and_oracle():
+    """The elbow between the band and the plate, the wrist centre over a square patch 2 cm
+    under its free path at point 298: two pairs are held (the torch's roll and the rail), a
+    third comes inside Distmin at point 300 and the layer is refused there (THIRD_PAIR,
+    two_pairs_kernel.both_pairs), by the compiled decision and the oracle alike. Up to the
+    refused point the path solves, the two held pairs at Distmin by the band's plane equation
+    and the square's own distance (an independent reference: the offset from its edges)."""
+    from python_decision import PythonIK
+    poses, times, q0, _, wrist = _path(0.0)
+    centre, half = wrist[298] - np.array([0.0, 0.0, 0.02]), 0.02
+    base = _elbow_and_wrist()
+    scene = Scene(base.distmin, base.planes, [ELBOW, WRIST], meshes=[_patch(centre, half)])
+    ik = RoboturbIK(BENT, scene=scene)
+    refusals = []
+    for solver in (ik, PythonIK(BENT, scene=scene)):
+        with pytest.raises(IKError, match='with two other pairs held at Distmin') as e:
+            solver.solve(poses, times, q0)
+        refusals.append(str(e.value))
+    assert refusals[0] == refusals[1] and e.value.point == 300
+    kept = ik.settings.distmin
+    assert float(e.value.reason.split(': ')[1].split(' m')[0]) < kept
+    r = ik.solve(poses[:e.value.point], times[:e.value.point], q0)
+    assert r.mode[-1] == MODE_TWO_PAIRS
+    assert {tuple(r.active[-1]), tuple(r.active2[-1])} == {(0, 0), (1, 2)}
+    elbow, wrist_c = ik.monitored_points(r.q[-1])
+    band = scene.planes[0]
+    assert np.asarray(band.normal, float) @ (elbow - band.point) == pytest.approx(kept, abs=1e-9)
+    off = np.abs(wrist_c - centre)
+    assert np.linalg.norm([max(off[0] - half, 0.0), max(off[1] - half, 0.0), off[2]]) == \
+        pytest.approx(kept, abs=1e-9)
 
 
 @functools.lru_cache(maxsize=1)
