@@ -61,26 +61,26 @@ def _clamp01(x):
 
 @inner
 def _point_triangle(p, a, b, c):
-    """The closest point of triangle a, b, c to p (Ericson, 5.1.5), 3-tuples."""
-    ab, ac, ap = _sub(b, a), _sub(c, a), _sub(p, a)
+    """The closest point of triangle a, b, c to p (Ericson, 5.1.5), 3-tuples: the Voronoi
+    region of p among the three vertices, the three edges and the face, told by the six dot
+    products of the edges ab, ac with p-a, p-b, p-c.
+    """
+    ab, ac = _sub(b, a), _sub(c, a)
+    ap, bp, cp = _sub(p, a), _sub(p, b), _sub(p, c)
     d1, d2 = _dot(ab, ap), _dot(ac, ap)
+    d3, d4 = _dot(ab, bp), _dot(ac, bp)
+    d5, d6 = _dot(ab, cp), _dot(ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
     if d1 <= 0.0 and d2 <= 0.0:
         return a
-    bp = _sub(p, b)
-    d3, d4 = _dot(ab, bp), _dot(ac, bp)
     if d3 >= 0.0 and d4 <= d3:
         return b
-    vc = d1 * d4 - d3 * d2
-    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-        return _along(a, d1 / (d1 - d3), ab)
-    cp = _sub(p, c)
-    d5, d6 = _dot(ab, cp), _dot(ac, cp)
     if d6 >= 0.0 and d5 <= d6:
         return c
-    vb = d5 * d2 - d1 * d6
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        return _along(a, d1 / (d1 - d3), ab)
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
         return _along(a, d2 / (d2 - d6), ac)
-    va = d3 * d6 - d5 * d4
     if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
         return _along(b, (d4 - d3) / ((d4 - d3) + (d5 - d6)), _sub(c, b))
     den = 1.0 / (va + vb + vc)
