@@ -185,20 +185,18 @@ class IKNode(Node):
         try:
             plan = cloud_to_plan(msg)
         except ContractError as e:
-            self.diag.error(f'{TOPIC_PLAN} rejected, the last trajectory stays latched: {e}',
-                            state='idle' if self.solved else 'waiting')
+            with self.status_lock:
+                self.diag.refused(f'{TOPIC_PLAN} rejected, the last trajectory stays latched: '
+                                  f'{e}', 'solving', bool(self.solved))
             return
         self.plan = plan
         self.start_solve()
 
     def start_solve(self) -> int:
         plan, settings = self.plan, self.params.settings()
-        with self.status_lock:
-            request = self.worker.submit(lambda request: self._solve(request, plan, settings))
-            self.diag.progress = 0.0
-            self.diag.ok(f'solving layers {list(settings.layers)} (request {request})',
-                         state='solving')
-        return request
+        return self.worker.start(lambda request: self._solve(request, plan, settings),
+                                 self.diag, self.status_lock,
+                                 f'solving layers {list(settings.layers)}', 'solving')
 
     def _solve(self, request: int, plan: np.ndarray, settings: IKSettings):
         t0 = time.perf_counter()

@@ -172,6 +172,13 @@ class DiagnosticsReporter:
         self.last_error = message
         self.report(ERROR, message, values, state)
 
+    def refused(self, message: str, busy: str, served: bool) -> None:
+        """An input refused (ERROR): the state stays ``busy`` while the node's job runs, else
+        it is 'idle' once the node has published an output, 'waiting' before.
+        """
+        self.error(message, state=self.state if self.state == busy else
+                   'idle' if served else 'waiting')
+
     def set_progress(self, percent: float) -> None:
         self.progress = float(percent)
         self.publish()
@@ -239,6 +246,17 @@ class Worker:
             self._pending = (self._latest, fn)
             self._cv.notify_all()
             return self._latest
+
+    def start(self, fn: Callable[[int], Any], diag: 'DiagnosticsReporter', lock, what: str,
+              state: str) -> int:
+        """Submit ``fn`` and say it on ``diag`` under the node's status ``lock``: level OK,
+        progress 0, the message ``what`` and the request number, the node's state ``state``.
+        """
+        with lock:
+            request = self.submit(fn)
+            diag.progress = 0.0
+            diag.ok(f'{what} (request {request})', state=state)
+        return request
 
     def wait(self, request: int, timeout: float) -> Optional[tuple[Any, Optional[BaseException]]]:
         """(result, error) of the request, or None if it was superseded or timed out."""

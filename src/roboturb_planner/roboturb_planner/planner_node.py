@@ -158,21 +158,17 @@ class PlannerNode(Node):
                 e = ContractError(f'a grid message of {length} bytes is above the '
                                   f'{MAX_GRID_BYTES} bytes a grid may have')
             with self.status_lock:
-                self.diag.error(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: '
-                                f'{e}', state=self.diag.state if self.diag.state == 'planning'
-                                else 'idle' if self.published else 'waiting')
+                self.diag.refused(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: '
+                                  f'{e}', 'planning', bool(self.published))
             return
         self.grid = grid
         self.start_plan()
 
     def start_plan(self) -> int:
         grid, settings = self.grid, self.params.settings()
-        with self.status_lock:
-            request = self.worker.submit(lambda request: self._plan(request, grid, settings))
-            self.diag.progress = 0.0
-            self.diag.ok(f'planning a {grid.shape[0]} x {grid.shape[1]} grid (request '
-                         f'{request})', state='planning')
-        return request
+        return self.worker.start(lambda request: self._plan(request, grid, settings),
+                                 self.diag, self.status_lock,
+                                 f'planning a {grid.shape[0]} x {grid.shape[1]} grid', 'planning')
 
     def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
         t0 = time.perf_counter()
