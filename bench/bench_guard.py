@@ -52,7 +52,7 @@ def main() -> int:
     lim = limit_arrays(kin)
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     scene = load_scene(None)
-    geometry = guard_geometry(scene, [j.child for j in kin.joints], kin.T_tool[:3, 3])
+    geometry = guard_geometry(scene, kin)
     arm = arm_model().arrays()[:4]
     cases = {'100 000-point line': _long_trajectory(), 'default layer 1': _layer_1()}
     for name, traj in cases.items():

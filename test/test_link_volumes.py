@@ -294,7 +294,7 @@ def test_an_obstacle_across_the_forearm_is_kept_by_its_capsule_not_by_the_points
     tool = np.array([ik.tool_pose(q)[:3, 3] for q in r.q])
     assert np.abs(tool - poses[:, :3, 3]).max() < 1e-9
     lim = limit_arrays(model)
-    geometry = guard_geometry(capsule, [j.child for j in model.joints], model.T_tool[:3, 3])
+    geometry = guard_geometry(capsule, model)
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     for name, refused in (('points', True), ('capsule', False)):
         r = results[name][1]

@@ -57,7 +57,7 @@ def clear_move(q_from: np.ndarray, q_to: np.ndarray, scene_file: str = ''
         candidates.append([q_from, q_from + shift, q_to + shift, q_to])
     if scene is None:
         return _legs(candidates[0], lim['velocity'])
-    geometry = guard_geometry(scene, [j.child for j in kin.joints], kin.T_tool[:3, 3])
+    geometry = guard_geometry(scene, kin)
     arm = arm_model().arrays()[:4]
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     threshold = scene.distmin - DriverSettings().guard_tolerance

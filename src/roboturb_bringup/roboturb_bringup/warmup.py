@@ -45,8 +45,7 @@ def warm_driver() -> None:
     from roboturb_sim.dynamics import roboturb_model as dynamics
     from roboturb_sim.guard import guard_geometry
     kin = roboturb_model()
-    geometry = guard_geometry(load_scene(None), [j.child for j in kin.joints],
-                              kin.T_tool[:3, 3])
+    geometry = guard_geometry(load_scene(None), kin)
     lim = limit_arrays(kin)
     q0 = np.array(initial_configuration(kin))
     # the position loop (digital and continuous) and the contact loop in both modes

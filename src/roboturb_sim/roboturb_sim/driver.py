@@ -91,7 +91,7 @@ class JointDriver:
         self.limits = limits
         n = plant.n
         self.arm = plant.arrays()[:4]
-        self.geometry = geometry or guard_geometry(None, (), self.tool[:3])
+        self.geometry = geometry or guard_geometry(None, tool_offset=self.tool[:3])
         self.guard_state = np.array([0.0, np.inf, -1.0])
         self.stop_below = 0.0
         self.counts = np.zeros(n) if counts is None else np.asarray(counts, float)

@@ -28,7 +28,7 @@ from roboturb_description.distance_kernel import segment_distance
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into, wall_distance
 from roboturb_description.mesh_tree import Tree, empty_tree, wall_tree
-from roboturb_description.model import roboturb_model
+from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import BAND, PLANE, Scene, wall_arrays
 from roboturb_description.volumes import watched_points
 
@@ -84,17 +84,24 @@ class GuardGeometry:
         return self.point_names[k // W], self.wall_names[k % W]
 
 
-def guard_geometry(scene: Optional[Scene], link_names: Sequence[str],
-                   tool_offset: np.ndarray) -> GuardGeometry:
-    """The guard's arrays from a scene (None: nothing to guard); ``link_names``: the link each
-    joint moves, in joint order (URDF child links); raises ValueError naming an unknown link.
+def guard_geometry(scene: Optional[Scene], model: Optional[Model] = None,
+                   tool_offset: Optional[np.ndarray] = None) -> GuardGeometry:
+    """The guard's arrays from a scene (None: nothing to guard) for the arm ``model`` (default:
+    roboturb_description's): the link each joint moves (URDF child links, in joint order), the
+    scene's watched points on them, the torch tip ``tool_offset`` (m, in the last link; default
+    the model's). Raises ValueError naming a watched point on a link the arm does not have.
     """
+    if tool_offset is None:
+        model = model or roboturb_model()
+        tool_offset = model.T_tool[:3, 3]
     tool = np.ascontiguousarray(tool_offset, dtype=float).reshape(3)
     if scene is None:
         return GuardGeometry((), (), *empty_geometry(), tool, 0.0)
+    model = model or roboturb_model()
+    link_names = [j.child for j in model.joints]
     index = {name: k for k, name in enumerate(link_names)}
     links = []
-    watched = watched_points(scene, roboturb_model())
+    watched = watched_points(scene, model)
     for m in watched:
         if m.link not in index:
             raise ValueError(f'{scene.source}: monitored point {m.name!r} is on link '

@@ -90,9 +90,8 @@ def _check_scene(path: str) -> Optional[str]:
 
 def _guard_geometry(path: str) -> tuple[Optional[Scene], GuardGeometry]:
     """The scene a scene_file value names and the guard's arrays for it."""
-    kin = roboturb_model()
     scene = scene_parameter(path)
-    return scene, guard_geometry(scene, [j.child for j in kin.joints], kin.T_tool[:3, 3])
+    return scene, guard_geometry(scene)
 
 
 @dataclass

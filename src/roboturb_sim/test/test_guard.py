@@ -31,7 +31,7 @@ LIM = limit_arrays(KIN)
 # the default channel with both walls as planes (the default scene's curved walls: the
 # 'default' case below and test/test_guard_graph.py)
 SCENE = load_scene(default_scene_path('scene_planes.yaml'))
-GEOMETRY = guard_geometry(SCENE, [j.child for j in KIN.joints], KIN.T_tool[:3, 3])
+GEOMETRY = guard_geometry(SCENE, KIN)
 Q0 = np.array(initial_configuration(KIN))
 URDF = urdf_from_model(KIN)
 # the watched points: the monitored points and the ends of the scene's link capsules (radius)
@@ -138,7 +138,7 @@ def test_the_guard_s_clearance_is_the_capsules_own(kind):
     scene = {'planes': SCENE, 'band': _band_scene(), 'post_and_mesh': _post_and_mesh_scene(),
              'default': load_scene(None)}[kind]
     caps = {c.name: c for c in arm_volumes(KIN)}
-    d = driver(geometry=guard_geometry(scene, [j.child for j in KIN.joints], KIN.T_tool[:3, 3]))
+    d = driver(geometry=guard_geometry(scene, KIN))
     names = set()
     for q in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 7)) + Q0:
         best, name = np.inf, ''
@@ -229,7 +229,7 @@ def test_a_wall_moved_into_the_running_arm_s_path_stops_it_within_one_control_pe
     q_from[0] = 0.35                                   # the elbow 0.16 m off the band
     q_to = q_from.copy()
     q_to[0] = 0.10                                     # the rail runs it through the band
-    d = driver(q_from, geometry=guard_geometry(None, (), KIN.T_tool[:3, 3]))
+    d = driver(q_from, geometry=guard_geometry(None, KIN))
     d.accept(d.names, [3.0], q_to[None], np.zeros((1, 7)), np.zeros((1, 7)))
     d.advance(0.2)
     assert d.state == EXECUTING
