@@ -1,0 +1,66 @@
+"""node_tools: the worker's superseded requests, a job started and an input refused as the
+nodes report them on /diagnostics (a real rclpy node in a leased ROS_DOMAIN_ID)."""
+
+import threading
+from types import SimpleNamespace
+
+import pytest
+
+from roboturb_msgs_py.node_tools import DiagnosticsReporter, Worker
+from roboturb_msgs_py.processes import DomainLease
+
+
+def test_a_newer_request_supersedes_the_running_one_and_only_the_newest_is_reported():
+    done, release = [], threading.Event()
+    worker = Worker(lambda request, result, error: done.append((request, result, error)))
+    try:
+        first = worker.submit(lambda request: (release.wait(10), 'first')[1])
+        second = worker.submit(lambda request: f'second {request}')
+        assert (first, second) == (1, 2)
+        assert not worker.is_current(first) and worker.is_current(second)
+        release.set()
+        assert worker.wait(second, 10) == ('second 2', None)
+        assert worker.wait(first, 0.1) is None                 # superseded: no outcome
+        answer = worker.answer(SimpleNamespace(), first, 0.1, str)
+        assert (answer.success, answer.message) == (False, 'superseded by a newer request')
+        assert [d[0] for d in done] == [2]                      # the first was discarded
+    finally:
+        release.set()
+        worker.shutdown()
+
+
+@pytest.fixture(scope='module')
+def node():
+    import rclpy
+    from rclpy.context import Context
+    with DomainLease() as lease:
+        context = Context()
+        rclpy.init(context=context, domain_id=lease.domain_id)
+        n = rclpy.create_node('node_tools_test', context=context)
+        yield n
+        n.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_a_job_started_says_its_request_and_a_refused_input_keeps_the_busy_state(node):
+    diag = DiagnosticsReporter(node)
+    lock, release = threading.Lock(), threading.Event()
+    worker = Worker(lambda request, result, error: None)
+    try:
+        assert diag.state == 'starting'
+        diag.refused('grid rejected: no points', 'planning', served=False)
+        assert (diag.state, diag.last_error) == ('waiting', 'grid rejected: no points')
+        request = worker.start(lambda request: release.wait(10), diag, lock,
+                               'planning a 3 x 4 grid', 'planning')
+        assert diag.message == f'planning a 3 x 4 grid (request {request})'
+        assert (diag.state, diag.progress) == ('planning', 0.0)
+        diag.refused('grid rejected: folded', 'planning', served=False)
+        assert diag.state == 'planning' and diag.last_error == 'grid rejected: folded'
+        release.set()
+        worker.wait(request, 10)
+        diag.ok('planned', state='idle')
+        diag.refused('grid rejected: NaN at point 3', 'planning', served=True)
+        assert diag.state == 'idle'
+    finally:
+        release.set()
+        worker.shutdown()
