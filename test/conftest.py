@@ -25,9 +25,10 @@ from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
 
 def pytest_configure(config):
     config.addinivalue_line(
-        'markers', 'realtime: asserts the driver\'s wall-clock pace (its 100 Hz, the time scale '
-        'of a simulated motion); scripts/test.sh runs these after the others, one at a time, '
-        'so that no other test\'s graph shares the machine with them')
+        'markers', 'realtime: asserts a wall-clock pace or latency (the driver\'s 100 Hz, the '
+        'time scale of a simulated motion, a parameter answered within 100 ms); scripts/test.sh '
+        'runs these after the others, one at a time, so that no other test\'s graph shares '
+        'the machine with them')
 
 
 @pytest.fixture

@@ -208,6 +208,7 @@ def _get_dc(probe, cli, procs) -> float:
     return time.monotonic() - t0
 
 
+@pytest.mark.realtime
 def test_parameters_answer_within_100_ms_while_a_2000_x_2000_grid_arrives(graph, probe):
     """The 48 MB grid is taken serialized and refused from its header."""
     pl = graph.ros_run('roboturb_planner', 'planner_node')

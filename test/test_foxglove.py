@@ -10,6 +10,7 @@ import struct
 import time
 
 import numpy as np
+import pytest
 from test_safety import _stamps
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
@@ -69,6 +70,7 @@ def _forwarded(received: list, published: list) -> tuple[int, int, float]:
     return len(got), len(inside), float(got[-1] - got[0])
 
 
+@pytest.mark.realtime
 def test_the_bridge_serves_the_graph_and_tf_and_survives_an_abrupt_client(graph, probe):
     js = _stamps(probe)
     port = _free_port()

@@ -182,6 +182,7 @@ def test_joint_states_never_stall_while_a_big_trajectory_is_accepted(graph, prob
     assert np.abs(js[-1][1] - Q0).max() > 1e-4     # and the trajectory was accepted
 
 
+@pytest.mark.realtime
 def test_parameters_answer_within_100_ms_during_a_plan(graph, probe):
     sm = graph.ros_run('roboturb_sim', 'surface_measurement_node',
                        ['--ros-args', '-p', 'spacing:=0.0025'])
