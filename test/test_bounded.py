@@ -63,6 +63,7 @@ def _grid_publisher(probe, procs):
     return pub.publish
 
 
+@pytest.mark.realtime
 def test_a_grid_in_millimetres_or_micrometres_is_refused_at_once_and_the_next_is_planned(
         graph, probe):
     """The default grid x1000 planned for 190 s and 2.2 GB; x1e6 ran for over 8 min."""

@@ -179,7 +179,11 @@ def test_joint_states_never_stall_while_a_big_trajectory_is_accepted(graph, prob
     # (30 ms); the bound leaves room for a slower machine
     assert gaps.max() <= 0.050, (f'largest joint_states gap {gaps.max() * 1e3:.1f} ms\n'
                                  + drv.output()[-3000:])
-    assert np.abs(js[-1][1] - Q0).max() > 1e-4     # and the trajectory was accepted
+    # and the trajectory was accepted (its 2 000 s move barely starts in the 8 s: the driver
+    # says so, its displacement by then depends on how long the acceptance took)
+    probe.spin_until(lambda: any(m.startswith('executing')
+                                 for m in probe.diag_text('joint_driver')), 30,
+                     'the driver executing the big trajectory', [drv])
 
 
 @pytest.mark.realtime
