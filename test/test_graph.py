@@ -427,7 +427,12 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
         assert (out / 'ik_collision' / name).is_file(), name
     for png in ('loops_cut.png', 'rail_reversal.png'):
         assert len(np.unique(np.asarray(Image.open(out / png).convert('L')))) > 20, png
-    beside = json.loads((top / 'summary.json').read_text())['chapter7']
+    channel = json.loads((top / 'summary.json').read_text())
+    # two jobs at once, each in the domain it leased: the chapter-7 job beside the channel's
+    assert s['ros_domain_id'] != channel['ros_domain_id']
+    (a0, a1), (b0, b1) = channel['wall_unix_s'], s['wall_unix_s']
+    assert max(a0, b0) < min(a1, b1), (channel['wall_unix_s'], s['wall_unix_s'])
+    beside = channel['chapter7']
     assert beside['points']['ours'] == s['ik_points']
     assert beside['rail_velocity_at_activation_m_s']['ours'] == s[
         'rail_velocity_at_activation_m_s']
@@ -436,30 +441,3 @@ def test_main_job_reproduces_the_chapter_7_experiment(default_job):
     assert all(beside[k]['why'] for k in ('points', 'collision_starts_at_bead', 'loops_cut',
                                            'rail_velocity_at_activation_m_s',
                                            'joint_2_max_change_rad'))
-
-
-def _check_summary(s):
-    finite = [s['max_closure_error'], s['min_elbow_distance_m'], s['max_tool_tracking_error_m'],
-              s['driver_tracking_error_max'], s['joint_2_max_change_with_plane_rad']]
-    assert all(np.isfinite(finite)), finite
-    assert s['max_closure_error'] <= 1e-9
-    assert s['min_elbow_distance_m'] >= s['distmin_m'] - 1e-6
-    assert s['max_tool_tracking_error_m'] <= 1e-3
-    assert s['executed_samples'] > 0
-
-
-def test_main_job_twice_at_once(tmp_path):
-    """Two concurrent jobs, each in the ROS_DOMAIN_ID it leases, after the session's own main
-    job (a lease is given back when its holder ends: test_domain_lease)."""
-    exe = find_executable('roboturb_bringup', 'main_job')
-
-    def start(k):
-        return subprocess.Popen([exe, '--out', str(tmp_path / f'out{k}'), '--time-scale', '20',
-                                 '--no-contact', '--no-chapter7'],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    runs = [start(0), start(1)]
-    for p in runs:
-        out, _ = p.communicate(timeout=900)
-        assert p.returncode == 0, out[-3000:]
-    for k in range(2):
-        _check_summary(json.loads((tmp_path / f'out{k}' / 'summary.json').read_text()))

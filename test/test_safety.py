@@ -355,26 +355,37 @@ def test_velocity_limits_hold_in_what_the_ik_publishes_for_a_fast_plan(graph, pr
                                  for m in probe.diag_text('ik')), 10, 'the slow-down report')
 
 
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        kids = _children(todo.pop())
+        out += kids
+        todo += kids
+    return out
+
+
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
 def test_a_main_job_ended_by_a_signal_leaves_no_node_running(tmp_path, sig):
     """Its nodes, left running in a domain whose lease ended with the job, would meet the next
     graph leased there: SIGTERM stops them as Ctrl-C does (exit 130); SIGKILL, which the job
-    cannot answer, ends them through their parent-death signal."""
+    cannot answer, ends them through their parent-death signal. So does the chapter-7 job
+    beside it (another main_job process, with its nodes and figure workers)."""
     from roboturb_msgs_py.processes import find_executable
     job = subprocess.Popen([find_executable('roboturb_bringup', 'main_job'), '--out',
-                            str(tmp_path / 'out'), '--no-contact', '--no-chapter7'],
+                            str(tmp_path / 'out'), '--no-contact'],
                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    # 4 nodes + 2 figure workers each, and the chapter-7 job itself
     deadline = time.monotonic() + 60
-    while len(_children(job.pid)) < 5 and time.monotonic() < deadline:   # 4 nodes + figures
+    while len(_descendants(job.pid)) < 13 and time.monotonic() < deadline:
         time.sleep(0.2)
-    children = _children(job.pid)
-    assert len(children) >= 5, children
+    family = _descendants(job.pid)
+    assert len(family) >= 13, family
     time.sleep(1.0)
     job.send_signal(sig)
-    rc = job.wait(10)
+    rc = job.wait(20)
     assert rc == (130 if sig == signal.SIGTERM else -signal.SIGKILL)
-    deadline = time.monotonic() + 5
-    while any(map(_alive, children)) and time.monotonic() < deadline:
+    deadline = time.monotonic() + 15
+    while any(map(_alive, family)) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not [pid for pid in children if _alive(pid)]
+    assert not [pid for pid in family if _alive(pid)]
     assert not (tmp_path / 'out').exists()

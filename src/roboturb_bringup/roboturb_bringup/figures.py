@@ -49,21 +49,15 @@ class Drawing:
 
     ``draw(fn, *args)`` queues ``fn(*args)``, a figure function of this module with picklable
     arguments; ``wait()`` returns once the figures queued through this object are written and
-    raises the first figure's error. ``share()`` is another queue on the same processes (the
-    chapter-7 job's); ``close()`` ends the processes of the Drawing that made them.
+    raises the first figure's error; ``close()`` ends the processes.
     """
 
-    def __init__(self, workers: int = 2, pool: Optional[ProcessPoolExecutor] = None) -> None:
-        self._own = pool is None
-        self.pool = pool or ProcessPoolExecutor(
+    def __init__(self, workers: int = 2) -> None:
+        self.pool = ProcessPoolExecutor(
             workers, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start,
             initargs=(os.getpid(),))
         self._pending: list[Future] = []
-        if self._own:
-            self.pool.submit(_ready)       # the workers start now, not at the first figure
-
-    def share(self) -> 'Drawing':
-        return Drawing(pool=self.pool)
+        self.pool.submit(_ready)       # the workers start now, not at the first figure
 
     def draw(self, fn: Callable, *args) -> None:
         self._pending.append(self.pool.submit(fn, *args))
@@ -74,8 +68,7 @@ class Drawing:
             f.result()
 
     def close(self) -> None:
-        if self._own:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _surfaces(out: Path, plan) -> None:

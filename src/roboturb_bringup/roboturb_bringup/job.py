@@ -78,6 +78,7 @@ class Job:
     contact_runs: list = field(default_factory=list)
     config: JobConfig = CONFIGS['channel']
     drawing: object = None        # figures.Drawing: the report's figures, drawn aside
+    started: float = field(default_factory=time.time)     # wall stamp (s) of the job's start
 
     def step(self) -> None:
         """Spin the recorder once; fail when a node died."""

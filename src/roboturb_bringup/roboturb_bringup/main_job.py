@@ -8,8 +8,9 @@ without obstacles -> IK in the scene of the default scene file (its wall and mon
 start, then, on the job's explicit command (``/ik/execute``), executes the layer
 (``--time-scale`` faster than real time) while a recorder collects joint states -> passes in
 contact with the true blade, 0.5 mm off the scan (the contour at 5 N in position and in hybrid
-control, layer 1 at 20 N in hybrid control: :mod:`roboturb_bringup.contact_pass`) -> the
-thesis's chapter-7 experiment, a job of its own in ``chapter7/``. Writes the report (CSV,
+control, layer 1 at 20 N in hybrid control: :mod:`roboturb_bringup.contact_pass`). Beside it,
+from the start, the thesis's chapter-7 experiment runs as a job of its own in ``chapter7/``
+(this command in another process, its nodes in the domain it leases). Writes the report (CSV,
 .dat, PNG figures, summary.json) to the output folder, replaced atomically at the end. Exits
 non-zero when a node dies or the report is not consistent (a non-finite figure, missing
 samples).
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import tempfile
@@ -32,6 +34,7 @@ from typing import Optional
 import numpy as np
 
 from roboturb_msgs_py.files import replace_dir_atomic
+from roboturb_msgs_py.processes import NodeProcess
 
 from .contact_pass import stage_contact
 from .job import CONFIGS, Job, JobConfig, JobFailed, move_to_start, progress, wait_accepted
@@ -140,29 +143,76 @@ STAGES = (('measure_and_plan_s', stage_plan), ('ik_free_s', stage_ik_free),
 
 def run(out: Path, time_scale: float, domain: Optional[int],
         scene_file: Optional[str] = None, contact: bool = True,
-        config: JobConfig = CONFIGS['channel'], chapter7: bool = True,
-        drawing=None) -> dict:
+        config: JobConfig = CONFIGS['channel'], chapter7: bool = True) -> dict:
     """Run every stage and write the report to ``out`` (replaced atomically); the summary.
 
-    After the channel (``config`` 'channel', ``chapter7``), the thesis's chapter-7 experiment
-    runs as a job of its own into ``out/chapter7`` (its own nodes, started once the channel's
-    have stopped, in ``domain`` or a newly leased one), and the summary sets its figures beside
-    the thesis's (:mod:`roboturb_bringup.thesis`). The report's figures are drawn in worker
-    processes (``drawing``, a :class:`figures.Drawing`, else one of this call's own) while the
-    job goes on; ``out`` appears once they are written.
+    With the channel (``config`` 'channel') and ``chapter7``, the thesis's chapter-7 experiment
+    runs beside it from the start (:func:`start_chapter7`) into ``out/chapter7``, and the
+    summary sets its figures beside the thesis's (:mod:`roboturb_bringup.thesis`). The report's
+    figures are drawn in worker processes (:class:`figures.Drawing`) while the job goes on;
+    ``out`` appears once they are written.
     """
     from .figures import Drawing
-    own = drawing is None
-    drawing = Drawing() if own else drawing.share()
+    t0 = time.monotonic()
+    parent = out.parent if out.parent.exists() else None
+    work = Path(tempfile.mkdtemp(prefix='.main_job.', dir=parent))
+    aside = start_chapter7(work, time_scale) if chapter7 and config.name == 'channel' else None
+    drawing = Drawing()
     try:
-        return _run(out, time_scale, domain, scene_file, contact, config, chapter7, drawing)
+        summary = _run(work, time_scale, domain, scene_file, contact, config, drawing)
+        if aside is not None:
+            walls = summary['stage_wall_s']
+            summary['chapter7'], walls['chapter7_wait_s'] = end_chapter7(aside, work)
+            walls['total_s'] = time.monotonic() - t0
+            (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+        drawing.wait()
     finally:
-        if own:
-            drawing.close()
+        if aside is not None:
+            aside.stop()
+        drawing.close()
+    replace_dir_atomic(work, out)
+    progress(100, f'done: {out}')
+    return summary
 
 
-def _run(out: Path, time_scale: float, domain: Optional[int], scene_file: Optional[str],
-         contact: bool, config: JobConfig, chapter7: bool, drawing) -> dict:
+def start_chapter7(work: Path, time_scale: float) -> NodeProcess:
+    """The chapter-7 job (``main_job --config chapter7``) started beside this one into
+    ``work/chapter7``: its own process (its output copied here with a ``[chapter7]`` prefix,
+    logged to ``work/logs/chapter7.log``), its nodes in a domain it leases; it ends with this
+    process, killed or not.
+    """
+    from roboturb_msgs_py.processes import PARENT_PID_ENV
+    env = dict(os.environ, PYTHONUNBUFFERED='1', **{PARENT_PID_ENV: str(os.getpid())})
+    env.pop('ROS_DOMAIN_ID', None)
+    (work / 'logs').mkdir(parents=True, exist_ok=True)
+    progress(0, "the thesis's chapter-7 experiment (seed 001 §7.2-7.3) starts beside this job, "
+                'a job of its own in chapter7/')
+    return NodeProcess.ros_run('roboturb_bringup', 'main_job', env, work / 'logs',
+                               ['--out', str(work / 'chapter7'), '--time-scale', f'{time_scale:g}',
+                                '--config', 'chapter7'], name='chapter7', echo=True)
+
+
+def end_chapter7(aside: NodeProcess, work: Path, timeout: float = 600.0) -> tuple:
+    """Wait for the chapter-7 job: (its figures beside the thesis's, the wall seconds waited
+    for it); :class:`JobFailed` with its log's end if it failed.
+    """
+    from .thesis import chapter7_beside_the_thesis
+    ts = time.monotonic()
+    progress(97, 'waiting for the chapter-7 job')
+    try:
+        rc = aside.wait(timeout)
+    except TimeoutError:
+        raise JobFailed(f'the chapter-7 job did not end in {timeout:.0f} s; log: '
+                        f'{aside.log_path}') from None
+    if rc != 0:
+        raise JobFailed(f'the chapter-7 job failed (exit {rc}):\n{aside.output()[-3000:]}')
+    ch7 = json.loads((work / 'chapter7' / 'summary.json').read_text())
+    return chapter7_beside_the_thesis(ch7), time.monotonic() - ts
+
+
+def _run(work: Path, time_scale: float, domain: Optional[int], scene_file: Optional[str],
+         contact: bool, config: JobConfig, drawing) -> dict:
+    """The stages in one graph, the report written into ``work``: the summary."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -170,9 +220,6 @@ def _run(out: Path, time_scale: float, domain: Optional[int], scene_file: Option
     from .graph_tap import GraphTap
     from .recorder import Recorder
     from .report import write_report
-    from .thesis import chapter7_beside_the_thesis
-    parent = out.parent if out.parent.exists() else None
-    work = Path(tempfile.mkdtemp(prefix='.main_job.', dir=parent))
     t0 = time.monotonic()
     with Launcher(work / 'logs', domain) as launcher:
         ctx = rclpy.Context()
@@ -202,19 +249,6 @@ def _run(out: Path, time_scale: float, domain: Optional[int], scene_file: Option
             bag.close()
             rec.destroy_node()
             rclpy.try_shutdown(context=ctx)
-    if chapter7 and config.name == 'channel':
-        ts = time.monotonic()
-        progress(97, "the thesis's chapter-7 experiment (seed 001 §7.2-7.3), a job of its own "
-                     'in chapter7/')
-        ch7 = run(work / 'chapter7', time_scale, domain, None, False, CONFIGS['chapter7'],
-                  False, drawing)
-        summary['chapter7'] = chapter7_beside_the_thesis(ch7)
-        summary['stage_wall_s']['chapter7_s'] = time.monotonic() - ts
-        summary['stage_wall_s']['total_s'] = time.monotonic() - t0
-        (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
-    drawing.wait()
-    replace_dir_atomic(work, out)
-    progress(100, f'done: {out}')
     return summary
 
 
@@ -237,6 +271,8 @@ def main(argv=None) -> int:
     # SIGTERM (kill, timeout) ends the job as Ctrl-C does: its nodes are stopped, none is left
     # running in a domain whose lease the job gives back (rclpy's handler calls this one)
     signal.signal(signal.SIGTERM, _interrupt)
+    from roboturb_msgs_py.node_tools import end_with_the_launcher
+    end_with_the_launcher()       # the chapter-7 job beside a channel's ends with it
     try:
         run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact,
             CONFIGS[a.config], not a.no_chapter7)

@@ -5,6 +5,7 @@ execution; an inconsistent report (a non-finite figure, missing samples) fails t
 from __future__ import annotations
 
 import math
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -218,6 +219,8 @@ def write_report(job) -> dict:
                                 'contour': float(100 * np.mean(contour_coll['mode']
                                                                == MODE_COLLISION))},
         'config': job.config.name,
+        'ros_domain_id': job.launcher.domain_id,
+        'wall_unix_s': [job.started, time.time()],      # the job's start, its report
         'collision_starts_at_bead': int(rows['bead'][switch[0]]) if switch.size else None,
         'collision_points': int((mode == MODE_COLLISION).sum()),
         'held_pct': {'layer_1': _held_share(coll, ik), 'contour': _held_share(contour_coll, ik)},

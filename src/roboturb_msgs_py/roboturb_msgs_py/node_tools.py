@@ -380,11 +380,11 @@ def _join_and_exit(timeout: float) -> None:
     os._exit(0)
 
 
-def _end_with_the_launcher() -> None:
-    """A node started by the project's launcher (or a test's graph) ends with it: SIGTERM,
-    the node's clean shutdown, when that process dies, killed or not. Left in a domain whose
-    lease died with the launcher, a node would meet the next graph leased there. A node
-    started otherwise (ros2 run, ros2 launch) is untouched.
+def end_with_the_launcher() -> None:
+    """A node (or a job) started by the project's launcher (or a test's graph) ends with it:
+    SIGTERM, the node's clean shutdown, when that process dies, killed or not. Left in a
+    domain whose lease died with the launcher, a node would meet the next graph leased there.
+    A node started otherwise (ros2 run, ros2 launch) is untouched.
     """
     from .processes import PARENT_PID_ENV, end_with_parent, process_alive
     parent = os.environ.get(PARENT_PID_ENV, '')
@@ -450,7 +450,7 @@ def run_node(node_class, args=None, threads: int = 1) -> None:
     faulthandler.enable(all_threads=True)
     sys.unraisablehook = _quiet_unraisable
     rclpy.init(args=args)
-    _end_with_the_launcher()
+    end_with_the_launcher()
     node = None
     executor = None
     clean = False
