@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's test command: set up (idempotent), then every test: `colcon test` for the six
-# packages, `colcon test-result --verbose`, and pytest on the cross-package tests in test/.
+# packages (two colcon runs at once), `colcon test-result --verbose`, and pytest on the
+# cross-package tests in test/.
 # Exits non-zero on any failure; ends with one line "total: N passed, N failed, N skipped".
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,15 +16,25 @@ echo "== colcon test =="
 # alone). Without the working directory on sys.path the tests import the installed packages,
 # built from the same source, whose kernels the set-up's warm-up compiled and cached.
 export PYTHONSAFEPATH=1
-rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test
-colcon test --base-paths src --event-handlers console_direct+ summary+ \
-  --return-code-on-test-failure || status=1
+rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test log/bringup
+# colcon starts a package's tests once its dependencies' tests are over: a chain of five
+# packages (89 s here), then roboturb_bringup's (113 s, two workers), which need none of the
+# chain's results. So bringup's run beside the chain (its own log base; its output after).
+mkdir -p log
+colcon --log-base log/bringup test --base-paths src --packages-select roboturb_bringup \
+  --event-handlers console_direct+ summary+ --return-code-on-test-failure \
+  > log/bringup-test.txt 2>&1 &
+bringup=$!
+colcon test --base-paths src --packages-skip roboturb_bringup \
+  --event-handlers console_direct+ summary+ --return-code-on-test-failure || status=1
+wait $bringup || status=1
+cat log/bringup-test.txt
 echo "== colcon test-result --verbose =="
 colcon test-result --test-result-base build --verbose || status=1
 echo "== pytest test/ (cross-package, separate processes over DDS) =="
-# Two test processes, each taking whole files (a module's fixtures run once): a test's graph
+# Three test processes, each taking whole files (a module's fixtures run once): a test's graph
 # mostly waits on its timers and the DDS, so one alone keeps 2 cores 47 % busy (556 s here,
-# 355 s in two). The tests that assert a wall-clock pace or latency (marker `realtime`) run
+# 355 s in two; three keep them 90 % busy: 203 s, 365 CPU-s). The tests that assert a wall-clock pace or latency (marker `realtime`) run
 # after them, one at a time: beside another test's graph and a graph of the machine's own
 # they fell behind. pytest's status 5 is a phase in which `-k` selected nothing.
 mkdir -p build/test_results
@@ -32,7 +43,7 @@ pytest_phase() {
   local rc=$?
   [ $rc -eq 0 ] || [ $rc -eq 5 ]
 }
-pytest_phase -n 2 --dist loadfile -m 'not realtime' \
+pytest_phase -n 3 --dist loadfile -m 'not realtime' \
   --junit-xml=build/test_results/workspace.xml "$@" || status=1
 pytest_phase -m realtime --junit-xml=build/test_results/workspace_realtime.xml "$@" \
   || status=1
