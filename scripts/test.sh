@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The README's test command: set up (idempotent), then every test: `colcon test` for the six
-# packages (two colcon runs at once), `colcon test-result --verbose`, and pytest on the
-# cross-package tests in test/.
+# packages, `colcon test-result --verbose`, and pytest on the cross-package tests in test/.
 # Exits non-zero on any failure; ends with one line "total: N passed, N failed, N skipped".
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -16,19 +15,12 @@ echo "== colcon test =="
 # alone). Without the working directory on sys.path the tests import the installed packages,
 # built from the same source, whose kernels the set-up's warm-up compiled and cached.
 export PYTHONSAFEPATH=1
-rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test log/bringup
-# colcon starts a package's tests once its dependencies' tests are over: a chain of five
-# packages (89 s here), then roboturb_bringup's (113 s, two workers), which need none of the
-# chain's results. So bringup's run beside the chain (its own log base; its output after).
-mkdir -p log
-colcon --log-base log/bringup test --base-paths src --packages-select roboturb_bringup \
-  --event-handlers console_direct+ summary+ --return-code-on-test-failure \
-  > log/bringup-test.txt 2>&1 &
-bringup=$!
-colcon test --base-paths src --packages-skip roboturb_bringup \
-  --event-handlers console_direct+ summary+ --return-code-on-test-failure || status=1
-wait $bringup || status=1
-cat log/bringup-test.txt
+rm -rf build/*/test_results build/*/pytest.xml build/test_results log/latest_test
+# one colcon run: a package's tests start once its dependencies' are over (roboturb_bringup's
+# last); roboturb_bringup's beside the other five's measured 233 s against 202 s in a
+# clean-clone run (the package tests are CPU-bound: 343 CPU-s)
+colcon test --base-paths src --event-handlers console_direct+ summary+ \
+  --return-code-on-test-failure || status=1
 echo "== colcon test-result --verbose =="
 colcon test-result --test-result-base build --verbose || status=1
 echo "== pytest test/ (cross-package, separate processes over DDS) =="
