@@ -1,7 +1,8 @@
 """Driver benchmark: median microseconds per control step (reference interpolation,
 linearizing control, RK4 of the 7-joint Roboturb dynamics), for the 1 kHz loop; and the same
 in contact with a compliant surface (the contact force in every RK4 stage), in position, hybrid
-force-control and impedance mode.
+force-control and impedance mode; the free and the hybrid loop with and without the default
+scene's protective stop.
 
     source scripts/env.sh && python bench/bench_sim.py
 """
@@ -57,6 +58,41 @@ def main() -> None:
             per.append((time.perf_counter() - t0) / 1000 * 1e6)
         print(f'control step in contact, {mode:8s}: median {np.median(per):.1f} us '
               f'(normal force {c.contact_state[4]:.2f} N)')
+    _guarded(kin, L)
+
+
+def _guarded(kin, L) -> None:
+    """The protective stop's share: the free loop and the hybrid loop (5 N on a plane) with and
+    without the default scene's guard, in turn.
+    """
+    from roboturb_description.scene import load_scene
+    from roboturb_sim.guard import guard_geometry
+    from roboturb_sim.operational import link_frames, tool_position
+    q0 = np.array(kin.data['initial'])
+    geometry = guard_geometry(load_scene(None), tool_offset=kin.T_tool[:3, 3])
+    plant = roboturb_model()
+    R, _ = link_frames(plant, q0)
+    z = R[-1] @ kin.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    plane = {'surface_point': tuple(tool_position(plant, q0, kin.T_tool[:3, 3]) + 5e-4 * z),
+             'surface_normal': tuple(-z)}
+    drivers = {}
+    for surface in (False, True):
+        for guard in (False, True):
+            s = DriverSettings(surface=surface, control_mode='hybrid' if surface else 'position',
+                               guard=guard, **(plane if surface else {}))
+            d = JointDriver(roboturb_model(), L, np.array(kin.data['encoder_counts_per_unit']),
+                            s, q0, tool=kin.T_tool, geometry=geometry)
+            d.accept(d.names, [30.0], q0[None, :])
+            d.advance(0.2)
+            drivers[surface, guard] = (d, [])
+    for _ in range(12):
+        for d, per in drivers.values():
+            t0 = time.perf_counter()
+            d.advance(0.25)
+            per.append((time.perf_counter() - t0) / 250 * 1e6)
+    for (surface, guard), (d, per) in drivers.items():
+        print(f"control step {'in contact, hybrid' if surface else 'free':18s} guard "
+              f"{'on ' if guard else 'off'}: median {np.median(per):.1f} us ({d.state})")
 
 
 if __name__ == '__main__':

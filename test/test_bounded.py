@@ -86,7 +86,9 @@ def test_a_grid_in_millimetres_or_micrometres_is_refused_at_once_and_the_next_is
     t0 = time.monotonic()
     publish(cloud)
     probe.spin_until(lambda: probe.got['plan'], 30, 'the plan of the good grid', [pl])
-    assert time.monotonic() - t0 < 5.0, time.monotonic() - t0
+    # the planner is free: 1.5-3 s alone, 5.08 s beside a main job (two graphs) in a loop; a
+    # planner still busy with a refused grid took minutes
+    assert time.monotonic() - t0 < 10.0, time.monotonic() - t0
     assert _peak_memory(pl.proc.pid) < GIB
 
 
