@@ -16,9 +16,12 @@ from .solver_types import IKError
 
 def checked_inputs(targets, t, q_init: Sequence[float], layer
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(targets (N, 4, 4), t (N,), q7 (7,)) as arrays, or IKError naming what is wrong."""
-    targets = np.asarray(targets, dtype=float)
-    t = np.asarray(t, dtype=float)
+    """(targets (N, 4, 4), t (N,), q7 (7,)) as C-contiguous arrays, or IKError naming what is
+    wrong. A plan's field (``plan['t']``) is a strided view: passed on, the compiled run would
+    compile again for it (numba types an array by its layout), seconds inside a solve.
+    """
+    targets = np.ascontiguousarray(targets, dtype=float)
+    t = np.ascontiguousarray(t, dtype=float)
     n = len(targets)
     if targets.shape != (n, 4, 4) or t.shape != (n,) or n < 2:
         raise IKError(f'need at least 2 poses (N, 4, 4) with N times, got {targets.shape} '

@@ -733,3 +733,15 @@ def test_a_step_that_fails_near_a_singular_posture_says_so_and_names_the_joints(
     assert said.group(1).rstrip(', ') == ', '.join(f'{c:.3g}' for c in cut.cond[-5:])
     assert np.all(np.diff(cut.cond[-5:]) > 0) and cut.cond[-1] > 1.5 * cut.cond[-5]
     assert said.group(2) == 'joint_4'
+
+
+def test_a_plan_field_of_times_reaches_the_compiled_runs_contiguous():
+    """A plan's field (plan['t']) is a strided view; the compiled runs were compiled (the
+    warm-up) for C arrays, and a strided one would compile them again inside a solve."""
+    from roboturb_ik.path_checks import checked_inputs
+    plan = np.zeros(5, dtype=[('x', float), ('t', float)])
+    plan['t'] = np.arange(5.0)
+    assert not plan['t'].flags.c_contiguous
+    targets, t, _ = checked_inputs(np.tile(np.eye(4), (5, 1, 1)), plan['t'], np.zeros(7), None)
+    assert t.flags.c_contiguous and targets.flags.c_contiguous
+    np.testing.assert_array_equal(t, np.arange(5.0))
