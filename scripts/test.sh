@@ -26,7 +26,8 @@ colcon test-result --test-result-base build --verbose || status=1
 echo "== pytest test/ (cross-package, separate processes over DDS) =="
 # Three test processes, each taking whole files (a module's fixtures run once): a test's graph
 # mostly waits on its timers and the DDS, so one alone keeps 2 cores 47 % busy (556 s here,
-# 355 s in two; three keep them 90 % busy: 203 s, 365 CPU-s). The tests that assert a wall-clock pace or latency (marker `realtime`) run
+# 355 s in two; three keep them 90 % busy: 203 s, 365 CPU-s). The tests that assert a
+# wall-clock pace or latency (marker `realtime`) run
 # after them, one at a time: beside another test's graph and a graph of the machine's own
 # they fell behind. pytest's status 5 is a phase in which `-k` selected nothing.
 mkdir -p build/test_results

@@ -34,7 +34,7 @@ from typing import Optional
 import numpy as np
 
 from roboturb_msgs_py.files import replace_dir_atomic
-from roboturb_msgs_py.processes import NodeProcess
+from roboturb_msgs_py.processes import PARENT_PID_ENV, NodeProcess
 
 from .contact_pass import stage_contact
 from .job import CONFIGS, Job, JobConfig, JobFailed, move_to_start, progress, wait_accepted
@@ -181,7 +181,6 @@ def start_chapter7(work: Path, time_scale: float) -> NodeProcess:
     logged to ``work/logs/chapter7.log``), its nodes in a domain it leases; it ends with this
     process, killed or not.
     """
-    from roboturb_msgs_py.processes import PARENT_PID_ENV
     env = dict(os.environ, PYTHONUNBUFFERED='1', **{PARENT_PID_ENV: str(os.getpid())})
     env.pop('ROS_DOMAIN_ID', None)
     (work / 'logs').mkdir(parents=True, exist_ok=True)
