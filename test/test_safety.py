@@ -93,12 +93,15 @@ def test_driver_killed_mid_motion_and_restarted_holds_still(graph, probe):
     probe.spin_until(lambda: np.abs(js[-1][1] - Q0).max() > 0.02, 30, 'the motion', [drv])
     drv.proc.send_signal(signal.SIGKILL)
     drv.proc.wait(10)
-    js.clear()
+    killed = time.time()
     again = graph.ros_run('roboturb_sim', 'joint_driver_node', name='driver_again')
-    probe.spin_until(lambda: len(js) > 5, 60, 'joint_states after the restart', [again])
+    # the restarted driver's own samples: the killed one's last, still queued in the probe's
+    # reader, came in after the restart once (a clean-clone run)
+    probe.spin_until(lambda: len([1 for s, _ in js if s > killed]) > 5, 60,
+                     'joint_states after the restart', [again])
     probe.spin_for(4.0)
-    q = np.array([p for _, p in js])
-    assert np.abs(q - q[0]).max() <= 1e-5, 'the restarted driver moved without a command'
+    mine = np.array([p for s, p in js if s > killed])
+    assert np.abs(mine - mine[0]).max() <= 1e-5, 'the restarted driver moved without a command'
 
 
 def _children(pid: int) -> list[int]:
