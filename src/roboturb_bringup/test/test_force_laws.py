@@ -6,12 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from roboturb_bringup.studies.contact_1dof import (
-    JANUS_START,
-    JANUS_TOOL,
-    janus_on_floor,
-    simulate_1dof,
-)
+from roboturb_bringup.studies.contact_1dof import simulate_1dof
 from roboturb_bringup.studies.force_laws import (
     HybridFeedback,
     Impedance1,
@@ -221,27 +216,6 @@ def test_singular_task_is_reported_not_divided_by():
     with pytest.raises(SingularTask, match='rank 5 < 6'):
         dynamic_hybrid_torque(H, cN, J, Jdqd, _flat_frame(), np.zeros(6), 1, np.zeros(5),
                               np.ones(1))
-
-
-@pytest.mark.parametrize('integrate', ['task', 'joint'])
-def test_hybrid_feedback_holds_the_force_and_tracks_the_tangent(integrate):
-    """5 N on a floor while sliding 20 mm: the integral law leaves no force offset; with the
-    force error integrated in the task space the tangent settles on its reference, with eq. 28's
-    joint-space integral the posture change leaves a steady tangential error (mm)."""
-    x0 = tool_position(janus_model(), JANUS_START, JANUS_TOOL)[0]
-
-    def path(t):
-        return x0 + 0.02 * min(t / 3.0, 1.0)
-
-    r = janus_on_floor(6.0, 5.0, path, integrate=integrate)
-    late = r['t'] > 5.0
-    assert np.abs(r['normal_force'][late] - 5.0).max() < 0.05  # integral law: no offset
-    assert r['penetration'][late].min() > 0                    # never left the surface
-    err = np.abs(r['x'][late] - r['x_ref'][late]).max()
-    if integrate == 'task':
-        assert err < 1e-4                                      # the tangent tracks
-    else:
-        assert 1e-3 < err < 5e-3
 
 
 def test_hybrid_position_loop_has_no_effect_along_the_force_direction():

@@ -1,10 +1,14 @@
 """Seed 001, Fig. 6.4: the four-bar's largest closure error against the gain K and the
 iterations per step (§6.3.1, eq. 6.16-6.18), and the gain where the correction diverges."""
 
+import math
+
 import numpy as np
 
-from roboturb_bringup.studies.fourbar import fourbar_stability_bound, fourbar_sweep
-from roboturb_description.model import load_model
+from roboturb_bringup.studies.fourbar import fourbar_primary_path, fourbar_sweep
+from roboturb_description.model import load_model, model_q0
+from roboturb_ik.closure import ClosureSettings, closure_norm, integrate_step
+from roboturb_ik.network import KinematicNetwork, Partition
 
 GENERAL = load_model('fourbar_general')  # coupler 0.8 m: a general four-bar
 
@@ -23,10 +27,26 @@ def test_fig_6_4_trend():
         assert not np.isfinite(e[(250, it)]) or e[(250, it)] > 1.0
 
 
-def test_fig_6_4_instability_bound_is_k_dt_2():
-    """e <- (1 - K dt) e per correction: bounded up to K dt = 2, K = 200 for dt = 0.01 s (the
-    seed's "about 190" is the last stable gain it tried); on the 4 s path the measured bound is
-    within 2 % of it."""
+def test_the_runs_integrated_at_once_are_each_run_alone():
+    """The sweep's stack of runs is Algorithm 2 run by run (integrate_step with a fixed
+    count of updates, eq. 6.16-6.17), to the bit; beyond K dt = 2 both diverge."""
     dt = GENERAL.data['study']['dt']
-    bound = fourbar_stability_bound(GENERAL, iterations=2)
-    assert 2 / dt <= bound < 1.02 * 2 / dt
+    table = fourbar_sweep(GENERAL, gains=[100, 190, 250], iterations=[1, 3])
+    q0 = model_q0(GENERAL)
+    net = KinematicNetwork(GENERAL.joints, GENERAL.root, q0, lam=3)
+    part = Partition(net, ['A'])
+    qa = fourbar_primary_path(GENERAL)
+    for row in table:
+        settings = ClosureSettings(max_iter=row['iterations'])
+        settings.ke_dt = row['K'] * dt
+        q, ev, worst = q0, net.evaluate(q0), 0.0
+        with np.errstate(all='ignore'):
+            for k in range(1, qa.size):
+                q, ev, _ = integrate_step(net, part, q, np.array([qa[k] - qa[k - 1]]), ev,
+                                          settings, iterations=row['iterations'])
+                worst = max(worst, closure_norm(ev))
+                if not worst <= 1e3:
+                    worst = math.inf
+                    break
+        assert row['max_closure'] == worst, row
+    assert [r['max_closure'] > 1.0 for r in table] == [False] * 4 + [True] * 2

@@ -160,13 +160,21 @@ def test_layers_and_loops(studies):
 
 
 def test_force_control_studies(studies):
+    """Eq. 6's overshoot, eq. 3b's static deflection F / k_d; the hybrid law (eq. 24-29) with
+    5 N on a floor while sliding 20 mm: the integral law leaves no force offset; with the force
+    error integrated in the task space the tangent settles on its reference, with eq. 28's
+    joint-space integral the posture change leaves a steady tangential error of millimetres;
+    the tip never leaves the floor after its first sample (which starts on it)."""
     _, s, _ = studies
     f = s['force']
     assert f['law4_zeta_0.7_overshoot_pct'] == pytest.approx(4.6, abs=0.05)   # eq. 6
     assert f['law4_zeta_1.0_overshoot_pct'] < 1e-6
     assert f['law3b_steady_state_m'] == pytest.approx(f['law3b_expected_m'], rel=1e-6)
     assert f['hybrid_task_force_error_N'] < 0.05 and f['hybrid_joint_force_error_N'] < 0.05
-    assert f['hybrid_task_tangent_error_m'] < 1e-4 < f['hybrid_joint_tangent_error_m']
+    assert f['hybrid_task_tangent_error_m'] < 1e-4
+    assert 1e-3 < f['hybrid_joint_tangent_error_m'] < 5e-3
+    for law in ('task', 'joint'):
+        assert f[f'hybrid_{law}_time_out_of_contact_s'] <= 2e-4 * (1 + 1e-9)
 
 
 def test_unknown_study_is_refused():

@@ -91,17 +91,21 @@ def rodrigues(s: np.ndarray, s0: np.ndarray, theta: float, t: float = 0.0) -> np
 
 def rodrigues_batch(S: np.ndarray, S0: np.ndarray, theta: np.ndarray, t: np.ndarray
                     ) -> np.ndarray:
-    """Vectorized :func:`rodrigues`: S, S0 (n, 3), theta, t (n,) -> (n, 4, 4)."""
+    """Vectorized :func:`rodrigues`: S, S0 (n, 3), theta, t (..., n) -> (..., n, 4, 4).
+
+    Leading dimensions of theta and t are configurations (a batch of joint vectors).
+    """
+    theta, t = np.asarray(theta, float), np.asarray(t, float)
     n = S.shape[0]
     K = np.zeros((n, 3, 3))
     K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -S[:, 2], S[:, 1], -S[:, 0]
     K -= np.transpose(K, (0, 2, 1))
-    T = np.zeros((n, 4, 4))
-    R = (np.eye(3)[None] + np.sin(theta)[:, None, None] * K
-         + (1.0 - np.cos(theta))[:, None, None] * (K @ K))
-    T[:, :3, :3] = R
-    T[:, :3, 3] = S0 - np.einsum('nij,nj->ni', R, S0) + t[:, None] * S
-    T[:, 3, 3] = 1.0
+    T = np.zeros(theta.shape + (4, 4))
+    R = (np.eye(3) + np.sin(theta)[..., None, None] * K
+         + (1.0 - np.cos(theta))[..., None, None] * (K @ K))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = S0 - np.einsum('...nij,nj->...ni', R, S0) + t[..., None] * S
+    T[..., 3, 3] = 1.0
     return T
 
 
@@ -137,11 +141,11 @@ def rxyz_angles(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def rxyz_angles_batch(R: np.ndarray) -> np.ndarray:
-    """Vectorized :func:`rxyz_angles`: (N, 3, 3) -> (N, 3)."""
-    out = np.empty((len(R), 3))
-    out[:, 0] = np.arctan2(-R[:, 1, 2], R[:, 2, 2])
-    out[:, 1] = np.arcsin(np.clip(R[:, 0, 2], -1.0, 1.0))
-    out[:, 2] = np.arctan2(-R[:, 0, 1], R[:, 0, 0])
+    """Vectorized :func:`rxyz_angles`: (..., 3, 3) -> (..., 3)."""
+    out = np.empty(R.shape[:-2] + (3,))
+    out[..., 0] = np.arctan2(-R[..., 1, 2], R[..., 2, 2])
+    out[..., 1] = np.arcsin(np.clip(R[..., 0, 2], -1.0, 1.0))
+    out[..., 2] = np.arctan2(-R[..., 0, 1], R[..., 0, 0])
     return out
 
 

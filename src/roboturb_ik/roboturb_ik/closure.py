@@ -41,26 +41,34 @@ class ClosureSettings:
             raise ValueError(f'max_iter must be >= 1, got {self.max_iter}')
 
 
-def closure_norm(ev: Evaluation) -> float:
-    """Largest closure error over circuits: max(|p_e| m, |r_e| rad)."""
+def closure_norm(ev: Evaluation) -> float | np.ndarray:
+    """Largest closure error over circuits: max(|p_e| m, |r_e| rad); one per configuration of
+    a stack (an array with the stack's leading dimensions).
+    """
     pos, rot = ev.closure_errors()
-    return float(max(pos.max(initial=0.0), rot.max(initial=0.0)))
+    e = np.maximum(pos.max(axis=-1, initial=0.0), rot.max(axis=-1, initial=0.0))
+    return float(e) if np.ndim(e) == 0 else e
 
 
 def euler_step(part: Partition, q: np.ndarray, dq_p: np.ndarray, ev: Evaluation,
-               ke_dt: Optional[float]) -> np.ndarray:
-    """One Euler update from the state evaluated in ``ev`` (eq. 6.16; eq. 6.5 if ke_dt is None)."""
+               ke_dt: Optional[float | np.ndarray]) -> np.ndarray:
+    """One Euler update from the state evaluated in ``ev`` (eq. 6.16; eq. 6.5 if ke_dt is None).
+
+    For a stack of configurations q (..., n) evaluated in ``ev``: dq_p (..., p) and ke_dt a
+    float or (...,), one gain per configuration.
+    """
     Ns, Np = part.split(ev.N)
-    rhs = Np @ dq_p
+    rhs = Np @ dq_p[..., None]
     if ke_dt is not None:
-        rhs = rhs + ev.Ne @ (ke_dt * ev.qe.reshape(-1))
+        qe = ev.qe.reshape(ev.qe.shape[:-2] + (-1,))
+        rhs = rhs + ev.Ne @ (np.asarray(ke_dt)[..., None] * qe)[..., None]
     try:
-        dq_s = np.linalg.solve(Ns, rhs)
+        dq_s = np.linalg.solve(Ns, rhs)[..., 0]
     except np.linalg.LinAlgError:
         raise ClosureError('N_s is singular') from None
     out = q.copy()
-    out[part.p] += dq_p
-    out[part.s] -= dq_s
+    out[..., part.p] += dq_p
+    out[..., part.s] -= dq_s
     return out
 
 

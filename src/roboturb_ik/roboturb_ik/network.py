@@ -36,13 +36,13 @@ def translation(p: Sequence[float]) -> np.ndarray:
 
 @dataclass
 class Evaluation:
-    """Everything the Davies method needs at one configuration.
+    """Everything the Davies method needs at one configuration (or a stack of them: every
+    field then has the stack's leading dimensions).
 
     T_body: (nb, 4, 4) body poses in the root frame (tree); Xi: (n, 6) current joint screws in the
     root frame; N: (lambda*C, n) constraint matrix (eq. 4.10); qe: (C, lambda) closure error
     vectors (eq. 6.15); Ne: (lambda*C, lambda*C) block-diagonal error-chain screws;
-    T_cut: (C, 4, 4)
-    the cut joints' frames (where the error chains sit).
+    T_cut: (C, 4, 4) the cut joints' frames (where the error chains sit).
     """
 
     T_body: np.ndarray
@@ -53,11 +53,13 @@ class Evaluation:
     T_cut: np.ndarray
 
     def closure_errors(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per circuit: position error (m, norm of p_e), orientation error (rad, norm of r_e)."""
+        """Per circuit: position error (m, norm of p_e), orientation error (rad, norm of r_e);
+        (..., C) each.
+        """
         qe = self.qe
-        if qe.shape[1] == 3:
-            return np.linalg.norm(qe[:, 1:], axis=1), np.abs(qe[:, 0])
-        return np.linalg.norm(qe[:, 3:], axis=1), np.linalg.norm(qe[:, :3], axis=1)
+        if qe.shape[-1] == 3:
+            return np.linalg.norm(qe[..., 1:], axis=-1), np.abs(qe[..., 0])
+        return np.linalg.norm(qe[..., 3:], axis=-1), np.linalg.norm(qe[..., :3], axis=-1)
 
 
 class KinematicNetwork:
@@ -101,6 +103,12 @@ class KinematicNetwork:
         if q0.shape != (n,):
             raise ValueError(f'q0 must have {n} values (one per joint), got {q0.shape}')
         # T_child_cutframe: the cut joint's frame on its child body, fixed by the closed q0.
+        bi = self.body_index
+        self._tree = np.array(self.tree_order, dtype=int)
+        self._tree_child = np.array([bi[self.joints[i].child] for i in self.tree_order], int)
+        self._cuts = np.array(self.cuts, dtype=int)
+        self._cut_parent = np.array([bi[self.joints[i].parent] for i in self.cuts], int)
+        self._cut_child = np.array([bi[self.joints[i].child] for i in self.cuts], int)
         self.cut_offset_inv = self._cut_offsets_inv(q0)
         self.q0 = q0
 
@@ -158,23 +166,26 @@ class KinematicNetwork:
 
     # --- evaluation --------------------------------------------------------------------------
     def local_transforms(self, q: np.ndarray) -> np.ndarray:
-        """T_parent_child(q) (n, 4, 4) for every joint: origin times the joint's displacement."""
+        """T_parent_child(q) (..., n, 4, 4) for every joint: origin times the joint's
+        displacement; q (..., n), leading dimensions a batch of configurations.
+        """
         theta = np.where(self.is_p, 0.0, q)
         t = np.where(self.is_p, q, self.pitch * q)
         return self.origins @ rodrigues_batch(self.axes, self._zeros3, theta, t)
 
     def body_poses(self, q: np.ndarray, L: Optional[np.ndarray] = None) -> np.ndarray:
-        """(nb, 4, 4) poses of every body in the root frame through the spanning tree."""
+        """(..., nb, 4, 4) poses of every body in the root frame through the spanning tree;
+        q (..., n).
+        """
         if L is None:
             L = self.local_transforms(q)
-        T = np.empty((len(self.bodies), 4, 4))
-        T[0] = np.eye(4)
+        T = np.empty(L.shape[:-3] + (len(self.bodies), 4, 4))
+        T[..., 0, :, :] = np.eye(4)
         bi = self.body_index
         for i in self.tree_order:
             j = self.joints[i]
-            T[bi[j.child]] = T[bi[j.parent]] @ L[i]
+            T[..., bi[j.child], :, :] = T[..., bi[j.parent], :, :] @ L[..., i, :, :]
         return T
-
 
     def _cut_offsets_inv(self, q0: np.ndarray) -> np.ndarray:
         L = self.local_transforms(q0)
@@ -184,44 +195,35 @@ class KinematicNetwork:
                          for i in self.cuts]).reshape(len(self.cuts), 4, 4)
 
     def evaluate(self, q: np.ndarray) -> Evaluation:
-        """Body poses, current screws, N, closure errors and error-chain screws at q."""
+        """Body poses, current screws, N, closure errors and error-chain screws at q (n,);
+        for a stack of configurations q (..., n), every field gains those leading dimensions.
+        """
         q = np.asarray(q, dtype=float)
         L = self.local_transforms(q)
         T = self.body_poses(q, L)
         # Each joint's screw is fixed to its child frame (the joint moves along its own axis).
-        Tj = np.empty((len(self.joints), 4, 4))
-        bi = self.body_index
-        for i in self.tree_order:
-            Tj[i] = T[bi[self.joints[i].child]]
-        for i in self.cuts:
-            Tj[i] = T[bi[self.joints[i].parent]] @ L[i]
-        R, p = Tj[:, :3, :3], Tj[:, :3, 3]
-        w = np.einsum('nij,nj->ni', R, self.axes)
-        Xi = np.empty((len(self.joints), 6))
-        Xi[:, :3] = np.where(self.is_p[:, None], 0.0, w)
-        Xi[:, 3:] = np.where(self.is_p[:, None], w, cross(p, w) + self.pitch[:, None] * w)
-        C = len(self.cuts)
-        N6 = (self.sigma[:, None, :] * Xi.T[None, :, :])
-        T_cut = Tj[self.cuts]
-        qe = np.empty((C, 6))
-        Ne6 = np.empty((C, 6, 6))
+        Tj = np.empty(L.shape)
+        Tj[..., self._tree, :, :] = T[..., self._tree_child, :, :]
+        Tj[..., self._cuts, :, :] = T[..., self._cut_parent, :, :] @ L[..., self._cuts, :, :]
+        R, p = Tj[..., :3, :3], Tj[..., :3, 3]
+        w = np.einsum('...nij,nj->...ni', R, self.axes)
+        Xi = np.empty(L.shape[:-2] + (6,))
+        Xi[..., :3] = np.where(self.is_p[:, None], 0.0, w)
+        Xi[..., 3:] = np.where(self.is_p[:, None], w, cross(p, w) + self.pitch[:, None] * w)
+        batch, C, lam = q.shape[:-1], len(self.cuts), self.lam
+        N6 = self.sigma[:, None, :] * np.swapaxes(Xi, -1, -2)[..., None, :, :]  # (..., C, 6, n)
+        T_cut = Tj[..., self._cuts, :, :]
+        E = inv_h(T_cut) @ T[..., self._cut_child, :, :] @ self.cut_offset_inv
+        qe = pose_error_vector(E)                                               # (..., C, 6)
+        Ne6 = transform_screws(T_cut, screws_3p3r(qe))                          # (..., C, 6, 6)
+        if lam == 3:
+            N6, qe = N6[..., PLANAR_ROWS, :], qe[..., PLANAR_ROWS]
+            Ne6 = Ne6[..., PLANAR_ROWS, :][..., PLANAR_ROWS]
+        Ne = np.zeros(batch + (lam * C, lam * C))
         for c in range(C):
-            E = inv_h(T_cut[c]) @ T[bi[self.joints[self.cuts[c]].child]] @ self.cut_offset_inv[c]
-            qe[c] = pose_error_vector(E)
-            Ne6[c] = transform_screws(T_cut[c], screws_3p3r(qe[c]))
-        if self.lam == 3:
-            N = N6[:, PLANAR_ROWS, :].reshape(3 * C, -1)
-            qe_l = qe[:, PLANAR_ROWS]
-            Ne_blocks = Ne6[:, PLANAR_ROWS][:, :, PLANAR_ROWS]
-        else:
-            N = N6.reshape(6 * C, -1)
-            qe_l = qe
-            Ne_blocks = Ne6
-        lam = self.lam
-        Ne = np.zeros((lam * C, lam * C))
-        for c in range(C):
-            Ne[c * lam:(c + 1) * lam, c * lam:(c + 1) * lam] = Ne_blocks[c]
-        return Evaluation(T_body=T, Xi=Xi, N=N, qe=qe_l, Ne=Ne, T_cut=T_cut)
+            Ne[..., c * lam:(c + 1) * lam, c * lam:(c + 1) * lam] = Ne6[..., c, :, :]
+        N = N6.reshape(batch + (lam * C, len(self.joints)))
+        return Evaluation(T_body=T, Xi=Xi, N=N, qe=qe, Ne=Ne, T_cut=T_cut)
 
     def pose(self, q: np.ndarray, body: str) -> np.ndarray:
         """Pose (4, 4) of a body in the root frame through the tree."""
@@ -256,8 +258,8 @@ class Partition:
         self.primary_names = list(primary)
 
     def split(self, N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N_s, N_p)."""
-        return N[:, self.s], N[:, self.p]
+        """(N_s, N_p); N (..., rows, n)."""
+        return N[..., self.s], N[..., self.p]
 
     def secondary_rates(self, N: np.ndarray, qdot_p: np.ndarray) -> np.ndarray:
         """q_s' = -N_s^-1 N_p q_p' (eq. 4.13), by solving N_s x = N_p q_p'."""

@@ -10,13 +10,12 @@ The rotation primitives (Rodrigues, XYZ angles, inverse) live in roboturb_descri
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
 
 from roboturb_description.model import HELICAL, PRISMATIC
-from roboturb_description.transforms import rxyz_angles, skew
+from roboturb_description.transforms import rxyz_angles_batch, skew
 
 __all__ = ['adjoint', 'cross', 'joint_screw', 'pose_error_vector', 'screws_3p3r',
            'transform_screws']
@@ -51,34 +50,37 @@ def adjoint(T: np.ndarray) -> np.ndarray:
 
 
 def transform_screws(T: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Apply Ad(T) to screws stacked as columns X (6, m); cheaper than forming Ad."""
-    R, p = T[:3, :3], T[:3, 3]
-    w = R @ X[:3]
-    v = R @ X[3:] + cross(p, w.T).T
-    return np.vstack([w, v])
+    """Apply Ad(T) to screws stacked as columns X (6, m); cheaper than forming Ad. Leading
+    dimensions of T (..., 4, 4) and X (..., 6, m) broadcast.
+    """
+    R, p = T[..., :3, :3], T[..., :3, 3]
+    w = R @ X[..., :3, :]
+    v = R @ X[..., 3:, :] + np.swapaxes(cross(p[..., None, :], np.swapaxes(w, -1, -2)), -1, -2)
+    return np.concatenate([w, v], axis=-2)
 
 
 def screws_3p3r(qe: Sequence[float]) -> np.ndarray:
-    """Screws (6, 6) of a 3P3R chain at joint values qe = (rx, ry, rz, px, py, pz), in its base.
+    """Screws (6, 6) of a 3P3R chain at joint values qe = (rx, ry, rz, px, py, pz), in its base;
+    qe (..., 6) gives (..., 6, 6).
 
     The chain's displacement is Trans(p) Rx Ry Rz (§4.3.4); columns in the order of qe. The
     rotations act about axes through p: rx about x, ry about Rx y, rz about Rx Ry z.
     """
-    rx, ry, _ = qe[0], qe[1], qe[2]
-    p = np.asarray(qe[3:6], dtype=float)
-    cx, sx, cy, sy = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry)
-    wx = np.array([1.0, 0.0, 0.0])
-    wy = np.array([0.0, cx, sx])
-    wz = np.array([sy, -sx * cy, cx * cy])
-    X = np.zeros((6, 6))
-    W = np.column_stack([wx, wy, wz])
-    X[:3, :3] = W
-    X[3:, :3] = cross(p, W.T).T
-    X[3:, 3:] = np.eye(3)
+    qe = np.asarray(qe, dtype=float)
+    rx, ry, p = qe[..., 0], qe[..., 1], qe[..., 3:6]
+    cx, sx, cy, sy = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry)
+    X = np.zeros(qe.shape[:-1] + (6, 6))
+    W = X[..., :3, :3]               # columns wx = x, wy = Rx y, wz = Rx Ry z
+    W[..., 0, 0] = 1.0
+    W[..., 1, 1], W[..., 2, 1] = cx, sx
+    W[..., 0, 2], W[..., 1, 2], W[..., 2, 2] = sy, -sx * cy, cx * cy
+    X[..., 3:, :3] = np.swapaxes(cross(p[..., None, :], np.swapaxes(W, -1, -2)), -1, -2)
+    X[..., 3:, 3:] = np.eye(3)
     return X
 
 
 def pose_error_vector(E: np.ndarray) -> np.ndarray:
-    """Closure error vector q_e = (rx, ry, rz, px, py, pz) of an error matrix E (eq. 6.13-6.15)."""
-    rx, ry, rz = rxyz_angles(E[:3, :3])
-    return np.array([rx, ry, rz, E[0, 3], E[1, 3], E[2, 3]])
+    """Closure error vector q_e = (rx, ry, rz, px, py, pz) of an error matrix E (eq. 6.13-6.15);
+    E (..., 4, 4) gives (..., 6).
+    """
+    return np.concatenate([rxyz_angles_batch(E[..., :3, :3]), E[..., :3, 3]], axis=-1)

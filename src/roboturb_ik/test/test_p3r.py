@@ -7,7 +7,7 @@ import pytest
 
 from roboturb_description.model import load_model
 from roboturb_ik.chains import ppr, rpr
-from roboturb_ik.closure import closure_norm
+from roboturb_ik.closure import closure_norm, euler_step
 from roboturb_ik.network import KinematicNetwork, Partition, extended_jacobian
 
 MODEL = load_model('p3r')
@@ -124,3 +124,24 @@ def test_singular_configurations_eq_5_18_and_5_20():
     # The dependency the seed names after eq. 5.21: row 4 = s3 row 1 + c23 row 2 + s23 row 3,
     # up to the sign of the row-2/3 terms in its planar screw convention.
     assert np.linalg.matrix_rank(J, tol=1e-9) == 3
+
+
+def test_a_stack_of_configurations_is_each_configuration_alone():
+    """A (2, 3, n) stack gives each configuration's tree poses, N, q_e, N_e (eq. 4.10, 6.15)
+    and Euler update (eq. 6.16) with its own gain."""
+    net, q = build(np.array([0.1, 0.4, -0.3, 0.2]), obstacle=(0.3, 0.5))
+    part = Partition(net, net.joint_names[:4])
+    Q = q + np.random.default_rng(2).normal(scale=0.3, size=(2, 3, q.size))
+    ke_dt = np.linspace(0.5, 1.5, 6).reshape(2, 3)
+    dq_p = np.full((2, 3, 4), 0.01)
+    ev = net.evaluate(Q)
+    step = euler_step(part, Q, dq_p, ev, ke_dt)
+    assert ev.T_body.shape == (2, 3, len(net.bodies), 4, 4) and step.shape == Q.shape
+    for idx in np.ndindex(2, 3):
+        one = net.evaluate(Q[idx])
+        for field in ('T_body', 'Xi', 'N', 'qe', 'Ne', 'T_cut'):
+            np.testing.assert_allclose(getattr(ev, field)[idx], getattr(one, field),
+                                       rtol=0, atol=1e-15, err_msg=field)
+        np.testing.assert_allclose(step[idx], euler_step(part, Q[idx], dq_p[idx], one,
+                                                         ke_dt[idx]), rtol=0, atol=1e-14)
+        assert closure_norm(ev)[idx] == pytest.approx(closure_norm(one), abs=1e-15)

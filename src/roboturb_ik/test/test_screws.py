@@ -116,6 +116,11 @@ def test_rodrigues_batch_and_prismatic_helical():
     B = rodrigues_batch(S, S0, th, t)
     for i in range(8):
         np.testing.assert_allclose(B[i], rodrigues(S[i], S0[i], th[i], t[i]), atol=1e-14)
+    # a batch of configurations (leading dimensions) is each configuration alone
+    th2, t2 = rng.normal(size=(3, 2, 8)), rng.normal(size=(3, 2, 8))
+    B2 = rodrigues_batch(S, S0, th2, t2)
+    assert B2.shape == (3, 2, 8, 4, 4)
+    np.testing.assert_array_equal(B2[2, 1], rodrigues_batch(S, S0, th2[2, 1], t2[2, 1]))
     # A point on the axis moves by t along it; the axis is invariant.
     T = rodrigues(S[0], S0[0], th[0], t[0])
     np.testing.assert_allclose(T[:3, :3] @ S0[0] + T[:3, 3], S0[0] + t[0] * S[0], atol=1e-14)

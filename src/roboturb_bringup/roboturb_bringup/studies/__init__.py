@@ -24,16 +24,16 @@ from typing import Optional, Sequence
 from roboturb_msgs_py.files import write_text_atomic
 
 # name -> (module, what it reproduces); the longest first, as the workers take them in this
-# order (here fourbar 44 s, singularities 33 s, bent_torch 18 s, the others 3-12 s)
+# order (here bent_torch 31 s, force 25 s, the others 5-10 s)
 STUDIES = {
-    'fourbar': ('fourbar', 'seed 001 Fig. 6.4: closure error vs gain, both four-bars'),
-    'singularities': ('singularities', 'seed 001 App. B: singularities by reciprocal screws'),
     'bent_torch': ('bent_torch', 'a torch bent off joint 7 in the default channel: where two '
                    'walls need the collision chain at once (issue 25)'),
     'force': ('force', 'seed 002: 1-DOF impedance (eq. 1-6), hybrid control (eq. 24-29)'),
     'redundancy': ('redundancy', 'seed 001 ch. 3 methods vs Davies on closed laps'),
+    'fourbar': ('fourbar', 'seed 001 Fig. 6.4: closure error vs gain, both four-bars'),
     'janus': ('janus', 'seed 000 Figs. 5.1-5.26: JANUS under gravity; eq. 3.17 vs 3.20 steps'),
     'layers': ('layers', 'seed 001 Figs. 2.17-2.26: layers, boundaries, loops in paths'),
+    'singularities': ('singularities', 'seed 001 App. B: singularities by reciprocal screws'),
 }
 
 

@@ -13,8 +13,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from roboturb_description.model import Model, load_model, model_q0
-from roboturb_ik.closure import ClosureError, ClosureSettings, closure_norm, integrate_step
-from roboturb_ik.network import KinematicNetwork, Partition
+from roboturb_ik.closure import ClosureError, closure_norm, euler_step
+from roboturb_ik.network import Evaluation, KinematicNetwork, Partition
 
 from .output import save_png, write_table
 
@@ -34,52 +34,79 @@ def fourbar_primary_path(model: Model) -> np.ndarray:
 def fourbar_sweep(model: Model, gains, iterations) -> list[dict]:
     """Largest closure error over the path for each gain K (1/s) and iteration count (Fig. 6.4).
 
-    Diverging runs report inf.
+    Every (K, iterations) run is integrated at once, as one stack of configurations: each step
+    is eq. 6.16 then ``iterations`` - 1 updates of eq. 6.17 (Algorithm 2 with a fixed count, as
+    :func:`roboturb_ik.closure.integrate_step` with ``iterations``). Diverging runs (closure
+    error above 1e3, not finite, or N_s singular) report inf.
     """
     dt = model.data['study']['dt']
     qa = fourbar_primary_path(model)
-    rows = []
-    for K in gains:
-        for it in iterations:
-            q = model_q0(model)
-            net = KinematicNetwork(model.joints, model.root, q, lam=3)
-            part = Partition(net, ['A'])
-            ev = net.evaluate(q)
-            settings = ClosureSettings(ke_dt=min(K * dt, 1.999), max_iter=it)
-            settings.ke_dt = K * dt   # the sweep deliberately crosses the stability bound
-            worst = 0.0
-            try:
-                with np.errstate(all='ignore'):
-                    for k in range(1, qa.size):
-                        q, ev, _ = integrate_step(net, part, q, np.array([qa[k] - qa[k - 1]]),
-                                                  ev, settings, iterations=it)
-                        worst = max(worst, closure_norm(ev))
-                        if worst > 1e3:
-                            raise ClosureError('diverged')
-            except (ClosureError, np.linalg.LinAlgError):
-                worst = math.inf
-            rows.append({'K': K, 'iterations': it, 'max_closure': worst})
-    return rows
+    runs = [(K, it) for K in gains for it in iterations]
+    ke_dt = np.array([K * dt for K, _ in runs])    # the sweep deliberately crosses K dt = 2
+    count = np.array([it for _, it in runs])
+    q0 = model_q0(model)
+    net = KinematicNetwork(model.joints, model.root, q0, lam=3)
+    part = Partition(net, ['A'])
+    q = np.tile(q0, (len(runs), 1))
+    ev = net.evaluate(q)
+    worst = np.zeros(len(runs))
+    alive = np.ones(len(runs), dtype=bool)
+    with np.errstate(all='ignore'):
+        for k in range(1, qa.size):
+            dq_p = np.zeros((len(runs), 1))
+            for j in range(count.max()):
+                dq_p[:, 0] = qa[k] - qa[k - 1] if j == 0 else 0.0
+                moving = alive & (count > j)
+                q_new, singular = _euler_steps(part, q, dq_p, ev, ke_dt)
+                alive &= ~(singular & moving)
+                q = np.where((moving & alive)[:, None], q_new, q)
+                ev = net.evaluate(q)
+            worst = np.maximum(worst, closure_norm(ev))
+            alive &= np.isfinite(worst) & (worst <= 1e3)
+            q[~alive] = q0               # a diverged run sits still where it cannot fail
+    worst[~alive] = math.inf
+    return [{'K': K, 'iterations': it, 'max_closure': float(e)}
+            for (K, it), e in zip(runs, worst)]
+
+
+def _euler_steps(part: Partition, q: np.ndarray, dq_p: np.ndarray, ev, ke_dt: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 6.16 for a stack of runs; where N_s is singular the run's q is kept and flagged."""
+    try:
+        return euler_step(part, q, dq_p, ev, ke_dt), np.zeros(len(q), dtype=bool)
+    except ClosureError:
+        pass
+    out, singular = q.copy(), np.zeros(len(q), dtype=bool)
+    for r in range(len(q)):
+        ev_r = Evaluation(**{f: getattr(ev, f)[r] for f in Evaluation.__dataclass_fields__})
+        try:
+            out[r] = euler_step(part, q[r], dq_p[r], ev_r, ke_dt[r])
+        except ClosureError:
+            singular[r] = True
+    return out, singular
 
 
 def fourbar_stability_bound(model: Model, iterations: int = 1, lower: float = 100.0,
-                            upper: float = 400.0, tol: float = 0.05) -> float:
+                            upper: float = 400.0, tol: float = 0.05, per_round: int = 15
+                            ) -> float:
     """The largest gain K (1/s) whose run stays bounded (max closure < 1e-3) over the path of
-    Fig. 6.4, by bisection between a stable ``lower`` and an unstable ``upper``.
+    Fig. 6.4, to ``tol``, between a stable ``lower`` and an unstable ``upper``: each round runs
+    ``per_round`` gains spread between the two at once and keeps the last stable one and the
+    first unstable one after it.
     """
-    def stable(K: float) -> bool:
-        e = fourbar_sweep(model, [K], [iterations])[0]['max_closure']
-        return bool(np.isfinite(e) and e < 1e-3)
+    def stable(gains) -> np.ndarray:
+        e = np.array([r['max_closure'] for r in fourbar_sweep(model, gains, [iterations])])
+        return np.isfinite(e) & (e < 1e-3)
 
-    if not stable(lower) or stable(upper):
+    if not np.array_equal(stable([lower, upper]), [True, False]):
         raise ValueError(f'the bound is not between K = {lower} and {upper}')
     while upper - lower > tol:
-        mid = 0.5 * (lower + upper)
-        if stable(mid):
-            lower = mid
-        else:
-            upper = mid
-    return lower
+        gains = np.linspace(lower, upper, per_round + 2)[1:-1]
+        ok = stable(gains)
+        first = int(np.argmin(ok)) if not ok.all() else len(gains)
+        lower = gains[first - 1] if first > 0 else lower
+        upper = gains[first] if first < len(gains) else upper
+    return float(lower)
 
 
 def run(out: Path) -> dict:

@@ -14,9 +14,10 @@ Wrenches are (m_O; f), so the reciprocal product is the plain dot W . $ = m . om
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
+from scipy.optimize import brentq
 
 from roboturb_ik.network import KinematicNetwork
 from roboturb_ik.screws import cross
@@ -25,12 +26,25 @@ NOISE = 1e-9     # |W . $_r| below this is zero (the products of unit screws are
 
 
 def joint_screws(net: KinematicNetwork, q: np.ndarray) -> np.ndarray:
-    """Joint screws (6, n), columns (omega; v_O), of a serial network at q."""
-    T = net.body_poses(q, net.local_transforms(q))
-    R, p = T[1:, :3, :3], T[1:, :3, 3]
-    w = np.einsum('nij,nj->ni', R, net.axes)
+    """Joint screws (..., 6, n), columns (omega; v_O), of a serial network at q (..., n)."""
+    T = net.body_poses(q)
+    R, p = T[..., 1:, :3, :3], T[..., 1:, :3, 3]
+    w = np.einsum('...nij,nj->...ni', R, net.axes)
     prism = net.is_p[:, None]
-    return np.vstack([np.where(prism, 0.0, w).T, np.where(prism, w, cross(p, w)).T])
+    S = np.concatenate([np.where(prism, 0.0, w), np.where(prism, w, cross(p, w))], axis=-1)
+    return np.swapaxes(S, -1, -2)
+
+
+def refined_root(f: Callable[..., float], a: float, b: float, xtol: float, args: tuple = ()
+                 ) -> float:
+    """The root of f in [a, b] (a sign change seen at samples) by Brent's method to ``xtol``;
+    where f at an end is rounding noise of the other sign (the sample on the root itself), that
+    end.
+    """
+    fa, fb = f(a, *args), f(b, *args)
+    if fa == 0.0 or fb == 0.0 or np.sign(fa) == np.sign(fb):
+        return a if abs(fa) <= abs(fb) else b
+    return brentq(f, a, b, xtol=xtol, args=args)
 
 
 def reciprocal_wrench(S_sub: np.ndarray) -> np.ndarray:
@@ -73,9 +87,10 @@ class ReciprocalScrewAnalysis:
         if self.sub.size != 6:
             raise ValueError(f'J_sub needs 6 joints, {self.sub.size} are left')
 
-    def det_sub(self, q: np.ndarray) -> float:
-        """Det J_sub(q) (eq. B.5)."""
-        return float(np.linalg.det(joint_screws(self.net, q)[:, self.sub]))
+    def det_sub(self, q: np.ndarray) -> float | np.ndarray:
+        """Det J_sub(q) (eq. B.5): a float for q (n,), an array (...) for a stack (..., n)."""
+        d = np.linalg.det(joint_screws(self.net, q)[..., self.sub])
+        return float(d) if np.ndim(d) == 0 else d
 
     def analyse(self, q: np.ndarray, family: str = '') -> SingularPoint:
         """W_recip of J_sub at q (assumed singular) and its products with the redundant screws."""
@@ -85,30 +100,25 @@ class ReciprocalScrewAnalysis:
                              float(np.linalg.svd(S, compute_uv=False)[-1]))
 
     def roots(self, q: np.ndarray, joint: int, lower: float, upper: float,
-              samples: int = 721, f: Callable[[np.ndarray], float] | None = None
-              ) -> list[np.ndarray]:
-        """Configurations where ``f`` (default det J_sub) changes sign as joint ``joint`` goes
-        from lower to upper, the others fixed at q; each root refined by bisection to 1e-13.
+              samples: int = 721) -> list[np.ndarray]:
+        """Configurations where det J_sub changes sign as joint ``joint`` goes from lower to
+        upper, the others fixed at q (sampled at ``samples`` values at once); each root
+        refined by Brent's method to 1e-13 rad.
         """
-        f = f or self.det_sub
         xs = np.linspace(lower, upper, samples)
         qq = np.tile(np.asarray(q, float), (samples, 1))
         qq[:, joint] = xs
-        vals = np.array([f(x) for x in qq])
+        vals = self.det_sub(qq)
         out = [qq[k].copy() for k in np.flatnonzero(vals == 0.0)]
+
+        def f(x: float) -> float:
+            qx = qq[0].copy()
+            qx[joint] = x
+            return self.det_sub(qx)
+
         for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            a, b, fa = xs[k], xs[k + 1], vals[k]
-            while b - a > 1e-13:
-                m = 0.5 * (a + b)
-                qm = qq[k].copy()
-                qm[joint] = m
-                fm = f(qm)
-                if np.sign(fm) == np.sign(fa):
-                    a, fa = m, fm
-                else:
-                    b = m
             root = qq[k].copy()
-            root[joint] = 0.5 * (a + b)
+            root[joint] = refined_root(f, xs[k], xs[k + 1], 1e-13)
             out.append(root)
         return sorted(out, key=lambda r: r[joint])
 
@@ -131,6 +141,13 @@ class ReciprocalScrewAnalysis:
         if W_prev is not None and W @ W_prev < 0:
             W = -W
         return float(W @ S[:, self.red[0]]), W, qs
+
+    def _product_at(self, x: float, q: np.ndarray, on: int, along: int,
+                    W_prev: np.ndarray) -> float:
+        """W . $_r on the family through joint ``on`` with joint ``along`` at x."""
+        qx = q.copy()
+        qx[along] = x
+        return self._product(qx, on, W_prev)[0]
 
     def products_along(self, q: np.ndarray, on: int, along: int, xs: np.ndarray
                        ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
@@ -160,18 +177,20 @@ class ReciprocalScrewAnalysis:
         return vals, walls, ons
 
     def robot_singularities(self, q: np.ndarray, on: int, along: int, lower: float,
-                            upper: float, family: str, samples: int = 361
+                            upper: float, family: str, samples: int = 361,
+                            scan: Optional[tuple] = None
                             ) -> tuple[list[SingularPoint], bool]:
         """Stay where J_sub is singular through joint ``on`` (its root near q[on]) and move joint
         ``along``: where W_recip . $_r (the first redundant joint) changes sign, eq. B.2 holds
-        too and the robot is singular (bisection to 1e-12 in joint ``along``). Returns those
-        points and whether the product vanishes along the scan (at 90 % of the samples or
-        more: where another family crosses, W_recip is not unique) -- then the whole family is
-        singular for the robot and no point is returned.
+        too and the robot is singular (refined by Brent's method to 1e-12 rad in joint
+        ``along``). Returns those points and whether the product vanishes along the scan (at
+        90 % of the samples or more: where another family crosses, W_recip is not unique) --
+        then the whole family is singular for the robot and no point is returned. ``scan``:
+        :meth:`products_along`'s answer for these samples, if already made.
         """
         q = np.asarray(q, float)
         xs = np.linspace(lower, upper, samples)
-        vals, walls, ons = self.products_along(q, on, along, xs)
+        vals, walls, ons = scan if scan is not None else self.products_along(q, on, along, xs)
         if np.mean(np.abs(vals[np.isfinite(vals)]) < NOISE) >= 0.9:
             return [], True
         out = []
@@ -179,17 +198,11 @@ class ReciprocalScrewAnalysis:
         # unique) are not roots
         real = np.maximum(np.abs(vals[:-1]), np.abs(vals[1:])) > 1e3 * NOISE
         for k in np.flatnonzero((np.sign(vals[:-1]) * np.sign(vals[1:]) < 0) & real):
-            a, b, ga, Wa = xs[k], xs[k + 1], vals[k], walls[k]
             qx = q.copy()
-            qx[along], qx[on] = a, ons[k]
-            while b - a > 1e-12:
-                qx[along] = 0.5 * (a + b)
-                g, W, qs = self._product(qx, on, Wa)
-                qx[on] = qs[on]
-                if np.sign(g) == np.sign(ga):
-                    a, ga, Wa = qx[along], g, W
-                else:
-                    b = qx[along]
-            qx[along] = 0.5 * (a + b)
+            qx[on] = ons[k]
+            # the family moves little across one sample: followed from the bracket's start,
+            # the wrench's sign continued from there
+            qx[along] = refined_root(self._product_at, xs[k], xs[k + 1], 1e-12,
+                                     (qx, on, along, walls[k]))
             out.append(self.analyse(self._on_family(qx, on), family))
         return out, False

@@ -83,8 +83,9 @@ def run(out: Path) -> dict:
     q0 = np.array(m.data['initial'], float)
     rng = np.random.default_rng(1)
     samples = rng.uniform([x.lower for x in lim], [x.upper for x in lim], (200, 7))
-    dets = np.array([(A.det_sub(q), det_closed_form(q, a1, a2)) for q in samples])
-    summary: dict = {'det_closed_form_max_error': float(np.abs(dets[:, 0] - dets[:, 1]).max())}
+    dets = A.det_sub(samples)
+    closed = np.array([det_closed_form(q, a1, a2) for q in samples])
+    summary: dict = {'det_closed_form_max_error': float(np.abs(dets - closed).max())}
     rows, examples = [], []
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
     for ax, (family, on, fixed, meaning) in zip(axes, FAMILIES):
@@ -94,20 +95,20 @@ def run(out: Path) -> dict:
             if along == on:
                 continue
             xs = np.linspace(lim[along].lower, lim[along].upper, SAMPLES)
-            g, _, ons = A.products_along(start, on, along, xs)
-            smin = []
-            for x, o in zip(xs, ons):
-                if not np.isfinite(o):
-                    smin.append(np.nan)
-                    continue
-                q = start.copy()
-                q[along], q[on] = x, o
-                smin.append(np.linalg.svd(joint_screws(A.net, q), compute_uv=False)[-1])
+            scan = A.products_along(start, on, along, xs)
+            g, ons = scan[0], scan[2]
+            qs = np.tile(start, (len(xs), 1))
+            qs[:, along], qs[:, on] = xs, ons
+            followed = np.isfinite(ons)
+            smin = np.full(len(xs), np.nan)
+            smin[followed] = np.linalg.svd(joint_screws(A.net, qs[followed]),
+                                           compute_uv=False)[:, -1]
             line, = ax.semilogy(xs, np.maximum(np.abs(g), 1e-17), lw=1,
                                 label=f'along {names[along]}')
             ax.semilogy(xs, np.maximum(smin, 1e-17), ':', color=line.get_color(), lw=1)
             points, identically = A.robot_singularities(start, on, along, lim[along].lower,
-                                                        lim[along].upper, family, SAMPLES)
+                                                        lim[along].upper, family, SAMPLES,
+                                                        scan)
             if identically:
                 always.append(names[along])
             for p in points:
@@ -143,5 +144,6 @@ def run(out: Path) -> dict:
     fig.suptitle('Appendix B: singular configurations of the Roboturb (joint origins)',
                  fontsize=10)
     save_png(fig, out / 'app_b_singular_configurations.png')
-    write_table(out / 'app_b_det_check.csv', ('det_J_sub', 'closed_form'), dets.tolist())
+    write_table(out / 'app_b_det_check.csv', ('det_J_sub', 'closed_form'),
+                np.column_stack([dets, closed]).tolist())
     return summary
