@@ -299,10 +299,7 @@ def _urdf_points(urdf: str, Q: np.ndarray, where: list) -> np.ndarray:
     from roboturb_description.urdf import urdf_chain
     out = np.empty((len(Q), len(where), 3))
     for k, (link, xyz) in enumerate(where):
-        pose = urdf_chain(urdf, link)
-        for i, q in enumerate(Q):
-            T = pose(q)
-            out[i, k] = T[:3, :3] @ np.asarray(xyz, float) + T[:3, 3]
+        out[:, k] = (urdf_chain(urdf, link)(Q) @ np.r_[xyz, 1.0])[:, :3]
     return out
 
 

@@ -62,9 +62,9 @@ def _distances(q: np.ndarray, scene=SCENE) -> np.ndarray:
     watched = watched_points(scene, KIN)
     out = np.empty((len(q), len(watched), len(scene.obstacles)))
     for k, m in enumerate(watched):
-        T = urdf_chain(URDF, m.link)
-        A = np.array([(T(qi) @ np.r_[m.xyz, 1.0])[:3] for qi in q])
-        B = np.array([(T(qi) @ np.r_[m.end_b, 1.0])[:3] for qi in q])
+        T = urdf_chain(URDF, m.link)(q)
+        A = (T @ np.r_[m.xyz, 1.0])[:, :3]
+        B = (T @ np.r_[m.end_b, 1.0])[:, :3]
         for j, w in enumerate(scene.obstacles):
             out[:, k, j] = clearance(A, B, m.radius, w).distance
     return out

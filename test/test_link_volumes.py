@@ -108,7 +108,7 @@ def test_a_bent_torch_holds_two_walls_at_once_and_the_wrist_by_its_roll(case):
         np.testing.assert_allclose(theirs[held][:, names.index(link), walls],
                                    ik.settings.distmin, atol=1e-9)
     urdf = urdf_from_model(bent)
-    T = np.array([urdf_forward_kinematics(urdf, q) for q in r.q])
+    T = urdf_forward_kinematics(urdf, r.q)
     np.testing.assert_allclose(T[:, :3, 3], poses[:, :3, 3], atol=1e-9)
     assert np.linalg.norm(np.cross(T[:, :3, 2], poses[:, :3, 2]), axis=1).max() <= 1e-9
 

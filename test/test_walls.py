@@ -138,16 +138,16 @@ def test_a_side_wall_from_bead_7_has_no_posture_where_the_ik_stops():
     keeps the elbow at Distmin (measured: 0.0308 m at best at the point where it stops, where
     the margin is 0.8 mm, 0.0282 m at the next)."""
     rows, poses = layer_1()
-    free = RoboturbIK().solve(poses, rows['t'], Q0, layer=1)
-    elbow = np.array([RoboturbIK().elbow_point(q) for q in free.q])
+    ik = RoboturbIK()
+    free = ik.solve(poses, rows['t'], Q0, layer=1)
+    elbow = np.array([ik.elbow_point(q) for q in free.q])
     wall = plane_for_bead(elbow, rows['bead'].astype(int), 7, [-1.0, 0.0, 0.0], 0.03)
     wall.name = 'side'
     with pytest.raises(IKError, match=r"elbow / wall 'side'") as e:
         _solve([wall], [ELBOW])
     k = e.value.point
     assert rows['bead'][k] >= 7
-    best = [_best_distance_on_the_self_motion(RoboturbIK(), poses[j], free.q[j], wall)
-            for j in (k, k + 1)]
+    best = [_best_distance_on_the_self_motion(ik, poses[j], free.q[j], wall) for j in (k, k + 1)]
     assert min(best) < 0.03, best
 
 

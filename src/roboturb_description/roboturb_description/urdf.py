@@ -112,7 +112,7 @@ def installed_urdf_path():
 
 def urdf_chain(urdf_text: str, tip: str = 'torch_tip'):
     """Forward kinematics of link ``tip`` read once from URDF text: a function q -> pose (4, 4)
-    (joint_k = q[k - 1]).
+    (joint_k = q[k - 1]); a stack of joint vectors (..., 7) gives a stack of poses.
 
     A reference independent of the model code: ElementTree parses the joints, scipy builds the
     rotations (origin rpy, then the joint's motion about or along its axis).
@@ -140,15 +140,18 @@ def urdf_chain(urdf_text: str, tip: str = 'torch_tip'):
             steps.append((A, j.get('type'), int(j.get('name').split('_')[1]) - 1, axis))
 
     def pose(q: np.ndarray) -> np.ndarray:
-        T = np.eye(4)
+        """T_base_tip (4, 4) at q (7,), or (..., 4, 4) at a stack q (..., 7)."""
+        q = np.asarray(q, dtype=float)
+        flat = q.reshape(-1, q.shape[-1])
+        T = np.tile(np.eye(4), (len(flat), 1, 1))
         for A, kind, k, axis in steps:
-            M = np.eye(4)
+            M = np.tile(np.eye(4), (len(flat), 1, 1))
             if kind == 'prismatic':
-                M[:3, 3] = axis * q[k]
+                M[:, :3, 3] = axis * flat[:, k:k + 1]
             elif kind != 'fixed':
-                M[:3, :3] = Rotation.from_rotvec(axis * q[k]).as_matrix()
+                M[:, :3, :3] = Rotation.from_rotvec(axis * flat[:, k:k + 1]).as_matrix()
             T = T @ A @ M
-        return T
+        return T.reshape(q.shape[:-1] + (4, 4))
     return pose
 
 

@@ -44,9 +44,14 @@ def test_shipped_urdf_is_generated_from_the_data():
 
 def test_urdf_fk_equals_the_data_fk():
     rng = np.random.default_rng(3)
-    for _ in range(50):
-        q = rng.uniform(-1.2, 1.2, 7)
+    Q = rng.uniform(-1.2, 1.2, (50, 7))
+    for q in Q:
         np.testing.assert_allclose(urdf_fk(URDF, q), data_fk(q), atol=1e-12)
+    # a stack of joint vectors is each one alone
+    stack = urdf_fk(URDF, Q.reshape(5, 10, 7))
+    assert stack.shape == (5, 10, 4, 4)
+    np.testing.assert_allclose(stack.reshape(50, 4, 4), [urdf_fk(URDF, q) for q in Q],
+                               atol=1e-15, rtol=0)
 
 
 def test_limits_encoders_and_initial_posture_are_complete():
