@@ -58,14 +58,13 @@ def _check_guarantees(ik, r, poses):
     its capsule's radius) or more from every wall by FK and roboturb_description.distance,
     the torch on the plan (position 1e-6 m, axis 1e-5 rad), the circuits closed."""
     from roboturb_description.distance import clearance
-    for q in r.q[::5]:
-        B = ik.robot.body_poses(q)
-        for (_, b, T), end_b, radius in zip(ik.points, ik.ends_b, ik.radii):
-            a = (B[b] @ T)[:3, 3]
-            e = a if end_b is None else (B[b] @ np.r_[end_b, 1.0])[:3]
-            for w in ik.walls:
-                d = clearance(a, e, radius, w).distance[0]
-                assert d >= ik.settings.distmin - 1e-6, (w.name, d)
+    B = ik.robot.body_poses(r.q[::5])
+    for (name, b, T), end_b, radius in zip(ik.points, ik.ends_b, ik.radii):
+        a = (B[:, b] @ T)[:, :3, 3]
+        e = a if end_b is None else (B[:, b] @ np.r_[end_b, 1.0])[:, :3]
+        for w in ik.walls:
+            d = clearance(a, e, radius, w).distance
+            assert d.min() >= ik.settings.distmin - 1e-6, (name, w.name, d.min())
     for i in range(0, len(r.q), 7):
         T = ik.tool_pose(r.q[i])
         assert np.linalg.norm(T[:3, 3] - poses[i][:3, 3]) <= 1e-6
