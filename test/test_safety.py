@@ -259,25 +259,29 @@ def test_bad_plans_are_reported_and_the_ik_stays_up(graph, probe, case):
     assert ik.alive() and not probe.got['traj']
 
 
-@pytest.mark.parametrize('node, exe, name, value, reason', [
-    ('surface_measurement', ('roboturb_sim', 'surface_measurement_node'), 'grid_file',
-     '/nonexistent.npy', 'does not exist'),
-    ('surface_measurement', ('roboturb_sim', 'surface_measurement_node'), 'spacing', 1e-4,
-     'above the limit'),
-    ('planner', ('roboturb_planner', 'planner_node'), 'delta', 0.009,
-     'must be smaller than dc'),
-    ('planner', ('roboturb_planner', 'planner_node'), 'csv_path', '/proc/x/plan.csv',
-     'cannot be created'),
-    ('ik', ('roboturb_ik', 'ik_node'), 'publish_layer', 3, 'not among layers'),
-    ('ik', ('roboturb_ik', 'ik_node'), 'scene_file', '/nonexistent.yaml', 'cannot be read'),
-    ('joint_driver', ('roboturb_sim', 'joint_driver_node'), 'controller', 'fast',
-     "must be one of ['eq_3_17', 'eq_3_20', 'linearizing', 'pd']"),
-])
-def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, exe, name, value,
-                                                     reason):
-    p = graph.ros_run(*exe)
-    r = _set(probe, node, name, value, [p])
-    assert not r.successful and reason in r.reason, r.reason
+# each node's bad values: (parameter, value, what its refusal says)
+BAD_PARAMETERS = {
+    ('surface_measurement', 'roboturb_sim', 'surface_measurement_node'): [
+        ('grid_file', '/nonexistent.npy', 'does not exist'),
+        ('spacing', 1e-4, 'above the limit')],
+    ('planner', 'roboturb_planner', 'planner_node'): [
+        ('delta', 0.009, 'must be smaller than dc'),
+        ('csv_path', '/proc/x/plan.csv', 'cannot be created')],
+    ('ik', 'roboturb_ik', 'ik_node'): [
+        ('publish_layer', 3, 'not among layers'),
+        ('scene_file', '/nonexistent.yaml', 'cannot be read')],
+    ('joint_driver', 'roboturb_sim', 'joint_driver_node'): [
+        ('controller', 'fast', "must be one of ['eq_3_17', 'eq_3_20', 'linearizing', 'pd']")],
+}
+
+
+@pytest.mark.parametrize('node, package, exe', list(BAD_PARAMETERS))
+def test_bad_parameters_are_refused_with_their_reason(graph, probe, node, package, exe):
+    """Each bad value is refused with its reason, one after another; the node runs on."""
+    p = graph.ros_run(package, exe)
+    for name, value, reason in BAD_PARAMETERS[(node, package, exe)]:
+        r = _set(probe, node, name, value, [p])
+        assert not r.successful and reason in r.reason, (name, r.reason)
     assert p.alive()
 
 

@@ -55,7 +55,7 @@ class ContactSettings:
     grind_force: float = 20.0          # N: the grinding pass over layer 1
     surface_offset: float = -5e-4      # m along the normal: the true blade beneath the scan
     stiffness: float = 3e4             # N/m of the tool on the blade
-    contour_time_scale: float = 4.0    # simulated seconds per wall second
+    contour_time_scale: float = 10.0   # simulated seconds per wall second (what the tick affords)
     layer_time_scale: float = 10.0
     end_margin_s: float = 0.2          # simulated s left out at the end (stamps to time: +-1 tick)
 
