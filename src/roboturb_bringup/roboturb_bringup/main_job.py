@@ -9,11 +9,11 @@ start, then, on the job's explicit command (``/ik/execute``), executes the layer
 (``--time-scale`` faster than real time) while a recorder collects joint states -> passes in
 contact with the true blade, 0.5 mm off the scan (the contour at 5 N in position and in hybrid
 control, layer 1 at 20 N in hybrid control: :mod:`roboturb_bringup.contact_pass`). Beside it,
-from the end of the plan on, the thesis's chapter-7 experiment runs as a job of its own in
-``chapter7/`` (this command in another process, its nodes in the domain it leases). Writes the
-report (CSV, .dat, PNG figures, summary.json) to the output folder, replaced atomically at the
-end. Exits non-zero when a node dies or the report is not consistent (a non-finite figure,
-missing samples).
+from the start, the thesis's chapter-7 experiment runs as a job of its own in ``chapter7/``
+(this command in another process, its nodes in the domain it leases). Writes the report (CSV,
+.dat, PNG figures, summary.json) to the output folder, replaced atomically at the end. Exits
+non-zero when a node dies or the report is not consistent (a non-finite figure, missing
+samples).
 
     ros2 run roboturb_bringup main_job [--out out] [--time-scale 10] [--domain N] [--no-contact]
         [--config channel|chapter7] [--no-chapter7]
@@ -29,7 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -147,9 +147,7 @@ def run(out: Path, time_scale: float, domain: Optional[int],
     """Run every stage and write the report to ``out`` (replaced atomically); the summary.
 
     With the channel (``config`` 'channel') and ``chapter7``, the thesis's chapter-7 experiment
-    runs beside it once the channel's plan is made (:func:`start_chapter7`: the stages after
-    the plan mostly wait on the driver's pace, the plan is the CPU's) into ``out/chapter7``,
-    and the
+    runs beside it from the start (:func:`start_chapter7`) into ``out/chapter7``, and the
     summary sets its figures beside the thesis's (:mod:`roboturb_bringup.thesis`). The report's
     figures are drawn in worker processes (:class:`figures.Drawing`) while the job goes on;
     ``out`` appears once they are written.
@@ -158,21 +156,19 @@ def run(out: Path, time_scale: float, domain: Optional[int],
     t0 = time.monotonic()
     parent = out.parent if out.parent.exists() else None
     work = Path(tempfile.mkdtemp(prefix='.main_job.', dir=parent))
-    aside: list[NodeProcess] = []
-    planned = (lambda: aside.append(start_chapter7(work, time_scale))) \
-        if chapter7 and config.name == 'channel' else None
+    aside = start_chapter7(work, time_scale) if chapter7 and config.name == 'channel' else None
     drawing = Drawing()
     try:
-        summary = _run(work, time_scale, domain, scene_file, contact, config, drawing, planned)
-        if aside:
+        summary = _run(work, time_scale, domain, scene_file, contact, config, drawing)
+        if aside is not None:
             walls = summary['stage_wall_s']
-            summary['chapter7'], walls['chapter7_wait_s'] = end_chapter7(aside[0], work)
+            summary['chapter7'], walls['chapter7_wait_s'] = end_chapter7(aside, work)
             walls['total_s'] = time.monotonic() - t0
             (work / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
         drawing.wait()
     finally:
-        for proc in aside:
-            proc.stop()
+        if aside is not None:
+            aside.stop()
         drawing.close()
     replace_dir_atomic(work, out)
     progress(100, f'done: {out}')
@@ -214,11 +210,8 @@ def end_chapter7(aside: NodeProcess, work: Path, timeout: float = 600.0) -> tupl
 
 
 def _run(work: Path, time_scale: float, domain: Optional[int], scene_file: Optional[str],
-         contact: bool, config: JobConfig, drawing,
-         planned: Optional[Callable[[], None]] = None) -> dict:
-    """The stages in one graph, the report written into ``work``: the summary; ``planned`` is
-    called once the plan stage is over.
-    """
+         contact: bool, config: JobConfig, drawing) -> dict:
+    """The stages in one graph, the report written into ``work``: the summary."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -246,8 +239,6 @@ def _run(work: Path, time_scale: float, domain: Optional[int], scene_file: Optio
                 ts = time.monotonic()
                 stage(job)
                 job.stage_s[name] = time.monotonic() - ts
-                if stage is stage_plan and planned is not None:
-                    planned()
             progress(96, 'writing the report')
             summary = write_report(job)
             summary['stage_wall_s']['total_s'] = time.monotonic() - t0
