@@ -102,13 +102,13 @@ class KinematicNetwork:
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (n,):
             raise ValueError(f'q0 must have {n} values (one per joint), got {q0.shape}')
-        # T_child_cutframe: the cut joint's frame on its child body, fixed by the closed q0.
         bi = self.body_index
         self._tree = np.array(self.tree_order, dtype=int)
         self._tree_child = np.array([bi[self.joints[i].child] for i in self.tree_order], int)
         self._cuts = np.array(self.cuts, dtype=int)
         self._cut_parent = np.array([bi[self.joints[i].parent] for i in self.cuts], int)
         self._cut_child = np.array([bi[self.joints[i].child] for i in self.cuts], int)
+        # T_child_cutframe: the cut joint's frame on its child body, fixed by the closed q0.
         self.cut_offset_inv = self._cut_offsets_inv(q0)
         self.q0 = q0
 
@@ -190,9 +190,7 @@ class KinematicNetwork:
     def _cut_offsets_inv(self, q0: np.ndarray) -> np.ndarray:
         L = self.local_transforms(q0)
         T = self.body_poses(q0, L)
-        bi = self.body_index
-        return np.array([inv_h(T[bi[self.joints[i].child]]) @ T[bi[self.joints[i].parent]] @ L[i]
-                         for i in self.cuts]).reshape(len(self.cuts), 4, 4)
+        return inv_h(T[self._cut_child]) @ T[self._cut_parent] @ L[self._cuts]
 
     def evaluate(self, q: np.ndarray) -> Evaluation:
         """Body poses, current screws, N, closure errors and error-chain screws at q (n,);
