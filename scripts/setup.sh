@@ -10,6 +10,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 PYTHON="${PYTHON:-python3}"
+UV_VERSION=0.13.15     # the installer, pinned like the dependencies
 
 mode=wheels
 if [ "${ROBOTURB_USE_WHEELS:-0}" != 1 ] && { [ "${ROS_DISTRO:-}" = jazzy ] || [ -f /opt/ros/jazzy/setup.bash ]; }; then
@@ -22,7 +23,7 @@ fi
 
 reqs=(requirements.txt)
 [ "$mode" = wheels ] && reqs+=(requirements-ros.txt)
-stamp_want="$mode $("$PYTHON" -c 'import sys; print(sys.version.split()[0])') $(cat "${reqs[@]}" | sha256sum | cut -c1-16)"
+stamp_want="$mode $("$PYTHON" -c 'import sys; print(sys.version.split()[0])') $( (cat "${reqs[@]}"; echo "uv $UV_VERSION") | sha256sum | cut -c1-16)"
 
 if [ ! -x .venv/bin/python ]; then
   echo "[setup] creating .venv ($mode ROS 2)"
@@ -34,7 +35,12 @@ if [ ! -x .venv/bin/python ]; then
 fi
 if [ "$(cat .venv/.roboturb-stamp 2>/dev/null)" != "$stamp_want" ]; then
   echo "[setup] installing pinned dependencies: ${reqs[*]}"
-  .venv/bin/python -m pip install --disable-pip-version-check -q "${reqs[@]/#/-r}"
+  # uv (from PyPI) installs the same pins as pip would, its downloads in parallel: from empty
+  # caches 28 s here against pip's 77 s. The venv's bytecode is compiled now (this machine sets
+  # PYTHONDONTWRITEBYTECODE: without it every process would compile its imports from source).
+  .venv/bin/python -m pip install --disable-pip-version-check -q "uv==$UV_VERSION"
+  .venv/bin/python -m uv pip install --python .venv/bin/python --compile-bytecode -q \
+    "${reqs[@]/#/-r}"
   echo "$stamp_want" > .venv/.roboturb-stamp
 else
   echo "[setup] dependencies up to date"
