@@ -35,12 +35,18 @@ if [ ! -x .venv/bin/python ]; then
 fi
 if [ "$(cat .venv/.roboturb-stamp 2>/dev/null)" != "$stamp_want" ]; then
   echo "[setup] installing pinned dependencies: ${reqs[*]}"
-  # uv (from PyPI) installs the same pins as pip would, its downloads in parallel: from empty
-  # caches 28 s here against pip's 77 s. The venv's bytecode is compiled now (this machine sets
-  # PYTHONDONTWRITEBYTECODE: without it every process would compile its imports from source).
-  .venv/bin/python -m pip install --disable-pip-version-check -q "uv==$UV_VERSION"
-  .venv/bin/python -m uv pip install --python .venv/bin/python --compile-bytecode -q \
-    "${reqs[@]/#/-r}"
+  if [ "$mode" = wheels ]; then
+    # uv (from PyPI) installs the same pins as pip would, its downloads in parallel: from empty
+    # caches 28 s here against pip's 77 s. The bytecode is compiled now, as pip does (this
+    # machine sets PYTHONDONTWRITEBYTECODE: every process would compile its imports again).
+    .venv/bin/python -m pip install --disable-pip-version-check -q "uv==$UV_VERSION"
+    .venv/bin/python -m uv pip install --python .venv/bin/python --compile-bytecode -q \
+      "${reqs[@]/#/-r}"
+  else
+    # pip, which sees the system's site-packages (uv does not: it would shadow the system ROS 2's
+    # Python dependencies with copies of its own; astral-sh/uv#4466)
+    .venv/bin/python -m pip install --disable-pip-version-check -q "${reqs[@]/#/-r}"
+  fi
   echo "$stamp_want" > .venv/.roboturb-stamp
 else
   echo "[setup] dependencies up to date"
