@@ -371,6 +371,22 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
+def test_a_main_job_signalled_as_it_installs_its_handler_says_interrupted(tmp_path):
+    """A SIGTERM that comes once the job's handler is in place, before anything has started
+    (here: as it arms its end with its launcher), ends in "interrupted" and exit 130, not in a
+    traceback: the handler's KeyboardInterrupt is caught wherever it is raised."""
+    import sys
+    code = ('import os, signal, sys\n'
+            'import roboturb_msgs_py.node_tools as tools\n'
+            'from roboturb_bringup import main_job\n'
+            'tools.end_with_the_launcher = lambda: os.kill(os.getpid(), signal.SIGTERM)\n'
+            f'sys.exit(main_job.main(["--out", {str(tmp_path / "out")!r}]))\n')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130, r.stderr[-2000:]
+    assert 'Traceback' not in r.stderr and '[main_job] interrupted' in r.stderr, r.stderr
+    assert not (tmp_path / 'out').exists()
+
+
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
 def test_a_main_job_ended_by_a_signal_leaves_no_node_running(tmp_path, sig):
     """Its nodes, left running in a domain whose lease ended with the job, would meet the next

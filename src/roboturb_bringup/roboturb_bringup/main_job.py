@@ -267,12 +267,13 @@ def main(argv=None) -> int:
     ap.add_argument('--no-chapter7', action='store_true',
                     help="skip the channel job's chapter-7 stage (about 40 s)")
     a = ap.parse_args(argv)
-    # SIGTERM (kill, timeout) ends the job as Ctrl-C does: its nodes are stopped, none is left
-    # running in a domain whose lease the job gives back (rclpy's handler calls this one)
-    signal.signal(signal.SIGTERM, _interrupt)
-    from roboturb_msgs_py.node_tools import end_with_the_launcher
-    end_with_the_launcher()       # the chapter-7 job beside a channel's ends with it
     try:
+        # SIGTERM (kill, timeout) ends the job as Ctrl-C does: its nodes are stopped, none is
+        # left running in a domain whose lease the job gives back (rclpy's handler calls this
+        # one); from here on, even during the imports below, it ends in "interrupted"
+        signal.signal(signal.SIGTERM, _interrupt)
+        from roboturb_msgs_py.node_tools import end_with_the_launcher
+        end_with_the_launcher()       # the chapter-7 job beside a channel's ends with it
         run(Path(a.out).resolve(), a.time_scale, a.domain, a.scene, not a.no_contact,
             CONFIGS[a.config], not a.no_chapter7)
     except JobFailed as e:
