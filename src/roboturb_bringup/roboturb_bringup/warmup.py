@@ -41,9 +41,12 @@ def warm_driver() -> None:
         roboturb_model,
     )
     from roboturb_description.scene import load_scene
+    from roboturb_description.volumes import arm_volumes
     from roboturb_sim.driver import DriverSettings, JointDriver, Limits, surface_arrays
     from roboturb_sim.dynamics import roboturb_model as dynamics
     from roboturb_sim.guard import guard_geometry
+
+    from .link_clearance import own_link_clearances
     kin = roboturb_model()
     geometry = guard_geometry(load_scene(None), kin)
     lim = limit_arrays(kin)
@@ -64,21 +67,16 @@ def warm_driver() -> None:
         d.clearance()
         if settings.surface:
             d.tip_depth(surface_arrays(settings))           # the check before a surface
+    # the report's own distance of the link capsules (the compiled one, from Python): here,
+    # where the guard has compiled the distance it wraps (0.8 s; 3.1 s in the IK's process,
+    # the set-up's longest)
+    own_link_clearances(kin, arm_volumes(kin), load_scene(None), q0[None, :])
 
 
 def warm_ik() -> None:
-    from roboturb_description.model import initial_configuration, roboturb_model
-    from roboturb_description.scene import load_scene
-    from roboturb_description.volumes import arm_volumes
     from roboturb_ik import roboturb_kernel
     from roboturb_ik.roboturb import load_compiled
-
-    from .link_clearance import own_link_clearances
     load_compiled()
-    # the report's own distance of the link capsules (the compiled one, from Python)
-    kin = roboturb_model()
-    own_link_clearances(kin, arm_volumes(kin), load_scene(None),
-                        np.array([initial_configuration(kin)]))
     for kernel in (roboturb_kernel.free_run, roboturb_kernel.wall_run,
                    roboturb_kernel.lookahead_run):
         if not kernel.signatures:
