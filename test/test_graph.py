@@ -185,7 +185,12 @@ def _check_the_bag(out):
     recorded = np.array([m.position for _, m in msgs['/joint_states']])
     executed = read_csv(out / 'executed.csv')
     q = np.column_stack([executed[f'q_{k}'] for k in range(1, 8)])
-    assert len(q) > 100 and cKDTree(recorded).query(q)[0].max() < 1e-8
+    # 99 % of the executed samples in the bag, to the bit: they are the job's recorder's, and
+    # each of two readers of a depth-10 writer (the contract's /joint_states QoS) misses what
+    # the writer no longer holds when its process answers late (once beside another main job
+    # on the 2 cores, the bag lacked some of the recorder's samples)
+    found = cKDTree(recorded).query(q)[0] < 1e-8
+    assert len(q) > 100 and found.mean() >= 0.99, (len(q), int((~found).sum()))
     assert len(msgs['/tf']) == len(msgs['/joint_states'])     # (closed between samples)
     assert check_tf_against_the_urdf(bag, 200) > 100
     # recording costs the driver nothing visible: its largest gap over the whole job, from the
