@@ -195,13 +195,16 @@ class DiagnosticsReporter:
 
 def guarded(diag: DiagnosticsReporter, what: str):
     """Decorator for callbacks: an exception is reported (ERROR, with its reason) and not
-    raised, so the node stays up.
+    raised, so the node stays up; once the node's context is shut down (SIGTERM, Ctrl-C), a
+    callback still running fails on it and that is not reported.
     """
     def wrap(fn):
         def inner(*args, **kwargs):
             try:
                 return fn(*args, **kwargs)
             except Exception as e:  # noqa: BLE001 - no exception escapes a callback
+                if not diag.node.context.ok():
+                    return None        # the node is ending (its context shut down): no error
                 diag.node.get_logger().debug(traceback.format_exc())
                 diag.error(f'{what} failed: {type(e).__name__}: {e}')
                 return None

@@ -175,8 +175,13 @@ class NodeProcess:
                                f'{self.output()}') from None
 
     def stop(self, timeout: float = 5.0) -> Optional[int]:
-        """SIGINT (the node's KeyboardInterrupt path), then SIGTERM, then SIGKILL."""
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        """SIGTERM, then SIGINT, then SIGKILL (``timeout`` s each) to the process's group.
+
+        SIGTERM first: every node, the main job and the recorder end on it as on Ctrl-C, and a
+        process still importing its modules (no handler yet) ends on it without a word, where
+        SIGINT would print a KeyboardInterrupt's traceback into the job's output.
+        """
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGKILL):
             if self.proc.poll() is not None:
                 break
             try:

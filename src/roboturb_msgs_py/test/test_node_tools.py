@@ -64,3 +64,25 @@ def test_a_job_started_says_its_request_and_a_refused_input_keeps_the_busy_state
     finally:
         release.set()
         worker.shutdown()
+
+
+def test_a_callback_fails_as_an_error_while_the_node_runs_and_silently_once_it_ends():
+    import rclpy
+    from rclpy.context import Context
+
+    from roboturb_msgs_py.node_tools import guarded
+
+    def broken():
+        raise RuntimeError('publisher gone')
+    with DomainLease() as lease:
+        context = Context()
+        rclpy.init(context=context, domain_id=lease.domain_id)
+        n = rclpy.create_node('node_tools_guarded', context=context)
+        diag = DiagnosticsReporter(n)
+        assert guarded(diag, 'tool pose')(broken)() is None
+        assert diag.last_error == 'tool pose failed: RuntimeError: publisher gone'
+        diag.ok('running')
+        rclpy.shutdown(context=context)              # SIGTERM's shutdown of the context
+        assert guarded(diag, 'tool pose')(broken)() is None
+        assert diag.message == 'running'             # not an error: the node is ending
+        n.destroy_node()
