@@ -19,7 +19,7 @@ from roboturb_msgs_py.names import (
     TOPIC_PLAN,
     TOPIC_PLAN_MARKERS,
 )
-from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env
+from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env, stop_all
 from roboturb_msgs_py.qos import diagnostics_qos, joint_states_qos, latched_qos
 
 
@@ -58,8 +58,7 @@ class Graph:
         return p
 
     def stop_all(self) -> None:
-        for p in reversed(self.procs):
-            p.stop()
+        stop_all(self.procs)
 
     def tracebacks(self) -> list[str]:
         """The output of every process that printed a Python traceback, with its name."""

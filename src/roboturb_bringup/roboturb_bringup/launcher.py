@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Optional, Sequence
 
-from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env
+from roboturb_msgs_py.processes import DomainLease, NodeProcess, ros_env, stop_all
 
 # (package, executable, config file) of each node of the graph, in start order.
 NODES = {
@@ -48,8 +48,7 @@ class Launcher:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        for p in reversed(list(self.procs.values())):
-            p.stop()
+        stop_all(list(self.procs.values()))
         if self._lease is not None:
             self._lease.__exit__()
 

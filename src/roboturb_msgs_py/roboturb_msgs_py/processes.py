@@ -175,33 +175,48 @@ class NodeProcess:
                                f'{self.output()}') from None
 
     def stop(self, timeout: float = 5.0) -> Optional[int]:
-        """SIGTERM, then SIGINT, then SIGKILL (``timeout`` s each) to the process's group.
+        """:func:`stop_all` of this process alone: its exit status."""
+        return stop_all([self], timeout)[0]
 
-        SIGTERM first: every node, the main job and the recorder end on it as on Ctrl-C, and a
-        process still importing its modules (no handler yet) ends on it without a word, where
-        SIGINT would print a KeyboardInterrupt's traceback into the job's output.
-        """
-        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGKILL):
-            if self.proc.poll() is not None:
-                break
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                continue
+    def close_log(self) -> None:
         try:
             self._log.close()
         except ValueError:
             pass
-        return self.proc.poll()
 
     def output(self) -> str:
         if not self._log.closed:
             self._log.flush()
         return self.log_path.read_text(errors='replace')
+
+
+def stop_all(procs: Sequence[NodeProcess], timeout: float = 5.0) -> list[Optional[int]]:
+    """Stop processes together: SIGTERM to each one's group, then SIGINT, then SIGKILL to those
+    still running ``timeout`` s after the last signal; their exit statuses.
+
+    SIGTERM first: every node, the main job and the recorder end on it as on Ctrl-C, and a
+    process still importing its modules (no handler yet) ends on it without a word, where
+    SIGINT would print a KeyboardInterrupt's traceback into the job's output. All at once: a
+    graph's nodes end in the time of the slowest, not of their sum.
+    """
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGKILL):
+        running = [p for p in procs if p.proc.poll() is None]
+        if not running:
+            break
+        for p in running:
+            try:
+                os.killpg(p.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + timeout
+        for p in running:
+            try:
+                p.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    for p in procs:
+        p.close_log()
+    return [p.proc.poll() for p in procs]
 
 
 def wait_for(predicate, timeout: float, interval: float = 0.05, what: str = 'condition') -> None:
