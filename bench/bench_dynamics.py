@@ -13,7 +13,12 @@ import time
 import numpy as np
 
 from roboturb_sim.articulated import aba, crba
-from roboturb_sim.dynamics import forward_dynamics, lagrange_euler, mass_and_bias, roboturb_model
+from roboturb_sim.dynamics import (
+    forward_dynamics,
+    lagrange_euler,
+    mass_and_bias,
+    roboturb_dynamics,
+)
 
 
 def per_call_us(fn, reps: int = 2000, rounds: int = 7) -> float:
@@ -48,7 +53,7 @@ def pinocchio_model(m):
 
 
 def main() -> None:
-    m = roboturb_model()
+    m = roboturb_dynamics()
     a = m.arrays()
     rng = np.random.default_rng(0)
     q, qd, tau = rng.uniform(-1, 1, 7), rng.normal(0, 1, 7), rng.normal(0, 10, 7)

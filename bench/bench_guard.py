@@ -16,7 +16,7 @@ from roboturb_description.model import limit_arrays, park_configuration, robotur
 from roboturb_description.scene import load_scene
 from roboturb_msgs_py.interpolation import trajectory_segments
 from roboturb_sim.driver import DriverSettings
-from roboturb_sim.dynamics import roboturb_model as arm_model
+from roboturb_sim.dynamics import roboturb_dynamics
 from roboturb_sim.guard import check_motion, guard_geometry
 
 
@@ -53,7 +53,7 @@ def main() -> int:
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     scene = load_scene(None)
     geometry = guard_geometry(scene, kin)
-    arm = arm_model().arrays()[:4]
+    arm = roboturb_dynamics().arrays()[:4]
     cases = {'100 000-point line': _long_trajectory(), 'default layer 1': _layer_1()}
     for name, traj in cases.items():
         t, q, v = traj[0], traj[1], traj[2]

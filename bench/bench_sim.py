@@ -11,18 +11,14 @@ import time
 
 import numpy as np
 
-from roboturb_description.model import load_model
-from roboturb_sim.driver import DriverSettings, JointDriver, Limits
-from roboturb_sim.dynamics import roboturb_model
+from roboturb_sim.arm import roboturb_arm
+from roboturb_sim.driver import DriverSettings
 
 
 def main() -> None:
-    kin = load_model('roboturb')
-    L = Limits(*(np.array([getattr(kin.limits[j.name], a) for j in kin.joints])
-                 for a in ('lower', 'upper', 'velocity', 'effort')))
-    q0 = np.array(kin.data['initial'])
-    d = JointDriver(roboturb_model(), L, np.array(kin.data['encoder_counts_per_unit']),
-                    DriverSettings(), q0)
+    arm = roboturb_arm()
+    kin, q0 = arm.kin, arm.q0
+    d = arm.driver(DriverSettings())
     t = np.linspace(0.5, 20.0, 400)
     s = (t - t[0]) / (t[-1] - t[0])
     b = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
@@ -41,14 +37,13 @@ def main() -> None:
     for mode in ('position', 'hybrid', 'impedance'):
         # a plane 0.5 mm beyond the tip along the torch axis: the tool in contact at 5 N
         from roboturb_sim.operational import link_frames, tool_position
-        plant = roboturb_model()
+        plant = arm.plant
         R, _ = link_frames(plant, q0)
         z = R[-1] @ kin.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
         s = DriverSettings(surface=True, control_mode=mode,
                            surface_point=tuple(tool_position(plant, q0, tool) + 5e-4 * z),
                            surface_normal=tuple(-z))
-        c = JointDriver(plant, L, np.array(kin.data['encoder_counts_per_unit']), s, q0,
-                        tool=kin.T_tool)
+        c = arm.driver(s)
         c.accept(c.names, [30.0], q0[None, :])    # force control acts while one executes
         c.advance(0.5)
         per = []
@@ -58,19 +53,18 @@ def main() -> None:
             per.append((time.perf_counter() - t0) / 1000 * 1e6)
         print(f'control step in contact, {mode:8s}: median {np.median(per):.1f} us '
               f'(normal force {c.contact_state[4]:.2f} N)')
-    _guarded(kin, L)
+    _guarded(arm)
 
 
-def _guarded(kin, L) -> None:
+def _guarded(arm) -> None:
     """The protective stop's share: the free loop and the hybrid loop (5 N on a plane) with and
     without the default scene's guard, in turn.
     """
     from roboturb_description.scene import load_scene
     from roboturb_sim.guard import guard_geometry
     from roboturb_sim.operational import link_frames, tool_position
-    q0 = np.array(kin.data['initial'])
+    kin, q0, plant = arm.kin, arm.q0, arm.plant
     geometry = guard_geometry(load_scene(None), tool_offset=kin.T_tool[:3, 3])
-    plant = roboturb_model()
     R, _ = link_frames(plant, q0)
     z = R[-1] @ kin.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])
     plane = {'surface_point': tuple(tool_position(plant, q0, kin.T_tool[:3, 3]) + 5e-4 * z),
@@ -80,8 +74,7 @@ def _guarded(kin, L) -> None:
         for guard in (False, True):
             s = DriverSettings(surface=surface, control_mode='hybrid' if surface else 'position',
                                guard=guard, **(plane if surface else {}))
-            d = JointDriver(roboturb_model(), L, np.array(kin.data['encoder_counts_per_unit']),
-                            s, q0, tool=kin.T_tool, geometry=geometry)
+            d = arm.driver(s, geometry=geometry)
             d.accept(d.names, [30.0], q0[None, :])
             d.advance(0.2)
             drivers[surface, guard] = (d, [])

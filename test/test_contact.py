@@ -14,7 +14,7 @@ from roboturb_msgs_py import JOINT_NAMES
 from roboturb_msgs_py.qos import joint_states_qos
 from roboturb_msgs_py.wrench import wrench_arrays
 from roboturb_sim.driver import DriverSettings
-from roboturb_sim.dynamics import roboturb_model
+from roboturb_sim.dynamics import roboturb_dynamics
 from roboturb_sim.operational import link_frames, tool_position
 
 KIN = kinematics()
@@ -22,7 +22,7 @@ Q0 = np.array(KIN.data['park'], float)             # where the driver starts
 
 
 def _surface_args(offset: float) -> list[str]:
-    plant = roboturb_model()
+    plant = roboturb_dynamics()
     tip = tool_position(plant, Q0, KIN.T_tool[:3, 3])
     R, _ = link_frames(plant, Q0)
     z = R[-1] @ KIN.T_tool[:3, :3] @ np.array([0.0, 0.0, 1.0])

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from roboturb_description.model import (
-    encoder_counts,
     initial_configuration,
     limit_arrays,
     roboturb_model,
@@ -14,9 +13,9 @@ from roboturb_description.model import (
 from roboturb_ik.plan_ik import solve_layers
 from roboturb_ik.roboturb import RoboturbIK
 from roboturb_planner.planner import WeldParameters, plan_weld
+from roboturb_sim.arm import roboturb_arm
 from roboturb_sim.blade import blade_grid
-from roboturb_sim.driver import IDLE, DriverSettings, JointDriver, Limits
-from roboturb_sim.dynamics import roboturb_model as roboturb_dynamics
+from roboturb_sim.driver import IDLE, DriverSettings
 
 KIN = roboturb_model()
 LIM = limit_arrays(KIN)
@@ -44,9 +43,7 @@ def test_the_driver_runs_a_layer_across_the_blade_to_the_end():
     the time scaling (its limit is 4): the simulated arm now follows it without a fault."""
     sol = _layer_1('v', 0.006)
     r = sol.result
-    d = JointDriver(roboturb_dynamics(), Limits(LIM['lower'], LIM['upper'], LIM['velocity'],
-                                                LIM['effort']), encoder_counts(KIN),
-                    DriverSettings(), r.q[0])
+    d = roboturb_arm().driver(DriverSettings(), r.q[0])
     d.accept(KIN.joint_names, r.t, r.q, r.qd, r.qdd)
     while d.state not in (IDLE, 'fault') and d.t < r.t[-1] + 5.0:
         d.advance(1.0)

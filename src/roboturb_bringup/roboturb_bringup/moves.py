@@ -19,7 +19,7 @@ from roboturb_description.model import limit_arrays, roboturb_model
 from roboturb_description.scene import scene_parameter
 from roboturb_msgs_py.interpolation import trajectory_segments
 from roboturb_sim.driver import DriverSettings
-from roboturb_sim.dynamics import roboturb_model as arm_model
+from roboturb_sim.dynamics import roboturb_dynamics
 from roboturb_sim.guard import check_motion, guard_geometry, min_clearance
 
 RAIL_OFFSETS = (0.02, -0.02, 0.05, -0.05, 0.1, -0.1, 0.2, -0.2)   # m, tried in this order
@@ -58,7 +58,7 @@ def clear_move(q_from: np.ndarray, q_to: np.ndarray, scene_file: str = ''
     if scene is None:
         return _legs(candidates[0], lim['velocity'])
     geometry = guard_geometry(scene, kin)
-    arm = arm_model().arrays()[:4]
+    arm = roboturb_dynamics().arrays()[:4]
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     threshold = scene.distmin - DriverSettings().guard_tolerance
     found: list[str] = []

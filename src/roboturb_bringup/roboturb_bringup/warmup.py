@@ -34,32 +34,23 @@ def warm_contract() -> None:
 
 
 def warm_driver() -> None:
-    from roboturb_description.model import (
-        encoder_counts,
-        initial_configuration,
-        limit_arrays,
-        roboturb_model,
-    )
     from roboturb_description.scene import load_scene
     from roboturb_description.volumes import arm_volumes
-    from roboturb_sim.driver import DriverSettings, JointDriver, Limits, surface_arrays
-    from roboturb_sim.dynamics import roboturb_model as dynamics
+    from roboturb_sim.arm import roboturb_arm
+    from roboturb_sim.driver import DriverSettings, surface_arrays
     from roboturb_sim.guard import guard_geometry
 
     from .link_clearance import own_link_clearances
-    kin = roboturb_model()
+    arm = roboturb_arm()
+    kin, q0 = arm.kin, arm.q0
     geometry = guard_geometry(load_scene(None), kin)
-    lim = limit_arrays(kin)
-    q0 = np.array(initial_configuration(kin))
     # the position loop (digital and continuous) and the contact loop in both modes
     variants = [DriverSettings(continuous=False), DriverSettings(continuous=True)]
     variants += [DriverSettings(surface=True, control_mode=mode, surface_point=(0.0, 0.0, -5.0))
                  for mode in ('position', 'hybrid')]
     variants.append(DriverSettings(surface=True, surface_shape='blade'))   # surfaces kernels
     for settings in variants:
-        d = JointDriver(dynamics(), Limits(lim['lower'], lim['upper'], lim['velocity'],
-                                           lim['effort'], lim['acceleration']),
-                        encoder_counts(kin), settings, q0, tool=kin.T_tool, geometry=geometry)
+        d = arm.driver(settings, geometry=geometry)
         d.accept(kin.joint_names, [0.1, 0.2], np.stack([q0, q0]), np.zeros((2, 7)),
                  np.zeros((2, 7)))
         d.advance(0.05)

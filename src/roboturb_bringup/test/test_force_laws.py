@@ -23,15 +23,12 @@ from roboturb_bringup.studies.force_laws import (
     plant_acceleration,
     stiffness_torque,
 )
-from roboturb_description.model import initial_configuration
-from roboturb_description.model import roboturb_model as kinematics
-from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias, roboturb_model
+from roboturb_sim.arm import roboturb_arm
+from roboturb_sim.dynamics import forward_dynamics, janus_model, mass_and_bias, roboturb_dynamics
 from roboturb_sim.operational import jacobian, jacobian_dot_qdot, tool_position
 
-ROBOT = roboturb_model()
-KIN = kinematics()
-TOOL = KIN.T_tool[:3, 3]                   # the torch tip in wrist_3
-Q0 = np.array(initial_configuration(KIN))  # the robot data's initial posture
+ARM = roboturb_arm()
+ROBOT, Q0, TOOL = ARM.plant, ARM.q0, ARM.p_last_tool
 RNG = np.random.default_rng(7)
 
 
@@ -197,7 +194,7 @@ def test_dynamic_hybrid_gives_u1_and_u2_and_the_null_space_leaves_the_task(trial
 
 
 def test_simplified_hybrid_eq_62_is_the_full_law_at_rest_without_gravity():
-    m0 = roboturb_model()
+    m0 = roboturb_dynamics()
     m0.gravity = np.zeros(3)
     q = Q0 + 0.05
     _, H, cN, J, Jdqd = _arm_terms(q, np.zeros(7), m0)

@@ -93,7 +93,7 @@ def janus_model(g: float = G0) -> ArmModel:
         gravity=np.array([0.0, -g, 0.0]))
 
 
-def roboturb_model(path: Optional[Path] = None) -> ArmModel:
+def roboturb_dynamics(path: Optional[Path] = None) -> ArmModel:
     """The Roboturb: geometry from roboturb_description's kinematic model, masses and inertias
     from its ``roboturb_dynamics.yaml`` (estimates), or from ``path``.
     """

@@ -26,8 +26,6 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from roboturb_description.model import (
-    encoder_counts,
-    limit_arrays,
     park_configuration,
     roboturb_model,
 )
@@ -59,18 +57,16 @@ from roboturb_msgs_py.receiver import Receiver
 from roboturb_msgs_py.trajectory import trajectory_from_serialized
 from roboturb_msgs_py.wrench import make_wrench
 
+from .arm import roboturb_arm
 from .contact import WristSensor
 from .driver import (
     EXECUTING,
     FAULT,
     DriverSettings,
-    JointDriver,
-    Limits,
     TrajectoryRejected,
     check_driver_settings,
     surface_arrays,
 )
-from .dynamics import roboturb_model as roboturb_dynamics
 from .guard import GuardGeometry, guard_geometry
 from .operational import link_frames
 
@@ -122,16 +118,12 @@ class JointDriverNode(Node):
         self.diag = DiagnosticsReporter(self)
         self.params = NodeParameters(self, JointDriverSettings, check_all=self.check_settings,
                                      on_change=self.on_params_changed)
-        kin = roboturb_model()
-        lim = limit_arrays(kin)
-        limits = Limits(lim['lower'], lim['upper'], lim['velocity'], lim['effort'],
-                        lim['acceleration'])
+        self.arm = roboturb_arm()
+        kin = self.arm.kin
         s = self.params.settings()
         self.scene, geometry = _guard_geometry(s.scene_file)
         try:
-            self.driver = JointDriver(roboturb_dynamics(), limits, encoder_counts(kin),
-                                      s.driver(), s.initial_positions, tool=kin.T_tool,
-                                      geometry=geometry)
+            self.driver = self.arm.driver(s.driver(), s.initial_positions, geometry)
         except ValueError as e:
             raise StartupRefused(str(e)) from None
         self._check_start_posture(s)
@@ -169,7 +161,7 @@ class JointDriverNode(Node):
         self.cost: dict[bool, float] = {}      # wall s per simulated s, by loop (surface)
         self.create_timer(1.0, self.report)
         self.driver.advance(0.0)
-        self._load_kernels(limits)
+        self._load_kernels()
         self.report()
         self.control = Periodic('control', lambda: self.params['publish_rate'], self.tick,
                                 self.context.ok)
@@ -204,21 +196,20 @@ class JointDriverNode(Node):
                 f'{(d.geometry.distmin - d.settings.guard_tolerance) * 1e3:.1f} mm, stops the '
                 f'arm inside {d.guard_margin * 1e3:.1f} mm')
 
-    def _load_kernels(self, limits: Limits) -> None:
+    def _load_kernels(self) -> None:
         """Load every compiled function an operation calls (from numba's cache, 30-50 ms each)
         now, on a copy of the driver: a trajectory prepared and committed (the guard's checks
         at both), the control loop, the contact check and the contact loop; not inside the
         control loop's lock at the first trajectory or the first surface.
         """
-        kin, d = roboturb_model(), self.driver
+        d = self.driver
         far = replace(d.settings, surface=True, surface_shape='plane',
                       surface_point=(0.0, 0.0, -5.0), surface_normal=(0.0, 0.0, 1.0),
                       controller='linearizing', continuous=False)
         n = len(d.names)
         try:
             for settings in (d.settings, far):
-                probe = JointDriver(d.plant, limits, d.counts, settings, d.q.copy(),
-                                    tool=kin.T_tool, geometry=d.geometry)
+                probe = self.arm.driver(settings, d.q, d.geometry)
                 if settings.surface:
                     probe.tip_depth(surface_arrays(settings))
                 prepared = probe.prepare(d.names, np.array([1.0]), d.q[None].copy(),

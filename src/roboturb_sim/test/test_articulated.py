@@ -10,11 +10,11 @@ from roboturb_sim.dynamics import (
     janus_model,
     lagrange_euler,
     mass_and_bias,
-    roboturb_model,
+    roboturb_dynamics,
 )
 
 RNG = np.random.default_rng(11)
-MODELS = {'roboturb': roboturb_model(), 'janus': janus_model()}
+MODELS = {'roboturb': roboturb_dynamics(), 'janus': janus_model()}
 
 
 @pytest.mark.parametrize('name', MODELS)
@@ -46,7 +46,7 @@ def test_aba_equals_the_mass_matrix_solve(name):
 def test_aba_free_fall_along_the_rail():
     """Gravity along the rail and no torque anywhere: the arm falls as one rigid body (in the
     falling frame there is no gravity, so nothing rotates): q1'' = -g, the others 0."""
-    m = roboturb_model()
+    m = roboturb_dynamics()
     m.gravity = np.array([0.0, -9.81, 0.0])
     a = m.arrays()
     q = RNG.uniform(-1.0, 1.0, m.n)

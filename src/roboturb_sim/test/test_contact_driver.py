@@ -4,20 +4,14 @@
 import numpy as np
 import pytest
 
-from roboturb_description.model import encoder_counts, limit_arrays
-from roboturb_description.model import roboturb_model as kinematics
 from roboturb_description.transforms import rpy_matrix
-from roboturb_sim.driver import FAULT, IDLE, DriverSettings, JointDriver, Limits
-from roboturb_sim.dynamics import roboturb_model
+from roboturb_sim.arm import roboturb_arm
+from roboturb_sim.driver import FAULT, IDLE, DriverSettings
 from roboturb_sim.operational import link_frames, tool_position
 
-KIN = kinematics()
-TOOL = KIN.T_tool[:3, 3]
-T_TOOL = KIN.T_tool
-LIM = limit_arrays(KIN)
-LIMITS = Limits(LIM['lower'], LIM['upper'], LIM['velocity'], LIM['effort'])
-Q0 = np.array(KIN.data['initial'], float)
-PLANT = roboturb_model()
+ARM = roboturb_arm()
+KIN, PLANT, Q0 = ARM.kin, ARM.plant, ARM.q0
+TOOL = ARM.p_last_tool
 
 
 def torch_axis(q):
@@ -35,7 +29,7 @@ def make(mode, offset, slope=0.0, **kw):
     s = DriverSettings(control_mode=mode, surface=True,
                        surface_point=tuple(tip + offset * z),
                        surface_normal=tuple(n / np.linalg.norm(n)), **{"sensor_noise": 0.0, **kw})
-    return JointDriver(PLANT, LIMITS, encoder_counts(KIN), s, Q0, tool=T_TOOL)
+    return ARM.driver(s)
 
 
 def slide(d, distance=0.02, duration=4.0):
@@ -144,7 +138,7 @@ def test_idle_hybrid_driver_holds_its_posture():
 
 def test_hybrid_needs_the_surface():
     with pytest.raises(ValueError, match='needs surface:=true'):
-        JointDriver(PLANT, LIMITS, settings=DriverSettings(control_mode='hybrid'), q0=Q0)
+        ARM.driver(DriverSettings(control_mode='hybrid'))
 
 
 def test_the_torch_axis_is_the_published_wrench_z():

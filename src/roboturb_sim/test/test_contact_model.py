@@ -5,8 +5,7 @@ wrist sensor and its calibration; the tool Jacobian against finite differences."
 import numpy as np
 import pytest
 
-from roboturb_description.model import initial_configuration
-from roboturb_description.model import roboturb_model as kinematics
+from roboturb_sim.arm import roboturb_arm
 from roboturb_sim.contact import (
     CompliantSurface,
     PlaneSurface,
@@ -14,24 +13,21 @@ from roboturb_sim.contact import (
     maltese_cross_calibration,
     wrench_at,
 )
-from roboturb_sim.dynamics import roboturb_model
 from roboturb_sim.operational import jacobian, tool_position
 
-ROBOT = roboturb_model()
-KIN = kinematics()
-TOOL = KIN.T_tool[:3, 3]                   # the torch tip in wrist_3
-Q0 = np.array(initial_configuration(KIN))  # the robot data's initial posture
+ARM = roboturb_arm()
 RNG = np.random.default_rng(7)
 
 
 def test_jacobian_matches_finite_differences_of_the_tool_point():
-    q = Q0 + 0.1
-    J = jacobian(ROBOT, q, TOOL)
+    q = ARM.q0 + 0.1
+    J = jacobian(ARM.plant, q, ARM.p_last_tool)
     h = 1e-7
     for j in range(7):
         dq = np.zeros(7)
         dq[j] = h
-        v = (tool_position(ROBOT, q + dq, TOOL) - tool_position(ROBOT, q - dq, TOOL)) / (2 * h)
+        v = (tool_position(ARM.plant, q + dq, ARM.p_last_tool)
+             - tool_position(ARM.plant, q - dq, ARM.p_last_tool)) / (2 * h)
         np.testing.assert_allclose(J[:3, j], v, atol=1e-7)
 
 

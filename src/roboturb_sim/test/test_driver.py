@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from roboturb_description.model import encoder_counts, initial_configuration
-from roboturb_description.model import roboturb_model as kinematics
+from roboturb_sim.arm import roboturb_arm
 from roboturb_sim.driver import (
     EXECUTING,
     FAULT,
@@ -17,7 +16,7 @@ from roboturb_sim.driver import (
     Limits,
     TrajectoryRejected,
 )
-from roboturb_sim.dynamics import inverse_dynamics, janus_model, mass_matrix, roboturb_model
+from roboturb_sim.dynamics import inverse_dynamics, janus_model, mass_matrix
 
 KP, KD = 0.063165, 0.402124          # the seed's gains (ts = 25 s, xi = 0.8)
 
@@ -87,16 +86,12 @@ def _janus_hold(qr, settings, duration):
     return d.q.copy()
 
 
-KIN = kinematics()
-LIM = Limits(*(np.array([getattr(KIN.limits[j.name], a) for j in KIN.joints])
-               for a in ('lower', 'upper', 'velocity', 'effort')))
-COUNTS = encoder_counts(KIN)
-Q0 = np.array(initial_configuration(KIN))
+ARM = roboturb_arm()
+KIN, Q0 = ARM.kin, ARM.q0
 
 
 def _roboturb_driver(**kw):
-    limits = Limits(LIM.lower.copy(), LIM.upper.copy(), LIM.velocity.copy(), LIM.effort.copy())
-    return JointDriver(roboturb_model(), limits, COUNTS, DriverSettings(**kw), Q0)
+    return ARM.driver(DriverSettings(**kw))
 
 
 def _smooth(duration=4.0, n=81, amp=0.15):

@@ -13,14 +13,14 @@ from roboturb_sim.dynamics import (
     lagrange_euler,
     mass_matrix,
     rk4_of,
-    roboturb_model,
+    roboturb_dynamics,
     simulate_free,
 )
 
 RNG = np.random.default_rng(42)
 
 
-@pytest.mark.parametrize('model', [janus_model(), roboturb_model()], ids=['janus', 'roboturb'])
+@pytest.mark.parametrize('model', [janus_model(), roboturb_dynamics()], ids=['janus', 'roboturb'])
 def test_lagrange_euler_equals_newton_euler(model):
     for _ in range(5):
         q, qd, qdd = (RNG.normal(size=model.n) for _ in range(3))

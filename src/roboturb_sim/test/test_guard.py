@@ -6,33 +6,32 @@ import dataclasses
 import numpy as np
 import pytest
 
-from roboturb_description.model import encoder_counts, initial_configuration, limit_arrays
-from roboturb_description.model import roboturb_model as kinematics
+from roboturb_description.model import limit_arrays
 from roboturb_description.scene import default_scene_path, load_scene
 from roboturb_description.urdf import urdf_chain, urdf_from_model
 from roboturb_description.volumes import arm_volumes, watched_points
 from roboturb_msgs_py.interpolation import acceleration_peaks, trajectory_segments
 from roboturb_msgs_py.params import specs_of
+from roboturb_sim.arm import roboturb_arm
 from roboturb_sim.driver import (
     EXECUTING,
     FAULT,
     IDLE,
     DriverSettings,
-    JointDriver,
-    Limits,
     TrajectoryRejected,
     hold_plan,
 )
-from roboturb_sim.dynamics import mass_matrix, roboturb_model
+from roboturb_sim.dynamics import mass_matrix
 from roboturb_sim.guard import acceleration_peak, check_motion, guard_geometry, scan_motion
 
-KIN = kinematics()
+ARM = roboturb_arm()
+KIN = ARM.kin
 LIM = limit_arrays(KIN)
 # the default channel with both walls as planes (the default scene's curved walls: the
 # 'default' case below and test/test_guard_graph.py)
 SCENE = load_scene(default_scene_path('scene_planes.yaml'))
 GEOMETRY = guard_geometry(SCENE, KIN)
-Q0 = np.array(initial_configuration(KIN))
+Q0 = ARM.q0
 URDF = urdf_from_model(KIN)
 # the watched points: the monitored points and the ends of the scene's link capsules (radius)
 CHAINS = [(m.name, urdf_chain(URDF, m.link), m.xyz, m.radius)
@@ -52,10 +51,7 @@ def clearance(q):
 
 
 def driver(q0=Q0, geometry=GEOMETRY, **settings):
-    limits = Limits(LIM['lower'], LIM['upper'], LIM['velocity'], LIM['effort'],
-                    LIM['acceleration'])
-    return JointDriver(roboturb_model(), limits, encoder_counts(KIN), DriverSettings(**settings),
-                       q0, tool=KIN.T_tool, geometry=geometry)
+    return ARM.driver(DriverSettings(**settings), q0, geometry)
 
 
 def rest_to_rest(q_from, q_to, T, t):
@@ -169,7 +165,7 @@ def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
     coeffs = trajectory_segments(times, np.stack([QA, QA + np.array([0.1, 0, 0.3, -0.2, 0.5,
                                                                      0.4, 1.0])]), z, z)
     out = np.zeros(7)
-    n = scan_motion(times, coeffs, roboturb_model().arrays()[:4], GEOMETRY.arrays(),
+    n = scan_motion(times, coeffs, ARM.plant.arrays()[:4], GEOMETRY.arrays(),
                     (LIM['lower'], LIM['upper'], LIM['velocity'], LIM['acceleration']),
                     np.concatenate([[1e-3, -np.inf, -np.inf], GEOMETRY.tool_offset]), out)
     # the path length of the tool and of every monitored point, by the URDF, densely
@@ -313,7 +309,7 @@ def test_an_unstable_control_law_is_refused_with_its_reason(setting, joint):
         d.configure(s)
     a, b = s.kp, s.kd
     if s.controller == 'eq_3_20':
-        D = mass_matrix(roboturb_model(), Q0)[6, 6]
+        D = mass_matrix(ARM.plant, Q0)[6, 6]
         a, b = a / D, b / D
     e, v, dt = 1e-6, 0.0, 1.0 / s.control_rate
     for _ in range(200):                   # zero-order hold: the acceleration held a period
@@ -375,7 +371,7 @@ def test_check_motion_reports_velocity_and_position_limits_between_points():
     q = np.stack([Q0, Q0 + np.array([0, 0, 3.0, 0, 0, 0, 0])])
     z = np.zeros((2, 7))               # at rest at both points: 5.6 rad/s halfway (1.875 x 3)
     coeffs = trajectory_segments(times, q, z, z)
-    found, _ = check_motion(times, coeffs, roboturb_model().arrays()[:4], GEOMETRY,
+    found, _ = check_motion(times, coeffs, ARM.plant.arrays()[:4], GEOMETRY,
                             (LIM['lower'], LIM['upper'], LIM['velocity'],
                              np.full(7, np.inf)), None, joint_names=KIN.joint_names)
     assert found is not None and 'joint_3 velocity' in found.reason
