@@ -201,12 +201,12 @@ class IKNode(Node):
     def _solve(self, request: int, plan: np.ndarray, settings: IKSettings):
         t0 = time.perf_counter()
 
+        report = self.worker.progress_of(request, self.diag, self.status_lock)
+
         def progress(percent: float) -> None:
             # called after each layer: a newer request or the node's end stops the job here
-            with self.status_lock:
-                if not self.worker.is_current(request):
-                    raise Stopped(f'solve {request} cancelled', cancelled=True)
-                self.diag.set_progress(percent)
+            if not report(percent):
+                raise Stopped(f'solve {request} cancelled', cancelled=True)
         sols = solve_layers(settings.solver(), plan, [int(v) for v in settings.layers],
                             np.array(settings.initial_configuration, dtype=float),
                             progress=progress, press_depth=settings.press_depth)

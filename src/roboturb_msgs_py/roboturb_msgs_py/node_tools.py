@@ -261,6 +261,20 @@ class Worker:
             diag.ok(f'{what} (request {request})', state=state)
         return request
 
+    def progress_of(self, request: int, diag: 'DiagnosticsReporter', lock
+                    ) -> Callable[[float], bool]:
+        """A job's progress callback: ``progress(percent)`` says it on ``diag`` (under the
+        node's status ``lock``) while ``request`` is current, and returns whether it is (a
+        superseded job stops there, or runs on unheard).
+        """
+        def progress(percent: float) -> bool:
+            with lock:
+                if not self.is_current(request):
+                    return False
+                diag.set_progress(percent)
+                return True
+        return progress
+
     def wait(self, request: int, timeout: float) -> Optional[tuple[Any, Optional[BaseException]]]:
         """(result, error) of the request, or None if it was superseded or timed out."""
         with self._cv:

@@ -66,6 +66,32 @@ def test_a_job_started_says_its_request_and_a_refused_input_keeps_the_busy_state
         worker.shutdown()
 
 
+def test_a_job_reports_its_progress_only_while_its_request_is_current(node):
+    diag = DiagnosticsReporter(node)
+    lock, release, halfway, ended, seen = (threading.Lock(), threading.Event(),
+                                           threading.Event(), threading.Event(), [])
+
+    def job(request):
+        progress = worker.progress_of(request, diag, lock)
+        seen.append((progress(40.0), diag.progress))
+        halfway.set()
+        release.wait(10)
+        seen.append((progress(80.0), diag.progress))     # superseded meanwhile
+        ended.set()
+
+    worker = Worker(lambda request, result, error: None)
+    try:
+        worker.start(job, diag, lock, 'solving', 'solving')
+        assert halfway.wait(10)
+        worker.submit(lambda request: None)
+        release.set()
+        assert ended.wait(10)
+        assert seen == [(True, 40.0), (False, 40.0)]
+    finally:
+        release.set()
+        worker.shutdown()
+
+
 def test_a_callback_fails_as_an_error_while_the_node_runs_and_silently_once_it_ends():
     import rclpy
     from rclpy.context import Context

@@ -172,11 +172,7 @@ class PlannerNode(Node):
 
     def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
         t0 = time.perf_counter()
-
-        def progress(percent: float) -> None:
-            with self.status_lock:
-                if self.worker.is_current(request):
-                    self.diag.set_progress(percent)
+        progress = self.worker.progress_of(request, self.diag, self.status_lock)
         budget = self.budget.for_grid(grid.shape[0], grid.shape[1],
                                       lambda: not self.worker.is_current(request))
         result = plan_weld(grid, settings.weld(), progress, budget)

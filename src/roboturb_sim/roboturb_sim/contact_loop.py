@@ -26,23 +26,22 @@ after it was made (a position-mode task may leave the surface).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from roboturb_description.jit import inner, kernel
-from roboturb_description.kernels import quantize
 
 from .articulated import aba
 from .contact_laws import hybrid_torque, impedance_torque, tip_jacobian6, tip_state
+from .control_loop import servo_acceleration
 from .dynamics import rk4_of, rnea
 from .loop_status import (
-    DONE,
     F_CONTACT_LOST,
     F_DEPTH,
     F_FORCE,
     RUNNING,
     command_status,
-    step_status,
+    steps_of,
 )
-from .reference import reference_at
 from .surfaces import field_depth
 
 # the control laws of the contact loop
@@ -125,6 +124,43 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
     return RUNNING
 
 
+@njit(cache=True, inline='always')
+def _contact_step(ctx, t, q, qd, dt):
+    """One control step in contact (a ``step`` of :func:`loop_status.steps_of`): ctx =
+    (plant, controller, plan, law, (emax, tol), out, contact, scratch) as
+    :func:`run_contact_steps`' arguments, scratch = (qr, vr, ar, qm, Jp, J6, Jr); the contact's
+    faults, then the command's effort and tracking, checked before the plant integrates it.
+    """
+    plant, ctrl, plan, law, (emax, tol), out, contact, scratch = ctx
+    mode, kp, kd, counts = law
+    out_u, out_err, out_F, out_state = out
+    tool, geo, H, env, force, imp = contact
+    qr, vr, ar, qm, Jp, J6, Jr = scratch
+    hybrid = mode == HYBRID
+    v, done = servo_acceleration(plan, t, q, qd, kp, kd, counts, (qr, vr, ar, qm))
+    F_meas, depth, fn_true, f_meas = sense_contact(plant, q, qd, tool, geo, H, env, Jp,
+                                                   force[6], force[7:10])
+    status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
+    if status != RUNNING:
+        return status, q, qd, done
+    out_state[3], out_state[4] = depth, f_meas
+    if hybrid:
+        u = hybrid_torque(ctrl, qm, qd, v, tool, (F_meas, f_meas), force, out_state, dt, J6)
+    elif mode == IMPEDANCE:
+        u = impedance_torque(ctrl, qm, qd, (qr, vr, ar), v, tool, F_meas, imp, (J6, Jr))
+    else:
+        u = rnea(ctrl, qm, qd, v)
+    status = command_status(qr, qm, u, tol, emax, out_err, out_u)
+    if status != RUNNING:
+        return status, q, qd, done
+    qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
+    out_F[:] = F1
+    return RUNNING, qn, vn, done
+
+
+_contact_steps = steps_of(_contact_step)
+
+
 @kernel(nogil=True)
 def run_contact_steps(clock, state, plan, models, law, limits, out, contact, guard):
     """Advance clock = (steps, dt, t) control steps in contact (state = (q, qd), changed in
@@ -140,49 +176,10 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
     guard: the protective stop's walls (:func:`loop_status.guard_status`). Returns (status,
     steps done, time).
     """
-    steps, dt, t = clock
-    q, qd = state
-    plant, ctrl = models
-    mode, kp, kd, counts = law
-    emax, tol = limits[3], limits[4]
-    out_u, out_err, out_F, out_state = out
-    tool, geo, H, env, force, imp = contact
-    n = q.shape[0]
-    Rg = np.empty((n, 3, 3))
-    pg = np.empty((n, 3))
-    qr, vr, ar, qm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    Jp = np.empty((6, n))          # the plant's tip Jacobian (the true contact)
-    J6 = np.empty((6, n))          # the controller's, at the measured joints
-    Jr = np.empty((6, n))          # and at the reference (impedance)
-    hybrid = mode == HYBRID
-    reached = False
-    for s in range(steps):
-        done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
-        v = np.empty(n)
-        for j in range(n):
-            qm[j] = quantize(q[j], counts[j])
-            v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
-        F_meas, depth, fn_true, f_meas = sense_contact(plant, q, qd, tool, geo, H, env, Jp,
-                                                force[6], force[7:10])
-        status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
-        if status != RUNNING:
-            return status, s, t
-        out_state[3], out_state[4] = depth, f_meas
-        if hybrid:
-            u = hybrid_torque(ctrl, qm, qd, v, tool, (F_meas, f_meas), force, out_state, dt,
-                              J6)
-        elif mode == IMPEDANCE:
-            u = impedance_torque(ctrl, qm, qd, (qr, vr, ar), v, tool, F_meas, imp, (J6, Jr))
-        else:
-            u = rnea(ctrl, qm, qd, v)
-        status = command_status(qr, qm, u, tol, emax, out_err, out_u)
-        if status != RUNNING:
-            return status, s, t
-        qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
-        out_F[:] = F1
-        status, made, t = step_status(state, (qn, vn), limits, plant, guard, (Rg, pg),
-                                      (s, t, dt))
-        if status != RUNNING:
-            return status, made, t
-        reached = reached or done
-    return (DONE if reached else RUNNING), steps, t
+    n = state[0].shape[0]
+    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n),      # qr, vr, ar, qm
+               np.empty((6, n)),      # the plant's tip Jacobian (the true contact)
+               np.empty((6, n)),      # the controller's, at the measured joints
+               np.empty((6, n)))      # and at the reference (impedance)
+    ctx = (models[0], models[1], plan, law, (limits[3], limits[4]), out, contact, scratch)
+    return _contact_steps(clock, state, ctx, limits, models[0], guard)

@@ -6,13 +6,14 @@ the protective stop checked after every step.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import quantize
 
 from .articulated import aba
 from .dynamics import rk4_of, rk4_step, rnea
-from .loop_status import DONE, RUNNING, command_status, step_status
+from .loop_status import RUNNING, command_status, steps_of
 from .reference import reference_at
 
 # control laws (seed 000): eq. 3.17, the PD inside D (error dynamics e'' + Kd e' + Kp e = 0);
@@ -20,6 +21,22 @@ from .reference import reference_at
 # Kp e = 0: gains in N m/rad); PD with gravity compensation
 EQ_3_17, EQ_3_20, PD = 0, 2, 1
 CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, 'pd': PD}
+
+
+@njit(cache=True, inline='always')
+def servo_acceleration(plan, t, q, qd, kp, kd, counts, scratch):
+    """The reference at time t and the outer loop's acceleration v = qdd_r + Kd (qd_r - qd) +
+    Kp (q_r - q_m) at the encoders' joints q_m (eq. 3.17), (n,) each: plan = (times, coeffs,
+    final) of the reference; scratch = (qr, vr, ar, qm), the reference and q_m written.
+    Returns (v, whether the reference has ended).
+    """
+    qr, vr, ar, qm = scratch
+    done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
+    v = np.empty(q.shape[0])
+    for j in range(q.shape[0]):
+        qm[j] = quantize(q[j], counts[j])
+        v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
+    return v, done
 
 
 @inner
@@ -32,11 +49,7 @@ def _control(t, q, qd, plan, ctrl, law, scratch):
     mode, kp, kd, M0, counts = law
     qr, vr, ar, qm = scratch
     n = q.shape[0]
-    done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
-    v = np.empty(n)
-    for j in range(n):
-        qm[j] = quantize(q[j], counts[j])
-        v[j] = ar[j] + kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
+    v, done = servo_acceleration(plan, t, q, qd, kp, kd, counts, scratch)
     if mode == EQ_3_17:
         u = rnea(ctrl, qm, qd, v)
     elif mode == EQ_3_20:
@@ -65,6 +78,28 @@ def _controlled(ctx, t, q, qd):
 _rk4_controlled = rk4_of(_controlled)
 
 
+@njit(cache=True, inline='always')
+def _free_step(ctx, t, q, qd, dt):
+    """One control step in free space (a ``step`` of :func:`loop_status.steps_of`): ctx =
+    (plant, plan, controller, law, (emax, tol), (u, err), continuous, scratch) as
+    :func:`run_steps`' arguments; the command's effort and tracking checked before the plant
+    integrates it.
+    """
+    P, plan, ctrl, law, (emax, tol), (out_u, out_err), continuous, scratch = ctx
+    u, done = _control(t, q, qd, plan, ctrl, law, scratch)
+    status = command_status(scratch[0], scratch[3], u, tol, emax, out_err, out_u)
+    if status != RUNNING:
+        return status, q, qd, done
+    if continuous:
+        qn, vn, _ = _rk4_controlled((P, plan, ctrl, law, scratch), t, q, qd, dt)
+    else:
+        qn, vn = rk4_step(P, q, qd, u, dt)
+    return RUNNING, qn, vn, done
+
+
+_free_steps = steps_of(_free_step)
+
+
 # nogil: the hold test runs it on a copy in another thread than the control loop's
 @kernel(nogil=True)
 def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
@@ -80,29 +115,7 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
     (:func:`loop_status.guard_status`), checked after every step. Returns (status, steps done,
     time).
     """
-    steps, dt, t = clock
-    q, qd = state
-    P = models[0]
-    emax, tol = limits[3], limits[4]
-    out_u, out_err = out
-    n = q.shape[0]
-    Rg = np.empty((n, 3, 3))
-    pg = np.empty((n, 3))
+    n = state[0].shape[0]
     scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))     # qr, vr, ar, qm
-    qr, qm = scratch[0], scratch[3]
-    reached = False
-    for s in range(steps):
-        u, done = _control(t, q, qd, plan, models[1], law, scratch)
-        status = command_status(qr, qm, u, tol, emax, out_err, out_u)
-        if status != RUNNING:
-            return status, s, t
-        if continuous:
-            qn, vn, _ = _rk4_controlled((P, plan, models[1], law, scratch), t, q, qd, dt)
-        else:
-            qn, vn = rk4_step(P, q, qd, u, dt)
-        status, made, t = step_status(state, (qn, vn), limits, P, guard, (Rg, pg),
-                                      (s, t, dt))
-        if status != RUNNING:
-            return status, made, t
-        reached = reached or done
-    return (DONE if reached else RUNNING), steps, t
+    ctx = (models[0], plan, models[1], law, (limits[3], limits[4]), out, continuous, scratch)
+    return _free_steps(clock, state, ctx, limits, models[0], guard)

@@ -1,7 +1,9 @@
-"""Status codes of the driver's compiled loops (position and contact), what they mean, and the
-checks both loops make every control step.
+"""Status codes of the driver's compiled loops (position and contact), what they mean, the
+checks both loops make every control step, and the loop itself (:func:`steps_of`): one
+protocol of a control step for both.
 """
 
+import numpy as np
 from numba import njit
 
 from roboturb_description.kernels import link_frames_into
@@ -82,3 +84,35 @@ def step_status(state, new, limits, P, guard, scratch, clock):
     if status != RUNNING:
         return status, s, t
     return guard_status(P, q, guard, scratch[0], scratch[1]), s + 1, t + dt
+
+
+def steps_of(step):
+    """The driver's loop of control steps around one step's control and integration:
+    ``step(ctx, t, q, qd, dt)`` returns (status of the command, q, qd after dt, whether the
+    reference has ended), the plant not yet moved (a status other than RUNNING stops the loop
+    before it moves). Returns the compiled ``run(clock, state, ctx, limits, P, guard)``:
+    clock = (steps, dt, t) from simulated time t, state = (q, qd) changed in place, each step's
+    new state taken within the limits and the protective stop checked after it
+    (:func:`step_status`; P the plant's kinematic arrays); (status, steps done, time).
+
+    A factory, as :func:`roboturb_sim.dynamics.rk4_of` (a closure over ``step`` is cached).
+    """
+    @njit(cache=True, inline='always')
+    def run(clock, state, ctx, limits, P, guard):
+        steps, dt, t = clock
+        q, qd = state
+        n = q.shape[0]
+        Rg = np.empty((n, 3, 3))
+        pg = np.empty((n, 3))
+        reached = False
+        for s in range(steps):
+            status, qn, vn, done = step(ctx, t, q, qd, dt)
+            if status != RUNNING:
+                return status, s, t
+            status, made, t = step_status(state, (qn, vn), limits, P, guard, (Rg, pg),
+                                          (s, t, dt))
+            if status != RUNNING:
+                return status, made, t
+            reached = reached or done
+        return (DONE if reached else RUNNING), steps, t
+    return run
