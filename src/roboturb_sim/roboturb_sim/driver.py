@@ -92,7 +92,8 @@ class JointDriver:
         n = plant.n
         self.arm = plant.arrays()[:4]
         self.geometry = geometry or guard_geometry(None, tool_offset=self.tool[:3])
-        self.guard_state = np.array([0.0, np.inf, -1.0])
+        # the stop's margin, at a stop the distance and its pair, the clearance left (m)
+        self.guard_state = np.array([0.0, np.inf, -1.0, 0.0])
         self.stop_below = 0.0
         self.counts = np.zeros(n) if counts is None else np.asarray(counts, float)
         self.q = np.zeros(n) if q0 is None else np.asarray(q0, float).copy()
@@ -188,8 +189,8 @@ class JointDriver:
         """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return (empty_geometry(), self.guard_state)
-        return (self.geometry.arrays(), self.guard_state)
+            return (empty_geometry(), self.guard_state, np.zeros(0))
+        return (self.geometry.arrays(), self.guard_state, self.geometry.reach)
 
     def _arm_guard(self) -> float:
         """Set the protective stop for a motion starting now: guard_margin, or, for an arm

@@ -18,7 +18,7 @@ and the accelerations are checked exactly (the extremes of each segment's cubic 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
@@ -48,7 +48,9 @@ class GuardGeometry:
     the free side (a cylinder's axis), w_off (W,) = n . (a point of the wall) (a cylinder's
     radius), centres (W, 3) a point of it (of a cylinder's axis), root (W,) a mesh's node in
     ``tree`` (mesh_tree.Tree); the tool point (tool_offset, on the last link) is watched for
-    the sampling only.
+    the sampling only. reach (n,): how far a watched point can move per unit of each joint's
+    motion, at most (m/m, m/rad: :func:`joint_reach`), the bound by which the loop's
+    protective stop skips the checks it does not need.
     """
 
     point_names: tuple
@@ -66,6 +68,7 @@ class GuardGeometry:
     tree: Tree
     tool_offset: np.ndarray
     distmin: float
+    reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def empty(self) -> bool:
@@ -109,14 +112,50 @@ def guard_geometry(scene: Optional[Scene], model: Optional[Model] = None,
                              f'{", ".join(link_names)})')
         links.append(index[m.link])
     root, tree = wall_tree(scene.walls)
+    links = np.array(links, dtype=np.int64)
+    offsets = np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3)
+    offsets_b = np.array([m.end_b for m in watched], dtype=float).reshape(-1, 3)
     return GuardGeometry(
-        tuple(m.name for m in watched), tuple(w.name for w in scene.walls),
-        np.array(links, dtype=np.int64),
-        np.array([m.xyz for m in watched], dtype=float).reshape(-1, 3),
-        np.array([m.end_b for m in watched], dtype=float).reshape(-1, 3),
-        np.array([m.xyz_b is not None for m in watched], dtype=np.int64),
+        tuple(m.name for m in watched), tuple(w.name for w in scene.walls), links, offsets,
+        offsets_b, np.array([m.xyz_b is not None for m in watched], dtype=np.int64),
         np.array([m.radius for m in watched], dtype=float), *wall_arrays(scene.walls), root,
-        tree, tool, float(scene.distmin))
+        tree, tool, float(scene.distmin), joint_reach(model, links, offsets, offsets_b))
+
+
+def joint_reach(model: Model, links: np.ndarray, offsets: np.ndarray,
+                offsets_b: np.ndarray) -> np.ndarray:
+    """(n,) for each joint j, an upper bound of how far any watched point (either end of a
+    segment; links, offsets, offsets_b as :class:`GuardGeometry`'s) moves per unit of q_j, in
+    any posture: 1 for a prismatic joint; for a revolute one (a helical one adds its pitch) the
+    point's farthest distance from the joint's axis, bounded by the chain's lengths from the
+    joint to the point (each joint origin's offset, a prismatic joint's whole travel) plus the
+    point's offset in its link.
+
+    A motion from q_a to q_b moves every watched point by at most sum_j |q_b,j - q_a,j|
+    reach_j (the straight joint path's length in the task space bounds the chord), and a
+    point's distance to a wall changes by at most what the point moves (a segment's, by at
+    most what its farther-moving end moves). A mesh's distance is signed by its nearest face:
+    a point that goes round a sheet's edge (never through it) may read as behind the sheet
+    without having come near it; the stop then comes once the points may have moved by the
+    clearance that was left.
+    """
+    n = len(model.joints)
+    hop = np.zeros(n)               # |p_i - p_(i-1)|: joint i's origin from the one before it
+    for i, joint in enumerate(model.joints):
+        hop[i] = np.linalg.norm(joint.origin[:3, 3])
+        if joint.kind == 'P':
+            lim = model.limits.get(joint.name)
+            hop[i] += max(abs(lim.lower), abs(lim.upper)) if lim else np.inf
+    ends = np.maximum(np.linalg.norm(offsets, axis=1), np.linalg.norm(offsets_b, axis=1))
+    reach = np.zeros(n)
+    for j, joint in enumerate(model.joints):
+        beyond = links >= j
+        if joint.kind == 'P':
+            reach[j] = 1.0 if beyond.any() else 0.0
+            continue
+        chain = np.array([hop[j + 1:k + 1].sum() for k in links[beyond]])
+        reach[j] = (chain + ends[beyond]).max() + abs(joint.pitch) if beyond.any() else 0.0
+    return reach
 
 
 def empty_geometry() -> tuple:

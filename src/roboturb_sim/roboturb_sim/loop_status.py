@@ -53,20 +53,30 @@ def commit_state(q, qd, qn, vn, lower, upper, vmax):
 
 
 @njit(cache=True, inline='always')
-def guard_status(P, q, guard, R, p):
+def guard_status(P, q, moved, guard, R, p):
     """F_GUARD when a monitored point of the arm at q is closer than the margin to a wall
-    (guard = (GuardGeometry.arrays(), state): state[0] the margin; the distance and
-    its pair are written to state[1:3] at the stop); RUNNING otherwise or with nothing to
-    watch. R (n, 3, 3), p (n, 3): scratch for the link frames.
+    (guard = (GuardGeometry.arrays(), state, GuardGeometry.reach): state[0] the margin; the
+    distance and its pair are written to state[1:3] at the stop); RUNNING otherwise or with
+    nothing to watch. R (n, 3, 3), p (n, 3): scratch for the link frames.
+
+    ``moved``: how far a watched point may have moved since the last call (sum_j |dq_j|
+    reach_j, m): the clearance is computed again only once the points may have used up what
+    the last one left above the margin (state[3], m; 0: compute now), since a point's distance
+    to a wall changes by at most what the point moves. A stop is never missed: the clearance
+    stays above the margin until then.
     """
-    geo, state = guard
+    geo, state, _ = guard
     if geo[0].shape[0] == 0 or geo[6].shape[0] == 0:
+        return RUNNING
+    state[3] -= moved
+    if state[3] > 0.0:
         return RUNNING
     link_frames_into(P[0], P[1], P[2], P[3], q, R, p)
     d, k = min_clearance(R, p, geo)
     if d < state[0]:
         state[1], state[2] = d, k
         return F_GUARD
+    state[3] = d - state[0]
     return RUNNING
 
 
@@ -74,17 +84,22 @@ def guard_status(P, q, guard, R, p):
 def step_status(state, new, limits, P, guard, scratch, clock):
     """The end of control step s: the new state new = (qn, vn) taken into state = (q, qd) if
     within the limits (lower, upper, vmax = limits[:3]; :func:`commit_state`), then the
-    protective stop at it (:func:`guard_status`; scratch = (R, p)); clock = (s, t, dt).
-    Returns (status, the steps made, the time): (.., s + 1, t + dt) when the step was taken,
-    (.., s, t) when it was not.
+    protective stop at it (:func:`guard_status`, with the bound of the step's motion;
+    scratch = (R, p)); clock = (s, t, dt). Returns (status, the steps made, the time):
+    (.., s + 1, t + dt) when the step was taken, (.., s, t) when it was not.
     """
     s, t, dt = clock
     q, qd = state
+    reach = guard[2]
+    moved = np.inf                   # no bound: the clearance computed at every step
+    if reach.shape[0] == q.shape[0]:
+        moved = 0.0
+        for j in range(q.shape[0]):
+            moved += abs(new[0][j] - q[j]) * reach[j]
     status = commit_state(q, qd, new[0], new[1], limits[0], limits[1], limits[2])
     if status != RUNNING:
         return status, s, t
-    return guard_status(P, q, guard, scratch[0], scratch[1]), s + 1, t + dt
-
+    return guard_status(P, q, moved, guard, scratch[0], scratch[1]), s + 1, t + dt
 
 def steps_of(step):
     """The driver's loop of control steps around one step's control and integration:
@@ -104,6 +119,7 @@ def steps_of(step):
         n = q.shape[0]
         Rg = np.empty((n, 3, 3))
         pg = np.empty((n, 3))
+        guard[1][3] = 0.0                  # the clearance computed at the first step
         reached = False
         for s in range(steps):
             status, qn, vn, done = step(ctx, t, q, qd, dt)

@@ -375,3 +375,55 @@ def test_check_motion_reports_velocity_and_position_limits_between_points():
                             (LIM['lower'], LIM['upper'], LIM['velocity'],
                              np.full(7, np.inf)), None, joint_names=KIN.joint_names)
     assert found is not None and 'joint_3 velocity' in found.reason
+
+
+@pytest.mark.parametrize('scene', ['planes', 'default'])
+def test_a_watched_point_moves_no_farther_than_the_joint_reach_bound(scene):
+    """GuardGeometry.reach (guard.joint_reach), the bound by which the stop skips the checks
+    it does not need, against the URDF's own kinematics of both ends of every watched point:
+    random motions and single-joint ones from random postures."""
+    scn = SCENE if scene == 'planes' else load_scene(None)
+    reach = guard_geometry(scn, KIN).reach
+    ends = [(urdf_chain(URDF, m.link), np.r_[m.xyz, 1.0], np.r_[m.end_b, 1.0])
+            for m in watched_points(scn, KIN)]
+    rng = np.random.default_rng(11)
+    lo, hi = LIM['lower'], LIM['upper']
+    worst = 0.0
+    for k in range(300):
+        qa = rng.uniform(lo, hi)
+        step = rng.normal(0.0, 0.3, 7) * (hi - lo) / 2
+        if k % 2:
+            step *= np.eye(7)[k % 7]                    # one joint alone
+        qb = np.clip(qa + step, lo, hi)
+        bound = np.abs(qb - qa) @ reach
+        for T, a, b in ends:
+            Ta, Tb = T(qa), T(qb)
+            moved = max(np.linalg.norm(Tb @ a - Ta @ a), np.linalg.norm(Tb @ b - Ta @ b))
+            assert moved <= bound + 1e-12, (k, moved, bound)
+            worst = max(worst, moved / bound)
+    assert worst > 0.5                                 # a bound, not a wall of its own
+
+
+def test_the_stop_that_skips_needless_checks_stops_in_the_control_step_every_check_would():
+    """The loop computes the clearance again only once the watched points may have moved by
+    what the last computation left above the margin: the same wall moved into the running
+    arm's path as above stops it at the same step, time and distance as a guard that
+    computes it at every step (a geometry without its reach)."""
+    q_from = Q0.copy()
+    q_from[0] = 0.35
+    q_to = q_from.copy()
+    q_to[0] = 0.10
+    stops = []
+    for geometry in (GEOMETRY, dataclasses.replace(GEOMETRY, reach=np.zeros(0))):
+        d = driver(q_from, geometry=guard_geometry(None, KIN))
+        d.accept(d.names, [3.0], q_to[None], np.zeros((1, 7)), np.zeros((1, 7)))
+        d.advance(0.2)
+        d.set_geometry(geometry)
+        d.advance(0.3)                                 # clear: the clearance left carries
+        left = d.guard_state[3]
+        d.advance(4.0)                                 # one call: thousands of steps
+        stops.append((d.state, d.t, d.q.copy(), d.guard_state[1:3].copy(), left))
+    (state, t, q, at, left), (state_all, t_all, q_all, at_all, _) = stops
+    assert state == state_all == FAULT and 'protective stop' in d.last_error
+    assert t == t_all and np.array_equal(q, q_all) and np.array_equal(at, at_all)
+    assert left > 0.0                                  # checks were skipped
