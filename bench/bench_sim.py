@@ -58,7 +58,9 @@ def main() -> None:
 
 def _guarded(arm) -> None:
     """The protective stop's share: the free loop and the hybrid loop (5 N on a plane) with and
-    without the default scene's guard, in turn.
+    without the default scene's guard, in turn, the arm moving (the rail 50 mm and the wrist
+    0.3 rad in 30 s: the stop computes the clearance again as the points may have used up
+    what was left, not at every step; at rest it would compute it once a call).
     """
     from roboturb_description.scene import load_scene
     from roboturb_sim.guard import guard_geometry
@@ -75,7 +77,7 @@ def _guarded(arm) -> None:
             s = DriverSettings(surface=surface, control_mode='hybrid' if surface else 'position',
                                guard=guard, **(plane if surface else {}))
             d = arm.driver(s, geometry=geometry)
-            d.accept(d.names, [30.0], q0[None, :])
+            d.accept(d.names, [30.0], (q0 + np.r_[0.05, 0, 0, 0, 0, 0, 0.3])[None, :])
             d.advance(0.2)
             drivers[surface, guard] = (d, [])
     for _ in range(12):
