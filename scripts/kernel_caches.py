@@ -1,6 +1,6 @@
 """Which packages' numba caches a build leaves stale, for scripts/setup.sh.
 
-numba checks only the timestamp of a kernel's own file, so a kernel that inlines a function (or
+numba checks only the content of a kernel's own file, so a kernel that inlines a function (or
 freezes a constant) of another module would load stale machine code after that module changed.
 A package's caches are therefore kept only while its key is unchanged: a hash of its own
 modules and of the keys of the roboturb packages it runs on (package.xml's depend and

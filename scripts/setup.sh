@@ -67,7 +67,7 @@ else
   )
   # compile and cache every numba kernel now, so that no node compiles at run time. The caches
   # of a package whose modules (or whose dependencies' modules) changed go first: numba checks
-  # only the timestamp of a kernel's own file, so a kernel that inlines a function changed in
+  # only the content of a kernel's own file, so a kernel that inlines a function changed in
   # another module would load its stale machine code (scripts/kernel_caches.py).
   .venv/bin/python scripts/kernel_caches.py stale
   (
