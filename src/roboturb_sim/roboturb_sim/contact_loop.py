@@ -173,8 +173,8 @@ def run_contact_steps(clock, state, plan, models, law, limits, out, contact, gua
     between calls); contact = (tool = [tip (3), torch axis (3)] in the last link, (geo, H) the
     surface, env = [k, d, mu, v_slip], force = [f_d, k_fi, d_n, f_max, depth_max, lost_max,
     sensor_noise, sensor bias in the last link (3)], imp = [M_d, D_d, K_d] diagonals (18,));
-    guard: the protective stop's walls (:func:`loop_status.guard_status`). Returns (status,
-    steps done, time).
+    guard = (walls, state, reach): the protective stop's (:func:`loop_status.guard_status`).
+    Returns (status, steps done, time).
     """
     n = state[0].shape[0]
     scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n),      # qr, vr, ar, qm

@@ -111,9 +111,9 @@ def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
     torques, err: max |e|). The digital controller (continuous = False) holds its torque over
     each step (zero-order hold) while RK4 integrates the plant; continuous = True evaluates the
     control law in every RK4 stage (an ideal continuous-time controller, for validation
-    against the analytic error dynamics). guard: the protective stop's walls
-    (:func:`loop_status.guard_status`), checked after every step. Returns (status, steps done,
-    time).
+    against the analytic error dynamics). guard = (walls, state, reach): the protective
+    stop's (:func:`loop_status.guard_status`), watched after every step. Returns (status, steps
+    done, time).
     """
     n = state[0].shape[0]
     scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))     # qr, vr, ar, qm
