@@ -427,3 +427,32 @@ def test_the_stop_that_skips_needless_checks_stops_in_the_control_step_every_che
     assert state == state_all == FAULT and 'protective stop' in d.last_error
     assert t == t_all and np.array_equal(q, q_all) and np.array_equal(at, at_all)
     assert left > 0.0                                  # checks were skipped
+
+
+@pytest.mark.parametrize('scene', ['planes', 'default'])
+def test_random_motions_stop_where_a_guard_computing_at_every_step_stops_them(scene):
+    """Twenty random motions about the initial posture, each moved into the scene's walls as
+    above and run in one call: with the reach, and without it (the clearance computed at every
+    step), the same final state, time and posture, stopped or not."""
+    scn = SCENE if scene == 'planes' else load_scene(None)
+    geometry = guard_geometry(scn, KIN)
+    every_step = dataclasses.replace(geometry, reach=np.zeros(0))
+    lo, hi = LIM['lower'] + 0.05, LIM['upper'] - 0.05
+    spread = np.r_[0.3, 1, 1, 1, 1, 1, 1]
+    rng = np.random.default_rng(5)
+    stopped = 0
+    for _ in range(20):
+        qa = np.clip(Q0 + rng.normal(0.0, 0.3, 7) * spread, lo, hi)
+        qb = np.clip(qa + rng.normal(0.0, 0.6, 7) * spread, lo, hi)
+        outcomes = []
+        for geo in (geometry, every_step):
+            d = driver(qa, geometry=guard_geometry(None, KIN))
+            d.accept(d.names, [4.0], qb[None], np.zeros((1, 7)), np.zeros((1, 7)))
+            d.set_geometry(geo)
+            d.advance(5.0)
+            outcomes.append((d.state, d.t, d.q.copy(), d.last_error))
+        (state, t, q, why), (state_all, t_all, q_all, why_all) = outcomes
+        assert state == state_all and t == t_all and np.array_equal(q, q_all)
+        assert why == why_all
+        stopped += 'protective stop' in why
+    assert stopped >= 5                               # motions that met a wall among them
