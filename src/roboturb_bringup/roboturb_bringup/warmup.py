@@ -43,7 +43,8 @@ def warm_driver() -> None:
     from .link_clearance import own_link_clearances
     arm = roboturb_arm()
     kin, q0 = arm.kin, arm.q0
-    geometry = guard_geometry(load_scene(None), kin)
+    scene = load_scene(None)
+    geometry = guard_geometry(scene, kin)
     # the position loop (digital and continuous) and the contact loop in both modes
     variants = [DriverSettings(continuous=False), DriverSettings(continuous=True)]
     variants += [DriverSettings(surface=True, control_mode=mode, surface_point=(0.0, 0.0, -5.0))
@@ -61,7 +62,7 @@ def warm_driver() -> None:
     # the report's own distance of the link capsules (the compiled one, from Python): here,
     # where the guard has compiled the distance it wraps (0.8 s; 3.1 s in the IK's process,
     # the set-up's longest)
-    own_link_clearances(kin, arm_volumes(kin), load_scene(None), q0[None, :])
+    own_link_clearances(kin, arm_volumes(kin), scene, q0[None, :])
 
 
 def warm_ik() -> None:
