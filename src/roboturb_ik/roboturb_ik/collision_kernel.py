@@ -50,29 +50,29 @@ def copy44(A, out):
 
 
 @njit(cache=True, inline='always')
-def _pair_point(B, walls, p, w, x, n):
+def _pair_point(B, a, walls, p, w, x, n):
     """Watched point p's distance to wall w at body poses B (its radius not taken off): into x
     (3,) the point (a sliding point: its segment's point nearest the wall), into n (3,) the
     wall's normal at its closest point; returns (distance, s), the point at xyz + s (xyz_b -
-    xyz) in its body's frame.
+    xyz) in its body's frame. ``a``: the :class:`WallArrays` of ``walls`` (structs.Walls).
     """
-    kind = walls.kind[w]
-    if walls.slides[p] == 0 and (kind == PLANE or kind == BAND):
-        _point(B, walls, p, x)
-        return wall_distance(kind, walls.normals[w], walls.offsets[w], walls.centres[w], x,
-                             n), 0.0
+    kind = a.kind[w]
+    if a.slides[p] == 0 and (kind == PLANE or kind == BAND):
+        _point(B, a, p, x)
+        return wall_distance(kind, a.normals[w], a.offsets[w], a.centres[w], x, n), 0.0
     return _segment_pair(B, walls, p, w, x, n)
 
 
 @inner
 def _segment_pair(B, walls, p, w, x, n):
     """:func:`_pair_point` of a sliding point, or of any point and a post or a mesh (compiled
-    once: the inlined distances of every decision stage only call it).
+    once; ``walls`` a structs.Walls, one reference).
     """
+    a = arrays_of(walls)
     ends = np.empty((2, 3))
-    _ends(B, walls, p, ends)
-    wall = (walls.kind[w], walls.normals[w], walls.offsets[w], walls.centres[w], walls.root[w])
-    return segment_distance(wall, walls.tree, ends[0], ends[1], x, n)
+    _ends(B, a, p, ends)
+    wall = (a.kind[w], a.normals[w], a.offsets[w], a.centres[w], a.root[w])
+    return segment_distance(wall, a.tree, ends[0], ends[1], x, n)
 
 
 @njit(cache=True, inline='always')
@@ -83,16 +83,16 @@ def follows(walls, p, w):
     return walls.kind[w] != PLANE or walls.slides[p] == 1
 
 
-@njit(cache=True, inline='always')
+@kernel
 def distances(B, walls, out):
-    """Signed clearances (P, W) of the watched points to the walls at body poses B: each
-    point's distance less its radius.
+    """Signed clearances (P, W) of the watched points to the walls (structs.Walls) at body
+    poses B: each point's distance less its radius.
     """
     x, n = np.empty(3), np.empty(3)
     a = arrays_of(walls)
     for p in range(a.body.shape[0]):
         for w in range(a.kind.shape[0]):
-            out[p, w] = _pair_point(B, a, p, w, x, n)[0] - a.radius[p]
+            out[p, w] = _pair_point(B, a, walls, p, w, x, n)[0] - a.radius[p]
 
 
 @njit(cache=True, inline='always')
@@ -101,7 +101,7 @@ def wall_normal_at(B, walls, p, w, n):
     returns where p is on its segment (s, 0 for a point).
     """
     x = np.empty(3)
-    return _pair_point(B, arrays_of(walls), p, w, x, n)[1]
+    return _pair_point(B, arrays_of(walls), walls, p, w, x, n)[1]
 
 
 @njit(cache=True, inline='always')
@@ -254,8 +254,8 @@ def set_chain(q, B, pair, walls, net, at):
     p, w = pair
     slot, off = at
     n, x, c = np.empty(3), np.empty(3), np.empty(3)
+    d, s = _pair_point(B, arrays_of(walls), walls, p, w, x, n)
     walls = arrays_of(walls)
-    d, s = _pair_point(B, walls, p, w, x, n)
     T_end, Tr = np.empty((4, 4)), np.empty((4, 4))
     for r in range(4):
         for k in range(4):

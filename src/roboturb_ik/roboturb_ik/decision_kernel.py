@@ -210,7 +210,10 @@ def _keep_free(i, state, mode, work, log):
         event(log, i, EV_FREE, -1, -1)
         mode.ints[KIND] = FREE
     copy_qbn(tq, tB, tNs, state[0], state[1], state[2])
-    work.D[:, :] = work.trial[3]
+    D, Df = work.D, work.trial[3]
+    for p in range(D.shape[0]):
+        for w in range(D.shape[1]):
+            D[p, w] = Df[p, w]
     work.flags[D_AT_STATE] = 1
     work.flags[TRIAL_AT_Q] = 1
     work.flags[HELD_AT_Q] = 0
@@ -279,9 +282,11 @@ def _on_the_band(state, mode, solver, net_c, work, radius, closure):
                                               work.ws_h, _runtime_false(q))
         it += more
         if status != OK:
-            dq[:6] = keep
+            for k in range(6):
+                dq[k] = keep[k]
             return status, it, pos, rot
-    dq[:6] = keep
+    for k in range(6):
+        dq[k] = keep[k]
     return OK, it, pos, rot
 
 

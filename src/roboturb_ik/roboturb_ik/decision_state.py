@@ -1,10 +1,11 @@
 """The compiled decision's state (seed 001, Fig. 7.7; :mod:`decision_kernel`): its mode, its
-scratch (a structs.Work), the snapshots it rewinds to and its log (named tuples of arrays), the
-indices of their slots, their constructors, the copies of the state and the log's writers.
+scratch (a structs.Work), the snapshots it rewinds to and its log (structs.Mode, structs.Snap,
+structs.Log: numba structrefs, one reference each), the indices of their slots, their
+constructors, the copies of the state and the log's writers.
 
-The mode travels as :class:`Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two pairs, 3 one
-pair held by the torch's roll;
-SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W: the second held pair), ``floats``
+The mode travels as :class:`structs.Mode`: ``ints`` (KIND: 0 free, 1 one pair held, 2 two
+pairs, 3 one pair held by the torch's roll; SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W:
+the second held pair), ``floats``
 (LAST_D_FREE: NaN none, TARGET m, FRAC) and ``fixed`` (P,): whether the self-motion leaves
 each monitored point where it is (-1: not known yet). Circuit 2's collision chain lives in the
 collision network's slot 1 (``nets[1]``: base frame, end body, end frame), changed in place on
@@ -16,8 +17,6 @@ switches it makes go to ``log.events`` (point, EV_*, pair).
 
 from __future__ import annotations
 
-from collections import namedtuple
-
 import numpy as np
 from numba import njit
 
@@ -25,7 +24,7 @@ from roboturb_description.jit import inner, kernel
 
 from .collision_kernel import copy44
 from .network_kernel import workspace
-from .structs import Work
+from .structs import LOG_FIELDS, MODE_FIELDS, Log, Mode, Snap, Work, made
 
 # Mode.ints, Mode.floats
 KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W = 0, 1, 2, 3, 4, 5, 6
@@ -36,7 +35,6 @@ N_INTS = 7
 FREE, ONE_PAIR, TWO_PAIRS_HELD, ROLL_HELD = 0, 1, 2, 3
 LAST_D_FREE, TARGET, FRAC = 0, 1, 2
 N_FLOATS = 3
-Mode = namedtuple('Mode', 'ints floats fixed')
 
 # Work.flags: the free / held workspace holds its network at the state q (the last step ended
 # there: Algorithm 2's first evaluation is skipped), whether the step's free trial stands
@@ -46,13 +44,9 @@ TRIAL_AT_Q, HELD_AT_Q, HAVE_FREE, D_AT_STATE = 0, 1, 2, 3
 # Work.snaps' slots: a point's start (sub-steps), the state before a held step's activation
 # (another pair, the in-band refinement), before the held integration (Distmin instead)
 START, SAVED, BEFORE = 0, 1, 2
-# K copies of the state a step changes: q, B, Ns, circuit 2's collision chain (base frame,
-# end body, end frame) and the mode's ints and floats.
-Snap = namedtuple('Snap', 'q B Ns T_cb end T_end ints floats')
 # The decision's switches (E, 4): (point, EV_*, monitored point, wall), count (1,); and the
 # figures of a fault (F_*). EV_TWO: the pair given is held beside the one held before; EV_ROLL:
 # the pair given is held by the torch's roll.
-Log = namedtuple('Log', 'events count fault')
 EV_FREE, EV_COLLISION, EV_OTHER, EV_TWO, EV_ROLL = 0, 1, 2, 3, 4
 
 DONE, LOOKAHEAD, FREE_FAILED, HELD_FAILED, UNCONTROLLABLE, TWO_PAIRS, THIRD_PAIR = range(7)
@@ -82,10 +76,25 @@ def new_snaps(k, m, bodies, rows):
                 np.zeros((k, N_INTS), dtype=np.int64), np.zeros((k, N_FLOATS)))
 
 
+@kernel
+def _log(events, count, fault):
+    return Log(events, count, fault)
+
+
 def new_log(events: int) -> Log:
-    """A :class:`Log` with room for ``events`` switches."""
-    return Log(np.zeros((events, 4), dtype=np.int64), np.zeros(1, dtype=np.int64),
-               np.zeros(N_FAULT))
+    """A :class:`structs.Log` with room for ``events`` switches."""
+    return made(_log, LOG_FIELDS, (np.zeros((events, 4)), np.zeros(1), np.zeros(N_FAULT)),
+                (np.int64, np.int64, np.float64))
+
+
+@kernel
+def _mode(ints, floats, fixed):
+    return Mode(ints, floats, fixed)
+
+
+def new_mode(ints: np.ndarray, floats: np.ndarray, fixed: np.ndarray) -> Mode:
+    """A :class:`structs.Mode` of these arrays (int64 (7,), float (3,), int64 (P,))."""
+    return made(_mode, MODE_FIELDS, (ints, floats, fixed), (np.int64, np.float64, np.int64))
 
 
 @inner

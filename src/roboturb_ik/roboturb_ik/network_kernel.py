@@ -9,9 +9,9 @@ chain C px..rz (6)]`` and the same N, q_e, N_e (eq. 4.22, 6.19, 7.1); the tests 
 agree, with two circuits and with three. The loop of Algorithm 2 (eq. 6.16, then 6.17 until
 closed) runs here without Python overhead: one Gaussian elimination per iteration.
 
-What travels together travels as one named tuple (numba compiles each as a struct): the robot
-(:class:`Robot`), a network's circuits and split (:class:`Net`), how a point's step is made
-(:class:`Step`).
+The robot (:class:`structs.Robot`), a network's circuits and split (:class:`structs.Net`) and
+Algorithm 2's scratch (:class:`structs.Scratch`) travel as structrefs (one reference: the
+module structs says why); how a point's step is made, a few numbers, as :class:`Step`.
 """
 
 from __future__ import annotations
@@ -25,18 +25,14 @@ from numba import njit
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
+from .structs import NET_FIELDS, ROBOT_FIELDS, Net, Robot, Scratch, made
+
+F8, I8 = np.float64, np.int64
+
 OK, CAP, SINGULAR, NONFINITE = 0, 1, 2, 3
 STATUS_TEXT = {OK: 'ok', CAP: 'iteration cap reached', SINGULAR: 'N_s is singular',
                NONFINITE: 'closure error is not finite (diverged)'}
 
-# The serial robot: joint origins' rotations (n, 3, 3) and positions (n, 3), axes (n, 3) in the
-# joint frames, kinds (n,) (0 R, 1 P, 2 H), pitches (n,).
-Robot = namedtuple('Robot', 'Ro o ax kind pitch')
-# A network of C circuits (eq. 4.22, 7.1): circuit c's virtual chain from the fixed frame
-# T_base[c] (C, 4, 4) to the frame T_end[c] (C, 4, 4) on robot body end[c] (C,) (body j + 1 is
-# joint j's child; circuit 0 is the trajectory chain, on the tool frame of the last body); the
-# primary and secondary (6 C) joints of the state.
-Net = namedtuple('Net', 'T_base end T_end prim sec')
 # How a point's step is made: Algorithm 2's gain K_e dt, tolerance and iteration cap (eq.
 # 6.16-6.17); the carriage's rate along long_dir (3,) with the rail's return gain and offset
 # (eq. 7.1).
@@ -202,13 +198,42 @@ def _error_vector(E, qe, off):
 
 
 @kernel
+def _net(T_base, end, T_end, prim, sec):
+    return Net(T_base, end, T_end, prim, sec)
+
+
+def new_net(T_base: np.ndarray, end: np.ndarray, T_end: np.ndarray, prim: np.ndarray,
+            sec: np.ndarray) -> Net:
+    """A :class:`structs.Net` of these arrays (in compiled code, one reference); Python reads
+    the same arrays as its attributes (``net.T_base``), which the kernels change in place.
+    """
+    return made(_net, NET_FIELDS, (T_base, end, T_end, prim, sec), (F8, I8, F8, I8, I8))
+
+
+@kernel
+def _robot(Ro, o, ax, kind, pitch):
+    return Robot(Ro, o, ax, kind, pitch)
+
+
+def new_robot(Ro: np.ndarray, o: np.ndarray, ax: np.ndarray, kind: np.ndarray,
+              pitch: np.ndarray) -> Robot:
+    """A :class:`structs.Robot` of these arrays, which Python reads as its attributes."""
+    return made(_robot, ROBOT_FIELDS, (Ro, o, ax, kind, pitch), (F8, F8, F8, I8, F8))
+
+
+@kernel
 def evaluate(q, robot, net, N, qe, Ne, B):
     """Fill N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) and body poses B (n + 1, 4, 4) at q."""
     ws = workspace(q.shape[0], 6 * net.end.shape[0])
     _evaluate(q, robot, net, B, ws)
-    N[:, :] = ws[0]
-    qe[:] = ws[1]
-    Ne[:, :] = ws[2]
+    # element by element: an array's slice assignment compiles numpy's shape-error message
+    wN, wqe, wNe = ws.N, ws.qe, ws.Ne
+    for r in range(N.shape[0]):
+        qe[r] = wqe[r]
+        for c in range(N.shape[1]):
+            N[r, c] = wN[r, c]
+        for c in range(Ne.shape[1]):
+            Ne[r, c] = wNe[r, c]
 
 
 @inner
@@ -216,7 +241,7 @@ def _evaluate(q, robot, net, B, ws):
     """N (6C, n + 6C), q_e (6C,), N_e (6C, 6C) into ws (:func:`workspace`) and the body poses
     into B at q, on ws's scratch 4x4 matrices: no allocation, no view.
     """
-    N, qe, Ne, L, C, F, E = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
+    N, qe, Ne, L, C, F, E = ws.N, ws.qe, ws.Ne, ws.L, ws.C, ws.F, ws.E
     ax, kind, pitch, end = robot.ax, robot.kind, robot.pitch, net.end
     n, circuits = kind.shape[0], end.shape[0]
     M = 6 * circuits
@@ -339,9 +364,10 @@ def workspace(m, rows):
     constraint rows: N, q_e, N_e, four 4x4 matrices, the elimination's buffer and pivots, the
     right-hand side and the secondary step.
     """
-    return (np.empty((rows, m)), np.empty(rows), np.empty((rows, rows)), np.empty((4, 4)),
-            np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty(rows * rows),
-            np.empty(rows, dtype=np.int64), np.empty(rows), np.empty(rows))
+    return Scratch(np.empty((rows, m)), np.empty(rows), np.empty((rows, rows)),
+                   np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)),
+                   np.empty(rows * rows), np.empty(rows, dtype=np.int64), np.empty(rows),
+                   np.empty(rows))
 
 
 @kernel
@@ -363,8 +389,8 @@ def integrate_ws(q, dq_p, robot, net, step, Ns_out, B, ws, evaluated):
     ``evaluated``: ws (N, q_e, N_e) and B already hold this network at q (the last call ended
     here with OK): the first evaluation is skipped, as it would give the same values.
     """
-    N, qe, Ne = ws[0], ws[1], ws[2]
-    LU, piv, rhs, dq_s = ws[7], ws[8], ws[9], ws[10]
+    N, qe, Ne = ws.N, ws.qe, ws.Ne
+    LU, piv, rhs, dq_s = ws.LU, ws.piv, ws.rhs, ws.dq_s
     prim, sec, ke_dt = net.prim, net.sec, step.ke_dt
     M = sec.shape[0]                        # 6 C rows, as many secondary joints
     if not evaluated:

@@ -248,10 +248,9 @@ class RoboturbIK:
     def _kernel_robot(self) -> network_kernel.Robot:
         m = self.model
         kinds = np.array([{'R': 0, 'P': 1, 'H': 2}[j.kind] for j in m.joints], dtype=np.int64)
-        return network_kernel.Robot(np.ascontiguousarray(self.robot.origins[:, :3, :3]),
-                                     np.ascontiguousarray(self.robot.origins[:, :3, 3]),
-                                     np.ascontiguousarray(self.robot.axes), kinds,
-                                     np.array([j.pitch for j in m.joints], dtype=float))
+        return network_kernel.new_robot(self.robot.origins[:, :3, :3],
+                                        self.robot.origins[:, :3, 3], self.robot.axes, kinds,
+                                        np.array([j.pitch for j in m.joints], dtype=float))
 
     def attach(self, st: 'SolverState') -> None:
         """Give ``st`` its networks (:class:`network_kernel.Net`): the trajectory chain on the
@@ -266,7 +265,7 @@ class RoboturbIK:
         for kind in (MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS, MODE_ROLL)[
                 :4 if self.two_pairs else 2]:
             n = len(ends[kind])
-            nets.append(network_kernel.Net(
+            nets.append(network_kernel.new_net(
                 np.stack((st.T_tb, *[self._EYE4] * n)), np.array([N_ROBOT, *ends[kind]]),
                 np.stack((self._T_tool, *[self._EYE4] * n)), *self.partition(kind)))
         st.net_f, st.net_c = nets[0], nets[1]

@@ -4,7 +4,7 @@ activation's look-ahead, and stretches with walls, each in one call; every point
 :mod:`network_kernel`.
 
 A layer's constants travel as :class:`Solver` (the robot, the step, the walls) and its
-per-point arrays as :class:`Records` (and a :class:`decision_state.Snap` per point: the
+per-point arrays as :class:`structs.Records` (and a :class:`structs.Snap` per point: the
 state before it, smooth activation's rewind targets).
 """
 
@@ -22,14 +22,11 @@ from . import decision_kernel as dk
 from . import decision_state as ds
 from .collision_kernel import distances
 from .network_kernel import OK, _runtime_false, integrate_ws, workspace
-from .structs import Walls
+from .structs import Records, Walls
 
 # The solver: the serial robot (network_kernel.Robot), how a point's step is made
 # (network_kernel.Step), the watched points and walls (structs.Walls, made by new_walls).
 Solver = namedtuple('Solver', 'robot step walls')
-# A solved layer's per-point records (RoboturbIK.solve's), N points; the second held pair
-# (N, 2) and the two-pair network's N_s (N2, 18, 18: N2 = N where two pairs can be held, else 0)
-Records = namedtuple('Records', 'q cp cr it mode Ns D d pair dfree qfree pair2 Ns2')
 # Smooth activation's schedule: on or off, the held distance d + W per point (N, P, W; -inf
 # none), the first point it does not cover, the free distances known (N, P, W).
 Schedule = namedtuple('Schedule', 'smooth target to d_free')
@@ -45,6 +42,15 @@ def new_walls(points, walls, root, tree, distmin):
     kind, normals, offsets, centres = walls
     return Walls(body, xyz, xyz_b, slides, radius, kind, normals, offsets, centres, root, tree,
                  distmin)
+
+
+@kernel
+def new_records(arrays):
+    """The :class:`structs.Records` of a layer's record arrays, a tuple in its fields' order
+    (its docstring gives them).
+    """
+    q, cp, cr, it, mode, Ns, D, d, pair, dfree, qfree, pair2, Ns2 = arrays
+    return Records(q, cp, cr, it, mode, Ns, D, d, pair, dfree, qfree, pair2, Ns2)
 
 
 @inner
@@ -71,7 +77,7 @@ def free_run(state, goals, i0, solver, net, rec):
     Each point: the trajectory chain's step to goals[i] (its six joint values; angle steps
     wrapped to [-pi, pi)), the carriage's p_y step = the tool's step along long_dir plus
     rail_return times the rail's gap to its offset (eq. 7.1), then Algorithm 2 (integrate).
-    The state (q, B, Ns) and the records (:class:`Records`: joints, closure errors,
+    The state (q, B, Ns) and the records (:class:`structs.Records`: joints, closure errors,
     iterations, N_s) are written in place. Stops before the first point whose step does not
     converge, with the state as it was before that point (:func:`wall_run` makes it, in
     sub-steps): returns (that point or N, its status).
@@ -149,7 +155,7 @@ def lookahead_run(k0, goals, timing, state, solver, net, out):
 def _record_point(i, mode, work, state, errors, schedule, rec):
     """Point i's records, as RoboturbIK.solve keeps them: the free trial (work.trial: tq, tB,
     tNs, Df) if it stands; the state after the step and its distances work.D (P, W); errors =
-    (pos, rot, it); into rec (:class:`Records`); free points after the schedule's end give
+    (pos, rot, it); into rec (:class:`structs.Records`); free points after the schedule's end give
     d_free; two held pairs, the second; three circuits (two pairs, the roll), their N_s.
     """
     D, have_free = work.D, work.flags[ds.HAVE_FREE] == 1
@@ -181,7 +187,10 @@ def _record_point(i, mode, work, state, errors, schedule, rec):
     rec.pair2[i, 0] = ints[ds.PAIR2_P] if two else -1
     rec.pair2[i, 1] = ints[ds.PAIR2_W] if two else -1
     if kind >= ds.TWO_PAIRS_HELD and i < rec.Ns2.shape[0]:
-        rec.Ns2[i, :, :] = work.Ns2              # three circuits: two pairs, or the roll
+        Ns2 = work.Ns2                           # three circuits: two pairs, or the roll
+        for r in range(Ns2.shape[0]):
+            for c in range(Ns2.shape[1]):
+                rec.Ns2[i, r, c] = Ns2[r, c]
     rec.mode[i] = kind
     _record_step(i, state[0], state[2], errors, rec)
 
@@ -197,7 +206,7 @@ def wall_run(i0, goals, state, mode, solver, nets, schedule, out):
     collision, two pairs, the roll's hold) (:class:`Net`; the collision chain in the second's
     slot 1, in/out; the last two have three circuits where the torch's roll is a second
     redundant degree, else they are the second); out =
-    (:class:`Records`, hist: the :class:`decision_state.Snap` before each point, the
+    (:class:`structs.Records`, hist: the :class:`structs.Snap` before each point, the
     :class:`decision_state.Log` of switches and faults).
     """
     rec, hist, log = out

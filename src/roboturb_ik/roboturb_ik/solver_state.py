@@ -13,6 +13,7 @@ from roboturb_description.transforms import inv_h, rxyz_angles, rxyz_angles_batc
 
 from . import decision_state as ds
 from . import roboturb_kernel
+from .structs import RECORDS_FIELDS, Snap
 
 MODE_FREE, MODE_COLLISION, MODE_TWO_PAIRS, MODE_ROLL = 0, 1, 2, 3
 CHAIN_JOINTS = ('px', 'py', 'pz', 'rx', 'ry', 'rz')
@@ -74,9 +75,8 @@ class PathRecords:
         self.pair2 = np.full((n, 2), -1, dtype=np.int16)
         self.Ns2 = np.full((n if two_pairs else 0, 18, 18), np.nan)
         self.ns = np.zeros(n, dtype=np.int64)
-        self.kernel_records = roboturb_kernel.Records(
-            self.q, self.cp, self.cr, self.it, self.mode, self.Ns, self.D, self.d, self.pair,
-            self.dfree, self.qfree, self.pair2, self.Ns2)
+        self.kernel_records = roboturb_kernel.new_records(tuple(
+            getattr(self, name) for name in RECORDS_FIELDS))
 
     def copy_point(self, other: 'PathRecords', i: int, k: int) -> None:
         """Point i's records from ``other``'s point k (but its iterations and time)."""
@@ -86,8 +86,8 @@ class PathRecords:
             self.Ns2[i] = other.Ns2[k]
 
 
-def new_snaps(k: int) -> ds.Snap:
-    """K copies of a state (:class:`decision_state.Snap`): a path's rewind targets."""
+def new_snaps(k: int) -> Snap:
+    """K copies of a state (:class:`structs.Snap`): a path's rewind targets."""
     return ds.new_snaps(k, N_STATE, N_ROBOT + 1, 12)
 
 
@@ -108,7 +108,7 @@ class SolverState:
         ints[ds.USE_WALLS] = 1
         # the collision chain's target distance (m) and the share of a sub-step
         floats = np.array([np.nan, 0.03, 1.0])
-        self.mode = ds.Mode(ints, floats, np.full(points, -1, dtype=np.int64))
+        self.mode = ds.new_mode(ints, floats, np.full(points, -1, dtype=np.int64))
         self.net_f = self.net_c = None           # RoboturbIK.attach
         self.net_2 = self.net_r = None           # three circuits, or net_c: none possible
         self.rail_offset = 0.0                   # tool along the long direction minus rail
@@ -155,13 +155,13 @@ class SolverState:
         """(q, B, Ns): what the compiled steps change in place."""
         return self.q, self.B, self.Ns
 
-    def save(self) -> tuple[ds.Snap, int]:
+    def save(self) -> tuple[Snap, int]:
         """A copy of the state, for :meth:`restore`."""
         snap = new_snaps(1)
         ds.save(snap, 0, self.state, self.mode, self.net_c)
         return snap, 0
 
-    def restore(self, saved: tuple[ds.Snap, int]) -> None:
+    def restore(self, saved: tuple[Snap, int]) -> None:
         """Back to a :meth:`save`, or to (history, point) of a compiled run."""
         snaps, k = saved
         ds.restore(snaps, k, self.state, self.mode, self.net_c)

@@ -188,7 +188,8 @@ def _three_circuits(pairs, B, mode, solver, net, work):
         it += more
         if status != OK:
             break
-    dq[:5] = keep
+    for k in range(5):
+        dq[k] = keep[k]
     return status, it, pos, rot
 
 
@@ -203,4 +204,4 @@ def _back_to_the_state(state, q2, solver, net, ws):
     _evaluate(q, solver.robot, net, B, ws)
     for r in range(Ns.shape[0]):
         for c in range(Ns.shape[1]):
-            Ns[r, c] = ws[0][r, net.sec[c]]
+            Ns[r, c] = ws.N[r, net.sec[c]]

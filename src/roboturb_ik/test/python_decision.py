@@ -400,7 +400,7 @@ class PythonIK(RoboturbIK):
         """The collision chain of ``pair`` into slot ``slot`` of the three-circuit network
         ``net3`` and its joints into q2, by collision_kernel.set_collision on a copy of
         circuit 2."""
-        net = network_kernel.Net(st.net_c.T_base.copy(), st.net_c.end.copy(),
+        net = network_kernel.new_net(st.net_c.T_base.copy(), st.net_c.end.copy(),
                                  st.net_c.T_end.copy(), st.net_c.prim, st.net_c.sec)
         q = q2[:ss.N_STATE].copy()
         collision_kernel.set_collision((q, st.B, st.Ns.copy()), pair[0], pair[1],

@@ -590,7 +590,7 @@ def _three_circuits(q7: np.ndarray):
     carriage = IK.carriage_body
     q = np.concatenate([q7, close_3p3r(T_tb, IK.tool_pose(q7)),
                         close_3p3r(np.eye(4), B[carriage]), close_3p3r(T_wall, T_elbow)])
-    net = network_kernel.Net(np.stack([T_tb, np.eye(4), T_wall]),
+    net = network_kernel.new_net(np.stack([T_tb, np.eye(4), T_wall]),
                               np.array([7, carriage, IK.elbow_body], dtype=np.int64),
                               np.stack([m.T_tool, np.eye(4), IK.T_elbow]),
                               np.array([7, 8, 9, 10, 11, 12, 14], dtype=np.int64),
