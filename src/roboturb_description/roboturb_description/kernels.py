@@ -142,7 +142,9 @@ def link_frames_into(oR, op, ax, prism, q, R, p):
                                          + R[k - 1, i, 2] * op[k, 2])
         a = ax[k]
         if prism[k] == 1:
-            R[k] = Ro
+            for i in range(3):
+                for j in range(3):
+                    R[k, i, j] = Ro[i, j]
             for i in range(3):
                 tmp[i] = a[i] * q[k]
             for i in range(3):

@@ -115,7 +115,8 @@ def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     jdq = jdot_qdot(ctrl, qm, qd, tool, J6)
     p, R = tip_state(ctrl, qm, tool, J6)
     e = np.empty(6)
-    e[:3] = p - p_d
+    for r in range(3):
+        e[r] = p[r] - p_d[r]
     rotation_error_into(R, R_d, e, 3)
     ed = J6 @ qd - yd_d
     a = np.empty(6)

@@ -154,7 +154,8 @@ def _contact_step(ctx, t, q, qd, dt):
     if status != RUNNING:
         return status, q, qd, done
     qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
-    out_F[:] = F1
+    for k in range(out_F.shape[0]):
+        out_F[k] = F1[k]
     return RUNNING, qn, vn, done
 
 

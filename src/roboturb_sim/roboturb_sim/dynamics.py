@@ -337,7 +337,8 @@ def mass_and_bias(arm, q, qd):
         e[:] = 0.0
         e[k] = 1.0
         _rnea_kin(R, p, arm, zero, e, g0, W, col)
-        D[:, k] = col
+        for r in range(n):
+            D[r, k] = col[r]
     bias = np.empty(n)
     _rnea_kin(R, p, arm, qd, zero, g, W, bias)
     return D, bias

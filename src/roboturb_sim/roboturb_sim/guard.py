@@ -267,6 +267,16 @@ def _watched(arm, q, geo, tool, R, p, X):
                 X[P + k + 1, i] = X[k + 1, i]
 
 
+@njit(cache=True, inline='always')
+def _copy_points(A, out):
+    """Out = A (P, 3), element by element (an array's slice assignment compiles numpy's
+    shape-error message).
+    """
+    for k in range(A.shape[0]):
+        for r in range(3):
+            out[k, r] = A[k, r]
+
+
 @inner(nogil=True)
 def _largest_move(A, B):
     m = 0.0
@@ -351,14 +361,14 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
         parts = max(1, int(math.ceil(1.25 * _largest_move(X0, X1) / step)))
         cleared = out[6]
         while True:
-            Xs[:] = X0
+            _copy_points(X0, Xs)
             out[6] = cleared              # a finer pass starts where the segment starts
             worst = 0.0
             for i in range(1, parts + 1):
                 _evaluate(c, T * i / parts, q, v)
                 _watched(arm, q, geo, tool, R, p, X1)
                 worst = max(worst, _largest_move(Xs, X1))
-                Xs[:] = X1
+                _copy_points(X1, Xs)
                 samples += 1
                 if _check_sample(times[s] + T * i / parts, q, v, limits, R, p, geo, scan,
                                  out):
@@ -366,7 +376,7 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
             if worst <= step or parts >= MAX_SPLIT:
                 break
             parts = min(MAX_SPLIT, int(math.ceil(parts * worst / step)) + 1)
-        X0[:] = X1
+        _copy_points(X1, X0)
     return samples
 
 
