@@ -14,6 +14,46 @@ from .jit import kernel
 from .scene import PLANE
 
 
+@kernel
+def spd_solve(A, B):
+    """X (n, k) with A X = B, A (n, n) symmetric positive definite (a mass matrix, or J D^-1
+    J^T), B (n, k), by Cholesky A = L L^T (only A's lower triangle is read). Raises numpy's
+    LinAlgError, as np.linalg.solve does for a singular matrix, where a pivot is not positive
+    and finite (A not positive definite). Compiled here rather than LAPACK's solve: numba's
+    wrapper of it compiles numpy's shape-error messages and their string code in every process
+    that uses it. A function of its own (not inlined): its loops, inlined at each of the contact
+    laws' calls, doubled the contact loop's compilation.
+    """
+    n, k = B.shape[0], B.shape[1]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = A[j, j]
+        for m in range(j):
+            s -= L[j, m] * L[j, m]
+        if not (s > 0.0 and math.isfinite(s)):
+            raise np.linalg.LinAlgError('Matrix is not positive definite.')
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for m in range(j):
+                s -= L[i, m] * L[j, m]
+            L[i, j] = s / d
+    X = np.empty((n, k))
+    for c in range(k):
+        for i in range(n):                    # L y = b
+            s = B[i, c]
+            for m in range(i):
+                s -= L[i, m] * X[m, c]
+            X[i, c] = s / L[i, i]
+        for i in range(n - 1, -1, -1):        # L^T x = y
+            s = X[i, c]
+            for m in range(i + 1, n):
+                s -= L[m, i] * X[m, c]
+            X[i, c] = s / L[i, i]
+    return X
+
+
 @njit(cache=True, inline='always')
 def axis_rotation(a, q, E):
     """Write Rodrigues' rotation by q rad about the unit axis a (3,) into E[:3, :3] (eq. A.2)."""

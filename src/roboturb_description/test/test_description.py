@@ -231,3 +231,15 @@ def test_compiled_link_frames_are_the_tf_tree_s():
         for k, j in enumerate(J):
             np.testing.assert_allclose(R[k], poses[j.child][:3, :3], atol=1e-14, rtol=0)
             np.testing.assert_allclose(p[k], poses[j.child][:3, 3], atol=1e-14, rtol=0)
+
+
+def test_the_compiled_spd_solve_is_lapacks_and_refuses_an_indefinite_matrix():
+    rng = np.random.default_rng(7)
+    G = rng.normal(size=(7, 7))
+    A = G @ G.T + 0.1 * np.eye(7)
+    B = rng.normal(size=(6, 7)).T                  # a transposed view, as the laws' J^T
+    X = kernels.spd_solve(A, B)
+    np.testing.assert_allclose(A @ X, B, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(X, np.linalg.solve(A, B), rtol=1e-9, atol=0)
+    with pytest.raises(np.linalg.LinAlgError, match='not positive definite'):
+        kernels.spd_solve(np.diag([1.0, -1.0, 1.0]), np.ones((3, 1)))

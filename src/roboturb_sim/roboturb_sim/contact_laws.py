@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from roboturb_description.jit import inner, kernel
-from roboturb_description.kernels import point_jacobian_into, rotation_error_into
+from roboturb_description.kernels import point_jacobian_into, rotation_error_into, spd_solve
 
 from .articulated import crba
 from .dynamics import rnea
@@ -64,13 +64,13 @@ def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     _, axis = tip_jacobian6(ctrl, qm, tool, J6)
     nrm = -axis
     D = crba(ctrl, qm)
-    DiJt = np.linalg.solve(D, J6.T)
+    DiJt = spd_solve(D, np.ascontiguousarray(J6.T))
     y = J6 @ v
     vn_cmd = nrm[0] * y[0] + nrm[1] * y[1] + nrm[2] * y[2]
     ys = y.copy()
     for i in range(3):
         ys[i] -= vn_cmd * nrm[i]
-    v = v + DiJt @ np.linalg.solve(J6 @ DiJt, ys - y)
+    v = v + DiJt @ spd_solve(J6 @ DiJt, (ys - y).reshape((6, 1)))[:, 0]
     u = rnea(ctrl, qm, qd, v)
     if state[1] > 0.0:
         state[0] += (force[0] - f_meas) * dt
@@ -124,9 +124,9 @@ def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
         f = F_meas[i] if i < 3 else 0.0
         a[i] = ydd_d[i] - (imp[6 + i] * ed[i] + imp[12 + i] * e[i] - f) / imp[i] - jdq[i]
     D = crba(ctrl, qm)
-    DiJt = np.linalg.solve(D, J6.T)
+    DiJt = spd_solve(D, np.ascontiguousarray(J6.T))
     L = J6 @ DiJt
-    qdd = v + DiJt @ np.linalg.solve(L, a - J6 @ v)      # J# a + (I - J# J) v
+    qdd = v + DiJt @ spd_solve(L, (a - J6 @ v).reshape((6, 1)))[:, 0]   # J# a + (I - J# J) v
     u = rnea(ctrl, qm, qd, qdd)
     F6 = np.zeros(n)
     for k in range(n):

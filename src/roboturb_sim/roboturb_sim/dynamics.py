@@ -358,9 +358,10 @@ def rk4_of(accel):
     start)``, one classical Runge-Kutta 4 step of q'' = a(t, q, q') from time t.
 
     A factory, not a function taking ``accel``: a compiled function that passes another one
-    as a value cannot be cached by numba; a closure over it can (its cache key hashes it).
+    as a value cannot be cached by numba; a closure over it can (its cache key hashes it). The
+    step is ``inner``: only compiled code calls it.
     """
-    @njit(cache=True)
+    @inner
     def rk4(ctx, t, q, qd, dt):
         h = 0.5 * dt
         a1, measured = accel(ctx, t, q, qd)

@@ -81,7 +81,13 @@ def _cosine_forcing(ctx, t, q, qd):
     return np.full(q.shape, ctx * ctx * np.cos(ctx * t)), t
 
 
-_rk4_cosine = rk4_of(_cosine_forcing)
+_rk4_of_cosine = rk4_of(_cosine_forcing)
+
+
+@njit
+def _rk4_cosine(w, t, q, qd, dt):
+    """The step from Python (rk4_of's step has no CPython wrapper: compiled code calls it)."""
+    return _rk4_of_cosine(w, t, q, qd, dt)
 
 
 def test_rk4_passes_the_stage_times_and_reports_the_start():
