@@ -3,9 +3,13 @@ LLVM's share (per-function passes, the final module's passes, machine code) and 
 libraries that take longest (each with its LLVM IR: a library holds its function and, linked
 in again, every function it calls).
 
-    source scripts/env.sh && python bench/bench_compile.py [ik|driver|planner|contract] [N]
+    source scripts/env.sh && python bench/bench_compile.py [ik|driver|planner|contract] [N] [ir]
 
-N: how many libraries to list (default 15). Nothing is written to the installed caches.
+N: how many libraries to list (default 15). ``ir``: also the IR numba itself hands LLVM for
+each library (before linking; its text is made once more, which adds a few seconds) and its
+``extractvalue`` count: the arrays of bundles flattened at calls and the references their
+holders take and drop (structs.py in roboturb_ik says why). Nothing is written to the
+installed caches.
 """
 
 import os
@@ -14,7 +18,7 @@ import tempfile
 import time
 
 
-def main(group: str = 'ik', top: int = 15) -> None:
+def main(group: str = 'ik', top: int = 15, ir: bool = False) -> None:
     os.environ['NUMBA_CACHE_DIR'] = tempfile.mkdtemp(prefix='bench_compile_')
     from numba.core import codegen
 
@@ -41,8 +45,18 @@ def main(group: str = 'ik', top: int = 15) -> None:
         finalize(self)
         functions = sum(1 for f in self._final_module.functions if not f.is_declaration)
         libraries.append((time.perf_counter() - t0, self.name, functions,
-                          len(str(self._final_module))))
+                          len(str(self._final_module)), id(self)))
     cpu.finalize = finalize_and_record
+    own = {}
+    if ir:
+        add_ir_module = cpu.add_ir_module
+
+        def add_and_record(self, ir_module):
+            text = str(ir_module)
+            size, extracts = own.get(id(self), (0, 0))
+            own[id(self)] = (size + len(text), extracts + text.count(' = extractvalue '))
+            return add_ir_module(self, ir_module)
+        cpu.add_ir_module = add_and_record
 
     from roboturb_bringup.warmup import GROUPS
     t0 = time.perf_counter()
@@ -53,9 +67,16 @@ def main(group: str = 'ik', top: int = 15) -> None:
           f'{sum(r[3] for r in libraries) / 1e6:.1f} MB of LLVM IR in all')
     print(f'  LLVM {llvm:.1f} s (' + ', '.join(f'{k} {v:.1f}' for k, v in spent.items())
           + f'); numba\'s front end and the rest {total - llvm:.1f} s')
-    for seconds, name, functions, size in sorted(libraries, reverse=True)[:top]:
-        print(f'  {seconds:6.2f} s  {functions:4d} functions  {size / 1e6:5.2f} MB  {name[:70]}')
+    if ir:
+        print(f'  numba\'s own IR {sum(v[0] for v in own.values()) / 1e6:.1f} MB, '
+              f'{sum(v[1] for v in own.values())} extractvalue')
+    for seconds, name, functions, size, key in sorted(libraries, reverse=True)[:top]:
+        mine = (f'  own {own[key][0] / 1e6:5.2f} MB {own[key][1]:6d} extractvalue'
+                if key in own else '')
+        print(f'  {seconds:6.2f} s  {functions:4d} functions  {size / 1e6:5.2f} MB{mine}  '
+              f'{name[:60]}')
 
 
 if __name__ == '__main__':
-    main(sys.argv[1] if len(sys.argv) > 1 else 'ik', int(sys.argv[2]) if len(sys.argv) > 2 else 15)
+    main(sys.argv[1] if len(sys.argv) > 1 else 'ik', int(sys.argv[2]) if len(sys.argv) > 2 else 15,
+         len(sys.argv) > 3 and sys.argv[3] == 'ir')
