@@ -83,8 +83,9 @@ def _log(events, count, fault):
 
 def new_log(events: int) -> Log:
     """A :class:`structs.Log` with room for ``events`` switches."""
-    return made(_log, LOG_FIELDS, (np.zeros((events, 4)), np.zeros(1), np.zeros(N_FAULT)),
-                (np.int64, np.int64, np.float64))
+    arrays = (np.zeros((events, 4), dtype=np.int64), np.zeros(1, dtype=np.int64),
+              np.zeros(N_FAULT))
+    return made(_log, LOG_FIELDS, arrays, [a.dtype for a in arrays])
 
 
 @kernel
