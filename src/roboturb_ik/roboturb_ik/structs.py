@@ -169,7 +169,6 @@ structref.define_proxy(Scratch, ScratchType, list(SCRATCH_FIELDS))
 structref.define_proxy(Work, WorkType, list(WORK_FIELDS))
 
 
-
 def made(ctor, fields, arrays, dtypes) -> structref.StructRefProxy:
     """The proxy ``ctor`` (a compiled constructor) makes of ``arrays`` (C-contiguous, of
     ``dtypes``), with those arrays also as Python attributes (``proxy.T_base``): numba's own
