@@ -20,11 +20,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from roboturb_description.bundles import made
 from roboturb_description.jit import inner, kernel
 
 from .collision_kernel import copy44
 from .network_kernel import workspace
-from .structs import LOG_FIELDS, MODE_FIELDS, Log, Mode, Snap, Work, made
+from .structs import LOG_FIELDS, MODE_FIELDS, Log, Mode, Snap, Work
 
 # Mode.ints, Mode.floats
 KIND, SKIP, PAIR_P, PAIR_W, USE_WALLS, PAIR2_P, PAIR2_W = 0, 1, 2, 3, 4, 5, 6

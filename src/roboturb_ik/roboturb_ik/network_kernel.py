@@ -22,10 +22,11 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from roboturb_description.bundles import made
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import axis_rotation_xyz, rxyz_angles_into, rxyz_matrix_into
 
-from .structs import NET_FIELDS, ROBOT_FIELDS, Net, Robot, Scratch, made
+from .structs import NET_FIELDS, ROBOT_FIELDS, Net, Robot, Scratch
 
 F8, I8 = np.float64, np.int64
 

@@ -4,71 +4,58 @@ points the decision measures (:class:`Walls`), its scratch (:class:`Work`), the 
 decision's mode (:class:`Mode`), snapshots (:class:`Snap`) and log (:class:`Log`), a layer's
 records (:class:`Records`).
 
-A named tuple of arrays is flattened by numba into machine words (7 for a 1-d array, 11 for a
-3-d one) at every compiled call that passes it, and every compiled function that holds it
-takes and drops a reference to each of its arrays at each of its exits: numba's front end and
-LLVM both grew with the bundles, at every level of the decision's calls. A structref is one
-reference; a field reads as a named tuple's (``net.T_base``) and costs a few nanoseconds
-(two atomic operations). The bundles are made in compiled code (``new_walls``, ``new_work``,
-``new_snaps``, ``new_records``; :func:`made` for those Python reads too): the proxy's own
-constructor, called from Python, would be compiled again in every process, as would its
-attribute getters. bench/README.md gives the figures.
+Why a structref, and how one is made: :mod:`roboturb_description.bundles`.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import types
 from numba.experimental import structref
 
-
-class _Fields(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+from roboturb_description.bundles import Fields
 
 
 @structref.register
-class WallsType(_Fields):
+class WallsType(Fields):
     """numba's type of :class:`Walls`."""
 
 
 @structref.register
-class WorkType(_Fields):
+class WorkType(Fields):
     """numba's type of :class:`Work`."""
 
 
 @structref.register
-class RobotType(_Fields):
+class RobotType(Fields):
     """numba's type of :class:`Robot`."""
 
 
 @structref.register
-class ModeType(_Fields):
+class ModeType(Fields):
     """numba's type of :class:`Mode`."""
 
 
 @structref.register
-class LogType(_Fields):
+class LogType(Fields):
     """numba's type of :class:`Log`."""
 
 
 @structref.register
-class SnapType(_Fields):
+class SnapType(Fields):
     """numba's type of :class:`Snap`."""
 
 
 @structref.register
-class RecordsType(_Fields):
+class RecordsType(Fields):
     """numba's type of :class:`Records`."""
 
 
 @structref.register
-class NetType(_Fields):
+class NetType(Fields):
     """numba's type of :class:`Net`."""
 
 
 @structref.register
-class ScratchType(_Fields):
+class ScratchType(Fields):
     """numba's type of :class:`Scratch`."""
 
 
@@ -167,16 +154,3 @@ structref.define_proxy(Robot, RobotType, list(ROBOT_FIELDS))
 structref.define_proxy(Net, NetType, list(NET_FIELDS))
 structref.define_proxy(Scratch, ScratchType, list(SCRATCH_FIELDS))
 structref.define_proxy(Work, WorkType, list(WORK_FIELDS))
-
-
-def made(ctor, fields, arrays, dtypes) -> structref.StructRefProxy:
-    """The proxy ``ctor`` (a compiled constructor) makes of ``arrays`` (C-contiguous, of
-    ``dtypes``), with those arrays also as Python attributes (``proxy.T_base``): numba's own
-    attribute of a proxy compiles a getter in every process; these are the same arrays, which
-    the kernels change in place.
-    """
-    arrays = tuple(np.ascontiguousarray(a, dtype=t) for a, t in zip(arrays, dtypes))
-    proxy = ctor(*arrays)
-    for name, array in zip(fields, arrays):
-        setattr(proxy, name, array)
-    return proxy
