@@ -53,7 +53,7 @@ def main() -> int:
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     scene = load_scene(None)
     geometry = guard_geometry(scene, kin)
-    arm = roboturb_dynamics().arrays()[:4]
+    arm = roboturb_dynamics().arrays()
     cases = {'100 000-point line': _long_trajectory(), 'default layer 1': _layer_1()}
     for name, traj in cases.items():
         t, q, v = traj[0], traj[1], traj[2]

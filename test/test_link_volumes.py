@@ -299,7 +299,7 @@ def test_an_obstacle_across_the_forearm_is_kept_by_its_capsule_not_by_the_points
     for name, refused in (('points', True), ('capsule', False)):
         r = results[name][1]
         coeffs = trajectory_segments(r.t, r.q, r.qd, r.qdd)
-        found, _ = check_motion(r.t, coeffs, roboturb_dynamics().arrays()[:4], geometry, limits,
+        found, _ = check_motion(r.t, coeffs, roboturb_dynamics().arrays(), geometry, limits,
                                 base.distmin - 1e-3)
         assert (found is not None) == refused, (name, found)
         if refused:

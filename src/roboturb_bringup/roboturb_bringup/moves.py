@@ -58,7 +58,7 @@ def clear_move(q_from: np.ndarray, q_to: np.ndarray, scene_file: str = ''
     if scene is None:
         return _legs(candidates[0], lim['velocity'])
     geometry = guard_geometry(scene, kin)
-    arm = roboturb_dynamics().arrays()[:4]
+    arm = roboturb_dynamics().arrays()
     limits = (lim['lower'], lim['upper'], lim['velocity'], lim['acceleration'])
     threshold = scene.distmin - DriverSettings().guard_tolerance
     found: list[str] = []
@@ -81,7 +81,7 @@ def _check(times, coeffs, arm, geometry, limits, threshold, q_from) -> Optional[
     threshold may not come nearer than it starts.
     """
     R, p = np.empty((7, 3, 3)), np.empty((7, 3))
-    link_frames_into(*arm, np.asarray(q_from, float), R, p)
+    link_frames_into(arm.oR, arm.op, arm.ax, arm.prism, np.asarray(q_from, float), R, p)
     now, _ = min_clearance(R, p, geometry.arrays())
     v, _ = check_motion(times, coeffs, arm, geometry, limits, threshold,
                         start_threshold=float(now) - 1e-6)

@@ -21,10 +21,11 @@ from roboturb_description.kernels import link_frames_into
 
 @inner
 def _links(arm, q, S, I):
-    """Joint screws S (n, 6) and link spatial inertias I (n, 6, 6) of ``arm`` (ArmArrays) at q
+    """Joint screws S (n, 6) and link spatial inertias I (n, 6, 6) of ``arm`` (structs.Arm) at q
     (loops: no small-matrix calls, no allocation per link).
     """
-    oR, op, ax, prism, mass, com, inertia = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6]
+    oR, op, ax, prism = arm.oR, arm.op, arm.ax, arm.prism
+    mass, com, inertia = arm.mass, arm.com, arm.inertia
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
@@ -132,10 +133,10 @@ def crba(arm, q):
 
 @kernel
 def aba(arm, q, qd, tau):
-    """Joint accelerations (n,) of ``arm`` (ArmArrays) by the articulated-body algorithm (RBDA
+    """Joint accelerations (n,) of ``arm`` (structs.Arm) by the articulated-body algorithm (RBDA
     Table 7.1) in ground coordinates: O(n), no mass matrix.
     """
-    g = arm[7]
+    g = arm.g
     n = q.shape[0]
     S = np.empty((n, 6))
     IA = np.empty((n, 6, 6))

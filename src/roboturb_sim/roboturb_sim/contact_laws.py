@@ -35,7 +35,7 @@ def tip_state(P, q, tool, J6):
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
-    tip = point_jacobian_into(P[0], P[1], P[2], P[3], q, tool[:3], R, p, J6)
+    tip = point_jacobian_into(P.oR, P.op, P.ax, P.prism, q, tool[:3], R, p, J6)
     return tip, R[n - 1].copy()
 
 

@@ -73,13 +73,14 @@ def contact_force(tip, v, geo, H, env):
 @inner
 def _in_contact(ctx, t, q, qd):
     """The plant's acceleration under the held torque and the contact force at (q, qd), and
-    that force: ctx = (plant, u, tool, geo, H, env, J6 (scratch)); an ``accel`` of
-    :func:`roboturb_sim.dynamics.rk4_of`.
+    that force: ctx = (plant, u, L) (L: the loop call, :class:`structs.Loop`: the tool, the
+    surface, L.Jp scratch); an ``accel`` of :func:`roboturb_sim.dynamics.rk4_of`.
     """
-    P, u, tool, geo, H, env, J6 = ctx
-    tip, _ = tip_jacobian6(P, q, tool, J6)
+    P, u, L = ctx
+    J6 = L.Jp
+    tip, _ = tip_jacobian6(P, q, L.tool, J6)
     J = J6[:3]
-    F, _ = contact_force(tip, J @ qd, geo, H, env)
+    F, _ = contact_force(tip, J @ qd, L.field, L.H, L.env)
     return aba(P, q, qd, u + J.T @ F), F
 
 
@@ -125,35 +126,31 @@ def _contact_fault(t, depth, fn_true, hybrid, force, state):
 
 
 @njit(cache=True, inline='always')
-def _contact_step(ctx, t, q, qd, dt):
-    """One control step in contact (a ``step`` of :func:`loop_status.steps_of`): ctx =
-    (plant, controller, plan, law, (emax, tol), out, contact, scratch) as
-    :func:`run_contact_steps`' arguments, scratch = (qr, vr, ar, qm, Jp, J6, Jr); the contact's
+def _contact_step(L, plant, ctrl, t, q, qd, dt):
+    """One control step in contact (a ``step`` of :func:`loop_status.steps_of`); the contact's
     faults, then the command's effort and tracking, checked before the plant integrates it.
     """
-    plant, ctrl, plan, law, (emax, tol), out, contact, scratch = ctx
-    mode, kp, kd, counts = law
-    out_u, out_err, out_F, out_state = out
-    tool, geo, H, env, force, imp = contact
-    qr, vr, ar, qm, Jp, J6, Jr = scratch
-    hybrid = mode == HYBRID
-    v, done = servo_acceleration(plan, t, q, qd, kp, kd, counts, (qr, vr, ar, qm))
-    F_meas, depth, fn_true, f_meas = sense_contact(plant, q, qd, tool, geo, H, env, Jp,
-                                                   force[6], force[7:10])
+    tool, force, out_state = L.tool, L.force, L.cstate
+    qr, vr, ar, qm, J6 = L.qr, L.vr, L.ar, L.qm, L.J6
+    hybrid = L.mode == HYBRID
+    v, done = servo_acceleration(L, t, q, qd)
+    F_meas, depth, fn_true, f_meas = sense_contact(plant, q, qd, tool, L.field, L.H, L.env,
+                                                   L.Jp, force[6], force[7:10])
     status = _contact_fault(t, depth, fn_true, hybrid, force, out_state)
     if status != RUNNING:
         return status, q, qd, done
     out_state[3], out_state[4] = depth, f_meas
     if hybrid:
         u = hybrid_torque(ctrl, qm, qd, v, tool, (F_meas, f_meas), force, out_state, dt, J6)
-    elif mode == IMPEDANCE:
-        u = impedance_torque(ctrl, qm, qd, (qr, vr, ar), v, tool, F_meas, imp, (J6, Jr))
+    elif L.mode == IMPEDANCE:
+        u = impedance_torque(ctrl, qm, qd, (qr, vr, ar), v, tool, F_meas, L.imp, (J6, L.Jr))
     else:
         u = rnea(ctrl, qm, qd, v)
-    status = command_status(qr, qm, u, tol, emax, out_err, out_u)
+    status = command_status(qr, qm, u, L.tol, L.emax, L.err, L.u)
     if status != RUNNING:
         return status, q, qd, done
-    qn, vn, F1 = _rk4_in_contact((plant, u, tool, geo, H, env, Jp), t, q, qd, dt)
+    qn, vn, F1 = _rk4_in_contact((plant, u, L), t, q, qd, dt)
+    out_F = L.F
     for k in range(out_F.shape[0]):
         out_F[k] = F1[k]
     return RUNNING, qn, vn, done
@@ -163,24 +160,19 @@ _contact_steps = steps_of(_contact_step)
 
 
 @kernel(nogil=True)
-def run_contact_steps(clock, state, plan, models, law, limits, out, contact, guard):
+def run_contact_steps(clock, state, L, plant, ctrl, watch):
     """Advance clock = (steps, dt, t) control steps in contact (state = (q, qd), changed in
     place).
 
-    plan = (times, coeffs, final) of the reference; models = (plant, controller) (ArmArrays);
-    law = (mode: POSITION, HYBRID or IMPEDANCE, kp, kd, counts); limits = (lower, upper, vmax,
-    emax, tol); out = (u: last torques, err: max |e|, F: the last force on the tool (3,),
-    state = [integral, contact_seen (0/1), lost_since, depth, measured normal force] carried
-    between calls); contact = (tool = [tip (3), torch axis (3)] in the last link, (geo, H) the
-    surface, env = [k, d, mu, v_slip], force = [f_d, k_fi, d_n, f_max, depth_max, lost_max,
-    sensor_noise, sensor bias in the last link (3)], imp = [M_d, D_d, K_d] diagonals (18,));
-    guard = (walls, state, reach): the protective stop's (:func:`loop_status.guard_status`).
-    Returns (status, steps done, time).
+    L: the call (:func:`loop_status.new_loop`): the reference, the law L.mode (POSITION,
+    HYBRID or IMPEDANCE) and its gains kp, kd, counts, the limits; written: the last torques
+    L.u, the largest |e| L.err, the last force on the tool L.F (3,), L.cstate = [integral,
+    contact_seen (0/1), lost_since, depth, measured normal force] carried between calls; the
+    contact: L.tool = [tip (3), torch axis (3)] in the last link, (L.field, L.H) the surface,
+    L.env = [k, d, mu, v_slip], L.force = [f_d, k_fi, d_n, f_max, depth_max, lost_max,
+    sensor_noise, sensor bias in the last link (3)], L.imp = [M_d, D_d, K_d] diagonals (18,).
+    plant, ctrl: the plant's and the controller's models (:class:`structs.Arm`); watch: the
+    protective stop's watched points and walls (:func:`loop_status.guard_status`). Returns
+    (status, steps done, time).
     """
-    n = state[0].shape[0]
-    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n),      # qr, vr, ar, qm
-               np.empty((6, n)),      # the plant's tip Jacobian (the true contact)
-               np.empty((6, n)),      # the controller's, at the measured joints
-               np.empty((6, n)))      # and at the reference (impedance)
-    ctx = (models[0], models[1], plan, law, (limits[3], limits[4]), out, contact, scratch)
-    return _contact_steps(clock, state, ctx, limits, models[0], guard)
+    return _contact_steps(clock, state, L, plant, ctrl, watch)

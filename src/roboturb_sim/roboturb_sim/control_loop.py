@@ -24,14 +24,14 @@ CONTROLLERS = {'eq_3_17': EQ_3_17, 'linearizing': EQ_3_17, 'eq_3_20': EQ_3_20, '
 
 
 @njit(cache=True, inline='always')
-def servo_acceleration(plan, t, q, qd, kp, kd, counts, scratch):
+def servo_acceleration(L, t, q, qd):
     """The reference at time t and the outer loop's acceleration v = qdd_r + Kd (qd_r - qd) +
-    Kp (q_r - q_m) at the encoders' joints q_m (eq. 3.17), (n,) each: plan = (times, coeffs,
-    final) of the reference; scratch = (qr, vr, ar, qm), the reference and q_m written.
-    Returns (v, whether the reference has ended).
+    Kp (q_r - q_m) at the encoders' joints q_m (eq. 3.17), (n,) each, for the loop call L
+    (:class:`structs.Loop`: its reference and gains; the reference written to L.qr, L.vr,
+    L.ar, q_m to L.qm). Returns (v, whether the reference has ended).
     """
-    qr, vr, ar, qm = scratch
-    done = reference_at(plan[0], plan[1], plan[2], t, qr, vr, ar)
+    qr, vr, ar, qm, kp, kd, counts = L.qr, L.vr, L.ar, L.qm, L.kp, L.kd, L.counts
+    done = reference_at(L.times, L.coeffs, L.final, t, qr, vr, ar)
     v = np.empty(q.shape[0])
     for j in range(q.shape[0]):
         qm[j] = quantize(q[j], counts[j])
@@ -40,19 +40,19 @@ def servo_acceleration(plan, t, q, qd, kp, kd, counts, scratch):
 
 
 @inner
-def _control(t, q, qd, plan, ctrl, law, scratch):
-    """Control torque at time t for state (q, qd) (measured through the encoders): plan =
-    (times, coeffs, final) of the reference; ctrl: the controller's model (ArmArrays); law =
-    (mode, kp, kd, M0, counts); scratch = (qr, vr, ar, qm), the reference and the measured
-    joints written. Returns (torque, whether the reference has ended).
+def _control(t, q, qd, L, ctrl):
+    """Control torque at time t for state (q, qd) (measured through the encoders): L the loop
+    call (:class:`structs.Loop`: the law L.mode, its gains, the reference; the reference and
+    the measured joints written); ctrl: the controller's model (:class:`structs.Arm`).
+    Returns (torque, whether the reference has ended).
     """
-    mode, kp, kd, M0, counts = law
-    qr, vr, ar, qm = scratch
+    kp, kd, M0 = L.kp, L.kd, L.M0
+    qr, vr, ar, qm = L.qr, L.vr, L.ar, L.qm
     n = q.shape[0]
-    v, done = servo_acceleration(plan, t, q, qd, kp, kd, counts, scratch)
-    if mode == EQ_3_17:
+    v, done = servo_acceleration(L, t, q, qd)
+    if L.mode == EQ_3_17:
         u = rnea(ctrl, qm, qd, v)
-    elif mode == EQ_3_20:
+    elif L.mode == EQ_3_20:
         u = rnea(ctrl, qm, qd, ar)                          # tau(q), eq. 3.19
         for j in range(n):
             u[j] += kd[j] * (vr[j] - qd[j]) + kp[j] * (qr[j] - qm[j])
@@ -67,11 +67,11 @@ def _control(t, q, qd, plan, ctrl, law, scratch):
 @inner
 def _controlled(ctx, t, q, qd):
     """The plant's acceleration with the control law evaluated at (t, q, qd) (an ideal
-    continuous-time controller): ctx = (plant, plan, controller, law, scratch) as
-    :func:`_control`'s; an ``accel`` of :func:`roboturb_sim.dynamics.rk4_of`.
+    continuous-time controller): ctx = (plant, L, ctrl) as :func:`_control`'s; an ``accel``
+    of :func:`roboturb_sim.dynamics.rk4_of`.
     """
-    P, plan, ctrl, law, scratch = ctx
-    u, _ = _control(t, q, qd, plan, ctrl, law, scratch)
+    P, L, ctrl = ctx
+    u, _ = _control(t, q, qd, L, ctrl)
     return aba(P, q, qd, u), 0.0
 
 
@@ -79,19 +79,16 @@ _rk4_controlled = rk4_of(_controlled)
 
 
 @njit(cache=True, inline='always')
-def _free_step(ctx, t, q, qd, dt):
-    """One control step in free space (a ``step`` of :func:`loop_status.steps_of`): ctx =
-    (plant, plan, controller, law, (emax, tol), (u, err), continuous, scratch) as
-    :func:`run_steps`' arguments; the command's effort and tracking checked before the plant
-    integrates it.
+def _free_step(L, P, ctrl, t, q, qd, dt):
+    """One control step in free space (a ``step`` of :func:`loop_status.steps_of`); the
+    command's effort and tracking checked before the plant integrates it.
     """
-    P, plan, ctrl, law, (emax, tol), (out_u, out_err), continuous, scratch = ctx
-    u, done = _control(t, q, qd, plan, ctrl, law, scratch)
-    status = command_status(scratch[0], scratch[3], u, tol, emax, out_err, out_u)
+    u, done = _control(t, q, qd, L, ctrl)
+    status = command_status(L.qr, L.qm, u, L.tol, L.emax, L.err, L.u)
     if status != RUNNING:
         return status, q, qd, done
-    if continuous:
-        qn, vn, _ = _rk4_controlled((P, plan, ctrl, law, scratch), t, q, qd, dt)
+    if L.continuous:
+        qn, vn, _ = _rk4_controlled((P, L, ctrl), t, q, qd, dt)
     else:
         qn, vn = rk4_step(P, q, qd, u, dt)
     return RUNNING, qn, vn, done
@@ -102,20 +99,17 @@ _free_steps = steps_of(_free_step)
 
 # nogil: the hold test runs it on a copy in another thread than the control loop's
 @kernel(nogil=True)
-def run_steps(clock, state, plan, models, law, limits, out, continuous, guard):
+def run_steps(clock, state, L, plant, ctrl, watch):
     """Advance clock = (steps, dt, t) control steps from simulated time t (state = (q, qd),
     changed in place).
 
-    plan = (times, coeffs, final) of the reference; models = (plant, controller) (ArmArrays);
-    law = (mode, kp, kd, M0, counts); limits = (lower, upper, vmax, emax, tol); out = (u: last
-    torques, err: max |e|). The digital controller (continuous = False) holds its torque over
-    each step (zero-order hold) while RK4 integrates the plant; continuous = True evaluates the
-    control law in every RK4 stage (an ideal continuous-time controller, for validation
-    against the analytic error dynamics). guard = (walls, state, reach): the protective
-    stop's (:func:`loop_status.guard_status`), watched after every step. Returns (status, steps
-    done, time).
+    L: the call (:func:`loop_status.new_loop`: the reference, the law L.mode (EQ_3_17, EQ_3_20,
+    PD) and its gains, the limits; the last torques L.u and the largest |e| L.err written);
+    plant, ctrl: the plant's and the controller's models (:class:`structs.Arm`). The digital
+    controller (L.continuous = 0) holds its torque over each step (zero-order hold) while RK4
+    integrates the plant; L.continuous = 1 evaluates the control law in every RK4 stage (an
+    ideal continuous-time controller, for validation against the analytic error dynamics).
+    watch: the protective stop's watched points and walls (:func:`loop_status.guard_status`),
+    checked after every step. Returns (status, steps done, time).
     """
-    n = state[0].shape[0]
-    scratch = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))     # qr, vr, ar, qm
-    ctx = (models[0], plan, models[1], law, (limits[3], limits[4]), out, continuous, scratch)
-    return _free_steps(clock, state, ctx, limits, models[0], guard)
+    return _free_steps(clock, state, L, plant, ctrl, watch)

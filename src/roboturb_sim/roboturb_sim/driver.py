@@ -35,7 +35,7 @@ from .dynamics import (
     ArmModel,
     mass_matrix,
 )
-from .guard import GuardGeometry, empty_geometry, guard_geometry, min_clearance
+from .guard import GuardGeometry, empty_geometry, guard_geometry, min_clearance, new_watch
 from .guard import check_motion as check_segments
 from .loop_status import (
     DONE,
@@ -43,6 +43,7 @@ from .loop_status import (
     F_FORCE,
     F_GUARD,
     FAULT_TEXT,
+    new_loop,
 )
 from .reference import reference_at
 from .stability import control_law_refusal
@@ -90,7 +91,7 @@ class JointDriver:
         self.settings = settings or DriverSettings()
         self.limits = limits
         n = plant.n
-        self.arm = plant.arrays()[:4]
+        self.arm = plant.arrays()
         self.geometry = geometry or guard_geometry(None, tool_offset=self.tool[:3])
         # the stop's margin, at a stop the distance and its pair, the clearance left (m)
         self.guard_state = np.array([0.0, np.inf, -1.0, 0.0])
@@ -186,11 +187,13 @@ class JointDriver:
         return float(self.settings.guard_margin or 0.5 * self.geometry.distmin)
 
     def _guard(self) -> tuple:
-        """The protective stop's arrays for the compiled loops (empty: nothing to guard)."""
+        """The protective stop's (watched points and walls, (state, reach)) for the compiled
+        loops (nothing to watch: the guard is off).
+        """
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return (empty_geometry(), self.guard_state, np.zeros(0))
-        return (self.geometry.arrays(), self.guard_state, self.geometry.reach)
+            return new_watch(*empty_geometry()), (self.guard_state, np.zeros(0))
+        return self.geometry.arrays(), (self.guard_state, self.geometry.reach)
 
     def _arm_guard(self) -> float:
         """Set the protective stop for a motion starting now: guard_margin, or, for an arm
@@ -206,7 +209,9 @@ class JointDriver:
         if self.geometry.empty:
             return np.inf, '', ''
         R, p = np.empty((self.plant.n, 3, 3)), np.empty((self.plant.n, 3))
-        link_frames_into(*self.arm, np.asarray(self.q if q is None else q, float), R, p)
+        a = self.arm
+        link_frames_into(a.oR, a.op, a.ax, a.prism, np.asarray(self.q if q is None else q, float),
+                         R, p)
         d, k = min_clearance(R, p, self.geometry.arrays())
         return (float(d), *self.geometry.pair(int(k)))
 
@@ -449,9 +454,11 @@ class JointDriver:
         tol = np.full(n, s.path_tolerance)
         counts = self.counts if s.encoders else np.zeros(n)
         err = self.max_err.copy()
-        guard = self._guard()
+        watch, guard = self._guard()
         plan = (self.plan.times, self.plan.coeffs, self.plan.final)
         limits = (L.lower, L.upper, L.velocity, L.effort, tol)
+        out = (self.u, err, self.contact_F, self.contact_state)
+        law = (kp, kd, self._M0, counts)
         if s.surface:
             env, force = s.contact_arrays()
             geo, H = self._field
@@ -459,15 +466,15 @@ class JointDriver:
                        np.concatenate([force,
                                        self.R_last_tool @ np.asarray(s.sensor_bias, float)]),
                        s.impedance_arrays())
-            status, done, self.t = run_contact_steps(
-                (steps, dt, self.t), (self.q, self.qd), plan, (self._plant, self._ctrl),
-                (CONTROL_MODES[s.control_mode], kp, kd, counts), limits,
-                (self.u, err, self.contact_F, self.contact_state), contact, guard)
+            loop = new_loop(plan, CONTROL_MODES[s.control_mode], False, law, limits, out,
+                            contact, guard)
+            run = run_contact_steps
         else:
-            status, done, self.t = run_steps(
-                (steps, dt, self.t), (self.q, self.qd), plan, (self._plant, self._ctrl),
-                (CONTROLLERS[s.controller], kp, kd, self._M0, counts), limits, (self.u, err),
-                s.continuous, guard)
+            loop = new_loop(plan, CONTROLLERS[s.controller], s.continuous, law, limits, out,
+                            None, guard)
+            run = run_steps
+        status, done, self.t = run((steps, dt, self.t), (self.q, self.qd), loop, self._plant,
+                                   self._ctrl, watch)
         self.max_err = err
         qr, _, _ = self.reference()
         e = qr - self.measured()

@@ -14,7 +14,6 @@ type, and each link's mass, centre of mass and inertia (at the centre of mass, l
 
 from __future__ import annotations
 
-from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -22,6 +21,7 @@ from typing import Optional
 import numpy as np
 from numba import njit
 
+from roboturb_description.bundles import made
 from roboturb_description.inertia import G0, box_inertia, load_inertias
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into
@@ -29,6 +29,7 @@ from roboturb_description.model import roboturb_model as roboturb_kinematics
 from roboturb_description.transforms import joint_motion, skew
 
 from .articulated import aba
+from .structs import ARM_FIELDS, Arm
 
 
 @dataclass
@@ -60,19 +61,18 @@ class ArmModel:
         return ArmModel(self.names, self.origin_R, self.origin_p, self.axis, self.prismatic,
                         self.mass * f, self.com, self.inertia * f[:, None, None], self.gravity)
 
-    def arrays(self) -> 'ArmArrays':
-        """The model as the compiled functions take it."""
-        return ArmArrays(np.ascontiguousarray(self.origin_R), np.ascontiguousarray(self.origin_p),
-                         np.ascontiguousarray(self.axis), self.prismatic.astype(np.int64),
-                         np.ascontiguousarray(self.mass), np.ascontiguousarray(self.com),
-                         np.ascontiguousarray(self.inertia), np.ascontiguousarray(self.gravity))
+    def arrays(self) -> Arm:
+        """The model as the compiled functions take it (one reference: :class:`structs.Arm`,
+        whose arrays Python reads as its attributes).
+        """
+        return made(_arm, ARM_FIELDS, (self.origin_R, self.origin_p, self.axis, self.prismatic,
+                                       self.mass, self.com, self.inertia, self.gravity),
+                    (float, float, float, np.int64, float, float, float, float))
 
 
-# An ArmModel as the compiled functions take it: joint origins' rotations (n, 3, 3) and
-# positions (n, 3), axes (n, 3), prismatic flags (n,), link masses (n,), centres of mass (n, 3)
-# and inertias (n, 3, 3) in the link frames, gravity (3,) in the base frame. The first four
-# are the kinematics (link_frames_into, the guard).
-ArmArrays = namedtuple('ArmArrays', 'oR op ax prism mass com inertia g')
+@kernel
+def _arm(oR, op, ax, prism, mass, com, inertia, g):
+    return Arm(oR, op, ax, prism, mass, com, inertia, g)
 
 
 def janus_model(g: float = G0) -> ArmModel:
@@ -221,7 +221,7 @@ def _cx(a, b, out):
 @inner
 def _rnea_kin(R, p, arm, qd, qdd, g, W, tau):
     """Newton-Euler on precomputed link poses, gravity g; W: (n, 6, 3) scratch; tau written."""
-    ax, prism, mass, com, inertia = arm[2], arm[3], arm[4], arm[5], arm[6]
+    ax, prism, mass, com, inertia = arm.ax, arm.prism, arm.mass, arm.com, arm.inertia
     n = qd.shape[0]
     w = np.zeros(3)
     dw = np.zeros(3)
@@ -307,8 +307,8 @@ def _mv_t(M, v, out):
 
 @kernel
 def rnea(arm, q, qd, qdd):
-    """Inverse dynamics tau = D qdd + h + c (recursive Newton-Euler) of ``arm`` (ArmArrays)."""
-    oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
+    """Inverse dynamics tau = D qdd + h + c (recursive Newton-Euler) of ``arm`` (structs.Arm)."""
+    oR, op, ax, prism, g = arm.oR, arm.op, arm.ax, arm.prism, arm.g
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))
@@ -322,7 +322,7 @@ def rnea(arm, q, qd, qdd):
 @kernel
 def mass_and_bias(arm, q, qd):
     """(D (n, n), h + c (n,)): D column by column from Newton-Euler with qd = 0, g = 0."""
-    oR, op, ax, prism, g = arm[0], arm[1], arm[2], arm[3], arm[7]
+    oR, op, ax, prism, g = arm.oR, arm.op, arm.ax, arm.prism, arm.g
     n = q.shape[0]
     R = np.empty((n, 3, 3))
     p = np.empty((n, 3))

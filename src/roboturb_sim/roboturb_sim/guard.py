@@ -24,6 +24,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
+from roboturb_description.bundles import made
 from roboturb_description.distance_kernel import segment_distance
 from roboturb_description.jit import inner, kernel
 from roboturb_description.kernels import link_frames_into, wall_distance
@@ -31,6 +32,8 @@ from roboturb_description.mesh_tree import Tree, empty_tree, wall_tree
 from roboturb_description.model import Model, roboturb_model
 from roboturb_description.scene import BAND, PLANE, Scene, wall_arrays
 from roboturb_description.volumes import watched_points
+
+from .structs import WATCH_FIELDS, Arm, Watch
 
 # what scan_motion found (out[0])
 CLEAR, POSITION_LIMIT, VELOCITY_LIMIT, TOO_CLOSE, ACCELERATION_LIMIT = 0, 1, 2, 3, 4
@@ -74,12 +77,12 @@ class GuardGeometry:
     def empty(self) -> bool:
         return len(self.wall_names) == 0 or len(self.point_names) == 0
 
-    def arrays(self) -> tuple:
-        """(links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree)
-        for the compiled kernels.
+    def arrays(self) -> Watch:
+        """The watched points and walls as the compiled kernels take them (one reference:
+        :class:`structs.Watch`).
         """
-        return (self.links, self.offsets, self.offsets_b, self.slides, self.radius, self.kind,
-                self.normals, self.w_off, self.centres, self.root, self.tree)
+        return new_watch(self.links, self.offsets, self.offsets_b, self.slides, self.radius,
+                         self.kind, self.normals, self.w_off, self.centres, self.root, self.tree)
 
     def pair(self, k: int) -> tuple[str, str]:
         """(point, wall) names of pair index k = point * W + wall."""
@@ -159,10 +162,26 @@ def joint_reach(model: Model, links: np.ndarray, offsets: np.ndarray,
 
 
 def empty_geometry() -> tuple:
-    """The kernels' arrays of a guard with nothing to watch (GuardGeometry.arrays's order)."""
+    """The arrays of a guard with nothing to watch (:func:`new_watch`'s order)."""
     return (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
             np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)),
             np.zeros(0, np.int64), empty_tree())
+
+
+@kernel
+def _watch(arrays):
+    links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree = arrays
+    return Watch(links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root,
+                 tree)
+
+
+def new_watch(*arrays) -> Watch:
+    """A :class:`structs.Watch` of GuardGeometry's arrays (links ... root, tree), which
+    Python reads as its attributes.
+    """
+    I8, F8 = np.int64, np.float64
+    return made(lambda *a: _watch(a), WATCH_FIELDS, arrays,
+                (I8, F8, F8, I8, F8, I8, F8, F8, F8, I8, None))
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -179,7 +198,10 @@ def min_clearance(R, p, geo):
     A point's distance to a plane or a band is kernels.wall_distance's; a segment's, or any
     distance to a post or a mesh, distance_kernel.segment_distance's.
     """
-    links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree = geo
+    links, offsets, offsets_b, slides, radius = (geo.links, geo.offsets, geo.offsets_b,
+                                                 geo.slides, geo.radius)
+    kind, normals, w_off, centres, root, tree = (geo.kind, geo.normals, geo.w_off, geo.centres,
+                                                 geo.root, geo.tree)
     W = normals.shape[0]
     best, where = np.inf, -1
     a, b, x, n = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -251,13 +273,11 @@ def _watched(arm, q, geo, tool, R, p, X):
     (rows P + 1..2P) at q into X (2P + 1, 3): a rigid segment's points move no farther than
     its ends do.
     """
-    oR, op, ax, prism = arm
-    link_frames_into(oR, op, ax, prism, q, R, p)
+    link_frames_into(arm.oR, arm.op, arm.ax, arm.prism, q, R, p)
     n = q.shape[0]
     _point(R, p, n - 1, tool, X[0])
-    links, offsets, offsets_b = geo[0], geo[1], geo[2]
+    links, offsets, offsets_b, slides = geo.links, geo.offsets, geo.offsets_b, geo.slides
     P = links.shape[0]
-    slides = geo[3]
     for k in range(P):
         _point(R, p, links[k], offsets[k], X[k + 1])
         if slides[k] == 1:
@@ -318,8 +338,8 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     """Check a motion of S polynomial segments (times (S + 1,), coeffs (S, 6, n), ascending
     powers of t - times[k]) sample by sample; returns the number of samples checked.
 
-    arm = (origin_R, origin_p, axis, prismatic) of the arm's links; geo =
-    :meth:`GuardGeometry.arrays`; limits = (lower, upper, vmax, amax); scan = [step (m),
+    arm: the arm (:class:`structs.Arm`; its kinematics); geo: the watched points and walls
+    (:meth:`GuardGeometry.arrays`); limits = (lower, upper, vmax, amax); scan = [step (m),
     clearance threshold (m), the threshold until the motion first clears it (m), tool point in
     the last link (3)]. out (7,) = [what (CLEAR, POSITION_LIMIT, VELOCITY_LIMIT,
     TOO_CLOSE, ACCELERATION_LIMIT), time, joint or pair index, value, smallest clearance
@@ -328,7 +348,7 @@ def scan_motion(times, coeffs, arm, geo, limits, scan, out):
     """
     n = coeffs.shape[2]
     S = coeffs.shape[0]
-    P = 2 * geo[0].shape[0] + 1
+    P = 2 * geo.links.shape[0] + 1
     step = scan[0]
     tool = scan[3:6]
     R = np.empty((n, 3, 3))
@@ -389,7 +409,7 @@ class Violation:
     value: float
 
 
-def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: GuardGeometry,
+def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: Arm, geometry: GuardGeometry,
                  limits: tuple, threshold: Optional[float], step: float = 1e-3,
                  joint_names: Sequence[str] = (), origin: Optional[float] = None,
                  start_threshold: float = math.inf) -> tuple[Optional[Violation], float]:
@@ -405,7 +425,7 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: tuple, geometry: Gu
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     t0 = float(times[0] if origin is None else origin)
     geo = geometry.arrays() if (threshold is not None and not geometry.empty) else \
-        empty_geometry()
+        new_watch(*empty_geometry())
     scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
                             start_threshold], geometry.tool_offset])
     out = np.zeros(7)

@@ -20,7 +20,7 @@ def link_frames(model: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     a = model.arrays()
     n = model.n
     R, p = np.empty((n, 3, 3)), np.empty((n, 3))
-    link_frames_into(a[0], a[1], a[2], a[3], np.asarray(q, float), R, p)
+    link_frames_into(a.oR, a.op, a.ax, a.prism, np.asarray(q, float), R, p)
     return R, p
 
 

@@ -165,7 +165,7 @@ def test_the_check_samples_the_tool_at_most_one_millimetre_apart():
     coeffs = trajectory_segments(times, np.stack([QA, QA + np.array([0.1, 0, 0.3, -0.2, 0.5,
                                                                      0.4, 1.0])]), z, z)
     out = np.zeros(7)
-    n = scan_motion(times, coeffs, ARM.plant.arrays()[:4], GEOMETRY.arrays(),
+    n = scan_motion(times, coeffs, ARM.plant.arrays(), GEOMETRY.arrays(),
                     (LIM['lower'], LIM['upper'], LIM['velocity'], LIM['acceleration']),
                     np.concatenate([[1e-3, -np.inf, -np.inf], GEOMETRY.tool_offset]), out)
     # the path length of the tool and of every monitored point, by the URDF, densely
@@ -371,7 +371,7 @@ def test_check_motion_reports_velocity_and_position_limits_between_points():
     q = np.stack([Q0, Q0 + np.array([0, 0, 3.0, 0, 0, 0, 0])])
     z = np.zeros((2, 7))               # at rest at both points: 5.6 rad/s halfway (1.875 x 3)
     coeffs = trajectory_segments(times, q, z, z)
-    found, _ = check_motion(times, coeffs, ARM.plant.arrays()[:4], GEOMETRY,
+    found, _ = check_motion(times, coeffs, ARM.plant.arrays(), GEOMETRY,
                             (LIM['lower'], LIM['upper'], LIM['velocity'],
                              np.full(7, np.inf)), None, joint_names=KIN.joint_names)
     assert found is not None and 'joint_3 velocity' in found.reason
