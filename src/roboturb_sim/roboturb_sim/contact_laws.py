@@ -70,7 +70,7 @@ def hybrid_torque(ctrl, qm, qd, v, tool, sensed, force, state, dt, J6):
     ys = y.copy()
     for i in range(3):
         ys[i] -= vn_cmd * nrm[i]
-    v = v + DiJt @ spd_solve(J6 @ DiJt, (ys - y).reshape((6, 1)))[:, 0]
+    v = v + (DiJt @ spd_solve(J6 @ DiJt, (ys - y).reshape((6, 1))))[:, 0]
     u = rnea(ctrl, qm, qd, v)
     if state[1] > 0.0:
         state[0] += (force[0] - f_meas) * dt
@@ -126,7 +126,7 @@ def impedance_torque(ctrl, qm, qd, ref, v, tool, F_meas, imp, jac):
     D = crba(ctrl, qm)
     DiJt = spd_solve(D, np.ascontiguousarray(J6.T))
     L = J6 @ DiJt
-    qdd = v + DiJt @ spd_solve(L, (a - J6 @ v).reshape((6, 1)))[:, 0]   # J# a + (I - J# J) v
+    qdd = v + (DiJt @ spd_solve(L, (a - J6 @ v).reshape((6, 1))))[:, 0]  # J# a + (I - J# J) v
     u = rnea(ctrl, qm, qd, qdd)
     F6 = np.zeros(n)
     for k in range(n):
