@@ -176,6 +176,11 @@ def main(argv: Optional[list[str]] = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT shuts the context down, perhaps while the executor makes its wait set
+        # (RCLError: the context is not valid): that is the end asked for, not a failure
+        if rclpy.ok():
+            raise
     finally:
         writer.close()
         node.destroy_node()

@@ -49,3 +49,43 @@ def test_written_messages_decode_to_what_was_sent(tmp_path):
             assert tr.header.stamp.nanosec == 7
             t = tr.transform.translation
             np.testing.assert_allclose([t.x, t.y, t.z], T[:3, 3], atol=1e-15)
+
+
+def _record_with_spin(tmp_path, monkeypatch, spin):
+    """`record`'s main (graph_tap.main) in this process on a leased domain, rclpy.spin replaced."""
+    import rclpy
+
+    from roboturb_bringup import graph_tap
+    from roboturb_msgs_py.processes import DomainLease
+    monkeypatch.setattr(rclpy, 'spin', spin)
+    with DomainLease() as lease:
+        monkeypatch.setenv('ROS_DOMAIN_ID', str(lease.domain_id))
+        return graph_tap.main(['-o', str(tmp_path / 'run.mcap')])
+
+
+def test_record_ends_cleanly_when_sigint_shuts_the_context_down_mid_wait(tmp_path, monkeypatch):
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+
+    def shut_down_then_wait(node):
+        # the race SIGINT can win: rclpy's handler shuts the context down, then the executor
+        # makes its wait set on it
+        rclpy.shutdown()
+        raise RCLError('failed to initialize wait set: the given context is not valid')
+    assert _record_with_spin(tmp_path, monkeypatch, shut_down_then_wait) == 0
+    with open(tmp_path / 'run.mcap', 'rb') as f:            # closed, with its summary
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.channels) > 10
+
+
+def test_record_still_raises_an_error_of_a_running_context(tmp_path, monkeypatch):
+    def fail(node):
+        raise RuntimeError('a failure while the graph runs')
+    try:
+        _record_with_spin(tmp_path, monkeypatch, fail)
+    except RuntimeError as e:
+        assert 'while the graph runs' in str(e)
+    else:
+        raise AssertionError('the error was swallowed')
+    import rclpy
+    assert not rclpy.ok()                                    # shut down on the way out
