@@ -158,10 +158,11 @@ def new_loop(plan, mode: int, continuous: bool, law, limits, out, contact=None,
     (tool, field, H, env, force, imp) (None: free space); guard = (stop, reach); the scratch
     is made here.
     """
-    for a in (*out, guard[0]):
+    for name, a in zip(('u', 'err', 'F', 'cstate', 'stop'), (*out, guard[0])):
         if a.dtype != np.float64 or not a.flags.c_contiguous:
-            raise ValueError('a control loop writes its outputs in place: they must be '
-                             'C-contiguous float64 arrays')
+            raise ValueError(f'a control loop writes its outputs in place: {name} must be a '
+                             f'C-contiguous float64 array, not {a.dtype} with strides '
+                             f'{a.strides}')
     if contact is None:
         contact = (np.zeros(6), *_NO_FIELD, np.zeros(4), np.zeros(10), np.zeros(18))
     given = (*law, *limits, *out, *contact, *guard)

@@ -58,6 +58,6 @@ def test_a_loop_refuses_an_output_it_could_not_write_in_place():
     law, limits, out, guard = _loop_arrays()
     plan = hold_plan(Q, 0.0, 1.0)
     u = np.zeros((7, 2))[:, 0]                                # a strided view
-    with pytest.raises(ValueError, match='C-contiguous float64'):
+    with pytest.raises(ValueError, match='u must be a C-contiguous float64'):
         new_loop((plan.times, plan.coeffs, plan.final), EQ_3_17, False, law, limits,
                  (u, *out[1:]), None, guard)
