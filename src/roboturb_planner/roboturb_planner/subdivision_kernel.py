@@ -76,6 +76,25 @@ def _split_v(net, lo_out, hi_out):
 
 
 @njit(cache=True, nogil=True)
+def _copy_net(src, dst):
+    """Copy the net src (4, 4, 3) into dst element by element: an array assigned to an array
+    slice compiles numba's shape-error message and with it the unicode code (seconds of every
+    warm-up).
+    """
+    for a in range(4):
+        for b in range(4):
+            for k in range(3):
+                dst[a, b, k] = src[a, b, k]
+
+
+@njit(cache=True, nogil=True)
+def _copy3(src, dst):
+    """Copy src (3,) into dst element by element (as :func:`_copy_net`)."""
+    for k in range(3):
+        dst[k] = src[k]
+
+
+@njit(cache=True, nogil=True)
 def _quarters(net, out, ul, uh):
     """out[0..3] = (u lo, v lo), (u hi, v lo), (u lo, v hi), (u hi, v hi); ul, uh: buffers."""
     _split_u(net, ul, uh)
@@ -94,25 +113,25 @@ def _push_quarters(top, split, kept, scratch):
     q, ul, uh, other, olo, ohi, ouv, lo, hi = scratch
     _quarters(s_split[top], q, ul, uh)
     u0, v0, z0 = uv_split[top, 0], uv_split[top, 1], uv_split[top, 2]
-    other[:] = s_other[top]
-    olo[:] = box_other[top, 0]
-    ohi[:] = box_other[top, 1]
-    ouv[:] = uv_other[top]
+    _copy_net(s_other[top], other)
+    _copy3(box_other[top, 0], olo)
+    _copy3(box_other[top, 1], ohi)
+    _copy3(uv_other[top], ouv)
     offs = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
     for i in range(4):
         _box(q[i], lo, hi)
         if not _overlap(lo, hi, olo, ohi):
             continue
-        s_split[top] = q[i]
-        box_split[top, 0] = lo
-        box_split[top, 1] = hi
+        _copy_net(q[i], s_split[top])
+        _copy3(lo, box_split[top, 0])
+        _copy3(hi, box_split[top, 1])
         uv_split[top, 0] = u0 + offs[i][0] * z0
         uv_split[top, 1] = v0 + offs[i][1] * z0
         uv_split[top, 2] = 0.5 * z0
-        s_other[top] = other
-        box_other[top, 0] = olo
-        box_other[top, 1] = ohi
-        uv_other[top] = ouv
+        _copy_net(other, s_other[top])
+        _copy3(olo, box_other[top, 0])
+        _copy3(ohi, box_other[top, 1])
+        _copy3(ouv, uv_other[top])
         top += 1
     return top, 4
 
@@ -155,8 +174,8 @@ def subdivide_pairs(nets_a, uv_a, nets_b, uv_b, ia, ib, eps, max_out, max_depth)
     stack_a, stack_b = (sa, box_a, sua), (sb, box_b, sub)
     min_size = 0.5 ** max_depth
     for p in range(ia.shape[0]):
-        sa[0] = nets_a[ia[p]]
-        sb[0] = nets_b[ib[p]]
+        _copy_net(nets_a[ia[p]], sa[0])
+        _copy_net(nets_b[ib[p]], sb[0])
         _box(sa[0], box_a[0, 0], box_a[0, 1])
         _box(sb[0], box_b[0, 0], box_b[0, 1])
         examined += 1
