@@ -3,13 +3,19 @@ LLVM's share (per-function passes, the final module's passes, machine code) and 
 libraries that take longest (each with its LLVM IR: a library holds its function and, linked
 in again, every function it calls).
 
-    source scripts/env.sh && python bench/bench_compile.py [ik|driver|planner|contract] [N] [ir]
+    source scripts/env.sh && python bench/bench_compile.py [GROUP] [N] [ir|functions]
+
+GROUP: ik (the default), driver, planner or contract.
 
 N: how many libraries to list (default 15). ``ir``: also the IR numba itself hands LLVM for
 each library (before linking; its text is made once more, which adds a few seconds) and its
 ``extractvalue`` count: the arrays of bundles flattened at calls and the references their
-holders take and drop (structs.py in roboturb_ik says why). Nothing is written to the
-installed caches.
+holders take and drop (roboturb_description/bundles.py says why). ``functions``: instead of
+the libraries, each compiled function's own compile time (numba's ``numba:compile`` events,
+less the functions it compiled inside) and its number of signatures: a numba function
+compiled for many signatures, or one that should not be there at all (the unicode code
+behind an array assigned to a slice), shows here. Nothing is written to the installed
+caches.
 """
 
 import os
@@ -18,9 +24,47 @@ import tempfile
 import time
 
 
-def main(group: str = 'ik', top: int = 15, ir: bool = False) -> None:
+def _function_times():
+    """A numba event listener of each compiled function's own compile time: a numba:compile
+    event's, less the events nested in it (numba is imported here, after its cache folder is
+    set).
+    """
+    from numba.core import event
+
+    class FunctionTimes(event.Listener):
+        def __init__(self) -> None:
+            self.stack, self.own, self.count = [], {}, {}
+
+        def on_start(self, ev) -> None:
+            f = getattr(ev.data.get('dispatcher'), 'py_func', None)
+            name = f'{f.__module__}.{f.__qualname__}' if f is not None else '?'
+            self.stack.append([name, time.perf_counter(), 0.0])
+
+        def on_end(self, ev) -> None:
+            if not self.stack:
+                return
+            name, t0, inside = self.stack.pop()
+            dt = time.perf_counter() - t0
+            self.own[name] = self.own.get(name, 0.0) + dt - inside
+            self.count[name] = self.count.get(name, 0) + 1
+            if self.stack:
+                self.stack[-1][2] += dt
+
+        def print(self, top: int) -> None:
+            print(f'  {sum(self.count.values())} signatures of {len(self.count)} functions')
+            for name, seconds in sorted(self.own.items(), key=lambda kv: -kv[1])[:top]:
+                print(f'  {seconds:6.2f} s  x{self.count[name]:<3d} {name}')
+
+    listener = FunctionTimes()
+    event.register('numba:compile', listener)
+    return listener
+
+
+def main(group: str = 'ik', top: int = 15, mode: str = '') -> None:
     os.environ['NUMBA_CACHE_DIR'] = tempfile.mkdtemp(prefix='bench_compile_')
     from numba.core import codegen
+    ir = mode == 'ir'
+    functions = _function_times() if mode == 'functions' else None
 
     spent = {'function passes': 0.0, 'final module passes': 0.0, 'machine code': 0.0}
     libraries = []
@@ -67,6 +111,9 @@ def main(group: str = 'ik', top: int = 15, ir: bool = False) -> None:
           f'{sum(r[3] for r in libraries) / 1e6:.1f} MB of LLVM IR in all')
     print(f'  LLVM {llvm:.1f} s (' + ', '.join(f'{k} {v:.1f}' for k, v in spent.items())
           + f'); numba\'s front end and the rest {total - llvm:.1f} s')
+    if functions is not None:
+        functions.print(top)
+        return
     if ir:
         print(f'  numba\'s own IR {sum(v[0] for v in own.values()) / 1e6:.1f} MB, '
               f'{sum(v[1] for v in own.values())} extractvalue')
@@ -79,4 +126,4 @@ def main(group: str = 'ik', top: int = 15, ir: bool = False) -> None:
 
 if __name__ == '__main__':
     main(sys.argv[1] if len(sys.argv) > 1 else 'ik', int(sys.argv[2]) if len(sys.argv) > 2 else 15,
-         len(sys.argv) > 3 and sys.argv[3] == 'ir')
+         sys.argv[3] if len(sys.argv) > 3 else '')
