@@ -44,6 +44,11 @@ def warm_driver() -> None:
     arm = roboturb_arm()
     kin, q0 = arm.kin, arm.q0
     scene = load_scene(None)
+    # first, the report's own distance of the link capsules (compiled, called from Python):
+    # it compiles roboturb_description's distance kernels, which the guard and the IK's
+    # collision chains share to the signature; cached within this process's first seconds,
+    # the IK's process (the warm-up's longest) loads them rather than compiling them too
+    own_link_clearances(kin, arm_volumes(kin), scene, q0[None, :])
     geometry = guard_geometry(scene, kin)
     # the position loop (digital and continuous) and the contact loop in both modes
     variants = [DriverSettings(continuous=False), DriverSettings(continuous=True)]
@@ -59,10 +64,6 @@ def warm_driver() -> None:
         d.clearance()
         if settings.surface:
             d.tip_depth(surface_arrays(settings))           # the check before a surface
-    # the report's own distance of the link capsules (the compiled one, from Python): here,
-    # where the guard has compiled the distance it wraps (0.8 s; 3.1 s in the IK's process,
-    # the set-up's longest)
-    own_link_clearances(kin, arm_volumes(kin), scene, q0[None, :])
 
 
 def warm_ik() -> None:
