@@ -148,10 +148,7 @@ class IKNode(Node):
         services = ReentrantCallbackGroup()
         self.create_service(Trigger, SERVICE_SOLVE, self.on_solve, callback_group=services)
         self.create_service(Trigger, SERVICE_EXECUTE, self.on_execute, callback_group=services)
-        self.worker = Worker(self.on_solved)
-        # the report of a started job and the publication of a finished one exclude each
-        # other: the diagnostics always name the job that runs
-        self.status_lock = threading.Lock()
+        self.worker = Worker(self.on_solved, self.diag)
         self.plan: Optional[np.ndarray] = None
         self.solution: Optional[JointTrajectory] = None
         self.solved = 0
@@ -185,9 +182,8 @@ class IKNode(Node):
         try:
             plan = cloud_to_plan(msg)
         except ContractError as e:
-            with self.status_lock:
-                self.diag.refused(f'{TOPIC_PLAN} rejected, the last trajectory stays latched: '
-                                  f'{e}', 'solving', bool(self.solved))
+            self.worker.refused(f'{TOPIC_PLAN} rejected, the last trajectory stays latched: {e}',
+                                'solving', bool(self.solved))
             return
         self.plan = plan
         self.start_solve()
@@ -195,13 +191,12 @@ class IKNode(Node):
     def start_solve(self) -> int:
         plan, settings = self.plan, self.params.settings()
         return self.worker.start(lambda request: self._solve(request, plan, settings),
-                                 self.diag, self.status_lock,
                                  f'solving layers {list(settings.layers)}', 'solving')
 
     def _solve(self, request: int, plan: np.ndarray, settings: IKSettings):
         t0 = time.perf_counter()
 
-        report = self.worker.progress_of(request, self.diag, self.status_lock)
+        report = self.worker.progress_of(request)
 
         def progress(percent: float) -> None:
             # called after each layer: a newer request or the node's end stops the job here
@@ -225,7 +220,7 @@ class IKNode(Node):
                 describe_scene(scene_parameter(settings.scene_file)))
 
     def on_solved(self, request: int, out, error: Optional[BaseException]) -> None:
-        with self.status_lock:
+        with self.worker.lock:
             # else a newer job runs: say nothing
             execute = self.worker.is_current(request) and self._finish(out, error)
         if execute:

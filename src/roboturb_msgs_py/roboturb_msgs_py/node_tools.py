@@ -222,10 +222,17 @@ class Worker:
     (a service in a reentrant callback group) until that request is done or superseded. A job
     learns that it was superseded (or that the node is ending) from ``is_current(request)``:
     make it the ``cancelled`` of the job's :class:`~roboturb_msgs_py.budget.Budget`.
+
+    The worker says its jobs on the node's ``diag``. Its ``lock`` is the node's status lock:
+    the report of a started job, of a refused input and the publication of a finished job
+    (``on_done`` takes it) exclude each other, so the diagnostics always name the job that runs.
     """
 
-    def __init__(self, on_done: Callable[[int, Any, Optional[BaseException]], None]) -> None:
+    def __init__(self, on_done: Callable[[int, Any, Optional[BaseException]], None],
+                 diag: 'DiagnosticsReporter') -> None:
         self._on_done = on_done
+        self.diag = diag
+        self.lock = threading.Lock()
         self._cv = threading.Condition()
         self._pending: Optional[tuple[int, Callable[[int], Any]]] = None
         self._latest = 0
@@ -250,28 +257,30 @@ class Worker:
             self._cv.notify_all()
             return self._latest
 
-    def start(self, fn: Callable[[int], Any], diag: 'DiagnosticsReporter', lock, what: str,
-              state: str) -> int:
-        """Submit ``fn`` and say it on ``diag`` under the node's status ``lock``: level OK,
-        progress 0, the message ``what`` and the request number, the node's state ``state``.
+    def start(self, fn: Callable[[int], Any], what: str, state: str) -> int:
+        """Submit ``fn`` and say it: level OK, progress 0, the message ``what`` and the request
+        number, the node's state ``state``.
         """
-        with lock:
+        with self.lock:
             request = self.submit(fn)
-            diag.progress = 0.0
-            diag.ok(f'{what} (request {request})', state=state)
+            self.diag.progress = 0.0
+            self.diag.ok(f'{what} (request {request})', state=state)
         return request
 
-    def progress_of(self, request: int, diag: 'DiagnosticsReporter', lock
-                    ) -> Callable[[float], bool]:
-        """A job's progress callback: ``progress(percent)`` says it on ``diag`` (under the
-        node's status ``lock``) while ``request`` is current, and returns whether it is (a
-        superseded job stops there, or runs on unheard).
+    def refused(self, message: str, busy: str, served: bool) -> None:
+        """Say an input refused (:meth:`DiagnosticsReporter.refused`) under the status lock."""
+        with self.lock:
+            self.diag.refused(message, busy, served)
+
+    def progress_of(self, request: int) -> Callable[[float], bool]:
+        """A job's progress callback: ``progress(percent)`` says it while ``request`` is
+        current, and returns whether it is (a superseded job stops there, or runs on unheard).
         """
         def progress(percent: float) -> bool:
-            with lock:
+            with self.lock:
                 if not self.is_current(request):
                     return False
-                diag.set_progress(percent)
+                self.diag.set_progress(percent)
                 return True
         return progress
 

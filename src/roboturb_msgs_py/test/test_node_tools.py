@@ -10,9 +10,10 @@ from roboturb_msgs_py.node_tools import DiagnosticsReporter, Worker
 from roboturb_msgs_py.processes import DomainLease
 
 
-def test_a_newer_request_supersedes_the_running_one_and_only_the_newest_is_reported():
+def test_a_newer_request_supersedes_the_running_one_and_only_the_newest_is_reported(node):
     done, release = [], threading.Event()
-    worker = Worker(lambda request, result, error: done.append((request, result, error)))
+    worker = Worker(lambda request, result, error: done.append((request, result, error)),
+                    DiagnosticsReporter(node))
     try:
         first = worker.submit(lambda request: (release.wait(10), 'first')[1])
         second = worker.submit(lambda request: f'second {request}')
@@ -43,23 +44,22 @@ def node():
 
 
 def test_a_job_started_says_its_request_and_a_refused_input_keeps_the_busy_state(node):
-    diag = DiagnosticsReporter(node)
-    lock, release = threading.Lock(), threading.Event()
-    worker = Worker(lambda request, result, error: None)
+    diag, release = DiagnosticsReporter(node), threading.Event()
+    worker = Worker(lambda request, result, error: None, diag)
     try:
         assert diag.state == 'starting'
         diag.refused('grid rejected: no points', 'planning', served=False)
         assert (diag.state, diag.last_error) == ('waiting', 'grid rejected: no points')
-        request = worker.start(lambda request: release.wait(10), diag, lock,
-                               'planning a 3 x 4 grid', 'planning')
+        request = worker.start(lambda request: release.wait(10), 'planning a 3 x 4 grid',
+                               'planning')
         assert diag.message == f'planning a 3 x 4 grid (request {request})'
         assert (diag.state, diag.progress) == ('planning', 0.0)
-        diag.refused('grid rejected: folded', 'planning', served=False)
+        worker.refused('grid rejected: folded', 'planning', served=False)
         assert diag.state == 'planning' and diag.last_error == 'grid rejected: folded'
         release.set()
         worker.wait(request, 10)
         diag.ok('planned', state='idle')
-        diag.refused('grid rejected: NaN at point 3', 'planning', served=True)
+        worker.refused('grid rejected: NaN at point 3', 'planning', served=True)
         assert diag.state == 'idle'
     finally:
         release.set()
@@ -68,20 +68,19 @@ def test_a_job_started_says_its_request_and_a_refused_input_keeps_the_busy_state
 
 def test_a_job_reports_its_progress_only_while_its_request_is_current(node):
     diag = DiagnosticsReporter(node)
-    lock, release, halfway, ended, seen = (threading.Lock(), threading.Event(),
-                                           threading.Event(), threading.Event(), [])
+    release, halfway, ended, seen = threading.Event(), threading.Event(), threading.Event(), []
 
     def job(request):
-        progress = worker.progress_of(request, diag, lock)
+        progress = worker.progress_of(request)
         seen.append((progress(40.0), diag.progress))
         halfway.set()
         release.wait(10)
         seen.append((progress(80.0), diag.progress))     # superseded meanwhile
         ended.set()
 
-    worker = Worker(lambda request, result, error: None)
+    worker = Worker(lambda request, result, error: None, diag)
     try:
-        worker.start(job, diag, lock, 'solving', 'solving')
+        worker.start(job, 'solving', 'solving')
         assert halfway.wait(10)
         worker.submit(lambda request: None)
         release.set()

@@ -15,7 +15,6 @@ reported on /diagnostics; the last good plan stays latched and the node keeps ru
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import dataclass, fields
 from typing import Optional
@@ -103,11 +102,8 @@ class PlannerNode(Node):
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_PLAN_MARKERS, latched_qos())
         self.create_service(Trigger, SERVICE_PLAN, self.on_plan,
                             callback_group=ReentrantCallbackGroup())
-        self.worker = Worker(self.on_planned)
+        self.worker = Worker(self.on_planned, self.diag)
         self.budget = PlanBudget()
-        # the report of a started job and the publication of a finished one exclude each
-        # other: the diagnostics always name the job that runs
-        self.status_lock = threading.Lock()
         self.grid: Optional[np.ndarray] = None
         self.published = 0
         self.create_timer(1.0, self.diag.publish)
@@ -157,9 +153,8 @@ class PlannerNode(Node):
             if length > len(raw) and 'above the limit' not in str(e):
                 e = ContractError(f'a grid message of {length} bytes is above the '
                                   f'{MAX_GRID_BYTES} bytes a grid may have')
-            with self.status_lock:
-                self.diag.refused(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: '
-                                  f'{e}', 'planning', bool(self.published))
+            self.worker.refused(f'{TOPIC_SURFACE_GRID} rejected, the last plan stays latched: {e}',
+                                'planning', bool(self.published))
             return
         self.grid = grid
         self.start_plan()
@@ -167,12 +162,11 @@ class PlannerNode(Node):
     def start_plan(self) -> int:
         grid, settings = self.grid, self.params.settings()
         return self.worker.start(lambda request: self._plan(request, grid, settings),
-                                 self.diag, self.status_lock,
                                  f'planning a {grid.shape[0]} x {grid.shape[1]} grid', 'planning')
 
     def _plan(self, request: int, grid: np.ndarray, settings: PlannerSettings):
         t0 = time.perf_counter()
-        progress = self.worker.progress_of(request, self.diag, self.status_lock)
+        progress = self.worker.progress_of(request)
         budget = self.budget.for_grid(grid.shape[0], grid.shape[1],
                                       lambda: not self.worker.is_current(request))
         result = plan_weld(grid, settings.weld(), progress, budget)
@@ -183,7 +177,7 @@ class PlannerNode(Node):
         return result, settings, time.perf_counter() - t0
 
     def on_planned(self, request: int, out, error: Optional[BaseException]) -> None:
-        with self.status_lock:
+        with self.worker.lock:
             if self.worker.is_current(request):        # else a newer job runs: say nothing
                 self._finish(out, error)
 
