@@ -357,3 +357,21 @@ def test_numba_caches_are_kept_exactly_while_no_kernel_package_module_changed(tm
     (tmp_path / 'src' / 'roboturb_c' / 'roboturb_c' / 'sub').mkdir()
     (tmp_path / 'src' / 'roboturb_c' / 'roboturb_c' / 'sub' / 'new.py').write_text('')
     assert [p for p in after if after[p] != kc.keys(tmp_path)[p]] == ['roboturb_c']
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_every_executable_loads_quietly_on_ctrl_c(package):
+    """Each console script is an ``entry.quiet_entry`` (a Ctrl-C while its modules load ends
+    it without a traceback), and the function it runs exists."""
+    import ast
+    import importlib
+    tree = ast.parse((ROOT / 'src' / package / 'setup.py').read_text())
+    scripts = [ast.literal_eval(kw.value)['console_scripts'] for node in ast.walk(tree)
+               if isinstance(node, ast.Call) for kw in node.keywords if kw.arg == 'entry_points']
+    for line in [s for group in scripts for s in group]:
+        name, target = (part.strip() for part in line.split('='))
+        module, attr = target.split(':')
+        entry = getattr(importlib.import_module(module), attr)
+        assert hasattr(entry, 'target'), f'{package}: {name} = {target} is not a quiet_entry'
+        mod, function = entry.target.split(':')
+        assert callable(getattr(importlib.import_module(mod), function)), line

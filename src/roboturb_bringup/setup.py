@@ -22,9 +22,9 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={'console_scripts': [
-        'main_job = roboturb_bringup.main_job:main',
-        'record = roboturb_bringup.graph_tap:main',
-        'foxglove_bridge = roboturb_bringup.foxglove_bridge:main',
-        'studies = roboturb_bringup.studies:main',
+        'main_job = roboturb_bringup:run_main_job',
+        'record = roboturb_bringup:run_record',
+        'foxglove_bridge = roboturb_bringup:run_foxglove_bridge',
+        'studies = roboturb_bringup:run_studies',
     ]},
 )

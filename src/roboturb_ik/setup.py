@@ -21,6 +21,6 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={'console_scripts': [
-        'ik_node = roboturb_ik.ik_node:main',
+        'ik_node = roboturb_ik:run_ik_node',
     ]},
 )

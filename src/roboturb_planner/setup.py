@@ -21,6 +21,6 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={'console_scripts': [
-        'planner_node = roboturb_planner.planner_node:main',
+        'planner_node = roboturb_planner:run_planner_node',
     ]},
 )

@@ -21,8 +21,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={'console_scripts': [
-        'surface_measurement_node = roboturb_sim.surface_measurement_node:main',
-        'joint_driver_node = roboturb_sim.joint_driver_node:main',
-        'organize_scan = roboturb_sim.organize:main',
+        'surface_measurement_node = roboturb_sim:run_surface_measurement_node',
+        'joint_driver_node = roboturb_sim:run_joint_driver_node',
+        'organize_scan = roboturb_sim:run_organize_scan',
     ]},
 )

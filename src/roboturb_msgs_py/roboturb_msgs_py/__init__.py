@@ -10,10 +10,11 @@ from importlib import import_module
 from typing import Any
 
 from .errors import ContractError
-from .layout import PLAN_DTYPE, empty_plan
 from .names import JOINT_NAMES
 
+# imported on first use: an executable loads this package before anything else (entry.py)
 _LAZY = {
+    'PLAN_DTYPE': '.layout', 'empty_plan': '.layout',
     'cloud_to_grid': '.grid', 'grid_to_cloud': '.grid',
     'cloud_to_plan': '.plan', 'plan_to_cloud': '.plan',
     'create_cloud': '.pointcloud', 'read_points': '.pointcloud',
@@ -21,7 +22,7 @@ _LAZY = {
     'trajectory_to_arrays': '.trajectory',
 }
 
-__all__ = ['ContractError', 'JOINT_NAMES', 'PLAN_DTYPE', 'empty_plan', *_LAZY]
+__all__ = ['ContractError', 'JOINT_NAMES', *_LAZY]
 
 
 def __getattr__(name: str) -> Any:
