@@ -224,8 +224,9 @@ class Worker:
     make it the ``cancelled`` of the job's :class:`~roboturb_msgs_py.budget.Budget`.
 
     The worker says its jobs on the node's ``diag``. Its ``lock`` is the node's status lock:
-    the report of a started job, of a refused input and the publication of a finished job
-    (``on_done`` takes it) exclude each other, so the diagnostics always name the job that runs.
+    the report of a started job, of a refused input and the publication of a finished one (the
+    node's ``on_done`` takes the lock) exclude each other, so the diagnostics always name the
+    job that runs.
     """
 
     def __init__(self, on_done: Callable[[int, Any, Optional[BaseException]], None],
