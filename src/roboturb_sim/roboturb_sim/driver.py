@@ -35,7 +35,7 @@ from .dynamics import (
     ArmModel,
     mass_matrix,
 )
-from .guard import GuardGeometry, empty_geometry, guard_geometry, min_clearance, new_watch
+from .guard import GuardGeometry, empty_watch, guard_geometry, min_clearance
 from .guard import check_motion as check_segments
 from .loop_status import (
     DONE,
@@ -192,7 +192,7 @@ class JointDriver:
         """
         self.guard_state[0] = self.stop_below
         if not self.guarding:
-            return new_watch(*empty_geometry()), (self.guard_state, np.zeros(0))
+            return empty_watch(), (self.guard_state, np.zeros(0))
         return self.geometry.arrays(), (self.guard_state, self.geometry.reach)
 
     def _arm_guard(self) -> float:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Optional, Sequence
 
 import numpy as np
@@ -79,10 +80,15 @@ class GuardGeometry:
 
     def arrays(self) -> Watch:
         """The watched points and walls as the compiled kernels take them (one reference:
-        :class:`structs.Watch`).
+        :class:`structs.Watch`, made on the first call; the kernels only read it).
         """
-        return new_watch(self.links, self.offsets, self.offsets_b, self.slides, self.radius,
-                         self.kind, self.normals, self.w_off, self.centres, self.root, self.tree)
+        watch = self.__dict__.get('_watch')
+        if watch is None:
+            watch = new_watch(self.links, self.offsets, self.offsets_b, self.slides,
+                              self.radius, self.kind, self.normals, self.w_off, self.centres,
+                              self.root, self.tree)
+            object.__setattr__(self, '_watch', watch)      # frozen: the one cached field
+        return watch
 
     def pair(self, k: int) -> tuple[str, str]:
         """(point, wall) names of pair index k = point * W + wall."""
@@ -173,6 +179,12 @@ def _watch(arrays):
     links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root, tree = arrays
     return Watch(links, offsets, offsets_b, slides, radius, kind, normals, w_off, centres, root,
                  tree)
+
+
+@lru_cache(maxsize=1)
+def empty_watch() -> Watch:
+    """The :class:`structs.Watch` of a guard with nothing to watch (one, read only)."""
+    return new_watch(*empty_geometry())
 
 
 def new_watch(*arrays) -> Watch:
@@ -424,8 +436,7 @@ def check_motion(times: np.ndarray, coeffs: np.ndarray, arm: Arm, geometry: Guar
     times = np.ascontiguousarray(times, dtype=float)
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     t0 = float(times[0] if origin is None else origin)
-    geo = geometry.arrays() if (threshold is not None and not geometry.empty) else \
-        new_watch(*empty_geometry())
+    geo = geometry.arrays() if (threshold is not None and not geometry.empty) else empty_watch()
     scan = np.concatenate([[step, -math.inf if threshold is None else threshold,
                             start_threshold], geometry.tool_offset])
     out = np.zeros(7)
