@@ -150,8 +150,7 @@ def _loop(plan, mode, continuous, arrays):
 _NO_FIELD = (np.zeros(16), np.zeros((2, 2)))
 
 
-def new_loop(plan, mode: int, continuous: bool, law, limits, out, contact=None,
-             guard=None) -> Loop:
+def new_loop(plan, mode: int, continuous: bool, law, limits, out, contact, guard) -> Loop:
     """The :class:`structs.Loop` of one call of a control loop, on these arrays (the loop
     writes out's and guard's in place): plan = (times, coeffs, final); law = (kp, kd, M0,
     counts); limits = (lower, upper, vmax, emax, tol); out = (u, err, F, cstate); contact =

@@ -7,7 +7,7 @@ import pytest
 
 from roboturb_sim.control_loop import EQ_3_17, run_steps
 from roboturb_sim.dynamics import rnea, roboturb_dynamics
-from roboturb_sim.guard import empty_geometry, new_watch
+from roboturb_sim.guard import empty_watch
 from roboturb_sim.loop_status import RUNNING, new_loop
 from roboturb_sim.trajectory_plan import hold_plan
 
@@ -42,7 +42,7 @@ def test_a_control_loop_writes_its_callers_arrays():
     q, qd = Q.copy(), np.zeros(7)
     qd[0] = 0.01                                        # the rail moving at 10 mm/s
     status, steps, t = run_steps((1, 1e-3, 0.0), (q, qd), loop, model.arrays(), model.arrays(),
-                                 new_watch(*empty_geometry()))
+                                 empty_watch())
     assert (status, steps, t) == (RUNNING, 1, 1e-3)
     # on the reference's position, the linearizing law (eq. 3.17) commands v = -Kd qd
     v = -20.0 * np.array([0.01, 0, 0, 0, 0, 0, 0])
