@@ -10,11 +10,19 @@
 Both are cached beside their module (``cache=True``) and build no C-callback wrapper (no kernel
 is passed as a function pointer). The small helpers that are inlined (``inline='always'``) keep
 plain ``njit``: they are compiled on their own only when Python calls them.
+
+Importing this module makes the code of every kernel with no CPython wrapper linked only into
+its callers (:mod:`roboturb_description.link_only`): an inner kernel is optimized and emitted
+as machine code once, inside the root kernel Python calls, not once more at every level.
 """
 
 from __future__ import annotations
 
 from numba import njit
+
+from .link_only import install
+
+install()
 
 _OPTIONS = {'cache': True, 'no_cfunc_wrapper': True}
 
