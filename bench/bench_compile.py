@@ -15,7 +15,9 @@ the libraries, each compiled function's own compile time (numba's ``numba:compil
 less the functions it compiled inside) and its number of signatures: a numba function
 compiled for many signatures, or one that should not be there at all (the unicode code
 behind an array assigned to a slice), shows here. Nothing is written to the installed
-caches.
+caches. ``ROBOTURB_LINK_ONLY=0`` before the command compiles as numba does by itself, every
+inner kernel's library finalized on its own (roboturb_description/link_only.py): the A/B of
+that. A linked-only library is never finalized, so it is not among the libraries listed.
 """
 
 import os
