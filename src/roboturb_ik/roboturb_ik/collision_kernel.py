@@ -49,7 +49,7 @@ def copy44(A, out):
             out[r, c] = A[r, c]
 
 
-@njit(cache=True, inline='always')
+@inner
 def _pair_point(B, a, walls, p, w, x, n):
     """Watched point p's distance to wall w at body poses B (its radius not taken off): into x
     (3,) the point (a sliding point: its segment's point nearest the wall), into n (3,) the

@@ -117,7 +117,7 @@ def new_work(state, nets, P, W):
 
 
 # --- the state's copies ----------------------------------------------------------------------
-@njit(cache=True, inline='always')
+@inner
 def copy_qbn(q, B, Ns, q_to, B_to, Ns_to):
     """q, B, Ns into q_to, B_to, Ns_to, element by element."""
     for k in range(q.shape[0]):

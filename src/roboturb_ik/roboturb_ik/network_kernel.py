@@ -76,7 +76,7 @@ def _inv_mul44(A, B, out):
     out[3, 3] = 1.0
 
 
-@njit(cache=True, inline='always')
+@inner
 def _forward(q, robot, B, E, L):
     """Body poses B[j + 1] = B[j] origin_j exp(axis_j q_j) (kind 0 R, 1 P, 2 H); E, L: scratch."""
     Ro, o, ax, kind, pitch = robot.Ro, robot.o, robot.ax, robot.kind, robot.pitch

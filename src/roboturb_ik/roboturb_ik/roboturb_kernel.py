@@ -14,7 +14,6 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from roboturb_description.jit import inner, kernel
 
@@ -94,7 +93,7 @@ def free_run(state, goals, i0, solver, net, rec):
     return goals.shape[0], OK
 
 
-@njit(cache=True, inline='always')
+@inner
 def _record_step(i, q, Ns, errors, rec):
     """Point i's joints, closure errors and iterations (errors = (pos, rot, it)) and N_s."""
     for k in range(7):
