@@ -12,39 +12,31 @@ with no module passes and no machine code of its own; the root that links it opt
 emits everything once. Measured from an empty cache, the IK's kernels 61-62 -> 44-50 s and the
 driver's 53 -> 40 s, the roots' speed unchanged (bench/README.md).
 
-It changes how numba treats those libraries, not what they compute: the same LLVM IR reaches
-the root's passes (no fast-math anywhere, so the same code). An inner kernel's cache entry is
+It changes how numba treats those libraries, not what they compute: the root's passes see the
+callees' IR before their own module passes rather than after, and with no fast-math anywhere
+the code computes the same to the bit (test_link_only.py). An inner kernel's cache entry is
 its linked module as LLVM bitcode (numba's own ``'bitcode'`` form), which a later process links
-into a root it compiles. It relies on three of numba's internals, checked here: applied only to
-the numba release they were read from (:data:`NUMBA_RELEASE`), otherwise numba is left as it is
-(slower to compile, the same results). ``ROBOTURB_LINK_ONLY=0`` in the environment turns it off
-(for comparisons). :func:`install` is idempotent; :mod:`roboturb_description.jit` calls it.
+into a root it compiles. It replaces three of numba's internals (``CPUContext.get_executable``,
+``CPUCodeLibrary.finalize`` and ``serialize_using_object_code``, each going numba's own way for
+any other library), and only on the numba release they were read from (:data:`NUMBA_RELEASE`);
+under another numba is left as it is (slower to compile, the same results).
+``ROBOTURB_LINK_ONLY=0`` in the environment turns it off (for comparisons).
+:mod:`roboturb_description.jit` calls :func:`install`.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 
 NUMBA_RELEASE = '0.68.'     # the numba whose internals this reads (requirements.txt pins it)
-_installed: list = []
 
 
+@functools.cache
 def install() -> bool:
-    """Make the libraries of kernels without a CPython wrapper linked only (once per process);
-    whether it is in effect.
+    """Make the libraries of kernels without a CPython wrapper linked only, once per process;
+    whether this process links them only.
     """
-    if _installed:
-        return _installed[0]
-    _installed.append(_install())
-    return _installed[0]
-
-
-def active() -> bool:
-    """Whether this process links those libraries only."""
-    return bool(_installed and _installed[0])
-
-
-def _install() -> bool:
     if os.environ.get('ROBOTURB_LINK_ONLY', '1') == '0':
         return False
     import numba
@@ -62,9 +54,8 @@ def _install() -> bool:
         # from a cache is finalized already and goes the usual way
         if not library._finalized and not _defines(library, fndesc.llvm_cpython_wrapper_name):
             library._roboturb_link_only = True
-            # nor does it set the function's environment: the copy a root links in is the
-            # root's, which numba does not set either
-            # numba's entry point for a function with no wrapper: address 0 (never called)
+            # numba's entry point for a function with no wrapper: address 0 (never called).
+            # Its environment is left unset, as numba leaves the copy a root links in
             return _dynfunc.make_function(fndesc.lookup_module(),
                                           fndesc.qualname.split('.')[-1],
                                           f'linked-only code of {fndesc.qualname!r}', 0, env,

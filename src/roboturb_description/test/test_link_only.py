@@ -52,7 +52,7 @@ angles, p, out = rng.uniform(-3.0, 3.0, 200), np.array([0.3, -1.1]), np.empty(2)
 r2 = family.turned(angles, p, out)
 inner = [family._rotate, family._turns]
 print(json.dumps({
-    'active': link_only.active(),
+    'active': link_only.install(),
     'values': [float(v).hex() for v in (*out, r2)],
     'angle': float(angles.sum()),
     'linked_only': [bool(getattr(o.library, '_roboturb_link_only', False))
